@@ -1,0 +1,46 @@
+//! The residual stress and the Gower et al. coefficient Psi1 at one radius (physics.md §1).
+
+use super::PotentialValues;
+
+/// Everything the incremental problem and the FE need at one point of the wall.
+///
+/// `d_rr = tau_RR + 2 Psi1` and `d_tt = tau_TT + 2 Psi1` are the eigenvalues of
+/// `A = tau + 2 Psi1 I` (the matrix in `W = 1/2 tr(A C) - mu`); `det A = d_rr d_tt = mu^2`, both
+/// positive, and `d_rr = (f + 2 R Psi1)/R` is the denominator of the Stroh matrix (never zero).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalStress {
+    pub tau_rr: f64,
+    pub tau_tt: f64,
+    pub psi1: f64,
+    pub d_rr: f64,
+    pub d_tt: f64,
+}
+
+impl LocalStress {
+    /// From the potential at radius `r` (tau_RR = f/R, tau_TT = f').
+    #[inline]
+    pub fn from_potential(p: PotentialValues, r: f64, mu: f64) -> Self {
+        Self::from_stress(p.f / r, p.df, mu)
+    }
+
+    /// From the principal residual stresses, without cancellation at any size of tau:
+    /// `Psi1 = 1/4 (sqrt(x^2 + 4 mu^2) - (a + b))`, `x = a - b` (the root of
+    /// `det(tau + 2 Psi1 I) = mu^2`; the paper's printed form is a misprint, physics.md §1).
+    #[inline]
+    pub fn from_stress(tau_rr: f64, tau_tt: f64, mu: f64) -> Self {
+        let (a, b) = (tau_rr, tau_tt);
+        let x = a - b;
+        let root = x.hypot(2.0 * mu);
+        let sum = a + b;
+        let psi1 = if sum > 0.0 { (mu * mu - a * b) / (root + sum) } else { 0.25 * (root - sum) };
+        // d_rr = (x + root)/2 and d_tt = (root - x)/2, each in its cancellation-free form.
+        let (d_rr, d_tt) = if x >= 0.0 {
+            let d = 0.5 * (x + root);
+            (d, mu * mu / d)
+        } else {
+            let d = 0.5 * (root - x);
+            (mu * mu / d, d)
+        };
+        LocalStress { tau_rr, tau_tt, psi1, d_rr, d_tt }
+    }
+}
