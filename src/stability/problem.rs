@@ -1,0 +1,159 @@
+//! One linear-stability problem: a tube, a potential, a sign of alpha, a wavenumber m and the face
+//! conditions; everything the solvers need to evaluate the Stroh matrices at s = ln R.
+
+use super::StrohBlocks;
+use crate::model::{biot_hoop_stress, LocalStress, ModelError, Potential, Tube};
+use serde::{Deserialize, Serialize};
+
+/// A face of the tube.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Face {
+    Inner,
+    Outer,
+}
+
+impl Face {
+    pub fn other(self) -> Face {
+        match self {
+            Face::Inner => Face::Outer,
+            Face::Outer => Face::Inner,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Face::Inner => "inner",
+            Face::Outer => "outer",
+        }
+    }
+}
+
+/// Boundary conditions on the faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Faces {
+    /// Both faces traction-free (the paper's analysis).
+    #[default]
+    Free,
+    /// The face that does not wrinkle is clamped (u = 0), the other free: what an FE model with a
+    /// fixed face computes (outer clamped for alpha > 0, inner for alpha < 0, for the built-ins).
+    Clamped,
+}
+
+impl Faces {
+    pub fn name(self) -> &'static str {
+        match self {
+            Faces::Free => "free",
+            Faces::Clamped => "clamped",
+        }
+    }
+}
+
+/// The sign of alpha: tensile (alpha > 0, radial stress rising outward) or compressive (alpha < 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Sign {
+    #[default]
+    Tensile,
+    Compressive,
+}
+
+impl Sign {
+    pub fn factor(self) -> f64 {
+        match self {
+            Sign::Tensile => 1.0,
+            Sign::Compressive => -1.0,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Sign::Tensile => "tensile",
+            Sign::Compressive => "compressive",
+        }
+    }
+    pub fn both() -> [Sign; 2] {
+        [Sign::Tensile, Sign::Compressive]
+    }
+}
+
+/// A fully specified linear-stability problem for one wavenumber.
+#[derive(Debug, Clone)]
+pub struct StabilityProblem {
+    pub potential: Potential,
+    pub tube: Tube,
+    pub sign: Sign,
+    pub faces: Faces,
+    pub m: u32,
+}
+
+impl StabilityProblem {
+    /// Validates the inputs (radii, potential traction-free, m >= 2).
+    pub fn new(potential: Potential, tube: Tube, sign: Sign, faces: Faces, m: u32) -> Result<Self, ModelError> {
+        potential.validate(&tube, sign.factor())?;
+        if m < 2 {
+            return Err(ModelError::Parameter {
+                name: "m",
+                value: m as f64,
+                extra: " and >= 2 (m = 0, 1 are rigid motions of the tube, not wrinkles)",
+            });
+        }
+        Ok(StabilityProblem { potential, tube, sign, faces, m })
+    }
+
+    pub fn with_m(&self, m: u32) -> Self {
+        StabilityProblem { m, ..self.clone() }
+    }
+
+    pub fn radius(&self, face: Face) -> f64 {
+        match face {
+            Face::Inner => self.tube.r_inner,
+            Face::Outer => self.tube.r_outer,
+        }
+    }
+
+    /// The face where the hoop residual stress is most compressive at this sign of alpha: the one
+    /// that wrinkles (inner for alpha > 0, outer for alpha < 0 with the built-in potentials).
+    pub fn wrinkling_face(&self) -> Face {
+        let a = self.sign.factor();
+        let hoop = |r: f64| self.potential.eval(&self.tube, a, r).df;
+        if hoop(self.tube.r_inner) <= hoop(self.tube.r_outer) {
+            Face::Inner
+        } else {
+            Face::Outer
+        }
+    }
+
+    /// The integration starts at the face that does not wrinkle and ends, always traction-free, at
+    /// the wrinkling face. Returns (s_start, s_end, start face clamped?).
+    pub fn integration_span(&self) -> (f64, f64, bool) {
+        let end = self.wrinkling_face();
+        let start = end.other();
+        (self.radius(start).ln(), self.radius(end).ln(), self.faces == Faces::Clamped)
+    }
+
+    /// The Stroh blocks at s = ln R for amplitude alpha (signed).
+    #[inline]
+    pub fn stroh(&self, alpha: f64, s: f64) -> StrohBlocks {
+        let r = s.exp();
+        let pv = self.potential.eval(&self.tube, alpha, r);
+        let st = LocalStress::from_potential(pv, r, self.tube.mu);
+        StrohBlocks::new(&st, self.m as f64)
+    }
+
+    /// The natural size of the impedance, mu (1 + m), used to scale tolerances and margins.
+    pub fn impedance_scale(&self) -> f64 {
+        self.tube.mu * (1.0 + self.m as f64)
+    }
+
+    /// |alpha| at which the hoop stress on the wrinkling face reaches Biot's surface-instability
+    /// value (physics.md §4): the large-m limit of the threshold, and the initial guess.
+    pub fn biot_amplitude(&self) -> Option<f64> {
+        let r = self.radius(self.wrinkling_face());
+        let per_alpha = self.potential.eval(&self.tube, self.sign.factor(), r).df / self.tube.mu;
+        if per_alpha < 0.0 {
+            Some(biot_hoop_stress() / per_alpha)
+        } else {
+            None
+        }
+    }
+}

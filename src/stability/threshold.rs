@@ -1,0 +1,240 @@
+//! The critical amplitude alpha_c for one wavenumber, and the critical (alpha, m) over a range.
+//!
+//! Stability is lost at the first |alpha| where the end stiffness's smallest eigenvalue crosses
+//! zero (or, equivalently for the compound method, phi_34 changes sign). The search brackets it by
+//! geometric steps from an initial guess (Biot's large-m value, or a neighbouring m's threshold),
+//! narrows a bracket whose unstable end has crossed a pole by bisection on stability, then polishes
+//! with Brent's method on the continuous margin. Instability is assumed to persist above
+//! threshold (as for every potential of the paper); "no threshold below alpha_max" is an answer.
+
+use super::brent::brent;
+use super::compound::compound_end;
+use super::riccati::{integrate_impedance, RiccatiSettings};
+use super::StabilityProblem;
+use serde::{Deserialize, Serialize};
+
+/// Which in-crate method evaluates stability at a given alpha.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The surface-impedance Riccati equation (fast; the default).
+    #[default]
+    Riccati,
+    /// The compound-matrix form of the Stroh system (independent check).
+    Compound,
+}
+
+/// Settings of the threshold search.
+#[derive(Debug, Clone, Copy)]
+pub struct ThresholdSettings {
+    /// Search |alpha| up to this value; beyond it "no threshold" is reported.
+    pub alpha_max: f64,
+    /// Relative tolerance on alpha_c.
+    pub alpha_rtol: f64,
+    pub method: Method,
+    pub riccati: RiccatiSettings,
+}
+
+impl Default for ThresholdSettings {
+    fn default() -> Self {
+        ThresholdSettings { alpha_max: 1e4, alpha_rtol: 1e-11, method: Method::Riccati, riccati: RiccatiSettings::default() }
+    }
+}
+
+/// One stability evaluation: a margin that is positive while stable and continuous across the
+/// threshold, and whether the state is unstable in any way (also past a pole).
+#[derive(Debug, Clone, Copy)]
+struct Evaluation {
+    margin: f64,
+    unstable: bool,
+    /// The margin is continuous here (no pole crossed): usable by Brent.
+    smooth: bool,
+}
+
+/// Why a threshold could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ThresholdError {
+    #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps")]
+    Integration { method: Method, alpha: f64, m: u32 },
+}
+
+struct Evaluator<'a> {
+    problem: &'a StabilityProblem,
+    settings: &'a ThresholdSettings,
+    /// Sign of the compound minor on the stable side.
+    compound_reference: f64,
+    evaluations: u32,
+}
+
+impl<'a> Evaluator<'a> {
+    fn new(problem: &'a StabilityProblem, settings: &'a ThresholdSettings) -> Result<Self, ThresholdError> {
+        let mut ev = Evaluator { problem, settings, compound_reference: 1.0, evaluations: 0 };
+        if settings.method == Method::Compound {
+            let tiny = problem.sign.factor() * 1e-9;
+            let r = compound_end(problem, tiny, settings.riccati.rtol)
+                .ok_or(ThresholdError::Integration { method: Method::Compound, alpha: tiny, m: problem.m })?;
+            ev.compound_reference = if r >= 0.0 { 1.0 } else { -1.0 };
+        }
+        Ok(ev)
+    }
+
+    /// Evaluates at |alpha| = a.
+    fn eval(&mut self, a: f64) -> Result<Evaluation, ThresholdError> {
+        self.evaluations += 1;
+        let alpha = self.problem.sign.factor() * a;
+        match self.settings.method {
+            Method::Riccati => {
+                let end = integrate_impedance(self.problem, alpha, &self.settings.riccati, None);
+                if end.steps >= self.settings.riccati.max_steps || !end.margin.is_finite() && end.poles == 0 {
+                    return Err(ThresholdError::Integration { method: Method::Riccati, alpha, m: self.problem.m });
+                }
+                Ok(Evaluation { margin: end.margin, unstable: end.is_unstable(), smooth: end.poles == 0 && end.margin.is_finite() })
+            }
+            Method::Compound => {
+                let v = compound_end(self.problem, alpha, self.settings.riccati.rtol)
+                    .ok_or(ThresholdError::Integration { method: Method::Compound, alpha, m: self.problem.m })?;
+                let margin = v * self.compound_reference;
+                Ok(Evaluation { margin, unstable: margin < 0.0, smooth: true })
+            }
+        }
+    }
+}
+
+/// The critical |alpha| for `problem` (its sign is `problem.sign`), or None when the tube is stable
+/// up to `alpha_max`. `guess` (|alpha|) and `factor` (> 1) set the bracketing steps.
+pub fn critical_amplitude_from(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+    guess: f64,
+    factor: f64,
+) -> Result<Option<f64>, ThresholdError> {
+    let mut ev = Evaluator::new(problem, settings)?;
+    let a_max = settings.alpha_max;
+    let a_min = 1e-8 * a_max.min(1.0);
+    let mut a = guess.clamp(a_min, a_max);
+    let mut e = ev.eval(a)?;
+    let (mut lo, mut hi, mut e_lo, mut e_hi);
+    if e.unstable {
+        hi = a;
+        e_hi = e;
+        loop {
+            a /= factor;
+            if a < a_min {
+                // Unstable at any amplitude we can resolve: report the smallest one tried.
+                return Ok(Some(hi));
+            }
+            e = ev.eval(a)?;
+            if !e.unstable {
+                lo = a;
+                e_lo = e;
+                break;
+            }
+            hi = a;
+            e_hi = e;
+        }
+    } else {
+        lo = a;
+        e_lo = e;
+        loop {
+            if a >= a_max {
+                return Ok(None);
+            }
+            a = (a * factor).min(a_max);
+            e = ev.eval(a)?;
+            if e.unstable {
+                hi = a;
+                e_hi = e;
+                break;
+            }
+            lo = a;
+            e_lo = e;
+        }
+    }
+    // Narrow by bisection until the unstable end is on the smooth branch of the margin.
+    while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
+        let mid = 0.5 * (lo + hi);
+        let em = ev.eval(mid)?;
+        if em.unstable {
+            hi = mid;
+            e_hi = em;
+        } else {
+            lo = mid;
+            e_lo = em;
+        }
+    }
+    if !e_hi.smooth {
+        return Ok(Some(hi));
+    }
+    let xtol = settings.alpha_rtol * hi;
+    let mut failure = None;
+    let root = brent(
+        |x| match ev.eval(x) {
+            Ok(e) if e.smooth => e.margin,
+            // Past a pole inside the bracket: treat as (very) unstable, keeping the bracket valid.
+            Ok(_) => -1.0,
+            Err(err) => {
+                failure = Some(err);
+                0.0
+            }
+        },
+        lo,
+        hi,
+        e_lo.margin,
+        e_hi.margin,
+        xtol,
+        200,
+    );
+    if let Some(err) = failure {
+        return Err(err);
+    }
+    Ok(Some(root))
+}
+
+/// The critical |alpha| for `problem`, starting from Biot's large-m estimate.
+pub fn critical_amplitude(problem: &StabilityProblem, settings: &ThresholdSettings) -> Result<Option<f64>, ThresholdError> {
+    let guess = problem.biot_amplitude().unwrap_or(1.0);
+    let factor = if settings.method == Method::Compound { 1.25 } else { 1.6 };
+    critical_amplitude_from(problem, settings, guess, factor)
+}
+
+/// The threshold of one wavenumber (signed alpha; None: none below alpha_max).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModeThreshold {
+    pub m: u32,
+    pub alpha: Option<f64>,
+}
+
+/// Thresholds for every m in `m_min..=m_max` and the critical one (smallest |alpha|).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ThresholdScan {
+    pub modes: Vec<ModeThreshold>,
+    pub critical: Option<ModeThreshold>,
+}
+
+/// Thresholds over a range of m, each warm-started from its neighbour's.
+pub fn scan_modes(
+    problem: &StabilityProblem,
+    m_min: u32,
+    m_max: u32,
+    settings: &ThresholdSettings,
+) -> Result<ThresholdScan, ThresholdError> {
+    let mut modes = Vec::with_capacity((m_max.saturating_sub(m_min) + 1) as usize);
+    let mut previous: Option<f64> = None;
+    for m in m_min..=m_max {
+        let p = problem.with_m(m);
+        let a = match previous {
+            Some(g) => critical_amplitude_from(&p, settings, g, 1.12)?,
+            None => critical_amplitude(&p, settings)?,
+        };
+        if a.is_some() {
+            previous = a;
+        }
+        modes.push(ModeThreshold { m, alpha: a.map(|v| v * problem.sign.factor()) });
+    }
+    let critical = modes
+        .iter()
+        .filter(|t| t.alpha.is_some())
+        .min_by(|x, y| x.alpha.unwrap_or(0.0).abs().total_cmp(&y.alpha.unwrap_or(0.0).abs()))
+        .copied();
+    Ok(ThresholdScan { modes, critical })
+}
