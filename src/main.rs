@@ -1,1 +1,194 @@
-fn main() {}
+//! The `restube` command line: a thin clap layer over `restube::cli`.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use restube::cli::{self, AppError, Overrides};
+use restube::stability::{Faces, Method, Sign};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Wrinkling of residually stressed soft tubes.
+///
+/// restube computes when a tube carrying a residual stress tau (from a stress potential f(R),
+/// tau_RR = f/R, tau_TT = f') loses stability, which wrinkle wavenumber m appears and on which
+/// face, following Ciarletta, Destrade, Gower & Taffetani, "Morphology of residually-stressed
+/// tubular tissues". alpha is the residual-stress amplitude (alpha > 0: tensile, the inner face
+/// wrinkles; alpha < 0: compressive, the outer face wrinkles).
+///
+/// Examples:
+///   restube threshold --potential parabolic --ratio 2 --sign tensile
+///   restube threshold --potential logarithmic --ratio 2 --sign compressive --m 13 --format json
+///   restube threshold --potential 'alpha*mu*R*(R-Ri)*(R-Ro)' --ratio 3 --faces clamped
+///   restube sweep --potential exponential --ratios 1.1:4:60 --out out/exp
+///   restube mode --potential parabolic --ratio 2 --out out/mode
+///   restube run                      # the paper's tube, all potentials, both signs
+#[derive(Parser, Debug)]
+#[command(name = "restube", version, verbatim_doc_comment)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Critical alpha for each wavenumber m, and the critical (alpha, m) of the tube.
+    Threshold {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// In-crate method: the impedance Riccati equation, or the compound-matrix check.
+        #[arg(long, value_enum, default_value_t = MethodArg::Riccati)]
+        method: MethodArg,
+    },
+    /// Thresholds over a range of Ro/Ri: CSV, JSON and the paper's figures (PNG and SVG).
+    Sweep {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        /// Ratios Ro/Ri as FIRST:LAST:COUNT (evenly spaced, inclusive).
+        #[arg(long, value_name = "FIRST:LAST:COUNT")]
+        ratios: Option<String>,
+        /// Output directory [default: out/sweep].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The incremental mode shape U(R), V(R) at the threshold (CSV, JSON, PNG/SVG of the tube).
+    Mode {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        /// Output directory [default: out/mode].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run a scene file (TOML); with none, the default scene: the paper's tube Ro/Ri = 2, all three
+    /// potentials, both signs — a summary table, mode figures and instability charts.
+    Run {
+        /// The scene file.
+        scene: Option<PathBuf>,
+        /// Output directory [default: the scene's `out`, else out/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The problem, from flags and/or a scene file (flags override the file).
+#[derive(Args, Debug, Clone)]
+struct ProblemArgs {
+    /// Read the inputs from a scene file (TOML); flags given too override it.
+    #[arg(long, value_name = "FILE.toml")]
+    scene: Option<PathBuf>,
+    /// parabolic | logarithmic | exponential | an expression f(R) in R, Ri, Ro, alpha, mu
+    /// (must vanish at R = Ri and R = Ro), e.g. 'alpha*mu*R*(R-Ri)*(R-Ro)/Ri^2'.
+    #[arg(long, allow_hyphen_values = true)]
+    potential: Option<String>,
+    /// Ro/Ri (with Ri = 1 unless --r-inner or --r-outer is given) [default: 2].
+    #[arg(long)]
+    ratio: Option<f64>,
+    /// Inner radius Ri.
+    #[arg(long)]
+    r_inner: Option<f64>,
+    /// Outer radius Ro.
+    #[arg(long)]
+    r_outer: Option<f64>,
+    /// Shear modulus mu [default: 1].
+    #[arg(long)]
+    mu: Option<f64>,
+    /// tensile: alpha > 0 (inner face wrinkles); compressive: alpha < 0 (outer face) [default: tensile].
+    #[arg(long, value_enum)]
+    sign: Option<SignArg>,
+    /// free: both faces traction-free (the paper); clamped: the face that does not wrinkle is
+    /// fixed (what an FE model with a clamped face computes) [default: free].
+    #[arg(long, value_enum)]
+    faces: Option<FacesArg>,
+    /// One wavenumber (>= 2).
+    #[arg(long)]
+    m: Option<u32>,
+    /// Smallest wavenumber of the scan [default: 2].
+    #[arg(long)]
+    m_min: Option<u32>,
+    /// Largest wavenumber of the scan [default: 40].
+    #[arg(long)]
+    m_max: Option<u32>,
+    /// Search thresholds up to |alpha| = A; above it "no threshold" is reported [default: 1e4].
+    #[arg(long, value_name = "A")]
+    alpha_max: Option<f64>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum Format {
+    Text,
+    Json,
+}
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum SignArg {
+    Tensile,
+    Compressive,
+}
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum FacesArg {
+    Free,
+    Clamped,
+}
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum MethodArg {
+    Riccati,
+    Compound,
+}
+
+impl ProblemArgs {
+    fn overrides(&self, ratios: Option<String>, out: Option<PathBuf>) -> Overrides {
+        Overrides {
+            scene: self.scene.clone(),
+            potential: self.potential.clone(),
+            ratio: self.ratio,
+            r_inner: self.r_inner,
+            r_outer: self.r_outer,
+            mu: self.mu,
+            sign: self.sign.map(|s| match s {
+                SignArg::Tensile => Sign::Tensile,
+                SignArg::Compressive => Sign::Compressive,
+            }),
+            faces: self.faces.map(|f| match f {
+                FacesArg::Free => Faces::Free,
+                FacesArg::Clamped => Faces::Clamped,
+            }),
+            m: self.m,
+            m_min: self.m_min,
+            m_max: self.m_max,
+            alpha_max: self.alpha_max,
+            ratios,
+            out,
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<String, AppError> {
+    let progress = std::io::stderr().is_terminal();
+    match cli.command {
+        Command::Threshold { problem, format, method } => {
+            let method = match method {
+                MethodArg::Riccati => Method::Riccati,
+                MethodArg::Compound => Method::Compound,
+            };
+            cli::threshold_command(&problem.overrides(None, None), method, matches!(format, Format::Json))
+        }
+        Command::Sweep { problem, ratios, out } => cli::sweep_command(&problem.overrides(ratios, out), progress),
+        Command::Mode { problem, out } => cli::mode_command(&problem.overrides(None, out)),
+        Command::Run { scene, out } => cli::run_command(scene.as_deref(), out, progress),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(text) => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

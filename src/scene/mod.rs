@@ -1,1 +1,201 @@
+//! A *scene*: one described problem (tube, potential(s), sign(s), faces, what to compute and how
+//! accurately), read from TOML or built from command-line flags. Later issues extend it (mesh, FE
+//! element, continuation); unknown keys are rejected so typos do not pass silently.
+//!
+//! ```toml
+//! name = "paper tube"
+//! potential = ["parabolic", "logarithmic", "exponential"]   # or one name / expression
+//! sign = ["tensile", "compressive"]
+//! faces = "free"                 # or "clamped" (the face that does not wrinkle)
+//! [tube]
+//! r_inner = 1.0
+//! r_outer = 2.0
+//! mu = 1.0
+//! [modes]
+//! m_min = 2
+//! m_max = 40
+//! ```
 
+use crate::model::{ModelError, Potential, Tube};
+use crate::stability::{Faces, Sign, StabilityProblem};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One value or a list of them (`potential = "parabolic"` or `potential = ["parabolic", "exp"]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    One(T),
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    pub fn to_vec(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(t) => vec![t.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+/// Which wavenumbers to look at.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeRange {
+    /// A single wavenumber (overrides the range).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m: Option<u32>,
+    #[serde(default = "default_m_min")]
+    pub m_min: u32,
+    #[serde(default = "default_m_max")]
+    pub m_max: u32,
+}
+
+fn default_m_min() -> u32 {
+    2
+}
+fn default_m_max() -> u32 {
+    40
+}
+
+impl Default for ModeRange {
+    fn default() -> Self {
+        ModeRange { m: None, m_min: default_m_min(), m_max: default_m_max() }
+    }
+}
+
+impl ModeRange {
+    /// (m_min, m_max) after applying `m`, validated.
+    pub fn bounds(&self) -> Result<(u32, u32), ModelError> {
+        let (lo, hi) = match self.m {
+            Some(m) => (m, m),
+            None => (self.m_min, self.m_max),
+        };
+        if lo < 2 {
+            return Err(ModelError::Parameter {
+                name: "m",
+                value: lo as f64,
+                extra: " and >= 2 (m = 0, 1 are rigid motions of the tube, not wrinkles)",
+            });
+        }
+        if hi < lo {
+            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and >= m_min" });
+        }
+        if hi > 100_000 {
+            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and <= 100000" });
+        }
+        Ok((lo, hi))
+    }
+}
+
+/// The sweep over Ro/Ri.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// FIRST:LAST:COUNT, e.g. "1.1:4:60".
+    pub ratios: String,
+}
+
+/// One described problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    pub tube: Tube,
+    pub potential: OneOrMany<Potential>,
+    #[serde(default = "default_signs")]
+    pub sign: OneOrMany<Sign>,
+    #[serde(default)]
+    pub faces: Faces,
+    #[serde(default)]
+    pub modes: ModeRange,
+    /// Search thresholds up to this |alpha|.
+    #[serde(default = "default_alpha_max")]
+    pub alpha_max: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSpec>,
+    /// Where figures and tables go.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub out: Option<PathBuf>,
+}
+
+fn default_signs() -> OneOrMany<Sign> {
+    OneOrMany::One(Sign::Tensile)
+}
+fn default_alpha_max() -> f64 {
+    1e4
+}
+
+/// A scene that could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read scene file {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("malformed scene file {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{0}")]
+    Model(#[from] ModelError),
+}
+
+impl Scene {
+    /// The default scene: the paper's tube Ro/Ri = 2, all three potentials, both signs, free faces.
+    pub fn paper_default() -> Scene {
+        Scene {
+            name: Some("paper tube Ro/Ri = 2 (Ciarletta et al.)".into()),
+            tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+            potential: OneOrMany::Many(Potential::builtins().to_vec()),
+            sign: OneOrMany::Many(Sign::both().to_vec()),
+            faces: Faces::Free,
+            modes: ModeRange::default(),
+            alpha_max: default_alpha_max(),
+            sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
+            out: Some(PathBuf::from("out")),
+        }
+    }
+
+    /// Reads and validates a TOML scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+        Scene::from_toml(&text).map_err(|e| match e {
+            SceneError::Parse { message, .. } => SceneError::Parse { path: path.into(), message },
+            other => other,
+        })
+    }
+
+    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        let scene: Scene =
+            toml::from_str(text).map_err(|e| SceneError::Parse { path: PathBuf::new(), message: e.to_string() })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.tube.validate()?;
+        self.modes.bounds()?;
+        if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
+            return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });
+        }
+        for p in self.potential.to_vec() {
+            for s in self.sign.to_vec() {
+                p.validate(&self.tube, s.factor())?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every (potential, sign) stability problem of the scene, at wavenumber `m`.
+    pub fn problems(&self, m: u32) -> Result<Vec<StabilityProblem>, ModelError> {
+        let mut out = Vec::new();
+        for p in self.potential.to_vec() {
+            for s in self.sign.to_vec() {
+                out.push(StabilityProblem::new(p.clone(), self.tube, s, self.faces, m)?);
+            }
+        }
+        Ok(out)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+}

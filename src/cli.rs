@@ -1,0 +1,379 @@
+//! What the subcommands do, given a parsed command line: build the scene, call the solvers, write
+//! the outputs. `main.rs` is only the clap layer over this.
+
+use crate::model::{ModelError, Potential, Tube};
+use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_tube};
+use crate::output::report::ThresholdReport;
+use crate::output::table::write_csv;
+use crate::output::{ensure_dir, write_text, OutputError};
+use crate::scene::{ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
+use crate::stability::mode::{mode_shape, ModeError};
+use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
+use crate::stability::{scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings};
+use std::path::{Path, PathBuf};
+
+/// Any failure of a command, with the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Threshold(#[from] ThresholdError),
+    #[error(transparent)]
+    Mode(#[from] ModeError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+impl From<ModelError> for AppError {
+    fn from(e: ModelError) -> Self {
+        AppError::Input(e.to_string())
+    }
+}
+impl From<SceneError> for AppError {
+    fn from(e: SceneError) -> Self {
+        AppError::Input(e.to_string())
+    }
+}
+
+impl AppError {
+    /// 2 for bad input (as clap does for bad flags), 1 for a failed computation or write.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            AppError::Input(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// Flags that describe the problem; each overrides the scene file's value.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    pub scene: Option<PathBuf>,
+    pub potential: Option<String>,
+    pub ratio: Option<f64>,
+    pub r_inner: Option<f64>,
+    pub r_outer: Option<f64>,
+    pub mu: Option<f64>,
+    pub sign: Option<Sign>,
+    pub faces: Option<Faces>,
+    pub m: Option<u32>,
+    pub m_min: Option<u32>,
+    pub m_max: Option<u32>,
+    pub alpha_max: Option<f64>,
+    pub ratios: Option<String>,
+    pub out: Option<PathBuf>,
+}
+
+fn check_finite(name: &'static str, v: Option<f64>) -> Result<(), ModelError> {
+    match v {
+        Some(x) if !x.is_finite() => Err(ModelError::Parameter { name, value: x, extra: "" }),
+        _ => Ok(()),
+    }
+}
+
+impl Overrides {
+    /// The scene: the file's (if any) or the single-problem default (parabolic, Ro/Ri = 2, tensile,
+    /// free faces, m = 2..40), with every given flag applied on top.
+    pub fn scene(&self) -> Result<Scene, AppError> {
+        let mut scene = match &self.scene {
+            Some(path) => Scene::from_file(path)?,
+            None => Scene {
+                name: None,
+                tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+                potential: OneOrMany::One(Potential::Parabolic),
+                sign: OneOrMany::One(Sign::Tensile),
+                faces: Faces::Free,
+                modes: ModeRange::default(),
+                alpha_max: 1e4,
+                sweep: None,
+                out: None,
+            },
+        };
+        for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max)] {
+            check_finite(name, v)?;
+        }
+        if let Some(p) = &self.potential {
+            scene.potential = OneOrMany::One(Potential::parse(p)?);
+        }
+        match (self.ratio, self.r_inner, self.r_outer) {
+            (Some(_), Some(_), Some(_)) => {
+                return Err(AppError::Input("give --ratio or --r-inner/--r-outer, not all three".into()))
+            }
+            (Some(k), ri, None) => {
+                let ri = ri.unwrap_or(1.0);
+                scene.tube.r_inner = ri;
+                scene.tube.r_outer = k * ri;
+            }
+            (Some(k), None, Some(ro)) => {
+                scene.tube.r_outer = ro;
+                scene.tube.r_inner = ro / k;
+            }
+            (None, ri, ro) => {
+                if let Some(ri) = ri {
+                    scene.tube.r_inner = ri;
+                }
+                if let Some(ro) = ro {
+                    scene.tube.r_outer = ro;
+                }
+            }
+        }
+        if let Some(mu) = self.mu {
+            scene.tube.mu = mu;
+        }
+        if let Some(s) = self.sign {
+            scene.sign = OneOrMany::One(s);
+        }
+        if let Some(f) = self.faces {
+            scene.faces = f;
+        }
+        if self.m.is_some() {
+            scene.modes.m = self.m;
+        }
+        if self.m_min.is_some() || self.m_max.is_some() {
+            scene.modes.m = self.m;
+            if let Some(v) = self.m_min {
+                scene.modes.m_min = v;
+            }
+            if let Some(v) = self.m_max {
+                scene.modes.m_max = v;
+            }
+        }
+        if let Some(a) = self.alpha_max {
+            scene.alpha_max = a;
+        }
+        if let Some(r) = &self.ratios {
+            scene.sweep = Some(SweepSpec { ratios: r.clone() });
+        }
+        if let Some(o) = &self.out {
+            scene.out = Some(o.clone());
+        }
+        scene.validate()?;
+        Ok(scene)
+    }
+}
+
+fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
+    ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::default() }
+}
+
+fn method_name(method: Method) -> &'static str {
+    match method {
+        Method::Riccati => "riccati",
+        Method::Compound => "compound",
+    }
+}
+
+/// Thresholds of every (potential, sign) of the scene.
+pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>, AppError> {
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let s = settings(scene, method);
+    let mut out = Vec::new();
+    for p in scene.problems(m_min)? {
+        let scan = scan_modes(&p, m_min, m_max, &s)?;
+        out.push(ThresholdReport::new(
+            p.potential.name(),
+            &p.tube,
+            p.sign,
+            p.faces,
+            p.wrinkling_face().name(),
+            method_name(method),
+            scene.alpha_max,
+            &scan,
+        ));
+    }
+    Ok(out)
+}
+
+/// `restube threshold`: text table(s) or JSON (one object, or an array for several problems).
+pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
+    let scene = o.scene()?;
+    let reports = thresholds(&scene, method)?;
+    if json {
+        let v = if reports.len() == 1 {
+            serde_json::to_string_pretty(&reports[0])
+        } else {
+            serde_json::to_string_pretty(&reports)
+        };
+        Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+    } else {
+        Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
+    }
+}
+
+fn out_dir(scene: &Scene, fallback: &str) -> PathBuf {
+    scene.out.clone().unwrap_or_else(|| PathBuf::from(fallback))
+}
+
+fn slug(p: &StabilityProblem) -> String {
+    let name: String = p.potential.name().chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+    let name = if name.len() > 40 { format!("user{:x}", name.len()) } else { name };
+    format!("{}_{}_{}", name, p.sign.name(), p.faces.name())
+}
+
+/// Writes the mode shape (CSV, JSON, figure) of problem `p` at its threshold into `dir`.
+fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
+    let mode = mode_shape(p, alpha, &Default::default())?;
+    let stem = dir.join(format!("mode_{}_m{}", slug(p), p.m));
+    let rows: Vec<Vec<Option<f64>>> =
+        (0..mode.r.len()).map(|i| vec![Some(mode.r[i]), Some(mode.u[i]), Some(mode.v[i])]).collect();
+    let csv = stem.with_extension("csv");
+    write_csv(&csv, &["R", "U", "V"], &rows)?;
+    let json = stem.with_extension("json");
+    write_text(&json, &serde_json::to_string_pretty(&mode).unwrap_or_default())?;
+    let title = format!("{} {}, Ro/Ri = {}, m = {}, alpha = {:.5}", p.potential.name(), p.sign.name(), p.tube.ratio(), p.m, alpha);
+    let mut files = vec![csv, json];
+    files.extend(wrinkled_tube(&stem, &title, &p.tube, &mode)?);
+    Ok(files)
+}
+
+/// `restube mode`: the mode at --m (or the critical m), written to --out.
+pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
+    let scene = o.scene()?;
+    let dir = out_dir(&scene, "out/mode");
+    ensure_dir(&dir)?;
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let s = settings(&scene, Method::Riccati);
+    let mut text = String::new();
+    for p in scene.problems(m_min)? {
+        let scan = scan_modes(&p, m_min, m_max, &s)?;
+        let Some(c) = scan.critical else {
+            text += &format!("{} {}: no threshold below |alpha| = {}: no mode to draw\n", p.potential, p.sign.name(), scene.alpha_max);
+            continue;
+        };
+        let q = p.with_m(c.m);
+        let alpha = c.alpha.unwrap_or_default();
+        let files = write_mode(&q, alpha, &dir)?;
+        text += &format!("{} {} {} faces: m = {}, alpha = {:+.10}\n", p.potential, p.sign.name(), p.faces.name(), c.m, alpha);
+        for f in files {
+            text += &format!("  wrote {}\n", f.display());
+        }
+    }
+    Ok(text)
+}
+
+/// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
+fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec<PathBuf>), AppError> {
+    let spec = scene
+        .sweep
+        .as_ref()
+        .ok_or_else(|| AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into()))?;
+    let ratios = parse_ratios(&spec.ratios)?;
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let s = settings(scene, Method::Riccati);
+    let problems = scene.problems(m_min)?;
+    let bar = if progress {
+        indicatif::ProgressBar::new((ratios.len() * problems.len()) as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} ratios, {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut files = Vec::new();
+    let mut text = String::new();
+    for p in &problems {
+        bar.set_message(format!("{} {}", p.potential, p.sign.name()));
+        let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.inc(1))?;
+        let stem = dir.join(format!("sweep_{}", slug(p)));
+        files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
+        let crit: Vec<String> = points
+            .iter()
+            .filter_map(|pt| pt.scan.critical.map(|c| format!("{:.3}:{}", pt.ratio, c.m)))
+            .collect();
+        text += &format!("{} {}: critical m at Ro/Ri = {}\n", p.potential, p.sign.name(), crit.join(" "));
+    }
+    bar.finish_and_clear();
+    Ok((text, files))
+}
+
+fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32) -> Result<Vec<PathBuf>, AppError> {
+    let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
+    header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
+    let rows: Vec<Vec<Option<f64>>> = points
+        .iter()
+        .map(|pt| {
+            let mut row = vec![Some(pt.ratio), pt.scan.critical.map(|c| c.m as f64), pt.scan.critical.and_then(|c| c.alpha)];
+            row.extend(pt.scan.modes.iter().map(|t| t.alpha));
+            row
+        })
+        .collect();
+    let csv = stem.with_extension("csv");
+    write_csv(&csv, &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &rows)?;
+    let json = stem.with_extension("json");
+    let doc = serde_json::json!({
+        "potential": p.potential.name(), "sign": p.sign, "faces": p.faces, "mu": p.tube.mu, "points": points,
+    });
+    write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    let mut files = vec![csv, json];
+    let title = format!("{} potential, {} (alpha {}), {} faces", p.potential, p.sign.name(), if p.sign == Sign::Tensile { "> 0" } else { "< 0" }, p.faces.name());
+    let mut curves = stem.as_os_str().to_owned();
+    curves.push("_curves");
+    files.extend(instability_curves(Path::new(&curves), &title, points)?);
+    let mut crit = stem.as_os_str().to_owned();
+    crit.push("_critical_m");
+    files.extend(critical_wavenumber(Path::new(&crit), &title, points)?);
+    Ok(files)
+}
+
+/// `restube sweep`.
+pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> {
+    let scene = o.scene()?;
+    let dir = out_dir(&scene, "out/sweep");
+    ensure_dir(&dir)?;
+    let (mut text, files) = sweep_scene(&scene, &dir, progress)?;
+    for f in files {
+        text += &format!("  wrote {}\n", f.display());
+    }
+    Ok(text)
+}
+
+/// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
+/// sweep if the scene has one.
+pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bool) -> Result<String, AppError> {
+    let mut scene = match scene_path {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::paper_default(),
+    };
+    if out.is_some() {
+        scene.out = out;
+    }
+    let dir = out_dir(&scene, "out");
+    ensure_dir(&dir)?;
+    let reports = thresholds(&scene, Method::Riccati)?;
+    let mut text = format!(
+        "restube run: {}\nRo/Ri = {} (Ri = {}, Ro = {}), {} faces, m = {}..{}\n\n",
+        scene.name.clone().unwrap_or_else(|| "scene".into()),
+        scene.tube.ratio(),
+        scene.tube.r_inner,
+        scene.tube.r_outer,
+        scene.faces.name(),
+        scene.modes.bounds()?.0,
+        scene.modes.bounds()?.1
+    );
+    text += &format!("{:<14} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
+    let mut files = Vec::new();
+    let (m_min, _) = scene.modes.bounds()?;
+    for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
+        match r.critical {
+            Some(c) => {
+                let alpha = c.alpha.unwrap_or_default();
+                text += &format!("{:<14} {:<12} {:<7} {:>4} {:>+16.10}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha);
+                files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
+            }
+            None => text += &format!("{:<14} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
+        }
+    }
+    let json = dir.join("thresholds.json");
+    write_text(&json, &serde_json::to_string_pretty(&reports).unwrap_or_default())?;
+    files.push(json);
+    if scene.sweep.is_some() {
+        let (t, f) = sweep_scene(&scene, &dir, progress)?;
+        text += "\n";
+        text += &t;
+        files.extend(f);
+    }
+    text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
+    Ok(text)
+}
