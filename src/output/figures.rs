@@ -84,16 +84,18 @@ impl ChartDraw<'_> {
             .iter()
             .filter_map(|p| p.scan.critical.and_then(|c| c.alpha).map(|a| (p.ratio, a.abs())))
             .collect();
-        let ymax = crit.iter().map(|c| c.1).fold(0.0f64, f64::max) * 2.5;
+        // Log scale from just under the envelope to a few times its top (the paper's range).
+        let ymax = crit.iter().map(|c| c.1).fold(0.0f64, f64::max) * 3.0;
         let ymax = if ymax > 0.0 { ymax } else { 1.0 };
+        let ymin = crit.iter().map(|c| c.1).fold(f64::INFINITY, f64::min).min(ymax) * 0.8;
         let mut chart = ChartBuilder::on(root)
             .caption(self.title, ("sans-serif", 22))
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0.0..ymax)
+            .build_cartesian_2d(x0..x1, (ymin..ymax).log_scale())
             .map_err(e)?;
-        chart.configure_mesh().x_desc("Ro/Ri").y_desc("|alpha|").label_style(("sans-serif", 15)).draw().map_err(e)?;
+        chart.configure_mesh().x_desc("Ro/Ri").y_desc("|alpha| (log scale)").label_style(("sans-serif", 15)).draw().map_err(e)?;
         let n_modes = self.points.first().map(|p| p.scan.modes.len()).unwrap_or(0);
         for k in 0..n_modes {
             let line: Vec<(f64, f64)> = self
