@@ -83,16 +83,16 @@ struct ProblemArgs {
     #[arg(long, allow_hyphen_values = true)]
     potential: Option<String>,
     /// Ro/Ri (with Ri = 1 unless --r-inner or --r-outer is given) [default: 2].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     ratio: Option<f64>,
     /// Inner radius Ri.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     r_inner: Option<f64>,
     /// Outer radius Ro.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     r_outer: Option<f64>,
     /// Shear modulus mu [default: 1].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     mu: Option<f64>,
     /// tensile: alpha > 0 (inner face wrinkles); compressive: alpha < 0 (outer face) [default: tensile].
     #[arg(long, value_enum)]
@@ -111,7 +111,7 @@ struct ProblemArgs {
     #[arg(long)]
     m_max: Option<u32>,
     /// Search thresholds up to |alpha| = A; above it "no threshold" is reported [default: 1e4].
-    #[arg(long, value_name = "A")]
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
     alpha_max: Option<f64>,
 }
 
