@@ -179,6 +179,20 @@ fn impedance_is_symmetric_and_matches_direct_stroh_integration() {
 }
 
 #[test]
+fn explicit_and_implicit_integrators_agree_where_the_wall_stiffens() {
+    // Exponential potential, Ro/Ri = 5: the stress grows ~e^4 across the wall and the explicit
+    // integrator hands over to Radau IIA for the larger m. Both must give the same thresholds.
+    use restube::stability::Integrator;
+    for (sign, faces, m) in [(Sign::Tensile, Faces::Free, 8), (Sign::Tensile, Faces::Clamped, 40), (Sign::Compressive, Faces::Free, 40)] {
+        let p = problem(Potential::Exponential, 5.0, sign, faces, m);
+        let auto = critical_amplitude(&p, &ThresholdSettings::default()).unwrap().unwrap();
+        let implicit = ThresholdSettings { riccati: RiccatiSettings { integrator: Integrator::Implicit, ..Default::default() }, ..Default::default() };
+        let imp = critical_amplitude(&p, &implicit).unwrap().unwrap();
+        assert!(((auto - imp) / auto).abs() < 1e-8, "{sign:?} {faces:?} m={m}: {auto} vs {imp}");
+    }
+}
+
+#[test]
 fn exponential_thick_walls_fail_cleanly() {
     // At Ro/Ri = 20 the exponential potential's stress reaches ~1e8 alpha mu near the outer face;
     // the impedance equation is then too stiff for the explicit integrator. It must say so (an

@@ -21,7 +21,7 @@ mod threshold;
 
 pub use compound::compound_end;
 pub use problem::{Face, Faces, Sign, StabilityProblem};
-pub use riccati::{integrate_impedance, ImpedanceEnd, RiccatiSettings};
+pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};
 pub use stroh::StrohBlocks;
 pub use threshold::{
     critical_amplitude, critical_amplitude_from, scan_modes, Method, ModeThreshold, ThresholdError, ThresholdScan,

@@ -265,3 +265,113 @@ mod tests {
         assert!(ratio > 2.0 && ratio < 4.5, "step ratio {ratio}");
     }
 }
+
+/// Radau IIA, three stages, order 5 (Hairer & Wanner, *Solving ODEs II*, §IV.5): L-stable, for
+/// the stiff stretches of the impedance equation (e.g. the exponential potential in thick walls,
+/// where the residual stress grows like e^{Ro/Ri} and the explicit step would have to shrink with
+/// it). The Riccati flow contracts onto the wanted solution, which an L-stable method follows
+/// with steps set by accuracy alone.
+pub mod radau {
+    use super::{Step, System, Tolerance};
+    use nalgebra::{SMatrix, SVector};
+
+    const S6: f64 = 2.449_489_742_783_178;
+
+    fn tableau() -> ([f64; 3], [[f64; 3]; 3]) {
+        let c = [(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0];
+        let a = [
+            [(88.0 - 7.0 * S6) / 360.0, (296.0 - 169.0 * S6) / 1800.0, (-2.0 + 3.0 * S6) / 225.0],
+            [(296.0 + 169.0 * S6) / 1800.0, (88.0 + 7.0 * S6) / 360.0, (-2.0 - 3.0 * S6) / 225.0],
+            [(16.0 - S6) / 36.0, (16.0 + S6) / 36.0, 1.0 / 9.0],
+        ];
+        (c, a)
+    }
+
+    /// One Radau IIA step by simplified Newton iteration; None if Newton does not converge.
+    fn single<F: System<3>>(f: &F, s: f64, y: &[f64; 3], h: f64, tol: Tolerance) -> Option<[f64; 3]> {
+        let (c, a) = tableau();
+        // Jacobian at (s, y) by forward differences (it only steers Newton's iteration).
+        let f0 = f.rhs(s, y);
+        let mut jac = SMatrix::<f64, 3, 3>::zeros();
+        for j in 0..3 {
+            let eps = 1e-7 * (y[j].abs() + tol.atol / tol.rtol.max(1e-300)).max(1e-300);
+            let mut yp = *y;
+            yp[j] += eps;
+            let fp = f.rhs(s, &yp);
+            for i in 0..3 {
+                jac[(i, j)] = (fp[i] - f0[i]) / eps;
+            }
+        }
+        let mut m = SMatrix::<f64, 9, 9>::identity();
+        for i in 0..3 {
+            for j in 0..3 {
+                for p in 0..3 {
+                    for q in 0..3 {
+                        m[(3 * i + p, 3 * j + q)] -= h * a[i][j] * jac[(p, q)];
+                    }
+                }
+            }
+        }
+        let lu = m.lu();
+        let mut z = SVector::<f64, 9>::zeros();
+        let mut previous = f64::INFINITY;
+        for _ in 0..12 {
+            let mut fz = [[0.0; 3]; 3];
+            for (i, fzi) in fz.iter_mut().enumerate() {
+                let yi = [y[0] + z[3 * i], y[1] + z[3 * i + 1], y[2] + z[3 * i + 2]];
+                *fzi = f.rhs(s + c[i] * h, &yi);
+            }
+            let mut r = SVector::<f64, 9>::zeros();
+            for i in 0..3 {
+                for p in 0..3 {
+                    let acc: f64 = (0..3).map(|j| a[i][j] * fz[j][p]).sum();
+                    r[3 * i + p] = -(z[3 * i + p] - h * acc);
+                }
+            }
+            let dz = lu.solve(&r)?;
+            z += dz;
+            let mut norm: f64 = 0.0;
+            for p in 0..9 {
+                let sk = tol.atol + tol.rtol * y[p % 3].abs();
+                norm = norm.max((dz[p] / sk).abs());
+            }
+            if !norm.is_finite() {
+                return None;
+            }
+            // Converged, or stalled at the rounding floor of a stiff (ill-conditioned) system:
+            // the step-doubling estimate then judges the step.
+            let theta = norm / previous;
+            if norm < 1e-2 || (norm < 1.0 && theta > 0.3) {
+                return Some([y[0] + z[6], y[1] + z[7], y[2] + z[8]]);
+            }
+            if theta > 2.0 {
+                return None;
+            }
+            previous = norm;
+        }
+        None
+    }
+
+    /// A step of size h with a step-doubling error estimate (two half steps against one full);
+    /// the two half steps are kept. Same contract as `dop853_step`.
+    pub fn step<F: System<3>>(f: &F, s: f64, y: &[f64; 3], h: f64, tol: Tolerance) -> Step<3> {
+        let fail = Step { y: *y, dy: [0.0; 3], err: f64::INFINITY };
+        let Some(big) = single(f, s, y, h, tol) else { return fail };
+        let Some(mid) = single(f, s, y, 0.5 * h, tol) else { return fail };
+        let Some(two) = single(f, s + 0.5 * h, &mid, 0.5 * h, tol) else { return fail };
+        let mut err: f64 = 0.0;
+        for i in 0..3 {
+            let sk = tol.atol + tol.rtol * y[i].abs().max(two[i].abs());
+            let e = ((two[i] - big[i]) / 31.0 / sk).abs();
+            // f64::max would drop a NaN: test it explicitly.
+            err = if e.is_nan() { f64::INFINITY } else { err.max(e) };
+        }
+        Step { y: two, dy: f.rhs(s + h, &two), err: if err.is_finite() { err } else { f64::INFINITY } }
+    }
+
+    /// Step-size update for the order-5 method.
+    pub fn next_step(h: f64, err: f64) -> f64 {
+        let fac = if err == 0.0 { 4.0 } else { (0.9 * err.powf(-1.0 / 6.0)).clamp(0.2, 4.0) };
+        h * fac
+    }
+}

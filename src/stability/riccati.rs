@@ -19,7 +19,7 @@
 //! stability where the smallest eigenvalue of D crosses zero (the paper's det Z(end) = 0, taken
 //! on the eigenvalue so that two negative eigenvalues are not mistaken for stability).
 
-use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
+use super::ode::{dop853_step, initial_step, next_step, radau, System, Tolerance};
 use super::{StabilityProblem, StrohBlocks};
 
 /// Which unknown is integrated: the impedance Z or the compliance Y = Z^{-1}.
@@ -57,6 +57,18 @@ impl ImpedanceEnd {
     }
 }
 
+/// Which integrator advances the Riccati equation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// Explicit DOP853; if it needs more than `explicit_budget` steps (a stiff wall), start again
+    /// with Radau IIA.
+    Auto,
+    /// Explicit DOP853 only.
+    Explicit,
+    /// Implicit Radau IIA only.
+    Implicit,
+}
+
 /// Settings of the impedance integration.
 #[derive(Debug, Clone, Copy)]
 pub struct RiccatiSettings {
@@ -66,11 +78,14 @@ pub struct RiccatiSettings {
     pub chart_limit: f64,
     /// Safety cap on the number of steps.
     pub max_steps: u32,
+    pub integrator: Integrator,
+    /// With `Auto`: the number of explicit steps after which the wall is taken to be stiff.
+    pub explicit_budget: u32,
 }
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
-        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000 }
+        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000, integrator: Integrator::Auto, explicit_budget: 5_000 }
     }
 }
 
@@ -172,6 +187,31 @@ pub fn integrate_impedance(
     settings: &RiccatiSettings,
     mut trajectory: Option<&mut Vec<Node>>,
 ) -> ImpedanceEnd {
+    match settings.integrator {
+        Integrator::Explicit => integrate_with(problem, alpha, settings, trajectory, false, settings.max_steps),
+        Integrator::Implicit => integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps),
+        Integrator::Auto => {
+            let budget = settings.explicit_budget.min(settings.max_steps);
+            let end = integrate_with(problem, alpha, settings, trajectory.as_deref_mut(), false, budget);
+            if end.steps < budget {
+                end
+            } else {
+                let mut stiff = integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps);
+                stiff.steps += end.steps;
+                stiff
+            }
+        }
+    }
+}
+
+fn integrate_with(
+    problem: &StabilityProblem,
+    alpha: f64,
+    settings: &RiccatiSettings,
+    mut trajectory: Option<&mut Vec<Node>>,
+    implicit: bool,
+    max_steps: u32,
+) -> ImpedanceEnd {
     let (s0, s1, clamped_start) = problem.integration_span();
     let zs = problem.impedance_scale();
     let span = s1 - s0;
@@ -196,11 +236,11 @@ pub fn integrate_impedance(
     }
     // det Y at the previous accepted point (Y chart only); starts positive at a clamped face.
     let mut prev_det: Option<f64> = None;
-    while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
+    while (s1 - s) * dir > 1e-14 * span.abs() && steps < max_steps {
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        let st = dop853_step(&sys, s, &x, &dx, h, tol_of(chart));
+        let st = if implicit { radau::step(&sys, s, &x, h, tol_of(chart)) } else { dop853_step(&sys, s, &x, &dx, h, tol_of(chart)) };
         steps += 1;
         if st.err <= 1.0 {
             s += h;
@@ -243,10 +283,13 @@ pub fn integrate_impedance(
                 t.push(Node { s, chart, x });
             }
         }
-        h = next_step(h, st.err);
+        h = if implicit { radau::next_step(h, st.err) } else { next_step(h, st.err) };
         if h.abs() > hmax {
             h = dir * hmax;
         }
+    }
+    if steps >= max_steps {
+        return ImpedanceEnd { margin: f64::NAN, poles, stiffness: [f64::NAN; 3], steps };
     }
     // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward).
     let z_end = match chart {

@@ -54,7 +54,7 @@ struct Evaluation {
 /// Why a threshold could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ThresholdError {
-    #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps")]
+    #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
     Integration { method: Method, alpha: f64, m: u32 },
 }
 
@@ -85,7 +85,7 @@ impl<'a> Evaluator<'a> {
         match self.settings.method {
             Method::Riccati => {
                 let end = integrate_impedance(self.problem, alpha, &self.settings.riccati, None);
-                if end.steps >= self.settings.riccati.max_steps || !end.margin.is_finite() && end.poles == 0 {
+                if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
                     return Err(ThresholdError::Integration { method: Method::Riccati, alpha, m: self.problem.m });
                 }
                 Ok(Evaluation { margin: end.margin, unstable: end.is_unstable(), smooth: end.poles == 0 && end.margin.is_finite() })
