@@ -278,11 +278,25 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
         let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.inc(1))?;
         let stem = dir.join(format!("sweep_{}", slug(p)));
         files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
-        let crit: Vec<String> = points
+        let crit: Vec<(f64, u32, f64)> = points
             .iter()
-            .filter_map(|pt| pt.scan.critical.map(|c| format!("{:.3}:{}", pt.ratio, c.m)))
+            .filter_map(|pt| pt.scan.critical.and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a))))
             .collect();
-        text += &format!("{} {}: critical m at Ro/Ri = {}\n", p.potential, p.sign.name(), crit.join(" "));
+        text += &match (crit.first(), crit.last()) {
+            (Some(a), Some(b)) => format!(
+                "{} {}: {} ratios; critical m = {} (alpha {:+.5}) at Ro/Ri = {:.3} ... m = {} (alpha {:+.5}) at Ro/Ri = {:.3}\n",
+                p.potential,
+                p.sign.name(),
+                points.len(),
+                a.1,
+                a.2,
+                a.0,
+                b.1,
+                b.2,
+                b.0
+            ),
+            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio\n", p.potential, p.sign.name(), scene.alpha_max),
+        };
     }
     bar.finish_and_clear();
     Ok((text, files))
@@ -359,7 +373,8 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
         match r.critical {
             Some(c) => {
                 let alpha = c.alpha.unwrap_or_default();
-                text += &format!("{:<14} {:<12} {:<7} {:>4} {:>+16.10}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha);
+                let edge = if r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
+                text += &format!("{:<14} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, edge);
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
             None => text += &format!("{:<14} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),

@@ -66,7 +66,12 @@ impl ThresholdReport {
             }
         }
         match self.critical {
-            Some(c) => s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or(f64::NAN)),
+            Some(c) => {
+                s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or_default());
+                if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
+                    s += "note: the critical m is the largest scanned; a larger --m-max may find a lower threshold\n";
+                }
+            }
             None => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
         }
         s
