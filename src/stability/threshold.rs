@@ -101,13 +101,17 @@ impl<'a> Evaluator<'a> {
 }
 
 /// The critical |alpha| for `problem` (its sign is `problem.sign`), or None when the tube is stable
-/// up to `alpha_max`. `guess` (|alpha|) and `factor` (> 1) set the bracketing steps.
+/// up to `alpha_max`. The bracket is searched from `guess` (|alpha|) in geometric steps that
+/// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at a factor 2) while no
+/// sign change is found, so a good guess costs few evaluations and a poor one few more.
 pub fn critical_amplitude_from(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
     guess: f64,
     factor: f64,
 ) -> Result<Option<f64>, ThresholdError> {
+    let mut factor = factor;
+    let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
     let a_max = settings.alpha_max;
     let a_min = 1e-8 * a_max.min(1.0);
@@ -119,6 +123,7 @@ pub fn critical_amplitude_from(
         e_hi = e;
         loop {
             a /= factor;
+            factor = widen(factor);
             if a < a_min {
                 // Unstable at any amplitude we can resolve: report the smallest one tried.
                 return Ok(Some(hi));
@@ -140,6 +145,7 @@ pub fn critical_amplitude_from(
                 return Ok(None);
             }
             a = (a * factor).min(a_max);
+            factor = widen(factor);
             e = ev.eval(a)?;
             if e.unstable {
                 hi = a;
@@ -219,15 +225,23 @@ pub fn scan_modes(
     settings: &ThresholdSettings,
 ) -> Result<ThresholdScan, ThresholdError> {
     let mut modes = Vec::with_capacity((m_max.saturating_sub(m_min) + 1) as usize);
-    let mut previous: Option<f64> = None;
+    // The last two thresholds found (m, |alpha|): their linear extrapolation is the next guess.
+    let mut last: Option<(u32, f64)> = None;
+    let mut before: Option<(u32, f64)> = None;
     for m in m_min..=m_max {
         let p = problem.with_m(m);
-        let a = match previous {
-            Some(g) => critical_amplitude_from(&p, settings, g, 1.12)?,
-            None => critical_amplitude(&p, settings)?,
+        let a = match (last, before) {
+            (Some((m1, a1)), Some((m0, a0))) if m1 == m - 1 && m0 + 1 == m1 => {
+                let g = a1 + (a1 - a0);
+                let g = if g > 0.0 { g } else { a1 };
+                critical_amplitude_from(&p, settings, g, 1.01)?
+            }
+            (Some((_, a1)), _) => critical_amplitude_from(&p, settings, a1, 1.05)?,
+            _ => critical_amplitude(&p, settings)?,
         };
-        if a.is_some() {
-            previous = a;
+        if let Some(v) = a {
+            before = last;
+            last = Some((m, v));
         }
         modes.push(ModeThreshold { m, alpha: a.map(|v| v * problem.sign.factor()) });
     }
