@@ -9,3 +9,4 @@ pub mod model;
 pub mod stability;
 pub mod scene;
 pub mod output;
+pub mod petsc;

@@ -1,0 +1,118 @@
+//! [`Petsc`]: the initialised PETSc/SLEPc library, tied to the rsmpi [`mpi::environment::Universe`].
+//!
+//! Order (see `shared/docs/platform.md`): `mpi::initialize()`, then `SlepcInitialize` (which sees MPI
+//! initialised and leaves it to rsmpi); on drop of the last handle, `SlepcFinalize`, then the
+//! Universe (`MPI_Finalize`). Every PETSc object holds a handle, so it is destroyed before finalize.
+use super::error::{check, record_error, Error, Result};
+use super::ffi;
+use mpi::environment::Universe;
+use mpi::raw::AsRaw;
+use mpi::topology::{Communicator, SimpleCommunicator};
+use std::ffi::{c_char, CString};
+use std::rc::Rc;
+
+/// Owns the library state: argv (PETSc keeps pointers into it) and the MPI Universe.
+struct Session {
+    _args: Vec<CString>,
+    _argv: Vec<*mut c_char>,
+    universe: Option<Universe>,
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        // SAFETY: every PETSc object holds a `Petsc` handle, so all are destroyed by now.
+        let code = unsafe { ffi::SlepcFinalize() };
+        if let Err(e) = check(code) {
+            eprintln!("restube: SlepcFinalize failed: {e}");
+        }
+        drop(self.universe.take()); // MPI_Finalize, after PETSc is done.
+    }
+}
+
+/// A handle on initialised PETSc/SLEPc and the communicator objects are created on.
+/// Cheap to clone; PETSc is finalised when the last handle (and so the last object) is dropped.
+#[derive(Clone)]
+pub struct Petsc {
+    session: Rc<Session>,
+    comm: Rc<SimpleCommunicator>,
+}
+
+/// The words after the first `--` of a command line: PETSc options such as
+/// `-snes_monitor -ksp_view -log_view`, for [`Petsc::initialize`].
+pub fn options_after_dashdash<I: IntoIterator<Item = String>>(args: I) -> Vec<String> {
+    args.into_iter().skip_while(|a| a != "--").skip(1).collect()
+}
+
+impl Petsc {
+    /// Initialises MPI (rsmpi) and then SLEPc/PETSc with `options` as the PETSc command line
+    /// (e.g. `["-ksp_view", "-malloc_dump"]`). Objects are created on `MPI_COMM_WORLD`.
+    /// Fails if MPI was already initialised in this process.
+    pub fn initialize(options: &[String]) -> Result<Petsc> {
+        let universe = mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
+        let program = std::env::args().next().unwrap_or_else(|| "restube".into());
+        let args = std::iter::once(program.as_str())
+            .chain(options.iter().map(String::as_str))
+            .map(|a| CString::new(a).map_err(|_| Error::Usage(format!("option {a:?} contains NUL"))))
+            .collect::<Result<Vec<_>>>()?;
+        let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
+        argv.push(std::ptr::null_mut());
+        let mut argc = args.len() as i32;
+        let mut argv_ptr = argv.as_mut_ptr();
+        // SAFETY: argc/argv describe `args`, kept alive in the Session until SlepcFinalize.
+        check(unsafe { ffi::SlepcInitialize(&mut argc, &mut argv_ptr, std::ptr::null(), std::ptr::null()) })?;
+        // SAFETY: PETSc is initialised; the handler never panics and passes the code on.
+        check(unsafe { ffi::PetscPushErrorHandler(Some(record_error), std::ptr::null_mut()) })?;
+        let comm = universe.world();
+        let session = Session { _args: args, _argv: argv, universe: Some(universe) };
+        Ok(Petsc { session: Rc::new(session), comm: Rc::new(comm) })
+    }
+
+    /// A handle that creates objects on `comm` (a sub-communicator from rsmpi) instead.
+    pub fn on(&self, comm: SimpleCommunicator) -> Petsc {
+        Petsc { session: self.session.clone(), comm: Rc::new(comm) }
+    }
+
+    /// The rsmpi communicator objects are created on: use it for restube's own MPI
+    /// (gathers, reductions).
+    pub fn comm(&self) -> &SimpleCommunicator {
+        &self.comm
+    }
+
+    /// This process's rank in [`Petsc::comm`].
+    pub fn rank(&self) -> i32 {
+        self.comm.rank()
+    }
+
+    /// The number of ranks in [`Petsc::comm`].
+    pub fn size(&self) -> i32 {
+        self.comm.size()
+    }
+
+    /// Adds options to PETSc's database (`PetscOptionsInsertString`), e.g. `"-ksp_type cg"`.
+    /// They apply to objects configured afterwards.
+    pub fn insert_options(&self, options: &str) -> Result<()> {
+        let c = CString::new(options).map_err(|_| Error::Usage("options contain NUL".into()))?;
+        // SAFETY: PETSc is initialised; the string is copied by PETSc.
+        check(unsafe { ffi::PetscOptionsInsertString(std::ptr::null_mut(), c.as_ptr()) })
+    }
+
+    /// Whether an option is set in PETSc's database (`PetscOptionsHasName`).
+    pub fn has_option(&self, name: &str) -> Result<bool> {
+        let c = CString::new(name).map_err(|_| Error::Usage("option contains NUL".into()))?;
+        let mut set = ffi::PETSC_FALSE;
+        // SAFETY: PETSc is initialised; `set` is a valid out-pointer.
+        check(unsafe { ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), c.as_ptr(), &mut set) })?;
+        Ok(set == ffi::PETSC_TRUE)
+    }
+
+    /// The communicator as PETSc's `MPI_Comm` (OpenMPI: the pointer inside rsmpi's newtype, retyped).
+    pub(crate) fn raw_comm(&self) -> ffi::MPI_Comm {
+        self.comm.as_raw().0 as ffi::MPI_Comm
+    }
+}
+
+/// `PETSC_COMM_SELF`, a macro in C.
+pub(crate) fn comm_self() -> ffi::MPI_Comm {
+    // Only the address of OpenMPI's predefined communicator is taken (no unsafe needed).
+    std::ptr::addr_of_mut!(ffi::ompi_mpi_comm_self) as ffi::MPI_Comm
+}

@@ -1,0 +1,189 @@
+//! [`LinearSolver`]: a PETSc `KSP` with its preconditioner `PC`; MUMPS LU/Cholesky and the
+//! inertia of the factor (`MatGetInertia`).
+use super::context::Petsc;
+use super::error::{c_text, check, Error, Result};
+use super::ffi;
+use super::matrix::Matrix;
+use super::vector::Vector;
+use super::Int;
+use std::ffi::CString;
+
+/// A direct factorisation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Factor {
+    /// `PCLU`.
+    Lu,
+    /// `PCCHOLESKY` (LDL^T for indefinite matrices with MUMPS); gives the inertia.
+    Cholesky,
+}
+
+/// Numbers of negative, zero and positive eigenvalues (Sylvester's law, from the LDL^T factor).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Inertia {
+    pub negative: usize,
+    pub zero: usize,
+    pub positive: usize,
+}
+
+/// How a converged solve went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KspReport {
+    pub iterations: usize,
+    pub reason: String,
+}
+
+/// Solves `A x = b`. restube's defaults are set by the constructors and setters; PETSc's options
+/// (`-ksp_type`, `-pc_type`, `-ksp_view`, ...) are applied after them, at the first solve.
+pub struct LinearSolver {
+    raw: ffi::KSP,
+    petsc: Petsc,
+    mumps_icntl: Vec<(Int, Int)>,
+    set_up: bool,
+}
+
+pub(crate) fn cstring(s: &str) -> Result<CString> {
+    CString::new(s).map_err(|_| Error::Usage(format!("{s:?} contains NUL")))
+}
+
+/// Sets `ksp` to `preonly` + `factor` by MUMPS.
+pub(crate) fn configure_direct(ksp: ffi::KSP, factor: Factor) -> Result<()> {
+    let mut pc = std::ptr::null_mut();
+    // SAFETY: live KSP; PC and type names are valid C strings.
+    check(unsafe { ffi::KSPSetType(ksp, c"preonly".as_ptr()) })?;
+    check(unsafe { ffi::KSPGetPC(ksp, &mut pc) })?;
+    let pc_type = match factor {
+        Factor::Lu => c"lu",
+        Factor::Cholesky => c"cholesky",
+    };
+    check(unsafe { ffi::PCSetType(pc, pc_type.as_ptr()) })?;
+    check(unsafe { ffi::PCFactorSetMatSolverType(pc, c"mumps".as_ptr()) })
+}
+
+impl LinearSolver {
+    /// A solver for `a` with PETSc's defaults (GMRES + block Jacobi/ILU) unless changed.
+    pub fn new(a: &Matrix) -> Result<LinearSolver> {
+        let petsc = a.petsc().clone();
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: valid communicator and out-pointer; the KSP is owned below.
+        check(unsafe { ffi::KSPCreate(petsc.raw_comm(), &mut raw) })?;
+        let s = LinearSolver { raw, petsc, mumps_icntl: Vec::new(), set_up: false };
+        // SAFETY: live KSP and Mat (the KSP takes a reference).
+        check(unsafe { ffi::KSPSetOperators(s.raw, a.raw, a.raw) })?;
+        Ok(s)
+    }
+
+    /// A direct solver: `preonly` + `factor` by MUMPS.
+    pub fn direct(a: &Matrix, factor: Factor) -> Result<LinearSolver> {
+        let s = LinearSolver::new(a)?;
+        configure_direct(s.raw, factor)?;
+        Ok(s)
+    }
+
+    /// Replaces the operator (the next solve refactors).
+    pub fn set_operator(&mut self, a: &Matrix) -> Result<()> {
+        // SAFETY: live KSP and Mat.
+        check(unsafe { ffi::KSPSetOperators(self.raw, a.raw, a.raw) })
+    }
+
+    /// The Krylov method by PETSc name (`KSPSetType`: "cg", "gmres", "minres", "preonly", ...).
+    pub fn set_ksp_type(&mut self, name: &str) -> Result<()> {
+        let c = cstring(name)?;
+        // SAFETY: live KSP, valid C string.
+        check(unsafe { ffi::KSPSetType(self.raw, c.as_ptr()) })
+    }
+
+    /// The preconditioner by PETSc name (`PCSetType`: "jacobi", "ilu", "gamg", "lu", ...).
+    pub fn set_pc_type(&mut self, name: &str) -> Result<()> {
+        let c = cstring(name)?;
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: live KSP, valid C string.
+        check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
+        check(unsafe { ffi::PCSetType(pc, c.as_ptr()) })
+    }
+
+    /// Relative and absolute residual tolerances and the iteration cap (`KSPSetTolerances`).
+    pub fn set_tolerances(&mut self, rtol: f64, atol: f64, max_iterations: usize) -> Result<()> {
+        // SAFETY: live KSP.
+        check(unsafe { ffi::KSPSetTolerances(self.raw, rtol, atol, ffi::PETSC_DEFAULT as f64, max_iterations as Int) })
+    }
+
+    /// A prefix for this solver's options, e.g. "stiff_" reads `-stiff_ksp_type`.
+    pub fn set_options_prefix(&mut self, prefix: &str) -> Result<()> {
+        let c = cstring(prefix)?;
+        // SAFETY: live KSP, valid C string.
+        check(unsafe { ffi::KSPSetOptionsPrefix(self.raw, c.as_ptr()) })
+    }
+
+    /// Asks MUMPS for null-pivot detection (ICNTL(24)=1) and no ScaLAPACK root (ICNTL(13)=1),
+    /// which [`LinearSolver::inertia`] needs. Use with [`Factor::Cholesky`].
+    pub fn enable_inertia(&mut self) {
+        self.mumps_icntl.extend([(24, 1), (13, 1)]);
+    }
+
+    /// Applies options (`KSPSetFromOptions`, after restube's defaults), sets the MUMPS controls
+    /// and factors (`KSPSetUp`). Called by the first solve; call it to factor early.
+    pub fn set_up(&mut self) -> Result<()> {
+        if self.set_up {
+            return Ok(());
+        }
+        // SAFETY: live KSP.
+        check(unsafe { ffi::KSPSetFromOptions(self.raw) })?;
+        if !self.mumps_icntl.is_empty() {
+            let mut pc = std::ptr::null_mut();
+            let mut f = std::ptr::null_mut();
+            // SAFETY: live KSP; the factor matrix exists after PCFactorSetUpMatSolverType.
+            check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
+            check(unsafe { ffi::PCFactorSetUpMatSolverType(pc) })?;
+            check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
+            for &(i, v) in &self.mumps_icntl {
+                check(unsafe { ffi::MatMumpsSetIcntl(f, i, v) })?;
+            }
+        }
+        check(unsafe { ffi::KSPSetUp(self.raw) })?;
+        self.set_up = true;
+        Ok(())
+    }
+
+    /// Solves `A x = b` (`KSPSolve`); `x` is the initial guess only if PETSc is told so.
+    /// A solve that stops without converging is an [`Error::NotConverged`].
+    pub fn solve(&mut self, b: &Vector, x: &mut Vector) -> Result<KspReport> {
+        self.set_up()?;
+        // SAFETY: live KSP and Vecs of the operator's layout.
+        check(unsafe { ffi::KSPSolve(self.raw, b.raw, x.raw) })?;
+        let (mut reason, mut its, mut text) = (0, 0, std::ptr::null());
+        check(unsafe { ffi::KSPGetConvergedReason(self.raw, &mut reason) })?;
+        check(unsafe { ffi::KSPGetIterationNumber(self.raw, &mut its) })?;
+        check(unsafe { ffi::KSPGetConvergedReasonString(self.raw, &mut text) })?;
+        let report = KspReport { iterations: its as usize, reason: c_text(text) };
+        if reason < 0 {
+            return Err(Error::NotConverged { solver: "KSP", reason: report.reason, iterations: report.iterations });
+        }
+        Ok(report)
+    }
+
+    /// The inertia of the operator from its MUMPS Cholesky (LDL^T) factor (`MatGetInertia`).
+    /// Needs [`Factor::Cholesky`] and [`LinearSolver::enable_inertia`]. Collective.
+    pub fn inertia(&mut self) -> Result<Inertia> {
+        self.set_up()?;
+        let mut pc = std::ptr::null_mut();
+        let mut f = std::ptr::null_mut();
+        let (mut neg, mut zero, mut pos) = (0, 0, 0);
+        // SAFETY: live, set-up KSP; the factor matrix belongs to the PC.
+        check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
+        check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
+        check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
+        Ok(Inertia { negative: neg as usize, zero: zero as usize, positive: pos as usize })
+    }
+
+    /// The handle this solver was created with.
+    pub fn petsc(&self) -> &Petsc {
+        &self.petsc
+    }
+}
+
+impl Drop for LinearSolver {
+    fn drop(&mut self) {
+        // SAFETY: we own the KSP.
+        unsafe { ffi::KSPDestroy(&mut self.raw) };
+    }
+}

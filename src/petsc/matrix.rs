@@ -1,0 +1,202 @@
+//! [`Matrix`]: a distributed sparse PETSc `Mat` (`MATMPIAIJ`) with exact preallocation.
+use super::context::Petsc;
+use super::error::{check, Error, Result};
+use super::ffi;
+use super::vector::Vector;
+use super::Int;
+use mpi::traits::*;
+use std::ops::Range;
+
+/// A sparse matrix whose rows are split over the ranks. Values go in on global indices
+/// ([`Matrix::add_values`]), then [`Matrix::assemble`].
+pub struct Matrix {
+    pub(crate) raw: ffi::Mat,
+    petsc: Petsc,
+    /// A `Mat` PETSc lends for the duration of a callback: not destroyed on drop.
+    borrowed: bool,
+}
+
+impl Matrix {
+    /// A `local_rows x local_cols` block per rank (`MatCreateAIJ`), preallocated exactly: row `i`
+    /// of this rank has `diagonal_nnz[i]` entries in this rank's own columns and `off_diagonal_nnz[i]`
+    /// in other ranks' columns.
+    pub fn new(petsc: &Petsc, local_rows: usize, local_cols: usize, diagonal_nnz: &[Int], off_diagonal_nnz: &[Int]) -> Result<Matrix> {
+        if diagonal_nnz.len() != local_rows || off_diagonal_nnz.len() != local_rows {
+            return Err(Error::Usage(format!("nonzero counts for {local_rows} rows expected")));
+        }
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: the count arrays have `local_rows` entries; valid communicator and out-pointer.
+        check(unsafe {
+            ffi::MatCreateAIJ(
+                petsc.raw_comm(),
+                local_rows as Int,
+                local_cols as Int,
+                ffi::PETSC_DETERMINE,
+                ffi::PETSC_DETERMINE,
+                0,
+                diagonal_nnz.as_ptr(),
+                0,
+                off_diagonal_nnz.as_ptr(),
+                &mut raw,
+            )
+        })?;
+        let m = Matrix { raw, petsc: petsc.clone(), borrowed: false };
+        // An entry outside the pattern is a bug in the caller: make it an error, not a slow malloc.
+        check(unsafe { ffi::MatSetOption(m.raw, ffi::MAT_NEW_NONZERO_ALLOCATION_ERR, ffi::PETSC_TRUE) })?;
+        Ok(m)
+    }
+
+    /// Like [`Matrix::new`], with the counts taken from a sparsity pattern: `pattern[i]` lists the
+    /// global columns of this rank's `i`-th row (duplicates allowed). Collective.
+    pub fn from_pattern<R: AsRef<[Int]>>(petsc: &Petsc, local_rows: usize, local_cols: usize, pattern: &[R]) -> Result<Matrix> {
+        if pattern.len() != local_rows {
+            return Err(Error::Usage(format!("pattern has {} rows, expected {local_rows}", pattern.len())));
+        }
+        let cols = local_range(petsc, local_cols);
+        let (mut d, mut o) = (Vec::with_capacity(local_rows), Vec::with_capacity(local_rows));
+        for row in pattern {
+            let mut c = row.as_ref().to_vec();
+            c.sort_unstable();
+            c.dedup();
+            let inside = c.iter().filter(|&&j| j >= 0 && (j as usize) >= cols.start && (j as usize) < cols.end).count();
+            d.push(inside as Int);
+            o.push((c.len() - inside) as Int);
+        }
+        Matrix::new(petsc, local_rows, local_cols, &d, &o)
+    }
+
+    /// Wraps a `Mat` PETSc lends for the duration of a callback.
+    pub(crate) fn borrowed(petsc: &Petsc, raw: ffi::Mat) -> Matrix {
+        Matrix { raw, petsc: petsc.clone(), borrowed: true }
+    }
+
+    /// The handle this matrix was created with.
+    pub fn petsc(&self) -> &Petsc {
+        &self.petsc
+    }
+
+    /// Global rows `[start, end)` owned by this rank (`MatGetOwnershipRange`).
+    pub fn ownership_range(&self) -> Result<Range<usize>> {
+        let (mut lo, mut hi) = (0, 0);
+        // SAFETY: live Mat, valid out-pointers.
+        check(unsafe { ffi::MatGetOwnershipRange(self.raw, &mut lo, &mut hi) })?;
+        Ok(lo as usize..hi as usize)
+    }
+
+    /// Global columns `[start, end)` of this rank's diagonal block (`MatGetOwnershipRangeColumn`).
+    pub fn column_ownership_range(&self) -> Result<Range<usize>> {
+        let (mut lo, mut hi) = (0, 0);
+        // SAFETY: live Mat, valid out-pointers.
+        check(unsafe { ffi::MatGetOwnershipRangeColumn(self.raw, &mut lo, &mut hi) })?;
+        Ok(lo as usize..hi as usize)
+    }
+
+    /// Global (rows, columns) (`MatGetSize`).
+    pub fn global_size(&self) -> Result<(usize, usize)> {
+        let (mut m, mut n) = (0, 0);
+        // SAFETY: live Mat, valid out-pointers.
+        check(unsafe { ffi::MatGetSize(self.raw, &mut m, &mut n) })?;
+        Ok((m as usize, n as usize))
+    }
+
+    /// Adds the dense block `values` (row-major, `rows.len() x cols.len()`) at global indices.
+    /// Rows owned by other ranks are sent there at [`Matrix::assemble`].
+    pub fn add_values(&mut self, rows: &[Int], cols: &[Int], values: &[f64]) -> Result<()> {
+        self.values(rows, cols, values, ffi::ADD_VALUES)
+    }
+
+    /// Inserts the dense block `values` (row-major) at global indices, replacing what was there.
+    pub fn set_values(&mut self, rows: &[Int], cols: &[Int], values: &[f64]) -> Result<()> {
+        self.values(rows, cols, values, ffi::INSERT_VALUES)
+    }
+
+    fn values(&mut self, rows: &[Int], cols: &[Int], values: &[f64], mode: ffi::InsertMode) -> Result<()> {
+        if values.len() != rows.len() * cols.len() {
+            return Err(Error::Usage(format!("{}x{} block but {} values", rows.len(), cols.len(), values.len())));
+        }
+        // SAFETY: the slices have the lengths passed.
+        check(unsafe {
+            ffi::MatSetValues(self.raw, rows.len() as Int, rows.as_ptr(), cols.len() as Int, cols.as_ptr(), values.as_ptr(), mode)
+        })
+    }
+
+    /// Finishes insertion (`MatAssemblyBegin/End`, final assembly). Collective.
+    pub fn assemble(&mut self) -> Result<()> {
+        // SAFETY: live Mat.
+        check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FINAL_ASSEMBLY) })?;
+        check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FINAL_ASSEMBLY) })
+    }
+
+    /// Sets every stored entry to zero, keeping the pattern (`MatZeroEntries`).
+    pub fn zero_entries(&mut self) -> Result<()> {
+        // SAFETY: live Mat.
+        check(unsafe { ffi::MatZeroEntries(self.raw) })
+    }
+
+    /// Symmetric Dirichlet conditions (`MatZeroRowsColumns`): zeroes the given global rows and
+    /// columns, puts `diag` on their diagonal; with `x` (the prescribed values) and `b`, moves the
+    /// known columns to `b` and sets `b[rows] = diag * x[rows]`. Collective; assembled matrix.
+    pub fn zero_rows_columns(&mut self, rows: &[Int], diag: f64, x_b: Option<(&Vector, &mut Vector)>) -> Result<()> {
+        let (x, b) = match x_b {
+            Some((x, b)) => (x.raw, b.raw),
+            None => (std::ptr::null_mut(), std::ptr::null_mut()),
+        };
+        // SAFETY: live Mat and Vecs (or null, which PETSc accepts).
+        check(unsafe { ffi::MatZeroRowsColumns(self.raw, rows.len() as Int, rows.as_ptr(), diag, x, b) })
+    }
+
+    /// Declares the matrix symmetric (`MAT_SYMMETRIC`, kept through value changes), which Cholesky
+    /// and SLEPc's symmetric solvers rely on.
+    pub fn set_symmetric(&mut self, symmetric: bool) -> Result<()> {
+        let flag = if symmetric { ffi::PETSC_TRUE } else { ffi::PETSC_FALSE };
+        // SAFETY: live Mat.
+        check(unsafe { ffi::MatSetOption(self.raw, ffi::MAT_SYMMETRIC, flag) })?;
+        check(unsafe { ffi::MatSetOption(self.raw, ffi::MAT_SYMMETRY_ETERNAL, flag) })
+    }
+
+    /// Attaches a null space (`MatNullSpaceCreate` + `MatSetNullSpace`): the constant vector if
+    /// `constant`, plus `vectors` (orthonormal). Krylov solvers then project it out.
+    pub fn set_nullspace(&mut self, constant: bool, vectors: &[&Vector]) -> Result<()> {
+        let raws: Vec<ffi::Vec> = vectors.iter().map(|v| v.raw).collect();
+        let flag = if constant { ffi::PETSC_TRUE } else { ffi::PETSC_FALSE };
+        let mut sp = std::ptr::null_mut();
+        // SAFETY: `raws` holds live Vecs; the Mat keeps its own reference to the null space.
+        check(unsafe { ffi::MatNullSpaceCreate(self.petsc.raw_comm(), flag, raws.len() as Int, raws.as_ptr(), &mut sp) })?;
+        let set = check(unsafe { ffi::MatSetNullSpace(self.raw, sp) });
+        check(unsafe { ffi::MatNullSpaceDestroy(&mut sp) })?;
+        set
+    }
+
+    /// Vectors laid out for `y = A x`: (x like the columns, y like the rows) (`MatCreateVecs`).
+    pub fn create_vectors(&self) -> Result<(Vector, Vector)> {
+        let (mut r, mut l) = (std::ptr::null_mut(), std::ptr::null_mut());
+        // SAFETY: live Mat, valid out-pointers; both Vecs are owned below.
+        check(unsafe { ffi::MatCreateVecs(self.raw, &mut r, &mut l) })?;
+        Ok((Vector::from_raw(&self.petsc, r), Vector::from_raw(&self.petsc, l)))
+    }
+
+    /// `y = A x` (`MatMult`). Collective.
+    pub fn mult(&self, x: &Vector, y: &mut Vector) -> Result<()> {
+        // SAFETY: live Mat and Vecs.
+        check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
+    }
+}
+
+/// This rank's block `[start, end)` when each rank has `local` consecutive indices (rsmpi exscan).
+pub fn local_range(petsc: &Petsc, local: usize) -> Range<usize> {
+    let mine = local as u64;
+    let mut before = 0u64;
+    petsc.comm().exclusive_scan_into(&mine, &mut before, mpi::collective::SystemOperation::sum());
+    // MPI leaves the result on rank 0 undefined.
+    let start = if petsc.rank() == 0 { 0 } else { before as usize };
+    start..start + local
+}
+
+impl Drop for Matrix {
+    fn drop(&mut self) {
+        if !self.borrowed {
+            // SAFETY: we own this reference; PETSc frees the Mat when its count reaches zero.
+            unsafe { ffi::MatDestroy(&mut self.raw) };
+        }
+    }
+}

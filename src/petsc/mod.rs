@@ -1,0 +1,31 @@
+//! The bridge to PETSc 3.18 and SLEPc 3.18: the only module with FFI and `unsafe`.
+//!
+//! Safe RAII wrappers (drop destroys) over the bindings bindgen generates in `build.rs`:
+//! [`Petsc`] (initialisation, tied to rsmpi's Universe), [`Vector`], [`Scatter`], [`Matrix`],
+//! [`LinearSolver`] (KSP/PC, MUMPS, inertia), [`Snes`] (Newton with Rust closures) and
+//! [`Eigensolver`] (SLEPc EPS/ST). Every PETSc error code becomes a [`Result`] carrying PETSc's
+//! message. PETSc's options database passes through: [`options_after_dashdash`] feeds the words
+//! after `--` to [`Petsc::initialize`], and every solver calls `*SetFromOptions` after restube's
+//! defaults, so `-ksp_type`, `-snes_monitor`, `-eps_view`, `-log_view` override or inspect them.
+pub(crate) mod ffi;
+
+mod context;
+mod eigensolver;
+mod error;
+mod linear_solver;
+mod matrix;
+mod scatter;
+mod snes;
+mod vector;
+
+pub use context::{options_after_dashdash, Petsc};
+pub use eigensolver::{Eigensolver, Eigenvalue, ProblemType};
+pub use error::{Error, Result};
+pub use linear_solver::{Factor, Inertia, KspReport, LinearSolver};
+pub use matrix::{local_range, Matrix};
+pub use scatter::Scatter;
+pub use snes::{Snes, SnesReport};
+pub use vector::Vector;
+
+/// PETSc's index type (`PetscInt`, 32-bit in Debian's build): global row/column indices.
+pub type Int = ffi::PetscInt;

@@ -1,0 +1,223 @@
+//! [`Snes`]: PETSc's Newton solver (`SNES`) with the residual and the Jacobian as Rust closures.
+//!
+//! The closures run inside PETSc's callbacks. A panic is caught there (it never crosses the C
+//! boundary); an `Err` or a panic on any rank makes every rank's callback return an error code,
+//! decided collectively, so `SNESSolve` stops on all ranks together and [`Snes::solve`] returns
+//! the same [`Error::Callback`] everywhere: no abort, no hang.
+use super::context::Petsc;
+use super::error::{c_text, check, clear_traceback, Error, Result, CALLBACK_FAILED};
+use super::ffi;
+use super::linear_solver::{configure_direct, cstring, Factor};
+use super::matrix::Matrix;
+use super::vector::Vector;
+use super::Int;
+use mpi::traits::*;
+use std::ffi::c_void;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// `F(x)`: reads `x`, writes the residual (zeroed before the call, assembled after).
+pub type Residual<'a> = Box<dyn FnMut(&Vector, &mut Vector) -> Result<()> + 'a>;
+/// `J(x)`: reads `x`, adds/sets the Jacobian (zeroed before the call, assembled after).
+pub type Jacobian<'a> = Box<dyn FnMut(&Vector, &mut Matrix) -> Result<()> + 'a>;
+
+/// What the callbacks need; boxed so PETSc can hold a stable pointer to it.
+struct Callbacks<'a> {
+    petsc: Petsc,
+    residual: Residual<'a>,
+    jacobian: Jacobian<'a>,
+    /// The agreed error of a failed callback, taken by `solve`.
+    error: Option<Error>,
+}
+
+/// How a converged solve went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnesReport {
+    pub iterations: usize,
+    /// `||F||` at the start and after each Newton step.
+    pub residual_norms: Vec<f64>,
+    pub reason: String,
+}
+
+/// Solves `F(x) = 0` by Newton's method with line search (PETSc's `newtonls` unless changed).
+pub struct Snes<'a> {
+    raw: ffi::SNES,
+    callbacks: Box<Callbacks<'a>>,
+    history: Vec<f64>,
+    history_its: Vec<Int>,
+    _residual: Vector,
+    _jacobian: Matrix,
+    configured: bool,
+}
+
+const HISTORY: usize = 1000;
+
+impl<'a> Snes<'a> {
+    /// A Newton solver whose residual lives in vectors like `residual_template` and whose
+    /// Jacobian is assembled into `jacobian` (preallocated). PETSc's options are applied at the
+    /// first solve, after restube's defaults.
+    pub fn new(
+        residual_template: &Vector,
+        jacobian: Matrix,
+        residual: impl FnMut(&Vector, &mut Vector) -> Result<()> + 'a,
+        jacobian_fn: impl FnMut(&Vector, &mut Matrix) -> Result<()> + 'a,
+    ) -> Result<Snes<'a>> {
+        let petsc = residual_template.petsc().clone();
+        let r = residual_template.duplicate()?;
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: valid communicator and out-pointer; the SNES is owned by `Snes` below.
+        check(unsafe { ffi::SNESCreate(petsc.raw_comm(), &mut raw) })?;
+        let callbacks = Box::new(Callbacks { petsc, residual: Box::new(residual), jacobian: Box::new(jacobian_fn), error: None });
+        let mut s = Snes {
+            raw,
+            callbacks,
+            history: vec![0.0; HISTORY],
+            history_its: vec![0; HISTORY],
+            _residual: r,
+            _jacobian: jacobian,
+            configured: false,
+        };
+        let ctx = &mut *s.callbacks as *mut Callbacks as *mut c_void;
+        // SAFETY: `ctx` points into a Box that lives as long as the SNES; the trampolines match
+        // PETSc's callback signatures; the history buffers outlive the SNES too.
+        check(unsafe { ffi::SNESSetFunction(s.raw, s._residual.raw, Some(residual_trampoline), ctx) })?;
+        check(unsafe { ffi::SNESSetJacobian(s.raw, s._jacobian.raw, s._jacobian.raw, Some(jacobian_trampoline), ctx) })?;
+        check(unsafe {
+            ffi::SNESSetConvergenceHistory(s.raw, s.history.as_mut_ptr(), s.history_its.as_mut_ptr(), HISTORY as Int, ffi::PETSC_TRUE)
+        })?;
+        Ok(s)
+    }
+
+    /// Relative/absolute residual tolerances, step tolerance and the iteration cap.
+    pub fn set_tolerances(&mut self, rtol: f64, atol: f64, stol: f64, max_iterations: usize) -> Result<()> {
+        // SAFETY: live SNES.
+        check(unsafe { ffi::SNESSetTolerances(self.raw, atol, rtol, stol, max_iterations as Int, ffi::PETSC_DEFAULT) })
+    }
+
+    /// Newton steps by a MUMPS direct solve (`-ksp_type preonly -pc_type lu|cholesky`).
+    pub fn use_direct_solver(&mut self, factor: Factor) -> Result<()> {
+        let mut ksp = std::ptr::null_mut();
+        // SAFETY: live SNES; its KSP belongs to it.
+        check(unsafe { ffi::SNESGetKSP(self.raw, &mut ksp) })?;
+        configure_direct(ksp, factor)
+    }
+
+    /// The SNES type by PETSc name (`SNESSetType`: "newtonls", "newtontr", ...).
+    pub fn set_type(&mut self, name: &str) -> Result<()> {
+        let c = cstring(name)?;
+        // SAFETY: live SNES, valid C string.
+        check(unsafe { ffi::SNESSetType(self.raw, c.as_ptr()) })
+    }
+
+    /// A prefix for this solver's options, e.g. "eq_" reads `-eq_snes_monitor`.
+    pub fn set_options_prefix(&mut self, prefix: &str) -> Result<()> {
+        let c = cstring(prefix)?;
+        // SAFETY: live SNES, valid C string.
+        check(unsafe { ffi::SNESSetOptionsPrefix(self.raw, c.as_ptr()) })
+    }
+
+    /// Solves `F(x) = 0` from the initial guess `x` (`SNESSolve`). A closure error comes back as
+    /// [`Error::Callback`] on every rank; divergence as [`Error::NotConverged`]. Collective.
+    pub fn solve(&mut self, x: &mut Vector) -> Result<SnesReport> {
+        if !self.configured {
+            // SAFETY: live SNES.
+            check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
+            self.configured = true;
+        }
+        self.callbacks.error = None;
+        // SAFETY: live SNES and a Vec of the residual's layout.
+        let code = unsafe { ffi::SNESSolve(self.raw, std::ptr::null_mut(), x.raw) };
+        if let Some(e) = self.callbacks.error.take() {
+            clear_traceback(); // PETSc's traceback of our own error code adds nothing.
+            return Err(e);
+        }
+        check(code)?;
+        let (mut reason, mut its, mut text) = (0, 0, std::ptr::null());
+        let (mut hist, mut hist_its, mut n) = (std::ptr::null_mut(), std::ptr::null_mut(), 0);
+        check(unsafe { ffi::SNESGetConvergedReason(self.raw, &mut reason) })?;
+        check(unsafe { ffi::SNESGetIterationNumber(self.raw, &mut its) })?;
+        check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
+        check(unsafe { ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n) })?;
+        let n = (n.max(0) as usize).min(HISTORY);
+        let report = SnesReport { iterations: its as usize, residual_norms: self.history[..n].to_vec(), reason: c_text(text) };
+        if reason < 0 {
+            return Err(Error::NotConverged { solver: "SNES", reason: report.reason, iterations: report.iterations });
+        }
+        Ok(report)
+    }
+}
+
+impl Drop for Snes<'_> {
+    fn drop(&mut self) {
+        // SAFETY: we own the SNES; the callbacks box is dropped after it.
+        unsafe { ffi::SNESDestroy(&mut self.raw) };
+    }
+}
+
+/// Runs `body` (no collective calls of its own besides the closure's) with panics caught, then agrees over the communicator whether any rank failed.
+/// Returns 0, or the error code every rank hands back to PETSc (the error is kept in `cb`).
+fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> Result<()>) -> ffi::PetscErrorCode {
+    let local: std::result::Result<(), String> = match catch_unwind(AssertUnwindSafe(|| body(cb))) {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(panic) => Err(panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .map_or_else(|| "panic in callback".to_string(), |s| format!("panic: {s}"))),
+    };
+    let comm = cb.petsc.comm();
+    let mine = if local.is_err() { comm.rank() } else { comm.size() };
+    let mut first = 0;
+    comm.all_reduce_into(&mine, &mut first, mpi::collective::SystemOperation::min());
+    if first == comm.size() {
+        return 0;
+    }
+    // The first failing rank tells everyone its message.
+    let mut bytes = local.err().unwrap_or_default().into_bytes();
+    let mut len = bytes.len() as u64;
+    let root = comm.process_at_rank(first);
+    root.broadcast_into(&mut len);
+    bytes.resize(len as usize, 0);
+    root.broadcast_into(&mut bytes[..]);
+    cb.error = Some(Error::Callback { rank: first, message: String::from_utf8_lossy(&bytes).into_owned() });
+    CALLBACK_FAILED
+}
+
+/// After the agreed closure: collective assembly; a PETSc error here is kept for `solve`.
+fn finish(cb: &mut Callbacks, agreed: ffi::PetscErrorCode, assemble: impl FnOnce() -> Result<()>) -> ffi::PetscErrorCode {
+    if agreed != 0 {
+        return agreed;
+    }
+    match assemble() {
+        Ok(()) => 0,
+        Err(e) => {
+            let code = if let Error::Petsc { code, .. } = e { code } else { CALLBACK_FAILED };
+            cb.error = Some(e);
+            code
+        }
+    }
+}
+
+unsafe extern "C" fn residual_trampoline(_snes: ffi::SNES, x: ffi::Vec, f: ffi::Vec, ctx: *mut c_void) -> ffi::PetscErrorCode {
+    // SAFETY: `ctx` is the `Callbacks` box registered in `Snes::new`, alive while the SNES is.
+    let cb = unsafe { &mut *(ctx as *mut Callbacks) };
+    let xv = Vector::borrowed(&cb.petsc, x);
+    let mut fv = Vector::borrowed(&cb.petsc, f);
+    let agreed = run_agreed(cb, |cb| {
+        fv.set(0.0)?;
+        (cb.residual)(&xv, &mut fv)
+    });
+    finish(cb, agreed, || fv.assemble())
+}
+
+unsafe extern "C" fn jacobian_trampoline(_snes: ffi::SNES, x: ffi::Vec, _j: ffi::Mat, p: ffi::Mat, ctx: *mut c_void) -> ffi::PetscErrorCode {
+    // SAFETY: as in `residual_trampoline`.
+    let cb = unsafe { &mut *(ctx as *mut Callbacks) };
+    let xv = Vector::borrowed(&cb.petsc, x);
+    let mut pm = Matrix::borrowed(&cb.petsc, p);
+    let agreed = run_agreed(cb, |cb| {
+        pm.zero_entries()?;
+        (cb.jacobian)(&xv, &mut pm)
+    });
+    finish(cb, agreed, || pm.assemble())
+}
