@@ -20,8 +20,12 @@ struct Session {
 
 impl Drop for Session {
     fn drop(&mut self) {
-        // SAFETY: every PETSc object holds a `Petsc` handle, so all are destroyed by now.
-        let code = unsafe { ffi::SlepcFinalize() };
+        // SAFETY: every PETSc object holds a `Petsc` handle, so all are destroyed by now; the
+        // handler pushed in `initialize` is popped (PETSc would report it as leaked).
+        let code = unsafe {
+            ffi::PetscPopErrorHandler();
+            ffi::SlepcFinalize()
+        };
         if let Err(e) = check(code) {
             eprintln!("restube: SlepcFinalize failed: {e}");
         }
@@ -88,6 +92,13 @@ impl Petsc {
         self.comm.size()
     }
 
+    /// This rank's share of `global` entries by PETSc's rule (`PetscSplitOwnership`): the first
+    /// `global % size` ranks get one extra.
+    pub fn split_ownership(&self, global: usize) -> usize {
+        let (size, rank) = (self.size() as usize, self.rank() as usize);
+        global / size + usize::from(rank < global % size)
+    }
+
     /// Adds options to PETSc's database (`PetscOptionsInsertString`), e.g. `"-ksp_type cg"`.
     /// They apply to objects configured afterwards.
     pub fn insert_options(&self, options: &str) -> Result<()> {
@@ -115,4 +126,17 @@ impl Petsc {
 pub(crate) fn comm_self() -> ffi::MPI_Comm {
     // Only the address of OpenMPI's predefined communicator is taken (no unsafe needed).
     std::ptr::addr_of_mut!(ffi::ompi_mpi_comm_self) as ffi::MPI_Comm
+}
+
+#[cfg(test)]
+mod tests {
+    use super::options_after_dashdash;
+
+    #[test]
+    fn options_are_the_words_after_the_first_dashdash() {
+        let args = ["restube", "eigen", "--ro", "2", "--", "-snes_monitor", "-ksp_view", "--", "x"];
+        let opts = options_after_dashdash(args.iter().map(|s| s.to_string()));
+        assert_eq!(opts, ["-snes_monitor", "-ksp_view", "--", "x"]);
+        assert!(options_after_dashdash(["restube".to_string()]).is_empty());
+    }
 }

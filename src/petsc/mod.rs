@@ -24,7 +24,7 @@ pub use error::{Error, Result};
 pub use linear_solver::{Factor, Inertia, KspReport, LinearSolver};
 pub use matrix::{local_range, Matrix};
 pub use scatter::Scatter;
-pub use snes::{Snes, SnesReport};
+pub use snes::{CallbackResult, Snes, SnesReport};
 pub use vector::Vector;
 
 /// PETSc's index type (`PetscInt`, 32-bit in Debian's build): global row/column indices.

@@ -15,10 +15,12 @@ use mpi::traits::*;
 use std::ffi::c_void;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
+/// What a residual or Jacobian closure returns: any error type (its `Display` text is reported).
+pub type CallbackResult = std::result::Result<(), Box<dyn std::error::Error + Send + Sync>>;
 /// `F(x)`: reads `x`, writes the residual (zeroed before the call, assembled after).
-pub type Residual<'a> = Box<dyn FnMut(&Vector, &mut Vector) -> Result<()> + 'a>;
+type Residual<'a> = Box<dyn FnMut(&Vector, &mut Vector) -> CallbackResult + 'a>;
 /// `J(x)`: reads `x`, adds/sets the Jacobian (zeroed before the call, assembled after).
-pub type Jacobian<'a> = Box<dyn FnMut(&Vector, &mut Matrix) -> Result<()> + 'a>;
+type Jacobian<'a> = Box<dyn FnMut(&Vector, &mut Matrix) -> CallbackResult + 'a>;
 
 /// What the callbacks need; boxed so PETSc can hold a stable pointer to it.
 struct Callbacks<'a> {
@@ -39,6 +41,8 @@ pub struct SnesReport {
 }
 
 /// Solves `F(x) = 0` by Newton's method with line search (PETSc's `newtonls` unless changed).
+/// The closures may call collective operations (e.g. [`super::Scatter::gather`]), but must then
+/// reach them on every rank: return an error only after the last collective call.
 pub struct Snes<'a> {
     raw: ffi::SNES,
     callbacks: Box<Callbacks<'a>>,
@@ -58,8 +62,8 @@ impl<'a> Snes<'a> {
     pub fn new(
         residual_template: &Vector,
         jacobian: Matrix,
-        residual: impl FnMut(&Vector, &mut Vector) -> Result<()> + 'a,
-        jacobian_fn: impl FnMut(&Vector, &mut Matrix) -> Result<()> + 'a,
+        residual: impl FnMut(&Vector, &mut Vector) -> CallbackResult + 'a,
+        jacobian_fn: impl FnMut(&Vector, &mut Matrix) -> CallbackResult + 'a,
     ) -> Result<Snes<'a>> {
         let petsc = residual_template.petsc().clone();
         let r = residual_template.duplicate()?;
@@ -155,7 +159,7 @@ impl Drop for Snes<'_> {
 
 /// Runs `body` (no collective calls of its own besides the closure's) with panics caught, then agrees over the communicator whether any rank failed.
 /// Returns 0, or the error code every rank hands back to PETSc (the error is kept in `cb`).
-fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> Result<()>) -> ffi::PetscErrorCode {
+fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackResult) -> ffi::PetscErrorCode {
     let local: std::result::Result<(), String> = match catch_unwind(AssertUnwindSafe(|| body(cb))) {
         Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(e.to_string()),

@@ -1,0 +1,608 @@
+//! The PETSc/SLEPc bridge on 1 and 2 MPI ranks.
+//!
+//! Each test re-runs this test binary under `timeout mpirun -n N` with `RESTUBE_MPI_CHILD` set:
+//! in the child only the test's MPI body runs, and every rank prints `RESULT {json}` lines. The
+//! parent (no MPI) checks them against dense nalgebra references, compares 1 and 2 ranks, and
+//! checks that PETSc's `-malloc_debug -malloc_dump` reports no leaked memory at finalize.
+use nalgebra::{DMatrix, DVector};
+use restube::petsc::{
+    self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix, Petsc, ProblemType, Scatter,
+    Snes, Vector,
+};
+use serde_json::{json, Map, Value};
+use std::cell::Cell;
+use std::process::Command;
+
+const CHILD: &str = "RESTUBE_MPI_CHILD";
+const CHILD_OPTIONS: &str = "RESTUBE_MPI_CHILD_OPTIONS";
+
+// ---------------------------------------------------------------------------------------------
+// Running children
+
+/// In a child process: initialise PETSc with the options the parent chose, run `body`, return
+/// true. In the parent: return false.
+fn child(body: impl FnOnce(&Petsc) -> petsc::Result<()>) -> bool {
+    if std::env::var_os(CHILD).is_none() {
+        return false;
+    }
+    let options: Vec<String> = std::env::var(CHILD_OPTIONS).unwrap_or_default().split_whitespace().map(String::from).collect();
+    let petsc = Petsc::initialize(&options).expect("PETSc initialises");
+    if let Err(e) = body(&petsc) {
+        eprintln!("rank {} failed: {e}", petsc.rank());
+        std::process::exit(3); // mpirun then ends the other rank
+    }
+    true
+}
+
+/// Prints one result of this rank for the parent.
+fn report(petsc: &Petsc, key: &str, value: Value) {
+    println!("RESULT {}", json!({"rank": petsc.rank(), "key": key, "value": value}));
+}
+
+/// What the ranks of one `mpirun` reported: `ranks[r][key]`, and the whole output.
+struct Run {
+    ranks: Vec<Map<String, Value>>,
+    output: String,
+}
+
+impl Run {
+    fn get(&self, rank: usize, key: &str) -> &Value {
+        self.ranks[rank].get(key).unwrap_or_else(|| panic!("rank {rank} reported no {key:?}:\n{}", self.output))
+    }
+    fn vec(&self, rank: usize, key: &str) -> Vec<f64> {
+        serde_json::from_value(self.get(rank, key).clone()).expect("a list of numbers")
+    }
+}
+
+/// Runs the test `test` of this binary as an MPI child on `ranks` ranks with extra PETSc
+/// `options`; asserts a normal exit, no hang (timeout) and no leak report.
+fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
+    let exe = std::env::current_exe().expect("test binary path");
+    let out = Command::new("timeout")
+        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(exe)
+        .args([test, "--exact", "--nocapture", "--test-threads=1"])
+        .env(CHILD, test)
+        .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
+    let output = format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert_ne!(out.status.code(), Some(124), "{test} on {ranks} ranks timed out (hang):\n{output}");
+    assert!(out.status.success(), "{test} on {ranks} ranks failed ({}):\n{output}", out.status);
+    assert!(leak_report(&output).is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{output}");
+    let mut rank_maps = vec![Map::new(); ranks];
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        // Another rank's unterminated libtest line ("test name ... ") may precede a result.
+        if let Some(text) = line.find("RESULT {").map(|at| &line[at + "RESULT ".len()..]) {
+            let v: Value = serde_json::from_str(text).expect("RESULT lines are JSON");
+            let r = v["rank"].as_u64().expect("rank") as usize;
+            rank_maps[r].insert(v["key"].as_str().expect("key").to_string(), v["value"].clone());
+        }
+    }
+    Run { ranks: rank_maps, output }
+}
+
+/// The first line of a `-malloc_dump` report of unfreed memory (`[ 0]48 bytes VecCreate() ...`).
+fn leak_report(output: &str) -> Option<&str> {
+    output.lines().find(|l| {
+        let l = l.trim_start();
+        l.starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
+    })
+}
+
+fn assert_close(a: &[f64], b: &[f64], tol: f64, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= tol * scale, "{what}[{i}]: {x} vs {y}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Problems, built from the same triplets in the children (PETSc) and the parent (nalgebra)
+
+/// A nonsymmetric sparse matrix with entries far from the diagonal (so across ranks).
+fn nonsymmetric_entries(n: usize) -> Vec<(usize, usize, f64)> {
+    let mut t = Vec::new();
+    for i in 0..n {
+        t.push((i, i, 4.0 + 0.1 * i as f64));
+        if i + 1 < n {
+            t.push((i, i + 1, -1.0));
+        }
+        if i > 0 {
+            t.push((i, i - 1, -1.5));
+        }
+        t.push((i, (7 * i + 3) % n, 0.5)); // may repeat an entry: it adds
+    }
+    t
+}
+
+/// The 1-D Laplacian `tridiag(-1, 2, -1)` shifted by `-shift` on the diagonal.
+fn laplacian_entries(n: usize, shift: f64) -> Vec<(usize, usize, f64)> {
+    let mut t = Vec::new();
+    for i in 0..n {
+        t.push((i, i, 2.0 - shift));
+        if i + 1 < n {
+            t.push((i, i + 1, -1.0));
+            t.push((i + 1, i, -1.0));
+        }
+    }
+    t
+}
+
+const SADDLE_U: usize = 20;
+const SADDLE_P: usize = 4;
+
+/// The saddle-point pencil `K = [[A, C^T], [C, 0]]`, `M = [[I, 0], [0, 0]]` (singular `M`):
+/// `A` the 1-D Laplacian on the first `SADDLE_U` unknowns, `C` sums of blocks of 5 with weights.
+fn saddle_entries() -> (Vec<(usize, usize, f64)>, Vec<(usize, usize, f64)>) {
+    let mut k = laplacian_entries(SADDLE_U, 0.0);
+    for p in 0..SADDLE_P {
+        for j in 5 * p..5 * p + 5 {
+            let w = 1.0 + j as f64 / 10.0;
+            k.push((SADDLE_U + p, j, w));
+            k.push((j, SADDLE_U + p, w));
+        }
+    }
+    let m = (0..SADDLE_U).map(|i| (i, i, 1.0)).collect();
+    (k, m)
+}
+
+fn dense(n: usize, t: &[(usize, usize, f64)]) -> DMatrix<f64> {
+    let mut a = DMatrix::zeros(n, n);
+    for &(i, j, v) in t {
+        a[(i, j)] += v;
+    }
+    a
+}
+
+/// A PETSc matrix from triplets: rows split by PETSc's rule, exact preallocation from the
+/// pattern; each rank adds every `size`-th triplet (most to other ranks' rows, through the stash).
+fn petsc_matrix(petsc: &Petsc, n: usize, t: &[(usize, usize, f64)]) -> petsc::Result<Matrix> {
+    let local = petsc.split_ownership(n);
+    let rows = local_range(petsc, local);
+    let pattern: Vec<Vec<Int>> = rows.clone().map(|i| t.iter().filter(|e| e.0 == i).map(|e| e.1 as Int).collect()).collect();
+    let mut a = Matrix::from_pattern(petsc, local, local, &pattern)?;
+    let (rank, size) = (petsc.rank() as usize, petsc.size() as usize);
+    for &(i, j, v) in t.iter().skip(rank).step_by(size) {
+        a.add_values(&[i as Int], &[j as Int], &[v])?;
+    }
+    a.assemble()?;
+    Ok(a)
+}
+
+/// `values[i]` at global `i`, for this rank's rows of `v`.
+fn fill(v: &mut Vector, values: impl Fn(usize) -> f64) -> petsc::Result<()> {
+    let start = v.ownership_range()?.start;
+    v.write(|s| s.iter_mut().enumerate().for_each(|(i, x)| *x = values(start + i)))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Linear solves
+
+const LINEAR_N: usize = 37;
+const DIRICHLET: [(usize, f64); 3] = [(0, 1.0), (10, -2.0), (36, 0.5)];
+
+fn rhs(i: usize) -> f64 {
+    (i as f64 + 1.0).sin()
+}
+
+fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
+    let a = petsc_matrix(petsc, LINEAR_N, &nonsymmetric_entries(LINEAR_N))?;
+    let r = a.ownership_range()?;
+    report(petsc, "rows", json!([r.start, r.end]));
+    let (mut x, mut b) = a.create_vectors()?;
+    fill(&mut b, rhs)?;
+
+    let mut lu = LinearSolver::direct(&a, Factor::Lu)?;
+    lu.solve(&b, &mut x)?;
+    report(petsc, "x_lu", json!(x.to_vec_all()?));
+
+    let mut gmres = LinearSolver::new(&a)?;
+    gmres.set_ksp_type("gmres")?;
+    gmres.set_pc_type("jacobi")?;
+    gmres.set_tolerances(1e-12, 1e-14, 500)?;
+    x.set(0.0)?;
+    let it = gmres.solve(&b, &mut x)?;
+    report(petsc, "x_gmres", json!(x.to_vec_all()?));
+    report(petsc, "gmres_iterations", json!(it.iterations));
+
+    // Symmetric Dirichlet conditions on an SPD matrix, solved by CG.
+    let mut k = petsc_matrix(petsc, LINEAR_N, &laplacian_entries(LINEAR_N, 0.0))?;
+    let (mut u, mut f) = k.create_vectors()?;
+    f.set(1.0)?;
+    let rows: Vec<Int> = if petsc.rank() == 0 { DIRICHLET.iter().map(|d| d.0 as Int).collect() } else { vec![] };
+    if petsc.rank() == 0 {
+        u.set_values(&rows, &DIRICHLET.map(|d| d.1))?;
+    }
+    u.assemble()?;
+    k.zero_rows_columns(&rows, 1.0, Some((&u, &mut f)))?;
+    let mut cg = LinearSolver::new(&k)?;
+    cg.set_ksp_type("cg")?;
+    cg.set_pc_type("jacobi")?;
+    cg.set_tolerances(1e-12, 1e-14, 500)?;
+    cg.solve(&f, &mut u)?;
+    report(petsc, "x_dirichlet", json!(u.to_vec_all()?));
+    Ok(())
+}
+
+#[test]
+fn linear_solves_match_dense_on_1_and_2_ranks() {
+    if child(linear_child) {
+        return;
+    }
+    let n = LINEAR_N;
+    let a = dense(n, &nonsymmetric_entries(n));
+    let b = DVector::from_fn(n, |i, _| rhs(i));
+    let x_ref = a.lu().solve(&b).expect("nonsingular");
+
+    // Dirichlet reference: known values moved to the right-hand side, the rest solved densely.
+    let k = dense(n, &laplacian_entries(n, 0.0));
+    let fixed: Vec<usize> = DIRICHLET.iter().map(|d| d.0).collect();
+    let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
+    let mut g = DVector::zeros(n);
+    DIRICHLET.iter().for_each(|&(i, v)| g[i] = v);
+    let rhs_free = DVector::from_fn(free.len(), |a, _| 1.0 - (0..n).map(|j| k[(free[a], j)] * g[j]).sum::<f64>());
+    let k_free = DMatrix::from_fn(free.len(), free.len(), |a, c| k[(free[a], free[c])]);
+    let u_free = k_free.cholesky().expect("SPD").solve(&rhs_free);
+    let mut u_ref = g.clone();
+    free.iter().enumerate().for_each(|(a, &i)| u_ref[i] = u_free[a]);
+
+    for ranks in [1, 2] {
+        let run = mpirun("linear_solves_match_dense_on_1_and_2_ranks", ranks, "");
+        for r in 0..ranks {
+            assert_close(&run.vec(r, "x_lu"), x_ref.as_slice(), 1e-12, "MUMPS LU vs nalgebra LU");
+            assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
+            assert_close(&run.vec(r, "x_dirichlet"), u_ref.as_slice(), 1e-9, "CG with MatZeroRowsColumns vs dense");
+            assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+        }
+        if ranks == 2 {
+            let (r0, r1) = (run.vec(0, "rows"), run.vec(1, "rows"));
+            assert_eq!((r0[0], r0[1], r1[0], r1[1]), (0.0, 19.0, 19.0, 37.0), "rows split by PETSc's rule");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bratu through SNES
+
+const BRATU_M: usize = 12;
+const BRATU_LAMBDA: f64 = 6.0;
+
+/// Grid neighbours of unknown `k` on the `m x m` interior grid (5-point stencil).
+fn neighbours(m: usize, k: usize) -> Vec<usize> {
+    let (i, j) = (k / m, k % m);
+    let mut v = Vec::new();
+    if i > 0 {
+        v.push(k - m);
+    }
+    if i + 1 < m {
+        v.push(k + m);
+    }
+    if j > 0 {
+        v.push(k - 1);
+    }
+    if j + 1 < m {
+        v.push(k + 1);
+    }
+    v
+}
+
+/// The Bratu residual `-Δu - λ e^u` at unknown `k`, reading neighbours through `u(k)`.
+fn bratu_residual(m: usize, k: usize, u: impl Fn(usize) -> f64) -> f64 {
+    let h2 = 1.0 / ((m + 1) as f64).powi(2);
+    (4.0 * u(k) - neighbours(m, k).into_iter().map(&u).sum::<f64>()) / h2 - BRATU_LAMBDA * u(k).exp()
+}
+
+/// When the residual closure should fail: on `rank`, at evaluation number `at`, by `panic`king
+/// or returning `Err`.
+#[derive(Clone, Copy)]
+struct Failure {
+    rank: i32,
+    at: usize,
+    panic: bool,
+}
+
+/// A Newton solver for Bratu on this rank's rows, with ghost values gathered by a `Scatter`.
+fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(Snes<'a>, Vector)> {
+    let m = BRATU_M;
+    let n = m * m;
+    let local = petsc.split_ownership(n);
+    let rows = local_range(petsc, local);
+    let pattern: Vec<Vec<Int>> =
+        rows.clone().map(|k| std::iter::once(k).chain(neighbours(m, k)).map(|c| c as Int).collect()).collect();
+    let jac = Matrix::from_pattern(petsc, local, local, &pattern)?;
+    let (x, _) = jac.create_vectors()?;
+    let mut ghosts: Vec<Int> = pattern.concat();
+    ghosts.sort_unstable();
+    ghosts.dedup();
+    let mut scatter_f = Scatter::new(&x, &ghosts)?;
+    let mut scatter_j = Scatter::new(&x, &ghosts)?;
+    let at = |g: &[Int], u: &[f64], k: usize| u[g.binary_search(&(k as Int)).expect("ghost gathered")];
+    let (ghosts_f, ghosts_j, rows_f, rows_j) = (ghosts.clone(), ghosts, rows.clone(), rows);
+    let rank = petsc.rank();
+    let mut evaluations = 0;
+    let residual = move |x: &Vector, f: &mut Vector| -> CallbackResult {
+        let u = scatter_f.gather(x)?; // collective: before any failure
+        evaluations += 1;
+        if let Some(fl) = fail.get().filter(|fl| fl.rank == rank && fl.at == evaluations) {
+            if fl.panic {
+                panic!("Bratu residual panics at evaluation {evaluations}");
+            }
+            return Err(format!("Bratu residual refuses evaluation {evaluations}").into());
+        }
+        f.write(|fl| {
+            for (l, k) in rows_f.clone().enumerate() {
+                fl[l] = bratu_residual(m, k, |c| at(&ghosts_f, &u, c));
+            }
+        })?;
+        Ok(())
+    };
+    let jacobian = move |x: &Vector, j: &mut Matrix| -> CallbackResult {
+        let u = scatter_j.gather(x)?;
+        let h2 = 1.0 / ((m + 1) as f64).powi(2);
+        for k in rows_j.clone() {
+            let nb = neighbours(m, k);
+            let cols: Vec<Int> = std::iter::once(k).chain(nb.iter().copied()).map(|c| c as Int).collect();
+            let mut vals = vec![-1.0 / h2; cols.len()];
+            vals[0] = 4.0 / h2 - BRATU_LAMBDA * at(&ghosts_j, &u, k).exp();
+            j.set_values(&[k as Int], &cols, &vals)?;
+        }
+        Ok(())
+    };
+    let mut snes = Snes::new(&x, jac, residual, jacobian)?;
+    snes.use_direct_solver(Factor::Lu)?;
+    snes.set_tolerances(1e-12, 1e-50, 0.0, 20)?;
+    Ok((snes, x))
+}
+
+fn bratu_child(petsc: &Petsc) -> petsc::Result<()> {
+    let no_failure = Cell::new(None);
+    let (mut snes, mut x) = bratu(petsc, &no_failure)?;
+    let rep = snes.solve(&mut x)?;
+    report(petsc, "norms", json!(rep.residual_norms));
+    report(petsc, "iterations", json!(rep.iterations));
+    report(petsc, "u", json!(x.to_vec_all()?));
+    Ok(())
+}
+
+#[test]
+fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
+    if child(bratu_child) {
+        return;
+    }
+    let m = BRATU_M;
+    let mut solutions = Vec::new();
+    for ranks in [1, 2] {
+        let run = mpirun("bratu_snes_converges_quadratically_on_1_and_2_ranks", ranks, "");
+        for r in 0..ranks {
+            let norms = run.vec(r, "norms");
+            let u = run.vec(r, "u");
+            assert_eq!(norms.len(), run.get(r, "iterations").as_u64().unwrap() as usize + 1);
+            assert!(norms.len() <= 8, "Newton took {} steps: {norms:?}", norms.len() - 1);
+            let last = norms[norms.len() - 1];
+            assert!(last < 1e-12 * norms[0], "not converged: {norms:?}");
+            // Quadratic: once in the asymptotic range, ||F_{k+1}|| <= C ||F_k||^2.
+            let asymptotic: Vec<f64> =
+                norms.windows(2).filter(|w| w[0] < 1e-1 * norms[0] && w[1] > 1e-14 * norms[0]).map(|w| w[1] / (w[0] * w[0])).collect();
+            assert!(!asymptotic.is_empty(), "no asymptotic steps in {norms:?}");
+            assert!(asymptotic.iter().all(|&q| q < 1.0), "ratios ||F_k+1||/||F_k||^2 = {asymptotic:?} ({norms:?})");
+            // Linear convergence would leave ||F_k+1||/||F_k|| near a constant; quadratic drives it to 0.
+            let ratios: Vec<f64> = norms.windows(2).map(|w| w[1] / w[0]).collect();
+            assert!(ratios[ratios.len() - 1] < 1e-3 * ratios[0].min(1.0), "ratios {ratios:?}");
+            // The solution solves the discrete Bratu problem, checked here independently.
+            let f_max = (0..m * m).map(|k| bratu_residual(m, k, |c| u[c]).abs()).fold(0.0, f64::max);
+            assert!(f_max < 1e-8, "dense residual {f_max}");
+            assert!(u.iter().all(|&v| v > 0.0) && u.iter().cloned().fold(0.0, f64::max) < 2.0, "lower branch");
+            solutions.push(u);
+        }
+    }
+    for u in &solutions[1..] {
+        assert_close(u, &solutions[0], 1e-10, "Bratu on 2 ranks vs 1 rank");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Callback errors
+
+fn error_child(petsc: &Petsc) -> petsc::Result<()> {
+    let last = petsc.size() - 1;
+    let fail = Cell::new(Some(Failure { rank: last, at: 3, panic: false }));
+    let (mut snes, mut x) = bratu(petsc, &fail)?;
+    let outcome = |r: petsc::Result<petsc::SnesReport>| match r {
+        Err(Error::Callback { rank, message }) => json!({"rank": rank, "message": message}),
+        other => json!({"unexpected": format!("{other:?}")}),
+    };
+    report(petsc, "err", outcome(snes.solve(&mut x)));
+    // Evaluation counts go on across solves: the panic comes at the 2nd evaluation of this one.
+    fail.set(Some(Failure { rank: 0, at: 5, panic: true }));
+    x.set(0.0)?;
+    report(petsc, "panic", outcome(snes.solve(&mut x)));
+    // The same solver still works afterwards.
+    fail.set(None);
+    x.set(0.0)?;
+    let rep = snes.solve(&mut x)?;
+    report(petsc, "after", json!(rep.iterations));
+    Ok(())
+}
+
+#[test]
+fn snes_callback_error_returns_on_every_rank() {
+    if child(error_child) {
+        return;
+    }
+    for ranks in [1, 2] {
+        let run = mpirun("snes_callback_error_returns_on_every_rank", ranks, "");
+        for r in 0..ranks {
+            let err = run.get(r, "err");
+            assert_eq!(err["rank"], json!(ranks - 1), "the failing rank, seen on rank {r}: {err}");
+            assert_eq!(err["message"], json!("Bratu residual refuses evaluation 3"), "on rank {r}");
+            let panic = run.get(r, "panic");
+            assert_eq!(panic["rank"], json!(0), "on rank {r}: {panic}");
+            assert!(panic["message"].as_str().unwrap().contains("panic: Bratu residual panics at evaluation 5"), "{panic}");
+            assert!(run.get(r, "after").as_u64().unwrap() > 0);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Eigenvalues and inertia
+
+const SADDLE_TARGET: f64 = 1.0;
+const SADDLE_NEV: usize = 4;
+
+fn eigen_child(petsc: &Petsc) -> petsc::Result<()> {
+    let n = SADDLE_U + SADDLE_P;
+    let (kt, mt) = saddle_entries();
+    let mut k = petsc_matrix(petsc, n, &kt)?;
+    let mut m = petsc_matrix(petsc, n, &mt)?;
+    k.set_symmetric(true)?;
+    m.set_symmetric(true)?;
+    let mut eps = Eigensolver::new(&k, Some(&m))?;
+    eps.set_problem_type(ProblemType::GeneralizedHermitian)?;
+    eps.set_dimensions(SADDLE_NEV)?;
+    eps.set_tolerances(1e-12, 1000)?;
+    eps.shift_and_invert(SADDLE_TARGET, Factor::Lu)?;
+    let (mut start, _) = k.create_vectors()?;
+    fill(&mut start, |i| if i < SADDLE_U { 1.0 + (i % 3) as f64 } else { 0.0 })?;
+    eps.set_initial_space(&[&start])?;
+    let nconv = eps.solve()?;
+    report(petsc, "nconv", json!(nconv));
+    let (mut v, _) = k.create_vectors()?;
+    let mut values = Vec::new();
+    for i in 0..nconv.min(SADDLE_NEV) {
+        let e = eps.eigenpair(i, &mut v)?;
+        values.push(e.re);
+        report(petsc, &format!("vector{i}"), json!(v.to_vec_all()?));
+        report(petsc, &format!("error{i}"), json!(e.relative_error));
+    }
+    report(petsc, "values", json!(values));
+    Ok(())
+}
+
+/// The finite eigenvalues of the saddle pencil: those of `A` on `ker C`, from `P A P` with the
+/// orthogonal projector `P` onto `ker C` (its `SADDLE_P` zero eigenvalues dropped).
+fn saddle_reference() -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
+    let n = SADDLE_U + SADDLE_P;
+    let (kt, mt) = saddle_entries();
+    let (k, m) = (dense(n, &kt), dense(n, &mt));
+    let a = k.view((0, 0), (SADDLE_U, SADDLE_U)).into_owned();
+    let c = k.view((SADDLE_U, 0), (SADDLE_P, SADDLE_U)).into_owned();
+    let p = DMatrix::identity(SADDLE_U, SADDLE_U) - c.transpose() * (&c * c.transpose()).try_inverse().expect("C full rank") * &c;
+    let pap = &p * a * &p;
+    let mut finite: Vec<f64> = pap.symmetric_eigen().eigenvalues.iter().copied().filter(|l| l.abs() > 1e-8).collect();
+    assert_eq!(finite.len(), SADDLE_U - SADDLE_P);
+    finite.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
+    (k, m, finite)
+}
+
+#[test]
+fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
+    if child(eigen_child) {
+        return;
+    }
+    let (k, m, finite) = saddle_reference();
+    let mut first: Option<Vec<f64>> = None;
+    for ranks in [1, 2] {
+        let run = mpirun("saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks", ranks, "");
+        for r in 0..ranks {
+            assert!(run.get(r, "nconv").as_u64().unwrap() as usize >= SADDLE_NEV);
+            let values = run.vec(r, "values");
+            assert_close(&values, &finite[..SADDLE_NEV], 1e-9, "eigenvalues nearest the target vs dense");
+            for (i, &lambda) in values.iter().enumerate() {
+                let x = DVector::from_vec(run.vec(r, &format!("vector{i}")));
+                let res = (&k * &x - lambda * (&m * &x)).norm() / x.norm();
+                assert!(res < 1e-8, "eigenpair {i}: ||K x - λ M x|| / ||x|| = {res}");
+                assert!(x.rows(0, SADDLE_U).norm() > 0.5 * x.norm(), "eigenvector {i} lives mostly in u");
+                assert!(run.get(r, &format!("error{i}")).as_f64().unwrap() < 1e-8);
+            }
+            match &first {
+                None => first = Some(values),
+                Some(v) => assert_close(&values, v, 1e-10, "2 ranks vs 1 rank"),
+            }
+        }
+    }
+}
+
+const INERTIA_N: usize = 30;
+const INERTIA_SHIFT: f64 = 1.3;
+
+fn inertia_child(petsc: &Petsc) -> petsc::Result<()> {
+    let mut a = petsc_matrix(petsc, INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFT))?;
+    a.set_symmetric(true)?;
+    let (kt, mt) = saddle_entries();
+    let shifted: Vec<_> = kt.into_iter().chain(mt.into_iter().map(|(i, j, v)| (i, j, -SADDLE_TARGET * v))).collect();
+    let mut k = petsc_matrix(petsc, SADDLE_U + SADDLE_P, &shifted)?;
+    k.set_symmetric(true)?;
+    for (name, mat) in [("laplacian", &a), ("saddle", &k)] {
+        let mut chol = LinearSolver::direct(mat, Factor::Cholesky)?;
+        chol.enable_inertia();
+        let i = chol.inertia()?;
+        report(petsc, name, json!([i.negative, i.zero, i.positive]));
+    }
+    Ok(())
+}
+
+/// (negative, zero, positive) eigenvalue counts of a dense symmetric matrix.
+fn dense_inertia(a: DMatrix<f64>) -> Vec<f64> {
+    let e = a.symmetric_eigen().eigenvalues;
+    assert!(e.iter().all(|l| l.abs() > 1e-8), "test matrix must be nonsingular");
+    let neg = e.iter().filter(|&&l| l < 0.0).count();
+    vec![neg as f64, 0.0, (e.len() - neg) as f64]
+}
+
+#[test]
+fn mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks() {
+    if child(inertia_child) {
+        return;
+    }
+    let lap = dense_inertia(dense(INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFT)));
+    let (k, m, finite) = saddle_reference();
+    let saddle = dense_inertia(k - SADDLE_TARGET * m);
+    // Sylvester for the saddle pencil: the pressure block adds SADDLE_P negative eigenvalues to
+    // those finite eigenvalues below the shift.
+    assert_eq!(saddle[0] as usize, SADDLE_P + finite.iter().filter(|&&l| l < SADDLE_TARGET).count());
+    assert!(lap[0] > 5.0 && lap[2] > 5.0, "indefinite test matrix");
+    for ranks in [1, 2] {
+        let run = mpirun("mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks", ranks, "");
+        for r in 0..ranks {
+            assert_eq!(run.vec(r, "laplacian"), lap, "shifted Laplacian on {ranks} ranks");
+            assert_eq!(run.vec(r, "saddle"), saddle, "shifted saddle point on {ranks} ranks");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The options database
+
+fn options_child(petsc: &Petsc) -> petsc::Result<()> {
+    let a = petsc_matrix(petsc, LINEAR_N, &nonsymmetric_entries(LINEAR_N))?;
+    let (mut x, mut b) = a.create_vectors()?;
+    fill(&mut b, rhs)?;
+    // restube's default says direct LU; the command line says GMRES + Jacobi.
+    let mut ksp = LinearSolver::direct(&a, Factor::Lu)?;
+    let rep = ksp.solve(&b, &mut x)?;
+    report(petsc, "iterations", json!(rep.iterations));
+    report(petsc, "x", json!(x.to_vec_all()?));
+    report(petsc, "has_log_view", json!(petsc.has_option("-log_view")?));
+    Ok(())
+}
+
+#[test]
+fn petsc_options_override_restube_defaults() {
+    if child(options_child) {
+        return;
+    }
+    let x_ref = dense(LINEAR_N, &nonsymmetric_entries(LINEAR_N)).lu().solve(&DVector::from_fn(LINEAR_N, |i, _| rhs(i))).unwrap();
+    let plain = mpirun("petsc_options_override_restube_defaults", 2, "");
+    assert_eq!(plain.get(0, "iterations"), &json!(1), "preonly LU by default");
+    assert_eq!(plain.get(0, "has_log_view"), &json!(false));
+    let run = mpirun("petsc_options_override_restube_defaults", 2, "-ksp_type gmres -pc_type jacobi -ksp_rtol 1e-12 -ksp_view -log_view");
+    assert!(run.get(0, "iterations").as_u64().unwrap() > 1, "options did not reach the KSP");
+    assert_eq!(run.get(1, "has_log_view"), &json!(true));
+    assert!(run.output.contains("type: gmres") && run.output.contains("type: jacobi"), "-ksp_view output:\n{}", run.output);
+    assert!(run.output.contains("Performance Summary"), "-log_view output missing");
+    assert_close(&run.vec(0, "x"), x_ref.as_slice(), 1e-9, "GMRES from options vs dense");
+}
