@@ -225,6 +225,12 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     cg.set_tolerances(1e-12, 1e-14, 500)?;
     cg.solve(&f, &mut u)?;
     report(petsc, "x_dirichlet", json!(u.to_vec_all()?));
+
+    // More entries in a row than preallocated is an error from PETSc, with its own message.
+    let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
+    let start = small.ownership_range()?.start as Int;
+    let err = small.add_values(&[start], &[start, start + 1], &[1.0, 1.0]).expect_err("outside the pattern");
+    report(petsc, "pattern_error", json!(err.to_string()));
     Ok(())
 }
 
@@ -257,6 +263,9 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
             assert_close(&run.vec(r, "x_dirichlet"), u_ref.as_slice(), 1e-9, "CG with MatZeroRowsColumns vs dense");
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+            let err = run.get(r, "pattern_error").as_str().unwrap();
+            assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
+            assert!(err.contains("caused a malloc") && err.contains("MatSetValues"), "PETSc's own text and traceback: {err}");
         }
         if ranks == 2 {
             let (r0, r1) = (run.vec(0, "rows"), run.vec(1, "rows"));
