@@ -1,7 +1,7 @@
 //! The PETSc/SLEPc bridge on 1 and 2 MPI ranks.
 //!
 //! Each test re-runs this test binary under `timeout mpirun -n N` with `RESTUBE_MPI_CHILD` set:
-//! in the child only the test's MPI body runs, and every rank prints `RESULT {json}` lines. The
+//! in the child only the test's MPI body runs, and every rank writes JSON result lines. The
 //! parent (no MPI) checks them against dense nalgebra references, compares 1 and 2 ranks, and
 //! checks that PETSc's `-malloc_debug -malloc_dump` reports no leaked memory at finalize.
 use nalgebra::{DMatrix, DVector};
@@ -15,6 +15,7 @@ use std::process::Command;
 
 const CHILD: &str = "RESTUBE_MPI_CHILD";
 const CHILD_OPTIONS: &str = "RESTUBE_MPI_CHILD_OPTIONS";
+const RESULTS: &str = "RESTUBE_MPI_RESULTS";
 
 // ---------------------------------------------------------------------------------------------
 // Running children
@@ -34,9 +35,17 @@ fn child(body: impl FnOnce(&Petsc) -> petsc::Result<()>) -> bool {
     true
 }
 
-/// Prints one result of this rank for the parent.
+/// Records one result of this rank for the parent: a JSON line in `$RESTUBE_MPI_RESULTS/<rank>`
+/// (a file per rank: mpirun may interleave long lines of two ranks on stdout).
 fn report(petsc: &Petsc, key: &str, value: Value) {
-    println!("RESULT {}", json!({"rank": petsc.rank(), "key": key, "value": value}));
+    use std::io::Write;
+    let dir = std::env::var(RESULTS).expect("the parent names a results directory");
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(std::path::Path::new(&dir).join(petsc.rank().to_string()))
+        .expect("results file opens");
+    writeln!(file, "{}", json!({"key": key, "value": value})).expect("result written");
 }
 
 /// What the ranks of one `mpirun` reported: `ranks[r][key]`, and the whole output.
@@ -58,11 +67,15 @@ impl Run {
 /// `options`; asserts a normal exit, no hang (timeout) and no leak report.
 fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     let exe = std::env::current_exe().expect("test binary path");
+    let dir = std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("results directory");
     let out = Command::new("timeout")
         .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
         .arg(exe)
         .args([test, "--exact", "--nocapture", "--test-threads=1"])
         .env(CHILD, test)
+        .env(RESULTS, &dir)
         .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -72,15 +85,18 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     assert_ne!(out.status.code(), Some(124), "{test} on {ranks} ranks timed out (hang):\n{output}");
     assert!(out.status.success(), "{test} on {ranks} ranks failed ({}):\n{output}", out.status);
     assert!(leak_report(&output).is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{output}");
-    let mut rank_maps = vec![Map::new(); ranks];
-    for line in String::from_utf8_lossy(&out.stdout).lines() {
-        // Another rank's unterminated libtest line ("test name ... ") may precede a result.
-        if let Some(text) = line.find("RESULT {").map(|at| &line[at + "RESULT ".len()..]) {
-            let v: Value = serde_json::from_str(text).expect("RESULT lines are JSON");
-            let r = v["rank"].as_u64().expect("rank") as usize;
-            rank_maps[r].insert(v["key"].as_str().expect("key").to_string(), v["value"].clone());
-        }
-    }
+    let rank_maps = (0..ranks)
+        .map(|r| {
+            let text = std::fs::read_to_string(dir.join(r.to_string())).unwrap_or_default();
+            text.lines()
+                .map(|line| {
+                    let v: Value = serde_json::from_str(line).expect("result lines are JSON");
+                    (v["key"].as_str().expect("key").to_string(), v["value"].clone())
+                })
+                .collect::<Map<String, Value>>()
+        })
+        .collect();
+    let _ = std::fs::remove_dir_all(&dir);
     Run { ranks: rank_maps, output }
 }
 
