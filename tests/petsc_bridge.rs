@@ -9,6 +9,7 @@ use restube::petsc::{
     self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix, Petsc, ProblemType, Scatter,
     Snes, Vector,
 };
+use mpi::traits::Communicator;
 use serde_json::{json, Map, Value};
 use std::cell::Cell;
 use std::process::Command;
@@ -119,8 +120,11 @@ fn assert_close(a: &[f64], b: &[f64], tol: f64, what: &str) {
 // ---------------------------------------------------------------------------------------------
 // Problems, built from the same triplets in the children (PETSc) and the parent (nalgebra)
 
+/// Sparse matrix entries `(row, column, value)`; repeated positions add.
+type Triplets = Vec<(usize, usize, f64)>;
+
 /// A nonsymmetric sparse matrix with entries far from the diagonal (so across ranks).
-fn nonsymmetric_entries(n: usize) -> Vec<(usize, usize, f64)> {
+fn nonsymmetric_entries(n: usize) -> Triplets {
     let mut t = Vec::new();
     for i in 0..n {
         t.push((i, i, 4.0 + 0.1 * i as f64));
@@ -136,7 +140,7 @@ fn nonsymmetric_entries(n: usize) -> Vec<(usize, usize, f64)> {
 }
 
 /// The 1-D Laplacian `tridiag(-1, 2, -1)` shifted by `-shift` on the diagonal.
-fn laplacian_entries(n: usize, shift: f64) -> Vec<(usize, usize, f64)> {
+fn laplacian_entries(n: usize, shift: f64) -> Triplets {
     let mut t = Vec::new();
     for i in 0..n {
         t.push((i, i, 2.0 - shift));
@@ -148,12 +152,26 @@ fn laplacian_entries(n: usize, shift: f64) -> Vec<(usize, usize, f64)> {
     t
 }
 
+/// The 1-D Laplacian with Neumann ends: singular, constants in its null space.
+fn neumann_entries(n: usize) -> Triplets {
+    let mut t = laplacian_entries(n, 0.0);
+    t.push((0, 0, -1.0));
+    t.push((n - 1, n - 1, -1.0));
+    t
+}
+
+/// `rhs` projected orthogonal to the constants.
+fn neumann_rhs(i: usize) -> f64 {
+    let mean = (0..LINEAR_N).map(rhs).sum::<f64>() / LINEAR_N as f64;
+    rhs(i) - mean
+}
+
 const SADDLE_U: usize = 20;
 const SADDLE_P: usize = 4;
 
 /// The saddle-point pencil `K = [[A, C^T], [C, 0]]`, `M = [[I, 0], [0, 0]]` (singular `M`):
 /// `A` the 1-D Laplacian on the first `SADDLE_U` unknowns, `C` sums of blocks of 5 with weights.
-fn saddle_entries() -> (Vec<(usize, usize, f64)>, Vec<(usize, usize, f64)>) {
+fn saddle_entries() -> (Triplets, Triplets) {
     let mut k = laplacian_entries(SADDLE_U, 0.0);
     for p in 0..SADDLE_P {
         for j in 5 * p..5 * p + 5 {
@@ -242,11 +260,33 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     cg.solve(&f, &mut u)?;
     report(petsc, "x_dirichlet", json!(u.to_vec_all()?));
 
+    // A singular (Neumann) Laplacian with its constant null space, solved by CG; the right-hand
+    // side is inconsistent, and only the null space (symmetric matrix: also the transpose's)
+    // makes PETSc project it onto the range.
+    let mut neumann = petsc_matrix(petsc, LINEAR_N, &neumann_entries(LINEAR_N))?;
+    neumann.set_symmetric(true)?;
+    neumann.set_nullspace(true, &[])?;
+    let (mut y, mut c) = neumann.create_vectors()?;
+    fill(&mut c, rhs)?;
+    let mut cg = LinearSolver::new(&neumann)?;
+    cg.set_ksp_type("cg")?;
+    cg.set_pc_type("jacobi")?;
+    cg.set_tolerances(1e-12, 1e-14, 500)?;
+    cg.solve(&c, &mut y)?;
+    report(petsc, "x_neumann", json!(y.to_vec_all()?));
+
     // More entries in a row than preallocated is an error from PETSc, with its own message.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
     let start = small.ownership_range()?.start as Int;
     let err = small.add_values(&[start], &[start, start + 1], &[1.0, 1.0]).expect_err("outside the pattern");
     report(petsc, "pattern_error", json!(err.to_string()));
+
+    // Objects on a communicator from rsmpi (here a duplicate of the world), used last.
+    let dup = petsc.on(petsc.comm().duplicate());
+    let v = Vector::new(&dup, 3)?;
+    v.set(2.0)?;
+    report(petsc, "dup_norm2", json!(v.dot(&v)?));
+    drop(v);
     Ok(())
 }
 
@@ -272,6 +312,10 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     let mut u_ref = g.clone();
     free.iter().enumerate().for_each(|(a, &i)| u_ref[i] = u_free[a]);
 
+    // Neumann reference: the zero-mean solution, from L + 1 1^T / n (b is orthogonal to 1).
+    let l = dense(n, &neumann_entries(n)).add_scalar(1.0 / n as f64);
+    let y_ref = l.lu().solve(&DVector::from_fn(n, |i, _| neumann_rhs(i))).expect("nonsingular");
+
     for ranks in [1, 2] {
         let run = mpirun("linear_solves_match_dense_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
@@ -279,6 +323,11 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
             assert_close(&run.vec(r, "x_dirichlet"), u_ref.as_slice(), 1e-9, "CG with MatZeroRowsColumns vs dense");
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+            let y = run.vec(r, "x_neumann");
+            let mean = y.iter().sum::<f64>() / n as f64;
+            let y0: Vec<f64> = y.iter().map(|v| v - mean).collect();
+            assert_close(&y0, y_ref.as_slice(), 1e-8, "CG with a constant null space vs dense");
+            assert_eq!(run.get(r, "dup_norm2"), &json!(12.0 * ranks as f64), "a vector of 3 twos per rank");
             let err = run.get(r, "pattern_error").as_str().unwrap();
             assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
             assert!(err.contains("caused a malloc") && err.contains("MatSetValues"), "PETSc's own text and traceback: {err}");

@@ -37,8 +37,9 @@ impl Drop for Session {
 /// Cheap to clone; PETSc is finalised when the last handle (and so the last object) is dropped.
 #[derive(Clone)]
 pub struct Petsc {
-    session: Rc<Session>,
+    // Declared (so dropped) before `session`: a communicator from `on` is freed before MPI_Finalize.
     comm: Rc<SimpleCommunicator>,
+    session: Rc<Session>,
 }
 
 /// The words after the first `--` of a command line: PETSc options such as
@@ -68,12 +69,12 @@ impl Petsc {
         check(unsafe { ffi::PetscPushErrorHandler(Some(record_error), std::ptr::null_mut()) })?;
         let comm = universe.world();
         let session = Session { _args: args, _argv: argv, universe: Some(universe) };
-        Ok(Petsc { session: Rc::new(session), comm: Rc::new(comm) })
+        Ok(Petsc { comm: Rc::new(comm), session: Rc::new(session) })
     }
 
     /// A handle that creates objects on `comm` (a sub-communicator from rsmpi) instead.
     pub fn on(&self, comm: SimpleCommunicator) -> Petsc {
-        Petsc { session: self.session.clone(), comm: Rc::new(comm) }
+        Petsc { comm: Rc::new(comm), session: self.session.clone() }
     }
 
     /// The rsmpi communicator objects are created on: use it for restube's own MPI
