@@ -283,7 +283,7 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
 
     // Objects on a communicator from rsmpi (here a duplicate of the world), used last.
     let dup = petsc.on(petsc.comm().duplicate());
-    let v = Vector::new(&dup, 3)?;
+    let mut v = Vector::new(&dup, 3)?;
     v.set(2.0)?;
     report(petsc, "dup_norm2", json!(v.dot(&v)?));
     drop(v);
@@ -370,13 +370,25 @@ fn bratu_residual(m: usize, k: usize, u: impl Fn(usize) -> f64) -> f64 {
     (4.0 * u(k) - neighbours(m, k).into_iter().map(&u).sum::<f64>()) / h2 - BRATU_LAMBDA * u(k).exp()
 }
 
-/// When the residual closure should fail: on `rank`, at evaluation number `at`, by `panic`king
-/// or returning `Err`.
+/// A planned failure: on `rank`, the `countdown`-th next evaluation of the residual (or of the
+/// Jacobian) fails, by `panic`king or returning `Err`.
 #[derive(Clone, Copy)]
 struct Failure {
     rank: i32,
-    at: usize,
+    countdown: usize,
     panic: bool,
+    jacobian: bool,
+}
+
+/// Whether this evaluation (`jacobian` or residual, on `rank`) is the planned failure; counts down.
+fn fails_now(fail: &Cell<Option<Failure>>, rank: i32, jacobian: bool) -> Option<Failure> {
+    let f = fail.get().filter(|f| f.rank == rank && f.jacobian == jacobian)?;
+    if f.countdown > 1 {
+        fail.set(Some(Failure { countdown: f.countdown - 1, ..f }));
+        return None;
+    }
+    fail.set(None);
+    Some(f)
 }
 
 /// A Newton solver for Bratu on this rank's rows, with ghost values gathered by a `Scatter`.
@@ -397,15 +409,13 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
     let at = |g: &[Int], u: &[f64], k: usize| u[g.binary_search(&(k as Int)).expect("ghost gathered")];
     let (ghosts_f, ghosts_j, rows_f, rows_j) = (ghosts.clone(), ghosts, rows.clone(), rows);
     let rank = petsc.rank();
-    let mut evaluations = 0;
     let residual = move |x: &Vector, f: &mut Vector| -> CallbackResult {
         let u = scatter_f.gather(x)?; // collective: before any failure
-        evaluations += 1;
-        if let Some(fl) = fail.get().filter(|fl| fl.rank == rank && fl.at == evaluations) {
-            if fl.panic {
-                panic!("Bratu residual panics at evaluation {evaluations}");
+        if let Some(planned) = fails_now(fail, rank, false) {
+            if planned.panic {
+                panic!("Bratu residual panics");
             }
-            return Err(format!("Bratu residual refuses evaluation {evaluations}").into());
+            return Err("Bratu residual refuses".into());
         }
         f.write(|fl| {
             for (l, k) in rows_f.clone().enumerate() {
@@ -416,6 +426,9 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
     };
     let jacobian = move |x: &Vector, j: &mut Matrix| -> CallbackResult {
         let u = scatter_j.gather(x)?;
+        if fails_now(fail, rank, true).is_some() {
+            return Err("Bratu Jacobian refuses".into());
+        }
         let h2 = 1.0 / ((m + 1) as f64).powi(2);
         for k in rows_j.clone() {
             let nb = neighbours(m, k);
@@ -483,17 +496,19 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
 
 fn error_child(petsc: &Petsc) -> petsc::Result<()> {
     let last = petsc.size() - 1;
-    let fail = Cell::new(Some(Failure { rank: last, at: 3, panic: false }));
+    let fail = Cell::new(Some(Failure { rank: last, countdown: 3, panic: false, jacobian: false }));
     let (mut snes, mut x) = bratu(petsc, &fail)?;
     let outcome = |r: petsc::Result<petsc::SnesReport>| match r {
         Err(Error::Callback { rank, message }) => json!({"rank": rank, "message": message}),
         other => json!({"unexpected": format!("{other:?}")}),
     };
     report(petsc, "err", outcome(snes.solve(&mut x)));
-    // Evaluation counts go on across solves: the panic comes at the 2nd evaluation of this one.
-    fail.set(Some(Failure { rank: 0, at: 5, panic: true }));
+    fail.set(Some(Failure { rank: 0, countdown: 2, panic: true, jacobian: false }));
     x.set(0.0)?;
     report(petsc, "panic", outcome(snes.solve(&mut x)));
+    fail.set(Some(Failure { rank: last, countdown: 2, panic: false, jacobian: true }));
+    x.set(0.0)?;
+    report(petsc, "jacobian", outcome(snes.solve(&mut x)));
     // The same solver still works afterwards.
     fail.set(None);
     x.set(0.0)?;
@@ -512,10 +527,11 @@ fn snes_callback_error_returns_on_every_rank() {
         for r in 0..ranks {
             let err = run.get(r, "err");
             assert_eq!(err["rank"], json!(ranks - 1), "the failing rank, seen on rank {r}: {err}");
-            assert_eq!(err["message"], json!("Bratu residual refuses evaluation 3"), "on rank {r}");
+            assert_eq!(err["message"], json!("Bratu residual refuses"), "on rank {r}");
             let panic = run.get(r, "panic");
-            assert_eq!(panic["rank"], json!(0), "on rank {r}: {panic}");
-            assert!(panic["message"].as_str().unwrap().contains("panic: Bratu residual panics at evaluation 5"), "{panic}");
+            assert_eq!(panic, &json!({"rank": 0, "message": "panic: Bratu residual panics"}), "on rank {r}");
+            let jac = run.get(r, "jacobian");
+            assert_eq!(jac, &json!({"rank": ranks - 1, "message": "Bratu Jacobian refuses"}), "on rank {r}");
             assert!(run.get(r, "after").as_u64().unwrap() > 0);
         }
     }
@@ -553,6 +569,12 @@ fn eigen_child(petsc: &Petsc) -> petsc::Result<()> {
         report(petsc, &format!("error{i}"), json!(e.relative_error));
     }
     report(petsc, "values", json!(values));
+
+    // New values in the same matrices: the next solve sees them.
+    k.scale(2.0)?;
+    eps.solve()?;
+    let doubled = (0..SADDLE_NEV).map(|i| eps.eigenvalue(i).map(|e| e.re)).collect::<petsc::Result<Vec<f64>>>()?;
+    report(petsc, "doubled", json!(doubled));
     Ok(())
 }
 
@@ -592,6 +614,9 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
                 assert!(x.rows(0, SADDLE_U).norm() > 0.5 * x.norm(), "eigenvector {i} lives mostly in u");
                 assert!(run.get(r, &format!("error{i}")).as_f64().unwrap() < 1e-8);
             }
+            let mut doubled: Vec<f64> = finite.iter().map(|l| 2.0 * l).collect();
+            doubled.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
+            assert_close(&run.vec(r, "doubled"), &doubled[..SADDLE_NEV], 1e-9, "after scaling K by 2");
             match &first {
                 None => first = Some(values),
                 Some(v) => assert_close(&values, v, 1e-10, "2 ranks vs 1 rank"),
@@ -601,21 +626,37 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
 }
 
 const INERTIA_N: usize = 30;
-const INERTIA_SHIFT: f64 = 1.3;
+
+const INERTIA_SHIFTS: [f64; 4] = [1.3, 0.05, 2.9, 3.99];
 
 fn inertia_child(petsc: &Petsc) -> petsc::Result<()> {
-    let mut a = petsc_matrix(petsc, INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFT))?;
+    // One factorisation object, refactored as the shift moves (a threshold search's loop).
+    let mut a = petsc_matrix(petsc, INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFTS[0]))?;
     a.set_symmetric(true)?;
+    let mut chol = LinearSolver::direct(&a, Factor::Cholesky)?;
+    chol.enable_inertia();
+    let rows = a.ownership_range()?;
+    let mut counts = Vec::new();
+    for (s, &shift) in INERTIA_SHIFTS.iter().enumerate() {
+        if s > 0 {
+            for i in rows.clone() {
+                a.add_values(&[i as Int], &[i as Int], &[INERTIA_SHIFTS[s - 1] - shift])?;
+            }
+            a.assemble()?;
+        }
+        let i = chol.inertia()?;
+        counts.push(json!([i.negative, i.zero, i.positive]));
+    }
+    report(petsc, "laplacian", json!(counts));
+
     let (kt, mt) = saddle_entries();
     let shifted: Vec<_> = kt.into_iter().chain(mt.into_iter().map(|(i, j, v)| (i, j, -SADDLE_TARGET * v))).collect();
     let mut k = petsc_matrix(petsc, SADDLE_U + SADDLE_P, &shifted)?;
     k.set_symmetric(true)?;
-    for (name, mat) in [("laplacian", &a), ("saddle", &k)] {
-        let mut chol = LinearSolver::direct(mat, Factor::Cholesky)?;
-        chol.enable_inertia();
-        let i = chol.inertia()?;
-        report(petsc, name, json!([i.negative, i.zero, i.positive]));
-    }
+    let mut chol = LinearSolver::direct(&k, Factor::Cholesky)?;
+    chol.enable_inertia();
+    let i = chol.inertia()?;
+    report(petsc, "saddle", json!([i.negative, i.zero, i.positive]));
     Ok(())
 }
 
@@ -632,17 +673,20 @@ fn mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks() {
     if child(inertia_child) {
         return;
     }
-    let lap = dense_inertia(dense(INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFT)));
+    let lap: Vec<Vec<f64>> =
+        INERTIA_SHIFTS.iter().map(|&s| dense_inertia(dense(INERTIA_N, &laplacian_entries(INERTIA_N, s)))).collect();
     let (k, m, finite) = saddle_reference();
     let saddle = dense_inertia(k - SADDLE_TARGET * m);
     // Sylvester for the saddle pencil: the pressure block adds SADDLE_P negative eigenvalues to
     // those finite eigenvalues below the shift.
     assert_eq!(saddle[0] as usize, SADDLE_P + finite.iter().filter(|&&l| l < SADDLE_TARGET).count());
-    assert!(lap[0] > 5.0 && lap[2] > 5.0, "indefinite test matrix");
+    assert!(lap[0][0] > 5.0 && lap[0][2] > 5.0, "indefinite test matrix");
+    assert_eq!(lap.iter().map(|c| c[0]).collect::<Vec<_>>(), [11.0, 2.0, 20.0, 30.0], "negative counts across shifts");
     for ranks in [1, 2] {
         let run = mpirun("mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
-            assert_eq!(run.vec(r, "laplacian"), lap, "shifted Laplacian on {ranks} ranks");
+            let got: Vec<Vec<f64>> = serde_json::from_value(run.get(r, "laplacian").clone()).unwrap();
+            assert_eq!(got, lap, "shifted Laplacians on {ranks} ranks");
             assert_eq!(run.vec(r, "saddle"), saddle, "shifted saddle point on {ranks} ranks");
         }
     }

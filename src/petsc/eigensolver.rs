@@ -35,6 +35,8 @@ pub struct Eigenvalue {
 /// (`-eps_nev`, `-eps_target`, `-st_type`, `-eps_view`, ...) are applied after them, at solve.
 pub struct Eigensolver {
     raw: ffi::EPS,
+    /// The operators (the EPS holds references to them), handed over again at each later solve.
+    operators: (ffi::Mat, ffi::Mat),
     petsc: Petsc,
     converged: usize,
     configured: bool,
@@ -47,11 +49,18 @@ impl Eigensolver {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer; the EPS is owned below.
         check(unsafe { ffi::EPSCreate(petsc.raw_comm(), &mut raw) })?;
-        let e = Eigensolver { raw, petsc, converged: 0, configured: false };
+        let mut e = Eigensolver { raw, operators: (std::ptr::null_mut(), std::ptr::null_mut()), petsc, converged: 0, configured: false };
+        e.set_operators(a, b)?;
+        Ok(e)
+    }
+
+    /// Replaces the operators (`EPSSetOperators`).
+    pub fn set_operators(&mut self, a: &Matrix, b: Option<&Matrix>) -> Result<()> {
         let b = b.map_or(std::ptr::null_mut(), |m| m.raw);
         // SAFETY: live EPS and Mats (the EPS takes references).
-        check(unsafe { ffi::EPSSetOperators(e.raw, a.raw, b) })?;
-        Ok(e)
+        check(unsafe { ffi::EPSSetOperators(self.raw, a.raw, b) })?;
+        self.operators = (a.raw, b);
+        Ok(())
     }
 
     /// The problem type (`EPSSetProblemType`).
@@ -101,12 +110,17 @@ impl Eigensolver {
     }
 
     /// Solves (`EPSSetFromOptions` the first time, then `EPSSolve`); returns how many eigenpairs
-    /// converged. Fewer than requested is not an error: check the count. Collective.
+    /// converged. Fewer than requested is not an error: check the count. Later solves see new
+    /// values in the same matrices (SLEPc refuses modified operators: they are handed over again,
+    /// so the shift-and-invert factor is redone). Collective.
     pub fn solve(&mut self) -> Result<usize> {
         if !self.configured {
             // SAFETY: live EPS.
             check(unsafe { ffi::EPSSetFromOptions(self.raw) })?;
             self.configured = true;
+        } else {
+            // SAFETY: the EPS still holds references to these operators, so they are live.
+            check(unsafe { ffi::EPSSetOperators(self.raw, self.operators.0, self.operators.1) })?;
         }
         let mut n = 0;
         check(unsafe { ffi::EPSSolve(self.raw) })?;

@@ -38,7 +38,7 @@ pub struct LinearSolver {
     raw: ffi::KSP,
     petsc: Petsc,
     mumps_icntl: Vec<(Int, Int)>,
-    set_up: bool,
+    configured: bool,
 }
 
 pub(crate) fn cstring(s: &str) -> Result<CString> {
@@ -66,7 +66,7 @@ impl LinearSolver {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer; the KSP is owned below.
         check(unsafe { ffi::KSPCreate(petsc.raw_comm(), &mut raw) })?;
-        let s = LinearSolver { raw, petsc, mumps_icntl: Vec::new(), set_up: false };
+        let s = LinearSolver { raw, petsc, mumps_icntl: Vec::new(), configured: false };
         // SAFETY: live KSP and Mat (the KSP takes a reference).
         check(unsafe { ffi::KSPSetOperators(s.raw, a.raw, a.raw) })?;
         Ok(s)
@@ -120,28 +120,33 @@ impl LinearSolver {
         self.mumps_icntl.extend([(24, 1), (13, 1)]);
     }
 
-    /// Applies options (`KSPSetFromOptions`, after restube's defaults), sets the MUMPS controls
-    /// and factors (`KSPSetUp`). Called by the first solve; call it to factor early.
+    /// Applies options (`KSPSetFromOptions`, after restube's defaults) and the MUMPS controls the
+    /// first time, then factors or refactors if the operator changed since (`KSPSetUp`). Called
+    /// by `solve` and `inertia`; call it to factor early.
     pub fn set_up(&mut self) -> Result<()> {
-        if self.set_up {
-            return Ok(());
-        }
-        // SAFETY: live KSP.
-        check(unsafe { ffi::KSPSetFromOptions(self.raw) })?;
-        if !self.mumps_icntl.is_empty() {
-            let mut pc = std::ptr::null_mut();
-            let mut f = std::ptr::null_mut();
-            // SAFETY: live KSP; the factor matrix exists after PCFactorSetUpMatSolverType.
-            check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
-            check(unsafe { ffi::PCFactorSetUpMatSolverType(pc) })?;
-            check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
-            for &(i, v) in &self.mumps_icntl {
-                check(unsafe { ffi::MatMumpsSetIcntl(f, i, v) })?;
+        if !self.configured {
+            // SAFETY: live KSP.
+            check(unsafe { ffi::KSPSetFromOptions(self.raw) })?;
+            if !self.mumps_icntl.is_empty() {
+                let mut pc = std::ptr::null_mut();
+                let mut f = std::ptr::null_mut();
+                // SAFETY: live KSP; the factor matrix exists after PCFactorSetUpMatSolverType.
+                check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
+                check(unsafe { ffi::PCFactorSetUpMatSolverType(pc) })?;
+                check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
+                for &(i, v) in &self.mumps_icntl {
+                    check(unsafe { ffi::MatMumpsSetIcntl(f, i, v) })?;
+                }
             }
+            self.configured = true;
         }
-        check(unsafe { ffi::KSPSetUp(self.raw) })?;
-        self.set_up = true;
-        Ok(())
+        // KSPSetUp alone keeps an old factor after the operator's values change: hand the
+        // operators over again, and PCSetUp refactors only if their state moved.
+        let (mut a, mut p) = (std::ptr::null_mut(), std::ptr::null_mut());
+        // SAFETY: live, configured KSP; the operators it returns are live.
+        check(unsafe { ffi::KSPGetOperators(self.raw, &mut a, &mut p) })?;
+        check(unsafe { ffi::KSPSetOperators(self.raw, a, p) })?;
+        check(unsafe { ffi::KSPSetUp(self.raw) })
     }
 
     /// Solves `A x = b` (`KSPSolve`); `x` is the initial guess only if PETSc is told so.
@@ -161,8 +166,9 @@ impl LinearSolver {
         Ok(report)
     }
 
-    /// The inertia of the operator from its MUMPS Cholesky (LDL^T) factor (`MatGetInertia`).
-    /// Needs [`Factor::Cholesky`] and [`LinearSolver::enable_inertia`]. Collective.
+    /// The inertia of the operator from its MUMPS Cholesky (LDL^T) factor (`MatGetInertia`),
+    /// refactoring first if the operator's values changed. Needs [`Factor::Cholesky`] and
+    /// [`LinearSolver::enable_inertia`]. Collective.
     pub fn inertia(&mut self) -> Result<Inertia> {
         self.set_up()?;
         let mut pc = std::ptr::null_mut();

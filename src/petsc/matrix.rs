@@ -133,6 +133,12 @@ impl Matrix {
         check(unsafe { ffi::MatZeroEntries(self.raw) })
     }
 
+    /// `A *= alpha` (`MatScale`).
+    pub fn scale(&mut self, alpha: f64) -> Result<()> {
+        // SAFETY: live, assembled Mat.
+        check(unsafe { ffi::MatScale(self.raw, alpha) })
+    }
+
     /// Symmetric Dirichlet conditions (`MatZeroRowsColumns`): zeroes the given global rows and
     /// columns, puts `diag` on their diagonal; with `x` (the prescribed values) and `b`, moves the
     /// known columns to `b` and sets `b[rows] = diag * x[rows]`. Collective; assembled matrix.

@@ -187,12 +187,15 @@ fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackR
     CALLBACK_FAILED
 }
 
-/// After the agreed closure: collective assembly; a PETSc error here is kept for `solve`.
+/// After the agreed closure: the collective assembly, on every rank even when the closure
+/// failed, so the object is in the same state everywhere for the next solve (a half-filled
+/// matrix on one rank hangs the next factorisation). A PETSc error here is kept for `solve`.
 fn finish(cb: &mut Callbacks, agreed: ffi::PetscErrorCode, assemble: impl FnOnce() -> Result<()>) -> ffi::PetscErrorCode {
+    let assembled = assemble();
     if agreed != 0 {
         return agreed;
     }
-    match assemble() {
+    match assembled {
         Ok(()) => 0,
         Err(e) => {
             let code = if let Error::Petsc { code, .. } = e { code } else { CALLBACK_FAILED };

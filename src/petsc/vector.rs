@@ -71,7 +71,7 @@ impl Vector {
         let mut raw = std::ptr::null_mut();
         // SAFETY: self.raw is a live Vec.
         check(unsafe { ffi::VecDuplicate(self.raw, &mut raw) })?;
-        let v = Vector::from_raw(&self.petsc, raw);
+        let mut v = Vector::from_raw(&self.petsc, raw);
         v.set(0.0)?;
         Ok(v)
     }
@@ -93,7 +93,7 @@ impl Vector {
     }
 
     /// Sets every entry to `alpha` (`VecSet`).
-    pub fn set(&self, alpha: f64) -> Result<()> {
+    pub fn set(&mut self, alpha: f64) -> Result<()> {
         // SAFETY: live Vec.
         check(unsafe { ffi::VecSet(self.raw, alpha) })
     }
