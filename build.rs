@@ -7,15 +7,16 @@ use std::{env, path::PathBuf, process::Command};
 /// Stops the build with a message that names what to install.
 fn fail(what: &str, packages: &str, detail: &str) -> ! {
     panic!(
-        "\n\nrestube needs {what}, which was not found ({detail}).\n\
-         Install the Debian package(s): apt-get install {packages}   (or run scripts/setup)\n\n"
+        "\n\nrestube needs {what}, which was not found.\n\
+         Install the Debian package(s): apt-get install {packages}   (or run scripts/setup)\n\
+         Details: {detail}\n\n"
     );
 }
 
 /// Whether a libclang shared library is where bindgen (clang-sys) looks for it.
 fn libclang_present() -> bool {
-    if env::var_os("LIBCLANG_PATH").is_some() {
-        return true;
+    if let Some(dir) = env::var_os("LIBCLANG_PATH").filter(|d| !d.is_empty()) {
+        return PathBuf::from(dir).exists();
     }
     let dirs = ["/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib", "/usr/local/lib"];
     let mut candidates: Vec<PathBuf> = dirs.iter().map(PathBuf::from).collect();
@@ -33,6 +34,7 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=src/petsc/wrapper.h");
     println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
+    println!("cargo:rerun-if-env-changed=LIBCLANG_PATH");
 
     let slepc = pkg_config::Config::new()
         .atleast_version("3.18")
@@ -52,7 +54,7 @@ fn main() {
         .unwrap_or_else(|| fail("the OpenMPI compiler wrapper `mpicc`", "libopenmpi-dev openmpi-bin", "mpicc --showme:incdirs failed"));
 
     if !libclang_present() {
-        fail("libclang (for bindgen)", "libclang-dev", "no libclang*.so in the usual directories; set LIBCLANG_PATH");
+        fail("libclang (for bindgen)", "libclang-dev", "no libclang*.so in $LIBCLANG_PATH or the usual directories");
     }
 
     let include_args = slepc
