@@ -286,6 +286,8 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let mut v = Vector::new(&dup, 3)?;
     v.set(2.0)?;
     report(petsc, "dup_norm2", json!(v.dot(&v)?));
+    report(petsc, "rank_sum", json!(dup.sum(dup.rank() as f64 + 1.0)));
+    report(petsc, "rank_max", json!(dup.max(dup.rank() as f64)));
     drop(v);
     Ok(())
 }
@@ -328,6 +330,8 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             let y0: Vec<f64> = y.iter().map(|v| v - mean).collect();
             assert_close(&y0, y_ref.as_slice(), 1e-8, "CG with a constant null space vs dense");
             assert_eq!(run.get(r, "dup_norm2"), &json!(12.0 * ranks as f64), "a vector of 3 twos per rank");
+            assert_eq!(run.get(r, "rank_sum"), &json!((ranks * (ranks + 1) / 2) as f64));
+            assert_eq!(run.get(r, "rank_max"), &json!((ranks - 1) as f64));
             let err = run.get(r, "pattern_error").as_str().unwrap();
             assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
             assert!(err.contains("caused a malloc") && err.contains("MatSetValues"), "PETSc's own text and traceback: {err}");

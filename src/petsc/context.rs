@@ -7,6 +7,7 @@ use super::error::{check, record_error, Error, Result};
 use super::ffi;
 use mpi::environment::Universe;
 use mpi::raw::AsRaw;
+use mpi::collective::{CommunicatorCollectives, SystemOperation};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use std::ffi::{c_char, CString};
 use std::rc::Rc;
@@ -91,6 +92,20 @@ impl Petsc {
     /// The number of ranks in [`Petsc::comm`].
     pub fn size(&self) -> i32 {
         self.comm.size()
+    }
+
+    /// The sum of `x` over all ranks (rsmpi `all_reduce_into`). Collective.
+    pub fn sum(&self, x: f64) -> f64 {
+        let mut total = 0.0;
+        self.comm.all_reduce_into(&x, &mut total, SystemOperation::sum());
+        total
+    }
+
+    /// The maximum of `x` over all ranks. Collective.
+    pub fn max(&self, x: f64) -> f64 {
+        let mut m = 0.0;
+        self.comm.all_reduce_into(&x, &mut m, SystemOperation::max());
+        m
     }
 
     /// This rank's share of `global` entries by PETSc's rule (`PetscSplitOwnership`): the first

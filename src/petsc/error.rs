@@ -67,7 +67,7 @@ pub(crate) unsafe extern "C" fn record_error(
     func: *const c_char,
     file: *const c_char,
     code: ffi::PetscErrorCode,
-    _kind: ffi::PetscErrorType,
+    kind: ffi::PetscErrorType,
     mess: *const c_char,
     _ctx: *mut c_void,
 ) -> ffi::PetscErrorCode {
@@ -75,6 +75,9 @@ pub(crate) unsafe extern "C" fn record_error(
     let mess = c_text(mess);
     let _ = TRACEBACK.try_with(|t| {
         if let Ok(mut t) = t.try_borrow_mut() {
+            if kind == ffi::PETSC_ERROR_INITIAL {
+                t.clear(); // a new error: drop lines of one PETSc recovered from
+            }
             if !mess.is_empty() {
                 t.push_str(&mess);
                 t.push('\n');
