@@ -242,6 +242,9 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let it = gmres.solve(&b, &mut x)?;
     report(petsc, "x_gmres", json!(x.to_vec_all()?));
     report(petsc, "gmres_iterations", json!(it.iterations));
+    gmres.set_tolerances(1e-12, 1e-14, 2)?;
+    x.set(0.0)?;
+    report(petsc, "gmres_capped", json!(format!("{:?}", gmres.solve(&b, &mut x))));
 
     // Symmetric Dirichlet conditions on an SPD matrix, solved by CG.
     let mut k = petsc_matrix(petsc, LINEAR_N, &laplacian_entries(LINEAR_N, 0.0))?;
@@ -325,6 +328,8 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
             assert_close(&run.vec(r, "x_dirichlet"), u_ref.as_slice(), 1e-9, "CG with MatZeroRowsColumns vs dense");
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+            let capped = run.get(r, "gmres_capped").as_str().unwrap();
+            assert_eq!(capped, r#"Err(NotConverged { solver: "KSP", reason: "DIVERGED_ITS", iterations: 2 })"#);
             let y = run.vec(r, "x_neumann");
             let mean = y.iter().sum::<f64>() / n as f64;
             let y0: Vec<f64> = y.iter().map(|v| v - mean).collect();
@@ -456,6 +461,9 @@ fn bratu_child(petsc: &Petsc) -> petsc::Result<()> {
     report(petsc, "norms", json!(rep.residual_norms));
     report(petsc, "iterations", json!(rep.iterations));
     report(petsc, "u", json!(x.to_vec_all()?));
+    snes.set_tolerances(1e-12, 1e-50, 0.0, 2)?;
+    x.set(0.0)?;
+    report(petsc, "capped", json!(format!("{:?}", snes.solve(&mut x))));
     Ok(())
 }
 
@@ -469,6 +477,8 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
     for ranks in [1, 2] {
         let run = mpirun("bratu_snes_converges_quadratically_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
+            let capped = run.get(r, "capped").as_str().unwrap();
+            assert_eq!(capped, r#"Err(NotConverged { solver: "SNES", reason: "DIVERGED_MAX_IT", iterations: 2 })"#);
             let norms = run.vec(r, "norms");
             let u = run.vec(r, "u");
             assert_eq!(norms.len(), run.get(r, "iterations").as_u64().unwrap() as usize + 1);

@@ -73,6 +73,12 @@ impl Petsc {
         Ok(Petsc { comm: Rc::new(comm), session: Rc::new(session) })
     }
 
+    /// [`Petsc::initialize`] with the PETSc options after `--` on this process's command line
+    /// (`restube eigen ... -- -eps_view -log_view`).
+    pub fn from_command_line() -> Result<Petsc> {
+        Petsc::initialize(&options_after_dashdash(std::env::args()))
+    }
+
     /// A handle that creates objects on `comm` (a sub-communicator from rsmpi) instead.
     pub fn on(&self, comm: SimpleCommunicator) -> Petsc {
         Petsc { comm: Rc::new(comm), session: self.session.clone() }

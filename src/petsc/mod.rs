@@ -7,6 +7,24 @@
 //! message. PETSc's options database passes through: [`options_after_dashdash`] feeds the words
 //! after `--` to [`Petsc::initialize`], and every solver calls `*SetFromOptions` after restube's
 //! defaults, so `-ksp_type`, `-snes_monitor`, `-eps_view`, `-log_view` override or inspect them.
+//!
+//! ```no_run
+//! use restube::petsc::{Factor, LinearSolver, Matrix, Petsc};
+//! # fn main() -> restube::petsc::Result<()> {
+//! let petsc = Petsc::from_command_line()?; // MPI, then PETSc; finalised when the last handle drops
+//! let n = petsc.split_ownership(100); // this rank's rows
+//! let rows = restube::petsc::local_range(&petsc, n);
+//! let pattern: Vec<Vec<i32>> = rows.clone().map(|i| vec![i as i32]).collect();
+//! let mut a = Matrix::from_pattern(&petsc, n, n, &pattern)?;
+//! for i in rows {
+//!     a.add_values(&[i as i32], &[i as i32], &[2.0])?;
+//! }
+//! a.assemble()?;
+//! let (mut x, mut b) = a.create_vectors()?;
+//! b.set(1.0)?;
+//! LinearSolver::direct(&a, Factor::Lu)?.solve(&b, &mut x)?; // -ksp_type/-pc_type still override
+//! # Ok(()) }
+//! ```
 pub(crate) mod ffi;
 
 mod context;
