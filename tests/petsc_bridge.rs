@@ -193,7 +193,8 @@ fn dense(n: usize, t: &[(usize, usize, f64)]) -> DMatrix<f64> {
 }
 
 /// A PETSc matrix from triplets: rows split by PETSc's rule, exact preallocation from the
-/// pattern; each rank adds every `size`-th triplet (most to other ranks' rows, through the stash).
+/// pattern; each rank adds every `size`-th triplet (many to other ranks' rows, through the stash)
+/// by `add_block`, the element-loop entry point.
 fn petsc_matrix(petsc: &Petsc, n: usize, t: &[(usize, usize, f64)]) -> petsc::Result<Matrix> {
     let local = petsc.split_ownership(n);
     let rows = local_range(petsc, local);
@@ -201,7 +202,7 @@ fn petsc_matrix(petsc: &Petsc, n: usize, t: &[(usize, usize, f64)]) -> petsc::Re
     let mut a = Matrix::from_pattern(petsc, local, local, &pattern)?;
     let (rank, size) = (petsc.rank() as usize, petsc.size() as usize);
     for &(i, j, v) in t.iter().skip(rank).step_by(size) {
-        a.add_values(&[i as Int], &[j as Int], &[v])?;
+        a.add_block(&[i], &[j], &[v]);
     }
     a.assemble()?;
     Ok(a)
@@ -283,6 +284,13 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let start = small.ownership_range()?.start as Int;
     let err = small.add_values(&[start], &[start, start + 1], &[1.0, 1.0]).expect_err("outside the pattern");
     report(petsc, "pattern_error", json!(err.to_string()));
+    // The same through add_block: kept, then reported by assemble on every rank.
+    let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
+    if petsc.rank() == 0 {
+        small.add_block(&[0], &[0, 1], &[1.0, 1.0]);
+    }
+    report(petsc, "deferred_error", json!(small.assemble().map_err(|e| e.to_string()).err()));
+    small.assemble()?; // the error was reported once; the matrix is usable
 
     // Objects on a communicator from rsmpi (here a duplicate of the world), used last.
     let dup = petsc.on(petsc.comm().duplicate());
@@ -340,6 +348,9 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             let err = run.get(r, "pattern_error").as_str().unwrap();
             assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
             assert!(err.contains("caused a malloc") && err.contains("MatSetValues"), "PETSc's own text and traceback: {err}");
+            let deferred = run.get(r, "deferred_error").as_str().unwrap_or_else(|| panic!("no error on rank {r}"));
+            let expected = if r == 0 { "PETSc error 63: Argument out of range" } else { "PETSc bridge: rank 0 failed: PETSc error 63" };
+            assert!(deferred.starts_with(expected), "rank {r}: {deferred}");
         }
         if ranks == 2 {
             let (r0, r1) = (run.vec(0, "rows"), run.vec(1, "rows"));

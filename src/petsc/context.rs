@@ -7,7 +7,7 @@ use super::error::{check, record_error, Error, Result};
 use super::ffi;
 use mpi::environment::Universe;
 use mpi::raw::AsRaw;
-use mpi::collective::{CommunicatorCollectives, SystemOperation};
+use mpi::collective::{CommunicatorCollectives, Root, SystemOperation};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use std::ffi::{c_char, CString};
 use std::rc::Rc;
@@ -112,6 +112,34 @@ impl Petsc {
         let mut m = 0.0;
         self.comm.all_reduce_into(&x, &mut m, SystemOperation::max());
         m
+    }
+
+    /// Agrees over the communicator whether any rank failed: `None` if none did, else the first
+    /// failing rank and its message, the same on every rank. Collective.
+    pub fn agree(&self, local: std::result::Result<(), String>) -> Option<(i32, String)> {
+        let comm = &*self.comm;
+        let mine = if local.is_err() { comm.rank() } else { comm.size() };
+        let mut first = 0;
+        comm.all_reduce_into(&mine, &mut first, SystemOperation::min());
+        if first == comm.size() {
+            return None;
+        }
+        let mut bytes = local.err().unwrap_or_default().into_bytes();
+        let mut len = bytes.len() as u64;
+        let root = comm.process_at_rank(first);
+        root.broadcast_into(&mut len);
+        bytes.resize(len as usize, 0);
+        root.broadcast_into(&mut bytes[..]);
+        Some((first, String::from_utf8_lossy(&bytes).into_owned()))
+    }
+
+    /// Ends a collective step in which some ranks may have kept an error (`pending`): `Ok` on
+    /// every rank, or `Err` on every rank (the rank's own error, or where the first one was).
+    pub(crate) fn agree_pending(&self, pending: Option<Error>) -> Result<()> {
+        match self.agree(pending.as_ref().map_or(Ok(()), |e| Err(e.to_string()))) {
+            None => Ok(()),
+            Some((rank, message)) => Err(pending.unwrap_or(Error::Usage(format!("rank {rank} failed: {message}")))),
+        }
     }
 
     /// This rank's share of `global` entries by PETSc's rule (`PetscSplitOwnership`): the first

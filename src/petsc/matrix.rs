@@ -14,16 +14,22 @@ pub struct Matrix {
     petsc: Petsc,
     /// A `Mat` PETSc lends for the duration of a callback: not destroyed on drop.
     borrowed: bool,
+    /// The first error of [`Matrix::add_block`], reported by [`Matrix::assemble`].
+    pending: Option<Error>,
+    /// Index conversion buffer of `add_block`.
+    scratch: Vec<Int>,
 }
 
 impl Matrix {
     /// A `local_rows x local_cols` block per rank (`MatCreateAIJ`), preallocated exactly: row `i`
     /// of this rank has `diagonal_nnz[i]` entries in this rank's own columns and `off_diagonal_nnz[i]`
     /// in other ranks' columns.
-    pub fn new(petsc: &Petsc, local_rows: usize, local_cols: usize, diagonal_nnz: &[Int], off_diagonal_nnz: &[Int]) -> Result<Matrix> {
+    pub fn new(petsc: &Petsc, local_rows: usize, local_cols: usize, diagonal_nnz: &[usize], off_diagonal_nnz: &[usize]) -> Result<Matrix> {
         if diagonal_nnz.len() != local_rows || off_diagonal_nnz.len() != local_rows {
             return Err(Error::Usage(format!("nonzero counts for {local_rows} rows expected")));
         }
+        let diagonal_nnz = to_int(diagonal_nnz)?;
+        let off_diagonal_nnz = to_int(off_diagonal_nnz)?;
         let mut raw = std::ptr::null_mut();
         // SAFETY: the count arrays have `local_rows` entries; valid communicator and out-pointer.
         check(unsafe {
@@ -40,7 +46,7 @@ impl Matrix {
                 &mut raw,
             )
         })?;
-        let m = Matrix { raw, petsc: petsc.clone(), borrowed: false };
+        let m = Matrix { raw, petsc: petsc.clone(), borrowed: false, pending: None, scratch: Vec::new() };
         // An entry outside the pattern is a bug in the caller: make it an error, not a slow malloc.
         check(unsafe { ffi::MatSetOption(m.raw, ffi::MAT_NEW_NONZERO_ALLOCATION_ERR, ffi::PETSC_TRUE) })?;
         Ok(m)
@@ -56,18 +62,19 @@ impl Matrix {
         let (mut d, mut o) = (Vec::with_capacity(local_rows), Vec::with_capacity(local_rows));
         for row in pattern {
             let mut c = row.as_ref().to_vec();
+            c.retain(|&j| j >= 0); // PETSc ignores negative indices
             c.sort_unstable();
             c.dedup();
-            let inside = c.iter().filter(|&&j| j >= 0 && (j as usize) >= cols.start && (j as usize) < cols.end).count();
-            d.push(inside as Int);
-            o.push((c.len() - inside) as Int);
+            let inside = c.iter().filter(|&&j| cols.contains(&(j as usize))).count();
+            d.push(inside);
+            o.push(c.len() - inside);
         }
         Matrix::new(petsc, local_rows, local_cols, &d, &o)
     }
 
     /// Wraps a `Mat` PETSc lends for the duration of a callback.
     pub(crate) fn borrowed(petsc: &Petsc, raw: ffi::Mat) -> Matrix {
-        Matrix { raw, petsc: petsc.clone(), borrowed: true }
+        Matrix { raw, petsc: petsc.clone(), borrowed: true, pending: None, scratch: Vec::new() }
     }
 
     /// The handle this matrix was created with.
@@ -120,11 +127,33 @@ impl Matrix {
         })
     }
 
-    /// Finishes insertion (`MatAssemblyBegin/End`, final assembly). Collective.
+    /// [`Matrix::add_values`] with `usize` indices that never fails on the spot: the first error
+    /// is kept and returned by the next [`Matrix::assemble`] (on every rank). For element loops
+    /// behind an infallible "add element matrix" interface.
+    pub fn add_block(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
+        if self.pending.is_some() {
+            return;
+        }
+        let mut idx = std::mem::take(&mut self.scratch);
+        idx.clear();
+        // PETSc would silently skip an index that wrapped to a negative value: refuse it.
+        let converted = rows.iter().chain(cols).try_for_each(|&i| Int::try_from(i).map(|i| idx.push(i)));
+        let added = match converted {
+            Ok(()) => self.add_values(&idx[..rows.len()], &idx[rows.len()..], values),
+            Err(_) => Err(Error::Usage("index exceeds PetscInt".into())),
+        };
+        self.pending = added.err();
+        self.scratch = idx;
+    }
+
+    /// Finishes insertion (`MatAssemblyBegin/End`, final assembly); then reports, on every rank,
+    /// an error kept by [`Matrix::add_block`] on any rank. Collective.
     pub fn assemble(&mut self) -> Result<()> {
         // SAFETY: live Mat.
-        check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FINAL_ASSEMBLY) })?;
-        check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FINAL_ASSEMBLY) })
+        let assembled = check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FINAL_ASSEMBLY) })
+            .and_then(|()| check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FINAL_ASSEMBLY) }));
+        self.petsc.agree_pending(self.pending.take())?;
+        assembled
     }
 
     /// Sets every stored entry to zero, keeping the pattern (`MatZeroEntries`).
@@ -186,6 +215,11 @@ impl Matrix {
         // SAFETY: live Mat and Vecs.
         check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
     }
+}
+
+/// Counts or indices as `PetscInt`, refusing values beyond its (32-bit) range.
+fn to_int(v: &[usize]) -> Result<Vec<Int>> {
+    v.iter().map(|&x| Int::try_from(x).map_err(|_| Error::Usage(format!("{x} exceeds PetscInt")))).collect()
 }
 
 /// This rank's block `[start, end)` when each rank has `local` consecutive indices (rsmpi exscan).

@@ -11,7 +11,6 @@ use super::linear_solver::{configure_direct, cstring, Factor};
 use super::matrix::Matrix;
 use super::vector::Vector;
 use super::Int;
-use mpi::traits::*;
 use std::ffi::c_void;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -157,8 +156,9 @@ impl Drop for Snes<'_> {
     }
 }
 
-/// Runs `body` (no collective calls of its own besides the closure's) with panics caught, then agrees over the communicator whether any rank failed.
-/// Returns 0, or the error code every rank hands back to PETSc (the error is kept in `cb`).
+/// Runs `body` (no collective calls besides the closure's) with panics caught, then agrees over
+/// the communicator whether any rank failed. Returns 0, or the error code every rank hands back
+/// to PETSc (the error is kept in `cb`).
 fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackResult) -> ffi::PetscErrorCode {
     let local: std::result::Result<(), String> = match catch_unwind(AssertUnwindSafe(|| body(cb))) {
         Ok(Ok(())) => Ok(()),
@@ -169,22 +169,13 @@ fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackR
             .or_else(|| panic.downcast_ref::<String>().cloned())
             .map_or_else(|| "panic in callback".to_string(), |s| format!("panic: {s}"))),
     };
-    let comm = cb.petsc.comm();
-    let mine = if local.is_err() { comm.rank() } else { comm.size() };
-    let mut first = 0;
-    comm.all_reduce_into(&mine, &mut first, mpi::collective::SystemOperation::min());
-    if first == comm.size() {
-        return 0;
+    match cb.petsc.agree(local) {
+        None => 0,
+        Some((rank, message)) => {
+            cb.error = Some(Error::Callback { rank, message });
+            CALLBACK_FAILED
+        }
     }
-    // The first failing rank tells everyone its message.
-    let mut bytes = local.err().unwrap_or_default().into_bytes();
-    let mut len = bytes.len() as u64;
-    let root = comm.process_at_rank(first);
-    root.broadcast_into(&mut len);
-    bytes.resize(len as usize, 0);
-    root.broadcast_into(&mut bytes[..]);
-    cb.error = Some(Error::Callback { rank: first, message: String::from_utf8_lossy(&bytes).into_owned() });
-    CALLBACK_FAILED
 }
 
 /// After the agreed closure: the collective assembly, on every rank even when the closure

@@ -11,6 +11,8 @@ pub struct Vector {
     petsc: Petsc,
     /// A `Vec` PETSc lent to a callback: not destroyed on drop.
     borrowed: bool,
+    /// The first error of [`Vector::add_block`], reported by [`Vector::assemble`].
+    pending: Option<Error>,
 }
 
 /// Restores an array taken with `VecGetArray[Read]` even if the closure using it panics.
@@ -53,12 +55,12 @@ impl Vector {
 
     /// Takes ownership of a `Vec` created by PETSc.
     pub(crate) fn from_raw(petsc: &Petsc, raw: ffi::Vec) -> Vector {
-        Vector { raw, petsc: petsc.clone(), borrowed: false }
+        Vector { raw, petsc: petsc.clone(), borrowed: false, pending: None }
     }
 
     /// Wraps a `Vec` PETSc lends for the duration of a callback.
     pub(crate) fn borrowed(petsc: &Petsc, raw: ffi::Vec) -> Vector {
-        Vector { raw, petsc: petsc.clone(), borrowed: true }
+        Vector { raw, petsc: petsc.clone(), borrowed: true, pending: None }
     }
 
     /// The handle this vector was created with.
@@ -116,11 +118,26 @@ impl Vector {
         check(unsafe { ffi::VecSetValues(self.raw, indices.len() as Int, indices.as_ptr(), values.as_ptr(), mode) })
     }
 
-    /// Sends off-rank entries to their owners (`VecAssemblyBegin/End`). Collective.
+    /// [`Vector::add_values`] with `usize` indices that never fails on the spot: the first error
+    /// is kept and returned by the next [`Vector::assemble`] (on every rank).
+    pub fn add_block(&mut self, indices: &[usize], values: &[f64]) {
+        if self.pending.is_none() {
+            // PETSc would silently skip an index that wrapped to a negative value: refuse it.
+            let added = match indices.iter().map(|&i| Int::try_from(i)).collect::<std::result::Result<Vec<Int>, _>>() {
+                Ok(idx) => self.add_values(&idx, values),
+                Err(_) => Err(Error::Usage("index exceeds PetscInt".into())),
+            };
+            self.pending = added.err();
+        }
+    }
+
+    /// Sends off-rank entries to their owners (`VecAssemblyBegin/End`); then reports, on every
+    /// rank, an error kept by [`Vector::add_block`] on any rank. Collective.
     pub fn assemble(&mut self) -> Result<()> {
         // SAFETY: live Vec.
-        check(unsafe { ffi::VecAssemblyBegin(self.raw) })?;
-        check(unsafe { ffi::VecAssemblyEnd(self.raw) })
+        let assembled = check(unsafe { ffi::VecAssemblyBegin(self.raw) }).and_then(|()| check(unsafe { ffi::VecAssemblyEnd(self.raw) }));
+        self.petsc.agree_pending(self.pending.take())?;
+        assembled
     }
 
     /// Runs `f` on this rank's entries (`VecGetArrayRead`).
