@@ -472,6 +472,12 @@ fn bratu_child(petsc: &Petsc) -> petsc::Result<()> {
     report(petsc, "norms", json!(rep.residual_norms));
     report(petsc, "iterations", json!(rep.iterations));
     report(petsc, "u", json!(x.to_vec_all()?));
+    // The last Jacobian (near the lower-branch solution, below the fold) is positive definite.
+    let mut chol = LinearSolver::direct(snes.jacobian(), Factor::Cholesky)?;
+    chol.enable_inertia();
+    let i = chol.inertia()?;
+    report(petsc, "jacobian_inertia", json!([i.negative, i.zero, i.positive]));
+    drop(chol);
     snes.set_tolerances(1e-12, 1e-50, 0.0, 2)?;
     x.set(0.0)?;
     report(petsc, "capped", json!(format!("{:?}", snes.solve(&mut x))));
@@ -488,6 +494,7 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
     for ranks in [1, 2] {
         let run = mpirun("bratu_snes_converges_quadratically_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
+            assert_eq!(run.get(r, "jacobian_inertia"), &json!([0, 0, m * m]));
             let capped = run.get(r, "capped").as_str().unwrap();
             assert_eq!(capped, r#"Err(NotConverged { solver: "SNES", reason: "DIVERGED_MAX_IT", iterations: 2 })"#);
             let norms = run.vec(r, "norms");

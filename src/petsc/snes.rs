@@ -41,14 +41,15 @@ pub struct SnesReport {
 
 /// Solves `F(x) = 0` by Newton's method with line search (PETSc's `newtonls` unless changed).
 /// The closures may call collective operations (e.g. [`super::Scatter::gather`]), but must then
-/// reach them on every rank: return an error only after the last collective call.
+/// reach them on every rank: return an error only after the last collective call. A parameter
+/// that changes between solves (a load step) is best captured as a `&Cell`.
 pub struct Snes<'a> {
     raw: ffi::SNES,
     callbacks: Box<Callbacks<'a>>,
     history: Vec<f64>,
     history_its: Vec<Int>,
-    _residual: Vector,
-    _jacobian: Matrix,
+    residual_vec: Vector,
+    jacobian: Matrix,
     configured: bool,
 }
 
@@ -75,19 +76,24 @@ impl<'a> Snes<'a> {
             callbacks,
             history: vec![0.0; HISTORY],
             history_its: vec![0; HISTORY],
-            _residual: r,
-            _jacobian: jacobian,
+            residual_vec: r,
+            jacobian,
             configured: false,
         };
         let ctx = &mut *s.callbacks as *mut Callbacks as *mut c_void;
         // SAFETY: `ctx` points into a Box that lives as long as the SNES; the trampolines match
         // PETSc's callback signatures; the history buffers outlive the SNES too.
-        check(unsafe { ffi::SNESSetFunction(s.raw, s._residual.raw, Some(residual_trampoline), ctx) })?;
-        check(unsafe { ffi::SNESSetJacobian(s.raw, s._jacobian.raw, s._jacobian.raw, Some(jacobian_trampoline), ctx) })?;
+        check(unsafe { ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx) })?;
+        check(unsafe { ffi::SNESSetJacobian(s.raw, s.jacobian.raw, s.jacobian.raw, Some(jacobian_trampoline), ctx) })?;
         check(unsafe {
             ffi::SNESSetConvergenceHistory(s.raw, s.history.as_mut_ptr(), s.history_its.as_mut_ptr(), HISTORY as Int, ffi::PETSC_TRUE)
         })?;
         Ok(s)
+    }
+
+    /// The Jacobian matrix, as last assembled (e.g. at the converged state, for its inertia).
+    pub fn jacobian(&self) -> &Matrix {
+        &self.jacobian
     }
 
     /// Relative/absolute residual tolerances, step tolerance and the iteration cap.
