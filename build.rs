@@ -18,14 +18,28 @@ fn libclang_present() -> bool {
     if let Some(dir) = env::var_os("LIBCLANG_PATH").filter(|d| !d.is_empty()) {
         return PathBuf::from(dir).exists();
     }
-    let dirs = ["/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib", "/usr/local/lib"];
+    let dirs = [
+        "/usr/lib/x86_64-linux-gnu",
+        "/usr/lib/aarch64-linux-gnu",
+        "/usr/lib64",
+        "/usr/lib",
+        "/usr/local/lib",
+    ];
     let mut candidates: Vec<PathBuf> = dirs.iter().map(PathBuf::from).collect();
     if let Ok(entries) = std::fs::read_dir("/usr/lib") {
-        candidates.extend(entries.flatten().map(|e| e.path().join("lib")).filter(|p| p.to_string_lossy().contains("llvm")));
+        candidates.extend(
+            entries
+                .flatten()
+                .map(|e| e.path().join("lib"))
+                .filter(|p| p.to_string_lossy().contains("llvm")),
+        );
     }
     candidates.iter().any(|dir| {
         std::fs::read_dir(dir)
-            .map(|es| es.flatten().any(|e| e.file_name().to_string_lossy().starts_with("libclang")))
+            .map(|es| {
+                es.flatten()
+                    .any(|e| e.file_name().to_string_lossy().starts_with("libclang"))
+            })
             .unwrap_or(false)
     })
 }
@@ -39,7 +53,13 @@ fn main() {
     let slepc = pkg_config::Config::new()
         .atleast_version("3.18")
         .probe("SLEPc")
-        .unwrap_or_else(|e| fail("SLEPc and PETSc (pkg-config `SLEPc`)", "petsc-dev slepc-dev", &e.to_string()));
+        .unwrap_or_else(|e| {
+            fail(
+                "SLEPc and PETSc (pkg-config `SLEPc`)",
+                "petsc-dev slepc-dev",
+                &e.to_string(),
+            )
+        });
     let petsc = pkg_config::Config::new()
         .atleast_version("3.18")
         .probe("PETSc")
@@ -50,11 +70,26 @@ fn main() {
         .output()
         .ok()
         .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).split_whitespace().map(String::from).collect::<Vec<_>>())
-        .unwrap_or_else(|| fail("the OpenMPI compiler wrapper `mpicc`", "libopenmpi-dev openmpi-bin", "mpicc --showme:incdirs failed"));
+        .map(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .split_whitespace()
+                .map(String::from)
+                .collect::<Vec<_>>()
+        })
+        .unwrap_or_else(|| {
+            fail(
+                "the OpenMPI compiler wrapper `mpicc`",
+                "libopenmpi-dev openmpi-bin",
+                "mpicc --showme:incdirs failed",
+            )
+        });
 
     if !libclang_present() {
-        fail("libclang (for bindgen)", "libclang-dev", "no libclang*.so in $LIBCLANG_PATH or the usual directories");
+        fail(
+            "libclang (for bindgen)",
+            "libclang-dev",
+            "no libclang*.so in $LIBCLANG_PATH or the usual directories",
+        );
     }
 
     let include_args = slepc
@@ -75,8 +110,16 @@ fn main() {
         .layout_tests(false)
         .generate_comments(false)
         .generate()
-        .unwrap_or_else(|e| fail("working PETSc/SLEPc headers and libclang", "petsc-dev slepc-dev libclang-dev", &e.to_string()));
+        .unwrap_or_else(|e| {
+            fail(
+                "working PETSc/SLEPc headers and libclang",
+                "petsc-dev slepc-dev libclang-dev",
+                &e.to_string(),
+            )
+        });
 
     let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("petsc_bindings.rs");
-    bindings.write_to_file(&out).unwrap_or_else(|e| panic!("writing {}: {e}", out.display()));
+    bindings
+        .write_to_file(&out)
+        .unwrap_or_else(|e| panic!("writing {}: {e}", out.display()));
 }

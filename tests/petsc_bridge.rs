@@ -4,12 +4,12 @@
 //! in the child only the test's MPI body runs, and every rank writes JSON result lines. The
 //! parent (no MPI) checks them against dense nalgebra references, compares 1 and 2 ranks, and
 //! checks that PETSc's `-malloc_debug -malloc_dump` reports no leaked memory at finalize.
+use mpi::traits::Communicator;
 use nalgebra::{DMatrix, DVector};
 use restube::petsc::{
-    self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix, Petsc, ProblemType, Scatter,
-    Snes, Vector,
+    self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix, Petsc, ProblemType,
+    Scatter, Snes, Vector,
 };
-use mpi::traits::Communicator;
 use serde_json::{json, Map, Value};
 use std::cell::Cell;
 use std::process::Command;
@@ -27,7 +27,11 @@ fn child(body: impl FnOnce(&Petsc) -> petsc::Result<()>) -> bool {
     if std::env::var_os(CHILD).is_none() {
         return false;
     }
-    let options: Vec<String> = std::env::var(CHILD_OPTIONS).unwrap_or_default().split_whitespace().map(String::from).collect();
+    let options: Vec<String> = std::env::var(CHILD_OPTIONS)
+        .unwrap_or_default()
+        .split_whitespace()
+        .map(String::from)
+        .collect();
     let petsc = Petsc::initialize(&options).expect("PETSc initialises");
     if let Err(e) = body(&petsc) {
         eprintln!("rank {} failed: {e}", petsc.rank());
@@ -57,7 +61,9 @@ struct Run {
 
 impl Run {
     fn get(&self, rank: usize, key: &str) -> &Value {
-        self.ranks[rank].get(key).unwrap_or_else(|| panic!("rank {rank} reported no {key:?}:\n{}", self.output))
+        self.ranks[rank]
+            .get(key)
+            .unwrap_or_else(|| panic!("rank {rank} reported no {key:?}:\n{}", self.output))
     }
     fn vec(&self, rank: usize, key: &str) -> Vec<f64> {
         serde_json::from_value(self.get(rank, key).clone()).expect("a list of numbers")
@@ -82,10 +88,25 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .output()
         .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
-    let output = format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert_ne!(out.status.code(), Some(124), "{test} on {ranks} ranks timed out (hang):\n{output}");
-    assert!(out.status.success(), "{test} on {ranks} ranks failed ({}):\n{output}", out.status);
-    assert!(leak_report(&output).is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{output}");
+    let output = format!(
+        "{}\n--- stderr ---\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_ne!(
+        out.status.code(),
+        Some(124),
+        "{test} on {ranks} ranks timed out (hang):\n{output}"
+    );
+    assert!(
+        out.status.success(),
+        "{test} on {ranks} ranks failed ({}):\n{output}",
+        out.status
+    );
+    assert!(
+        leak_report(&output).is_none(),
+        "{test} on {ranks} ranks leaked PETSc memory:\n{output}"
+    );
     let rank_maps = (0..ranks)
         .map(|r| {
             let text = std::fs::read_to_string(dir.join(r.to_string())).unwrap_or_default();
@@ -98,14 +119,19 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
         })
         .collect();
     let _ = std::fs::remove_dir_all(&dir);
-    Run { ranks: rank_maps, output }
+    Run {
+        ranks: rank_maps,
+        output,
+    }
 }
 
 /// The first line of a `-malloc_dump` report of unfreed memory (`[ 0]48 bytes VecCreate() ...`).
 fn leak_report(output: &str) -> Option<&str> {
     output.lines().find(|l| {
         let l = l.trim_start();
-        l.starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
+        l.starts_with('[')
+            && l.split_once(']')
+                .is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
     })
 }
 
@@ -198,7 +224,10 @@ fn dense(n: usize, t: &[(usize, usize, f64)]) -> DMatrix<f64> {
 fn petsc_matrix(petsc: &Petsc, n: usize, t: &[(usize, usize, f64)]) -> petsc::Result<Matrix> {
     let local = petsc.split_ownership(n);
     let rows = local_range(petsc, local);
-    let pattern: Vec<Vec<Int>> = rows.clone().map(|i| t.iter().filter(|e| e.0 == i).map(|e| e.1 as Int).collect()).collect();
+    let pattern: Vec<Vec<Int>> = rows
+        .clone()
+        .map(|i| t.iter().filter(|e| e.0 == i).map(|e| e.1 as Int).collect())
+        .collect();
     let mut a = Matrix::from_pattern(petsc, local, local, &pattern)?;
     let (rank, size) = (petsc.rank() as usize, petsc.size() as usize);
     for &(i, j, v) in t.iter().skip(rank).step_by(size) {
@@ -251,7 +280,11 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let mut k = petsc_matrix(petsc, LINEAR_N, &laplacian_entries(LINEAR_N, 0.0))?;
     let (mut u, mut f) = k.create_vectors()?;
     f.set(1.0)?;
-    let rows: Vec<Int> = if petsc.rank() == 0 { DIRICHLET.iter().map(|d| d.0 as Int).collect() } else { vec![] };
+    let rows: Vec<Int> = if petsc.rank() == 0 {
+        DIRICHLET.iter().map(|d| d.0 as Int).collect()
+    } else {
+        vec![]
+    };
     if petsc.rank() == 0 {
         u.set_values(&rows, &DIRICHLET.map(|d| d.1))?;
     }
@@ -282,14 +315,20 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     // More entries in a row than preallocated is an error from PETSc, with its own message.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
     let start = small.ownership_range()?.start as Int;
-    let err = small.add_values(&[start], &[start, start + 1], &[1.0, 1.0]).expect_err("outside the pattern");
+    let err = small
+        .add_values(&[start], &[start, start + 1], &[1.0, 1.0])
+        .expect_err("outside the pattern");
     report(petsc, "pattern_error", json!(err.to_string()));
     // The same through add_block: kept, then reported by assemble on every rank.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
     if petsc.rank() == 0 {
         small.add_block(&[0], &[0, 1], &[1.0, 1.0]);
     }
-    report(petsc, "deferred_error", json!(small.assemble().map_err(|e| e.to_string()).err()));
+    report(
+        petsc,
+        "deferred_error",
+        json!(small.assemble().map_err(|e| e.to_string()).err()),
+    );
     small.assemble()?; // the error was reported once; the matrix is usable
 
     // Objects on a communicator from rsmpi (here a duplicate of the world), used last.
@@ -319,7 +358,9 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
     let mut g = DVector::zeros(n);
     DIRICHLET.iter().for_each(|&(i, v)| g[i] = v);
-    let rhs_free = DVector::from_fn(free.len(), |a, _| 1.0 - (0..n).map(|j| k[(free[a], j)] * g[j]).sum::<f64>());
+    let rhs_free = DVector::from_fn(free.len(), |a, _| {
+        1.0 - (0..n).map(|j| k[(free[a], j)] * g[j]).sum::<f64>()
+    });
     let k_free = DMatrix::from_fn(free.len(), free.len(), |a, c| k[(free[a], free[c])]);
     let u_free = k_free.cholesky().expect("SPD").solve(&rhs_free);
     let mut u_ref = g.clone();
@@ -327,34 +368,63 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
 
     // Neumann reference: the zero-mean solution, from L + 1 1^T / n (b is orthogonal to 1).
     let l = dense(n, &neumann_entries(n)).add_scalar(1.0 / n as f64);
-    let y_ref = l.lu().solve(&DVector::from_fn(n, |i, _| neumann_rhs(i))).expect("nonsingular");
+    let y_ref = l
+        .lu()
+        .solve(&DVector::from_fn(n, |i, _| neumann_rhs(i)))
+        .expect("nonsingular");
 
     for ranks in [1, 2] {
         let run = mpirun("linear_solves_match_dense_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
             assert_close(&run.vec(r, "x_lu"), x_ref.as_slice(), 1e-12, "MUMPS LU vs nalgebra LU");
             assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
-            assert_close(&run.vec(r, "x_dirichlet"), u_ref.as_slice(), 1e-9, "CG with MatZeroRowsColumns vs dense");
+            assert_close(
+                &run.vec(r, "x_dirichlet"),
+                u_ref.as_slice(),
+                1e-9,
+                "CG with MatZeroRowsColumns vs dense",
+            );
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
             let capped = run.get(r, "gmres_capped").as_str().unwrap();
-            assert_eq!(capped, r#"Err(NotConverged { solver: "KSP", reason: "DIVERGED_ITS", iterations: 2 })"#);
+            assert_eq!(
+                capped,
+                r#"Err(NotConverged { solver: "KSP", reason: "DIVERGED_ITS", iterations: 2 })"#
+            );
             let y = run.vec(r, "x_neumann");
             let mean = y.iter().sum::<f64>() / n as f64;
             let y0: Vec<f64> = y.iter().map(|v| v - mean).collect();
             assert_close(&y0, y_ref.as_slice(), 1e-8, "CG with a constant null space vs dense");
-            assert_eq!(run.get(r, "dup_norm2"), &json!(12.0 * ranks as f64), "a vector of 3 twos per rank");
+            assert_eq!(
+                run.get(r, "dup_norm2"),
+                &json!(12.0 * ranks as f64),
+                "a vector of 3 twos per rank"
+            );
             assert_eq!(run.get(r, "rank_sum"), &json!((ranks * (ranks + 1) / 2) as f64));
             assert_eq!(run.get(r, "rank_max"), &json!((ranks - 1) as f64));
             let err = run.get(r, "pattern_error").as_str().unwrap();
             assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
-            assert!(err.contains("caused a malloc") && err.contains("MatSetValues"), "PETSc's own text and traceback: {err}");
-            let deferred = run.get(r, "deferred_error").as_str().unwrap_or_else(|| panic!("no error on rank {r}"));
-            let expected = if r == 0 { "PETSc error 63: Argument out of range" } else { "PETSc bridge: rank 0 failed: PETSc error 63" };
+            assert!(
+                err.contains("caused a malloc") && err.contains("MatSetValues"),
+                "PETSc's own text and traceback: {err}"
+            );
+            let deferred = run
+                .get(r, "deferred_error")
+                .as_str()
+                .unwrap_or_else(|| panic!("no error on rank {r}"));
+            let expected = if r == 0 {
+                "PETSc error 63: Argument out of range"
+            } else {
+                "PETSc bridge: rank 0 failed: PETSc error 63"
+            };
             assert!(deferred.starts_with(expected), "rank {r}: {deferred}");
         }
         if ranks == 2 {
             let (r0, r1) = (run.vec(0, "rows"), run.vec(1, "rows"));
-            assert_eq!((r0[0], r0[1], r1[0], r1[1]), (0.0, 19.0, 19.0, 37.0), "rows split by PETSc's rule");
+            assert_eq!(
+                (r0[0], r0[1], r1[0], r1[1]),
+                (0.0, 19.0, 19.0, 37.0),
+                "rows split by PETSc's rule"
+            );
         }
     }
 }
@@ -404,7 +474,10 @@ struct Failure {
 fn fails_now(fail: &Cell<Option<Failure>>, rank: i32, jacobian: bool) -> Option<Failure> {
     let f = fail.get().filter(|f| f.rank == rank && f.jacobian == jacobian)?;
     if f.countdown > 1 {
-        fail.set(Some(Failure { countdown: f.countdown - 1, ..f }));
+        fail.set(Some(Failure {
+            countdown: f.countdown - 1,
+            ..f
+        }));
         return None;
     }
     fail.set(None);
@@ -417,8 +490,10 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
     let n = m * m;
     let local = petsc.split_ownership(n);
     let rows = local_range(petsc, local);
-    let pattern: Vec<Vec<Int>> =
-        rows.clone().map(|k| std::iter::once(k).chain(neighbours(m, k)).map(|c| c as Int).collect()).collect();
+    let pattern: Vec<Vec<Int>> = rows
+        .clone()
+        .map(|k| std::iter::once(k).chain(neighbours(m, k)).map(|c| c as Int).collect())
+        .collect();
     let jac = Matrix::from_pattern(petsc, local, local, &pattern)?;
     let (x, _) = jac.create_vectors()?;
     let mut ghosts: Vec<Int> = pattern.concat();
@@ -496,7 +571,10 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
         for r in 0..ranks {
             assert_eq!(run.get(r, "jacobian_inertia"), &json!([0, 0, m * m]));
             let capped = run.get(r, "capped").as_str().unwrap();
-            assert_eq!(capped, r#"Err(NotConverged { solver: "SNES", reason: "DIVERGED_MAX_IT", iterations: 2 })"#);
+            assert_eq!(
+                capped,
+                r#"Err(NotConverged { solver: "SNES", reason: "DIVERGED_MAX_IT", iterations: 2 })"#
+            );
             let norms = run.vec(r, "norms");
             let u = run.vec(r, "u");
             assert_eq!(norms.len(), run.get(r, "iterations").as_u64().unwrap() as usize + 1);
@@ -504,17 +582,31 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
             let last = norms[norms.len() - 1];
             assert!(last < 1e-12 * norms[0], "not converged: {norms:?}");
             // Quadratic: once in the asymptotic range, ||F_{k+1}|| <= C ||F_k||^2.
-            let asymptotic: Vec<f64> =
-                norms.windows(2).filter(|w| w[0] < 1e-1 * norms[0] && w[1] > 1e-14 * norms[0]).map(|w| w[1] / (w[0] * w[0])).collect();
+            let asymptotic: Vec<f64> = norms
+                .windows(2)
+                .filter(|w| w[0] < 1e-1 * norms[0] && w[1] > 1e-14 * norms[0])
+                .map(|w| w[1] / (w[0] * w[0]))
+                .collect();
             assert!(!asymptotic.is_empty(), "no asymptotic steps in {norms:?}");
-            assert!(asymptotic.iter().all(|&q| q < 1.0), "ratios ||F_k+1||/||F_k||^2 = {asymptotic:?} ({norms:?})");
+            assert!(
+                asymptotic.iter().all(|&q| q < 1.0),
+                "ratios ||F_k+1||/||F_k||^2 = {asymptotic:?} ({norms:?})"
+            );
             // Linear convergence would leave ||F_k+1||/||F_k|| near a constant; quadratic drives it to 0.
             let ratios: Vec<f64> = norms.windows(2).map(|w| w[1] / w[0]).collect();
-            assert!(ratios[ratios.len() - 1] < 1e-3 * ratios[0].min(1.0), "ratios {ratios:?}");
+            assert!(
+                ratios[ratios.len() - 1] < 1e-3 * ratios[0].min(1.0),
+                "ratios {ratios:?}"
+            );
             // The solution solves the discrete Bratu problem, checked here independently.
-            let f_max = (0..m * m).map(|k| bratu_residual(m, k, |c| u[c]).abs()).fold(0.0, f64::max);
+            let f_max = (0..m * m)
+                .map(|k| bratu_residual(m, k, |c| u[c]).abs())
+                .fold(0.0, f64::max);
             assert!(f_max < 1e-8, "dense residual {f_max}");
-            assert!(u.iter().all(|&v| v > 0.0) && u.iter().cloned().fold(0.0, f64::max) < 2.0, "lower branch");
+            assert!(
+                u.iter().all(|&v| v > 0.0) && u.iter().cloned().fold(0.0, f64::max) < 2.0,
+                "lower branch"
+            );
             solutions.push(u);
         }
     }
@@ -528,17 +620,32 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
 
 fn error_child(petsc: &Petsc) -> petsc::Result<()> {
     let last = petsc.size() - 1;
-    let fail = Cell::new(Some(Failure { rank: last, countdown: 3, panic: false, jacobian: false }));
+    let fail = Cell::new(Some(Failure {
+        rank: last,
+        countdown: 3,
+        panic: false,
+        jacobian: false,
+    }));
     let (mut snes, mut x) = bratu(petsc, &fail)?;
     let outcome = |r: petsc::Result<petsc::SnesReport>| match r {
         Err(Error::Callback { rank, message }) => json!({"rank": rank, "message": message}),
         other => json!({"unexpected": format!("{other:?}")}),
     };
     report(petsc, "err", outcome(snes.solve(&mut x)));
-    fail.set(Some(Failure { rank: 0, countdown: 2, panic: true, jacobian: false }));
+    fail.set(Some(Failure {
+        rank: 0,
+        countdown: 2,
+        panic: true,
+        jacobian: false,
+    }));
     x.set(0.0)?;
     report(petsc, "panic", outcome(snes.solve(&mut x)));
-    fail.set(Some(Failure { rank: last, countdown: 2, panic: false, jacobian: true }));
+    fail.set(Some(Failure {
+        rank: last,
+        countdown: 2,
+        panic: false,
+        jacobian: true,
+    }));
     x.set(0.0)?;
     report(petsc, "jacobian", outcome(snes.solve(&mut x)));
     // The same solver still works afterwards.
@@ -558,12 +665,24 @@ fn snes_callback_error_returns_on_every_rank() {
         let run = mpirun("snes_callback_error_returns_on_every_rank", ranks, "");
         for r in 0..ranks {
             let err = run.get(r, "err");
-            assert_eq!(err["rank"], json!(ranks - 1), "the failing rank, seen on rank {r}: {err}");
+            assert_eq!(
+                err["rank"],
+                json!(ranks - 1),
+                "the failing rank, seen on rank {r}: {err}"
+            );
             assert_eq!(err["message"], json!("Bratu residual refuses"), "on rank {r}");
             let panic = run.get(r, "panic");
-            assert_eq!(panic, &json!({"rank": 0, "message": "panic: Bratu residual panics"}), "on rank {r}");
+            assert_eq!(
+                panic,
+                &json!({"rank": 0, "message": "panic: Bratu residual panics"}),
+                "on rank {r}"
+            );
             let jac = run.get(r, "jacobian");
-            assert_eq!(jac, &json!({"rank": ranks - 1, "message": "Bratu Jacobian refuses"}), "on rank {r}");
+            assert_eq!(
+                jac,
+                &json!({"rank": ranks - 1, "message": "Bratu Jacobian refuses"}),
+                "on rank {r}"
+            );
             assert!(run.get(r, "after").as_u64().unwrap() > 0);
         }
     }
@@ -605,7 +724,9 @@ fn eigen_child(petsc: &Petsc) -> petsc::Result<()> {
     // New values in the same matrices: the next solve sees them.
     k.scale(2.0)?;
     eps.solve()?;
-    let doubled = (0..SADDLE_NEV).map(|i| eps.eigenvalue(i).map(|e| e.re)).collect::<petsc::Result<Vec<f64>>>()?;
+    let doubled = (0..SADDLE_NEV)
+        .map(|i| eps.eigenvalue(i).map(|e| e.re))
+        .collect::<petsc::Result<Vec<f64>>>()?;
     report(petsc, "doubled", json!(doubled));
     Ok(())
 }
@@ -618,9 +739,16 @@ fn saddle_reference() -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
     let (k, m) = (dense(n, &kt), dense(n, &mt));
     let a = k.view((0, 0), (SADDLE_U, SADDLE_U)).into_owned();
     let c = k.view((SADDLE_U, 0), (SADDLE_P, SADDLE_U)).into_owned();
-    let p = DMatrix::identity(SADDLE_U, SADDLE_U) - c.transpose() * (&c * c.transpose()).try_inverse().expect("C full rank") * &c;
+    let p = DMatrix::identity(SADDLE_U, SADDLE_U)
+        - c.transpose() * (&c * c.transpose()).try_inverse().expect("C full rank") * &c;
     let pap = &p * a * &p;
-    let mut finite: Vec<f64> = pap.symmetric_eigen().eigenvalues.iter().copied().filter(|l| l.abs() > 1e-8).collect();
+    let mut finite: Vec<f64> = pap
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .filter(|l| l.abs() > 1e-8)
+        .collect();
     assert_eq!(finite.len(), SADDLE_U - SADDLE_P);
     finite.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
     (k, m, finite)
@@ -634,21 +762,38 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
     let (k, m, finite) = saddle_reference();
     let mut first: Option<Vec<f64>> = None;
     for ranks in [1, 2] {
-        let run = mpirun("saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks", ranks, "");
+        let run = mpirun(
+            "saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks",
+            ranks,
+            "",
+        );
         for r in 0..ranks {
             assert!(run.get(r, "nconv").as_u64().unwrap() as usize >= SADDLE_NEV);
             let values = run.vec(r, "values");
-            assert_close(&values, &finite[..SADDLE_NEV], 1e-9, "eigenvalues nearest the target vs dense");
+            assert_close(
+                &values,
+                &finite[..SADDLE_NEV],
+                1e-9,
+                "eigenvalues nearest the target vs dense",
+            );
             for (i, &lambda) in values.iter().enumerate() {
                 let x = DVector::from_vec(run.vec(r, &format!("vector{i}")));
                 let res = (&k * &x - lambda * (&m * &x)).norm() / x.norm();
                 assert!(res < 1e-8, "eigenpair {i}: ||K x - λ M x|| / ||x|| = {res}");
-                assert!(x.rows(0, SADDLE_U).norm() > 0.5 * x.norm(), "eigenvector {i} lives mostly in u");
+                assert!(
+                    x.rows(0, SADDLE_U).norm() > 0.5 * x.norm(),
+                    "eigenvector {i} lives mostly in u"
+                );
                 assert!(run.get(r, &format!("error{i}")).as_f64().unwrap() < 1e-8);
             }
             let mut doubled: Vec<f64> = finite.iter().map(|l| 2.0 * l).collect();
             doubled.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
-            assert_close(&run.vec(r, "doubled"), &doubled[..SADDLE_NEV], 1e-9, "after scaling K by 2");
+            assert_close(
+                &run.vec(r, "doubled"),
+                &doubled[..SADDLE_NEV],
+                1e-9,
+                "after scaling K by 2",
+            );
             match &first {
                 None => first = Some(values),
                 Some(v) => assert_close(&values, v, 1e-10, "2 ranks vs 1 rank"),
@@ -682,7 +827,10 @@ fn inertia_child(petsc: &Petsc) -> petsc::Result<()> {
     report(petsc, "laplacian", json!(counts));
 
     let (kt, mt) = saddle_entries();
-    let shifted: Vec<_> = kt.into_iter().chain(mt.into_iter().map(|(i, j, v)| (i, j, -SADDLE_TARGET * v))).collect();
+    let shifted: Vec<_> = kt
+        .into_iter()
+        .chain(mt.into_iter().map(|(i, j, v)| (i, j, -SADDLE_TARGET * v)))
+        .collect();
     let mut k = petsc_matrix(petsc, SADDLE_U + SADDLE_P, &shifted)?;
     k.set_symmetric(true)?;
     let mut chol = LinearSolver::direct(&k, Factor::Cholesky)?;
@@ -705,17 +853,30 @@ fn mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks() {
     if child(inertia_child) {
         return;
     }
-    let lap: Vec<Vec<f64>> =
-        INERTIA_SHIFTS.iter().map(|&s| dense_inertia(dense(INERTIA_N, &laplacian_entries(INERTIA_N, s)))).collect();
+    let lap: Vec<Vec<f64>> = INERTIA_SHIFTS
+        .iter()
+        .map(|&s| dense_inertia(dense(INERTIA_N, &laplacian_entries(INERTIA_N, s))))
+        .collect();
     let (k, m, finite) = saddle_reference();
     let saddle = dense_inertia(k - SADDLE_TARGET * m);
     // Sylvester for the saddle pencil: the pressure block adds SADDLE_P negative eigenvalues to
     // those finite eigenvalues below the shift.
-    assert_eq!(saddle[0] as usize, SADDLE_P + finite.iter().filter(|&&l| l < SADDLE_TARGET).count());
+    assert_eq!(
+        saddle[0] as usize,
+        SADDLE_P + finite.iter().filter(|&&l| l < SADDLE_TARGET).count()
+    );
     assert!(lap[0][0] > 5.0 && lap[0][2] > 5.0, "indefinite test matrix");
-    assert_eq!(lap.iter().map(|c| c[0]).collect::<Vec<_>>(), [11.0, 2.0, 20.0, 30.0], "negative counts across shifts");
+    assert_eq!(
+        lap.iter().map(|c| c[0]).collect::<Vec<_>>(),
+        [11.0, 2.0, 20.0, 30.0],
+        "negative counts across shifts"
+    );
     for ranks in [1, 2] {
-        let run = mpirun("mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks", ranks, "");
+        let run = mpirun(
+            "mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks",
+            ranks,
+            "",
+        );
         for r in 0..ranks {
             let got: Vec<Vec<f64>> = serde_json::from_value(run.get(r, "laplacian").clone()).unwrap();
             assert_eq!(got, lap, "shifted Laplacians on {ranks} ranks");
@@ -745,14 +906,28 @@ fn petsc_options_override_restube_defaults() {
     if child(options_child) {
         return;
     }
-    let x_ref = dense(LINEAR_N, &nonsymmetric_entries(LINEAR_N)).lu().solve(&DVector::from_fn(LINEAR_N, |i, _| rhs(i))).unwrap();
+    let x_ref = dense(LINEAR_N, &nonsymmetric_entries(LINEAR_N))
+        .lu()
+        .solve(&DVector::from_fn(LINEAR_N, |i, _| rhs(i)))
+        .unwrap();
     let plain = mpirun("petsc_options_override_restube_defaults", 2, "");
     assert_eq!(plain.get(0, "iterations"), &json!(1), "preonly LU by default");
     assert_eq!(plain.get(0, "has_log_view"), &json!(false));
-    let run = mpirun("petsc_options_override_restube_defaults", 2, "-ksp_type gmres -pc_type jacobi -ksp_rtol 1e-12 -ksp_view -log_view");
-    assert!(run.get(0, "iterations").as_u64().unwrap() > 1, "options did not reach the KSP");
+    let run = mpirun(
+        "petsc_options_override_restube_defaults",
+        2,
+        "-ksp_type gmres -pc_type jacobi -ksp_rtol 1e-12 -ksp_view -log_view",
+    );
+    assert!(
+        run.get(0, "iterations").as_u64().unwrap() > 1,
+        "options did not reach the KSP"
+    );
     assert_eq!(run.get(1, "has_log_view"), &json!(true));
-    assert!(run.output.contains("type: gmres") && run.output.contains("type: jacobi"), "-ksp_view output:\n{}", run.output);
+    assert!(
+        run.output.contains("type: gmres") && run.output.contains("type: jacobi"),
+        "-ksp_view output:\n{}",
+        run.output
+    );
     assert!(run.output.contains("Performance Summary"), "-log_view output missing");
     assert_close(&run.vec(0, "x"), x_ref.as_slice(), 1e-9, "GMRES from options vs dense");
 }

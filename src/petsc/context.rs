@@ -5,9 +5,9 @@
 //! Universe (`MPI_Finalize`). Every PETSc object holds a handle, so it is destroyed before finalize.
 use super::error::{check, record_error, Error, Result};
 use super::ffi;
+use mpi::collective::{CommunicatorCollectives, Root, SystemOperation};
 use mpi::environment::Universe;
 use mpi::raw::AsRaw;
-use mpi::collective::{CommunicatorCollectives, Root, SystemOperation};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use std::ffi::{c_char, CString};
 use std::rc::Rc;
@@ -55,6 +55,12 @@ impl Petsc {
     /// Fails if MPI was already initialised in this process.
     pub fn initialize(options: &[String]) -> Result<Petsc> {
         let universe = mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
+        Petsc::with_universe(universe, options)
+    }
+
+    /// Initialises SLEPc/PETSc on an rsmpi Universe the caller made; the Universe is kept and
+    /// dropped (MPI_Finalize) after PETSc is finalised.
+    pub fn with_universe(universe: Universe, options: &[String]) -> Result<Petsc> {
         let program = std::env::args().next().unwrap_or_else(|| "restube".into());
         let args = std::iter::once(program.as_str())
             .chain(options.iter().map(String::as_str))
@@ -69,8 +75,15 @@ impl Petsc {
         // SAFETY: PETSc is initialised; the handler never panics and passes the code on.
         check(unsafe { ffi::PetscPushErrorHandler(Some(record_error), std::ptr::null_mut()) })?;
         let comm = universe.world();
-        let session = Session { _args: args, _argv: argv, universe: Some(universe) };
-        Ok(Petsc { comm: Rc::new(comm), session: Rc::new(session) })
+        let session = Session {
+            _args: args,
+            _argv: argv,
+            universe: Some(universe),
+        };
+        Ok(Petsc {
+            comm: Rc::new(comm),
+            session: Rc::new(session),
+        })
     }
 
     /// [`Petsc::initialize`] with the PETSc options after `--` on this process's command line
@@ -81,7 +94,10 @@ impl Petsc {
 
     /// A handle that creates objects on `comm` (a sub-communicator from rsmpi) instead.
     pub fn on(&self, comm: SimpleCommunicator) -> Petsc {
-        Petsc { comm: Rc::new(comm), session: self.session.clone() }
+        Petsc {
+            comm: Rc::new(comm),
+            session: self.session.clone(),
+        }
     }
 
     /// The rsmpi communicator objects are created on: use it for restube's own MPI
@@ -184,7 +200,17 @@ mod tests {
 
     #[test]
     fn options_are_the_words_after_the_first_dashdash() {
-        let args = ["restube", "eigen", "--ro", "2", "--", "-snes_monitor", "-ksp_view", "--", "x"];
+        let args = [
+            "restube",
+            "eigen",
+            "--ro",
+            "2",
+            "--",
+            "-snes_monitor",
+            "-ksp_view",
+            "--",
+            "x",
+        ];
         let opts = options_after_dashdash(args.iter().map(|s| s.to_string()));
         assert_eq!(opts, ["-snes_monitor", "-ksp_view", "--", "x"]);
         assert!(options_after_dashdash(["restube".to_string()]).is_empty());

@@ -49,7 +49,13 @@ impl Eigensolver {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer; the EPS is owned below.
         check(unsafe { ffi::EPSCreate(petsc.raw_comm(), &mut raw) })?;
-        let mut e = Eigensolver { raw, operators: (std::ptr::null_mut(), std::ptr::null_mut()), petsc, converged: 0, configured: false };
+        let mut e = Eigensolver {
+            raw,
+            operators: (std::ptr::null_mut(), std::ptr::null_mut()),
+            petsc,
+            converged: 0,
+            configured: false,
+        };
         e.set_operators(a, b)?;
         Ok(e)
     }
@@ -133,7 +139,10 @@ impl Eigensolver {
         if i < self.converged {
             Ok(i as Int)
         } else {
-            Err(Error::Usage(format!("eigenpair {i} requested, {} converged", self.converged)))
+            Err(Error::Usage(format!(
+                "eigenpair {i} requested, {} converged",
+                self.converged
+            )))
         }
     }
 
@@ -144,7 +153,11 @@ impl Eigensolver {
         // SAFETY: live, solved EPS; `i` is below the converged count.
         check(unsafe { ffi::EPSGetEigenvalue(self.raw, i, &mut re, &mut im) })?;
         check(unsafe { ffi::EPSComputeError(self.raw, i, ffi::EPS_ERROR_RELATIVE, &mut err) })?;
-        Ok(Eigenvalue { re, im, relative_error: err })
+        Ok(Eigenvalue {
+            re,
+            im,
+            relative_error: err,
+        })
     }
 
     /// The `i`-th eigenvalue, with its (real part of the) eigenvector written into `x`

@@ -11,12 +11,20 @@ use std::fmt;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
     /// A PETSc function returned a nonzero `PetscErrorCode`.
-    Petsc { code: i32, message: String, traceback: String },
+    Petsc {
+        code: i32,
+        message: String,
+        traceback: String,
+    },
     /// A Rust callback handed to PETSc (SNES residual or Jacobian) returned an error or panicked;
     /// `rank` is the first rank where it happened. Every rank of the solve reports it.
     Callback { rank: i32, message: String },
     /// A solver stopped without converging (`KSPConvergedReason`/`SNESConvergedReason` < 0).
-    NotConverged { solver: &'static str, reason: String, iterations: usize },
+    NotConverged {
+        solver: &'static str,
+        reason: String,
+        iterations: usize,
+    },
     /// A request the bridge refuses before calling PETSc (wrong sizes, bad index, ...).
     Usage(String),
 }
@@ -27,7 +35,11 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::Petsc { code, message, traceback } => {
+            Error::Petsc {
+                code,
+                message,
+                traceback,
+            } => {
                 write!(f, "PETSc error {code}: {message}")?;
                 if !traceback.is_empty() {
                     write!(f, "\n{traceback}")?;
@@ -35,7 +47,11 @@ impl fmt::Display for Error {
                 Ok(())
             }
             Error::Callback { rank, message } => write!(f, "callback failed on rank {rank}: {message}"),
-            Error::NotConverged { solver, reason, iterations } => {
+            Error::NotConverged {
+                solver,
+                reason,
+                iterations,
+            } => {
                 write!(f, "{solver} did not converge: {reason} after {iterations} iterations")
             }
             Error::Usage(m) => write!(f, "PETSc bridge: {m}"),
@@ -103,7 +119,11 @@ pub(crate) fn check(code: ffi::PetscErrorCode) -> Result<()> {
     // SAFETY: PetscErrorMessage only writes the static message pointer; no PETSc state is needed.
     unsafe { ffi::PetscErrorMessage(code, &mut text, std::ptr::null_mut()) };
     let traceback = TRACEBACK.with(|t| std::mem::take(&mut *t.borrow_mut()));
-    Err(Error::Petsc { code, message: c_text(text), traceback: traceback.trim_end().to_string() })
+    Err(Error::Petsc {
+        code,
+        message: c_text(text),
+        traceback: traceback.trim_end().to_string(),
+    })
 }
 
 /// The code a Rust callback returns to PETSc when the closure failed.

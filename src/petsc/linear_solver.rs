@@ -66,7 +66,12 @@ impl LinearSolver {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer; the KSP is owned below.
         check(unsafe { ffi::KSPCreate(petsc.raw_comm(), &mut raw) })?;
-        let s = LinearSolver { raw, petsc, mumps_icntl: Vec::new(), configured: false };
+        let s = LinearSolver {
+            raw,
+            petsc,
+            mumps_icntl: Vec::new(),
+            configured: false,
+        };
         // SAFETY: live KSP and Mat (the KSP takes a reference).
         check(unsafe { ffi::KSPSetOperators(s.raw, a.raw, a.raw) })?;
         Ok(s)
@@ -159,9 +164,16 @@ impl LinearSolver {
         check(unsafe { ffi::KSPGetConvergedReason(self.raw, &mut reason) })?;
         check(unsafe { ffi::KSPGetIterationNumber(self.raw, &mut its) })?;
         check(unsafe { ffi::KSPGetConvergedReasonString(self.raw, &mut text) })?;
-        let report = KspReport { iterations: its as usize, reason: c_text(text) };
+        let report = KspReport {
+            iterations: its as usize,
+            reason: c_text(text),
+        };
         if reason < 0 {
-            return Err(Error::NotConverged { solver: "KSP", reason: report.reason, iterations: report.iterations });
+            return Err(Error::NotConverged {
+                solver: "KSP",
+                reason: report.reason,
+                iterations: report.iterations,
+            });
         }
         Ok(report)
     }
@@ -178,7 +190,11 @@ impl LinearSolver {
         check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
         check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
         check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
-        Ok(Inertia { negative: neg as usize, zero: zero as usize, positive: pos as usize })
+        Ok(Inertia {
+            negative: neg as usize,
+            zero: zero as usize,
+            positive: pos as usize,
+        })
     }
 
     /// The handle this solver was created with.

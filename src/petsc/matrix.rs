@@ -24,7 +24,13 @@ impl Matrix {
     /// A `local_rows x local_cols` block per rank (`MatCreateAIJ`), preallocated exactly: row `i`
     /// of this rank has `diagonal_nnz[i]` entries in this rank's own columns and `off_diagonal_nnz[i]`
     /// in other ranks' columns.
-    pub fn new(petsc: &Petsc, local_rows: usize, local_cols: usize, diagonal_nnz: &[usize], off_diagonal_nnz: &[usize]) -> Result<Matrix> {
+    pub fn new(
+        petsc: &Petsc,
+        local_rows: usize,
+        local_cols: usize,
+        diagonal_nnz: &[usize],
+        off_diagonal_nnz: &[usize],
+    ) -> Result<Matrix> {
         if diagonal_nnz.len() != local_rows || off_diagonal_nnz.len() != local_rows {
             return Err(Error::Usage(format!("nonzero counts for {local_rows} rows expected")));
         }
@@ -46,7 +52,13 @@ impl Matrix {
                 &mut raw,
             )
         })?;
-        let m = Matrix { raw, petsc: petsc.clone(), borrowed: false, pending: None, scratch: Vec::new() };
+        let m = Matrix {
+            raw,
+            petsc: petsc.clone(),
+            borrowed: false,
+            pending: None,
+            scratch: Vec::new(),
+        };
         // An entry outside the pattern is a bug in the caller: make it an error, not a slow malloc.
         check(unsafe { ffi::MatSetOption(m.raw, ffi::MAT_NEW_NONZERO_ALLOCATION_ERR, ffi::PETSC_TRUE) })?;
         Ok(m)
@@ -54,9 +66,17 @@ impl Matrix {
 
     /// Like [`Matrix::new`], with the counts taken from a sparsity pattern: `pattern[i]` lists the
     /// global columns of this rank's `i`-th row (duplicates allowed). Collective.
-    pub fn from_pattern<R: AsRef<[Int]>>(petsc: &Petsc, local_rows: usize, local_cols: usize, pattern: &[R]) -> Result<Matrix> {
+    pub fn from_pattern<R: AsRef<[Int]>>(
+        petsc: &Petsc,
+        local_rows: usize,
+        local_cols: usize,
+        pattern: &[R],
+    ) -> Result<Matrix> {
         if pattern.len() != local_rows {
-            return Err(Error::Usage(format!("pattern has {} rows, expected {local_rows}", pattern.len())));
+            return Err(Error::Usage(format!(
+                "pattern has {} rows, expected {local_rows}",
+                pattern.len()
+            )));
         }
         let cols = local_range(petsc, local_cols);
         let (mut d, mut o) = (Vec::with_capacity(local_rows), Vec::with_capacity(local_rows));
@@ -74,7 +94,13 @@ impl Matrix {
 
     /// Wraps a `Mat` PETSc lends for the duration of a callback.
     pub(crate) fn borrowed(petsc: &Petsc, raw: ffi::Mat) -> Matrix {
-        Matrix { raw, petsc: petsc.clone(), borrowed: true, pending: None, scratch: Vec::new() }
+        Matrix {
+            raw,
+            petsc: petsc.clone(),
+            borrowed: true,
+            pending: None,
+            scratch: Vec::new(),
+        }
     }
 
     /// The handle this matrix was created with.
@@ -119,11 +145,24 @@ impl Matrix {
 
     fn values(&mut self, rows: &[Int], cols: &[Int], values: &[f64], mode: ffi::InsertMode) -> Result<()> {
         if values.len() != rows.len() * cols.len() {
-            return Err(Error::Usage(format!("{}x{} block but {} values", rows.len(), cols.len(), values.len())));
+            return Err(Error::Usage(format!(
+                "{}x{} block but {} values",
+                rows.len(),
+                cols.len(),
+                values.len()
+            )));
         }
         // SAFETY: the slices have the lengths passed.
         check(unsafe {
-            ffi::MatSetValues(self.raw, rows.len() as Int, rows.as_ptr(), cols.len() as Int, cols.as_ptr(), values.as_ptr(), mode)
+            ffi::MatSetValues(
+                self.raw,
+                rows.len() as Int,
+                rows.as_ptr(),
+                cols.len() as Int,
+                cols.as_ptr(),
+                values.as_ptr(),
+                mode,
+            )
         })
     }
 
@@ -137,7 +176,10 @@ impl Matrix {
         let mut idx = std::mem::take(&mut self.scratch);
         idx.clear();
         // PETSc would silently skip an index that wrapped to a negative value: refuse it.
-        let converted = rows.iter().chain(cols).try_for_each(|&i| Int::try_from(i).map(|i| idx.push(i)));
+        let converted = rows
+            .iter()
+            .chain(cols)
+            .try_for_each(|&i| Int::try_from(i).map(|i| idx.push(i)));
         let added = match converted {
             Ok(()) => self.add_values(&idx[..rows.len()], &idx[rows.len()..], values),
             Err(_) => Err(Error::Usage("index exceeds PetscInt".into())),
@@ -196,7 +238,9 @@ impl Matrix {
         let flag = if constant { ffi::PETSC_TRUE } else { ffi::PETSC_FALSE };
         let mut sp = std::ptr::null_mut();
         // SAFETY: `raws` holds live Vecs; the Mat keeps its own reference to the null space.
-        check(unsafe { ffi::MatNullSpaceCreate(self.petsc.raw_comm(), flag, raws.len() as Int, raws.as_ptr(), &mut sp) })?;
+        check(unsafe {
+            ffi::MatNullSpaceCreate(self.petsc.raw_comm(), flag, raws.len() as Int, raws.as_ptr(), &mut sp)
+        })?;
         let set = check(unsafe { ffi::MatSetNullSpace(self.raw, sp) });
         check(unsafe { ffi::MatNullSpaceDestroy(&mut sp) })?;
         set
@@ -219,14 +263,18 @@ impl Matrix {
 
 /// Counts or indices as `PetscInt`, refusing values beyond its (32-bit) range.
 fn to_int(v: &[usize]) -> Result<Vec<Int>> {
-    v.iter().map(|&x| Int::try_from(x).map_err(|_| Error::Usage(format!("{x} exceeds PetscInt")))).collect()
+    v.iter()
+        .map(|&x| Int::try_from(x).map_err(|_| Error::Usage(format!("{x} exceeds PetscInt"))))
+        .collect()
 }
 
 /// This rank's block `[start, end)` when each rank has `local` consecutive indices (rsmpi exscan).
 pub fn local_range(petsc: &Petsc, local: usize) -> Range<usize> {
     let mine = local as u64;
     let mut before = 0u64;
-    petsc.comm().exclusive_scan_into(&mine, &mut before, mpi::collective::SystemOperation::sum());
+    petsc
+        .comm()
+        .exclusive_scan_into(&mine, &mut before, mpi::collective::SystemOperation::sum());
     // MPI leaves the result on rank 0 undefined.
     let start = if petsc.rank() == 0 { 0 } else { before as usize };
     start..start + local

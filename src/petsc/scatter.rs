@@ -24,20 +24,48 @@ impl Scatter {
         check(unsafe { ffi::VecCreateSeq(comm_self(), indices.len() as Int, &mut seq) })?;
         let local = Vector::from_raw(petsc, seq);
         let mut is = std::ptr::null_mut();
-        check(unsafe { ffi::ISCreateGeneral(comm_self(), indices.len() as Int, indices.as_ptr(), ffi::PETSC_COPY_VALUES, &mut is) })?;
+        check(unsafe {
+            ffi::ISCreateGeneral(
+                comm_self(),
+                indices.len() as Int,
+                indices.as_ptr(),
+                ffi::PETSC_COPY_VALUES,
+                &mut is,
+            )
+        })?;
         let mut raw = std::ptr::null_mut();
         let made = check(unsafe { ffi::VecScatterCreate(template.raw, is, local.raw, std::ptr::null_mut(), &mut raw) });
         // SAFETY: the scatter keeps what it needs of `is`.
         check(unsafe { ffi::ISDestroy(&mut is) })?;
         made?;
-        Ok(Scatter { raw, local, _petsc: petsc.clone() })
+        Ok(Scatter {
+            raw,
+            local,
+            _petsc: petsc.clone(),
+        })
     }
 
     /// The entries of `x` at the indices given to [`Scatter::new`], in that order. Collective.
     pub fn gather(&mut self, x: &Vector) -> Result<Vec<f64>> {
         // SAFETY: live scatter and Vecs of the layouts it was made for.
-        check(unsafe { ffi::VecScatterBegin(self.raw, x.raw, self.local.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
-        check(unsafe { ffi::VecScatterEnd(self.raw, x.raw, self.local.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
+        check(unsafe {
+            ffi::VecScatterBegin(
+                self.raw,
+                x.raw,
+                self.local.raw,
+                ffi::INSERT_VALUES,
+                ffi::SCATTER_FORWARD,
+            )
+        })?;
+        check(unsafe {
+            ffi::VecScatterEnd(
+                self.raw,
+                x.raw,
+                self.local.raw,
+                ffi::INSERT_VALUES,
+                ffi::SCATTER_FORWARD,
+            )
+        })?;
         self.local.local_values()
     }
 }

@@ -70,7 +70,12 @@ impl<'a> Snes<'a> {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer; the SNES is owned by `Snes` below.
         check(unsafe { ffi::SNESCreate(petsc.raw_comm(), &mut raw) })?;
-        let callbacks = Box::new(Callbacks { petsc, residual: Box::new(residual), jacobian: Box::new(jacobian_fn), error: None });
+        let callbacks = Box::new(Callbacks {
+            petsc,
+            residual: Box::new(residual),
+            jacobian: Box::new(jacobian_fn),
+            error: None,
+        });
         let mut s = Snes {
             raw,
             callbacks,
@@ -86,7 +91,13 @@ impl<'a> Snes<'a> {
         check(unsafe { ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx) })?;
         check(unsafe { ffi::SNESSetJacobian(s.raw, s.jacobian.raw, s.jacobian.raw, Some(jacobian_trampoline), ctx) })?;
         check(unsafe {
-            ffi::SNESSetConvergenceHistory(s.raw, s.history.as_mut_ptr(), s.history_its.as_mut_ptr(), HISTORY as Int, ffi::PETSC_TRUE)
+            ffi::SNESSetConvergenceHistory(
+                s.raw,
+                s.history.as_mut_ptr(),
+                s.history_its.as_mut_ptr(),
+                HISTORY as Int,
+                ffi::PETSC_TRUE,
+            )
         })?;
         Ok(s)
     }
@@ -147,9 +158,17 @@ impl<'a> Snes<'a> {
         check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
         check(unsafe { ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n) })?;
         let n = (n.max(0) as usize).min(HISTORY);
-        let report = SnesReport { iterations: its as usize, residual_norms: self.history[..n].to_vec(), reason: c_text(text) };
+        let report = SnesReport {
+            iterations: its as usize,
+            residual_norms: self.history[..n].to_vec(),
+            reason: c_text(text),
+        };
         if reason < 0 {
-            return Err(Error::NotConverged { solver: "SNES", reason: report.reason, iterations: report.iterations });
+            return Err(Error::NotConverged {
+                solver: "SNES",
+                reason: report.reason,
+                iterations: report.iterations,
+            });
         }
         Ok(report)
     }
@@ -187,7 +206,11 @@ fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackR
 /// After the agreed closure: the collective assembly, on every rank even when the closure
 /// failed, so the object is in the same state everywhere for the next solve (a half-filled
 /// matrix on one rank hangs the next factorisation). A PETSc error here is kept for `solve`.
-fn finish(cb: &mut Callbacks, agreed: ffi::PetscErrorCode, assemble: impl FnOnce() -> Result<()>) -> ffi::PetscErrorCode {
+fn finish(
+    cb: &mut Callbacks,
+    agreed: ffi::PetscErrorCode,
+    assemble: impl FnOnce() -> Result<()>,
+) -> ffi::PetscErrorCode {
     let assembled = assemble();
     if agreed != 0 {
         return agreed;
@@ -195,14 +218,23 @@ fn finish(cb: &mut Callbacks, agreed: ffi::PetscErrorCode, assemble: impl FnOnce
     match assembled {
         Ok(()) => 0,
         Err(e) => {
-            let code = if let Error::Petsc { code, .. } = e { code } else { CALLBACK_FAILED };
+            let code = if let Error::Petsc { code, .. } = e {
+                code
+            } else {
+                CALLBACK_FAILED
+            };
             cb.error = Some(e);
             code
         }
     }
 }
 
-unsafe extern "C" fn residual_trampoline(_snes: ffi::SNES, x: ffi::Vec, f: ffi::Vec, ctx: *mut c_void) -> ffi::PetscErrorCode {
+unsafe extern "C" fn residual_trampoline(
+    _snes: ffi::SNES,
+    x: ffi::Vec,
+    f: ffi::Vec,
+    ctx: *mut c_void,
+) -> ffi::PetscErrorCode {
     // SAFETY: `ctx` is the `Callbacks` box registered in `Snes::new`, alive while the SNES is.
     let cb = unsafe { &mut *(ctx as *mut Callbacks) };
     let xv = Vector::borrowed(&cb.petsc, x);
@@ -214,7 +246,13 @@ unsafe extern "C" fn residual_trampoline(_snes: ffi::SNES, x: ffi::Vec, f: ffi::
     finish(cb, agreed, || fv.assemble())
 }
 
-unsafe extern "C" fn jacobian_trampoline(_snes: ffi::SNES, x: ffi::Vec, _j: ffi::Mat, p: ffi::Mat, ctx: *mut c_void) -> ffi::PetscErrorCode {
+unsafe extern "C" fn jacobian_trampoline(
+    _snes: ffi::SNES,
+    x: ffi::Vec,
+    _j: ffi::Mat,
+    p: ffi::Mat,
+    ctx: *mut c_void,
+) -> ffi::PetscErrorCode {
     // SAFETY: as in `residual_trampoline`.
     let cb = unsafe { &mut *(ctx as *mut Callbacks) };
     let xv = Vector::borrowed(&cb.petsc, x);

@@ -55,12 +55,22 @@ impl Vector {
 
     /// Takes ownership of a `Vec` created by PETSc.
     pub(crate) fn from_raw(petsc: &Petsc, raw: ffi::Vec) -> Vector {
-        Vector { raw, petsc: petsc.clone(), borrowed: false, pending: None }
+        Vector {
+            raw,
+            petsc: petsc.clone(),
+            borrowed: false,
+            pending: None,
+        }
     }
 
     /// Wraps a `Vec` PETSc lends for the duration of a callback.
     pub(crate) fn borrowed(petsc: &Petsc, raw: ffi::Vec) -> Vector {
-        Vector { raw, petsc: petsc.clone(), borrowed: true, pending: None }
+        Vector {
+            raw,
+            petsc: petsc.clone(),
+            borrowed: true,
+            pending: None,
+        }
     }
 
     /// The handle this vector was created with.
@@ -112,7 +122,11 @@ impl Vector {
 
     fn values(&mut self, indices: &[Int], values: &[f64], mode: ffi::InsertMode) -> Result<()> {
         if indices.len() != values.len() {
-            return Err(Error::Usage(format!("{} indices but {} values", indices.len(), values.len())));
+            return Err(Error::Usage(format!(
+                "{} indices but {} values",
+                indices.len(),
+                values.len()
+            )));
         }
         // SAFETY: both slices have `indices.len()` entries.
         check(unsafe { ffi::VecSetValues(self.raw, indices.len() as Int, indices.as_ptr(), values.as_ptr(), mode) })
@@ -123,7 +137,11 @@ impl Vector {
     pub fn add_block(&mut self, indices: &[usize], values: &[f64]) {
         if self.pending.is_none() {
             // PETSc would silently skip an index that wrapped to a negative value: refuse it.
-            let added = match indices.iter().map(|&i| Int::try_from(i)).collect::<std::result::Result<Vec<Int>, _>>() {
+            let added = match indices
+                .iter()
+                .map(|&i| Int::try_from(i))
+                .collect::<std::result::Result<Vec<Int>, _>>()
+            {
                 Ok(idx) => self.add_values(&idx, values),
                 Err(_) => Err(Error::Usage("index exceeds PetscInt".into())),
             };
@@ -135,7 +153,8 @@ impl Vector {
     /// rank, an error kept by [`Vector::add_block`] on any rank. Collective.
     pub fn assemble(&mut self) -> Result<()> {
         // SAFETY: live Vec.
-        let assembled = check(unsafe { ffi::VecAssemblyBegin(self.raw) }).and_then(|()| check(unsafe { ffi::VecAssemblyEnd(self.raw) }));
+        let assembled = check(unsafe { ffi::VecAssemblyBegin(self.raw) })
+            .and_then(|()| check(unsafe { ffi::VecAssemblyEnd(self.raw) }));
         self.petsc.agree_pending(self.pending.take())?;
         assembled
     }
@@ -146,9 +165,17 @@ impl Vector {
         let mut p: *const f64 = std::ptr::null();
         // SAFETY: live Vec; the guard restores the array.
         check(unsafe { ffi::VecGetArrayRead(self.raw, &mut p) })?;
-        let guard = ArrayGuard { vec: self.raw, ptr: p as *mut f64, read_only: true };
+        let guard = ArrayGuard {
+            vec: self.raw,
+            ptr: p as *mut f64,
+            read_only: true,
+        };
         // SAFETY: PETSc's local array has `n` entries and stays valid until restored.
-        let slice = if n == 0 { &[][..] } else { unsafe { std::slice::from_raw_parts(guard.ptr, n) } };
+        let slice = if n == 0 {
+            &[][..]
+        } else {
+            unsafe { std::slice::from_raw_parts(guard.ptr, n) }
+        };
         Ok(f(slice))
     }
 
@@ -158,9 +185,17 @@ impl Vector {
         let mut p: *mut f64 = std::ptr::null_mut();
         // SAFETY: live Vec, borrowed mutably; the guard restores the array.
         check(unsafe { ffi::VecGetArray(self.raw, &mut p) })?;
-        let guard = ArrayGuard { vec: self.raw, ptr: p, read_only: false };
+        let guard = ArrayGuard {
+            vec: self.raw,
+            ptr: p,
+            read_only: false,
+        };
         // SAFETY: as in `read`, and `&mut self` makes the access exclusive.
-        let slice = if n == 0 { &mut [][..] } else { unsafe { std::slice::from_raw_parts_mut(guard.ptr, n) } };
+        let slice = if n == 0 {
+            &mut [][..]
+        } else {
+            unsafe { std::slice::from_raw_parts_mut(guard.ptr, n) }
+        };
         Ok(f(slice))
     }
 
