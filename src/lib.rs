@@ -10,3 +10,4 @@ pub mod stability;
 pub mod scene;
 pub mod output;
 pub mod cli;
+pub mod petsc;
