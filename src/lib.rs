@@ -5,6 +5,8 @@
 //! (`model`), the in-crate linear stability solvers (`stability`), the description of one problem
 //! (`scene`) and the formats results are written in (`output`).
 
+pub mod mesh;
+pub mod fem;
 pub mod model;
 pub mod stability;
 pub mod scene;
