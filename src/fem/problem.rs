@@ -1,0 +1,470 @@
+//! One discrete problem: mesh + element + material + clamped faces, and its assembly.
+//!
+//! ```text
+//! R(x) = dPi/dx,   K(x) = d^2 Pi/dx^2,   M = ∫ u . v,   Pi = Σ_T Pi_T
+//! ```
+//! Dirichlet conditions (clamped faces, mirror cuts) are applied symmetrically: the rows and
+//! columns of constrained dofs are dropped from every element contribution, and the owning part
+//! adds `dirichlet_diagonal` on their diagonal; their residual entries are zero. The state must
+//! already hold the prescribed values on constrained dofs (zero for a clamped face), so a Newton
+//! update there is zero. K stays symmetric, which the eigen and inertia work needs.
+//!
+//! Every assembly takes `part`: `None` assembles everything, `Some(p)` only the cells of part
+//! `p` (and the Dirichlet diagonal of dofs `p` owns); the sum over parts is the serial result.
+
+use super::dofmap::{DofMap, ElementKind};
+use super::material::{MaterialField, PointMaterial};
+use super::mini::{self, MiniMoments};
+use super::quadrature::{point, DEGREE6};
+use super::simplex::CellGeometry;
+use super::target::{CsrPattern, MatrixTarget, VectorTarget};
+use super::taylor_hood::{self, NQ};
+use super::FemError;
+use crate::mesh::{validate, BoundaryTag, Mesh, NodeFrames, Partition};
+
+/// Material data cached per cell (it does not depend on the state).
+#[derive(Debug, Clone)]
+enum Cache {
+    Mini(Vec<MiniMoments>),
+    TaylorHood(Vec<[PointMaterial; NQ]>),
+}
+
+/// Strain energy ∫W(F) and Lagrangian Pi = ∫W(F) - ∫p(det F - 1) of a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    pub strain: f64,
+    pub lagrangian: f64,
+}
+
+/// Discretisation errors against an exact solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorNorms {
+    /// ||u_h - u||_L2.
+    pub u_l2: f64,
+    /// |u_h - u|_H1 = ||grad(u_h - u)||_L2.
+    pub u_h1: f64,
+    /// ||q_h - q||_L2.
+    pub q_l2: f64,
+}
+
+/// A mesh, an element and a material, ready to assemble.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub mesh: Mesh,
+    pub frames: NodeFrames,
+    pub partition: Partition,
+    pub dofs: DofMap,
+    /// The value put on the diagonal of constrained rows (1 for the tangent; use 0 in M for
+    /// a generalized eigenproblem whose constrained modes should be infinite).
+    pub dirichlet_diagonal: f64,
+    mu: f64,
+    geometry: Vec<CellGeometry>,
+    cache: Cache,
+    constrained: Vec<bool>,
+    /// Per cell, bit i set when local dof i is constrained.
+    cell_mask: Vec<u16>,
+    cells_of_part: Vec<Vec<usize>>,
+}
+
+impl Problem {
+    /// Validates the mesh, numbers the dofs over `partition`, and caches the material.
+    pub fn new(
+        mesh: Mesh,
+        kind: ElementKind,
+        material: &dyn MaterialField,
+        partition: Partition,
+        clamped: &[BoundaryTag],
+    ) -> Result<Self, FemError> {
+        validate::validate(&mesh, None)?;
+        for &t in clamped {
+            if !mesh.facets.iter().any(|f| f.tag == t) {
+                return Err(FemError::Clamp(t.name()));
+            }
+        }
+        let frames = NodeFrames::new(&mesh)?;
+        let dofs = DofMap::new(&mesh, &frames, kind, &partition)?;
+        let mut constrained = vec![false; dofs.num_dofs];
+        for d in dofs.constrained(&mesh, &frames, clamped) {
+            constrained[d] = true;
+        }
+        let nl = kind.local_dofs();
+        let cell_mask = (0..mesh.num_cells())
+            .map(|c| dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate().fold(0u16, |m, (i, &d)| if constrained[d] { m | 1 << i } else { m }))
+            .collect();
+        let geometry = (0..mesh.num_cells()).map(|c| CellGeometry::new(&mesh.cell_points(c))).collect();
+        let cells_of_part = (0..partition.parts).map(|p| partition.cells_of(p)).collect();
+        let mut problem = Problem {
+            mesh,
+            frames,
+            partition,
+            dofs,
+            dirichlet_diagonal: 1.0,
+            mu: material.mu(),
+            geometry,
+            cache: Cache::Mini(Vec::new()),
+            constrained,
+            cell_mask,
+            cells_of_part,
+        };
+        problem.set_material(material);
+        Ok(problem)
+    }
+
+    /// Recomputes the cached material (e.g. a new alpha).
+    pub fn set_material(&mut self, material: &dyn MaterialField) {
+        self.mu = material.mu();
+        let pts = |c: usize| self.mesh.cell_points(c);
+        self.cache = match self.dofs.kind {
+            ElementKind::Mini => Cache::Mini((0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect()),
+            ElementKind::TaylorHood => Cache::TaylorHood((0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect()),
+        };
+    }
+
+    pub fn kind(&self) -> ElementKind {
+        self.dofs.kind
+    }
+
+    pub fn num_dofs(&self) -> usize {
+        self.dofs.num_dofs
+    }
+
+    /// The constrained dofs, sorted.
+    pub fn constrained_dofs(&self) -> Vec<usize> {
+        (0..self.num_dofs()).filter(|&d| self.constrained[d]).collect()
+    }
+
+    /// The sparsity pattern of K and M (all couplings of each cell's dofs, and the diagonal).
+    pub fn pattern(&self) -> CsrPattern {
+        let n = self.num_dofs();
+        let nl = self.kind().local_dofs();
+        let mut rows: Vec<Vec<usize>> = (0..n).map(|d| vec![d]).collect();
+        for c in 0..self.mesh.num_cells() {
+            let dofs = self.dofs.cell(c);
+            for &r in dofs {
+                rows[r].extend_from_slice(dofs);
+            }
+        }
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let mut col = Vec::with_capacity(n * 2 * nl);
+        row_ptr.push(0);
+        for mut r in rows {
+            r.sort_unstable();
+            r.dedup();
+            col.extend_from_slice(&r);
+            row_ptr.push(col.len());
+        }
+        CsrPattern { row_ptr, col }
+    }
+
+    fn cells(&self, part: Option<usize>) -> Result<Box<dyn Iterator<Item = usize> + '_>, FemError> {
+        match part {
+            None => Ok(Box::new(0..self.mesh.num_cells())),
+            Some(p) if p < self.partition.parts => Ok(Box::new(self.cells_of_part[p].iter().copied())),
+            Some(p) => Err(FemError::Part { part: p, parts: self.partition.parts }),
+        }
+    }
+
+    fn check_state(&self, x: &[f64]) -> Result<(), FemError> {
+        if x.len() != self.num_dofs() {
+            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+        }
+        Ok(())
+    }
+
+    /// Gathers cell `c`'s local state in Cartesian components.
+    #[inline(always)]
+    fn gather<const N: usize>(&self, c: usize, x: &[f64]) -> [f64; N] {
+        let dofs = self.dofs.cell(c);
+        let mut ue: [f64; N] = std::array::from_fn(|i| x[dofs[i]]);
+        if self.dofs.rotated[c] {
+            self.rotate_vec(c, &mut ue, false);
+        }
+        ue
+    }
+
+    /// Slot-wise `v <- Q v` (`transpose = false`) or `v <- Q^T v` for the cell's frames.
+    fn rotate_vec<const N: usize>(&self, c: usize, v: &mut [f64; N], transpose: bool) {
+        let ns = self.kind().slots();
+        for s in 0..ns {
+            let phi = self.dofs.slot_angles[ns * c + s];
+            if phi != 0.0 {
+                let (sn, cs) = phi.sin_cos();
+                let sn = if transpose { -sn } else { sn };
+                let (a, b) = (v[2 * s], v[2 * s + 1]);
+                v[2 * s] = cs * a - sn * b;
+                v[2 * s + 1] = sn * a + cs * b;
+            }
+        }
+    }
+
+    /// `K <- T^T K T` with T the block-diagonal slot rotations.
+    fn rotate_mat<const N: usize, const NN: usize>(&self, c: usize, k: &mut [f64; NN]) {
+        let ns = self.kind().slots();
+        for s in 0..ns {
+            let phi = self.dofs.slot_angles[ns * c + s];
+            if phi != 0.0 {
+                let (sn, cs) = phi.sin_cos();
+                for j in 0..N {
+                    // rows: Q^T
+                    let (a, b) = (k[2 * s * N + j], k[(2 * s + 1) * N + j]);
+                    k[2 * s * N + j] = cs * a + sn * b;
+                    k[(2 * s + 1) * N + j] = -sn * a + cs * b;
+                }
+                for i in 0..N {
+                    // columns: Q
+                    let (a, b) = (k[i * N + 2 * s], k[i * N + 2 * s + 1]);
+                    k[i * N + 2 * s] = cs * a + sn * b;
+                    k[i * N + 2 * s + 1] = -sn * a + cs * b;
+                }
+            }
+        }
+    }
+
+    fn assemble_vector<const N: usize, V: VectorTarget + ?Sized>(
+        &self,
+        x: Option<&[f64]>,
+        part: Option<usize>,
+        out: &mut V,
+        kernel: impl Fn(usize, &[f64; N], &mut [f64; N]),
+    ) -> Result<(), FemError> {
+        let zero = [0.0; N];
+        let mut re = [0.0; N];
+        for c in self.cells(part)? {
+            let ue = match x {
+                Some(x) => self.gather::<N>(c, x),
+                None => zero,
+            };
+            kernel(c, &ue, &mut re);
+            if self.dofs.rotated[c] {
+                self.rotate_vec(c, &mut re, true);
+            }
+            let mask = self.cell_mask[c];
+            if mask != 0 {
+                for (i, r) in re.iter_mut().enumerate() {
+                    if mask & (1 << i) != 0 {
+                        *r = 0.0;
+                    }
+                }
+            }
+            out.add_vector(self.dofs.cell(c), &re);
+        }
+        Ok(())
+    }
+
+    fn assemble_matrix<const N: usize, const NN: usize, M: MatrixTarget + ?Sized>(
+        &self,
+        x: Option<&[f64]>,
+        part: Option<usize>,
+        out: &mut M,
+        diagonal: f64,
+        kernel: impl Fn(usize, &[f64; N], &mut [f64; NN]),
+    ) -> Result<(), FemError> {
+        let zero = [0.0; N];
+        let mut ke = [0.0; NN];
+        for c in self.cells(part)? {
+            let ue = match x {
+                Some(x) => self.gather::<N>(c, x),
+                None => zero,
+            };
+            kernel(c, &ue, &mut ke);
+            if self.dofs.rotated[c] {
+                self.rotate_mat::<N, NN>(c, &mut ke);
+            }
+            let mask = self.cell_mask[c];
+            if mask != 0 {
+                for i in 0..N {
+                    for j in 0..N {
+                        if mask & (1 << i | 1 << j) != 0 {
+                            ke[i * N + j] = 0.0;
+                        }
+                    }
+                }
+            }
+            let dofs = self.dofs.cell(c);
+            out.add_matrix(dofs, dofs, &ke);
+        }
+        let range = match part {
+            None => 0..self.num_dofs(),
+            Some(p) => self.dofs.owned[p].clone(),
+        };
+        for d in range.filter(|&d| self.constrained[d]) {
+            out.add_matrix(&[d], &[d], &[diagonal]);
+        }
+        Ok(())
+    }
+
+    /// Adds the residual R(x) = dPi/dx of (part of) the mesh to `out`.
+    pub fn residual<V: VectorTarget + ?Sized>(&self, x: &[f64], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
+        self.check_state(x)?;
+        match &self.cache {
+            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, V>(Some(x), part, out, |c, ue, re| mini::residual(&self.geometry[c], &m[c], ue, re)),
+            Cache::TaylorHood(m) => self.assemble_vector::<{ taylor_hood::N }, V>(Some(x), part, out, |c, ue, re| taylor_hood::residual(&self.geometry[c], &m[c], ue, re)),
+        }
+    }
+
+    /// Adds the consistent tangent K(x) = d^2 Pi/dx^2 (symmetric) to `out`.
+    pub fn tangent<M: MatrixTarget + ?Sized>(&self, x: &[f64], part: Option<usize>, out: &mut M) -> Result<(), FemError> {
+        self.check_state(x)?;
+        let d = self.dirichlet_diagonal;
+        match &self.cache {
+            Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(Some(x), part, out, d, |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke)),
+            Cache::TaylorHood(m) => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(Some(x), part, out, d, |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke)),
+        }
+    }
+
+    /// Adds the displacement mass matrix ∫ u . v (zero pressure block; `diagonal` on
+    /// constrained rows) to `out`.
+    pub fn mass<M: MatrixTarget + ?Sized>(&self, part: Option<usize>, diagonal: f64, out: &mut M) -> Result<(), FemError> {
+        match self.kind() {
+            ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(None, part, out, diagonal, |c, _, me| mini::mass(&self.geometry[c], me)),
+            ElementKind::TaylorHood => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(None, part, out, diagonal, |c, _, me| taylor_hood::mass(&self.geometry[c], me)),
+        }
+    }
+
+    /// Adds the load vector ∫ b . v of a body force b(X) (degree-6 quadrature) to `out`.
+    pub fn load<V: VectorTarget + ?Sized>(&self, b: impl Fn([f64; 2]) -> [f64; 2], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
+        let kernel = |c: usize, fe: &mut [f64]| {
+            let geo = &self.geometry[c];
+            let p = self.mesh.cell_points(c);
+            fe.iter_mut().for_each(|v| *v = 0.0);
+            for (l, w) in DEGREE6.iter() {
+                let f = b(point(&p, l));
+                let w = w * geo.area;
+                let phi = self.shape_values(l);
+                for (s, ph) in phi.iter().enumerate().take(self.kind().slots()) {
+                    fe[2 * s] -= w * ph * f[0];
+                    fe[2 * s + 1] -= w * ph * f[1];
+                }
+            }
+        };
+        // The load enters the residual with a minus sign (Pi - ∫ b.u); returned as +∫ b.v.
+        let flip = |c: usize, _ue: &[f64], re: &mut [f64]| {
+            kernel(c, re);
+            re.iter_mut().for_each(|v| *v = -*v);
+        };
+        match self.kind() {
+            ElementKind::Mini => self.assemble_vector::<{ mini::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+        }
+    }
+
+    /// Displacement shape values at barycentric `l` (4 for Mini, 6 for Taylor–Hood; padded).
+    fn shape_values(&self, l: &[f64; 3]) -> [f64; 6] {
+        match self.kind() {
+            ElementKind::Mini => {
+                let s = mini::shape(l);
+                [s[0], s[1], s[2], s[3], 0.0, 0.0]
+            }
+            ElementKind::TaylorHood => taylor_hood::shape(l),
+        }
+    }
+
+    /// Displacement shape gradients at barycentric `l` (padded like [`Self::shape_values`]).
+    fn shape_grads(&self, c: usize, l: &[f64; 3]) -> [[f64; 2]; 6] {
+        let geo = &self.geometry[c];
+        match self.kind() {
+            ElementKind::Mini => {
+                let g = mini::shape_grad(geo, l);
+                [g[0], g[1], g[2], g[3], [0.0; 2], [0.0; 2]]
+            }
+            ElementKind::TaylorHood => taylor_hood::shape_grad(geo, l),
+        }
+    }
+
+    /// Strain energy and Lagrangian of state `x`.
+    pub fn energy(&self, x: &[f64]) -> Result<Energy, FemError> {
+        self.check_state(x)?;
+        let mut e = Energy { strain: 0.0, lagrangian: 0.0 };
+        for c in 0..self.mesh.num_cells() {
+            let (w, pi) = match &self.cache {
+                Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }>(c, x)),
+                Cache::TaylorHood(m) => taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }>(c, x)),
+            };
+            e.strain += w;
+            e.lagrangian += pi;
+        }
+        Ok(e)
+    }
+
+    /// E_theo = ∫ W(I) dX on this mesh (the ground state's energy, physics.md §5).
+    pub fn e_theo(&self) -> f64 {
+        self.energy(&vec![0.0; self.num_dofs()]).map(|e| e.strain).unwrap_or(f64::NAN)
+    }
+
+    /// The reference positions of cell `c`'s displacement slots (vertices, then edge midpoints;
+    /// the Mini bubble slot gets the centroid).
+    fn slot_points(&self, c: usize) -> [[f64; 2]; 6] {
+        let p = self.mesh.cell_points(c);
+        let mid = |a: usize, b: usize| [(p[a][0] + p[b][0]) / 2.0, (p[a][1] + p[b][1]) / 2.0];
+        match self.kind() {
+            ElementKind::Mini => [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]],
+            ElementKind::TaylorHood => [p[0], p[1], p[2], mid(1, 2), mid(0, 2), mid(0, 1)],
+        }
+    }
+
+    /// The nodal interpolant of (u, q) (bubble coefficients zero), in node frames.
+    pub fn interpolate(&self, u: impl Fn([f64; 2]) -> [f64; 2], q: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
+        let mut x = vec![0.0; self.num_dofs()];
+        let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
+        let nodal = if self.kind() == ElementKind::Mini { 3 } else { 6 };
+        for c in 0..self.mesh.num_cells() {
+            let pts = self.slot_points(c);
+            let dofs = self.dofs.cell(c);
+            for s in 0..nodal {
+                let v = u(pts[s]);
+                let (sn, cs) = self.dofs.slot_angles[ns * c + s].sin_cos();
+                x[dofs[2 * s]] = cs * v[0] + sn * v[1];
+                x[dofs[2 * s + 1]] = -sn * v[0] + cs * v[1];
+            }
+            for a in 0..3 {
+                x[dofs[nl - 3 + a]] = q(pts[a]);
+            }
+        }
+        x
+    }
+
+    /// The errors of state `x` against the exact `u`, `grad u` (row i = grad u_i) and `q`
+    /// (degree-6 quadrature).
+    pub fn errors(
+        &self,
+        x: &[f64],
+        u: impl Fn([f64; 2]) -> [f64; 2],
+        grad_u: impl Fn([f64; 2]) -> [[f64; 2]; 2],
+        q: impl Fn([f64; 2]) -> f64,
+    ) -> Result<ErrorNorms, FemError> {
+        self.check_state(x)?;
+        let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
+        let (mut eu, mut eg, mut eq) = (0.0, 0.0, 0.0);
+        for c in 0..self.mesh.num_cells() {
+            let ue: [f64; 15] = {
+                let mut v = [0.0; 15];
+                match self.kind() {
+                    ElementKind::Mini => v[..11].copy_from_slice(&self.gather::<{ mini::N }>(c, x)),
+                    ElementKind::TaylorHood => v.copy_from_slice(&self.gather::<{ taylor_hood::N }>(c, x)),
+                }
+                v
+            };
+            let p = self.mesh.cell_points(c);
+            let area = self.geometry[c].area;
+            for (l, w) in DEGREE6.iter() {
+                let xq = point(&p, l);
+                let (phi, dphi) = (self.shape_values(l), self.shape_grads(c, l));
+                let (mut uh, mut gh) = ([0.0; 2], [[0.0; 2]; 2]);
+                for s in 0..ns {
+                    for i in 0..2 {
+                        uh[i] += ue[2 * s + i] * phi[s];
+                        gh[i][0] += ue[2 * s + i] * dphi[s][0];
+                        gh[i][1] += ue[2 * s + i] * dphi[s][1];
+                    }
+                }
+                let qh = l[0] * ue[nl - 3] + l[1] * ue[nl - 2] + l[2] * ue[nl - 1];
+                let (ux, gx) = (u(xq), grad_u(xq));
+                let w = w * area;
+                eu += w * ((uh[0] - ux[0]).powi(2) + (uh[1] - ux[1]).powi(2));
+                eg += w * (0..2).map(|i| (gh[i][0] - gx[i][0]).powi(2) + (gh[i][1] - gx[i][1]).powi(2)).sum::<f64>();
+                eq += w * (qh - q(xq)).powi(2);
+            }
+        }
+        Ok(ErrorNorms { u_l2: eu.sqrt(), u_h1: eg.sqrt(), q_l2: eq.sqrt() })
+    }
+}
