@@ -1,5 +1,5 @@
 //! Assembly throughput (cells/s) of the residual and the tangent into a CSR target, for the Mini
-//! and Taylor–Hood elements on structured annulus meshes of about 1e4 and 1e5 cells.
+//! (full and bubble-condensed) and Taylor–Hood elements on structured annulus meshes of about 1e4 and 1e5 cells.
 //!
 //! Goal (issue 4): the Mini Jacobian at >= 9e5 cells/s on one core (5x legacy FEniCS).
 //! Run: `cargo bench --bench assembly`; criterion prints the throughput as elements/s.
@@ -27,7 +27,7 @@ fn assembly(c: &mut Criterion) {
     group.sample_size(10).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
     // nr = 23 -> 10 028 cells, nr = 73 -> 100 448 cells (square cells at the mid radius)
     for (nr, label) in [(23, "1e4"), (73, "1e5")] {
-        for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+        for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
             let (p, x) = setup(kind, nr);
             let cells = p.mesh.num_cells() as u64;
             group.throughput(Throughput::Elements(cells));

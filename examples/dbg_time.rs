@@ -4,7 +4,7 @@ use restube::model::{Potential, Tube};
 use std::time::Instant;
 fn main() {
     let tube = Tube::with_ratio(2.0).unwrap();
-    for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
         let mesh = AnnulusMesh::new(&tube, 89).build().unwrap();
         let part = Partition::serial(&mesh);
         let mat = ResidualStress { tube, potential: Potential::Parabolic, alpha: 2.0 };

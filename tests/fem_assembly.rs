@@ -84,7 +84,7 @@ fn partitioned_assembly_equals_serial() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
     let meshes = [AnnulusMesh::new(&t, 4).build().unwrap(), read_msh(&dir.join("annulus_coarse.msh")).unwrap()];
     for (mi, mesh) in meshes.iter().enumerate() {
-        for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+        for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
             for parts in [2, 3] {
                 let partition = if mi == 0 { Partition::angular(mesh, parts).unwrap() } else { Partition::bisection(mesh, parts).unwrap() };
                 let pp = problem(mesh.clone(), kind, &material(-1.5), partition);
@@ -137,7 +137,7 @@ fn partitioned_assembly_equals_serial() {
 fn sectors_reproduce_the_full_annulus() {
     let t = tube();
     let k = 4;
-    for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
         let full = AnnulusMesh::new(&t, 4).ntheta(4 * k).build().unwrap();
         let pf = problem(full.clone(), kind, &material(1.0), Partition::serial(&full));
         let (u, q) = mode(k as f64, 0.1);
@@ -152,7 +152,7 @@ fn sectors_reproduce_the_full_annulus() {
             assert!((pf.e_theo() - k as f64 * ps.e_theo()).abs() < 1e-12 * pf.e_theo().abs());
             // the mode's state satisfies the constraints (for Taylor–Hood the outer edge midpoints
             // lie inside the circle, where the mode is not zero)
-            for d in ps.constrained_dofs().into_iter().filter(|_| kind == ElementKind::Mini) {
+            for d in ps.constrained_dofs().into_iter().filter(|_| kind != ElementKind::TaylorHood) {
                 assert!(xs[d].abs() < 1e-14, "{kind:?} {cut:?}: constrained dof {d} = {}", xs[d]);
             }
         }
@@ -204,4 +204,16 @@ fn free_face_profile_and_fourier_content_find_the_mode() {
     assert!((prof.span - PI / 2.0).abs() < 1e-15 && prof.theta.len() == 17);
     let amp = fourier_amplitudes(&prof, 8);
     assert!((amp[8] - expected).abs() < 2e-2 * expected, "{amp:?}");
+}
+
+#[test]
+fn tube_problems_check_the_mesh_radii() {
+    let mesh = AnnulusMesh::new(&Tube::new(1.0, 2.5, 1.0).unwrap(), 2).build().unwrap();
+    let part = Partition::serial(&mesh);
+    let err = Problem::for_tube(mesh, ElementKind::Mini, &material(1.0), part, &[BoundaryTag::Outer]).unwrap_err();
+    assert!(err.to_string().contains("outer radius is 2"), "{err}");
+    let mesh = AnnulusMesh::new(&tube(), 2).build().unwrap();
+    let part = Partition::serial(&mesh);
+    let err = Problem::for_tube(mesh, ElementKind::Mini, &material(1.0), part, &[BoundaryTag::CutEnd]).unwrap_err();
+    assert!(err.to_string().contains("cut_end face cannot be clamped"), "{err}");
 }

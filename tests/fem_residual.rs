@@ -29,7 +29,7 @@ fn ground_residual_norm(p: &Problem) -> f64 {
 /// O(h^2) (Euclidean norm of the assembled vector), for every potential and both signs of alpha.
 #[test]
 fn ground_state_residual_converges_at_order_two() {
-    for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
         for potential in Potential::builtins() {
             for alpha in [1.5, -1.5] {
                 let mat = material(potential.clone(), alpha);
@@ -82,6 +82,8 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
     let t = tube();
     let cases = [
         (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
+        (ElementKind::MiniCondensed, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
+        (ElementKind::MiniCondensed, AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
         (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(8), "annulus"),
         (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(4).diagonals(Diagonals::Crossed).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
         (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
@@ -125,7 +127,7 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
 #[test]
 fn residual_is_gradient_of_lagrangian() {
     let t = tube();
-    for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
         let mat = material(Potential::Exponential, -1.0);
         let p = problem(AnnulusMesh::new(&t, 2).ntheta(8), kind, &mat, &[]);
         let x = state(&p, 0.2);
@@ -168,4 +170,60 @@ fn e_theo_converges_to_the_exact_integral() {
         eprintln!("{potential}: E_theo exact {exact:.6e}, errors {errs:?}");
         assert!(errs[1] < errs[0] / 3.0 && errs[1] < 1e-2 * exact.abs().max(1e-3), "{potential}: {errs:?} vs {exact}");
     }
+}
+
+/// The condensed Mini element is the exact Schur complement of the full one: at the same P1 state
+/// (the full state carrying the stationary bubbles) the P1 residual rows agree, the condensed
+/// tangent equals K_cc - K_cb K_bb^-1 K_bc of the global full tangent, and both have the same
+/// number of negative eigenvalues.
+#[test]
+fn condensed_mini_is_the_exact_schur_complement() {
+    use restube::fem::mini::{expand, MiniMoments};
+    use restube::fem::simplex::CellGeometry;
+    let t = tube();
+    let mat = material(Potential::Parabolic, 2.0);
+    let mesh = AnnulusMesh::new(&t, 2).ntheta(8);
+    let (pc, pf) = (problem(mesh.clone(), ElementKind::MiniCondensed, &mat, &[BoundaryTag::Outer]), problem(mesh, ElementKind::Mini, &mat, &[BoundaryTag::Outer]));
+    let xc = state(&pc, 0.3);
+    // the same P1 values in the full numbering, plus the stationary bubbles
+    let mut xf = vec![0.0; pf.num_dofs()];
+    for c in 0..pc.mesh.num_cells() {
+        let (dc, df) = (pc.dofs.cell(c), pf.dofs.cell(c));
+        let uc: [f64; 9] = std::array::from_fn(|i| xc[dc[i]]);
+        let pts = pc.mesh.cell_points(c);
+        let geo = CellGeometry::new(&pts);
+        let ue = expand(&geo, &MiniMoments::new(&pts, &geo, &mat), &uc);
+        for i in 0..11 {
+            xf[df[i]] = ue[i];
+        }
+    }
+    let map: Vec<usize> = {
+        let mut m = vec![usize::MAX; pc.num_dofs()];
+        for c in 0..pc.mesh.num_cells() {
+            for i in 0..9 {
+                m[pc.dofs.cell(c)[i]] = pf.dofs.cell(c)[if i < 6 { i } else { i + 2 }];
+            }
+        }
+        m
+    };
+    let (rc, rf) = (residual(&pc, &xc), residual(&pf, &xf));
+    let scale = rf.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (i, &j) in map.iter().enumerate() {
+        assert!((rc[i] - rf[j]).abs() < 1e-13 * scale, "residual row {i}: {} vs {}", rc[i], rf[j]);
+    }
+    let bubbles: Vec<usize> = pf.dofs.bubble_dof.iter().flat_map(|&d| [d, d + 1]).collect();
+    for &b in &bubbles {
+        assert!(rf[b].abs() < 1e-13 * scale, "bubble residual {} not stationary", rf[b]);
+    }
+    let (kc, kf) = (dense_tangent(&pc, &xc), dense_tangent(&pf, &xf));
+    let kcb = DMatrix::from_fn(map.len(), bubbles.len(), |i, j| kf[(map[i], bubbles[j])]);
+    let kbb = DMatrix::from_fn(bubbles.len(), bubbles.len(), |i, j| kf[(bubbles[i], bubbles[j])]);
+    let kcc = DMatrix::from_fn(map.len(), map.len(), |i, j| kf[(map[i], map[j])]);
+    let schur = &kcc - &kcb * kbb.clone().try_inverse().unwrap() * kcb.transpose();
+    let err = (&schur - &kc).amax() / kc.amax();
+    assert!(err < 1e-12, "condensed tangent differs from the Schur complement by {err:e}");
+    let negatives = |m: &DMatrix<f64>| m.clone().symmetric_eigen().eigenvalues.iter().filter(|&&l| l < 0.0).count();
+    assert!(kbb.clone().symmetric_eigen().eigenvalues.iter().all(|&l| l > 0.0));
+    assert_eq!(negatives(&kc), negatives(&kf));
+    assert_eq!(pf.num_dofs() - pc.num_dofs(), 2 * pc.mesh.num_cells());
 }

@@ -20,6 +20,9 @@ use std::ops::Range;
 pub enum ElementKind {
     /// P1 + cubic bubble / P1 (11 local dofs).
     Mini,
+    /// The Mini element with the bubble statically condensed (9 local dofs; exact, see
+    /// [`super::mini`]): the same discrete solution with 2 fewer unknowns per cell.
+    MiniCondensed,
     /// P2 / P1 (15 local dofs).
     TaylorHood,
 }
@@ -29,6 +32,7 @@ impl ElementKind {
     pub fn local_dofs(self) -> usize {
         match self {
             ElementKind::Mini => super::mini::N,
+            ElementKind::MiniCondensed => super::mini::NC,
             ElementKind::TaylorHood => super::taylor_hood::N,
         }
     }
@@ -37,6 +41,7 @@ impl ElementKind {
     pub fn slots(self) -> usize {
         match self {
             ElementKind::Mini => 4,
+            ElementKind::MiniCondensed => 3,
             ElementKind::TaylorHood => 6,
         }
     }
@@ -152,6 +157,7 @@ impl DofMap {
             }
             match kind {
                 ElementKind::Mini => cell_dofs.extend([bubble_dof[c], bubble_dof[c] + 1]),
+                ElementKind::MiniCondensed => {}
                 ElementKind::TaylorHood => {
                     for (i, &e) in cell_edges[c].iter().enumerate() {
                         let d = edge_dof[edge_node_of_edge[e]];

@@ -225,3 +225,93 @@ pub fn shape_grad(geo: &CellGeometry, l: &[f64; 3]) -> [[f64; 2]; 4] {
     let (m0, m1, m2) = (27.0 * l[1] * l[2], 27.0 * l[0] * l[2], 27.0 * l[0] * l[1]);
     [g[0], g[1], g[2], [m0 * g[0][0] + m1 * g[1][0] + m2 * g[2][0], m0 * g[0][1] + m1 * g[1][1] + m2 * g[2][1]]]
 }
+
+// ---------------------------------------------------------------------------------------------
+// Static condensation of the bubble.
+//
+// Pi_T is quadratic in U_b with Hessian beta I (the pressure term is linear in U_b because
+// cof(u ⊗ b) b = 0), so the bubble that makes Pi_T stationary for given vertex and pressure
+// values is explicit:
+//
+//     U_b* = (cof(F0) p_B - F0 a_B) / beta.
+//
+// Eliminating it is exact, with no state kept per cell: the condensed residual is the P1 part of
+// the residual at U_b* (there R_b = 0), and the condensed tangent is the Schur complement
+// K_cc - K_cb K_bc / beta. Since K_bb = beta I is positive definite, det K = beta^2 det S cell by
+// cell and the inertia of the global tangent drops by exactly the number of bubble dofs
+// (Haynsworth): thresholds (K singular) and the count of negative eigenvalues are unchanged,
+// while the global system loses two of every 3.5 unknowns per cell.
+//
+// Condensed local order: `[U_0x, U_0y, U_1x, U_1y, U_2x, U_2y, Q_0, Q_1, Q_2]`.
+// ---------------------------------------------------------------------------------------------
+
+/// Local dofs per cell with the bubble condensed.
+pub const NC: usize = 9;
+
+/// Full local index of condensed local index i.
+#[inline(always)]
+const fn full_index(i: usize) -> usize {
+    if i < 6 { i } else { i + 2 }
+}
+
+/// The local state with the stationary bubble U_b* of the condensed state `uc`.
+#[inline]
+pub fn expand(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC]) -> [f64; N] {
+    let mut ue = [0.0; N];
+    for i in 0..NC {
+        ue[full_index(i)] = uc[i];
+    }
+    let Kinematics { f0, cof, p_b, .. } = kinematics(geo, m, &ue);
+    let fa = mat_mul(f0, m.a_b);
+    let cp = mat_mul(cof, p_b);
+    ue[6] = (cp[0] - fa[0]) / m.beta;
+    ue[7] = (cp[1] - fa[1]) / m.beta;
+    ue
+}
+
+/// The condensed residual (the P1 part of the residual at U_b*).
+#[inline]
+pub fn condensed_residual(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC], re: &mut [f64; NC]) {
+    let ue = expand(geo, m, uc);
+    let mut full = [0.0; N];
+    residual(geo, m, &ue, &mut full);
+    for i in 0..NC {
+        re[i] = full[full_index(i)];
+    }
+}
+
+/// The condensed tangent `K_cc - K_cb K_bc / beta` at U_b*, row-major NC x NC, symmetric.
+#[inline]
+pub fn condensed_tangent(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC], ke: &mut [f64; NC * NC]) {
+    let ue = expand(geo, m, uc);
+    let mut k = [0.0; N * N];
+    tangent(geo, m, &ue, &mut k);
+    let inv = 1.0 / m.beta;
+    for i in 0..NC {
+        let fi = full_index(i);
+        let (bi0, bi1) = (k[fi * N + 6], k[fi * N + 7]);
+        for j in i..NC {
+            let fj = full_index(j);
+            let v = k[fi * N + fj] - inv * (bi0 * k[6 * N + fj] + bi1 * k[7 * N + fj]);
+            ke[i * NC + j] = v;
+            ke[j * NC + i] = v;
+        }
+    }
+}
+
+/// `(∫_T W(F), Pi_T)` at U_b*.
+#[inline]
+pub fn condensed_energy(geo: &CellGeometry, m: &MiniMoments, mu: f64, uc: &[f64; NC]) -> (f64, f64) {
+    energy(geo, m, mu, &expand(geo, m, uc))
+}
+
+/// The P1 displacement mass matrix (the vertex block of [`mass`]) for the condensed element.
+pub fn condensed_mass(geo: &CellGeometry, me: &mut [f64; NC * NC]) {
+    let mut full = [0.0; N * N];
+    mass(geo, &mut full);
+    for i in 0..NC {
+        for j in 0..NC {
+            me[i * NC + j] = full[full_index(i) * N + full_index(j)];
+        }
+    }
+}

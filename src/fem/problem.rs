@@ -13,7 +13,7 @@
 //! `p` (and the Dirichlet diagonal of dofs `p` owns); the sum over parts is the serial result.
 
 use super::dofmap::{DofMap, ElementKind};
-use super::material::{MaterialField, PointMaterial};
+use super::material::{MaterialField, PointMaterial, ResidualStress};
 use super::mini::{self, MiniMoments};
 use super::quadrature::{point, DEGREE6};
 use super::simplex::CellGeometry;
@@ -110,12 +110,26 @@ impl Problem {
         Ok(problem)
     }
 
+    /// The residually stressed tube problem: also checks that the mesh's faces lie at the
+    /// tube's radii and that the potential describes the tube.
+    pub fn for_tube(
+        mesh: Mesh,
+        kind: ElementKind,
+        material: &ResidualStress,
+        partition: Partition,
+        clamped: &[BoundaryTag],
+    ) -> Result<Self, FemError> {
+        material.potential.validate(&material.tube, material.alpha)?;
+        validate::validate(&mesh, Some(&material.tube))?;
+        Problem::new(mesh, kind, material, partition, clamped)
+    }
+
     /// Recomputes the cached material (e.g. a new alpha).
     pub fn set_material(&mut self, material: &dyn MaterialField) {
         self.mu = material.mu();
         let pts = |c: usize| self.mesh.cell_points(c);
         self.cache = match self.dofs.kind {
-            ElementKind::Mini => Cache::Mini((0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect()),
+            ElementKind::Mini | ElementKind::MiniCondensed => Cache::Mini((0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect()),
             ElementKind::TaylorHood => Cache::TaylorHood((0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect()),
         };
     }
@@ -297,6 +311,7 @@ impl Problem {
     pub fn residual<V: VectorTarget + ?Sized>(&self, x: &[f64], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
         self.check_state(x)?;
         match &self.cache {
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, V>(Some(x), part, out, |c, ue, re| mini::condensed_residual(&self.geometry[c], &m[c], ue, re)),
             Cache::Mini(m) => self.assemble_vector::<{ mini::N }, V>(Some(x), part, out, |c, ue, re| mini::residual(&self.geometry[c], &m[c], ue, re)),
             Cache::TaylorHood(m) => self.assemble_vector::<{ taylor_hood::N }, V>(Some(x), part, out, |c, ue, re| taylor_hood::residual(&self.geometry[c], &m[c], ue, re)),
         }
@@ -307,6 +322,7 @@ impl Problem {
         self.check_state(x)?;
         let d = self.dirichlet_diagonal;
         match &self.cache {
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, M>(Some(x), part, out, d, |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)),
             Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(Some(x), part, out, d, |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke)),
             Cache::TaylorHood(m) => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(Some(x), part, out, d, |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke)),
         }
@@ -317,11 +333,14 @@ impl Problem {
     pub fn mass<M: MatrixTarget + ?Sized>(&self, part: Option<usize>, diagonal: f64, out: &mut M) -> Result<(), FemError> {
         match self.kind() {
             ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(None, part, out, diagonal, |c, _, me| mini::mass(&self.geometry[c], me)),
+            ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, M>(None, part, out, diagonal, |c, _, me| mini::condensed_mass(&self.geometry[c], me)),
             ElementKind::TaylorHood => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(None, part, out, diagonal, |c, _, me| taylor_hood::mass(&self.geometry[c], me)),
         }
     }
 
     /// Adds the load vector ∫ b . v of a body force b(X) (degree-6 quadrature) to `out`.
+    /// For [`ElementKind::MiniCondensed`] only the P1 share is assembled (the stationary bubble
+    /// of the condensed element does not include a load): use [`ElementKind::Mini`] with loads.
     pub fn load<V: VectorTarget + ?Sized>(&self, b: impl Fn([f64; 2]) -> [f64; 2], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
         let kernel = |c: usize, fe: &mut [f64]| {
             let geo = &self.geometry[c];
@@ -344,6 +363,7 @@ impl Problem {
         };
         match self.kind() {
             ElementKind::Mini => self.assemble_vector::<{ mini::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
             ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
         }
     }
@@ -351,7 +371,7 @@ impl Problem {
     /// Displacement shape values at barycentric `l` (4 for Mini, 6 for Taylor–Hood; padded).
     fn shape_values(&self, l: &[f64; 3]) -> [f64; 6] {
         match self.kind() {
-            ElementKind::Mini => {
+            ElementKind::Mini | ElementKind::MiniCondensed => {
                 let s = mini::shape(l);
                 [s[0], s[1], s[2], s[3], 0.0, 0.0]
             }
@@ -363,7 +383,7 @@ impl Problem {
     fn shape_grads(&self, c: usize, l: &[f64; 3]) -> [[f64; 2]; 6] {
         let geo = &self.geometry[c];
         match self.kind() {
-            ElementKind::Mini => {
+            ElementKind::Mini | ElementKind::MiniCondensed => {
                 let g = mini::shape_grad(geo, l);
                 [g[0], g[1], g[2], g[3], [0.0; 2], [0.0; 2]]
             }
@@ -377,6 +397,7 @@ impl Problem {
         let mut e = Energy { strain: 0.0, lagrangian: 0.0 };
         for c in 0..self.mesh.num_cells() {
             let (w, pi) = match &self.cache {
+                Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }>(c, x)),
                 Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }>(c, x)),
                 Cache::TaylorHood(m) => taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }>(c, x)),
             };
@@ -397,7 +418,7 @@ impl Problem {
         let p = self.mesh.cell_points(c);
         let mid = |a: usize, b: usize| [(p[a][0] + p[b][0]) / 2.0, (p[a][1] + p[b][1]) / 2.0];
         match self.kind() {
-            ElementKind::Mini => [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]],
+            ElementKind::Mini | ElementKind::MiniCondensed => [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]],
             ElementKind::TaylorHood => [p[0], p[1], p[2], mid(1, 2), mid(0, 2), mid(0, 1)],
         }
     }
@@ -406,7 +427,7 @@ impl Problem {
     pub fn interpolate(&self, u: impl Fn([f64; 2]) -> [f64; 2], q: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
         let mut x = vec![0.0; self.num_dofs()];
         let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
-        let nodal = if self.kind() == ElementKind::Mini { 3 } else { 6 };
+        let nodal = if self.kind() == ElementKind::TaylorHood { 6 } else { 3 };
         for c in 0..self.mesh.num_cells() {
             let pts = self.slot_points(c);
             let dofs = self.dofs.cell(c);
@@ -433,14 +454,19 @@ impl Problem {
         q: impl Fn([f64; 2]) -> f64,
     ) -> Result<ErrorNorms, FemError> {
         self.check_state(x)?;
-        let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
+        // The condensed Mini element is measured with its stationary bubble, as the full one.
+        let (nl, ns) = match self.kind() {
+            ElementKind::MiniCondensed => (mini::N, 4),
+            k => (k.local_dofs(), k.slots()),
+        };
         let (mut eu, mut eg, mut eq) = (0.0, 0.0, 0.0);
         for c in 0..self.mesh.num_cells() {
             let ue: [f64; 15] = {
                 let mut v = [0.0; 15];
-                match self.kind() {
-                    ElementKind::Mini => v[..11].copy_from_slice(&self.gather::<{ mini::N }>(c, x)),
-                    ElementKind::TaylorHood => v.copy_from_slice(&self.gather::<{ taylor_hood::N }>(c, x)),
+                match (&self.cache, self.kind()) {
+                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(&self.geometry[c], &m[c], &self.gather::<{ mini::NC }>(c, x))),
+                    (_, ElementKind::Mini) => v[..11].copy_from_slice(&self.gather::<{ mini::N }>(c, x)),
+                    _ => v.copy_from_slice(&self.gather::<{ taylor_hood::N }>(c, x)),
                 }
                 v
             };
