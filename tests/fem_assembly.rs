@@ -20,7 +20,9 @@ fn problem(mesh: Mesh, kind: ElementKind, mat: &dyn MaterialField, part: Partiti
     Problem::new(mesh, kind, mat, part, &[BoundaryTag::Outer]).unwrap()
 }
 
-/// A smooth state that vanishes on the outer face: u = eps (R - Ro) (cos m Th e_R + sin m Th e_Th) ...
+/// A smooth state that vanishes on the outer face:
+/// u = eps (R - Ro) (cos(m Th) e_R + 1/2 sin(m Th) e_Th), q = eps R cos(m Th).
+#[allow(clippy::type_complexity)]
 fn mode(m: f64, eps: f64) -> (impl Fn([f64; 2]) -> [f64; 2], impl Fn([f64; 2]) -> f64) {
     let ro = tube().r_outer;
     let u = move |x: [f64; 2]| {

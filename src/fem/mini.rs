@@ -159,8 +159,8 @@ pub fn tangent(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], ke: &mut [f64
         set(2 * a + 1, 6, c);
         // vertex-pressure
         let cg = mat_mul(cof, g[a]);
-        for cc in 0..3 {
-            let gk = cross(g[a], k[cc]);
+        for (cc, kc) in k.iter().enumerate() {
+            let gk = cross(g[a], *kc);
             set(2 * a, 8 + cc, -(cg[0] * third + ub[1] * gk));
             set(2 * a + 1, 8 + cc, -(cg[1] * third - ub[0] * gk));
         }
@@ -168,8 +168,8 @@ pub fn tangent(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], ke: &mut [f64
     set(6, 6, m.beta);
     set(7, 7, m.beta);
     set(6, 7, 0.0);
-    for cc in 0..3 {
-        let ck = mat_mul(cof, k[cc]);
+    for (cc, kc) in k.iter().enumerate() {
+        let ck = mat_mul(cof, *kc);
         set(6, 8 + cc, -ck[0]);
         set(7, 8 + cc, -ck[1]);
         for d in cc..3 {

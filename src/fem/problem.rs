@@ -196,6 +196,12 @@ impl Problem {
         ue
     }
 
+    /// The local state of cell `c` (zero without a state: mass and load).
+    #[inline(always)]
+    fn local_state<const N: usize>(&self, c: usize, x: Option<&[f64]>) -> [f64; N] {
+        x.map_or([0.0; N], |x| self.gather::<N>(c, x))
+    }
+
     /// Slot-wise `v <- Q v` (`transpose = false`) or `v <- Q^T v` for the cell's frames.
     fn rotate_vec<const N: usize>(&self, c: usize, v: &mut [f64; N], transpose: bool) {
         let ns = self.kind().slots();
@@ -241,14 +247,9 @@ impl Problem {
         out: &mut V,
         kernel: impl Fn(usize, &[f64; N], &mut [f64; N]),
     ) -> Result<(), FemError> {
-        let zero = [0.0; N];
         let mut re = [0.0; N];
         for c in self.cells(part)? {
-            let ue = match x {
-                Some(x) => self.gather::<N>(c, x),
-                None => zero,
-            };
-            kernel(c, &ue, &mut re);
+            kernel(c, &self.local_state::<N>(c, x), &mut re);
             if self.dofs.rotated[c] {
                 self.rotate_vec(c, &mut re, true);
             }
@@ -273,14 +274,9 @@ impl Problem {
         diagonal: f64,
         kernel: impl Fn(usize, &[f64; N], &mut [f64; NN]),
     ) -> Result<(), FemError> {
-        let zero = [0.0; N];
         let mut ke = [0.0; NN];
         for c in self.cells(part)? {
-            let ue = match x {
-                Some(x) => self.gather::<N>(c, x),
-                None => zero,
-            };
-            kernel(c, &ue, &mut ke);
+            kernel(c, &self.local_state::<N>(c, x), &mut ke);
             if self.dofs.rotated[c] {
                 self.rotate_mat::<N, NN>(c, &mut ke);
             }
