@@ -61,6 +61,7 @@ pub struct Overrides {
     pub m_min: Option<u32>,
     pub m_max: Option<u32>,
     pub alpha_max: Option<f64>,
+    pub accuracy: Option<f64>,
     pub ratios: Option<String>,
     pub out: Option<PathBuf>,
 }
@@ -86,11 +87,12 @@ impl Overrides {
                 faces: Faces::Free,
                 modes: ModeRange::default(),
                 alpha_max: 1e4,
+                accuracy: crate::stability::DEFAULT_ACCURACY,
                 sweep: None,
                 out: None,
             },
         };
-        for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max)] {
+        for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max), ("accuracy", self.accuracy)] {
             check_finite(name, v)?;
         }
         if let Some(p) = &self.potential {
@@ -142,6 +144,9 @@ impl Overrides {
         if let Some(a) = self.alpha_max {
             scene.alpha_max = a;
         }
+        if let Some(a) = self.accuracy {
+            scene.accuracy = a;
+        }
         if let Some(r) = &self.ratios {
             scene.sweep = Some(SweepSpec { ratios: r.clone() });
         }
@@ -154,7 +159,7 @@ impl Overrides {
 }
 
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
-    ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::default() }
+    ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::for_accuracy(scene.accuracy) }
 }
 
 fn method_name(method: Method) -> &'static str {
@@ -179,6 +184,7 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
             p.wrinkling_face().name(),
             method_name(method),
             scene.alpha_max,
+            scene.accuracy,
             &scan,
         ));
     }

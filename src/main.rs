@@ -113,6 +113,10 @@ struct ProblemArgs {
     /// Search thresholds up to |alpha| = A; above it "no threshold" is reported [default: 1e4].
     #[arg(long, value_name = "A", allow_negative_numbers = true)]
     alpha_max: Option<f64>,
+    /// Relative accuracy of alpha_c: trade speed for digits (1e-6 is ~3x faster than 1e-12)
+    /// [default: 1e-10].
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    accuracy: Option<f64>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -157,6 +161,7 @@ impl ProblemArgs {
             m_min: self.m_min,
             m_max: self.m_max,
             alpha_max: self.alpha_max,
+            accuracy: self.accuracy,
             ratios,
             out,
         }

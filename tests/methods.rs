@@ -11,9 +11,12 @@ fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> Stabil
     StabilityProblem::new(p, Tube::with_ratio(ratio).unwrap(), sign, faces, m).unwrap()
 }
 
+/// Both methods at accuracy 1e-12, so that their difference measures the methods, not the
+/// tolerance.
 fn both(p: &StabilityProblem) -> (Option<f64>, Option<f64>) {
-    let r = critical_amplitude(p, &ThresholdSettings::default()).unwrap();
-    let c = critical_amplitude(p, &ThresholdSettings { method: Method::Compound, ..Default::default() }).unwrap();
+    let tight = ThresholdSettings::for_accuracy(1e-12);
+    let r = critical_amplitude(p, &tight).unwrap();
+    let c = critical_amplitude(p, &ThresholdSettings { method: Method::Compound, ..tight }).unwrap();
     (r, c)
 }
 
@@ -203,5 +206,23 @@ fn exponential_thick_walls_fail_cleanly() {
         Err(e) => assert!(e.to_string().contains("did not finish")),
         Ok(Some(a)) => assert!(a.is_finite() && a > 0.0),
         Ok(None) => {}
+    }
+}
+
+#[test]
+fn the_accuracy_asked_for_is_delivered() {
+    // The scene's `accuracy` sets the tolerances; the error against a 1e-13 reference must stay
+    // below it, and shrink as it tightens.
+    for (pot, sign, m) in [(Potential::Parabolic, Sign::Tensile, 8), (Potential::Logarithmic, Sign::Compressive, 30), (Potential::Exponential, Sign::Tensile, 3)] {
+        let p = problem(pot.clone(), 2.0, sign, Faces::Free, m);
+        let reference = critical_amplitude(&p, &ThresholdSettings::for_accuracy(1e-13)).unwrap().unwrap();
+        let mut previous = f64::INFINITY;
+        for acc in [1e-4, 1e-6, 1e-8, 1e-10] {
+            let a = critical_amplitude(&p, &ThresholdSettings::for_accuracy(acc)).unwrap().unwrap();
+            let err = ((a - reference) / reference).abs();
+            assert!(err <= acc, "{pot} m={m} accuracy {acc}: error {err}");
+            assert!(err <= previous.max(1e-14), "{pot} m={m}: error grew to {err} at {acc}");
+            previous = err;
+        }
     }
 }

@@ -18,6 +18,8 @@ pub struct ThresholdReport {
     pub wrinkling_face: String,
     pub method: String,
     pub alpha_max: f64,
+    /// The relative accuracy asked of every alpha.
+    pub accuracy: f64,
     /// The critical (m, alpha): smallest |alpha| over `modes`; null if none below alpha_max.
     pub critical: Option<ModeThreshold>,
     /// alpha for every m (null where no threshold below alpha_max).
@@ -26,7 +28,7 @@ pub struct ThresholdReport {
 
 impl ThresholdReport {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(potential: String, tube: &Tube, sign: Sign, faces: Faces, face: &str, method: &str, alpha_max: f64, scan: &ThresholdScan) -> Self {
+    pub fn new(potential: String, tube: &Tube, sign: Sign, faces: Faces, face: &str, method: &str, alpha_max: f64, accuracy: f64, scan: &ThresholdScan) -> Self {
         ThresholdReport {
             potential,
             ratio: tube.ratio(),
@@ -38,6 +40,7 @@ impl ThresholdReport {
             wrinkling_face: face.to_string(),
             method: method.to_string(),
             alpha_max,
+            accuracy,
             critical: scan.critical,
             modes: scan.modes.clone(),
         }

@@ -7,6 +7,7 @@
 //! potential = ["parabolic", "logarithmic", "exponential"]   # or one name / expression
 //! sign = ["tensile", "compressive"]
 //! faces = "free"                 # or "clamped" (the face that does not wrinkle)
+//! accuracy = 1e-10               # relative accuracy of alpha_c (speed for digits)
 //! [tube]
 //! r_inner = 1.0
 //! r_outer = 2.0
@@ -113,6 +114,9 @@ pub struct Scene {
     /// Search thresholds up to this |alpha|.
     #[serde(default = "default_alpha_max")]
     pub alpha_max: f64,
+    /// Relative accuracy asked of alpha_c (the Riccati tolerances follow from it).
+    #[serde(default = "default_accuracy")]
+    pub accuracy: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSpec>,
     /// Where figures and tables go.
@@ -125,6 +129,9 @@ fn default_signs() -> OneOrMany<Sign> {
 }
 fn default_alpha_max() -> f64 {
     1e4
+}
+fn default_accuracy() -> f64 {
+    crate::stability::DEFAULT_ACCURACY
 }
 
 /// A scene that could not be read.
@@ -149,6 +156,7 @@ impl Scene {
             faces: Faces::Free,
             modes: ModeRange::default(),
             alpha_max: default_alpha_max(),
+            accuracy: default_accuracy(),
             sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
             out: Some(PathBuf::from("out")),
         }
@@ -173,6 +181,9 @@ impl Scene {
     pub fn validate(&self) -> Result<(), ModelError> {
         self.tube.validate()?;
         self.modes.bounds()?;
+        if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
+            return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
+        }
         if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
             return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });
         }

@@ -37,7 +37,26 @@ pub struct ThresholdSettings {
 
 impl Default for ThresholdSettings {
     fn default() -> Self {
-        ThresholdSettings { alpha_max: 1e4, alpha_rtol: 1e-11, method: Method::Riccati, riccati: RiccatiSettings::default() }
+        ThresholdSettings::for_accuracy(DEFAULT_ACCURACY)
+    }
+}
+
+/// The relative accuracy on alpha_c restube aims for unless a scene asks otherwise.
+pub const DEFAULT_ACCURACY: f64 = 1e-10;
+
+impl ThresholdSettings {
+    /// Settings that deliver alpha_c to about `accuracy` (relative). Measured (examples/
+    /// accuracy_trade.rs, Ro/Ri = 2): the error in alpha_c is 1e-2 to 3e-2 times the integrator's
+    /// relative tolerance, so the tolerance is set equal to the accuracy asked for, and Brent
+    /// stops at a tenth of it.
+    pub fn for_accuracy(accuracy: f64) -> Self {
+        let accuracy = accuracy.clamp(1e-13, 1e-3);
+        ThresholdSettings {
+            alpha_max: 1e4,
+            alpha_rtol: 0.1 * accuracy,
+            method: Method::Riccati,
+            riccati: RiccatiSettings { rtol: accuracy.max(1e-13), ..RiccatiSettings::default() },
+        }
     }
 }
 
