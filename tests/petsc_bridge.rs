@@ -311,6 +311,16 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     cg.set_tolerances(1e-12, 1e-14, 500)?;
     cg.solve(&c, &mut y)?;
     report(petsc, "x_neumann", json!(y.to_vec_all()?));
+    // The singular matrix without its null space: MUMPS LU does not fail (a hazard at a
+    // bifurcation, where the tangent is singular), but the inertia sees the zero pivot.
+    let singular = petsc_matrix(petsc, LINEAR_N, &neumann_entries(LINEAR_N))?;
+    let mut lu = LinearSolver::direct(&singular, Factor::Lu)?;
+    report(petsc, "singular_lu", json!(lu.solve(&c, &mut y).is_ok()));
+    report(petsc, "singular_x_max", json!(y.to_vec_all()?.iter().fold(0.0f64, |m, v| m.max(v.abs()))));
+    let mut chol = LinearSolver::direct(&singular, Factor::Cholesky)?;
+    chol.enable_inertia();
+    let i = chol.inertia()?;
+    report(petsc, "singular_inertia", json!([i.negative, i.zero, i.positive]));
 
     // More entries in a row than preallocated is an error from PETSc, with its own message.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
@@ -385,6 +395,9 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
                 "CG with MatZeroRowsColumns vs dense",
             );
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+            assert_eq!(run.get(r, "singular_lu"), &json!(true), "preonly LU reports success");
+            assert!(run.get(r, "singular_x_max").as_f64().unwrap() > 1e8, "and returns a meaningless x");
+            assert_eq!(run.get(r, "singular_inertia"), &json!([0, 1, n - 1]), "null pivot (ICNTL(24))");
             let capped = run.get(r, "gmres_capped").as_str().unwrap();
             assert_eq!(
                 capped,

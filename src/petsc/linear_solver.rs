@@ -155,7 +155,9 @@ impl LinearSolver {
     }
 
     /// Solves `A x = b` (`KSPSolve`); `x` is the initial guess only if PETSc is told so.
-    /// A solve that stops without converging is an [`Error::NotConverged`].
+    /// A solve that stops without converging is an [`Error::NotConverged`]. Beware: a direct
+    /// (`preonly`) solve of a singular matrix by MUMPS reports success with a huge `x`; detect
+    /// singularity by [`LinearSolver::inertia`] (its zero count) or by checking `b - A x`.
     pub fn solve(&mut self, b: &Vector, x: &mut Vector) -> Result<KspReport> {
         self.set_up()?;
         // SAFETY: live KSP and Vecs of the operator's layout.
