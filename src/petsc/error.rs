@@ -128,3 +128,17 @@ pub(crate) fn check(code: ffi::PetscErrorCode) -> Result<()> {
 
 /// The code a Rust callback returns to PETSc when the closure failed.
 pub(crate) const CALLBACK_FAILED: ffi::PetscErrorCode = ffi::PETSC_ERR_USER as ffi::PetscErrorCode;
+
+/// A solver's outcome: `reason < 0` (PETSc's diverged reasons) is [`Error::NotConverged`];
+/// otherwise the reason's name (`text`, from `*GetConvergedReasonString`).
+pub(crate) fn converged(solver: &'static str, reason: i32, iterations: usize, text: *const c_char) -> Result<String> {
+    let reason_text = c_text(text);
+    if reason < 0 {
+        return Err(Error::NotConverged {
+            solver,
+            reason: reason_text,
+            iterations,
+        });
+    }
+    Ok(reason_text)
+}

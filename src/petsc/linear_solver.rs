@@ -1,7 +1,7 @@
 //! [`LinearSolver`]: a PETSc `KSP` with its preconditioner `PC`; MUMPS LU/Cholesky and the
 //! inertia of the factor (`MatGetInertia`).
 use super::context::Petsc;
-use super::error::{c_text, check, Error, Result};
+use super::error::{check, converged, Error, Result};
 use super::ffi;
 use super::matrix::Matrix;
 use super::vector::Vector;
@@ -166,17 +166,11 @@ impl LinearSolver {
         check(unsafe { ffi::KSPGetConvergedReason(self.raw, &mut reason) })?;
         check(unsafe { ffi::KSPGetIterationNumber(self.raw, &mut its) })?;
         check(unsafe { ffi::KSPGetConvergedReasonString(self.raw, &mut text) })?;
+        let reason = converged("KSP", reason, its as usize, text)?;
         let report = KspReport {
             iterations: its as usize,
-            reason: c_text(text),
+            reason,
         };
-        if reason < 0 {
-            return Err(Error::NotConverged {
-                solver: "KSP",
-                reason: report.reason,
-                iterations: report.iterations,
-            });
-        }
         Ok(report)
     }
 

@@ -48,26 +48,16 @@ impl Scatter {
     /// The entries of `x` at the indices given to [`Scatter::new`], in that order. Collective.
     pub fn gather(&mut self, x: &Vector) -> Result<Vec<f64>> {
         // SAFETY: live scatter and Vecs of the layouts it was made for.
-        check(unsafe {
-            ffi::VecScatterBegin(
-                self.raw,
-                x.raw,
-                self.local.raw,
-                ffi::INSERT_VALUES,
-                ffi::SCATTER_FORWARD,
-            )
-        })?;
-        check(unsafe {
-            ffi::VecScatterEnd(
-                self.raw,
-                x.raw,
-                self.local.raw,
-                ffi::INSERT_VALUES,
-                ffi::SCATTER_FORWARD,
-            )
-        })?;
+        scatter_forward(self.raw, x, &self.local)?;
         self.local.local_values()
     }
+}
+
+/// `to = from` through `ctx` (`VecScatterBegin/End`, `INSERT_VALUES`, forward). Collective.
+pub(crate) fn scatter_forward(ctx: ffi::VecScatter, from: &Vector, to: &Vector) -> Result<()> {
+    // SAFETY: a live scatter and Vecs of the layouts it was made for.
+    check(unsafe { ffi::VecScatterBegin(ctx, from.raw, to.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
+    check(unsafe { ffi::VecScatterEnd(ctx, from.raw, to.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })
 }
 
 impl Drop for Scatter {

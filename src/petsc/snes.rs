@@ -5,7 +5,7 @@
 //! decided collectively, so `SNESSolve` stops on all ranks together and [`Snes::solve`] returns
 //! the same [`Error::Callback`] everywhere: no abort, no hang.
 use super::context::Petsc;
-use super::error::{c_text, check, clear_traceback, Error, Result, CALLBACK_FAILED};
+use super::error::{check, clear_traceback, converged, Error, Result, CALLBACK_FAILED};
 use super::ffi;
 use super::linear_solver::{configure_direct, cstring, Factor};
 use super::matrix::Matrix;
@@ -158,18 +158,12 @@ impl<'a> Snes<'a> {
         check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
         check(unsafe { ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n) })?;
         let n = (n.max(0) as usize).min(HISTORY);
+        let reason = converged("SNES", reason, its as usize, text)?;
         let report = SnesReport {
             iterations: its as usize,
             residual_norms: self.history[..n].to_vec(),
-            reason: c_text(text),
+            reason,
         };
-        if reason < 0 {
-            return Err(Error::NotConverged {
-                solver: "SNES",
-                reason: report.reason,
-                iterations: report.iterations,
-            });
-        }
         Ok(report)
     }
 }

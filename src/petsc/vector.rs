@@ -218,11 +218,7 @@ impl Vector {
         // SAFETY: live Vec; `ctx` and `all` are destroyed below on every path.
         check(unsafe { ffi::VecScatterCreateToAll(self.raw, &mut ctx, &mut all) })?;
         let all = Vector::from_raw(&self.petsc, all);
-        let result = (|| {
-            check(unsafe { ffi::VecScatterBegin(ctx, self.raw, all.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
-            check(unsafe { ffi::VecScatterEnd(ctx, self.raw, all.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
-            all.local_values()
-        })();
+        let result = super::scatter::scatter_forward(ctx, self, &all).and_then(|()| all.local_values());
         // SAFETY: ctx was created above and is not used after.
         check(unsafe { ffi::VecScatterDestroy(&mut ctx) })?;
         result
