@@ -316,7 +316,11 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let singular = petsc_matrix(petsc, LINEAR_N, &neumann_entries(LINEAR_N))?;
     let mut lu = LinearSolver::direct(&singular, Factor::Lu)?;
     report(petsc, "singular_lu", json!(lu.solve(&c, &mut y).is_ok()));
-    report(petsc, "singular_x_max", json!(y.to_vec_all()?.iter().fold(0.0f64, |m, v| m.max(v.abs()))));
+    report(
+        petsc,
+        "singular_x_max",
+        json!(y.to_vec_all()?.iter().fold(0.0f64, |m, v| m.max(v.abs()))),
+    );
     let mut chol = LinearSolver::direct(&singular, Factor::Cholesky)?;
     chol.enable_inertia();
     let i = chol.inertia()?;
@@ -396,8 +400,15 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             );
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
             assert_eq!(run.get(r, "singular_lu"), &json!(true), "preonly LU reports success");
-            assert!(run.get(r, "singular_x_max").as_f64().unwrap() > 1e8, "and returns a meaningless x");
-            assert_eq!(run.get(r, "singular_inertia"), &json!([0, 1, n - 1]), "null pivot (ICNTL(24))");
+            assert!(
+                run.get(r, "singular_x_max").as_f64().unwrap() > 1e8,
+                "and returns a meaningless x"
+            );
+            assert_eq!(
+                run.get(r, "singular_inertia"),
+                &json!([0, 1, n - 1]),
+                "null pivot (ICNTL(24))"
+            );
             let capped = run.get(r, "gmres_capped").as_str().unwrap();
             assert_eq!(
                 capped,
@@ -580,7 +591,16 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
     let m = BRATU_M;
     let mut solutions = Vec::new();
     for ranks in [1, 2] {
-        let run = mpirun("bratu_snes_converges_quadratically_on_1_and_2_ranks", ranks, "");
+        let run = mpirun(
+            "bratu_snes_converges_quadratically_on_1_and_2_ranks",
+            ranks,
+            "-snes_monitor",
+        );
+        assert!(
+            run.output.contains("5 SNES Function norm"),
+            "-snes_monitor reaches the SNES:\n{}",
+            run.output
+        );
         for r in 0..ranks {
             assert_eq!(run.get(r, "jacobian_inertia"), &json!([0, 0, m * m]));
             let capped = run.get(r, "capped").as_str().unwrap();
@@ -674,7 +694,7 @@ fn snes_callback_error_returns_on_every_rank() {
     if child(error_child) {
         return;
     }
-    for ranks in [1, 2] {
+    for ranks in [1, 2, 3] {
         let run = mpirun("snes_callback_error_returns_on_every_rank", ranks, "");
         for r in 0..ranks {
             let err = run.get(r, "err");
@@ -778,7 +798,10 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
         let run = mpirun(
             "saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks",
             ranks,
-            "",
+            "-eps_view",
+        );
+        assert!(
+            run.output.contains("type: sinvert") && run.output.contains("generalized symmetric eigenvalue problem")
         );
         for r in 0..ranks {
             assert!(run.get(r, "nconv").as_u64().unwrap() as usize >= SADDLE_NEV);
