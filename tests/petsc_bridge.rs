@@ -77,22 +77,30 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     let dir = std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("results directory");
-    let out = Command::new("timeout")
-        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(exe)
-        .args([test, "--exact", "--nocapture", "--test-threads=1"])
-        .env(CHILD, test)
-        .env(RESULTS, &dir)
-        .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
-    let output = format!(
-        "{}\n--- stderr ---\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let launch = || {
+        Command::new("timeout")
+            .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+            .arg(&exe)
+            .args([test, "--exact", "--nocapture", "--test-threads=1"])
+            .env(CHILD, test)
+            .env(RESULTS, &dir)
+            .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .output()
+            .expect("mpirun (openmpi-bin) and timeout (coreutils) run")
+    };
+    let text = |o: &std::process::Output| {
+        format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    };
+    let mut out = launch();
+    // A launcher failure before any rank ran the test (seen once, under load, output lost) is
+    // retried once, and said so; a failure of the test itself never is.
+    if !out.status.success() && !String::from_utf8_lossy(&out.stdout).contains("running 1 test") {
+        eprintln!("mpirun failed before the test started; retrying once:\n{}", text(&out));
+        out = launch();
+    }
+    let output = text(&out);
     assert_ne!(
         out.status.code(),
         Some(124),
