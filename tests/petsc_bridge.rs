@@ -70,13 +70,23 @@ impl Run {
     }
 }
 
+/// The children's results directory, removed when the run is over (also when it failed).
+struct ResultsDir(std::path::PathBuf);
+
+impl Drop for ResultsDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// Runs the test `test` of this binary as an MPI child on `ranks` ranks with extra PETSc
 /// `options`; asserts a normal exit, no hang (timeout) and no leak report.
 fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     let exe = std::env::current_exe().expect("test binary path");
-    let dir = std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("results directory");
+    let dir = ResultsDir(std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id())));
+    let _ = std::fs::remove_dir_all(&dir.0);
+    std::fs::create_dir_all(&dir.0).expect("results directory");
+    let dir = &dir.0;
     let launch = || {
         Command::new("timeout")
             .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
@@ -91,7 +101,11 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
             .expect("mpirun (openmpi-bin) and timeout (coreutils) run")
     };
     let text = |o: &std::process::Output| {
-        format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+        format!(
+            "{}\n--- stderr ---\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
     };
     let mut out = launch();
     // A launcher failure before any rank ran the test (seen once, under load, output lost) is
@@ -126,7 +140,6 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
                 .collect::<Map<String, Value>>()
         })
         .collect();
-    let _ = std::fs::remove_dir_all(&dir);
     Run {
         ranks: rank_maps,
         output,
