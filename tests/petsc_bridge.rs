@@ -70,29 +70,51 @@ impl Run {
     }
 }
 
+/// The children's results directory, removed when the run is over (also when it failed).
+struct ResultsDir(std::path::PathBuf);
+
+impl Drop for ResultsDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// Runs the test `test` of this binary as an MPI child on `ranks` ranks with extra PETSc
 /// `options`; asserts a normal exit, no hang (timeout) and no leak report.
 fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     let exe = std::env::current_exe().expect("test binary path");
-    let dir = std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("results directory");
-    let out = Command::new("timeout")
-        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(exe)
-        .args([test, "--exact", "--nocapture", "--test-threads=1"])
-        .env(CHILD, test)
-        .env(RESULTS, &dir)
-        .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
-    let output = format!(
-        "{}\n--- stderr ---\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dir = ResultsDir(std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id())));
+    let _ = std::fs::remove_dir_all(&dir.0);
+    std::fs::create_dir_all(&dir.0).expect("results directory");
+    let dir = &dir.0;
+    let launch = || {
+        Command::new("timeout")
+            .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+            .arg(&exe)
+            .args([test, "--exact", "--nocapture", "--test-threads=1"])
+            .env(CHILD, test)
+            .env(RESULTS, &dir)
+            .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .output()
+            .expect("mpirun (openmpi-bin) and timeout (coreutils) run")
+    };
+    let text = |o: &std::process::Output| {
+        format!(
+            "{}\n--- stderr ---\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    };
+    let mut out = launch();
+    // A launcher failure before any rank ran the test (seen once, under load, output lost) is
+    // retried once, and said so; a failure of the test itself never is.
+    if !out.status.success() && !String::from_utf8_lossy(&out.stdout).contains("running 1 test") {
+        eprintln!("mpirun failed before the test started; retrying once:\n{}", text(&out));
+        out = launch();
+    }
+    let output = text(&out);
     assert_ne!(
         out.status.code(),
         Some(124),
@@ -118,7 +140,6 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
                 .collect::<Map<String, Value>>()
         })
         .collect();
-    let _ = std::fs::remove_dir_all(&dir);
     Run {
         ranks: rank_maps,
         output,
@@ -311,6 +332,20 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     cg.set_tolerances(1e-12, 1e-14, 500)?;
     cg.solve(&c, &mut y)?;
     report(petsc, "x_neumann", json!(y.to_vec_all()?));
+    // The singular matrix without its null space: MUMPS LU does not fail (a hazard at a
+    // bifurcation, where the tangent is singular), but the inertia sees the zero pivot.
+    let singular = petsc_matrix(petsc, LINEAR_N, &neumann_entries(LINEAR_N))?;
+    let mut lu = LinearSolver::direct(&singular, Factor::Lu)?;
+    report(petsc, "singular_lu", json!(lu.solve(&c, &mut y).is_ok()));
+    report(
+        petsc,
+        "singular_x_max",
+        json!(y.to_vec_all()?.iter().fold(0.0f64, |m, v| m.max(v.abs()))),
+    );
+    let mut chol = LinearSolver::direct(&singular, Factor::Cholesky)?;
+    chol.enable_inertia();
+    let i = chol.inertia()?;
+    report(petsc, "singular_inertia", json!([i.negative, i.zero, i.positive]));
 
     // More entries in a row than preallocated is an error from PETSc, with its own message.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
@@ -385,6 +420,16 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
                 "CG with MatZeroRowsColumns vs dense",
             );
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
+            assert_eq!(run.get(r, "singular_lu"), &json!(true), "preonly LU reports success");
+            assert!(
+                run.get(r, "singular_x_max").as_f64().unwrap() > 1e8,
+                "and returns a meaningless x"
+            );
+            assert_eq!(
+                run.get(r, "singular_inertia"),
+                &json!([0, 1, n - 1]),
+                "null pivot (ICNTL(24))"
+            );
             let capped = run.get(r, "gmres_capped").as_str().unwrap();
             assert_eq!(
                 capped,
@@ -567,7 +612,16 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
     let m = BRATU_M;
     let mut solutions = Vec::new();
     for ranks in [1, 2] {
-        let run = mpirun("bratu_snes_converges_quadratically_on_1_and_2_ranks", ranks, "");
+        let run = mpirun(
+            "bratu_snes_converges_quadratically_on_1_and_2_ranks",
+            ranks,
+            "-snes_monitor",
+        );
+        assert!(
+            run.output.contains("5 SNES Function norm"),
+            "-snes_monitor reaches the SNES:\n{}",
+            run.output
+        );
         for r in 0..ranks {
             assert_eq!(run.get(r, "jacobian_inertia"), &json!([0, 0, m * m]));
             let capped = run.get(r, "capped").as_str().unwrap();
@@ -661,7 +715,7 @@ fn snes_callback_error_returns_on_every_rank() {
     if child(error_child) {
         return;
     }
-    for ranks in [1, 2] {
+    for ranks in [1, 2, 3] {
         let run = mpirun("snes_callback_error_returns_on_every_rank", ranks, "");
         for r in 0..ranks {
             let err = run.get(r, "err");
@@ -765,7 +819,10 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
         let run = mpirun(
             "saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks",
             ranks,
-            "",
+            "-eps_view",
+        );
+        assert!(
+            run.output.contains("type: sinvert") && run.output.contains("generalized symmetric eigenvalue problem")
         );
         for r in 0..ranks {
             assert!(run.get(r, "nconv").as_u64().unwrap() as usize >= SADDLE_NEV);
