@@ -145,6 +145,26 @@ impl StabilityProblem {
         self.tube.mu * (1.0 + self.m as f64)
     }
 
+    /// A first guess of |alpha_c|: the amplitude at which the most compressive hoop stress anywhere
+    /// in the wall reaches Biot's value. In thick walls with the exponential potential that
+    /// maximum lies inside the wall, where the stress is e^{Ro/Ri} times larger than on the faces.
+    pub fn initial_guess(&self) -> Option<f64> {
+        let n = 128;
+        let a = self.sign.factor();
+        let (ri, ro) = (self.tube.r_inner, self.tube.r_outer);
+        let most_compressive = (0..=n)
+            .map(|k| {
+                let r = ri * (ro / ri).powf(k as f64 / n as f64);
+                self.potential.eval(&self.tube, a, r).df / self.tube.mu
+            })
+            .fold(f64::INFINITY, f64::min);
+        if most_compressive < 0.0 && most_compressive.is_finite() {
+            Some(biot_hoop_stress() / most_compressive)
+        } else {
+            None
+        }
+    }
+
     /// |alpha| at which the hoop stress on the wrinkling face reaches Biot's surface-instability
     /// value (physics.md §4): the large-m limit of the threshold, and the initial guess.
     pub fn biot_amplitude(&self) -> Option<f64> {

@@ -215,9 +215,9 @@ pub fn critical_amplitude_from(
     Ok(Some(root))
 }
 
-/// The critical |alpha| for `problem`, starting from Biot's large-m estimate.
+/// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
 pub fn critical_amplitude(problem: &StabilityProblem, settings: &ThresholdSettings) -> Result<Option<f64>, ThresholdError> {
-    let guess = problem.biot_amplitude().unwrap_or(1.0);
+    let guess = problem.initial_guess().unwrap_or(1.0);
     let factor = if settings.method == Method::Compound { 1.25 } else { 1.6 };
     critical_amplitude_from(problem, settings, guess, factor)
 }
