@@ -188,6 +188,9 @@ fn periodic_sector_identifies_cut_vertices() {
         let (rs, rv) = (m.points[s][0].hypot(m.points[s][1]), m.points[v][0].hypot(m.points[v][1]));
         assert!((rs - rv).abs() < 1e-12);
     }
+    let thin = AnnulusMesh::new(&t, 3).ntheta(1).sector(Sector::new(4, CutCondition::Periodic).unwrap()).build().unwrap();
+    let e = NodeFrames::new(&thin).unwrap_err();
+    assert!(e.to_string().contains("touches both cut edges"), "{e}");
     let mirror = AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Mirror).unwrap()).build().unwrap();
     let f = NodeFrames::new(&mirror).unwrap();
     assert_eq!(f.num_nodes, mirror.num_vertices());

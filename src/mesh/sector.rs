@@ -106,6 +106,15 @@ impl NodeFrames {
                     }
                     partner[e] = s;
                 }
+                // A cell touching both cuts would see one node twice (or an edge twice).
+                let on_start = {
+                    let mut f = vec![false; n];
+                    start.iter().for_each(|&v| f[v] = true);
+                    f
+                };
+                if let Some(c) = mesh.cells.iter().position(|t| t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX)) {
+                    return Err(MeshError::Cut(format!("cell {c} touches both cut edges: use at least two cells across the sector")));
+                }
                 let mut node_of_vertex = vec![usize::MAX; n];
                 let mut count = 0;
                 for v in 0..n {
