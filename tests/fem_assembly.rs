@@ -1,7 +1,7 @@
 //! Assembly across mesh sources and partitions, sectors against the full annulus, the mass
 //! matrix and the face diagnostics.
 
-use restube::fem::{fourier_amplitudes, CsrMatrix, ElementKind, MaterialField, Problem, ResidualStress};
+use restube::fem::{fourier_amplitudes, CsrMatrix, ElementKind, GhostedValues, MaterialField, Problem, ResidualStress};
 use restube::mesh::gmsh::{parse_msh, read_msh, to_msh_string};
 use restube::mesh::{AnnulusMesh, BoundaryTag, CutCondition, Diagonals, Mesh, Partition, Sector};
 use restube::model::{Potential, Tube};
@@ -107,10 +107,17 @@ fn partitioned_assembly_equals_serial() {
                 let (xp, xs) = (pp.interpolate(&u, &q), ps.interpolate(&u, &q));
                 let mut r_sum = vec![0.0; pp.num_dofs()];
                 let mut k_sum = CsrMatrix::zeros(pp.pattern());
+                let mut e_sum = 0.0;
                 for p in 0..parts {
-                    pp.residual(&xp, Some(p), &mut r_sum).unwrap();
-                    k_sum = csr_tangent(&pp, &xp, Some(p), Some(k_sum));
+                    // each part sees only its owned and ghost values (NaN elsewhere)
+                    let owned = pp.dofs.owned[p].clone();
+                    let ghost_values: Vec<f64> = pp.dofs.ghosts[p].iter().map(|&g| xp[g]).collect();
+                    let view = GhostedValues { num_dofs: pp.num_dofs(), owned: owned.clone(), owned_values: &xp[owned], ghosts: &pp.dofs.ghosts[p], ghost_values: &ghost_values };
+                    pp.residual(&view, Some(p), &mut r_sum).unwrap();
+                    pp.tangent(&view, Some(p), &mut k_sum).unwrap();
+                    e_sum += pp.energy_of_part(&view, Some(p)).unwrap().lagrangian;
                 }
+                assert!((e_sum - pp.energy(&xp).unwrap().lagrangian).abs() < 1e-12, "{kind:?}: energy over parts");
                 let mut r_all = vec![0.0; pp.num_dofs()];
                 pp.residual(&xp, None, &mut r_all).unwrap();
                 let k_all = csr_tangent(&pp, &xp, None, None);

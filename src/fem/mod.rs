@@ -27,4 +27,4 @@ pub use dofmap::{DofMap, ElementKind};
 pub use error::FemError;
 pub use material::{MaterialField, PointMaterial, ResidualStress, Uniform};
 pub use problem::{Energy, ErrorNorms, Problem};
-pub use target::{CsrMatrix, CsrPattern, MatrixTarget, VectorTarget};
+pub use target::{CsrMatrix, CsrPattern, DofValues, GhostedValues, MatrixTarget, VectorTarget};

@@ -17,7 +17,7 @@ use super::material::{MaterialField, PointMaterial, ResidualStress};
 use super::mini::{self, MiniMoments};
 use super::quadrature::{point, DEGREE6};
 use super::simplex::CellGeometry;
-use super::target::{CsrPattern, MatrixTarget, VectorTarget};
+use super::target::{CsrPattern, DofValues, MatrixTarget, VectorTarget};
 use super::taylor_hood::{self, NQ};
 use super::FemError;
 use crate::mesh::{validate, BoundaryTag, Mesh, NodeFrames, Partition};
@@ -178,18 +178,18 @@ impl Problem {
         }
     }
 
-    fn check_state(&self, x: &[f64]) -> Result<(), FemError> {
-        if x.len() != self.num_dofs() {
-            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+    fn check_state<X: DofValues + ?Sized>(&self, x: &X) -> Result<(), FemError> {
+        if x.num_dofs() != self.num_dofs() {
+            return Err(FemError::StateLength { got: x.num_dofs(), expected: self.num_dofs() });
         }
         Ok(())
     }
 
     /// Gathers cell `c`'s local state in Cartesian components.
     #[inline(always)]
-    fn gather<const N: usize>(&self, c: usize, x: &[f64]) -> [f64; N] {
+    fn gather<const N: usize, X: DofValues + ?Sized>(&self, c: usize, x: &X) -> [f64; N] {
         let dofs = self.dofs.cell(c);
-        let mut ue: [f64; N] = std::array::from_fn(|i| x[dofs[i]]);
+        let mut ue: [f64; N] = std::array::from_fn(|i| x.value(dofs[i]));
         if self.dofs.rotated[c] {
             self.rotate_vec(c, &mut ue, false);
         }
@@ -198,8 +198,8 @@ impl Problem {
 
     /// The local state of cell `c` (zero without a state: mass and load).
     #[inline(always)]
-    fn local_state<const N: usize>(&self, c: usize, x: Option<&[f64]>) -> [f64; N] {
-        x.map_or([0.0; N], |x| self.gather::<N>(c, x))
+    fn local_state<const N: usize, X: DofValues + ?Sized>(&self, c: usize, x: Option<&X>) -> [f64; N] {
+        x.map_or([0.0; N], |x| self.gather::<N, X>(c, x))
     }
 
     /// Slot-wise `v <- Q v` (`transpose = false`) or `v <- Q^T v` for the cell's frames.
@@ -240,16 +240,16 @@ impl Problem {
         }
     }
 
-    fn assemble_vector<const N: usize, V: VectorTarget + ?Sized>(
+    fn assemble_vector<const N: usize, X: DofValues + ?Sized, V: VectorTarget + ?Sized>(
         &self,
-        x: Option<&[f64]>,
+        x: Option<&X>,
         part: Option<usize>,
         out: &mut V,
         kernel: impl Fn(usize, &[f64; N], &mut [f64; N]),
     ) -> Result<(), FemError> {
         let mut re = [0.0; N];
         for c in self.cells(part)? {
-            kernel(c, &self.local_state::<N>(c, x), &mut re);
+            kernel(c, &self.local_state::<N, X>(c, x), &mut re);
             if self.dofs.rotated[c] {
                 self.rotate_vec(c, &mut re, true);
             }
@@ -266,9 +266,9 @@ impl Problem {
         Ok(())
     }
 
-    fn assemble_matrix<const N: usize, const NN: usize, M: MatrixTarget + ?Sized>(
+    fn assemble_matrix<const N: usize, const NN: usize, X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(
         &self,
-        x: Option<&[f64]>,
+        x: Option<&X>,
         part: Option<usize>,
         out: &mut M,
         diagonal: f64,
@@ -276,7 +276,7 @@ impl Problem {
     ) -> Result<(), FemError> {
         let mut ke = [0.0; NN];
         for c in self.cells(part)? {
-            kernel(c, &self.local_state::<N>(c, x), &mut ke);
+            kernel(c, &self.local_state::<N, X>(c, x), &mut ke);
             if self.dofs.rotated[c] {
                 self.rotate_mat::<N, NN>(c, &mut ke);
             }
@@ -304,23 +304,25 @@ impl Problem {
     }
 
     /// Adds the residual R(x) = dPi/dx of (part of) the mesh to `out`.
-    pub fn residual<V: VectorTarget + ?Sized>(&self, x: &[f64], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
+    ///
+    /// `x` is the whole state, or (with `part = Some(p)`) part `p`'s owned and ghost values.
+    pub fn residual<X: DofValues + ?Sized, V: VectorTarget + ?Sized>(&self, x: &X, part: Option<usize>, out: &mut V) -> Result<(), FemError> {
         self.check_state(x)?;
         match &self.cache {
-            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, V>(Some(x), part, out, |c, ue, re| mini::condensed_residual(&self.geometry[c], &m[c], ue, re)),
-            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, V>(Some(x), part, out, |c, ue, re| mini::residual(&self.geometry[c], &m[c], ue, re)),
-            Cache::TaylorHood(m) => self.assemble_vector::<{ taylor_hood::N }, V>(Some(x), part, out, |c, ue, re| taylor_hood::residual(&self.geometry[c], &m[c], ue, re)),
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, X, V>(Some(x), part, out, |c, ue, re| mini::condensed_residual(&self.geometry[c], &m[c], ue, re)),
+            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, X, V>(Some(x), part, out, |c, ue, re| mini::residual(&self.geometry[c], &m[c], ue, re)),
+            Cache::TaylorHood(m) => self.assemble_vector::<{ taylor_hood::N }, X, V>(Some(x), part, out, |c, ue, re| taylor_hood::residual(&self.geometry[c], &m[c], ue, re)),
         }
     }
 
     /// Adds the consistent tangent K(x) = d^2 Pi/dx^2 (symmetric) to `out`.
-    pub fn tangent<M: MatrixTarget + ?Sized>(&self, x: &[f64], part: Option<usize>, out: &mut M) -> Result<(), FemError> {
+    pub fn tangent<X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(&self, x: &X, part: Option<usize>, out: &mut M) -> Result<(), FemError> {
         self.check_state(x)?;
         let d = self.dirichlet_diagonal;
         match &self.cache {
-            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, M>(Some(x), part, out, d, |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)),
-            Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(Some(x), part, out, d, |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke)),
-            Cache::TaylorHood(m) => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(Some(x), part, out, d, |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke)),
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, X, M>(Some(x), part, out, d, |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)),
+            Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(Some(x), part, out, d, |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke)),
+            Cache::TaylorHood(m) => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, X, M>(Some(x), part, out, d, |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke)),
         }
     }
 
@@ -328,9 +330,9 @@ impl Problem {
     /// constrained rows) to `out`.
     pub fn mass<M: MatrixTarget + ?Sized>(&self, part: Option<usize>, diagonal: f64, out: &mut M) -> Result<(), FemError> {
         match self.kind() {
-            ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, M>(None, part, out, diagonal, |c, _, me| mini::mass(&self.geometry[c], me)),
-            ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, M>(None, part, out, diagonal, |c, _, me| mini::condensed_mass(&self.geometry[c], me)),
-            ElementKind::TaylorHood => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, M>(None, part, out, diagonal, |c, _, me| taylor_hood::mass(&self.geometry[c], me)),
+            ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, [f64], M>(None, part, out, diagonal, |c, _, me| mini::mass(&self.geometry[c], me)),
+            ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, [f64], M>(None, part, out, diagonal, |c, _, me| mini::condensed_mass(&self.geometry[c], me)),
+            ElementKind::TaylorHood => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, [f64], M>(None, part, out, diagonal, |c, _, me| taylor_hood::mass(&self.geometry[c], me)),
         }
     }
 
@@ -358,9 +360,9 @@ impl Problem {
             re.iter_mut().for_each(|v| *v = -*v);
         };
         match self.kind() {
-            ElementKind::Mini => self.assemble_vector::<{ mini::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
-            ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
-            ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::Mini => self.assemble_vector::<{ mini::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
         }
     }
 
@@ -389,13 +391,18 @@ impl Problem {
 
     /// Strain energy and Lagrangian of state `x`.
     pub fn energy(&self, x: &[f64]) -> Result<Energy, FemError> {
+        self.energy_of_part(x, None)
+    }
+
+    /// The energies of the cells of `part` (all cells for `None`); they add up over parts.
+    pub fn energy_of_part<X: DofValues + ?Sized>(&self, x: &X, part: Option<usize>) -> Result<Energy, FemError> {
         self.check_state(x)?;
         let mut e = Energy { strain: 0.0, lagrangian: 0.0 };
-        for c in 0..self.mesh.num_cells() {
+        for c in self.cells(part)? {
             let (w, pi) = match &self.cache {
-                Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }>(c, x)),
-                Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }>(c, x)),
-                Cache::TaylorHood(m) => taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }>(c, x)),
+                Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }, X>(c, x)),
+                Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }, X>(c, x)),
+                Cache::TaylorHood(m) => taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }, X>(c, x)),
             };
             e.strain += w;
             e.lagrangian += pi;
@@ -460,9 +467,9 @@ impl Problem {
             let ue: [f64; 15] = {
                 let mut v = [0.0; 15];
                 match (&self.cache, self.kind()) {
-                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(&self.geometry[c], &m[c], &self.gather::<{ mini::NC }>(c, x))),
-                    (_, ElementKind::Mini) => v[..11].copy_from_slice(&self.gather::<{ mini::N }>(c, x)),
-                    _ => v.copy_from_slice(&self.gather::<{ taylor_hood::N }>(c, x)),
+                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(&self.geometry[c], &m[c], &self.gather::<{ mini::NC }, [f64]>(c, x))),
+                    (_, ElementKind::Mini) => v[..11].copy_from_slice(&self.gather::<{ mini::N }, [f64]>(c, x)),
+                    _ => v.copy_from_slice(&self.gather::<{ taylor_hood::N }, [f64]>(c, x)),
                 }
                 v
             };

@@ -46,6 +46,61 @@ impl MatrixTarget for DMatrix<f64> {
     }
 }
 
+/// Read access to the state's dof values by global index: the whole vector in serial, or one
+/// part's owned and ghost values ([`GhostedValues`]) when each part assembles its own cells.
+pub trait DofValues {
+    /// The global number of dofs.
+    fn num_dofs(&self) -> usize;
+    /// The value of global dof `d` (only dofs the assembling cells touch are read).
+    fn value(&self, d: usize) -> f64;
+}
+
+impl DofValues for [f64] {
+    fn num_dofs(&self) -> usize {
+        self.len()
+    }
+    #[inline(always)]
+    fn value(&self, d: usize) -> f64 {
+        self[d]
+    }
+}
+
+impl DofValues for Vec<f64> {
+    fn num_dofs(&self) -> usize {
+        self.len()
+    }
+    #[inline(always)]
+    fn value(&self, d: usize) -> f64 {
+        self[d]
+    }
+}
+
+/// One part's view of the state, laid out like a PETSc ghosted vector's local form: the owned
+/// range's values, then the values of the part's (sorted) ghost dofs.
+#[derive(Debug, Clone)]
+pub struct GhostedValues<'a> {
+    pub num_dofs: usize,
+    pub owned: std::ops::Range<usize>,
+    pub owned_values: &'a [f64],
+    pub ghosts: &'a [usize],
+    pub ghost_values: &'a [f64],
+}
+
+impl DofValues for GhostedValues<'_> {
+    fn num_dofs(&self) -> usize {
+        self.num_dofs
+    }
+    /// NaN for a dof the part neither owns nor ghosts (so a missing ghost cannot pass unnoticed).
+    #[inline]
+    fn value(&self, d: usize) -> f64 {
+        if self.owned.contains(&d) {
+            self.owned_values[d - self.owned.start]
+        } else {
+            self.ghosts.binary_search(&d).map_or(f64::NAN, |k| self.ghost_values[k])
+        }
+    }
+}
+
 /// The sparsity pattern of a square matrix: sorted column indices per row.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CsrPattern {
