@@ -227,3 +227,45 @@ fn condensed_mini_is_the_exact_schur_complement() {
     assert_eq!(negatives(&kc), negatives(&kf));
     assert_eq!(pf.num_dofs() - pc.num_dofs(), 2 * pc.mesh.num_cells());
 }
+
+/// Nonlinear patch test: a homogeneous, isochoric finite deformation F with a constant pressure
+/// is an exact equilibrium of the stress-free solid when every face is clamped at its values:
+/// P = F - p cof F is constant, so every free residual row vanishes (and the bubble is zero).
+#[test]
+fn homogeneous_finite_deformation_passes_the_patch_test() {
+    use restube::fem::Uniform;
+    let t = tube();
+    let f = [[1.3, 0.4], [0.1, (1.0 + 0.4 * 0.1) / 1.3]]; // det F = 1
+    let p0 = 1.7; // q = p0 - 2 Psi1 = p0 - 1
+    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+        let p = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &Uniform::stress_free(1.0), &[BoundaryTag::Inner, BoundaryTag::Outer]);
+        let x = p.interpolate(|x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]], |_| p0 - 1.0);
+        let r = residual(&p, &x);
+        let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(worst < 1e-13, "{kind:?}: residual {worst:e} at an exact homogeneous equilibrium");
+        // and the mesh sees a non-trivial state: unclamped, the boundary rows carry the traction
+        let free = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &Uniform::stress_free(1.0), &[]);
+        let xf = free.interpolate(|x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]], |_| p0 - 1.0);
+        assert!(residual(&free, &xf).iter().any(|v| v.abs() > 1e-3));
+    }
+}
+
+/// Objectivity: a finite rigid rotation of the ground state leaves the energy at E_theo and only
+/// rotates the residual (its norm is the ground-state residual's), since W(QF) = W(F).
+#[test]
+fn rigid_rotation_is_objective() {
+    let t = tube();
+    let mat = material(Potential::Parabolic, 2.0);
+    let angle: f64 = 0.7;
+    let (s, c) = angle.sin_cos();
+    for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
+        let p = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &mat, &[]);
+        let x = p.interpolate(|x| [(c - 1.0) * x[0] - s * x[1], s * x[0] + (c - 1.0) * x[1]], |_| 0.0);
+        let e = p.energy(&x).unwrap();
+        assert!((e.strain - p.e_theo()).abs() < 1e-12 * p.e_theo().abs(), "{kind:?}: {} vs {}", e.strain, p.e_theo());
+        assert!((e.lagrangian - p.e_theo()).abs() < 1e-12 * p.e_theo().abs());
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let (r, r0) = (residual(&p, &x), residual(&p, &vec![0.0; p.num_dofs()]));
+        assert!((norm(&r) - norm(&r0)).abs() < 1e-10 * norm(&r0), "{kind:?}: |R| {} vs {}", norm(&r), norm(&r0));
+    }
+}
