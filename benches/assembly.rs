@@ -24,7 +24,10 @@ fn setup(kind: ElementKind, nr: usize) -> (Problem, Vec<f64>) {
 
 fn assembly(c: &mut Criterion) {
     let mut group = c.benchmark_group("assembly");
-    group.sample_size(10).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
+    group
+        .sample_size(10)
+        .measurement_time(std::time::Duration::from_secs(3))
+        .warm_up_time(std::time::Duration::from_secs(1));
     // nr = 23 -> 10 028 cells, nr = 73 -> 100 448 cells (square cells at the mid radius)
     for (nr, label) in [(23, "1e4"), (73, "1e5")] {
         for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {

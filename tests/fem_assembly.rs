@@ -47,7 +47,10 @@ fn msh_round_trip_assembles_the_same_matrix() {
     for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
         let m = AnnulusMesh::new(&t, 3).diagonals(Diagonals::Crossed).build().unwrap();
         let back = parse_msh(to_msh_string(&m).as_bytes()).unwrap();
-        let (pa, pb) = (problem(m.clone(), kind, &material(1.0), Partition::serial(&m)), problem(back.clone(), kind, &material(1.0), Partition::serial(&back)));
+        let (pa, pb) = (
+            problem(m.clone(), kind, &material(1.0), Partition::serial(&m)),
+            problem(back.clone(), kind, &material(1.0), Partition::serial(&back)),
+        );
         let (u, q) = mode(3.0, 0.05);
         let x = pa.interpolate(&u, &q);
         assert_eq!(pa.pattern(), pb.pattern());
@@ -88,7 +91,11 @@ fn partitioned_assembly_equals_serial() {
     for (mi, mesh) in meshes.iter().enumerate() {
         for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
             for parts in [2, 3] {
-                let partition = if mi == 0 { Partition::angular(mesh, parts).unwrap() } else { Partition::bisection(mesh, parts).unwrap() };
+                let partition = if mi == 0 {
+                    Partition::angular(mesh, parts).unwrap()
+                } else {
+                    Partition::bisection(mesh, parts).unwrap()
+                };
                 let pp = problem(mesh.clone(), kind, &material(-1.5), partition);
                 let ps = problem(mesh.clone(), kind, &material(-1.5), Partition::serial(mesh));
                 // contiguous ownership, every dof owned once, ghosts outside the own range
@@ -112,7 +119,13 @@ fn partitioned_assembly_equals_serial() {
                     // each part sees only its owned and ghost values (NaN elsewhere)
                     let owned = pp.dofs.owned[p].clone();
                     let ghost_values: Vec<f64> = pp.dofs.ghosts[p].iter().map(|&g| xp[g]).collect();
-                    let view = GhostedValues { num_dofs: pp.num_dofs(), owned: owned.clone(), owned_values: &xp[owned], ghosts: &pp.dofs.ghosts[p], ghost_values: &ghost_values };
+                    let view = GhostedValues {
+                        num_dofs: pp.num_dofs(),
+                        owned: owned.clone(),
+                        owned_values: &xp[owned],
+                        ghosts: &pp.dofs.ghosts[p],
+                        ghost_values: &ghost_values,
+                    };
                     pp.residual(&view, Some(p), &mut r_sum).unwrap();
                     pp.tangent(&view, Some(p), &mut k_sum).unwrap();
                     e_sum += pp.energy_of_part(&view, Some(p)).unwrap().lagrangian;
@@ -133,7 +146,10 @@ fn partitioned_assembly_equals_serial() {
                 assert_eq!(ps.pattern().nnz(), pp.pattern().nnz());
                 let pattern = pp.pattern();
                 let (d, o) = pattern.block_counts(pp.dofs.owned[1].clone());
-                assert_eq!(d.iter().sum::<usize>() + o.iter().sum::<usize>(), pp.dofs.owned[1].clone().map(|r| pattern.row(r).len()).sum::<usize>());
+                assert_eq!(
+                    d.iter().sum::<usize>() + o.iter().sum::<usize>(),
+                    pp.dofs.owned[1].clone().map(|r| pattern.row(r).len()).sum::<usize>()
+                );
                 assert!(o.iter().any(|&n| n > 0), "part 1 couples to dofs it does not own");
             }
         }
@@ -157,7 +173,13 @@ fn sectors_reproduce_the_full_annulus() {
             let ps = problem(sec.clone(), kind, &material(1.0), Partition::serial(&sec));
             let xs = ps.interpolate(&u, &q);
             let es = ps.energy(&xs).unwrap();
-            assert!((ef.lagrangian - k as f64 * es.lagrangian).abs() < 1e-12 * ef.lagrangian.abs(), "{kind:?} {cut:?}: {} vs {} x {}", ef.lagrangian, k, es.lagrangian);
+            assert!(
+                (ef.lagrangian - k as f64 * es.lagrangian).abs() < 1e-12 * ef.lagrangian.abs(),
+                "{kind:?} {cut:?}: {} vs {} x {}",
+                ef.lagrangian,
+                k,
+                es.lagrangian
+            );
             assert!((pf.e_theo() - k as f64 * ps.e_theo()).abs() < 1e-12 * pf.e_theo().abs());
             // the mode's state satisfies the constraints (for Taylor–Hood the outer edge midpoints
             // lie inside the circle, where the mode is not zero)

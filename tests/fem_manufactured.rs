@@ -43,7 +43,11 @@ fn body_force(x: [f64; 2]) -> [f64; 2] {
 
 fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
     let tube = Tube::with_ratio(2.0).unwrap();
-    let mut mesh = AnnulusMesh::new(&tube, nr).ntheta(nr / 2).sector(Sector::new(16, CutCondition::Periodic).unwrap()).build().unwrap();
+    let mut mesh = AnnulusMesh::new(&tube, nr)
+        .ntheta(nr / 2)
+        .sector(Sector::new(16, CutCondition::Periodic).unwrap())
+        .build()
+        .unwrap();
     mesh.sector = None; // a plain polygon: all four sides are Dirichlet boundaries
     let part = Partition::serial(&mesh);
     let p = Problem::new(mesh, kind, &Uniform::stress_free(1.0), part, &[]).unwrap();
@@ -55,7 +59,14 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
 
     // Dirichlet dofs: the displacement on every side, and one pressure dof (then the best constant shift).
     let exact = p.interpolate(u_exact, q_exact);
-    let probe = Problem::new(p.mesh.clone(), kind, &Uniform::stress_free(1.0), p.partition.clone(), &[BoundaryTag::Inner, BoundaryTag::Outer, BoundaryTag::CutStart, BoundaryTag::CutEnd]).unwrap();
+    let probe = Problem::new(
+        p.mesh.clone(),
+        kind,
+        &Uniform::stress_free(1.0),
+        p.partition.clone(),
+        &[BoundaryTag::Inner, BoundaryTag::Outer, BoundaryTag::CutStart, BoundaryTag::CutEnd],
+    )
+    .unwrap();
     let mut fixed = vec![false; n];
     for d in probe.constrained_dofs() {
         fixed[d] = true;
@@ -65,7 +76,9 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
     let free: Vec<usize> = (0..n).filter(|&d| !fixed[d]).collect();
     let fixed_list: Vec<usize> = (0..n).filter(|&d| fixed[d]).collect();
     let kff = DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]);
-    let rhs = DVector::from_fn(free.len(), |i, _| f[free[i]] - fixed_list.iter().map(|&d| k[(free[i], d)] * exact[d]).sum::<f64>());
+    let rhs = DVector::from_fn(free.len(), |i, _| {
+        f[free[i]] - fixed_list.iter().map(|&d| k[(free[i], d)] * exact[d]).sum::<f64>()
+    });
     let sol = kff.lu().solve(&rhs).expect("singular Stokes system");
     let mut x = exact.clone();
     for (i, &d) in free.iter().enumerate() {
@@ -83,7 +96,8 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
         p.errors(&y, u_exact, grad_u_exact, q_exact).unwrap()
     };
     let (e0, ep, em) = (shifted(0.0), shifted(1.0), shifted(-1.0));
-    let (mean, area) = ((ep.q_l2.powi(2) - em.q_l2.powi(2)) / 4.0, (ep.q_l2.powi(2) + em.q_l2.powi(2) - 2.0 * e0.q_l2.powi(2)) / 2.0);
+    let (mean, area) =
+        ((ep.q_l2.powi(2) - em.q_l2.powi(2)) / 4.0, (ep.q_l2.powi(2) + em.q_l2.powi(2) - 2.0 * e0.q_l2.powi(2)) / 2.0);
     ErrorNorms { q_l2: (e0.q_l2.powi(2) - mean * mean / area).max(0.0).sqrt(), ..e0 }
 }
 

@@ -35,11 +35,16 @@ fn ground_state_residual_converges_at_order_two() {
                 let mat = material(potential.clone(), alpha);
                 let norms: Vec<f64> = [4, 8, 16]
                     .iter()
-                    .map(|&nr| ground_residual_norm(&problem(AnnulusMesh::new(&tube(), nr), kind, &mat, &[BoundaryTag::Outer])))
+                    .map(|&nr| {
+                        ground_residual_norm(&problem(AnnulusMesh::new(&tube(), nr), kind, &mat, &[BoundaryTag::Outer]))
+                    })
                     .collect();
                 let rates: Vec<f64> = norms.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
                 eprintln!("{kind:?} {potential} alpha = {alpha}: |R| = {norms:?}, rates {rates:.2?}");
-                assert!(norms[2] < norms[0] / 10.0, "{kind:?} {potential} {alpha}: residual does not shrink: {norms:?}");
+                assert!(
+                    norms[2] < norms[0] / 10.0,
+                    "{kind:?} {potential} {alpha}: residual does not shrink: {norms:?}"
+                );
                 assert!(rates[1] > 1.8, "{kind:?} {potential} {alpha}: rate {rates:?} below 2");
             }
         }
@@ -83,12 +88,35 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
     let cases = [
         (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
         (ElementKind::MiniCondensed, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
-        (ElementKind::MiniCondensed, AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
+        (
+            ElementKind::MiniCondensed,
+            AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()),
+            "periodic sector",
+        ),
         (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(8), "annulus"),
-        (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(4).diagonals(Diagonals::Crossed).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
-        (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()), "periodic sector"),
-        (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()), "mirror sector"),
-        (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()), "mirror sector"),
+        (
+            ElementKind::Mini,
+            AnnulusMesh::new(&t, 3)
+                .ntheta(4)
+                .diagonals(Diagonals::Crossed)
+                .sector(Sector::new(4, CutCondition::Periodic).unwrap()),
+            "periodic sector",
+        ),
+        (
+            ElementKind::TaylorHood,
+            AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()),
+            "periodic sector",
+        ),
+        (
+            ElementKind::Mini,
+            AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()),
+            "mirror sector",
+        ),
+        (
+            ElementKind::TaylorHood,
+            AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()),
+            "mirror sector",
+        ),
     ];
     for (kind, mesh, name) in cases {
         let mat = material(Potential::Logarithmic, 2.0);
@@ -162,11 +190,16 @@ fn e_theo_converges_to_the_exact_integral() {
             let s = restube::model::LocalStress::from_potential(potential.eval(&t, 2.0, r), r, t.mu);
             2.0 * std::f64::consts::PI * r * (0.5 * (s.d_rr + s.d_tt) - t.mu)
         };
-        let exact: f64 = (0..n).map(|i| {
-            let a = t.r_inner + i as f64 * h;
-            h / 6.0 * (f(a) + 4.0 * f(a + h / 2.0) + f(a + h))
-        }).sum();
-        let errs: Vec<f64> = [8, 16].iter().map(|&nr| (problem(AnnulusMesh::new(&t, nr), ElementKind::Mini, &mat, &[]).e_theo() - exact).abs()).collect();
+        let exact: f64 = (0..n)
+            .map(|i| {
+                let a = t.r_inner + i as f64 * h;
+                h / 6.0 * (f(a) + 4.0 * f(a + h / 2.0) + f(a + h))
+            })
+            .sum();
+        let errs: Vec<f64> = [8, 16]
+            .iter()
+            .map(|&nr| (problem(AnnulusMesh::new(&t, nr), ElementKind::Mini, &mat, &[]).e_theo() - exact).abs())
+            .collect();
         eprintln!("{potential}: E_theo exact {exact:.6e}, errors {errs:?}");
         assert!(errs[1] < errs[0] / 3.0 && errs[1] < 1e-2 * exact.abs().max(1e-3), "{potential}: {errs:?} vs {exact}");
     }
@@ -183,7 +216,10 @@ fn condensed_mini_is_the_exact_schur_complement() {
     let t = tube();
     let mat = material(Potential::Parabolic, 2.0);
     let mesh = AnnulusMesh::new(&t, 2).ntheta(8);
-    let (pc, pf) = (problem(mesh.clone(), ElementKind::MiniCondensed, &mat, &[BoundaryTag::Outer]), problem(mesh, ElementKind::Mini, &mat, &[BoundaryTag::Outer]));
+    let (pc, pf) = (
+        problem(mesh.clone(), ElementKind::MiniCondensed, &mat, &[BoundaryTag::Outer]),
+        problem(mesh, ElementKind::Mini, &mat, &[BoundaryTag::Outer]),
+    );
     let xc = state(&pc, 0.3);
     // the same P1 values in the full numbering, plus the stationary bubbles
     let mut xf = vec![0.0; pf.num_dofs()];
@@ -238,14 +274,25 @@ fn homogeneous_finite_deformation_passes_the_patch_test() {
     let f = [[1.3, 0.4], [0.1, (1.0 + 0.4 * 0.1) / 1.3]]; // det F = 1
     let p0 = 1.7; // q = p0 - 2 Psi1 = p0 - 1
     for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
-        let p = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &Uniform::stress_free(1.0), &[BoundaryTag::Inner, BoundaryTag::Outer]);
-        let x = p.interpolate(|x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]], |_| p0 - 1.0);
+        let p = problem(
+            AnnulusMesh::new(&t, 3).ntheta(12),
+            kind,
+            &Uniform::stress_free(1.0),
+            &[BoundaryTag::Inner, BoundaryTag::Outer],
+        );
+        let x = p.interpolate(
+            |x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]],
+            |_| p0 - 1.0,
+        );
         let r = residual(&p, &x);
         let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(worst < 1e-13, "{kind:?}: residual {worst:e} at an exact homogeneous equilibrium");
         // and the mesh sees a non-trivial state: unclamped, the boundary rows carry the traction
         let free = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &Uniform::stress_free(1.0), &[]);
-        let xf = free.interpolate(|x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]], |_| p0 - 1.0);
+        let xf = free.interpolate(
+            |x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]],
+            |_| p0 - 1.0,
+        );
         assert!(residual(&free, &xf).iter().any(|v| v.abs() > 1e-3));
     }
 }

@@ -2,7 +2,9 @@
 
 use restube::mesh::gmsh::{parse_msh, read_msh, to_msh_string};
 use restube::mesh::validate::validate;
-use restube::mesh::{AnnulusMesh, BoundaryTag, CutCondition, Diagonals, Mesh, MeshError, NodeFrames, Partition, Sector};
+use restube::mesh::{
+    AnnulusMesh, BoundaryTag, CutCondition, Diagonals, Mesh, MeshError, NodeFrames, Partition, Sector,
+};
 use restube::model::Tube;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -20,11 +22,14 @@ fn generated_annuli_are_valid_and_converge_to_the_annulus_area() {
     let t = tube();
     let exact = PI * (t.r_outer.powi(2) - t.r_inner.powi(2));
     for d in [Diagonals::Alternating, Diagonals::Crossed] {
-        let errs: Vec<f64> = [4, 8].iter().map(|&nr| {
-            let m = AnnulusMesh::new(&t, nr).diagonals(d).build().unwrap();
-            validate(&m, Some(&t)).unwrap();
-            (area(&m) - exact).abs()
-        }).collect();
+        let errs: Vec<f64> = [4, 8]
+            .iter()
+            .map(|&nr| {
+                let m = AnnulusMesh::new(&t, nr).diagonals(d).build().unwrap();
+                validate(&m, Some(&t)).unwrap();
+                (area(&m) - exact).abs()
+            })
+            .collect();
         assert!(errs[1] < errs[0] / 3.5, "{d:?}: polygonal area error should be O(h^2): {errs:?}");
     }
     // default ntheta: square cells at the mid radius, even for alternating diagonals
@@ -33,7 +38,10 @@ fn generated_annuli_are_valid_and_converge_to_the_annulus_area() {
     assert_eq!(nt % 2, 0);
     assert!((nt as f64 - 2.0 * PI * 1.5 / 0.25).abs() <= 1.0, "ntheta = {nt}");
     assert_eq!(g.build().unwrap().num_cells(), 2 * 4 * nt);
-    assert_eq!(AnnulusMesh::new(&t, 4).ntheta(10).diagonals(Diagonals::Crossed).build().unwrap().num_cells(), 4 * 4 * 10);
+    assert_eq!(
+        AnnulusMesh::new(&t, 4).ntheta(10).diagonals(Diagonals::Crossed).build().unwrap().num_cells(),
+        4 * 4 * 10
+    );
 }
 
 /// Alternating diagonals: as many quads cut along (i, j)-(i+1, j+1) as along (i, j+1)-(i+1, j),
@@ -184,14 +192,20 @@ fn periodic_sector_identifies_cut_vertices() {
     assert_eq!(f.num_nodes, m.num_vertices() - 4);
     for v in m.face_vertices(BoundaryTag::CutEnd) {
         assert!((f.angle_of_vertex[v] - PI / 2.0).abs() < 1e-15);
-        let s = m.face_vertices(BoundaryTag::CutStart).into_iter().find(|&s| f.node_of_vertex[s] == f.node_of_vertex[v]).unwrap();
+        let s = m
+            .face_vertices(BoundaryTag::CutStart)
+            .into_iter()
+            .find(|&s| f.node_of_vertex[s] == f.node_of_vertex[v])
+            .unwrap();
         let (rs, rv) = (m.points[s][0].hypot(m.points[s][1]), m.points[v][0].hypot(m.points[v][1]));
         assert!((rs - rv).abs() < 1e-12);
     }
-    let thin = AnnulusMesh::new(&t, 3).ntheta(1).sector(Sector::new(4, CutCondition::Periodic).unwrap()).build().unwrap();
+    let thin =
+        AnnulusMesh::new(&t, 3).ntheta(1).sector(Sector::new(4, CutCondition::Periodic).unwrap()).build().unwrap();
     let e = NodeFrames::new(&thin).unwrap_err();
     assert!(e.to_string().contains("touches both cut edges"), "{e}");
-    let mirror = AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Mirror).unwrap()).build().unwrap();
+    let mirror =
+        AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Mirror).unwrap()).build().unwrap();
     let f = NodeFrames::new(&mirror).unwrap();
     assert_eq!(f.num_nodes, mirror.num_vertices());
     assert_eq!(f.normal_constrained.len(), 8);

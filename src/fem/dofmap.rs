@@ -79,7 +79,12 @@ impl DofMap {
         let parts = partition.parts;
         let nc = mesh.num_cells();
         if partition.part_of_cell.len() != nc || partition.part_of_cell.iter().any(|&p| p >= parts) {
-            return Err(crate::mesh::MeshError::Partition { cells: nc, parts, why: "the partition does not match the mesh" }.into());
+            return Err(crate::mesh::MeshError::Partition {
+                cells: nc,
+                parts,
+                why: "the partition does not match the mesh",
+            }
+            .into());
         }
         let (edges, cell_edges) = if kind == ElementKind::TaylorHood { mesh.edges() } else { (Vec::new(), Vec::new()) };
         // Edge nodes: edges with the same pair of nodes are one (periodic cuts).
@@ -186,7 +191,20 @@ impl DofMap {
             g.sort_unstable();
             g.dedup();
         }
-        Ok(DofMap { kind, num_dofs: next, cell_dofs, slot_angles, rotated, node_dof, edge_dof, edge_node_of_edge, edges, bubble_dof, owned, ghosts })
+        Ok(DofMap {
+            kind,
+            num_dofs: next,
+            cell_dofs,
+            slot_angles,
+            rotated,
+            node_dof,
+            edge_dof,
+            edge_node_of_edge,
+            edges,
+            bubble_dof,
+            owned,
+            ghosts,
+        })
     }
 
     /// The global dofs of cell `c`.

@@ -251,7 +251,11 @@ pub const NC: usize = 9;
 /// Full local index of condensed local index i.
 #[inline(always)]
 const fn full_index(i: usize) -> usize {
-    if i < 6 { i } else { i + 2 }
+    if i < 6 {
+        i
+    } else {
+        i + 2
+    }
 }
 
 /// The local state with the stationary bubble U_b* of the condensed state `uc`.

@@ -89,7 +89,15 @@ impl Problem {
         }
         let nl = kind.local_dofs();
         let cell_mask = (0..mesh.num_cells())
-            .map(|c| dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate().fold(0u16, |m, (i, &d)| if constrained[d] { m | 1 << i } else { m }))
+            .map(|c| {
+                dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate().fold(0u16, |m, (i, &d)| {
+                    if constrained[d] {
+                        m | 1 << i
+                    } else {
+                        m
+                    }
+                })
+            })
             .collect();
         let geometry = (0..mesh.num_cells()).map(|c| CellGeometry::new(&mesh.cell_points(c))).collect();
         let cells_of_part = (0..partition.parts).map(|p| partition.cells_of(p)).collect();
@@ -129,8 +137,12 @@ impl Problem {
         self.mu = material.mu();
         let pts = |c: usize| self.mesh.cell_points(c);
         self.cache = match self.dofs.kind {
-            ElementKind::Mini | ElementKind::MiniCondensed => Cache::Mini((0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect()),
-            ElementKind::TaylorHood => Cache::TaylorHood((0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect()),
+            ElementKind::Mini | ElementKind::MiniCondensed => Cache::Mini(
+                (0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect(),
+            ),
+            ElementKind::TaylorHood => Cache::TaylorHood(
+                (0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect(),
+            ),
         };
     }
 
@@ -148,23 +160,47 @@ impl Problem {
     }
 
     /// The sparsity pattern of K and M (all couplings of each cell's dofs, and the diagonal).
+    ///
+    /// Built from the dof -> cells adjacency; consecutive dofs of one entity (a node's ux, uy, q)
+    /// touch the same cells and share their row, which is computed once.
     pub fn pattern(&self) -> CsrPattern {
         let n = self.num_dofs();
         let nl = self.kind().local_dofs();
-        let mut rows: Vec<Vec<usize>> = (0..n).map(|d| vec![d]).collect();
-        for c in 0..self.mesh.num_cells() {
-            let dofs = self.dofs.cell(c);
-            for &r in dofs {
-                rows[r].extend_from_slice(dofs);
+        let nc = self.mesh.num_cells();
+        let mut start = vec![0usize; n + 1];
+        for &d in &self.dofs.cell_dofs {
+            start[d + 1] += 1;
+        }
+        for d in 0..n {
+            start[d + 1] += start[d];
+        }
+        let mut fill = start.clone();
+        let mut cells_of = vec![0usize; nl * nc];
+        for c in 0..nc {
+            for &d in self.dofs.cell(c) {
+                cells_of[fill[d]] = c;
+                fill[d] += 1;
             }
         }
         let mut row_ptr = Vec::with_capacity(n + 1);
-        let mut col = Vec::with_capacity(n * 2 * nl);
+        let mut col = Vec::with_capacity(n * 4 * nl);
+        let mut scratch = Vec::with_capacity(16 * nl);
         row_ptr.push(0);
-        for mut r in rows {
-            r.sort_unstable();
-            r.dedup();
-            col.extend_from_slice(&r);
+        for d in 0..n {
+            let cells = &cells_of[start[d]..start[d + 1]];
+            if d > 0 && cells == &cells_of[start[d - 1]..start[d]] && !cells.is_empty() {
+                let (a, b) = (row_ptr[d - 1], row_ptr[d]);
+                col.extend_from_within(a..b);
+            } else {
+                scratch.clear();
+                scratch.push(d);
+                for &c in cells {
+                    scratch.extend_from_slice(self.dofs.cell(c));
+                }
+                scratch.sort_unstable();
+                scratch.dedup();
+                col.extend_from_slice(&scratch);
+            }
             row_ptr.push(col.len());
         }
         CsrPattern { row_ptr, col }
@@ -306,40 +342,103 @@ impl Problem {
     /// Adds the residual R(x) = dPi/dx of (part of) the mesh to `out`.
     ///
     /// `x` is the whole state, or (with `part = Some(p)`) part `p`'s owned and ghost values.
-    pub fn residual<X: DofValues + ?Sized, V: VectorTarget + ?Sized>(&self, x: &X, part: Option<usize>, out: &mut V) -> Result<(), FemError> {
+    pub fn residual<X: DofValues + ?Sized, V: VectorTarget + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+        out: &mut V,
+    ) -> Result<(), FemError> {
         self.check_state(x)?;
         match &self.cache {
-            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, X, V>(Some(x), part, out, |c, ue, re| mini::condensed_residual(&self.geometry[c], &m[c], ue, re)),
-            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, X, V>(Some(x), part, out, |c, ue, re| mini::residual(&self.geometry[c], &m[c], ue, re)),
-            Cache::TaylorHood(m) => self.assemble_vector::<{ taylor_hood::N }, X, V>(Some(x), part, out, |c, ue, re| taylor_hood::residual(&self.geometry[c], &m[c], ue, re)),
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => {
+                self.assemble_vector::<{ mini::NC }, X, V>(Some(x), part, out, |c, ue, re| {
+                    mini::condensed_residual(&self.geometry[c], &m[c], ue, re)
+                })
+            }
+            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, X, V>(Some(x), part, out, |c, ue, re| {
+                mini::residual(&self.geometry[c], &m[c], ue, re)
+            }),
+            Cache::TaylorHood(m) => {
+                self.assemble_vector::<{ taylor_hood::N }, X, V>(Some(x), part, out, |c, ue, re| {
+                    taylor_hood::residual(&self.geometry[c], &m[c], ue, re)
+                })
+            }
         }
     }
 
     /// Adds the consistent tangent K(x) = d^2 Pi/dx^2 (symmetric) to `out`.
-    pub fn tangent<X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(&self, x: &X, part: Option<usize>, out: &mut M) -> Result<(), FemError> {
+    pub fn tangent<X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+        out: &mut M,
+    ) -> Result<(), FemError> {
         self.check_state(x)?;
         let d = self.dirichlet_diagonal;
         match &self.cache {
-            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, X, M>(Some(x), part, out, d, |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)),
-            Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(Some(x), part, out, d, |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke)),
-            Cache::TaylorHood(m) => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, X, M>(Some(x), part, out, d, |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke)),
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self
+                .assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, X, M>(Some(x), part, out, d, |c, ue, ke| {
+                    mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)
+                }),
+            Cache::Mini(m) => {
+                self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(Some(x), part, out, d, |c, ue, ke| {
+                    mini::tangent(&self.geometry[c], &m[c], ue, ke)
+                })
+            }
+            Cache::TaylorHood(m) => self
+                .assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, X, M>(
+                    Some(x),
+                    part,
+                    out,
+                    d,
+                    |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke),
+                ),
         }
     }
 
     /// Adds the displacement mass matrix ∫ u . v (zero pressure block; `diagonal` on
     /// constrained rows) to `out`.
-    pub fn mass<M: MatrixTarget + ?Sized>(&self, part: Option<usize>, diagonal: f64, out: &mut M) -> Result<(), FemError> {
+    pub fn mass<M: MatrixTarget + ?Sized>(
+        &self,
+        part: Option<usize>,
+        diagonal: f64,
+        out: &mut M,
+    ) -> Result<(), FemError> {
         match self.kind() {
-            ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, [f64], M>(None, part, out, diagonal, |c, _, me| mini::mass(&self.geometry[c], me)),
-            ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, [f64], M>(None, part, out, diagonal, |c, _, me| mini::condensed_mass(&self.geometry[c], me)),
-            ElementKind::TaylorHood => self.assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, [f64], M>(None, part, out, diagonal, |c, _, me| taylor_hood::mass(&self.geometry[c], me)),
+            ElementKind::Mini => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, [f64], M>(
+                None,
+                part,
+                out,
+                diagonal,
+                |c, _, me| mini::mass(&self.geometry[c], me),
+            ),
+            ElementKind::MiniCondensed => self.assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, [f64], M>(
+                None,
+                part,
+                out,
+                diagonal,
+                |c, _, me| mini::condensed_mass(&self.geometry[c], me),
+            ),
+            ElementKind::TaylorHood => self
+                .assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, [f64], M>(
+                    None,
+                    part,
+                    out,
+                    diagonal,
+                    |c, _, me| taylor_hood::mass(&self.geometry[c], me),
+                ),
         }
     }
 
     /// Adds the load vector ∫ b . v of a body force b(X) (degree-6 quadrature) to `out`.
     /// For [`ElementKind::MiniCondensed`] only the P1 share is assembled (the stationary bubble
     /// of the condensed element does not include a load): use [`ElementKind::Mini`] with loads.
-    pub fn load<V: VectorTarget + ?Sized>(&self, b: impl Fn([f64; 2]) -> [f64; 2], part: Option<usize>, out: &mut V) -> Result<(), FemError> {
+    pub fn load<V: VectorTarget + ?Sized>(
+        &self,
+        b: impl Fn([f64; 2]) -> [f64; 2],
+        part: Option<usize>,
+        out: &mut V,
+    ) -> Result<(), FemError> {
         let kernel = |c: usize, fe: &mut [f64]| {
             let geo = &self.geometry[c];
             let p = self.mesh.cell_points(c);
@@ -360,9 +459,15 @@ impl Problem {
             re.iter_mut().for_each(|v| *v = -*v);
         };
         match self.kind() {
-            ElementKind::Mini => self.assemble_vector::<{ mini::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
-            ElementKind::MiniCondensed => self.assemble_vector::<{ mini::NC }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
-            ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re)),
+            ElementKind::Mini => {
+                self.assemble_vector::<{ mini::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
+            }
+            ElementKind::MiniCondensed => {
+                self.assemble_vector::<{ mini::NC }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
+            }
+            ElementKind::TaylorHood => {
+                self.assemble_vector::<{ taylor_hood::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
+            }
         }
     }
 
@@ -400,9 +505,13 @@ impl Problem {
         let mut e = Energy { strain: 0.0, lagrangian: 0.0 };
         for c in self.cells(part)? {
             let (w, pi) = match &self.cache {
-                Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }, X>(c, x)),
+                Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => {
+                    mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }, X>(c, x))
+                }
                 Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }, X>(c, x)),
-                Cache::TaylorHood(m) => taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }, X>(c, x)),
+                Cache::TaylorHood(m) => {
+                    taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }, X>(c, x))
+                }
             };
             e.strain += w;
             e.lagrangian += pi;
@@ -421,7 +530,9 @@ impl Problem {
         let p = self.mesh.cell_points(c);
         let mid = |a: usize, b: usize| [(p[a][0] + p[b][0]) / 2.0, (p[a][1] + p[b][1]) / 2.0];
         match self.kind() {
-            ElementKind::Mini | ElementKind::MiniCondensed => [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]],
+            ElementKind::Mini | ElementKind::MiniCondensed => {
+                [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]]
+            }
             ElementKind::TaylorHood => [p[0], p[1], p[2], mid(1, 2), mid(0, 2), mid(0, 1)],
         }
     }
@@ -467,7 +578,11 @@ impl Problem {
             let ue: [f64; 15] = {
                 let mut v = [0.0; 15];
                 match (&self.cache, self.kind()) {
-                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(&self.geometry[c], &m[c], &self.gather::<{ mini::NC }, [f64]>(c, x))),
+                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(
+                        &self.geometry[c],
+                        &m[c],
+                        &self.gather::<{ mini::NC }, [f64]>(c, x),
+                    )),
                     (_, ElementKind::Mini) => v[..11].copy_from_slice(&self.gather::<{ mini::N }, [f64]>(c, x)),
                     _ => v.copy_from_slice(&self.gather::<{ taylor_hood::N }, [f64]>(c, x)),
                 }

@@ -170,7 +170,9 @@ impl CsrMatrix {
     pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
         (0..self.pattern.num_rows())
             .map(|r| {
-                (self.pattern.row_ptr[r]..self.pattern.row_ptr[r + 1]).map(|k| self.values[k] * x[self.pattern.col[k]]).sum()
+                (self.pattern.row_ptr[r]..self.pattern.row_ptr[r + 1])
+                    .map(|k| self.values[k] * x[self.pattern.col[k]])
+                    .sum()
             })
             .collect()
     }

@@ -102,13 +102,23 @@ impl AnnulusMesh {
         let mut t: Vec<f64> = vec![1.0; nr];
         if let Some(g) = self.grading {
             if !(g.ratio.is_finite() && g.ratio >= 1.0) {
-                return Err(MeshError::Parameter { name: "grading ratio", value: g.ratio, why: "need a finite ratio >= 1" });
+                return Err(MeshError::Parameter {
+                    name: "grading ratio",
+                    value: g.ratio,
+                    why: "need a finite ratio >= 1",
+                });
             }
             let q = if nr > 1 { g.ratio.powf(1.0 / (nr - 1) as f64) } else { 1.0 };
             match g.toward {
                 BoundaryTag::Inner => t.iter_mut().enumerate().for_each(|(l, x)| *x = q.powi(l as i32)),
                 BoundaryTag::Outer => t.iter_mut().enumerate().for_each(|(l, x)| *x = q.powi((nr - 1 - l) as i32)),
-                _ => return Err(MeshError::Parameter { name: "grading", value: 0.0, why: "grade toward the inner or the outer face" }),
+                _ => {
+                    return Err(MeshError::Parameter {
+                        name: "grading",
+                        value: 0.0,
+                        why: "grade toward the inner or the outer face",
+                    })
+                }
             }
         }
         let total: f64 = t.iter().sum();
@@ -131,15 +141,27 @@ impl AnnulusMesh {
             None => {
                 let h = (self.r_outer - self.r_inner) / self.nr.max(1) as f64;
                 let n = (span * 0.5 * (self.r_inner + self.r_outer) / h).round().max(1.0) as usize;
-                if self.sector.is_none() && self.diagonals == Diagonals::Alternating { n + n % 2 } else { n }
+                if self.sector.is_none() && self.diagonals == Diagonals::Alternating {
+                    n + n % 2
+                } else {
+                    n
+                }
             }
         };
         let min = if self.sector.is_some() { 1 } else { 3 };
         if n < min {
-            return Err(MeshError::Parameter { name: "ntheta", value: n as f64, why: "need >= 3 (full annulus) or >= 1 (sector)" });
+            return Err(MeshError::Parameter {
+                name: "ntheta",
+                value: n as f64,
+                why: "need >= 3 (full annulus) or >= 1 (sector)",
+            });
         }
         if self.sector.is_none() && self.diagonals == Diagonals::Alternating && n % 2 == 1 {
-            return Err(MeshError::Parameter { name: "ntheta", value: n as f64, why: "alternating diagonals on the full annulus need an even ntheta (or use crossed diagonals)" });
+            return Err(MeshError::Parameter {
+                name: "ntheta",
+                value: n as f64,
+                why: "alternating diagonals on the full annulus need an even ntheta (or use crossed diagonals)",
+            });
         }
         Ok(n)
     }

@@ -9,7 +9,9 @@ pub enum MeshError {
     VertexIndex { cell: usize, vertex: usize, count: usize },
     #[error("cell {cell} is inverted (signed area {area:e} < 0): vertices must be counter-clockwise")]
     Inverted { cell: usize, area: f64 },
-    #[error("cell {cell} is degenerate (area {area:e}, edge length {h:e}): its vertices are (nearly) collinear or repeated")]
+    #[error(
+        "cell {cell} is degenerate (area {area:e}, edge length {h:e}): its vertices are (nearly) collinear or repeated"
+    )]
     Degenerate { cell: usize, area: f64, h: f64 },
     #[error("the mesh has no '{0}' facets: tag the face with a physical group named '{0}'")]
     MissingFace(&'static str),

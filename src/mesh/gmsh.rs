@@ -20,8 +20,8 @@ use std::path::Path;
 
 /// Reads a mesh from an MSH 4.1 file (ASCII or binary).
 pub fn read_msh(path: &Path) -> Result<Mesh, MeshError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| MeshError::Read { path: path.display().to_string(), reason: e.to_string() })?;
+    let bytes =
+        std::fs::read(path).map_err(|e| MeshError::Read { path: path.display().to_string(), reason: e.to_string() })?;
     parse_msh(&bytes).map_err(|e| match e {
         MeshError::Msh(reason) => MeshError::Read { path: path.display().to_string(), reason },
         other => other,
@@ -81,7 +81,11 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
                     cells.push([lookup(&e.nodes[0])?, lookup(&e.nodes[1])?, lookup(&e.nodes[2])?]);
                 }
             }
-            (2, other) => return Err(MeshError::Msh(format!("unsupported surface element {other:?}: mesh the wall with 3-node triangles"))),
+            (2, other) => {
+                return Err(MeshError::Msh(format!(
+                    "unsupported surface element {other:?}: mesh the wall with 3-node triangles"
+                )))
+            }
             (1, ElementType::Lin2) => {
                 if let Some(&tag) = curve_face.get(&block.entity_tag) {
                     for e in &block.elements {

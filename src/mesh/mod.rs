@@ -92,8 +92,7 @@ impl Mesh {
 
     /// The sorted, deduplicated vertices of the facets tagged `tag`.
     pub fn face_vertices(&self, tag: BoundaryTag) -> Vec<usize> {
-        let mut v: Vec<usize> =
-            self.facets.iter().filter(|f| f.tag == tag).flat_map(|f| f.vertices).collect();
+        let mut v: Vec<usize> = self.facets.iter().filter(|f| f.tag == tag).flat_map(|f| f.vertices).collect();
         v.sort_unstable();
         v.dedup();
         v

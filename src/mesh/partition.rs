@@ -85,7 +85,8 @@ fn bisect(x: &[[f64; 2]], idx: &mut [usize], parts: usize, first: usize, out: &m
         return;
     }
     let extent = |d: usize| {
-        let (lo, hi) = idx.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(x[c][d]), h.max(x[c][d])));
+        let (lo, hi) =
+            idx.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(x[c][d]), h.max(x[c][d])));
         hi - lo
     };
     let d = if extent(0) >= extent(1) { 0 } else { 1 };

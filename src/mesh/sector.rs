@@ -37,7 +37,11 @@ impl Sector {
 
     pub fn validate(&self) -> Result<(), MeshError> {
         if self.k < 2 {
-            return Err(MeshError::Parameter { name: "sector k", value: self.k as f64, why: "a sector needs k >= 2 (k = 1 is the full annulus: use no sector)" });
+            return Err(MeshError::Parameter {
+                name: "sector k",
+                value: self.k as f64,
+                why: "a sector needs k >= 2 (k = 1 is the full annulus: use no sector)",
+            });
         }
         Ok(())
     }
@@ -90,7 +94,11 @@ impl NodeFrames {
             }
             CutCondition::Periodic => {
                 if start.len() != end.len() {
-                    return Err(MeshError::Cut(format!("{} vertices on cut_start but {} on cut_end", start.len(), end.len())));
+                    return Err(MeshError::Cut(format!(
+                        "{} vertices on cut_start but {} on cut_end",
+                        start.len(),
+                        end.len()
+                    )));
                 }
                 let radius = |v: usize| mesh.points[v][0].hypot(mesh.points[v][1]);
                 let by_radius = |mut s: Vec<usize>| {
@@ -102,7 +110,11 @@ impl NodeFrames {
                 let mut partner = vec![usize::MAX; n];
                 for (&s, &e) in start.iter().zip(&end) {
                     if (radius(s) - radius(e)).abs() > tol {
-                        return Err(MeshError::Cut(format!("cut_end vertex {e} at radius {} has no cut_start partner (nearest {})", radius(e), radius(s))));
+                        return Err(MeshError::Cut(format!(
+                            "cut_end vertex {e} at radius {} has no cut_start partner (nearest {})",
+                            radius(e),
+                            radius(s)
+                        )));
                     }
                     partner[e] = s;
                 }
@@ -112,8 +124,14 @@ impl NodeFrames {
                     start.iter().for_each(|&v| f[v] = true);
                     f
                 };
-                if let Some(c) = mesh.cells.iter().position(|t| t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX)) {
-                    return Err(MeshError::Cut(format!("cell {c} touches both cut edges: use at least two cells across the sector")));
+                if let Some(c) = mesh
+                    .cells
+                    .iter()
+                    .position(|t| t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX))
+                {
+                    return Err(MeshError::Cut(format!(
+                        "cell {c} touches both cut edges: use at least two cells across the sector"
+                    )));
                 }
                 let mut node_of_vertex = vec![usize::MAX; n];
                 let mut count = 0;

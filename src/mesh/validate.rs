@@ -20,9 +20,7 @@ pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
             return Err(MeshError::VertexIndex { cell: c, vertex: v, count: n });
         }
         let p = mesh.cell_points(c);
-        let h = (0..3)
-            .map(|i| (p[(i + 1) % 3][0] - p[i][0]).hypot(p[(i + 1) % 3][1] - p[i][1]))
-            .fold(0.0, f64::max);
+        let h = (0..3).map(|i| (p[(i + 1) % 3][0] - p[i][0]).hypot(p[(i + 1) % 3][1] - p[i][1])).fold(0.0, f64::max);
         let area = mesh.signed_area(c);
         if area.is_nan() || area.abs() <= 1e-10 * h * h {
             return Err(MeshError::Degenerate { cell: c, area, h });
