@@ -2,7 +2,8 @@
 //!
 //! Wrinkling of residually stressed soft tubes (Ciarletta, Destrade, Gower, Taffetani, "Morphology
 //! of residually-stressed tubular tissues"): the plane-strain initially-stressed neo-Hookean model
-//! (`model`), the in-crate linear stability solvers (`stability`), the description of one problem
+//! (`model`), the in-crate linear stability solvers (`stability`), the meshes and mixed finite
+//! elements (`mesh`, `fem`), the description of one problem
 //! (`scene`) and the formats results are written in (`output`).
 
 pub mod mesh;
