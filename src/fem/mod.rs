@@ -6,7 +6,8 @@
 //! W(F) = 1/2 tr(A F^T F) - mu,                 A = tau + 2 Psi1 I,
 //! ```
 //! so that `u = 0, q = 0` is the ground state for every alpha. Two elements: [`mini`]
-//! (P1 + bubble / P1, closed-form kernels on cached material moments) and [`taylor_hood`]
+//! (P1 + bubble / P1, closed-form kernels on cached material moments; also with the bubble
+//! statically condensed, exactly, as [`ElementKind::MiniCondensed`]) and [`taylor_hood`]
 //! (P2 / P1, quadrature). [`Problem`] assembles the residual, the consistent (symmetric) tangent,
 //! the mass matrix, energies and diagnostics into any [`MatrixTarget`] / [`VectorTarget`];
 //! [`DofMap`] numbers the dofs so each part of a partition owns a contiguous range.
