@@ -4,8 +4,8 @@
 //! Goal (issue 4): the Mini Jacobian at >= 9e5 cells/s on one core (5x legacy FEniCS).
 //! Run: `cargo bench --bench assembly`; criterion prints the throughput as elements/s.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use restube::fem::{CsrMatrix, ElementKind, Problem, ResidualStress};
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use restube::fem::{CsrMatrix, ElementKind, MatrixTarget, Problem, ResidualStress};
 use restube::mesh::{AnnulusMesh, BoundaryTag, Partition};
 use restube::model::{Potential, Tube};
 
@@ -20,6 +20,15 @@ fn setup(kind: ElementKind, nr: usize) -> (Problem, Vec<f64>) {
         x[d] = 0.0;
     }
     (p, x)
+}
+
+/// A target that only looks at the values: times the element kernels without the CSR insertion.
+struct Sink(f64);
+
+impl MatrixTarget for Sink {
+    fn add_matrix(&mut self, _rows: &[usize], _cols: &[usize], values: &[f64]) {
+        self.0 += black_box(values)[0];
+    }
 }
 
 fn assembly(c: &mut Criterion) {
@@ -41,6 +50,12 @@ fn assembly(c: &mut Criterion) {
                     p.tangent(x, None, &mut k).unwrap();
                 })
             });
+            if nr == 73 {
+                let mut sink = Sink(0.0);
+                group.bench_with_input(BenchmarkId::new(format!("{kind:?}/tangent-kernel-only"), label), &x, |b, x| {
+                    b.iter(|| p.tangent(x, None, &mut sink).unwrap())
+                });
+            }
             let mut r = vec![0.0; p.num_dofs()];
             group.bench_with_input(BenchmarkId::new(format!("{kind:?}/residual"), label), &x, |b, x| {
                 b.iter(|| {
