@@ -11,23 +11,30 @@ fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> Stabil
     StabilityProblem::new(p, Tube::with_ratio(ratio).unwrap(), sign, faces, m).unwrap()
 }
 
-/// Both methods at accuracy 1e-12, so that their difference measures the methods, not the
-/// tolerance.
-fn both(p: &StabilityProblem) -> (Option<f64>, Option<f64>) {
-    let tight = ThresholdSettings::for_accuracy(1e-12);
-    let r = critical_amplitude(p, &tight).unwrap();
-    let c = critical_amplitude(p, &ThresholdSettings { method: Method::Compound, ..tight }).unwrap();
-    (r, c)
-}
-
-fn check_grid(pot: Potential, ratios: &[f64]) {
+/// Compares the methods on the grid. With `stiff_ok`, an integration that does not finish (a
+/// clear error, never a number) is allowed for at most `stiff_ok` cases.
+fn check_grid(pot: Potential, ratios: &[f64], stiff_ok: usize) {
     let mut compared = 0;
+    let mut stiff = Vec::new();
     for sign in Sign::both() {
         for faces in [Faces::Free, Faces::Clamped] {
             for &ratio in ratios {
                 for m in [2, 8, 40, 100] {
                     let p = problem(pot.clone(), ratio, sign, faces, m);
-                    match both(&p) {
+                    let tight = ThresholdSettings::for_accuracy(1e-12);
+                    let r = critical_amplitude(&p, &tight);
+                    let c = critical_amplitude(&p, &ThresholdSettings { method: Method::Compound, ..tight });
+                    let (r, c) = match (r, c) {
+                        (Ok(r), Ok(c)) => (r, c),
+                        (r, c) => {
+                            for e in [r.err(), c.err()].into_iter().flatten() {
+                                assert!(e.to_string().contains("too stiff"), "{e}");
+                            }
+                            stiff.push((sign, faces, ratio, m));
+                            continue;
+                        }
+                    };
+                    match (r, c) {
                         (Some(a), Some(b)) => {
                             assert!(a.is_finite() && a > 0.0);
                             assert!(((a - b) / a).abs() < 1e-8, "{pot} {sign:?} {faces:?} {ratio} m={m}: {a} vs {b}");
@@ -43,23 +50,25 @@ fn check_grid(pot: Potential, ratios: &[f64]) {
             }
         }
     }
+    assert!(stiff.len() <= stiff_ok, "{pot}: too many stiff failures: {stiff:?}");
     assert!(compared > 30);
 }
 
 #[test]
 fn methods_agree_parabolic() {
-    check_grid(Potential::Parabolic, &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0]);
+    check_grid(Potential::Parabolic, &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0], 0);
 }
 
 #[test]
 fn methods_agree_logarithmic() {
-    check_grid(Potential::Logarithmic, &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0]);
+    check_grid(Potential::Logarithmic, &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0], 0);
 }
 
 #[test]
 fn methods_agree_exponential() {
-    // Thicker walls give stresses ~ e^(Ro/Ri - 1) alpha: see `exponential_thick_walls_fail_cleanly`.
-    check_grid(Potential::Exponential, &[1.05, 1.25, 2.0]);
+    // Thick walls carry stresses ~ e^(Ro/Ri) alpha: the tensile m = 2 cases at Ro/Ri = 10, 20
+    // (and the compound method in some clamped ones) are too stiff and must say so.
+    check_grid(Potential::Exponential, &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0], 8);
 }
 
 #[test]
@@ -68,8 +77,8 @@ fn threshold_separates_stable_from_unstable_at_the_extremes() {
     for pot in Potential::builtins() {
         for sign in Sign::both() {
             for (ratio, m) in [(1.01, 2), (1.01, 40), (1.01, 200), (20.0, 2), (20.0, 200), (2.0, 200)] {
-                if matches!(pot, Potential::Exponential) && ratio > 5.0 {
-                    continue;
+                if matches!(pot, Potential::Exponential) && ratio > 5.0 && m == 2 {
+                    continue; // too stiff (see `exponential_thick_walls_fail_cleanly`)
                 }
                 let p = problem(pot.clone(), ratio, sign, Faces::Free, m);
                 let a = critical_amplitude(&p, &ThresholdSettings::default()).unwrap();
@@ -197,10 +206,10 @@ fn explicit_and_implicit_integrators_agree_where_the_wall_stiffens() {
 
 #[test]
 fn exponential_thick_walls_fail_cleanly() {
-    // At Ro/Ri = 20 the exponential potential's stress reaches ~1e8 alpha mu near the outer face;
-    // the impedance equation is then too stiff for the explicit integrator. It must say so (an
-    // error) rather than return a number or NaN.
-    let p = problem(Potential::Exponential, 20.0, Sign::Tensile, Faces::Free, 8);
+    // At Ro/Ri = 20 the exponential potential's stress varies by ~1e8 through the wall; for
+    // m = 2 the impedance equation is then too stiff for both integrators. restube must say so
+    // (an error) rather than return a number or NaN.
+    let p = problem(Potential::Exponential, 20.0, Sign::Tensile, Faces::Free, 2);
     let r = critical_amplitude(&p, &ThresholdSettings { riccati: RiccatiSettings { max_steps: 20_000, ..Default::default() }, ..Default::default() });
     match r {
         Err(e) => assert!(e.to_string().contains("did not finish")),
