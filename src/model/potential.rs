@@ -109,12 +109,6 @@ impl Potential {
             Potential::User(u) => u.eval(tube, alpha, r),
         }
     }
-
-    /// The hoop stress tau_TT = f' at radius r per unit alpha mu, for the built-ins linear in alpha;
-    /// for a user expression, evaluated at alpha = +1 (used only for initial guesses).
-    pub fn hoop_stress_per_alpha(&self, tube: &Tube, r: f64) -> f64 {
-        self.eval(tube, 1.0, r).df / tube.mu
-    }
 }
 
 /// A string that is not a bare word is taken as an expression (so a misspelt name is reported as

@@ -205,8 +205,4 @@ impl Scene {
         }
         Ok(out)
     }
-
-    pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_default()
-    }
 }
