@@ -372,7 +372,8 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
         scene.modes.bounds()?.0,
         scene.modes.bounds()?.1
     );
-    text += &format!("{:<14} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
+    let w = reports.iter().map(|r| r.potential.len()).max().unwrap_or(9).max(14);
+    text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
     let mut files = Vec::new();
     let (m_min, _) = scene.modes.bounds()?;
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
@@ -380,10 +381,10 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
             Some(c) => {
                 let alpha = c.alpha.unwrap_or_default();
                 let edge = if r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
-                text += &format!("{:<14} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, edge);
+                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, edge);
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
-            None => text += &format!("{:<14} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
+            None => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
         }
     }
     let json = dir.join("thresholds.json");

@@ -61,8 +61,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Run a scene file (TOML); with none, the default scene: the paper's tube Ro/Ri = 2, all three
-    /// potentials, both signs — a summary table, mode figures and instability charts.
+    /// Run a scene file (TOML; examples in scenes/, format in the README); with none, the default
+    /// scene: the paper's tube Ro/Ri = 2, all three potentials, both signs — a summary table, mode
+    /// figures and instability charts.
     Run {
         /// The scene file.
         scene: Option<PathBuf>,

@@ -149,3 +149,21 @@ fn help_teaches_the_commands() {
         assert!(t.contains(word), "{t}");
     }
 }
+
+#[test]
+fn the_shipped_scene_files_are_valid_and_run() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let scene = restube::scene::Scene::from_file(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+        assert!(scene.name.is_some(), "{path:?} has no name");
+        let out = restube(&["threshold", "--scene", path.to_str().unwrap(), "--m-max", "6", "--format", "json"]);
+        assert!(out.status.success(), "{path:?}: {}", String::from_utf8_lossy(&out.stderr));
+        n += 1;
+    }
+    assert!(n >= 2);
+}
