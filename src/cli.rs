@@ -23,6 +23,9 @@ pub enum AppError {
     Mode(#[from] ModeError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The command ran but some wavenumbers failed: `output` is still printed (exit code 1).
+    #[error("{failures} wavenumber(s) could not be computed; their reasons are in the output")]
+    Incomplete { output: String, failures: usize },
 }
 
 impl From<ModelError> for AppError {
@@ -195,15 +198,25 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
 pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
     let reports = thresholds(&scene, method)?;
-    if json {
+    let output = if json {
         let v = if reports.len() == 1 {
             serde_json::to_string_pretty(&reports[0])
         } else {
             serde_json::to_string_pretty(&reports)
         };
-        Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+        v.map_err(|e| AppError::Input(e.to_string()))? + "\n"
     } else {
-        Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
+        reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n")
+    };
+    complete_or(output, reports.iter().map(|r| r.errors.len()).sum())
+}
+
+/// `Ok(output)`, or `Incomplete` when some wavenumbers failed.
+fn complete_or(output: String, failures: usize) -> Result<String, AppError> {
+    if failures == 0 {
+        Ok(output)
+    } else {
+        Err(AppError::Incomplete { output, failures })
     }
 }
 
@@ -259,7 +272,7 @@ pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
 }
 
 /// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
-fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec<PathBuf>), AppError> {
+fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec<PathBuf>, usize), AppError> {
     let spec = scene
         .sweep
         .as_ref()
@@ -279,9 +292,15 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
     );
     let mut files = Vec::new();
     let mut text = String::new();
+    let mut failures = 0;
     for p in &problems {
         bar.set_message(format!("{} {}", p.potential, p.sign.name()));
         let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.inc(1))?;
+        let failed: usize = points.iter().map(|pt| pt.scan.errors.len()).sum();
+        if failed > 0 {
+            failures += failed;
+            text += &format!("{} {}: {} (ratio, m) cases failed (see the JSON's errors)\n", p.potential, p.sign.name(), failed);
+        }
         let stem = dir.join(format!("sweep_{}", slug(p)));
         files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
         let crit: Vec<(f64, u32, f64)> = points
@@ -305,7 +324,7 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
         };
     }
     bar.finish_and_clear();
-    Ok((text, files))
+    Ok((text, files, failures))
 }
 
 fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32) -> Result<Vec<PathBuf>, AppError> {
@@ -342,11 +361,11 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
     let scene = o.scene()?;
     let dir = out_dir(&scene, "out/sweep");
     ensure_dir(&dir)?;
-    let (mut text, files) = sweep_scene(&scene, &dir, progress)?;
+    let (mut text, files, failures) = sweep_scene(&scene, &dir, progress)?;
     for f in files {
         text += &format!("  wrote {}\n", f.display());
     }
-    Ok(text)
+    complete_or(text, failures)
 }
 
 /// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
@@ -390,12 +409,14 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     let json = dir.join("thresholds.json");
     write_text(&json, &serde_json::to_string_pretty(&reports).unwrap_or_default())?;
     files.push(json);
+    let mut failures: usize = reports.iter().map(|r| r.errors.len()).sum();
     if scene.sweep.is_some() {
-        let (t, f) = sweep_scene(&scene, &dir, progress)?;
+        let (t, f, n) = sweep_scene(&scene, &dir, progress)?;
         text += "\n";
         text += &t;
         files.extend(f);
+        failures += n;
     }
     text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
-    Ok(text)
+    complete_or(text, failures)
 }

@@ -192,6 +192,11 @@ fn main() -> ExitCode {
             print!("{text}");
             ExitCode::SUCCESS
         }
+        Err(AppError::Incomplete { output, failures }) => {
+            print!("{output}");
+            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output");
+            ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())

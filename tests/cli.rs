@@ -167,3 +167,21 @@ fn the_shipped_scene_files_are_valid_and_run() {
     }
     assert!(n >= 2);
 }
+
+#[test]
+fn a_failing_wavenumber_is_reported_and_the_rest_kept() {
+    // Exponential, Ro/Ri = 20: the m = 2..4 tensile modes are too stiff to integrate; the scan
+    // keeps going, prints everything it found, names the failures, and exits 1.
+    let out = restube(&["threshold", "--potential", "exponential", "--ratio", "20", "--m-min", "2", "--m-max", "6", "--format", "json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let errors = v["errors"].as_array().unwrap();
+    assert!(!errors.is_empty() && errors.iter().all(|e| e["error"].as_str().unwrap().contains("too stiff")));
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 5);
+    assert!(modes.iter().any(|t| t["alpha"].is_f64()), "{modes:?}");
+    for t in modes {
+        assert!(t["alpha"].is_f64() || t["failed"] == true, "{t}");
+    }
+    assert!(String::from_utf8_lossy(&out.stderr).contains("could not be computed"));
+}

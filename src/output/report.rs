@@ -1,7 +1,7 @@
 //! JSON reports of threshold computations (the shapes scripts rely on, see README).
 
 use crate::model::Tube;
-use crate::stability::{Faces, ModeThreshold, Sign, ThresholdScan};
+use crate::stability::{Faces, ModeFailure, ModeThreshold, Sign, ThresholdScan};
 use serde::Serialize;
 
 /// `restube threshold --format json`: one object per (potential, sign).
@@ -24,6 +24,9 @@ pub struct ThresholdReport {
     pub critical: Option<ModeThreshold>,
     /// alpha for every m (null where no threshold below alpha_max).
     pub modes: Vec<ModeThreshold>,
+    /// Wavenumbers that could not be computed, with the reason.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<ModeFailure>,
 }
 
 impl ThresholdReport {
@@ -43,6 +46,7 @@ impl ThresholdReport {
             accuracy,
             critical: scan.critical,
             modes: scan.modes.clone(),
+            errors: scan.errors.clone(),
         }
     }
 
@@ -63,18 +67,23 @@ impl ThresholdReport {
         s += "     m   alpha_c\n";
         for t in &self.modes {
             let mark = if Some(*t) == self.critical { "  <- critical" } else { "" };
-            match t.alpha {
-                Some(a) => s += &format!("  {:4}   {:+.10}{}\n", t.m, a, mark),
-                None => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
+            match (t.alpha, self.errors.iter().find(|e| e.m == t.m)) {
+                (Some(a), _) => s += &format!("  {:4}   {:+.10}{}\n", t.m, a, mark),
+                (None, Some(e)) => s += &format!("  {:4}   failed: {}\n", t.m, e.error),
+                (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
             }
         }
         match self.critical {
             Some(c) => {
                 s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or_default());
+                if !self.errors.is_empty() {
+                    s += &format!("note: {} wavenumber(s) failed; the critical m is the smallest threshold among the others\n", self.errors.len());
+                }
                 if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
                     s += "note: the critical m is the largest scanned; a larger --m-max may find a lower threshold\n";
                 }
             }
+            None if !self.errors.is_empty() => s += "critical: unknown (no wavenumber could be computed)\n",
             None => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
         }
         s

@@ -222,18 +222,32 @@ pub fn critical_amplitude(problem: &StabilityProblem, settings: &ThresholdSettin
     critical_amplitude_from(problem, settings, guess, factor)
 }
 
-/// The threshold of one wavenumber (signed alpha; None: none below alpha_max).
+/// The threshold of one wavenumber (signed alpha; None: none below alpha_max, or `failed`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ModeThreshold {
     pub m: u32,
     pub alpha: Option<f64>,
+    /// The computation for this m failed (the reason is in `ThresholdScan::errors`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub failed: bool,
 }
 
-/// Thresholds for every m in `m_min..=m_max` and the critical one (smallest |alpha|).
+/// A wavenumber whose threshold could not be computed, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModeFailure {
+    pub m: u32,
+    pub error: String,
+}
+
+/// Thresholds for every m in `m_min..=m_max` and the critical one (smallest |alpha| among those
+/// computed). A wavenumber that fails is recorded in `errors` and the scan goes on, so one stiff
+/// case does not lose the rest of a long sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ThresholdScan {
     pub modes: Vec<ModeThreshold>,
     pub critical: Option<ModeThreshold>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<ModeFailure>,
 }
 
 /// Thresholds over a range of m, each warm-started from its neighbour's.
@@ -244,30 +258,38 @@ pub fn scan_modes(
     settings: &ThresholdSettings,
 ) -> Result<ThresholdScan, ThresholdError> {
     let mut modes = Vec::with_capacity((m_max.saturating_sub(m_min) + 1) as usize);
+    let mut errors = Vec::new();
     // The last two thresholds found (m, |alpha|): their linear extrapolation is the next guess.
     let mut last: Option<(u32, f64)> = None;
     let mut before: Option<(u32, f64)> = None;
     for m in m_min..=m_max {
         let p = problem.with_m(m);
-        let a = match (last, before) {
+        let result = match (last, before) {
             (Some((m1, a1)), Some((m0, a0))) if m1 == m - 1 && m0 + 1 == m1 => {
                 let g = a1 + (a1 - a0);
                 let g = if g > 0.0 { g } else { a1 };
-                critical_amplitude_from(&p, settings, g, 1.01)?
+                critical_amplitude_from(&p, settings, g, 1.01)
             }
-            (Some((_, a1)), _) => critical_amplitude_from(&p, settings, a1, 1.05)?,
-            _ => critical_amplitude(&p, settings)?,
+            (Some((_, a1)), _) => critical_amplitude_from(&p, settings, a1, 1.05),
+            _ => critical_amplitude(&p, settings),
+        };
+        let (a, failed) = match result {
+            Ok(a) => (a, false),
+            Err(e) => {
+                errors.push(ModeFailure { m, error: e.to_string() });
+                (None, true)
+            }
         };
         if let Some(v) = a {
             before = last;
             last = Some((m, v));
         }
-        modes.push(ModeThreshold { m, alpha: a.map(|v| v * problem.sign.factor()) });
+        modes.push(ModeThreshold { m, alpha: a.map(|v| v * problem.sign.factor()), failed });
     }
     let critical = modes
         .iter()
         .filter(|t| t.alpha.is_some())
         .min_by(|x, y| x.alpha.unwrap_or(0.0).abs().total_cmp(&y.alpha.unwrap_or(0.0).abs()))
         .copied();
-    Ok(ThresholdScan { modes, critical })
+    Ok(ThresholdScan { modes, critical, errors })
 }
