@@ -6,7 +6,7 @@ use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_t
 use crate::output::report::ThresholdReport;
 use crate::output::table::write_csv;
 use crate::output::{ensure_dir, write_text, OutputError};
-use crate::scene::{ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
+use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
 use crate::stability::{scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings};
@@ -23,6 +23,21 @@ pub enum AppError {
     Mode(#[from] ModeError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    #[error(transparent)]
+    Eigen(crate::eigen::EigenError),
+    /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
+    #[error("")]
+    Quiet(u8),
+}
+
+impl From<crate::eigen::EigenError> for AppError {
+    fn from(e: crate::eigen::EigenError) -> Self {
+        if e.is_input() {
+            AppError::Input(e.to_string())
+        } else {
+            AppError::Eigen(e)
+        }
+    }
 }
 
 impl From<ModelError> for AppError {
@@ -41,6 +56,7 @@ impl AppError {
     pub fn exit_code(&self) -> u8 {
         match self {
             AppError::Input(_) => 2,
+            AppError::Quiet(code) => *code,
             _ => 1,
         }
     }
@@ -63,6 +79,45 @@ pub struct Overrides {
     pub alpha_max: Option<f64>,
     pub ratios: Option<String>,
     pub out: Option<PathBuf>,
+    pub fe: FeOverrides,
+}
+
+/// Flags of the finite-element model (`restube eigen`); each overrides the scene's `[fe]`.
+#[derive(Debug, Clone, Default)]
+pub struct FeOverrides {
+    pub element: Option<Element>,
+    pub mesh_n: Option<usize>,
+    pub ntheta: Option<usize>,
+    pub mesh: Option<PathBuf>,
+    pub grading: Option<f64>,
+    pub sector: Option<usize>,
+    pub alpha_rtol: Option<f64>,
+}
+
+impl FeOverrides {
+    fn apply(&self, fe: &mut FeSpec) {
+        if let Some(e) = self.element {
+            fe.element = e;
+        }
+        if let Some(n) = self.mesh_n {
+            fe.mesh_n = n;
+        }
+        if self.ntheta.is_some() {
+            fe.ntheta = self.ntheta;
+        }
+        if self.mesh.is_some() {
+            fe.mesh = self.mesh.clone();
+        }
+        if self.grading.is_some() {
+            fe.grading = self.grading;
+        }
+        if self.sector.is_some() {
+            fe.sector = self.sector;
+        }
+        if let Some(r) = self.alpha_rtol {
+            fe.alpha_rtol = r;
+        }
+    }
 }
 
 fn check_finite(name: &'static str, v: Option<f64>) -> Result<(), ModelError> {
@@ -88,6 +143,7 @@ impl Overrides {
                 alpha_max: 1e4,
                 sweep: None,
                 out: None,
+                fe: Default::default(),
             },
         };
         for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max)] {
@@ -148,6 +204,8 @@ impl Overrides {
         if let Some(o) = &self.out {
             scene.out = Some(o.clone());
         }
+        check_finite("grading", self.fe.grading)?;
+        self.fe.apply(&mut scene.fe);
         scene.validate()?;
         Ok(scene)
     }
@@ -391,4 +449,46 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     }
     text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
     Ok(text)
+}
+
+/// `restube eigen`: the FE threshold of every (potential, sign) of the scene by SLEPc, beside the
+/// Riccati clamped-face value of the same m. Runs on every MPI rank (`mpirun -n K restube eigen
+/// ...`); rank 0 prints and writes (the eigenvector as HDF5 + XDMF and a PNG of the deformed
+/// mesh, with `--out`), the other ranks return an empty text, or [`AppError::Quiet`] on failure.
+/// `petsc_options` (the words after `--`) go to PETSc and override restube's solver defaults.
+pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Result<String, AppError> {
+    let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
+    let root = petsc.rank() == 0;
+    let result = eigen_reports(&petsc, o).and_then(|reports| {
+        if json {
+            let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
+            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+        } else {
+            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
+        }
+    });
+    match result {
+        Ok(text) if root => Ok(text),
+        Ok(_) => Ok(String::new()),
+        Err(e) if root => Err(e),
+        Err(e) => Err(AppError::Quiet(e.exit_code())),
+    }
+}
+
+fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate::output::eigen_report::EigenReport>, AppError> {
+    if o.faces == Some(Faces::Free) {
+        return Err(AppError::Input("restube eigen clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
+    }
+    let scene = o.scene()?;
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let dir = scene.out.clone();
+    if let (Some(d), 0) = (&dir, petsc.rank()) {
+        ensure_dir(d)?;
+    }
+    let mut reports = Vec::new();
+    for p in scene.problems(m_min)? {
+        let p = StabilityProblem { faces: Faces::Clamped, ..p };
+        reports.push(crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref())?);
+    }
+    Ok(reports)
 }

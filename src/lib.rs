@@ -12,4 +12,5 @@ pub mod stability;
 pub mod scene;
 pub mod output;
 pub mod cli;
+pub mod eigen;
 pub mod petsc;

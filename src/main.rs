@@ -2,6 +2,7 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use restube::cli::{self, AppError, Overrides};
+use restube::scene::Element;
 use restube::stability::{Faces, Method, Sign};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -22,6 +23,7 @@ use std::process::ExitCode;
 ///   restube sweep --potential exponential --ratios 1.1:4:60 --out out/exp
 ///   restube mode --potential parabolic --ratio 2 --out out/mode
 ///   restube run                      # the paper's tube, all potentials, both signs
+///   mpirun -n 2 restube eigen --potential parabolic --ratio 2 --mesh-n 16 -- -eps_view
 #[derive(Parser, Debug)]
 #[command(name = "restube", version, verbatim_doc_comment)]
 struct Cli {
@@ -60,6 +62,25 @@ enum Command {
         /// Output directory [default: out/mode].
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// The finite-element threshold by SLEPc (lambda_min of the tangent crossing zero), beside
+    /// the Riccati clamped-face value of the same m. Run under `mpirun -n K`; the face that does
+    /// not wrinkle is clamped. PETSc/SLEPc options go after `--` and override restube's defaults
+    /// (e.g. `-- -eps_view -st_pc_factor_mat_solver_type superlu_dist`).
+    Eigen {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        #[command(flatten)]
+        fe: FeArgs,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Write the critical eigenvector (HDF5 + XDMF) and a PNG of the deformed mesh here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// PETSc/SLEPc options (after `--`).
+        #[arg(last = true, allow_hyphen_values = true)]
+        petsc: Vec<String>,
     },
     /// Run a scene file (TOML); with none, the default scene: the paper's tube Ro/Ri = 2, all three
     /// potentials, both signs — a summary table, mode figures and instability charts.
@@ -115,6 +136,55 @@ struct ProblemArgs {
     alpha_max: Option<f64>,
 }
 
+/// The finite-element model (flags override the scene's `[fe]`).
+#[derive(Args, Debug, Clone)]
+struct FeArgs {
+    /// Radial layers of the structured annulus mesh [default: 12].
+    #[arg(long, value_name = "N")]
+    mesh_n: Option<usize>,
+    /// Angular layers [default: square cells at the mid radius].
+    #[arg(long, value_name = "N")]
+    ntheta: Option<usize>,
+    /// A Gmsh MSH 4.1 mesh (physical groups inner, outer) instead of the structured one.
+    #[arg(long, value_name = "FILE.msh", conflicts_with = "mesh_n")]
+    mesh: Option<PathBuf>,
+    /// mini (P1+bubble/P1, bubble condensed) or taylor-hood (P2/P1) [default: taylor-hood].
+    #[arg(long, value_enum)]
+    element: Option<ElementArg>,
+    /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
+    #[arg(long, value_name = "RATIO", allow_negative_numbers = true)]
+    grading: Option<f64>,
+    /// Mesh only the periodic sector 2 pi / K (modes m = K, 2K, ...; the search starts at m = K).
+    #[arg(long, value_name = "K")]
+    sector: Option<usize>,
+    /// Relative tolerance on the FE threshold [default: 1e-8].
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    alpha_rtol: Option<f64>,
+}
+
+impl FeArgs {
+    fn overrides(&self) -> cli::FeOverrides {
+        cli::FeOverrides {
+            element: self.element.map(|e| match e {
+                ElementArg::Mini => Element::Mini,
+                ElementArg::TaylorHood => Element::TaylorHood,
+            }),
+            mesh_n: self.mesh_n,
+            ntheta: self.ntheta,
+            mesh: self.mesh.clone(),
+            grading: self.grading,
+            sector: self.sector,
+            alpha_rtol: self.alpha_rtol,
+        }
+    }
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum ElementArg {
+    Mini,
+    TaylorHood,
+}
+
 #[derive(ValueEnum, Clone, Copy, Debug)]
 enum Format {
     Text,
@@ -159,6 +229,7 @@ impl ProblemArgs {
             alpha_max: self.alpha_max,
             ratios,
             out,
+            fe: Default::default(),
         }
     }
 }
@@ -175,6 +246,10 @@ fn run(cli: Cli) -> Result<String, AppError> {
         }
         Command::Sweep { problem, ratios, out } => cli::sweep_command(&problem.overrides(ratios, out), progress),
         Command::Mode { problem, out } => cli::mode_command(&problem.overrides(None, out)),
+        Command::Eigen { problem, fe, format, out, petsc } => {
+            let o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
+            cli::eigen_command(&o, matches!(format, Format::Json), &petsc)
+        }
         Command::Run { scene, out } => cli::run_command(scene.as_deref(), out, progress),
     }
 }
@@ -186,6 +261,7 @@ fn main() -> ExitCode {
             print!("{text}");
             ExitCode::SUCCESS
         }
+        Err(AppError::Quiet(code)) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())

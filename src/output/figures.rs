@@ -39,17 +39,23 @@ trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
 }
 
-/// Draws `fig` into `<stem>.png` and `<stem>.svg`; returns both paths.
-fn both<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<Vec<PathBuf>, OutputError> {
+/// Draws `fig` into `<stem>.png`; returns its path.
+fn png<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<PathBuf, OutputError> {
     ensure_font().map_err(|e| fig_err(stem, e))?;
     let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
     {
         let root = BitMapBackend::new(&png, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fig_err(&png, e))?;
         fig.draw(&root).map_err(|e| fig_err(&png, e))?;
         root.present().map_err(|e| fig_err(&png, e))?;
     }
+    Ok(png)
+}
+
+/// Draws `fig` into `<stem>.png` and `<stem>.svg`; returns both paths.
+fn both<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<Vec<PathBuf>, OutputError> {
+    let png = png(stem, size, fig)?;
+    let svg = stem.with_extension("svg");
     {
         let root = SVGBackend::new(&svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fig_err(&svg, e))?;
@@ -205,4 +211,51 @@ impl Figure for TubeDraw<'_> {
 /// The reference annulus displaced by the scaled mode u = U cos mΘ, v = V sin mΘ.
 pub fn wrinkled_tube(stem: &Path, title: &str, tube: &Tube, mode: &ModeShape) -> Result<Vec<PathBuf>, OutputError> {
     both(stem, (720, 760), &TubeDraw { title, tube, mode, amplitude: 0.12 })
+}
+
+/// A triangle mesh displaced by a nodal field: `X + eps u`, eps making the largest displacement
+/// `amplitude` times the mesh's extent; cells shaded by |u|.
+struct MeshDraw<'a> {
+    title: &'a str,
+    points: &'a [[f64; 2]],
+    cells: &'a [[usize; 3]],
+    u: &'a [[f64; 2]],
+    amplitude: f64,
+}
+
+impl Figure for MeshDraw<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        let norm = |w: &[f64; 2]| w[0].hypot(w[1]);
+        let umax = self.u.iter().map(norm).fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
+        let extent = self.points.iter().map(norm).fold(0.0f64, f64::max);
+        let eps = self.amplitude * extent / umax;
+        let at = |v: usize| (self.points[v][0] + eps * self.u[v][0], self.points[v][1] + eps * self.u[v][1]);
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for v in 0..self.points.len() {
+            let (x, y) = at(v);
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        let half = 0.54 * (x1 - x0).max(y1 - y0);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let mut chart = ChartBuilder::on(root).caption(self.title, ("sans-serif", 18)).margin(10).build_cartesian_2d(cx - half..cx + half, cy - half..cy + half).map_err(e)?;
+        let shade = |c: &[usize; 3]| {
+            let t = (c.iter().map(|&v| norm(&self.u[v])).sum::<f64>() / (3.0 * umax)).clamp(0.0, 1.0);
+            RGBColor(250 - (30.0 * t) as u8, 225 - (150.0 * t) as u8, 200 - (170.0 * t) as u8)
+        };
+        chart.draw_series(self.cells.iter().map(|c| Polygon::new(c.iter().map(|&v| at(v)).collect::<Vec<_>>(), shade(c).filled()))).map_err(e)?;
+        if self.cells.len() <= 20_000 {
+            let edge = RGBColor(120, 40, 20).mix(0.35);
+            chart.draw_series(self.cells.iter().map(|c| PathElement::new(vec![at(c[0]), at(c[1]), at(c[2]), at(c[0])], edge))).map_err(e)?;
+        }
+        Ok(())
+    }
+}
+
+/// The deformed FE mesh `X + eps u` (PNG; `amplitude` = largest displacement / mesh extent).
+pub fn deformed_mesh(stem: &Path, title: &str, points: &[[f64; 2]], cells: &[[usize; 3]], u: &[[f64; 2]], amplitude: f64) -> Result<PathBuf, OutputError> {
+    if u.len() != points.len() || cells.iter().any(|c| c.iter().any(|&v| v >= points.len())) {
+        return Err(fig_err(stem, "the displacement field and cells must match the mesh's vertices"));
+    }
+    png(stem, (800, 820), &MeshDraw { title, points, cells, u, amplitude })
 }

@@ -1,5 +1,6 @@
 //! The formats restube writes: JSON reports, CSV tables, PNG/SVG figures.
 
+pub mod eigen_report;
 pub mod fields;
 pub mod figures;
 pub mod report;

@@ -3,7 +3,7 @@
 use super::context::Petsc;
 use super::error::{check, Error, Result};
 use super::ffi;
-use super::linear_solver::{configure_direct, Factor};
+use super::linear_solver::{configure_direct, Factor, Inertia};
 use super::matrix::Matrix;
 use super::vector::Vector;
 use super::Int;
@@ -88,6 +88,17 @@ impl Eigensolver {
         check(unsafe { ffi::EPSSetDimensions(self.raw, nev as Int, ffi::PETSC_DEFAULT, ffi::PETSC_DEFAULT) })
     }
 
+    /// How many eigenpairs to compute and the largest subspace to build them in (`EPSSetDimensions`,
+    /// nev and ncv >= nev + 1; mpd by SLEPc). A small ncv saves orthogonalisation when a good
+    /// initial space is given.
+    pub fn set_subspace(&mut self, nev: usize, ncv: usize) -> Result<()> {
+        if ncv <= nev {
+            return Err(Error::Usage(format!("ncv = {ncv} must exceed nev = {nev}")));
+        }
+        // SAFETY: live EPS.
+        check(unsafe { ffi::EPSSetDimensions(self.raw, nev as Int, ncv as Int, ffi::PETSC_DEFAULT) })
+    }
+
     /// Convergence tolerance and iteration cap (`EPSSetTolerances`).
     pub fn set_tolerances(&mut self, tol: f64, max_iterations: usize) -> Result<()> {
         // SAFETY: live EPS.
@@ -167,6 +178,29 @@ impl Eigensolver {
         // SAFETY: live, solved EPS; `x` has the operator's layout; the imaginary part is not asked.
         check(unsafe { ffi::EPSGetEigenvector(self.raw, i as Int, x.raw, std::ptr::null_mut()) })?;
         Ok(value)
+    }
+
+    /// The inertia of the shifted operator `A - target B` from the spectral transformation's
+    /// factor (after a [`Eigensolver::solve`] with [`Eigensolver::shift_and_invert`]): with a
+    /// MUMPS Cholesky (LDL^T) factor and `-st_mat_mumps_icntl_24 1 -st_mat_mumps_icntl_13 1`
+    /// (platform.md), `negative` counts the eigenvalues below the target (plus those of a
+    /// saddle point's constraint block). An error if the factor cannot tell (another solver).
+    /// Collective.
+    pub fn shift_inertia(&self) -> Result<Inertia> {
+        let (mut st, mut ksp, mut pc, mut f) =
+            (std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut());
+        let (mut neg, mut zero, mut pos) = (0, 0, 0);
+        // SAFETY: live, solved EPS; ST, KSP, PC and the factor belong to it.
+        check(unsafe { ffi::EPSGetST(self.raw, &mut st) })?;
+        check(unsafe { ffi::STGetKSP(st, &mut ksp) })?;
+        check(unsafe { ffi::KSPGetPC(ksp, &mut pc) })?;
+        check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
+        check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
+        Ok(Inertia {
+            negative: neg as usize,
+            zero: zero as usize,
+            positive: pos as usize,
+        })
     }
 
     /// The handle this solver was created with.

@@ -14,6 +14,13 @@
 //! [modes]
 //! m_min = 2
 //! m_max = 40
+//! [fe]                           # the finite-element model of `restube eigen`
+//! element = "taylor-hood"        # or "mini"
+//! mesh_n = 16                    # radial layers of the structured annulus (or mesh = "tube.msh")
+//! ntheta = 240                   # angular layers [default: square cells at the mid radius]
+//! grading = 4.0                  # thickest / thinnest layer, thinnest at the wrinkling face
+//! sector = 8                     # only a periodic sector 2 pi / 8: modes m = 8, 16, ...
+//! alpha_rtol = 1e-8              # relative tolerance of the threshold search
 //! ```
 
 use crate::model::{ModelError, Potential, Tube};
@@ -118,6 +125,96 @@ pub struct Scene {
     /// Where figures and tables go.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub out: Option<PathBuf>,
+    /// The finite-element model (`restube eigen`).
+    #[serde(default)]
+    pub fe: FeSpec,
+}
+
+/// The mixed element of the finite-element model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Element {
+    /// P1 + bubble / P1, the bubble condensed exactly.
+    Mini,
+    /// P2 / P1.
+    #[default]
+    TaylorHood,
+}
+
+impl Element {
+    pub fn name(self) -> &'static str {
+        match self {
+            Element::Mini => "mini",
+            Element::TaylorHood => "taylor-hood",
+        }
+    }
+}
+
+/// The finite-element discretisation of the tube.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeSpec {
+    #[serde(default)]
+    pub element: Element,
+    /// Radial layers of the structured annulus mesh.
+    #[serde(default = "default_mesh_n")]
+    pub mesh_n: usize,
+    /// Angular layers [default: square cells at the mid radius].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ntheta: Option<usize>,
+    /// A Gmsh MSH 4.1 file instead of the structured mesh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<PathBuf>,
+    /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grading: Option<f64>,
+    /// Mesh only the periodic sector 0 <= Theta <= 2 pi / k (modes m = k, 2k, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sector: Option<usize>,
+    /// Relative tolerance on the FE threshold.
+    #[serde(default = "default_fe_rtol")]
+    pub alpha_rtol: f64,
+}
+
+fn default_mesh_n() -> usize {
+    12
+}
+fn default_fe_rtol() -> f64 {
+    1e-8
+}
+
+impl Default for FeSpec {
+    fn default() -> Self {
+        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol() }
+    }
+}
+
+impl FeSpec {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |name, value: f64, extra| Err(ModelError::Parameter { name, value, extra });
+        if self.mesh_n == 0 || self.mesh_n > 100_000 {
+            return bad("mesh_n", self.mesh_n as f64, " and between 1 and 100000");
+        }
+        if let Some(n) = self.ntheta {
+            if !(3..=1_000_000).contains(&n) {
+                return bad("ntheta", n as f64, " and between 3 and 1000000");
+            }
+        }
+        if let Some(g) = self.grading {
+            if !(g.is_finite() && (1.0..=1e6).contains(&g)) {
+                return bad("grading", g, " and between 1 and 1e6");
+            }
+        }
+        if let Some(k) = self.sector {
+            if k < 2 {
+                return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
+            }
+        }
+        if !(self.alpha_rtol.is_finite() && self.alpha_rtol > 0.0 && self.alpha_rtol < 0.1) {
+            return bad("alpha_rtol", self.alpha_rtol, " and in (0, 0.1)");
+        }
+        Ok(())
+    }
 }
 
 fn default_signs() -> OneOrMany<Sign> {
@@ -151,6 +248,7 @@ impl Scene {
             alpha_max: default_alpha_max(),
             sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
             out: Some(PathBuf::from("out")),
+            fe: FeSpec::default(),
         }
     }
 
@@ -173,6 +271,7 @@ impl Scene {
     pub fn validate(&self) -> Result<(), ModelError> {
         self.tube.validate()?;
         self.modes.bounds()?;
+        self.fe.validate()?;
         if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
             return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });
         }

@@ -1,0 +1,36 @@
+//! Why an eigenvalue threshold could not be computed.
+use crate::fem::FemError;
+use crate::mesh::MeshError;
+use crate::model::ModelError;
+use crate::output::OutputError;
+use crate::stability::ThresholdError;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EigenError {
+    #[error("PETSc/SLEPc: {0}")]
+    Petsc(#[from] crate::petsc::Error),
+    #[error(transparent)]
+    Fem(#[from] FemError),
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("Riccati reference: {0}")]
+    Riccati(#[from] ThresholdError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("{0}")]
+    Search(String),
+}
+
+impl EigenError {
+    /// Whether the error is the user's input (exit code 2) rather than a failed computation.
+    pub fn is_input(&self) -> bool {
+        match self {
+            EigenError::Model(_) => true,
+            EigenError::Mesh(e) => !matches!(e, MeshError::Write { .. }),
+            EigenError::Fem(FemError::Mesh(_) | FemError::Model(_) | FemError::Clamp(_)) => true,
+            _ => false,
+        }
+    }
+}

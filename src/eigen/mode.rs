@@ -1,0 +1,92 @@
+//! The critical mode: its wavenumber, multiplicity, and the eigenvector as a displacement field.
+//!
+//! The radial displacement on the free face, `u_R(Theta) = u . e_R`, has Fourier amplitudes
+//! `|c_m|` ([`crate::fem::fourier_amplitudes`]); the dominant m >= 1 names the mode (on a
+//! periodic sector of angle 2 pi / k only multiples of k exist). The modes `cos m Theta` and
+//! `sin m Theta` have the same eigenvalue on the (rotationally symmetric) tube: eigenvalues
+//! within `1e-6` of the spectral scale of lambda_min with the same dominant m are counted as one
+//! mode of that multiplicity.
+
+use super::{EigenError, FeModel};
+use crate::fem::fourier_amplitudes;
+
+/// The identified critical mode.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ModeId {
+    pub m: u32,
+    /// How many of the computed eigenvalues share lambda_min and m (2 for a cos/sin pair).
+    pub multiplicity: usize,
+    /// |c_m| over the largest other |c_j| (j >= 1): how clean the mode is.
+    pub purity: f64,
+}
+
+/// The dominant wavenumber of the global state `x` on the free face and its purity.
+pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> {
+    let profile = model.problem.face_profile(x, model.free_face)?;
+    let k = model.sector.unwrap_or(1);
+    let m_max = (profile.theta.len() * k / 2).max(2);
+    let amps = fourier_amplitudes(&profile, m_max);
+    let mut order: Vec<usize> = (1..amps.len()).filter(|m| m % k == 0).collect();
+    order.sort_by(|&a, &b| amps[b].total_cmp(&amps[a]));
+    let best = *order.first().ok_or_else(|| {
+        EigenError::Search("the free face has too few vertices to resolve any mode".into())
+    })?;
+    let second = order.get(1).map_or(0.0, |&j| amps[j]);
+    Ok((
+        best as u32,
+        if second > 0.0 {
+            amps[best] / second
+        } else {
+            f64::INFINITY
+        },
+    ))
+}
+
+/// The mode of the lowest eigenpair, given every computed eigenvalue (ascending, same units)
+/// and the gathered global eigenvectors.
+pub fn identify_mode(
+    model: &FeModel,
+    lambdas: &[f64],
+    vectors: &[Vec<f64>],
+) -> Result<ModeId, EigenError> {
+    let (m, purity) = dominant_m(model, &vectors[0])?;
+    let scale = lambdas
+        .iter()
+        .fold(0.0f64, |s, l| s.max(l.abs()))
+        .max(f64::MIN_POSITIVE);
+    let mut multiplicity = 1;
+    for (l, x) in lambdas.iter().zip(vectors).skip(1) {
+        if (l - lambdas[0]).abs() <= 1e-6 * scale && dominant_m(model, x)?.0 == m {
+            multiplicity += 1;
+        }
+    }
+    Ok(ModeId {
+        m,
+        multiplicity,
+        purity,
+    })
+}
+
+/// The vertex displacements (Cartesian) and pressures of the global state `x`, scaled so that
+/// the largest displacement is 1.
+pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let p = &model.problem;
+    let n = p.mesh.num_vertices();
+    let (mut u, mut q) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for v in 0..n {
+        let d = p.dofs.node_dof[p.frames.node_of_vertex[v]];
+        let (sn, cs) = p.frames.angle_of_vertex[v].sin_cos();
+        let (a, b) = (x[d], x[d + 1]);
+        u.push([cs * a - sn * b, sn * a + cs * b]);
+        q.push(x[d + 2]);
+    }
+    let umax = u.iter().fold(0.0f64, |s, w| s.max(w[0].hypot(w[1])));
+    if umax > 0.0 {
+        u.iter_mut().for_each(|w| {
+            w[0] /= umax;
+            w[1] /= umax;
+        });
+        q.iter_mut().for_each(|w| *w /= umax);
+    }
+    (u, q)
+}

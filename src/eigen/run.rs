@@ -1,0 +1,174 @@
+//! One `restube eigen` problem, end to end:
+//!
+//! 1. the Riccati clamped-face scan over the scene's m gives the critical (m_R, alpha_R)
+//!    (on a periodic sector of angle 2 pi / k, only m = k: the sector holds m = k, 2k, ...);
+//! 2. the FE model on this rank's part, K and M in PETSc, and the Newton search on
+//!    lambda_min(alpha) from alpha_R ([`super::find_threshold`]);
+//! 3. the eigenvectors gathered, the mode identified (m, multiplicity), and the Riccati
+//!    clamped-face threshold of that m for comparison;
+//! 4. on rank 0, with an output directory: the eigenvector as HDF5 + XDMF and a PNG of the
+//!    deformed mesh.
+
+use super::mode::vertex_fields;
+use super::{find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
+use crate::output::eigen_report::{CriticalMode, EigenReport};
+use crate::output::fields::{FieldFile, NodalField};
+use crate::output::figures::deformed_mesh;
+use crate::petsc::Petsc;
+use crate::scene::Scene;
+use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
+use std::path::Path;
+use std::time::Instant;
+
+/// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
+pub fn threshold_report(
+    petsc: &Petsc,
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+    out: Option<&Path>,
+) -> Result<EigenReport, EigenError> {
+    let fe = &scene.fe;
+    let settings = ThresholdSettings {
+        alpha_max: scene.alpha_max,
+        ..ThresholdSettings::default()
+    };
+    let (lo, hi) = match fe.sector {
+        Some(k) => (k as u32, k as u32),
+        None => (m_min, m_max),
+    };
+    let scan = scan_modes(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), &settings)?;
+    let critical = scan.critical.and_then(|c| c.alpha.map(|a| CriticalMode { m: c.m, alpha: a })).ok_or_else(|| {
+        EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", scene.alpha_max))
+    })?;
+    let start = Instant::now();
+    let model = FeModel::new(
+        &p.potential,
+        &p.tube,
+        p.sign,
+        p.wrinkling_face(),
+        fe,
+        petsc.size() as usize,
+        critical.alpha,
+    )?;
+    let mut ops = Operators::new(petsc, model)?;
+    let eigen = EigenSettings {
+        rtol: fe.alpha_rtol,
+        ..EigenSettings::default()
+    };
+    let found = find_threshold(petsc, &mut ops, critical.alpha.abs(), &eigen)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let vectors: Vec<Vec<f64>> = found
+        .vectors
+        .iter()
+        .map(|v| v.to_vec_all())
+        .collect::<Result<_, _>>()?;
+    let model = &ops.model;
+    let id = identify_mode(model, &found.last.lambdas, &vectors)?;
+    let riccati =
+        critical_amplitude(&p.with_m(id.m.max(2)), &settings)?.map(|a| a * p.sign.factor());
+    let mesh = match &fe.mesh {
+        Some(f) => f.display().to_string(),
+        None => {
+            let nt = model
+                .problem
+                .mesh
+                .facets
+                .iter()
+                .filter(|f| f.tag == model.free_face)
+                .count();
+            let mut d = format!("structured {} x {}", fe.mesh_n, nt);
+            if let Some(g) = fe.grading {
+                d += &format!(", graded {g} toward the {} face", model.free_face.name());
+            }
+            if let Some(k) = fe.sector {
+                d += &format!(", periodic sector 2pi/{k}");
+            }
+            d
+        }
+    };
+    let mut report = EigenReport {
+        potential: p.potential.name(),
+        ratio: p.tube.ratio(),
+        r_inner: p.tube.r_inner,
+        r_outer: p.tube.r_outer,
+        mu: p.tube.mu,
+        sign: p.sign.name(),
+        wrinkling_face: model.free_face.name(),
+        clamped_face: model.clamped_face.name(),
+        element: fe.element.name(),
+        mesh,
+        cells: model.problem.mesh.num_cells(),
+        dofs: model.problem.num_dofs(),
+        ranks: petsc.size() as usize,
+        alpha: found.alpha,
+        m: id.m,
+        multiplicity: id.multiplicity,
+        purity: id.purity,
+        elements_per_wavelength: model.elements_per_wavelength(id.m),
+        riccati_alpha: riccati,
+        relative_difference: riccati.map(|r| (found.alpha - r) / r),
+        riccati_critical: critical,
+        evaluations: found.history.clone(),
+        lambdas: found.last.lambdas.clone(),
+        inertia_agrees: found.inertia_agrees,
+        seconds,
+        files: Vec::new(),
+    };
+    if let (Some(dir), true) = (out, petsc.rank() == 0) {
+        report.files = write_mode(model, &report, &vectors[0], dir)?
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect();
+    }
+    Ok(report)
+}
+
+/// The critical eigenvector (vertex displacements, scaled to max |u| = 1, and pressures) as
+/// HDF5 + XDMF, and the deformed mesh as PNG.
+fn write_mode(
+    model: &FeModel,
+    r: &EigenReport,
+    x: &[f64],
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>, EigenError> {
+    let name: String = r
+        .potential
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .take(40)
+        .collect();
+    let stem = dir.join(format!("eigen_{name}_{}_{}_m{}", r.sign, r.element, r.m));
+    let (u, q) = vertex_fields(model, x);
+    let mesh = &model.problem.mesh;
+    let cells: Vec<Vec<usize>> = mesh.cells.iter().map(|c| c.to_vec()).collect();
+    let file = FieldFile {
+        nodes: &mesh.points,
+        cells: &cells,
+        fields: vec![
+            ("displacement", NodalField::Vector(&u)),
+            ("pressure", NodalField::Scalar(&q)),
+        ],
+        attributes: vec![
+            ("alpha", r.alpha),
+            ("m", r.m as f64),
+            ("lambda_min", r.lambdas[0]),
+            ("dofs", r.dofs as f64),
+        ],
+    };
+    let mut files = file.write(&stem)?;
+    let title = format!(
+        "{} {}, Ro/Ri = {}, FE m = {}, alpha = {:+.6}",
+        r.potential, r.sign, r.ratio, r.m, r.alpha
+    );
+    files.push(deformed_mesh(
+        &stem,
+        &title,
+        &mesh.points,
+        &mesh.cells,
+        &u,
+        0.04,
+    )?);
+    Ok(files)
+}

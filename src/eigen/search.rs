@@ -1,0 +1,265 @@
+//! lambda_min(alpha) by SLEPc and the threshold search on it.
+//!
+//! One evaluation at amplitude a = |alpha| assembles K(alpha) and computes the `nev` finite
+//! eigenvalues of `K x = lambda M x` nearest a target sigma < 0 (`EPS_GHEP`, shift-and-invert,
+//! `K - sigma M` factored by MUMPS LDL^T); lambda_min is the smallest. The factor's inertia gives
+//! `#{lambda < sigma} = negative(K - sigma M) - n_p` (n_p pressure dofs), an independent count.
+//!
+//! The root of lambda_min(a) is found by Newton's method, safeguarded:
+//!
+//! ```text
+//! a_{k+1} = a_k - lambda_k / lambda'_k,   lambda' = x^T (K(a + d) - K(a)) x / (d x^T M x)
+//! ```
+//! limited to [0.7 a_k, 1.5 a_k] until a sign change brackets the root, then kept inside the
+//! bracket (bisection otherwise). It stops when the step is below `rtol * a`. The first point
+//! is the Riccati clamped-face threshold a_R: FE thresholds lie above it and converge as O(h^2),
+//! so the first steps go up; the bracket [0.98 a_R, 1.2 a_R] of a plain root finder is found
+//! in passing.
+
+use super::{EigenError, Operators};
+use crate::petsc::{Eigensolver, Factor, Petsc, ProblemType, Vector};
+
+/// Settings of the eigensolver and the search.
+#[derive(Debug, Clone, Copy)]
+pub struct EigenSettings {
+    /// Eigenpairs per solve (>= 3: a Krylov method finds the second copy of a cos/sin pair only
+    /// with room beyond it).
+    pub nev: usize,
+    /// Krylov subspace size (> nev).
+    pub ncv: usize,
+    /// The shift-and-invert target, in units of mu / Ri^2 (slightly negative: K - sigma M stays
+    /// regular at the threshold itself).
+    pub target: f64,
+    /// SLEPc's tolerance.
+    pub eps_tol: f64,
+    /// Relative tolerance on alpha_c.
+    pub rtol: f64,
+    pub max_iterations: usize,
+    /// Also count eigenvalues below the target from the factor's inertia (MUMPS only).
+    pub inertia: bool,
+}
+
+impl Default for EigenSettings {
+    fn default() -> Self {
+        EigenSettings {
+            nev: 3,
+            ncv: 10,
+            target: -1e-2,
+            eps_tol: 1e-10,
+            rtol: 1e-8,
+            max_iterations: 40,
+            inertia: true,
+        }
+    }
+}
+
+/// One evaluation of the spectrum at alpha.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Evaluation {
+    /// Signed alpha.
+    pub alpha: f64,
+    /// The converged eigenvalues, ascending.
+    pub lambdas: Vec<f64>,
+    /// Eigenvalues below the target by the inertia of the factor (None: not available).
+    pub below_target: Option<i64>,
+}
+
+impl Evaluation {
+    pub fn lambda_min(&self) -> f64 {
+        self.lambdas[0]
+    }
+}
+
+/// The FE threshold.
+pub struct FeThreshold {
+    /// Signed alpha_c.
+    pub alpha: f64,
+    /// The last evaluation (nearest the root) and its eigenvectors, ascending like its lambdas.
+    pub last: Evaluation,
+    pub vectors: Vec<Vector>,
+    /// Every evaluation, in order.
+    pub history: Vec<Evaluation>,
+    /// Whether the inertia counts agreed with the eigenvalue signs at every evaluation
+    /// (None: no inertia available).
+    pub inertia_agrees: Option<bool>,
+}
+
+/// SLEPc on the operators, with the previous eigenvectors kept as the next initial space.
+struct Spectrum {
+    eps: Eigensolver,
+    previous: Vec<Vector>,
+    settings: EigenSettings,
+    scale: f64,
+}
+
+impl Spectrum {
+    fn new(
+        petsc: &Petsc,
+        ops: &Operators,
+        settings: EigenSettings,
+    ) -> Result<Spectrum, EigenError> {
+        let mut eps = Eigensolver::new(&ops.k, Some(&ops.m))?;
+        eps.set_problem_type(ProblemType::GeneralizedHermitian)?;
+        eps.set_subspace(settings.nev, settings.ncv)?;
+        eps.set_tolerances(settings.eps_tol, 1000)?;
+        let ri = ops.model.material.tube.r_inner;
+        let scale = ops.model.material.tube.mu / (ri * ri);
+        eps.shift_and_invert(settings.target * scale, Factor::Cholesky)?;
+        if settings.inertia {
+            // MUMPS null pivots and no ScaLAPACK root (platform.md), unless the user chose otherwise.
+            for (name, value) in [
+                ("-st_mat_mumps_icntl_24", "1"),
+                ("-st_mat_mumps_icntl_13", "1"),
+            ] {
+                if !petsc.has_option(name)? {
+                    petsc.insert_options(&format!("{name} {value}"))?;
+                }
+            }
+        }
+        Ok(Spectrum {
+            eps,
+            previous: Vec::new(),
+            settings,
+            scale,
+        })
+    }
+
+    /// The spectrum at signed `alpha` (K is reassembled). Collective.
+    fn evaluate(
+        &mut self,
+        ops: &mut Operators,
+        alpha: f64,
+        pressure_dofs: usize,
+    ) -> Result<(Evaluation, Vec<Vector>), EigenError> {
+        ops.assemble_tangent(alpha)?;
+        // SLEPc refuses operators modified after EPSSetOperators: hand them over again.
+        self.eps.set_operators(&ops.k, Some(&ops.m))?;
+        if !self.previous.is_empty() {
+            let refs: Vec<&Vector> = self.previous.iter().collect();
+            self.eps.set_initial_space(&refs)?;
+        }
+        let n = self.eps.solve()?;
+        if n == 0 {
+            return Err(EigenError::Search(format!("SLEPc converged no eigenpair at alpha = {alpha} (try -eps_ncv, -eps_max_it, or another -eps_target)")));
+        }
+        let mut pairs = Vec::with_capacity(n);
+        for i in 0..n {
+            let (mut x, _) = ops.k.create_vectors()?;
+            let ev = self.eps.eigenpair(i, &mut x)?;
+            if ev.re.is_finite() {
+                pairs.push((ev.re, x));
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let below_target = if self.settings.inertia {
+            self.eps
+                .shift_inertia()
+                .ok()
+                .map(|i| i.negative as i64 - pressure_dofs as i64)
+        } else {
+            None
+        };
+        let (lambdas, vectors): (Vec<f64>, Vec<Vector>) = pairs.into_iter().unzip();
+        let eval = Evaluation {
+            alpha,
+            lambdas: lambdas.iter().map(|l| l / self.scale).collect(),
+            below_target,
+        };
+        self.previous = vectors
+            .iter()
+            .map(|v| -> Result<Vector, EigenError> {
+                let mut c = v.duplicate()?;
+                c.copy_from(v)?;
+                Ok(c)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok((eval, vectors))
+    }
+}
+
+/// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value).
+/// Eigenvalues are reported in units of mu / Ri^2. Collective.
+pub fn find_threshold(
+    petsc: &Petsc,
+    ops: &mut Operators,
+    start: f64,
+    settings: &EigenSettings,
+) -> Result<FeThreshold, EigenError> {
+    if !(start.is_finite() && start > 0.0) {
+        return Err(EigenError::Search(format!(
+            "the starting amplitude must be positive and finite (got {start})"
+        )));
+    }
+    let sign = ops.model.sign.factor();
+    let np = ops.model.pressure_dofs();
+    let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
+    let mut history: Vec<Evaluation> = Vec::new();
+    let (mut lo, mut hi): (Option<(f64, f64)>, Option<(f64, f64)>) = (None, None);
+    let mut inertia_agrees: Option<bool> = None;
+    let mut a = start;
+    for _ in 0..settings.max_iterations {
+        let (eval, vectors) = spectrum.evaluate(ops, sign * a, np)?;
+        let lam = eval.lambda_min();
+        if let Some(below) = eval.below_target {
+            // lambda_min < sigma < 0 iff at least one eigenvalue lies below the target.
+            let sigma = settings.target;
+            let consistent =
+                (below > 0) == (lam < sigma) || (lam - sigma).abs() < 1e-6 * lam.abs().max(1e-6);
+            inertia_agrees = Some(inertia_agrees.unwrap_or(true) && consistent && below >= 0);
+        }
+        history.push(eval.clone());
+        if lam > 0.0 {
+            lo = Some((a, lam));
+        } else {
+            hi = Some((a, lam));
+        }
+        // dlambda/da from the Rayleigh quotient of K(a + d).
+        let d = 1e-6 * a;
+        ops.assemble_tangent(sign * (a + d))?;
+        let slope = (ops.rayleigh(&vectors[0])? / spectrum.scale - lam) / d;
+        let newton = if slope.is_finite() && slope != 0.0 {
+            a - lam / slope
+        } else {
+            f64::NAN
+        };
+        let next = match (lo, hi) {
+            (Some((l, _)), Some((h, _))) => {
+                let (x0, x1) = (l.min(h), l.max(h));
+                if newton.is_finite() && newton > x0 && newton < x1 {
+                    newton
+                } else {
+                    0.5 * (x0 + x1)
+                }
+            }
+            _ if newton.is_finite() && newton > 0.0 => newton.clamp(0.7 * a, 1.5 * a),
+            (Some(_), None) => 1.2 * a,
+            _ => 0.8 * a,
+        };
+        let step = (next - a).abs();
+        a = next;
+        if step <= settings.rtol * a || lam == 0.0 {
+            return Ok(FeThreshold {
+                alpha: sign * a,
+                last: eval,
+                vectors,
+                history,
+                inertia_agrees,
+            });
+        }
+        if let (Some((l, _)), Some((h, _))) = (lo, hi) {
+            if (l - h).abs() <= settings.rtol * a {
+                return Ok(FeThreshold {
+                    alpha: sign * a,
+                    last: eval,
+                    vectors,
+                    history,
+                    inertia_agrees,
+                });
+            }
+        }
+        if a > 1e8 * start || a < 1e-8 * start {
+            return Err(EigenError::Search(format!("no sign change of lambda_min between |alpha| = {} and {}: no FE threshold found near the Riccati value {start}", start * 1e-8, start * 1e8)));
+        }
+    }
+    Err(EigenError::Search(format!("the threshold search did not converge in {} evaluations (last |alpha| = {a}, lambda_min history {:?})", settings.max_iterations, history.iter().map(|e| (e.alpha, e.lambda_min())).collect::<Vec<_>>())))
+}

@@ -1,0 +1,121 @@
+//! The finite-element model of one scene problem: the mesh (structured annulus, optionally
+//! graded toward the wrinkling face or a periodic sector, or a Gmsh file), the element, the
+//! residually stressed material at amplitude alpha, and the clamped face (the one that does not
+//! wrinkle, as in the Riccati `Faces::Clamped` reference), partitioned into one part per rank.
+
+use super::EigenError;
+use crate::fem::{ElementKind, Problem, ResidualStress};
+use crate::mesh::{gmsh, AnnulusMesh, BoundaryTag, CutCondition, Mesh, Partition, Sector};
+use crate::model::{Potential, Tube};
+use crate::scene::{Element, FeSpec};
+use crate::stability::{Face, Sign};
+
+/// The FE problem, the material it was built with, and its faces.
+pub struct FeModel {
+    pub problem: Problem,
+    pub material: ResidualStress,
+    pub sign: Sign,
+    /// The face that wrinkles (traction-free).
+    pub free_face: BoundaryTag,
+    /// The face held fixed.
+    pub clamped_face: BoundaryTag,
+    /// The periodic sector's k (modes m = k, 2k, ...), if only a sector is meshed.
+    pub sector: Option<usize>,
+}
+
+pub fn tag(face: Face) -> BoundaryTag {
+    match face {
+        Face::Inner => BoundaryTag::Inner,
+        Face::Outer => BoundaryTag::Outer,
+    }
+}
+
+impl FeModel {
+    /// Builds the mesh of `fe`, partitions it into `parts`, and sets the problem up at `alpha`
+    /// (signed) with the non-wrinkling face `clamped_face` clamped.
+    pub fn new(
+        potential: &Potential,
+        tube: &Tube,
+        sign: Sign,
+        free_face: Face,
+        fe: &FeSpec,
+        parts: usize,
+        alpha: f64,
+    ) -> Result<FeModel, EigenError> {
+        fe.validate()?;
+        let (free_face, clamped_face) = (tag(free_face), tag(free_face.other()));
+        let mesh = Self::mesh(tube, free_face, fe)?;
+        let partition = if mesh.sector.is_some() || fe.mesh.is_none() {
+            Partition::angular(&mesh, parts)?
+        } else {
+            Partition::bisection(&mesh, parts)?
+        };
+        let kind = match fe.element {
+            Element::Mini => ElementKind::MiniCondensed,
+            Element::TaylorHood => ElementKind::TaylorHood,
+        };
+        let material = ResidualStress {
+            tube: *tube,
+            potential: potential.clone(),
+            alpha,
+        };
+        let problem = Problem::for_tube(mesh, kind, &material, partition, &[clamped_face])?;
+        Ok(FeModel {
+            problem,
+            material,
+            sign,
+            free_face,
+            clamped_face,
+            sector: fe.sector,
+        })
+    }
+
+    fn mesh(tube: &Tube, free_face: BoundaryTag, fe: &FeSpec) -> Result<Mesh, EigenError> {
+        if let Some(path) = &fe.mesh {
+            if fe.sector.is_some() || fe.grading.is_some() || fe.ntheta.is_some() {
+                return Err(EigenError::Search("a mesh file cannot be combined with sector, grading or ntheta (they describe the generated mesh)".into()));
+            }
+            return Ok(gmsh::read_msh(path)?);
+        }
+        let mut spec = AnnulusMesh::new(tube, fe.mesh_n);
+        if let Some(n) = fe.ntheta {
+            spec = spec.ntheta(n);
+        }
+        if let Some(g) = fe.grading {
+            spec = spec.graded(free_face, g);
+        }
+        if let Some(k) = fe.sector {
+            spec = spec.sector(Sector::new(k, CutCondition::Periodic)?);
+        }
+        Ok(spec.build()?)
+    }
+
+    /// Sets the residual-stress amplitude (signed alpha).
+    pub fn set_alpha(&mut self, alpha: f64) {
+        self.material.alpha = alpha;
+        self.problem.set_material(&self.material);
+    }
+
+    /// The number of pressure dofs (one per node): the negative eigenvalues of the saddle-point
+    /// K while the ground state is stable.
+    pub fn pressure_dofs(&self) -> usize {
+        self.problem.frames.num_nodes
+    }
+
+    /// Elements per wavelength of mode m along the free face.
+    pub fn elements_per_wavelength(&self, m: u32) -> f64 {
+        let n = self
+            .problem
+            .mesh
+            .facets
+            .iter()
+            .filter(|f| f.tag == self.free_face)
+            .count() as f64;
+        let span = self
+            .problem
+            .mesh
+            .sector
+            .map_or(std::f64::consts::TAU, |s| s.angle());
+        n * std::f64::consts::TAU / span / m.max(1) as f64
+    }
+}

@@ -1,0 +1,124 @@
+//! The report of `restube eigen`: the FE threshold beside the Riccati clamped-face value of the
+//! same m, as JSON (`relative_difference = (alpha_FE - alpha_R) / alpha_R`) or text.
+
+use super::report::fmt_num;
+use crate::eigen::Evaluation;
+use serde::Serialize;
+
+/// FE thresholds converge from above as O(h^2): a difference in [-AGREE_BELOW, AGREE_ABOVE]
+/// counts as agreement within the discretisation error of a moderate mesh.
+pub const AGREE_ABOVE: f64 = 0.02;
+pub const AGREE_BELOW: f64 = 1e-3;
+
+/// The Riccati scan's critical mode (clamped faces).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CriticalMode {
+    pub m: u32,
+    pub alpha: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EigenReport {
+    pub potential: String,
+    pub ratio: f64,
+    pub r_inner: f64,
+    pub r_outer: f64,
+    pub mu: f64,
+    pub sign: &'static str,
+    pub wrinkling_face: &'static str,
+    pub clamped_face: &'static str,
+    pub element: &'static str,
+    /// "structured nr x ntheta [graded g] [sector 2pi/k]" or the MSH file.
+    pub mesh: String,
+    pub cells: usize,
+    pub dofs: usize,
+    pub ranks: usize,
+    /// The FE threshold (signed).
+    pub alpha: f64,
+    pub m: u32,
+    /// 2 for a cos/sin pair, counted as one m.
+    pub multiplicity: usize,
+    /// |c_m| over the next Fourier amplitude on the free face.
+    pub purity: f64,
+    /// Free-face elements per wavelength of mode m.
+    pub elements_per_wavelength: f64,
+    /// The Riccati clamped-face threshold of the same m (signed).
+    pub riccati_alpha: Option<f64>,
+    pub relative_difference: Option<f64>,
+    /// The Riccati scan's critical mode, where the search started.
+    pub riccati_critical: CriticalMode,
+    /// Each evaluation of the search: alpha, lambda_min (units mu / Ri^2), and the number of
+    /// eigenvalues below the target from the MUMPS inertia (null: unavailable).
+    pub evaluations: Vec<Evaluation>,
+    /// The eigenvalues (mu / Ri^2) nearest the target at the last evaluation.
+    pub lambdas: Vec<f64>,
+    /// Whether the MUMPS inertia counts agreed with the eigenvalue signs (null: unavailable).
+    pub inertia_agrees: Option<bool>,
+    /// Wall time of the FE work (setup, assembly, eigen solves), seconds.
+    pub seconds: f64,
+    pub files: Vec<String>,
+}
+
+impl EigenReport {
+    /// Whether FE and Riccati agree within the expected discretisation error.
+    pub fn agrees(&self) -> Option<bool> {
+        self.relative_difference
+            .map(|d| (-AGREE_BELOW..=AGREE_ABOVE).contains(&d))
+    }
+
+    pub fn to_text(&self) -> String {
+        let mut t = format!(
+            "potential {}, Ro/Ri = {} (Ri = {}, Ro = {}, mu = {}), {}, {} face clamped, wrinkles on the {} face\n",
+            self.potential, self.ratio, self.r_inner, self.r_outer, self.mu, self.sign, self.clamped_face, self.wrinkling_face
+        );
+        t += &format!(
+            "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s), {:.2} s\n",
+            self.element, self.mesh, self.cells, self.dofs, self.ranks, self.seconds
+        );
+        let pair = if self.multiplicity == 2 {
+            " (cos/sin pair: a double eigenvalue, one m)".to_string()
+        } else if self.multiplicity > 2 {
+            format!(" ({} equal eigenvalues)", self.multiplicity)
+        } else {
+            String::new()
+        };
+        t += &format!("FE threshold:       alpha = {:+.10}, m = {}{pair}, {:.0} elements per wavelength on the free face\n", self.alpha, self.m, self.elements_per_wavelength);
+        match (self.riccati_alpha, self.relative_difference) {
+            (Some(a), Some(d)) => {
+                t += &format!("Riccati (clamped):  alpha = {:+.10}, m = {}\n", a, self.m);
+                t += &format!("relative difference {:+.3e}: ", d);
+                t += if self.agrees() == Some(true) {
+                    "agrees within the expected discretisation error (FE converges from above as O(h^2))\n"
+                } else if d < -AGREE_BELOW {
+                    "FE below Riccati: unexpected (FE thresholds converge from above); check the mesh\n"
+                } else {
+                    "larger than a moderate mesh's error: refine the mesh (>= 15 elements per wavelength on the free face, or grading)\n"
+                };
+            }
+            _ => {
+                t += &format!(
+                    "Riccati (clamped): no threshold for m = {} below the search limit\n",
+                    self.m
+                )
+            }
+        }
+        if self.riccati_critical.m != self.m {
+            t += &format!(
+                "(the Riccati critical mode is m = {}, alpha = {})\n",
+                self.riccati_critical.m,
+                fmt_num(self.riccati_critical.alpha)
+            );
+        }
+        match self.inertia_agrees {
+            Some(true) => t += "MUMPS inertia counts agree with the eigenvalue signs\n",
+            Some(false) => {
+                t += "warning: MUMPS inertia counts disagree with the eigenvalue signs\n"
+            }
+            None => {}
+        }
+        for f in &self.files {
+            t += &format!("  wrote {f}\n");
+        }
+        t
+    }
+}
