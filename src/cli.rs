@@ -92,6 +92,7 @@ pub struct FeOverrides {
     pub grading: Option<f64>,
     pub sector: Option<usize>,
     pub alpha_rtol: Option<f64>,
+    pub verify: Option<f64>,
 }
 
 impl FeOverrides {
@@ -116,6 +117,9 @@ impl FeOverrides {
         }
         if let Some(r) = self.alpha_rtol {
             fe.alpha_rtol = r;
+        }
+        if self.verify.is_some() {
+            fe.verify = self.verify;
         }
     }
 }
@@ -205,6 +209,8 @@ impl Overrides {
             scene.out = Some(o.clone());
         }
         check_finite("grading", self.fe.grading)?;
+        check_finite("verify", self.fe.verify)?;
+        check_finite("alpha-rtol", self.fe.alpha_rtol)?;
         self.fe.apply(&mut scene.fe);
         scene.validate()?;
         Ok(scene)

@@ -148,7 +148,7 @@ struct FeArgs {
     /// A Gmsh MSH 4.1 mesh (physical groups inner, outer) instead of the structured one.
     #[arg(long, value_name = "FILE.msh", conflicts_with = "mesh_n")]
     mesh: Option<PathBuf>,
-    /// mini (P1+bubble/P1, bubble condensed) or taylor-hood (P2/P1) [default: taylor-hood].
+    /// mini (P1+bubble/P1, bubble condensed) or taylor-hood (P2/P1) [default: mini].
     #[arg(long, value_enum)]
     element: Option<ElementArg>,
     /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
@@ -160,6 +160,9 @@ struct FeArgs {
     /// Relative tolerance on the FE threshold [default: 1e-8].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     alpha_rtol: Option<f64>,
+    /// Also compute the spectrum at alpha_c (1 - EPS) and alpha_c (1 + EPS) (a sign check).
+    #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
+    verify: Option<f64>,
 }
 
 impl FeArgs {
@@ -175,6 +178,7 @@ impl FeArgs {
             grading: self.grading,
             sector: self.sector,
             alpha_rtol: self.alpha_rtol,
+            verify: self.verify,
         }
     }
 }

@@ -35,5 +35,5 @@ pub mod setup;
 pub use error::EigenError;
 pub use mode::{identify_mode, ModeId};
 pub use operators::Operators;
-pub use search::{find_threshold, EigenSettings, Evaluation, FeThreshold};
+pub use search::{evaluate_at, find_threshold, EigenSettings, Evaluation, FeThreshold};
 pub use setup::FeModel;

@@ -10,7 +10,7 @@
 //!    deformed mesh.
 
 use super::mode::vertex_fields;
-use super::{find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
+use super::{evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
 use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
@@ -112,10 +112,15 @@ pub fn threshold_report(
         riccati_critical: critical,
         evaluations: found.history.clone(),
         lambdas: found.last.lambdas.clone(),
+        checks: Vec::new(),
         inertia_agrees: found.inertia_agrees,
         seconds,
         files: Vec::new(),
     };
+    if let Some(eps) = fe.verify {
+        report.checks = evaluate_at(petsc, &mut ops, &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)], &eigen)?;
+    }
+    let model = &ops.model;
     if let (Some(dir), true) = (out, petsc.rank() == 0) {
         report.files = write_mode(model, &report, &vectors[0], dir)?
             .iter()

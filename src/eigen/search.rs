@@ -177,89 +177,88 @@ impl Spectrum {
     }
 }
 
+/// The spectrum at each signed alpha of `alphas` (e.g. just below and above a threshold).
+/// Collective.
+pub fn evaluate_at(petsc: &Petsc, ops: &mut Operators, alphas: &[f64], settings: &EigenSettings) -> Result<Vec<Evaluation>, EigenError> {
+    let np = ops.model.pressure_dofs();
+    let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
+    alphas.iter().map(|&a| spectrum.evaluate(ops, a, np).map(|(e, _)| e)).collect()
+}
+
 /// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value).
 /// Eigenvalues are reported in units of mu / Ri^2. Collective.
-pub fn find_threshold(
-    petsc: &Petsc,
-    ops: &mut Operators,
-    start: f64,
-    settings: &EigenSettings,
-) -> Result<FeThreshold, EigenError> {
+pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
     if !(start.is_finite() && start > 0.0) {
-        return Err(EigenError::Search(format!(
-            "the starting amplitude must be positive and finite (got {start})"
-        )));
+        return Err(EigenError::Search(format!("the starting amplitude must be positive and finite (got {start})")));
     }
     let sign = ops.model.sign.factor();
     let np = ops.model.pressure_dofs();
     let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
     let mut history: Vec<Evaluation> = Vec::new();
-    let (mut lo, mut hi): (Option<(f64, f64)>, Option<(f64, f64)>) = (None, None);
-    let mut inertia_agrees: Option<bool> = None;
+    // The largest stable and the smallest unstable |alpha| seen.
+    let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
     let mut a = start;
     for _ in 0..settings.max_iterations {
         let (eval, vectors) = spectrum.evaluate(ops, sign * a, np)?;
         let lam = eval.lambda_min();
-        if let Some(below) = eval.below_target {
-            // lambda_min < sigma < 0 iff at least one eigenvalue lies below the target.
-            let sigma = settings.target;
-            let consistent =
-                (below > 0) == (lam < sigma) || (lam - sigma).abs() < 1e-6 * lam.abs().max(1e-6);
-            inertia_agrees = Some(inertia_agrees.unwrap_or(true) && consistent && below >= 0);
-        }
+        let found_below = eval.lambdas.iter().filter(|&&l| l < settings.target).count() as i64;
+        // Trusted: SLEPc saw every eigenvalue below the target, so lambda_min is the smallest
+        // one (without inertia, trust the eigenvalues).
+        let trusted = eval.below_target.is_none_or(|c| c == found_below);
+        let unstable = lam < 0.0 || eval.below_target.is_some_and(|c| c > 0);
         history.push(eval.clone());
-        if lam > 0.0 {
-            lo = Some((a, lam));
+        if unstable {
+            hi = Some(hi.map_or(a, |h: f64| h.min(a)));
         } else {
-            hi = Some((a, lam));
+            lo = Some(lo.map_or(a, |l: f64| l.max(a)));
         }
-        // dlambda/da from the Rayleigh quotient of K(a + d).
-        let d = 1e-6 * a;
-        ops.assemble_tangent(sign * (a + d))?;
-        let slope = (ops.rayleigh(&vectors[0])? / spectrum.scale - lam) / d;
-        let newton = if slope.is_finite() && slope != 0.0 {
-            a - lam / slope
+        let newton = if trusted {
+            // dlambda/da from the Rayleigh quotient of K(a + d).
+            let d = 1e-6 * a;
+            ops.assemble_tangent(sign * (a + d))?;
+            let slope = (ops.rayleigh(&vectors[0])? / spectrum.scale - lam) / d;
+            Some(a - lam / slope).filter(|x| x.is_finite() && *x > 0.0)
         } else {
-            f64::NAN
+            None
         };
-        let next = match (lo, hi) {
-            (Some((l, _)), Some((h, _))) => {
-                let (x0, x1) = (l.min(h), l.max(h));
-                if newton.is_finite() && newton > x0 && newton < x1 {
-                    newton
-                } else {
-                    0.5 * (x0 + x1)
-                }
-            }
-            _ if newton.is_finite() && newton > 0.0 => newton.clamp(0.7 * a, 1.5 * a),
-            (Some(_), None) => 1.2 * a,
-            _ => 0.8 * a,
+        let next = match (lo, hi, newton) {
+            (Some(l), Some(h), Some(x)) if x > l && x < h => x,
+            (Some(l), Some(h), _) => 0.5 * (l + h),
+            (_, None, Some(x)) => x.clamp(a, 1.5 * a),
+            (_, None, None) => 1.2 * a,
+            (None, _, Some(x)) => x.clamp(0.7 * a, a),
+            (None, _, None) => 0.8 * a,
         };
         let step = (next - a).abs();
+        let narrow = matches!((lo, hi), (Some(l), Some(h)) if (h - l) <= settings.rtol * h);
+        if (trusted && step <= settings.rtol * a) || narrow || lam == 0.0 {
+            let alpha = if narrow { 0.5 * (lo.unwrap_or(a) + hi.unwrap_or(a)) } else { next };
+            let inertia_agrees = inertia_consistency(&history, settings.target);
+            return Ok(FeThreshold { alpha: sign * alpha, last: eval, vectors, history, inertia_agrees });
+        }
         a = next;
-        if step <= settings.rtol * a || lam == 0.0 {
-            return Ok(FeThreshold {
-                alpha: sign * a,
-                last: eval,
-                vectors,
-                history,
-                inertia_agrees,
-            });
-        }
-        if let (Some((l, _)), Some((h, _))) = (lo, hi) {
-            if (l - h).abs() <= settings.rtol * a {
-                return Ok(FeThreshold {
-                    alpha: sign * a,
-                    last: eval,
-                    vectors,
-                    history,
-                    inertia_agrees,
-                });
-            }
-        }
-        if a > 1e8 * start || a < 1e-8 * start {
+        if !(1e-8 * start..=1e8 * start).contains(&a) {
             return Err(EigenError::Search(format!("no sign change of lambda_min between |alpha| = {} and {}: no FE threshold found near the Riccati value {start}", start * 1e-8, start * 1e8)));
         }
     }
-    Err(EigenError::Search(format!("the threshold search did not converge in {} evaluations (last |alpha| = {a}, lambda_min history {:?})", settings.max_iterations, history.iter().map(|e| (e.alpha, e.lambda_min())).collect::<Vec<_>>())))
+    Err(EigenError::Search(format!(
+        "the threshold search did not converge in {} evaluations (last |alpha| = {a}, lambda_min history {:?})",
+        settings.max_iterations,
+        history.iter().map(|e| (e.alpha, e.lambda_min())).collect::<Vec<_>>()
+    )))
+}
+
+/// Whether the inertia counts agree with the eigenvalues: no count below what SLEPc found, and
+/// a stable count (0) wherever lambda_min > target. None without inertia.
+fn inertia_consistency(history: &[Evaluation], target: f64) -> Option<bool> {
+    let mut any = false;
+    let mut ok = true;
+    for e in history {
+        if let Some(c) = e.below_target {
+            any = true;
+            let found = e.lambdas.iter().filter(|&&l| l < target).count() as i64;
+            ok &= c >= found && (e.lambda_min() <= target || c == 0 || c > found);
+        }
+    }
+    any.then_some(ok)
 }

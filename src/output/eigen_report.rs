@@ -52,6 +52,9 @@ pub struct EigenReport {
     pub evaluations: Vec<Evaluation>,
     /// The eigenvalues (mu / Ri^2) nearest the target at the last evaluation.
     pub lambdas: Vec<f64>,
+    /// With `--verify EPS`: the spectrum at alpha_c (1 - EPS) and alpha_c (1 + EPS).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub checks: Vec<Evaluation>,
     /// Whether the MUMPS inertia counts agreed with the eigenvalue signs (null: unavailable).
     pub inertia_agrees: Option<bool>,
     /// Wall time of the FE work (setup, assembly, eigen solves), seconds.

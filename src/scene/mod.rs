@@ -15,7 +15,7 @@
 //! m_min = 2
 //! m_max = 40
 //! [fe]                           # the finite-element model of `restube eigen`
-//! element = "taylor-hood"        # or "mini"
+//! element = "mini"               # or "taylor-hood"
 //! mesh_n = 16                    # radial layers of the structured annulus (or mesh = "tube.msh")
 //! ntheta = 240                   # angular layers [default: square cells at the mid radius]
 //! grading = 4.0                  # thickest / thinnest layer, thinnest at the wrinkling face
@@ -134,10 +134,12 @@ pub struct Scene {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Element {
-    /// P1 + bubble / P1, the bubble condensed exactly.
-    Mini,
-    /// P2 / P1.
+    /// P1 + bubble / P1, the bubble condensed exactly (the default: thresholds converge from
+    /// above as O(h^2)).
     #[default]
+    Mini,
+    /// P2 / P1. Caution: on the tube it shows mesh-scale instabilities far below the physical
+    /// threshold (the MUMPS inertia finds them; see the README).
     TaylorHood,
 }
 
@@ -174,6 +176,9 @@ pub struct FeSpec {
     /// Relative tolerance on the FE threshold.
     #[serde(default = "default_fe_rtol")]
     pub alpha_rtol: f64,
+    /// Also evaluate the spectrum at alpha_c (1 -/+ verify), to check the sign change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verify: Option<f64>,
 }
 
 fn default_mesh_n() -> usize {
@@ -185,7 +190,7 @@ fn default_fe_rtol() -> f64 {
 
 impl Default for FeSpec {
     fn default() -> Self {
-        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol() }
+        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol(), verify: None }
     }
 }
 
@@ -208,6 +213,11 @@ impl FeSpec {
         if let Some(k) = self.sector {
             if k < 2 {
                 return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
+            }
+        }
+        if let Some(v) = self.verify {
+            if !(v.is_finite() && v > 0.0 && v < 1.0) {
+                return bad("verify", v, " and in (0, 1)");
             }
         }
         if !(self.alpha_rtol.is_finite() && self.alpha_rtol > 0.0 && self.alpha_rtol < 0.1) {
