@@ -1,0 +1,223 @@
+//! `restube eigen` on 1 and 2 MPI ranks: FE thresholds (SLEPc, Mini element) against the
+//! in-crate Riccati clamped-face values.
+//!
+//! Each test runs the release-built binary under `timeout mpirun -n K` (a hang fails the test
+//! instead of blocking CI) and reads rank 0's JSON. Meshes are moderate (each run takes a few
+//! seconds); the 2e5-dof runs are in `scripts/bench-eigen`.
+//!
+//! Mesh choices: the low-m cases (parabolic tensile m = 8, logarithmic m = 10..13, exponential
+//! tensile m = 7) use the full annulus, where the FE picks its own m; the high-m cases
+//! (parabolic compressive m = 27, exponential compressive m = 51, the Riccati clamped critical
+//! modes) use a periodic sector 2 pi / m graded toward the wrinkling face, which fixes m.
+use serde_json::Value;
+use std::process::Command;
+
+/// Runs `restube eigen <args> --format json` on `ranks` ranks; returns the JSON of rank 0.
+fn eigen(ranks: usize, args: &[&str]) -> Value {
+    let out = run(ranks, &[args, &["--format", "json"]].concat());
+    assert!(out.status.success(), "restube eigen {args:?} on {ranks} ranks failed:\n{}", text(&out));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&out)))
+}
+
+fn run(ranks: usize, args: &[&str]) -> std::process::Output {
+    let out = Command::new("timeout")
+        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_restube"))
+        .arg("eigen")
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
+    assert_ne!(out.status.code(), Some(124), "restube eigen {args:?} on {ranks} ranks timed out (hang):\n{}", text(&out));
+    out
+}
+
+fn text(out: &std::process::Output) -> String {
+    format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("no number {key:?} in {v}"))
+}
+
+/// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing.
+fn check_against_riccati(args: &[&str], expect_m: Option<u64>) -> Value {
+    let r = eigen(2, args);
+    assert_eq!(r["ranks"], 2);
+    let d = num(&r, "relative_difference");
+    assert!(d.abs() < 0.02, "{args:?}: FE alpha {} vs Riccati {} (m = {}): {d:+.4}", r["alpha"], r["riccati_alpha"], r["m"]);
+    // The Mini element converges from above.
+    assert!(d > -1e-3, "{args:?}: FE below Riccati by {d}");
+    if let Some(m) = expect_m {
+        assert_eq!(r["m"].as_u64(), Some(m), "{args:?}: {r}");
+    }
+    assert_eq!(r["multiplicity"], 2, "{args:?}: the cos/sin pair should be a double eigenvalue: {r}");
+    assert_eq!(r["inertia_agrees"], true, "{args:?}: {r}");
+    let sign = if args.contains(&"compressive") { -1.0 } else { 1.0 };
+    assert!(num(&r, "alpha") * sign > 0.0);
+    r
+}
+
+#[test]
+fn parabolic_tensile_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "32"], Some(8));
+}
+
+#[test]
+fn parabolic_compressive_m27_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "parabolic", "--sign", "compressive", "--mesh-n", "24", "--grading", "8", "--sector", "27", "--ntheta", "40"], Some(27));
+}
+
+#[test]
+fn logarithmic_tensile_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--mesh-n", "40"], None);
+}
+
+#[test]
+fn logarithmic_compressive_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--mesh-n", "40"], None);
+}
+
+#[test]
+fn exponential_tensile_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "exponential", "--sign", "tensile", "--mesh-n", "32"], Some(7));
+}
+
+#[test]
+fn exponential_compressive_m51_matches_riccati_on_two_ranks() {
+    check_against_riccati(&["--potential", "exponential", "--sign", "compressive", "--mesh-n", "24", "--grading", "8", "--sector", "51", "--ntheta", "40"], Some(51));
+}
+
+/// Three meshes (h, h/2, h/4) of the m = 8 sector: the error against the Riccati value falls
+/// at about O(h^2), from above.
+#[test]
+fn mini_threshold_error_shrinks_at_second_order() {
+    let errors: Vec<f64> = ["8", "16", "32"]
+        .iter()
+        .map(|n| {
+            let r = eigen(2, &["--potential", "parabolic", "--sign", "tensile", "--sector", "8", "--mesh-n", n]);
+            assert_eq!(r["m"], 8);
+            num(&r, "relative_difference")
+        })
+        .collect();
+    assert!(errors.iter().all(|&e| e > 0.0), "FE should lie above Riccati: {errors:?}");
+    for w in errors.windows(2) {
+        let rate = (w[0] / w[1]).log2();
+        assert!((1.7..2.5).contains(&rate), "convergence rate {rate} (errors {errors:?})");
+    }
+}
+
+#[test]
+fn one_and_two_ranks_agree() {
+    let args = ["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "16", "--alpha-rtol", "1e-10"];
+    let (a1, a2) = (eigen(1, &args), eigen(2, &args));
+    assert_eq!((a1["ranks"].as_u64(), a2["ranks"].as_u64()), (Some(1), Some(2)));
+    assert_eq!(a1["dofs"], a2["dofs"]);
+    assert_eq!(a1["m"], a2["m"]);
+    let (x, y) = (num(&a1, "alpha"), num(&a2, "alpha"));
+    assert!(((x - y) / x).abs() < 1e-8, "1 rank {x} vs 2 ranks {y}");
+}
+
+/// 0.1 % below alpha_c the spectrum is positive and the inertia counts nothing below the target
+/// (-0.01 mu / Ri^2); 0.1 % above, the cos/sin pair is negative, below the target, and counted
+/// twice.
+#[test]
+fn just_below_and_above_the_threshold() {
+    let r = eigen(2, &["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "16", "--verify", "1e-3"]);
+    let checks = r["checks"].as_array().expect("checks");
+    let (below, above) = (&checks[0], &checks[1]);
+    let lam = |c: &Value, i: usize| c["lambdas"][i].as_f64().expect("lambda");
+    assert!(lam(below, 0) > 0.0, "below: {below}");
+    assert_eq!(below["below_target"], 0, "{below}");
+    assert!(lam(above, 0) < -0.01 && lam(above, 1) < -0.01, "above: {above}");
+    assert!(lam(above, 2) > 0.0, "above: only the pair crosses: {above}");
+    assert_eq!(above["below_target"], 2, "{above}");
+    // The double eigenvalue: equal to rounding at the threshold, one m.
+    let l = r["lambdas"].as_array().expect("lambdas");
+    let (l0, l1, l2) = (l[0].as_f64().unwrap(), l[1].as_f64().unwrap(), l[2].as_f64().unwrap());
+    assert!((l0 - l1).abs() < 1e-6 * l2.abs(), "pair {l0} {l1} (next {l2})");
+    assert_eq!(r["multiplicity"], 2);
+    assert!(num(&r, "purity") > 10.0, "{r}");
+}
+
+/// The exponential potential at a thick wall (Ro/Ri = 4): a clear result, or a clear error.
+#[test]
+fn exponential_thick_wall_behaves() {
+    for sign in ["tensile", "compressive"] {
+        let out = run(2, &["--potential", "exponential", "--ratio", "4", "--sign", sign, "--mesh-n", "24", "--format", "json"]);
+        if out.status.success() {
+            let r: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+            let a = num(&r, "alpha");
+            assert!(a.is_finite() && a != 0.0);
+            assert!(num(&r, "relative_difference").abs() < 0.2, "{r}");
+            assert_eq!(r["inertia_agrees"], true);
+        } else {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+            assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+        }
+    }
+}
+
+#[test]
+fn writes_the_eigenvector_and_a_figure() {
+    let dir = std::env::temp_dir().join(format!("restube-eigen-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let r = eigen(2, &["--potential", "parabolic", "--mesh-n", "8", "--out", dir.to_str().expect("utf-8 path")]);
+    let files: Vec<&str> = r["files"].as_array().expect("files").iter().filter_map(|f| f.as_str()).collect();
+    assert_eq!(files.len(), 3, "{files:?}");
+    for ext in ["h5", "xdmf", "png"] {
+        let f = files.iter().find(|f| f.ends_with(ext)).unwrap_or_else(|| panic!("no .{ext} in {files:?}"));
+        assert!(std::fs::metadata(f).map(|m| m.len() > 100).unwrap_or(false), "{f}");
+    }
+    let h5 = hdf5::File::open(files.iter().find(|f| f.ends_with("h5")).unwrap()).expect("HDF5 opens");
+    let u: Vec<f64> = h5.dataset("fields/displacement").and_then(|d| d.read_raw()).expect("displacement");
+    let max = u.chunks(3).map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
+    assert!((max - 1.0).abs() < 1e-12, "normalised to max |u| = 1: {max}");
+    let xdmf = std::fs::read_to_string(files.iter().find(|f| f.ends_with("xdmf")).unwrap()).expect("xdmf");
+    assert!(xdmf.contains("/fields/displacement"));
+}
+
+/// PETSc options after `--` reach PETSc and override restube's defaults.
+#[test]
+fn petsc_options_reach_petsc() {
+    let out = run(2, &["--potential", "parabolic", "--mesh-n", "8", "--format", "json", "--", "-eps_view", "-st_pc_factor_mat_solver_type", "superlu_dist"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("EPS Object") && s.contains("superlu_dist"), "{s}");
+    // SuperLU_DIST's factor (it also reports an inertia) gives MUMPS's threshold.
+    let json_start = s.find("{\n").expect("JSON after the EPS view");
+    let r: Value = serde_json::from_str(s[json_start..].trim()).expect("JSON");
+    assert_ne!(r["inertia_agrees"], false, "{r}");
+    let mumps = eigen(2, &["--potential", "parabolic", "--mesh-n", "8"]);
+    assert!(((num(&r, "alpha") - num(&mumps, "alpha")) / num(&mumps, "alpha")).abs() < 1e-7);
+}
+
+#[test]
+fn reads_a_gmsh_mesh() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/annulus_coarse.msh");
+    let r = eigen(2, &["--potential", "parabolic", "--mesh", mesh]);
+    assert!(num(&r, "relative_difference").abs() < 0.5 && num(&r, "alpha") > 0.0, "{r}");
+    assert!(r["mesh"].as_str().is_some_and(|m| m.ends_with("annulus_coarse.msh")));
+}
+
+#[test]
+fn bad_input_is_one_message_and_exit_code_2() {
+    for args in [
+        vec!["--mesh-n", "0"],
+        vec!["--faces", "free"],
+        vec!["--mesh", "/nonexistent/tube.msh"],
+        vec!["--grading", "0.5"],
+        vec!["--sector", "1"],
+        vec!["--alpha-rtol", "-1"],
+        vec!["--ratio", "0.5"],
+        vec!["--potential", "alpha*R"],
+    ] {
+        let out = run(2, &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out));
+        assert_eq!(err.matches("error:").count(), 1, "{args:?}: one message from rank 0 only: {err}");
+        assert!(out.stdout.is_empty() && !err.contains("panicked"), "{args:?}: {}", text(&out));
+    }
+}
