@@ -37,7 +37,26 @@ pub struct ThresholdSettings {
 
 impl Default for ThresholdSettings {
     fn default() -> Self {
-        ThresholdSettings { alpha_max: 1e4, alpha_rtol: 1e-11, method: Method::Riccati, riccati: RiccatiSettings::default() }
+        ThresholdSettings::for_accuracy(DEFAULT_ACCURACY)
+    }
+}
+
+/// The relative accuracy on alpha_c restube aims for unless a scene asks otherwise.
+pub const DEFAULT_ACCURACY: f64 = 1e-10;
+
+impl ThresholdSettings {
+    /// Settings that deliver alpha_c to about `accuracy` (relative). Measured (examples/
+    /// accuracy_trade.rs, Ro/Ri = 2): the error in alpha_c is 1e-2 to 3e-2 times the integrator's
+    /// relative tolerance, so the tolerance is set equal to the accuracy asked for, and Brent
+    /// stops at a tenth of it.
+    pub fn for_accuracy(accuracy: f64) -> Self {
+        let accuracy = accuracy.clamp(1e-13, 1e-3);
+        ThresholdSettings {
+            alpha_max: 1e4,
+            alpha_rtol: 0.1 * accuracy,
+            method: Method::Riccati,
+            riccati: RiccatiSettings { rtol: accuracy.max(1e-13), ..RiccatiSettings::default() },
+        }
     }
 }
 
@@ -196,9 +215,9 @@ pub fn critical_amplitude_from(
     Ok(Some(root))
 }
 
-/// The critical |alpha| for `problem`, starting from Biot's large-m estimate.
+/// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
 pub fn critical_amplitude(problem: &StabilityProblem, settings: &ThresholdSettings) -> Result<Option<f64>, ThresholdError> {
-    let guess = problem.biot_amplitude().unwrap_or(1.0);
+    let guess = problem.initial_guess().unwrap_or(1.0);
     let factor = if settings.method == Method::Compound { 1.25 } else { 1.6 };
     critical_amplitude_from(problem, settings, guess, factor)
 }
