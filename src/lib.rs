@@ -15,3 +15,4 @@ pub mod output;
 pub mod cli;
 pub mod eigen;
 pub mod petsc;
+pub mod distributed;

@@ -254,11 +254,52 @@ impl Matrix {
         Ok((Vector::from_raw(&self.petsc, r), Vector::from_raw(&self.petsc, l)))
     }
 
+    /// The stored columns and values of global row `row`, which this rank must own
+    /// (`MatGetRow`/`MatRestoreRow`; assembled matrix).
+    pub fn row(&self, row: usize) -> Result<(Vec<usize>, Vec<f64>)> {
+        let r = Int::try_from(row).map_err(|_| Error::Usage(format!("{row} exceeds PetscInt")))?;
+        let (mut n, mut cols, mut vals): (Int, *const Int, *const f64) = (0, std::ptr::null(), std::ptr::null());
+        // SAFETY: live, assembled Mat; PETSc lends `n` columns and values until MatRestoreRow.
+        check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, &mut vals) })?;
+        let copied = if n > 0 {
+            let (c, v) = unsafe { (std::slice::from_raw_parts(cols, n as usize), std::slice::from_raw_parts(vals, n as usize)) };
+            (c.iter().map(|&j| j as usize).collect(), v.to_vec())
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        check(unsafe { ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, &mut vals) })?;
+        Ok(copied)
+    }
+
+    /// Storage statistics summed over the ranks (`MatGetInfo`, `MAT_GLOBAL_SUM`): after exact
+    /// preallocation `mallocs` is 0 and `nonzeros_allocated == nonzeros_used`. Collective.
+    pub fn info(&self) -> Result<MatrixInfo> {
+        // SAFETY: MatInfo is plain old data; live Mat, valid out-pointer.
+        let mut info: ffi::MatInfo = unsafe { std::mem::zeroed() };
+        check(unsafe { ffi::MatGetInfo(self.raw, ffi::MAT_GLOBAL_SUM, &mut info) })?;
+        Ok(MatrixInfo {
+            nonzeros_allocated: info.nz_allocated as u64,
+            nonzeros_used: info.nz_used as u64,
+            mallocs: info.mallocs as u64,
+            memory_bytes: info.memory as u64,
+        })
+    }
+
     /// `y = A x` (`MatMult`). Collective.
     pub fn mult(&self, x: &Vector, y: &mut Vector) -> Result<()> {
         // SAFETY: live Mat and Vecs.
         check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
     }
+}
+
+/// [`Matrix::info`]: global storage statistics of a matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MatrixInfo {
+    pub nonzeros_allocated: u64,
+    pub nonzeros_used: u64,
+    /// Allocations during `MatSetValues` (0 when the preallocation was exact).
+    pub mallocs: u64,
+    pub memory_bytes: u64,
 }
 
 /// Counts or indices as `PetscInt`, refusing values beyond its (32-bit) range.

@@ -40,7 +40,7 @@ pub use context::{options_after_dashdash, Petsc};
 pub use eigensolver::{Eigensolver, Eigenvalue, ProblemType};
 pub use error::{Error, Result};
 pub use linear_solver::{Factor, Inertia, KspReport, LinearSolver};
-pub use matrix::{local_range, Matrix};
+pub use matrix::{local_range, Matrix, MatrixInfo};
 pub use scatter::Scatter;
 pub use snes::{CallbackResult, Snes, SnesReport};
 pub use vector::Vector;
