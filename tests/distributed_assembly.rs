@@ -1,0 +1,317 @@
+//! Distributed assembly (`restube::distributed`) on 1 and 2 MPI ranks against the serial CSR
+//! assembly of `fem`.
+//!
+//! Each test re-runs this test binary under `timeout mpirun -n N` (N = 1, 2) with
+//! `RESTUBE_DIST_CHILD` set; every rank assembles the residual and the tangent of its part at a
+//! non-trivial state (a smooth interpolated displacement and pressure plus bubble values,
+//! parabolic alpha = 2, outer face clamped) and writes its owned rows to a JSON file. The parent
+//! (no MPI) checks, to 1e-12 relative:
+//! - N ranks == the serial CSR assembly of the same N-part numbering;
+//! - 2 ranks == 1 rank, through the map between the two dof numberings (same nodes, edges, cells);
+//! - no PETSc malloc during assembly (`MatGetInfo`), allocated == used nonzeros == the pattern's,
+//!   an entry outside the preallocation is an error, and `-malloc_dump` reports no leak.
+use restube::distributed::Assembler;
+use restube::fem::{CsrMatrix, ElementKind, Problem, ResidualStress};
+use restube::mesh::gmsh::read_msh;
+use restube::mesh::{AnnulusMesh, BoundaryTag, Mesh, Partition};
+use restube::model::{Potential, Tube};
+use restube::petsc::Petsc;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CHILD: &str = "RESTUBE_DIST_CHILD";
+const RESULTS: &str = "RESTUBE_DIST_RESULTS";
+
+// ---------------------------------------------------------------------------------------------
+// The problems (the same in the children and the parent)
+
+#[derive(Clone, Copy)]
+enum Source {
+    /// Generated annulus, angular partition.
+    Annulus,
+    /// `meshes/annulus_coarse.msh`, recursive bisection.
+    Gmsh,
+}
+
+fn mesh(source: Source) -> Mesh {
+    match source {
+        Source::Annulus => AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 5).build().unwrap(),
+        Source::Gmsh => read_msh(&Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/annulus_coarse.msh")).unwrap(),
+    }
+}
+
+fn problem(source: Source, kind: ElementKind, parts: usize) -> Problem {
+    let m = mesh(source);
+    let partition = match source {
+        Source::Annulus => Partition::angular(&m, parts).unwrap(),
+        Source::Gmsh => Partition::bisection(&m, parts).unwrap(),
+    };
+    let material = ResidualStress { tube: Tube::with_ratio(2.0).unwrap(), potential: Potential::Parabolic, alpha: 2.0 };
+    Problem::for_tube(m, kind, &material, partition, &[BoundaryTag::Outer]).unwrap()
+}
+
+/// A smooth state vanishing on the outer face (Ro = 2), plus bubble values from the centroids:
+/// u = eps (R - Ro) (cos 3Th e_R + 1/2 sin 3Th e_Th), q = eps R cos 3Th.
+fn state(p: &Problem) -> Vec<f64> {
+    let (eps, ro) = (0.08, 2.0);
+    let u = |x: [f64; 2]| {
+        let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
+        let (ur, ut) = (eps * (r - ro) * (3.0 * th).cos(), 0.5 * eps * (r - ro) * (3.0 * th).sin());
+        [ur * th.cos() - ut * th.sin(), ur * th.sin() + ut * th.cos()]
+    };
+    let q = |x: [f64; 2]| eps * x[0].hypot(x[1]) * (3.0 * x[1].atan2(x[0])).cos();
+    let mut x = p.interpolate(u, q);
+    if p.kind() == ElementKind::Mini {
+        for c in 0..p.mesh.num_cells() {
+            let pts = p.mesh.cell_points(c);
+            let (cx, cy) = ((pts[0][0] + pts[1][0] + pts[2][0]) / 3.0, (pts[0][1] + pts[1][1] + pts[2][1]) / 3.0);
+            let b = p.dofs.bubble_dof[c];
+            x[b] = 0.01 * (2.0 * cx).sin();
+            x[b + 1] = 0.01 * (3.0 * cy).cos();
+        }
+    }
+    x
+}
+
+/// `map[d]` = the number in `to` of dof `d` of `from` (same mesh and element, other partition).
+fn dof_map(from: &Problem, to: &Problem) -> Vec<usize> {
+    let mut map = vec![usize::MAX; from.num_dofs()];
+    let mut link = |a: &[usize], b: &[usize], n: usize| {
+        for (&x, &y) in a.iter().zip(b) {
+            for k in 0..n {
+                map[x + k] = y + k;
+            }
+        }
+    };
+    link(&from.dofs.node_dof, &to.dofs.node_dof, 3);
+    link(&from.dofs.edge_dof, &to.dofs.edge_dof, 2);
+    link(&from.dofs.bubble_dof, &to.dofs.bubble_dof, 2);
+    assert!(map.iter().all(|&d| d < to.num_dofs()), "every dof mapped");
+    map
+}
+
+// ---------------------------------------------------------------------------------------------
+// The MPI child
+
+/// Each rank: assemble at the state, report owned residual entries, owned matrix rows, storage
+/// statistics, and that an entry outside the preallocation and a wrong part count are refused.
+fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
+    let p = problem(source, kind, petsc.size() as usize);
+    let x_all = state(&p);
+    let mut asm = Assembler::new(petsc, &p).unwrap();
+    let x = asm.vector_from(&x_all).unwrap();
+    let mut r = asm.vector().unwrap();
+    let mut k = asm.matrix().unwrap();
+    asm.residual(&x, &mut r).unwrap();
+    asm.tangent(&x, &mut k).unwrap();
+    // A second assembly into the same objects gives the same values (zeroed first).
+    asm.residual(&x, &mut r).unwrap();
+    asm.tangent(&x, &mut k).unwrap();
+    let info = k.info().unwrap();
+    let owned = asm.owned();
+    let residual = r.local_values().unwrap();
+    let rows: Vec<Value> = owned
+        .clone()
+        .map(|row| {
+            let (c, v) = k.row(row).unwrap();
+            json!([c, v])
+        })
+        .collect();
+
+    // After assembly the pattern is exact: an entry outside it is an error on every rank (with
+    // MAT_NEW_NONZERO_ALLOCATION_ERR), not a silent malloc.
+    let pattern = p.pattern();
+    let row = owned.start;
+    let col = owned.clone().chain(0..p.num_dofs()).find(|c| !pattern.row(row).contains(c)).unwrap();
+    k.add_block(&[row], &[col], &[1.0]);
+    let outside = k.assemble().is_err();
+
+    // A problem with the wrong number of parts is refused (on 2 ranks: a 1-part problem).
+    let wrong = problem(source, kind, if petsc.size() == 1 { 2 } else { 1 });
+    let wrong_parts = Assembler::new(petsc, &wrong).err().map(|e| e.to_string());
+    drop((asm, x, r, k));
+    json!({
+        "owned": [owned.start, owned.end],
+        "residual": residual,
+        "rows": rows,
+        "mallocs": info.mallocs,
+        "nz_allocated": info.nonzeros_allocated,
+        "nz_used": info.nonzeros_used,
+        "outside_refused": outside,
+        "wrong_parts": wrong_parts,
+    })
+}
+
+/// In a child: run the case on this rank, write its JSON, return true. In the parent: false.
+fn child(source: Source, kind: ElementKind) -> bool {
+    if std::env::var_os(CHILD).is_none() {
+        return false;
+    }
+    let options: Vec<String> = ["-malloc_debug", "-malloc_dump"].map(String::from).to_vec();
+    let petsc = Petsc::initialize(&options).expect("PETSc initialises");
+    let result = child_body(&petsc, source, kind);
+    let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
+    std::fs::write(dir.join(petsc.rank().to_string()), result.to_string()).expect("result written");
+    true
+}
+
+// ---------------------------------------------------------------------------------------------
+// The parent
+
+/// The children's results directory, removed when the run is over (also when it failed).
+struct ResultsDir(PathBuf);
+
+impl Drop for ResultsDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The whole residual and matrix (as dense rows of (column, value)) the ranks assembled.
+struct Assembled {
+    residual: Vec<f64>,
+    rows: Vec<Vec<(usize, f64)>>,
+}
+
+/// Runs `test` of this binary on `ranks` ranks; checks exit, hang, leaks and storage, and
+/// collects the ranks' rows.
+fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Assembled {
+    let dir = ResultsDir(std::env::temp_dir().join(format!("restube-dist-{}-{test}-{ranks}", std::process::id())));
+    std::fs::create_dir_all(&dir.0).expect("results directory");
+    let out = Command::new("timeout")
+        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(std::env::current_exe().expect("test binary"))
+        .args([test, "--exact", "--nocapture", "--test-threads=1"])
+        .env(CHILD, test)
+        .env(RESULTS, &dir.0)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
+    let text = format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert_ne!(out.status.code(), Some(124), "{test} on {ranks} ranks timed out (hang):\n{text}");
+    assert!(out.status.success(), "{test} on {ranks} ranks failed ({}):\n{text}", out.status);
+    // A -malloc_dump report line: "[ 0]48 bytes VecCreate() ...".
+    let leak = text.lines().find(|l| {
+        let l = l.trim_start();
+        l.starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
+    });
+    assert!(leak.is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{text}");
+
+    let mut all = Assembled { residual: vec![f64::NAN; num_dofs], rows: vec![Vec::new(); num_dofs] };
+    let mut end = 0;
+    for rank in 0..ranks {
+        let file = std::fs::read_to_string(dir.0.join(rank.to_string())).unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
+        let v: Value = serde_json::from_str(&file).expect("JSON");
+        let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
+        assert_eq!(owned[0], end, "contiguous ownership");
+        end = owned[1];
+        assert_eq!(v["mallocs"], 0, "{ranks} ranks: PETSc allocated during assembly");
+        assert_eq!(v["nz_allocated"], v["nz_used"], "{ranks} ranks: preallocation not exact");
+        assert_eq!(v["nz_used"].as_u64(), Some(pattern_nnz as u64), "{ranks} ranks: stored nonzeros");
+        assert_eq!(v["outside_refused"], true, "{ranks} ranks: an entry outside the pattern was accepted");
+        let wrong = v["wrong_parts"].as_str().unwrap_or_else(|| panic!("a wrong part count was accepted: {v}"));
+        assert!(wrong.contains("parts for"), "{wrong}");
+        let residual: Vec<f64> = serde_json::from_value(v["residual"].clone()).unwrap();
+        all.residual[owned[0]..owned[1]].copy_from_slice(&residual);
+        for (i, row) in v["rows"].as_array().unwrap().iter().enumerate() {
+            let (c, x): (Vec<usize>, Vec<f64>) = serde_json::from_value(row.clone()).unwrap();
+            all.rows[owned[0] + i] = c.into_iter().zip(x).collect();
+        }
+    }
+    assert_eq!(end, num_dofs, "every dof owned");
+    all
+}
+
+fn max_abs(v: impl Iterator<Item = f64>) -> f64 {
+    v.fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// `a` (numbering of `pa`) equals the serial CSR residual and tangent of `ps` through `map`.
+fn assert_equal(what: &str, a: &Assembled, map: &[usize], r_ref: &[f64], k_ref: &CsrMatrix) {
+    let (rs, ks) = (max_abs(r_ref.iter().copied()), max_abs(k_ref.values.iter().copied()));
+    assert!(rs > 1e-3, "{what}: a non-trivial residual ({rs})");
+    for (d, &x) in a.residual.iter().enumerate() {
+        let y = r_ref[map[d]];
+        assert!((x - y).abs() <= 1e-12 * rs, "{what}: residual[{d}] {x} vs {y}");
+    }
+    let mut count = 0;
+    for (d, row) in a.rows.iter().enumerate() {
+        assert_eq!(row.len(), k_ref.pattern.row(map[d]).len(), "{what}: row {d} length");
+        for &(c, x) in row {
+            let y = k_ref.get(map[d], map[c]);
+            assert!((x - y).abs() <= 1e-12 * ks, "{what}: K[{d}, {c}] {x} vs {y}");
+            count += 1;
+        }
+    }
+    assert_eq!(count, k_ref.pattern.nnz(), "{what}: nonzeros");
+}
+
+fn check(test: &str, source: Source, kind: ElementKind) {
+    let serial = |parts: usize| {
+        let p = problem(source, kind, parts);
+        let x = state(&p);
+        let mut r = vec![0.0; p.num_dofs()];
+        p.residual(&x, None, &mut r).unwrap();
+        let mut k = CsrMatrix::zeros(p.pattern());
+        p.tangent(&x, None, &mut k).unwrap();
+        (p, r, k)
+    };
+    let (p1, r1, k1) = serial(1);
+    let (p2, r2, k2) = serial(2);
+    let one = mpirun(test, 1, k1.pattern.nnz(), p1.num_dofs());
+    let two = mpirun(test, 2, k2.pattern.nnz(), p2.num_dofs());
+    let id: Vec<usize> = (0..p1.num_dofs()).collect();
+    assert_equal("1 rank vs serial CSR", &one, &id, &r1, &k1);
+    let id: Vec<usize> = (0..p2.num_dofs()).collect();
+    assert_equal("2 ranks vs serial CSR (2-part numbering)", &two, &id, &r2, &k2);
+    // 2 ranks vs 1 rank: the 1-rank PETSc assembly as the reference, renumbered.
+    let ref_rows: Vec<(usize, usize, f64)> =
+        one.rows.iter().enumerate().flat_map(|(r, row)| row.iter().map(move |&(c, v)| (r, c, v))).collect();
+    let mut k_one = CsrMatrix::zeros(k1.pattern.clone());
+    for (r, c, v) in ref_rows {
+        restube::fem::MatrixTarget::add_matrix(&mut k_one, &[r], &[c], &[v]);
+    }
+    assert_equal("2 ranks vs 1 rank", &two, &dof_map(&p2, &p1), &one.residual, &k_one);
+}
+
+#[test]
+fn mini_on_1_and_2_ranks_equals_serial() {
+    if child(Source::Annulus, ElementKind::Mini) {
+        return;
+    }
+    check("mini_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::Mini);
+}
+
+#[test]
+fn taylor_hood_on_1_and_2_ranks_equals_serial() {
+    if child(Source::Annulus, ElementKind::TaylorHood) {
+        return;
+    }
+    check("taylor_hood_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::TaylorHood);
+}
+
+#[test]
+fn condensed_mini_on_1_and_2_ranks_equals_serial() {
+    if child(Source::Annulus, ElementKind::MiniCondensed) {
+        return;
+    }
+    check("condensed_mini_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::MiniCondensed);
+}
+
+#[test]
+fn gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial() {
+    if child(Source::Gmsh, ElementKind::Mini) {
+        return;
+    }
+    check("gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial", Source::Gmsh, ElementKind::Mini);
+}
+
+#[test]
+fn gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial() {
+    if child(Source::Gmsh, ElementKind::TaylorHood) {
+        return;
+    }
+    check("gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial", Source::Gmsh, ElementKind::TaylorHood);
+}
