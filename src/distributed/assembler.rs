@@ -10,9 +10,17 @@
 //! Each assembly is collective: gather the ghosts, add the part's element contributions (owned
 //! rows locally, other rows through PETSc's stash), then `assemble` (which also reports, on every
 //! rank, an error any rank met).
-use super::targets::{MatrixBlocks, OwnedAndStash};
+//!
+//! The tangent is first summed into a rank-local CSR matrix holding the global pattern's rows
+//! this part touches (owned and ghost rows; fem's merge insertion, no search), then handed to
+//! PETSc row by row: an owned row is one memory copy into the assembled MPIAIJ storage
+//! (`MatSetValuesRow`: its stored columns are the pattern's, in the same increasing order), a
+//! ghost row one `MatSetValues(ADD_VALUES)` through the stash. [`Assembler::matrix`] sets the
+//! pattern once (zeros) so that every later assembly takes this path. Element-wise
+//! `MatSetValues` was 4x slower (searching each entry in PETSc's rows).
+use super::targets::OwnedAndStash;
 use super::DistributedError;
-use crate::fem::{GhostedValues, Problem};
+use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
 use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
 use std::ops::Range;
 
@@ -27,6 +35,10 @@ pub struct Assembler<'p> {
     off_diagonal_nnz: Vec<usize>,
     off_rows: Vec<Int>,
     off_values: Vec<f64>,
+    /// The global pattern's owned and ghost rows (other rows empty): the tangent's local sums.
+    local: CsrMatrix,
+    /// The number of nonzeros of the whole pattern (checked against a matrix handed in).
+    pattern_nnz: u64,
 }
 
 impl<'p> Assembler<'p> {
@@ -42,7 +54,10 @@ impl<'p> Assembler<'p> {
         }
         let part = petsc.rank() as usize;
         let owned = problem.dofs.owned[part].clone();
-        let (diagonal_nnz, off_diagonal_nnz) = problem.pattern().block_counts(owned.clone());
+        let pattern = problem.pattern();
+        let (diagonal_nnz, off_diagonal_nnz) = pattern.block_counts(owned.clone());
+        let pattern_nnz = pattern.nnz() as u64;
+        let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
         let template = Vector::new(petsc, owned.len())?;
         let ghosts: Vec<Int> = problem.dofs.ghosts[part].iter().map(|&d| d as Int).collect();
         let scatter = Scatter::new(&template, &ghosts)?;
@@ -56,6 +71,8 @@ impl<'p> Assembler<'p> {
             off_diagonal_nnz,
             off_rows: Vec::new(),
             off_values: Vec::new(),
+            local,
+            pattern_nnz,
         })
     }
 
@@ -89,11 +106,20 @@ impl<'p> Assembler<'p> {
         Ok(v)
     }
 
-    /// The tangent's matrix, preallocated exactly for the problem's pattern (entries zero until
-    /// [`Assembler::tangent`]). Collective.
+    /// The tangent's matrix, preallocated exactly for the problem's pattern and assembled once
+    /// with zeros in it (so its storage order is the pattern's). Collective.
     pub fn matrix(&self) -> Result<Matrix, DistributedError> {
         let n = self.owned.len();
-        Ok(Matrix::new(&self.petsc, n, n, &self.diagonal_nnz, &self.off_diagonal_nnz)?)
+        let mut k = Matrix::new(&self.petsc, n, n, &self.diagonal_nnz, &self.off_diagonal_nnz)?;
+        let mut cols: Vec<Int> = Vec::new();
+        for r in self.owned.clone() {
+            cols.clear();
+            cols.extend(self.local.pattern.row(r).iter().map(|&c| c as Int));
+            let zeros = vec![0.0; cols.len()];
+            k.add_values(&[r as Int], &cols, &zeros)?;
+        }
+        k.assemble()?;
+        Ok(k)
     }
 
     /// `r = R(x)`: the residual at the distributed state `x`. Collective.
@@ -132,32 +158,60 @@ impl<'p> Assembler<'p> {
     }
 
     /// `k = K(x)`: the consistent tangent at the distributed state `x`, into a matrix from
-    /// [`Assembler::matrix`]. Collective.
+    /// [`Assembler::matrix`] (every stored value is overwritten). Collective.
     pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
         self.check_layout(x)?;
-        if k.ownership_range()? != self.owned {
-            return Err(DistributedError::Layout("the matrix rows are not this rank's dofs".into()));
+        if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
+            return Err(DistributedError::Layout("the matrix is not this assembler's (use Assembler::matrix)".into()));
         }
         let ghost_values = self.scatter.gather(x)?;
-        k.zero_entries()?;
-        let (problem, part) = (self.problem, self.part);
-        let assembled = x.read(|owned_values| {
+        let (problem, part, owned) = (self.problem, self.part, self.owned.clone());
+        let local = &mut self.local;
+        local.values.fill(0.0);
+        let summed = x.read(|owned_values| {
             let state = GhostedValues {
                 num_dofs: problem.num_dofs(),
-                owned: self.owned.clone(),
+                owned: owned.clone(),
                 owned_values,
                 ghosts: &problem.dofs.ghosts[part],
                 ghost_values: &ghost_values,
             };
-            problem.tangent(&state, Some(part), &mut MatrixBlocks(k))
+            problem.tangent(&state, Some(part), local)
         });
-        let local = match assembled {
-            Ok(r) => r.map_err(DistributedError::from),
+        // Every rank reaches the collective steps, also after a local failure.
+        let owned_rows = match summed {
+            Ok(Ok(())) => self.copy_owned_rows(k),
+            Ok(Err(e)) => Err(e.into()),
             Err(e) => Err(e.into()),
         };
+        // Inserted rows, then added ghost rows: PETSc needs a flush between the two modes.
+        let flushed = k.flush();
+        let ghost_rows = match (&owned_rows, flushed) {
+            (Ok(()), Ok(())) => self.add_ghost_rows(k),
+            (_, Err(e)) => Err(e.into()),
+            (Err(_), _) => Ok(()),
+        };
+        let copied = owned_rows.and(ghost_rows);
         let finished = k.assemble();
-        self.agree(local)?;
+        self.agree(copied)?;
         Ok(finished?)
+    }
+
+    /// The local sums of the owned rows into `k`'s storage (a copy per row).
+    fn copy_owned_rows(&self, k: &mut Matrix) -> Result<(), DistributedError> {
+        let (pattern, values) = (&self.local.pattern, &self.local.values);
+        Ok(k.set_rows(self.owned.start, &pattern.row_ptr[self.owned.start..=self.owned.end], values)?)
+    }
+
+    /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
+    fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
+        let (pattern, values) = (&self.local.pattern, &self.local.values);
+        for &r in &self.problem.dofs.ghosts[self.part] {
+            self.off_rows.clear();
+            self.off_rows.extend(pattern.row(r).iter().map(|&c| c as Int));
+            k.add_values(&[r as Int], &self.off_rows, &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]])?;
+        }
+        Ok(())
     }
 
     /// An error on any rank becomes an error on every rank (the same message).
@@ -181,4 +235,22 @@ impl<'p> Assembler<'p> {
         }
         Ok(())
     }
+}
+
+/// The rows `owned` and `ghosts` of `pattern`, other rows empty (the global row numbering kept).
+fn rows_of(pattern: CsrPattern, owned: &Range<usize>, ghosts: &[usize]) -> CsrPattern {
+    if owned.len() == pattern.num_rows() {
+        return pattern;
+    }
+    let keep = |r: usize| owned.contains(&r) || ghosts.binary_search(&r).is_ok();
+    let mut row_ptr = Vec::with_capacity(pattern.row_ptr.len());
+    let mut col = Vec::new();
+    row_ptr.push(0);
+    for r in 0..pattern.num_rows() {
+        if keep(r) {
+            col.extend_from_slice(pattern.row(r));
+        }
+        row_ptr.push(col.len());
+    }
+    CsrPattern { row_ptr, col }
 }

@@ -188,6 +188,46 @@ impl Matrix {
         self.scratch = idx;
     }
 
+    /// Overwrites every stored value of the owned global rows `first, first + 1, ...`
+    /// (`MatSetValuesRow`): row `first + i` gets `values[offsets[i]..offsets[i + 1]]`, in storage
+    /// order, which for an assembled MPIAIJ matrix is the row's stored columns in increasing
+    /// global order, all of them. A memory copy per row, for matrices whose pattern was set by an
+    /// earlier assembly (every row length is checked first). Local; then [`Matrix::flush`] before
+    /// adding values, or [`Matrix::assemble`].
+    pub fn set_rows(&mut self, first: usize, offsets: &[usize], values: &[f64]) -> Result<()> {
+        let rows = offsets.len().saturating_sub(1);
+        let row = |i: usize| Int::try_from(first + i).map_err(|_| Error::Usage(format!("{} exceeds PetscInt", first + i)));
+        if offsets.last().is_some_and(|&e| e > values.len()) || offsets.windows(2).any(|w| w[0] > w[1]) {
+            return Err(Error::Usage("row offsets beyond the values".into()));
+        }
+        // The stored lengths, while the matrix is assembled (MatSetValuesRow marks it not).
+        for i in 0..rows {
+            let (r, mut n, mut cols): (Int, Int, *const Int) = (row(i)?, 0, std::ptr::null());
+            // SAFETY: live Mat; the columns are lent until MatRestoreRow (PETSc counts nothing
+            // unless asked for columns or values).
+            check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
+            let stored = n as usize; // MatRestoreRow sets the count to zero
+            check(unsafe { ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
+            if stored != offsets[i + 1] - offsets[i] {
+                return Err(Error::Usage(format!("row {} stores {stored} values, {} given", first + i, offsets[i + 1] - offsets[i])));
+            }
+        }
+        for i in 0..rows {
+            // SAFETY: PETSc reads exactly the row's stored count of values, checked above.
+            check(unsafe { ffi::MatSetValuesRow(self.raw, row(i)?, values[offsets[i]..].as_ptr()) })?;
+        }
+        Ok(())
+    }
+
+    /// An intermediate assembly (`MAT_FLUSH_ASSEMBLY`): sends stashed entries, and allows
+    /// switching between inserting ([`Matrix::set_values`], [`Matrix::set_rows`]) and adding.
+    /// Collective.
+    pub fn flush(&mut self) -> Result<()> {
+        // SAFETY: live Mat.
+        check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FLUSH_ASSEMBLY) })?;
+        check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FLUSH_ASSEMBLY) })
+    }
+
     /// Finishes insertion (`MatAssemblyBegin/End`, final assembly); then reports, on every rank,
     /// an error kept by [`Matrix::add_block`] on any rank. Collective.
     pub fn assemble(&mut self) -> Result<()> {
