@@ -127,6 +127,13 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     k.add_block(&[row], &[col], &[1.0]);
     let outside = k.assemble().is_err();
 
+    // A matrix with another pattern (here: no entries) is refused, not written past its rows.
+    let n = owned.len();
+    let mut foreign = restube::petsc::Matrix::new(petsc, n, n, &vec![1; n], &vec![0; n]).unwrap();
+    foreign.assemble().unwrap();
+    let foreign_refused = asm.tangent(&x, &mut foreign).is_err();
+    drop(foreign);
+
     // A problem with the wrong number of parts is refused (on 2 ranks: a 1-part problem).
     let wrong = problem(source, kind, if petsc.size() == 1 { 2 } else { 1 });
     let wrong_parts = Assembler::new(petsc, &wrong).err().map(|e| e.to_string());
@@ -139,6 +146,7 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
         "nz_allocated": info.nonzeros_allocated,
         "nz_used": info.nonzeros_used,
         "outside_refused": outside,
+        "foreign_refused": foreign_refused,
         "wrong_parts": wrong_parts,
     })
 }
@@ -211,6 +219,7 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         assert_eq!(v["nz_allocated"], v["nz_used"], "{ranks} ranks: preallocation not exact");
         assert_eq!(v["nz_used"].as_u64(), Some(pattern_nnz as u64), "{ranks} ranks: stored nonzeros");
         assert_eq!(v["outside_refused"], true, "{ranks} ranks: an entry outside the pattern was accepted");
+        assert_eq!(v["foreign_refused"], true, "{ranks} ranks: a matrix of another pattern was accepted");
         let wrong = v["wrong_parts"].as_str().unwrap_or_else(|| panic!("a wrong part count was accepted: {v}"));
         assert!(wrong.contains("parts for"), "{wrong}");
         let residual: Vec<f64> = serde_json::from_value(v["residual"].clone()).unwrap();
@@ -276,42 +285,21 @@ fn check(test: &str, source: Source, kind: ElementKind) {
     assert_equal("2 ranks vs 1 rank", &two, &dof_map(&p2, &p1), &one.residual, &k_one);
 }
 
-#[test]
-fn mini_on_1_and_2_ranks_equals_serial() {
-    if child(Source::Annulus, ElementKind::Mini) {
-        return;
-    }
-    check("mini_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::Mini);
+/// One test per case: the parent runs `check`, the MPI children the case's body.
+macro_rules! case {
+    ($name:ident, $source:expr, $kind:expr) => {
+        #[test]
+        fn $name() {
+            if child($source, $kind) {
+                return;
+            }
+            check(stringify!($name), $source, $kind);
+        }
+    };
 }
 
-#[test]
-fn taylor_hood_on_1_and_2_ranks_equals_serial() {
-    if child(Source::Annulus, ElementKind::TaylorHood) {
-        return;
-    }
-    check("taylor_hood_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::TaylorHood);
-}
-
-#[test]
-fn condensed_mini_on_1_and_2_ranks_equals_serial() {
-    if child(Source::Annulus, ElementKind::MiniCondensed) {
-        return;
-    }
-    check("condensed_mini_on_1_and_2_ranks_equals_serial", Source::Annulus, ElementKind::MiniCondensed);
-}
-
-#[test]
-fn gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial() {
-    if child(Source::Gmsh, ElementKind::Mini) {
-        return;
-    }
-    check("gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial", Source::Gmsh, ElementKind::Mini);
-}
-
-#[test]
-fn gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial() {
-    if child(Source::Gmsh, ElementKind::TaylorHood) {
-        return;
-    }
-    check("gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial", Source::Gmsh, ElementKind::TaylorHood);
-}
+case!(mini_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::Mini);
+case!(condensed_mini_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::MiniCondensed);
+case!(taylor_hood_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::TaylorHood);
+case!(gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial, Source::Gmsh, ElementKind::Mini);
+case!(gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial, Source::Gmsh, ElementKind::TaylorHood);

@@ -126,32 +126,20 @@ impl<'p> Assembler<'p> {
     pub fn residual(&mut self, x: &Vector, r: &mut Vector) -> Result<(), DistributedError> {
         self.check_layout(x)?;
         self.check_layout(r)?;
-        let ghost_values = self.scatter.gather(x)?;
         let (problem, part, owned) = (self.problem, self.part, self.owned.clone());
         let (off_rows, off_values) = (&mut self.off_rows, &mut self.off_values);
         off_rows.clear();
         off_values.clear();
-        // The local array of r is written directly; x is read through its own array.
-        let assembled = x.read(|owned_values| {
-            let state = GhostedValues {
-                num_dofs: problem.num_dofs(),
-                owned: owned.clone(),
-                owned_values,
-                ghosts: &problem.dofs.ghosts[part],
-                ghost_values: &ghost_values,
-            };
-            r.write(|local| {
+        // r's local array is written directly, other ranks' rows collected for the stash.
+        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
+            Ok(r.write(|local| {
                 local.fill(0.0);
-                let mut target = OwnedAndStash { owned: owned.clone(), local, off_rows, off_values };
-                problem.residual(&state, Some(part), &mut target)
-            })
+                let mut target = OwnedAndStash { owned, local, off_rows, off_values };
+                problem.residual(state, Some(part), &mut target)
+            })??)
         });
         // Every rank reaches the collective assembly, also after a local failure.
-        let local = match assembled {
-            Ok(Ok(Ok(()))) => r.add_values(&self.off_rows, &self.off_values).map_err(DistributedError::from),
-            Ok(Ok(Err(e))) => Err(e.into()),
-            Ok(Err(e)) | Err(e) => Err(e.into()),
-        };
+        let local = summed.and_then(|()| Ok(r.add_values(&self.off_rows, &self.off_values)?));
         let finished = r.assemble();
         self.agree(local)?;
         Ok(finished?)
@@ -164,26 +152,12 @@ impl<'p> Assembler<'p> {
         if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
             return Err(DistributedError::Layout("the matrix is not this assembler's (use Assembler::matrix)".into()));
         }
-        let ghost_values = self.scatter.gather(x)?;
-        let (problem, part, owned) = (self.problem, self.part, self.owned.clone());
+        let (problem, part) = (self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
-        let summed = x.read(|owned_values| {
-            let state = GhostedValues {
-                num_dofs: problem.num_dofs(),
-                owned: owned.clone(),
-                owned_values,
-                ghosts: &problem.dofs.ghosts[part],
-                ghost_values: &ghost_values,
-            };
-            problem.tangent(&state, Some(part), local)
-        });
+        let summed = at_state(problem, part, &mut self.scatter, x, |state| Ok(problem.tangent(state, Some(part), local)?));
         // Every rank reaches the collective steps, also after a local failure.
-        let owned_rows = match summed {
-            Ok(Ok(())) => self.copy_owned_rows(k),
-            Ok(Err(e)) => Err(e.into()),
-            Err(e) => Err(e.into()),
-        };
+        let owned_rows = summed.and_then(|()| self.copy_owned_rows(k));
         // Inserted rows, then added ghost rows: PETSc needs a flush between the two modes.
         let flushed = k.flush();
         let ghost_rows = match (&owned_rows, flushed) {
@@ -235,6 +209,27 @@ impl<'p> Assembler<'p> {
         }
         Ok(())
     }
+}
+
+/// Runs `f` on part `part`'s view of the state `x`: its owned entries and the values of its
+/// ghosts (gathered, collectively).
+fn at_state(
+    problem: &Problem,
+    part: usize,
+    scatter: &mut Scatter,
+    x: &Vector,
+    f: impl FnOnce(&GhostedValues) -> Result<(), DistributedError>,
+) -> Result<(), DistributedError> {
+    let ghost_values = scatter.gather(x)?;
+    x.read(|owned_values| {
+        f(&GhostedValues {
+            num_dofs: problem.num_dofs(),
+            owned: problem.dofs.owned[part].clone(),
+            owned_values,
+            ghosts: &problem.dofs.ghosts[part],
+            ghost_values: &ghost_values,
+        })
+    })?
 }
 
 /// The rows `owned` and `ghosts` of `pattern`, other rows empty (the global row numbering kept).
