@@ -6,10 +6,13 @@
 //! non-trivial state (a smooth interpolated displacement and pressure plus bubble values,
 //! parabolic alpha = 2, outer face clamped) and writes its owned rows to a JSON file. The parent
 //! (no MPI) checks, to 1e-12 relative:
-//! - N ranks == the serial CSR assembly of the same N-part numbering;
+//! - N ranks == the serial CSR assembly of the same N-part numbering (residual, tangent, mass;
+//!   the tangent also by element-wise `MatSetValues` through `targets::MatrixBlocks`);
 //! - 2 ranks == 1 rank, through the map between the two dof numberings (same nodes, edges, cells);
 //! - no PETSc malloc during assembly (`MatGetInfo`), allocated == used nonzeros == the pattern's,
-//!   an entry outside the preallocation is an error, and `-malloc_dump` reports no leak.
+//!   an entry outside the pattern, a matrix of another pattern and a partition with the wrong
+//!   number of parts are errors, and `-malloc_dump` reports no leak.
+use restube::distributed::targets::MatrixBlocks;
 use restube::distributed::Assembler;
 use restube::fem::{CsrMatrix, ElementKind, Problem, ResidualStress};
 use restube::mesh::gmsh::read_msh;
@@ -109,15 +112,32 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     asm.residual(&x, &mut r).unwrap();
     asm.tangent(&x, &mut k).unwrap();
     let info = k.info().unwrap();
+    // The same tangent by element-wise MatSetValues (fem's target on the PETSc matrix).
+    let mut by_element = asm.matrix().unwrap();
+    p.tangent(&restube::fem::GhostedValues {
+        num_dofs: p.num_dofs(),
+        owned: asm.owned(),
+        owned_values: &x_all[asm.owned()],
+        ghosts: &p.dofs.ghosts[asm.part()],
+        ghost_values: &p.dofs.ghosts[asm.part()].iter().map(|&g| x_all[g]).collect::<Vec<_>>(),
+    }, Some(asm.part()), &mut MatrixBlocks(&mut by_element))
+    .unwrap();
+    by_element.assemble().unwrap();
+    let mut mass = asm.matrix().unwrap();
+    asm.mass(0.0, &mut mass).unwrap();
     let owned = asm.owned();
     let residual = r.local_values().unwrap();
-    let rows: Vec<Value> = owned
-        .clone()
-        .map(|row| {
-            let (c, v) = k.row(row).unwrap();
-            json!([c, v])
-        })
-        .collect();
+    let rows_of = |m: &restube::petsc::Matrix| -> Vec<Value> {
+        owned
+            .clone()
+            .map(|row| {
+                let (c, v) = m.row(row).unwrap();
+                json!([c, v])
+            })
+            .collect()
+    };
+    let (rows, element_rows, mass_rows) = (rows_of(&k), rows_of(&by_element), rows_of(&mass));
+    drop((by_element, mass));
 
     // After assembly the pattern is exact: an entry outside it is an error on every rank (with
     // MAT_NEW_NONZERO_ALLOCATION_ERR), not a silent malloc.
@@ -142,6 +162,8 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
         "owned": [owned.start, owned.end],
         "residual": residual,
         "rows": rows,
+        "element_rows": element_rows,
+        "mass_rows": mass_rows,
         "mallocs": info.mallocs,
         "nz_allocated": info.nonzeros_allocated,
         "nz_used": info.nonzeros_used,
@@ -180,6 +202,10 @@ impl Drop for ResultsDir {
 struct Assembled {
     residual: Vec<f64>,
     rows: Vec<Vec<(usize, f64)>>,
+    /// The same tangent by element-wise `MatSetValues`.
+    element_rows: Vec<Vec<(usize, f64)>>,
+    /// The mass matrix (0 on constrained rows).
+    mass_rows: Vec<Vec<(usize, f64)>>,
 }
 
 /// Runs `test` of this binary on `ranks` ranks; checks exit, hang, leaks and storage, and
@@ -207,7 +233,12 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
     });
     assert!(leak.is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{text}");
 
-    let mut all = Assembled { residual: vec![f64::NAN; num_dofs], rows: vec![Vec::new(); num_dofs] };
+    let mut all = Assembled {
+        residual: vec![f64::NAN; num_dofs],
+        rows: vec![Vec::new(); num_dofs],
+        element_rows: vec![Vec::new(); num_dofs],
+        mass_rows: vec![Vec::new(); num_dofs],
+    };
     let mut end = 0;
     for rank in 0..ranks {
         let file = std::fs::read_to_string(dir.0.join(rank.to_string())).unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
@@ -224,9 +255,11 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         assert!(wrong.contains("parts for"), "{wrong}");
         let residual: Vec<f64> = serde_json::from_value(v["residual"].clone()).unwrap();
         all.residual[owned[0]..owned[1]].copy_from_slice(&residual);
-        for (i, row) in v["rows"].as_array().unwrap().iter().enumerate() {
-            let (c, x): (Vec<usize>, Vec<f64>) = serde_json::from_value(row.clone()).unwrap();
-            all.rows[owned[0] + i] = c.into_iter().zip(x).collect();
+        for (key, into) in [("rows", &mut all.rows), ("element_rows", &mut all.element_rows), ("mass_rows", &mut all.mass_rows)] {
+            for (i, row) in v[key].as_array().unwrap().iter().enumerate() {
+                let (c, x): (Vec<usize>, Vec<f64>) = serde_json::from_value(row.clone()).unwrap();
+                into[owned[0] + i] = c.into_iter().zip(x).collect();
+            }
         }
     }
     assert_eq!(end, num_dofs, "every dof owned");
@@ -237,24 +270,44 @@ fn max_abs(v: impl Iterator<Item = f64>) -> f64 {
     v.fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
-/// `a` (numbering of `pa`) equals the serial CSR residual and tangent of `ps` through `map`.
-fn assert_equal(what: &str, a: &Assembled, map: &[usize], r_ref: &[f64], k_ref: &CsrMatrix) {
-    let (rs, ks) = (max_abs(r_ref.iter().copied()), max_abs(k_ref.values.iter().copied()));
+/// Rows (numbering `from`) equal the CSR matrix `k_ref` through `map`, entry by entry and in
+/// pattern, to 1e-12 of its largest entry.
+fn assert_rows_equal(what: &str, rows: &[Vec<(usize, f64)>], map: &[usize], k_ref: &CsrMatrix) {
+    let ks = max_abs(k_ref.values.iter().copied());
+    let mut count = 0;
+    for (d, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), k_ref.pattern.row(map[d]).len(), "{what}: row {d} length");
+        for &(c, x) in row {
+            let y = k_ref.get(map[d], map[c]);
+            assert!((x - y).abs() <= 1e-12 * ks, "{what}: [{d}, {c}] {x} vs {y}");
+            count += 1;
+        }
+    }
+    assert_eq!(count, k_ref.pattern.nnz(), "{what}: nonzeros");
+}
+
+/// The ranks' residual, tangent (both ways) and mass equal the references through `map`.
+fn assert_equal(what: &str, a: &Assembled, map: &[usize], r_ref: &[f64], k_ref: &CsrMatrix, m_ref: &CsrMatrix) {
+    let rs = max_abs(r_ref.iter().copied());
     assert!(rs > 1e-3, "{what}: a non-trivial residual ({rs})");
     for (d, &x) in a.residual.iter().enumerate() {
         let y = r_ref[map[d]];
         assert!((x - y).abs() <= 1e-12 * rs, "{what}: residual[{d}] {x} vs {y}");
     }
-    let mut count = 0;
-    for (d, row) in a.rows.iter().enumerate() {
-        assert_eq!(row.len(), k_ref.pattern.row(map[d]).len(), "{what}: row {d} length");
-        for &(c, x) in row {
-            let y = k_ref.get(map[d], map[c]);
-            assert!((x - y).abs() <= 1e-12 * ks, "{what}: K[{d}, {c}] {x} vs {y}");
-            count += 1;
+    assert_rows_equal(&format!("{what}, tangent"), &a.rows, map, k_ref);
+    assert_rows_equal(&format!("{what}, tangent by element"), &a.element_rows, map, k_ref);
+    assert_rows_equal(&format!("{what}, mass"), &a.mass_rows, map, m_ref);
+}
+
+/// The CSR matrix of rows given as (column, value) lists.
+fn csr(pattern: &restube::fem::CsrPattern, rows: &[Vec<(usize, f64)>]) -> CsrMatrix {
+    let mut m = CsrMatrix::zeros(pattern.clone());
+    for (r, row) in rows.iter().enumerate() {
+        for &(c, v) in row {
+            restube::fem::MatrixTarget::add_matrix(&mut m, &[r], &[c], &[v]);
         }
     }
-    assert_eq!(count, k_ref.pattern.nnz(), "{what}: nonzeros");
+    m
 }
 
 fn check(test: &str, source: Source, kind: ElementKind) {
@@ -263,26 +316,22 @@ fn check(test: &str, source: Source, kind: ElementKind) {
         let x = state(&p);
         let mut r = vec![0.0; p.num_dofs()];
         p.residual(&x, None, &mut r).unwrap();
-        let mut k = CsrMatrix::zeros(p.pattern());
+        let (mut k, mut m) = (CsrMatrix::zeros(p.pattern()), CsrMatrix::zeros(p.pattern()));
         p.tangent(&x, None, &mut k).unwrap();
-        (p, r, k)
+        p.mass(None, 0.0, &mut m).unwrap();
+        (p, r, k, m)
     };
-    let (p1, r1, k1) = serial(1);
-    let (p2, r2, k2) = serial(2);
+    let (p1, r1, k1, m1) = serial(1);
+    let (p2, r2, k2, m2) = serial(2);
     let one = mpirun(test, 1, k1.pattern.nnz(), p1.num_dofs());
     let two = mpirun(test, 2, k2.pattern.nnz(), p2.num_dofs());
     let id: Vec<usize> = (0..p1.num_dofs()).collect();
-    assert_equal("1 rank vs serial CSR", &one, &id, &r1, &k1);
+    assert_equal("1 rank vs serial CSR", &one, &id, &r1, &k1, &m1);
     let id: Vec<usize> = (0..p2.num_dofs()).collect();
-    assert_equal("2 ranks vs serial CSR (2-part numbering)", &two, &id, &r2, &k2);
+    assert_equal("2 ranks vs serial CSR (2-part numbering)", &two, &id, &r2, &k2, &m2);
     // 2 ranks vs 1 rank: the 1-rank PETSc assembly as the reference, renumbered.
-    let ref_rows: Vec<(usize, usize, f64)> =
-        one.rows.iter().enumerate().flat_map(|(r, row)| row.iter().map(move |&(c, v)| (r, c, v))).collect();
-    let mut k_one = CsrMatrix::zeros(k1.pattern.clone());
-    for (r, c, v) in ref_rows {
-        restube::fem::MatrixTarget::add_matrix(&mut k_one, &[r], &[c], &[v]);
-    }
-    assert_equal("2 ranks vs 1 rank", &two, &dof_map(&p2, &p1), &one.residual, &k_one);
+    let (k_one, m_one) = (csr(&k1.pattern, &one.rows), csr(&k1.pattern, &one.mass_rows));
+    assert_equal("2 ranks vs 1 rank", &two, &dof_map(&p2, &p1), &one.residual, &k_one, &m_one);
 }
 
 /// One test per case: the parent runs `check`, the MPI children the case's body.

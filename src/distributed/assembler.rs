@@ -149,16 +149,36 @@ impl<'p> Assembler<'p> {
     /// [`Assembler::matrix`] (every stored value is overwritten). Collective.
     pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
         self.check_layout(x)?;
-        if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
-            return Err(DistributedError::Layout("the matrix is not this assembler's (use Assembler::matrix)".into()));
-        }
+        self.check_matrix(k)?;
         let (problem, part) = (self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
         let summed = at_state(problem, part, &mut self.scatter, x, |state| Ok(problem.tangent(state, Some(part), local)?));
+        self.hand_over(summed, k)
+    }
+
+    /// `m = M`: the displacement mass matrix (`diagonal` on constrained rows; 0 makes their
+    /// modes infinite in `K v = lambda M v`), into a matrix from [`Assembler::matrix`]. Collective.
+    pub fn mass(&mut self, diagonal: f64, m: &mut Matrix) -> Result<(), DistributedError> {
+        self.check_matrix(m)?;
+        self.local.values.fill(0.0);
+        let summed = self.problem.mass(Some(self.part), diagonal, &mut self.local).map_err(DistributedError::from);
+        self.hand_over(summed, m)
+    }
+
+    fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
+        if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
+            return Err(DistributedError::Layout("the matrix is not this assembler's (use Assembler::matrix)".into()));
+        }
+        Ok(())
+    }
+
+    /// Ends a matrix assembly whose local sums are in `self.local` (if `summed` is Ok): owned rows
+    /// copied, a flush (PETSc needs one between inserting and adding), ghost rows added, final
+    /// assembly; an error on any rank is an error on every rank. Collective.
+    fn hand_over(&mut self, summed: Result<(), DistributedError>, k: &mut Matrix) -> Result<(), DistributedError> {
         // Every rank reaches the collective steps, also after a local failure.
         let owned_rows = summed.and_then(|()| self.copy_owned_rows(k));
-        // Inserted rows, then added ghost rows: PETSc needs a flush between the two modes.
         let flushed = k.flush();
         let ghost_rows = match (&owned_rows, flushed) {
             (Ok(()), Ok(())) => self.add_ghost_rows(k),

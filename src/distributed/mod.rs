@@ -6,6 +6,7 @@
 //! x_local = (x[a_p..b_p], x[ghosts_p])         (owned values + a VecScatter of the ghosts)
 //! R(x)    = sum_p sum_{T in part p} R_T(x_local)   (off-rank rows through PETSc's stash)
 //! K(x)    = sum_p sum_{T in part p} K_T(x_local)   (MPIAIJ, exact d/o preallocation)
+//! M       = sum_p sum_{T in part p} M_T            (same pattern)
 //! ```
 //! The physics modules know nothing of PETSc; this driver composes them: [`Assembler`] holds the
 //! rank's layout, the ghost scatter and the preallocation, [`targets`] adapts PETSc's `Vec` and
