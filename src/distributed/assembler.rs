@@ -11,13 +11,14 @@
 //! rows locally, other rows through PETSc's stash), then `assemble` (which also reports, on every
 //! rank, an error any rank met).
 //!
-//! The tangent is first summed into a rank-local CSR matrix holding the global pattern's rows
+//! The tangent (and the mass matrix) is first summed into a rank-local CSR matrix holding the global pattern's rows
 //! this part touches (owned and ghost rows; fem's merge insertion, no search), then handed to
 //! PETSc row by row: an owned row is one memory copy into the assembled MPIAIJ storage
 //! (`MatSetValuesRow`: its stored columns are the pattern's, in the same increasing order), a
 //! ghost row one `MatSetValues(ADD_VALUES)` through the stash. [`Assembler::matrix`] sets the
 //! pattern once (zeros) so that every later assembly takes this path. Element-wise
-//! `MatSetValues` was 4x slower (searching each entry in PETSc's rows).
+//! `MatSetValues` (`targets::MatrixBlocks`, which searches each entry in PETSc's rows) was 2.3x
+//! slower: 0.128 s against 0.056 s for the Mini tangent of 1e5 cells on one rank.
 use super::targets::OwnedAndStash;
 use super::DistributedError;
 use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
