@@ -74,7 +74,11 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
     let setup = timed(petsc, || {
         let mesh = AnnulusMesh::new(&tube, layers_for(&tube, cells)).build().unwrap();
         let partition = Partition::angular(&mesh, petsc.size() as usize).unwrap();
-        let material = ResidualStress { tube, potential: Potential::Parabolic, alpha: 2.0 };
+        let material = ResidualStress {
+            tube,
+            potential: Potential::Parabolic,
+            alpha: 2.0,
+        };
         problem = Some(Problem::for_tube(mesh, kind, &material, partition, &[BoundaryTag::Outer]).unwrap());
     });
     let p = problem.expect("built");

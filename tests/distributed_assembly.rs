@@ -50,7 +50,11 @@ fn problem(source: Source, kind: ElementKind, parts: usize) -> Problem {
         Source::Annulus => Partition::angular(&m, parts).unwrap(),
         Source::Gmsh => Partition::bisection(&m, parts).unwrap(),
     };
-    let material = ResidualStress { tube: Tube::with_ratio(2.0).unwrap(), potential: Potential::Parabolic, alpha: 2.0 };
+    let material = ResidualStress {
+        tube: Tube::with_ratio(2.0).unwrap(),
+        potential: Potential::Parabolic,
+        alpha: 2.0,
+    };
     Problem::for_tube(m, kind, &material, partition, &[BoundaryTag::Outer]).unwrap()
 }
 
@@ -60,7 +64,10 @@ fn state(p: &Problem) -> Vec<f64> {
     let (eps, ro) = (0.08, 2.0);
     let u = |x: [f64; 2]| {
         let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
-        let (ur, ut) = (eps * (r - ro) * (3.0 * th).cos(), 0.5 * eps * (r - ro) * (3.0 * th).sin());
+        let (ur, ut) = (
+            eps * (r - ro) * (3.0 * th).cos(),
+            0.5 * eps * (r - ro) * (3.0 * th).sin(),
+        );
         [ur * th.cos() - ut * th.sin(), ur * th.sin() + ut * th.cos()]
     };
     let q = |x: [f64; 2]| eps * x[0].hypot(x[1]) * (3.0 * x[1].atan2(x[0])).cos();
@@ -68,7 +75,10 @@ fn state(p: &Problem) -> Vec<f64> {
     if p.kind() == ElementKind::Mini {
         for c in 0..p.mesh.num_cells() {
             let pts = p.mesh.cell_points(c);
-            let (cx, cy) = ((pts[0][0] + pts[1][0] + pts[2][0]) / 3.0, (pts[0][1] + pts[1][1] + pts[2][1]) / 3.0);
+            let (cx, cy) = (
+                (pts[0][0] + pts[1][0] + pts[2][0]) / 3.0,
+                (pts[0][1] + pts[1][1] + pts[2][1]) / 3.0,
+            );
             let b = p.dofs.bubble_dof[c];
             x[b] = 0.01 * (2.0 * cx).sin();
             x[b + 1] = 0.01 * (3.0 * cy).cos();
@@ -114,13 +124,17 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     let info = k.info().unwrap();
     // The same tangent by element-wise MatSetValues (fem's target on the PETSc matrix).
     let mut by_element = asm.matrix().unwrap();
-    p.tangent(&restube::fem::GhostedValues {
-        num_dofs: p.num_dofs(),
-        owned: asm.owned(),
-        owned_values: &x_all[asm.owned()],
-        ghosts: &p.dofs.ghosts[asm.part()],
-        ghost_values: &p.dofs.ghosts[asm.part()].iter().map(|&g| x_all[g]).collect::<Vec<_>>(),
-    }, Some(asm.part()), &mut MatrixBlocks(&mut by_element))
+    p.tangent(
+        &restube::fem::GhostedValues {
+            num_dofs: p.num_dofs(),
+            owned: asm.owned(),
+            owned_values: &x_all[asm.owned()],
+            ghosts: &p.dofs.ghosts[asm.part()],
+            ghost_values: &p.dofs.ghosts[asm.part()].iter().map(|&g| x_all[g]).collect::<Vec<_>>(),
+        },
+        Some(asm.part()),
+        &mut MatrixBlocks(&mut by_element),
+    )
     .unwrap();
     by_element.assemble().unwrap();
     let mut mass = asm.matrix().unwrap();
@@ -143,7 +157,11 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     // MAT_NEW_NONZERO_ALLOCATION_ERR), not a silent malloc.
     let pattern = p.pattern();
     let row = owned.start;
-    let col = owned.clone().chain(0..p.num_dofs()).find(|c| !pattern.row(row).contains(c)).unwrap();
+    let col = owned
+        .clone()
+        .chain(0..p.num_dofs())
+        .find(|c| !pattern.row(row).contains(c))
+        .unwrap();
     k.add_block(&[row], &[col], &[1.0]);
     let outside = k.assemble().is_err();
 
@@ -223,13 +241,27 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .output()
         .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
-    let text = format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert_ne!(out.status.code(), Some(124), "{test} on {ranks} ranks timed out (hang):\n{text}");
-    assert!(out.status.success(), "{test} on {ranks} ranks failed ({}):\n{text}", out.status);
+    let text = format!(
+        "{}\n--- stderr ---\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_ne!(
+        out.status.code(),
+        Some(124),
+        "{test} on {ranks} ranks timed out (hang):\n{text}"
+    );
+    assert!(
+        out.status.success(),
+        "{test} on {ranks} ranks failed ({}):\n{text}",
+        out.status
+    );
     // A -malloc_dump report line: "[ 0]48 bytes VecCreate() ...".
     let leak = text.lines().find(|l| {
         let l = l.trim_start();
-        l.starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
+        l.starts_with('[')
+            && l.split_once(']')
+                .is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
     });
     assert!(leak.is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{text}");
 
@@ -241,21 +273,41 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
     };
     let mut end = 0;
     for rank in 0..ranks {
-        let file = std::fs::read_to_string(dir.0.join(rank.to_string())).unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
+        let file = std::fs::read_to_string(dir.0.join(rank.to_string()))
+            .unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
         let v: Value = serde_json::from_str(&file).expect("JSON");
         let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
         assert_eq!(owned[0], end, "contiguous ownership");
         end = owned[1];
         assert_eq!(v["mallocs"], 0, "{ranks} ranks: PETSc allocated during assembly");
-        assert_eq!(v["nz_allocated"], v["nz_used"], "{ranks} ranks: preallocation not exact");
-        assert_eq!(v["nz_used"].as_u64(), Some(pattern_nnz as u64), "{ranks} ranks: stored nonzeros");
-        assert_eq!(v["outside_refused"], true, "{ranks} ranks: an entry outside the pattern was accepted");
-        assert_eq!(v["foreign_refused"], true, "{ranks} ranks: a matrix of another pattern was accepted");
-        let wrong = v["wrong_parts"].as_str().unwrap_or_else(|| panic!("a wrong part count was accepted: {v}"));
+        assert_eq!(
+            v["nz_allocated"], v["nz_used"],
+            "{ranks} ranks: preallocation not exact"
+        );
+        assert_eq!(
+            v["nz_used"].as_u64(),
+            Some(pattern_nnz as u64),
+            "{ranks} ranks: stored nonzeros"
+        );
+        assert_eq!(
+            v["outside_refused"], true,
+            "{ranks} ranks: an entry outside the pattern was accepted"
+        );
+        assert_eq!(
+            v["foreign_refused"], true,
+            "{ranks} ranks: a matrix of another pattern was accepted"
+        );
+        let wrong = v["wrong_parts"]
+            .as_str()
+            .unwrap_or_else(|| panic!("a wrong part count was accepted: {v}"));
         assert!(wrong.contains("parts for"), "{wrong}");
         let residual: Vec<f64> = serde_json::from_value(v["residual"].clone()).unwrap();
         all.residual[owned[0]..owned[1]].copy_from_slice(&residual);
-        for (key, into) in [("rows", &mut all.rows), ("element_rows", &mut all.element_rows), ("mass_rows", &mut all.mass_rows)] {
+        for (key, into) in [
+            ("rows", &mut all.rows),
+            ("element_rows", &mut all.element_rows),
+            ("mass_rows", &mut all.mass_rows),
+        ] {
             for (i, row) in v[key].as_array().unwrap().iter().enumerate() {
                 let (c, x): (Vec<usize>, Vec<f64>) = serde_json::from_value(row.clone()).unwrap();
                 into[owned[0] + i] = c.into_iter().zip(x).collect();
@@ -331,7 +383,14 @@ fn check(test: &str, source: Source, kind: ElementKind) {
     assert_equal("2 ranks vs serial CSR (2-part numbering)", &two, &id, &r2, &k2, &m2);
     // 2 ranks vs 1 rank: the 1-rank PETSc assembly as the reference, renumbered.
     let (k_one, m_one) = (csr(&k1.pattern, &one.rows), csr(&k1.pattern, &one.mass_rows));
-    assert_equal("2 ranks vs 1 rank", &two, &dof_map(&p2, &p1), &one.residual, &k_one, &m_one);
+    assert_equal(
+        "2 ranks vs 1 rank",
+        &two,
+        &dof_map(&p2, &p1),
+        &one.residual,
+        &k_one,
+        &m_one,
+    );
 }
 
 /// One test per case: the parent runs `check`, the MPI children the case's body.
@@ -348,7 +407,23 @@ macro_rules! case {
 }
 
 case!(mini_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::Mini);
-case!(condensed_mini_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::MiniCondensed);
-case!(taylor_hood_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::TaylorHood);
-case!(gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial, Source::Gmsh, ElementKind::Mini);
-case!(gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial, Source::Gmsh, ElementKind::TaylorHood);
+case!(
+    condensed_mini_on_1_and_2_ranks_equals_serial,
+    Source::Annulus,
+    ElementKind::MiniCondensed
+);
+case!(
+    taylor_hood_on_1_and_2_ranks_equals_serial,
+    Source::Annulus,
+    ElementKind::TaylorHood
+);
+case!(
+    gmsh_mesh_bisection_on_1_and_2_ranks_equals_serial,
+    Source::Gmsh,
+    ElementKind::Mini
+);
+case!(
+    gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial,
+    Source::Gmsh,
+    ElementKind::TaylorHood
+);

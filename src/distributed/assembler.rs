@@ -48,10 +48,15 @@ impl<'p> Assembler<'p> {
     pub fn new(petsc: &Petsc, problem: &'p Problem) -> Result<Self, DistributedError> {
         let (parts, size) = (problem.partition.parts, petsc.size() as usize);
         if parts != size {
-            return Err(DistributedError::Layout(format!("the problem has {parts} parts for {size} ranks")));
+            return Err(DistributedError::Layout(format!(
+                "the problem has {parts} parts for {size} ranks"
+            )));
         }
         if Int::try_from(problem.num_dofs()).is_err() {
-            return Err(DistributedError::Layout(format!("{} dofs exceed PetscInt", problem.num_dofs())));
+            return Err(DistributedError::Layout(format!(
+                "{} dofs exceed PetscInt",
+                problem.num_dofs()
+            )));
         }
         let part = petsc.rank() as usize;
         let owned = problem.dofs.owned[part].clone();
@@ -135,7 +140,12 @@ impl<'p> Assembler<'p> {
         let summed = at_state(problem, part, &mut self.scatter, x, |state| {
             Ok(r.write(|local| {
                 local.fill(0.0);
-                let mut target = OwnedAndStash { owned, local, off_rows, off_values };
+                let mut target = OwnedAndStash {
+                    owned,
+                    local,
+                    off_rows,
+                    off_values,
+                };
                 problem.residual(state, Some(part), &mut target)
             })??)
         });
@@ -154,7 +164,9 @@ impl<'p> Assembler<'p> {
         let (problem, part) = (self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
-        let summed = at_state(problem, part, &mut self.scatter, x, |state| Ok(problem.tangent(state, Some(part), local)?));
+        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
+            Ok(problem.tangent(state, Some(part), local)?)
+        });
         self.hand_over(summed, k)
     }
 
@@ -163,13 +175,18 @@ impl<'p> Assembler<'p> {
     pub fn mass(&mut self, diagonal: f64, m: &mut Matrix) -> Result<(), DistributedError> {
         self.check_matrix(m)?;
         self.local.values.fill(0.0);
-        let summed = self.problem.mass(Some(self.part), diagonal, &mut self.local).map_err(DistributedError::from);
+        let summed = self
+            .problem
+            .mass(Some(self.part), diagonal, &mut self.local)
+            .map_err(DistributedError::from);
         self.hand_over(summed, m)
     }
 
     fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
         if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
-            return Err(DistributedError::Layout("the matrix is not this assembler's (use Assembler::matrix)".into()));
+            return Err(DistributedError::Layout(
+                "the matrix is not this assembler's (use Assembler::matrix)".into(),
+            ));
         }
         Ok(())
     }
@@ -195,7 +212,11 @@ impl<'p> Assembler<'p> {
     /// The local sums of the owned rows into `k`'s storage (a copy per row).
     fn copy_owned_rows(&self, k: &mut Matrix) -> Result<(), DistributedError> {
         let (pattern, values) = (&self.local.pattern, &self.local.values);
-        Ok(k.set_rows(self.owned.start, &pattern.row_ptr[self.owned.start..=self.owned.end], values)?)
+        Ok(k.set_rows(
+            self.owned.start,
+            &pattern.row_ptr[self.owned.start..=self.owned.end],
+            values,
+        )?)
     }
 
     /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
@@ -204,7 +225,11 @@ impl<'p> Assembler<'p> {
         for &r in &self.problem.dofs.ghosts[self.part] {
             self.off_rows.clear();
             self.off_rows.extend(pattern.row(r).iter().map(|&c| c as Int));
-            k.add_values(&[r as Int], &self.off_rows, &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]])?;
+            k.add_values(
+                &[r as Int],
+                &self.off_rows,
+                &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]],
+            )?;
         }
         Ok(())
     }
@@ -219,14 +244,19 @@ impl<'p> Assembler<'p> {
 
     fn check_global(&self, n: usize) -> Result<(), DistributedError> {
         if n != self.problem.num_dofs() {
-            return Err(DistributedError::Layout(format!("a state of {n} values for {} dofs", self.problem.num_dofs())));
+            return Err(DistributedError::Layout(format!(
+                "a state of {n} values for {} dofs",
+                self.problem.num_dofs()
+            )));
         }
         Ok(())
     }
 
     fn check_layout(&self, v: &Vector) -> Result<(), DistributedError> {
         if v.ownership_range()? != self.owned {
-            return Err(DistributedError::Layout("the vector's entries are not this rank's dofs".into()));
+            return Err(DistributedError::Layout(
+                "the vector's entries are not this rank's dofs".into(),
+            ));
         }
         Ok(())
     }
