@@ -13,4 +13,6 @@ pub mod stability;
 pub mod scene;
 pub mod output;
 pub mod cli;
+pub mod eigen;
 pub mod petsc;
+pub mod distributed;

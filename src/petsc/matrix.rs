@@ -188,6 +188,46 @@ impl Matrix {
         self.scratch = idx;
     }
 
+    /// Overwrites every stored value of the owned global rows `first, first + 1, ...`
+    /// (`MatSetValuesRow`): row `first + i` gets `values[offsets[i]..offsets[i + 1]]`, in storage
+    /// order, which for an assembled MPIAIJ matrix is the row's stored columns in increasing
+    /// global order, all of them. A memory copy per row, for matrices whose pattern was set by an
+    /// earlier assembly (every row length is checked first). Local; then [`Matrix::flush`] before
+    /// adding values, or [`Matrix::assemble`].
+    pub fn set_rows(&mut self, first: usize, offsets: &[usize], values: &[f64]) -> Result<()> {
+        let rows = offsets.len().saturating_sub(1);
+        let row = |i: usize| Int::try_from(first + i).map_err(|_| Error::Usage(format!("{} exceeds PetscInt", first + i)));
+        if offsets.last().is_some_and(|&e| e > values.len()) || offsets.windows(2).any(|w| w[0] > w[1]) {
+            return Err(Error::Usage("row offsets beyond the values".into()));
+        }
+        // The stored lengths, while the matrix is assembled (MatSetValuesRow marks it not).
+        for i in 0..rows {
+            let (r, mut n, mut cols): (Int, Int, *const Int) = (row(i)?, 0, std::ptr::null());
+            // SAFETY: live Mat; the columns are lent until MatRestoreRow (PETSc counts nothing
+            // unless asked for columns or values).
+            check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
+            let stored = n as usize; // MatRestoreRow sets the count to zero
+            check(unsafe { ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
+            if stored != offsets[i + 1] - offsets[i] {
+                return Err(Error::Usage(format!("row {} stores {stored} values, {} given", first + i, offsets[i + 1] - offsets[i])));
+            }
+        }
+        for i in 0..rows {
+            // SAFETY: PETSc reads exactly the row's stored count of values, checked above.
+            check(unsafe { ffi::MatSetValuesRow(self.raw, row(i)?, values[offsets[i]..].as_ptr()) })?;
+        }
+        Ok(())
+    }
+
+    /// An intermediate assembly (`MAT_FLUSH_ASSEMBLY`): sends stashed entries, and allows
+    /// switching between inserting ([`Matrix::set_values`], [`Matrix::set_rows`]) and adding.
+    /// Collective.
+    pub fn flush(&mut self) -> Result<()> {
+        // SAFETY: live Mat.
+        check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FLUSH_ASSEMBLY) })?;
+        check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FLUSH_ASSEMBLY) })
+    }
+
     /// Finishes insertion (`MatAssemblyBegin/End`, final assembly); then reports, on every rank,
     /// an error kept by [`Matrix::add_block`] on any rank. Collective.
     pub fn assemble(&mut self) -> Result<()> {
@@ -254,11 +294,52 @@ impl Matrix {
         Ok((Vector::from_raw(&self.petsc, r), Vector::from_raw(&self.petsc, l)))
     }
 
+    /// The stored columns and values of global row `row`, which this rank must own
+    /// (`MatGetRow`/`MatRestoreRow`; assembled matrix).
+    pub fn row(&self, row: usize) -> Result<(Vec<usize>, Vec<f64>)> {
+        let r = Int::try_from(row).map_err(|_| Error::Usage(format!("{row} exceeds PetscInt")))?;
+        let (mut n, mut cols, mut vals): (Int, *const Int, *const f64) = (0, std::ptr::null(), std::ptr::null());
+        // SAFETY: live, assembled Mat; PETSc lends `n` columns and values until MatRestoreRow.
+        check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, &mut vals) })?;
+        let copied = if n > 0 {
+            let (c, v) = unsafe { (std::slice::from_raw_parts(cols, n as usize), std::slice::from_raw_parts(vals, n as usize)) };
+            (c.iter().map(|&j| j as usize).collect(), v.to_vec())
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        check(unsafe { ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, &mut vals) })?;
+        Ok(copied)
+    }
+
+    /// Storage statistics summed over the ranks (`MatGetInfo`, `MAT_GLOBAL_SUM`): after exact
+    /// preallocation `mallocs` is 0 and `nonzeros_allocated == nonzeros_used`. Collective.
+    pub fn info(&self) -> Result<MatrixInfo> {
+        // SAFETY: MatInfo is plain old data; live Mat, valid out-pointer.
+        let mut info: ffi::MatInfo = unsafe { std::mem::zeroed() };
+        check(unsafe { ffi::MatGetInfo(self.raw, ffi::MAT_GLOBAL_SUM, &mut info) })?;
+        Ok(MatrixInfo {
+            nonzeros_allocated: info.nz_allocated as u64,
+            nonzeros_used: info.nz_used as u64,
+            mallocs: info.mallocs as u64,
+            memory_bytes: info.memory as u64,
+        })
+    }
+
     /// `y = A x` (`MatMult`). Collective.
     pub fn mult(&self, x: &Vector, y: &mut Vector) -> Result<()> {
         // SAFETY: live Mat and Vecs.
         check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
     }
+}
+
+/// [`Matrix::info`]: global storage statistics of a matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MatrixInfo {
+    pub nonzeros_allocated: u64,
+    pub nonzeros_used: u64,
+    /// Allocations during `MatSetValues` (0 when the preallocation was exact).
+    pub mallocs: u64,
+    pub memory_bytes: u64,
 }
 
 /// Counts or indices as `PetscInt`, refusing values beyond its (32-bit) range.

@@ -1,0 +1,302 @@
+//! [`Assembler`]: one rank's share of a [`Problem`] whose partition has one part per rank.
+//!
+//! Layout: rank p owns the contiguous dofs `DofMap::owned[p]` (rows of K, entries of x and R),
+//! and reads the values of `DofMap::ghosts[p]` (dofs of its cells that other ranks own) through a
+//! `VecScatter`. The tangent's MPIAIJ preallocation is exact: for each owned row, the number of
+//! pattern columns inside (diagonal block) and outside (off-diagonal block) the owned range
+//! (`CsrPattern::block_counts`), so PETSc never allocates during assembly; `Matrix::new` makes
+//! an entry outside the preallocation an error.
+//!
+//! Each assembly is collective: gather the ghosts, add the part's element contributions (owned
+//! rows locally, other rows through PETSc's stash), then `assemble` (which also reports, on every
+//! rank, an error any rank met).
+//!
+//! The tangent (and the mass matrix) is first summed into a rank-local CSR matrix holding the global pattern's rows
+//! this part touches (owned and ghost rows; fem's merge insertion, no search), then handed to
+//! PETSc row by row: an owned row is one memory copy into the assembled MPIAIJ storage
+//! (`MatSetValuesRow`: its stored columns are the pattern's, in the same increasing order), a
+//! ghost row one `MatSetValues(ADD_VALUES)` through the stash. [`Assembler::matrix`] sets the
+//! pattern once (zeros) so that every later assembly takes this path. Element-wise
+//! `MatSetValues` (`targets::MatrixBlocks`, which searches each entry in PETSc's rows) was 2.3x
+//! slower: 0.128 s against 0.056 s for the Mini tangent of 1e5 cells on one rank.
+use super::targets::OwnedAndStash;
+use super::DistributedError;
+use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
+use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
+use std::ops::Range;
+
+/// This rank's layout, ghost scatter and preallocation for one problem.
+pub struct Assembler<'p> {
+    problem: &'p Problem,
+    petsc: Petsc,
+    part: usize,
+    owned: Range<usize>,
+    scatter: Scatter,
+    diagonal_nnz: Vec<usize>,
+    off_diagonal_nnz: Vec<usize>,
+    off_rows: Vec<Int>,
+    off_values: Vec<f64>,
+    /// The global pattern's owned and ghost rows (other rows empty): the tangent's local sums.
+    local: CsrMatrix,
+    /// The number of nonzeros of the whole pattern (checked against a matrix handed in).
+    pattern_nnz: u64,
+}
+
+impl<'p> Assembler<'p> {
+    /// Prepares rank `petsc.rank()`'s share: part `rank` of `problem`'s partition, which must
+    /// have `petsc.size()` parts. Collective.
+    pub fn new(petsc: &Petsc, problem: &'p Problem) -> Result<Self, DistributedError> {
+        let (parts, size) = (problem.partition.parts, petsc.size() as usize);
+        if parts != size {
+            return Err(DistributedError::Layout(format!(
+                "the problem has {parts} parts for {size} ranks"
+            )));
+        }
+        if Int::try_from(problem.num_dofs()).is_err() {
+            return Err(DistributedError::Layout(format!(
+                "{} dofs exceed PetscInt",
+                problem.num_dofs()
+            )));
+        }
+        let part = petsc.rank() as usize;
+        let owned = problem.dofs.owned[part].clone();
+        let pattern = problem.pattern();
+        let (diagonal_nnz, off_diagonal_nnz) = pattern.block_counts(owned.clone());
+        let pattern_nnz = pattern.nnz() as u64;
+        let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
+        let template = Vector::new(petsc, owned.len())?;
+        let ghosts: Vec<Int> = problem.dofs.ghosts[part].iter().map(|&d| d as Int).collect();
+        let scatter = Scatter::new(&template, &ghosts)?;
+        Ok(Assembler {
+            problem,
+            petsc: petsc.clone(),
+            part,
+            owned,
+            scatter,
+            diagonal_nnz,
+            off_diagonal_nnz,
+            off_rows: Vec::new(),
+            off_values: Vec::new(),
+            local,
+            pattern_nnz,
+        })
+    }
+
+    pub fn problem(&self) -> &'p Problem {
+        self.problem
+    }
+
+    /// The part (= rank) this assembler works for.
+    pub fn part(&self) -> usize {
+        self.part
+    }
+
+    /// The global dofs this rank owns.
+    pub fn owned(&self) -> Range<usize> {
+        self.owned.clone()
+    }
+
+    /// A zero vector laid out like the dofs (this rank's entries are its owned range). Collective.
+    pub fn vector(&self) -> Result<Vector, DistributedError> {
+        let mut v = Vector::new(&self.petsc, self.owned.len())?;
+        v.set(0.0)?;
+        Ok(v)
+    }
+
+    /// A vector holding the owned entries of a whole state `x` (every rank passes the same `x`,
+    /// e.g. an interpolant). Collective.
+    pub fn vector_from(&self, x: &[f64]) -> Result<Vector, DistributedError> {
+        self.check_global(x.len())?;
+        let mut v = self.vector()?;
+        v.write(|local| local.copy_from_slice(&x[self.owned.clone()]))?;
+        Ok(v)
+    }
+
+    /// The tangent's matrix, preallocated exactly for the problem's pattern and assembled once
+    /// with zeros in it (so its storage order is the pattern's). Collective.
+    pub fn matrix(&self) -> Result<Matrix, DistributedError> {
+        let n = self.owned.len();
+        let mut k = Matrix::new(&self.petsc, n, n, &self.diagonal_nnz, &self.off_diagonal_nnz)?;
+        let mut cols: Vec<Int> = Vec::new();
+        for r in self.owned.clone() {
+            cols.clear();
+            cols.extend(self.local.pattern.row(r).iter().map(|&c| c as Int));
+            let zeros = vec![0.0; cols.len()];
+            k.add_values(&[r as Int], &cols, &zeros)?;
+        }
+        k.assemble()?;
+        Ok(k)
+    }
+
+    /// `r = R(x)`: the residual at the distributed state `x`. Collective.
+    pub fn residual(&mut self, x: &Vector, r: &mut Vector) -> Result<(), DistributedError> {
+        self.check_layout(x)?;
+        self.check_layout(r)?;
+        let (problem, part, owned) = (self.problem, self.part, self.owned.clone());
+        let (off_rows, off_values) = (&mut self.off_rows, &mut self.off_values);
+        off_rows.clear();
+        off_values.clear();
+        // r's local array is written directly, other ranks' rows collected for the stash.
+        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
+            Ok(r.write(|local| {
+                local.fill(0.0);
+                let mut target = OwnedAndStash {
+                    owned,
+                    local,
+                    off_rows,
+                    off_values,
+                };
+                problem.residual(state, Some(part), &mut target)
+            })??)
+        });
+        // Every rank reaches the collective assembly, also after a local failure.
+        let local = summed.and_then(|()| Ok(r.add_values(&self.off_rows, &self.off_values)?));
+        let finished = r.assemble();
+        self.agree(local)?;
+        Ok(finished?)
+    }
+
+    /// `k = K(x)`: the consistent tangent at the distributed state `x`, into a matrix from
+    /// [`Assembler::matrix`] (every stored value is overwritten). Collective.
+    pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
+        self.check_layout(x)?;
+        self.check_matrix(k)?;
+        let (problem, part) = (self.problem, self.part);
+        let local = &mut self.local;
+        local.values.fill(0.0);
+        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
+            Ok(problem.tangent(state, Some(part), local)?)
+        });
+        self.hand_over(summed, k)
+    }
+
+    /// `m = M`: the displacement mass matrix (`diagonal` on constrained rows; 0 makes their
+    /// modes infinite in `K v = lambda M v`), into a matrix from [`Assembler::matrix`]. Collective.
+    pub fn mass(&mut self, diagonal: f64, m: &mut Matrix) -> Result<(), DistributedError> {
+        self.check_matrix(m)?;
+        self.local.values.fill(0.0);
+        let summed = self
+            .problem
+            .mass(Some(self.part), diagonal, &mut self.local)
+            .map_err(DistributedError::from);
+        self.hand_over(summed, m)
+    }
+
+    fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
+        if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
+            return Err(DistributedError::Layout(
+                "the matrix is not this assembler's (use Assembler::matrix)".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Ends a matrix assembly whose local sums are in `self.local` (if `summed` is Ok): owned rows
+    /// copied, a flush (PETSc needs one between inserting and adding), ghost rows added, final
+    /// assembly; an error on any rank is an error on every rank. Collective.
+    fn hand_over(&mut self, summed: Result<(), DistributedError>, k: &mut Matrix) -> Result<(), DistributedError> {
+        // Every rank reaches the collective steps, also after a local failure.
+        let owned_rows = summed.and_then(|()| self.copy_owned_rows(k));
+        let flushed = k.flush();
+        let ghost_rows = match (&owned_rows, flushed) {
+            (Ok(()), Ok(())) => self.add_ghost_rows(k),
+            (_, Err(e)) => Err(e.into()),
+            (Err(_), _) => Ok(()),
+        };
+        let copied = owned_rows.and(ghost_rows);
+        let finished = k.assemble();
+        self.agree(copied)?;
+        Ok(finished?)
+    }
+
+    /// The local sums of the owned rows into `k`'s storage (a copy per row).
+    fn copy_owned_rows(&self, k: &mut Matrix) -> Result<(), DistributedError> {
+        let (pattern, values) = (&self.local.pattern, &self.local.values);
+        Ok(k.set_rows(
+            self.owned.start,
+            &pattern.row_ptr[self.owned.start..=self.owned.end],
+            values,
+        )?)
+    }
+
+    /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
+    fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
+        let (pattern, values) = (&self.local.pattern, &self.local.values);
+        for &r in &self.problem.dofs.ghosts[self.part] {
+            self.off_rows.clear();
+            self.off_rows.extend(pattern.row(r).iter().map(|&c| c as Int));
+            k.add_values(
+                &[r as Int],
+                &self.off_rows,
+                &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]],
+            )?;
+        }
+        Ok(())
+    }
+
+    /// An error on any rank becomes an error on every rank (the same message).
+    fn agree(&self, local: Result<(), DistributedError>) -> Result<(), DistributedError> {
+        match self.petsc.agree(local.map_err(|e| e.to_string())) {
+            None => Ok(()),
+            Some((rank, why)) => Err(DistributedError::Layout(format!("rank {rank}: {why}"))),
+        }
+    }
+
+    fn check_global(&self, n: usize) -> Result<(), DistributedError> {
+        if n != self.problem.num_dofs() {
+            return Err(DistributedError::Layout(format!(
+                "a state of {n} values for {} dofs",
+                self.problem.num_dofs()
+            )));
+        }
+        Ok(())
+    }
+
+    fn check_layout(&self, v: &Vector) -> Result<(), DistributedError> {
+        if v.ownership_range()? != self.owned {
+            return Err(DistributedError::Layout(
+                "the vector's entries are not this rank's dofs".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Runs `f` on part `part`'s view of the state `x`: its owned entries and the values of its
+/// ghosts (gathered, collectively).
+fn at_state(
+    problem: &Problem,
+    part: usize,
+    scatter: &mut Scatter,
+    x: &Vector,
+    f: impl FnOnce(&GhostedValues) -> Result<(), DistributedError>,
+) -> Result<(), DistributedError> {
+    let ghost_values = scatter.gather(x)?;
+    x.read(|owned_values| {
+        f(&GhostedValues {
+            num_dofs: problem.num_dofs(),
+            owned: problem.dofs.owned[part].clone(),
+            owned_values,
+            ghosts: &problem.dofs.ghosts[part],
+            ghost_values: &ghost_values,
+        })
+    })?
+}
+
+/// The rows `owned` and `ghosts` of `pattern`, other rows empty (the global row numbering kept).
+fn rows_of(pattern: CsrPattern, owned: &Range<usize>, ghosts: &[usize]) -> CsrPattern {
+    if owned.len() == pattern.num_rows() {
+        return pattern;
+    }
+    let keep = |r: usize| owned.contains(&r) || ghosts.binary_search(&r).is_ok();
+    let mut row_ptr = Vec::with_capacity(pattern.row_ptr.len());
+    let mut col = Vec::new();
+    row_ptr.push(0);
+    for r in 0..pattern.num_rows() {
+        if keep(r) {
+            col.extend_from_slice(pattern.row(r));
+        }
+        row_ptr.push(col.len());
+    }
+    CsrPattern { row_ptr, col }
+}
