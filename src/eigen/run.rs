@@ -53,6 +53,7 @@ pub fn threshold_report(
         critical.alpha,
     )?;
     let mut ops = Operators::new(petsc, model)?;
+    let setup_seconds = start.elapsed().as_secs_f64();
     let eigen = EigenSettings {
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()
@@ -71,13 +72,7 @@ pub fn threshold_report(
     let mesh = match &fe.mesh {
         Some(f) => f.display().to_string(),
         None => {
-            let nt = model
-                .problem
-                .mesh
-                .facets
-                .iter()
-                .filter(|f| f.tag == model.free_face)
-                .count();
+            let nt = model.free_face_edges();
             let mut d = format!("structured {} x {}", fe.mesh_n, nt);
             if let Some(g) = fe.grading {
                 d += &format!(", graded {g} toward the {} face", model.free_face.name());
@@ -115,6 +110,7 @@ pub fn threshold_report(
         checks: Vec::new(),
         inertia_agrees: found.inertia_agrees,
         seconds,
+        setup_seconds,
         files: Vec::new(),
     };
     if let Some(eps) = fe.verify {

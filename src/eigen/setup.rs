@@ -102,15 +102,14 @@ impl FeModel {
         self.problem.frames.num_nodes
     }
 
+    /// The number of mesh edges on the free face.
+    pub fn free_face_edges(&self) -> usize {
+        self.problem.mesh.facets.iter().filter(|f| f.tag == self.free_face).count()
+    }
+
     /// Elements per wavelength of mode m along the free face.
     pub fn elements_per_wavelength(&self, m: u32) -> f64 {
-        let n = self
-            .problem
-            .mesh
-            .facets
-            .iter()
-            .filter(|f| f.tag == self.free_face)
-            .count() as f64;
+        let n = self.free_face_edges() as f64;
         let span = self
             .problem
             .mesh

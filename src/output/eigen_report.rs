@@ -59,6 +59,8 @@ pub struct EigenReport {
     pub inertia_agrees: Option<bool>,
     /// Wall time of the FE work (setup, assembly, eigen solves), seconds.
     pub seconds: f64,
+    /// Of which: mesh, dof numbering, material cache, matrix preallocation and first assembly.
+    pub setup_seconds: f64,
     pub files: Vec<String>,
 }
 

@@ -3,7 +3,7 @@
 use super::context::Petsc;
 use super::error::{check, Error, Result};
 use super::ffi;
-use super::linear_solver::{configure_direct, Factor, Inertia};
+use super::linear_solver::{configure_direct, factor_inertia, Factor, Inertia};
 use super::matrix::Matrix;
 use super::vector::Vector;
 use super::Int;
@@ -187,20 +187,11 @@ impl Eigensolver {
     /// saddle point's constraint block). An error if the factor cannot tell (another solver).
     /// Collective.
     pub fn shift_inertia(&self) -> Result<Inertia> {
-        let (mut st, mut ksp, mut pc, mut f) =
-            (std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut());
-        let (mut neg, mut zero, mut pos) = (0, 0, 0);
-        // SAFETY: live, solved EPS; ST, KSP, PC and the factor belong to it.
+        let (mut st, mut ksp) = (std::ptr::null_mut(), std::ptr::null_mut());
+        // SAFETY: live, solved EPS; ST and KSP belong to it.
         check(unsafe { ffi::EPSGetST(self.raw, &mut st) })?;
         check(unsafe { ffi::STGetKSP(st, &mut ksp) })?;
-        check(unsafe { ffi::KSPGetPC(ksp, &mut pc) })?;
-        check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
-        check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
-        Ok(Inertia {
-            negative: neg as usize,
-            zero: zero as usize,
-            positive: pos as usize,
-        })
+        factor_inertia(ksp)
     }
 
     /// The handle this solver was created with.

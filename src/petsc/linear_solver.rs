@@ -45,6 +45,22 @@ pub(crate) fn cstring(s: &str) -> Result<CString> {
     CString::new(s).map_err(|_| Error::Usage(format!("{s:?} contains NUL")))
 }
 
+/// The inertia of the factor of a set-up direct `ksp` (`MatGetInertia`).
+pub(crate) fn factor_inertia(ksp: ffi::KSP) -> Result<Inertia> {
+    let mut pc = std::ptr::null_mut();
+    let mut f = std::ptr::null_mut();
+    let (mut neg, mut zero, mut pos) = (0, 0, 0);
+    // SAFETY: live, set-up KSP; the factor matrix belongs to the PC.
+    check(unsafe { ffi::KSPGetPC(ksp, &mut pc) })?;
+    check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
+    check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
+    Ok(Inertia {
+        negative: neg as usize,
+        zero: zero as usize,
+        positive: pos as usize,
+    })
+}
+
 /// Sets `ksp` to `preonly` + `factor` by MUMPS.
 pub(crate) fn configure_direct(ksp: ffi::KSP, factor: Factor) -> Result<()> {
     let mut pc = std::ptr::null_mut();
@@ -183,18 +199,7 @@ impl LinearSolver {
     /// [`LinearSolver::enable_inertia`]. Collective.
     pub fn inertia(&mut self) -> Result<Inertia> {
         self.set_up()?;
-        let mut pc = std::ptr::null_mut();
-        let mut f = std::ptr::null_mut();
-        let (mut neg, mut zero, mut pos) = (0, 0, 0);
-        // SAFETY: live, set-up KSP; the factor matrix belongs to the PC.
-        check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
-        check(unsafe { ffi::PCFactorGetMatrix(pc, &mut f) })?;
-        check(unsafe { ffi::MatGetInertia(f, &mut neg, &mut zero, &mut pos) })?;
-        Ok(Inertia {
-            negative: neg as usize,
-            zero: zero as usize,
-            positive: pos as usize,
-        })
+        factor_inertia(self.raw)
     }
 
     /// The handle this solver was created with.
