@@ -90,3 +90,55 @@ pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
     }
     (u, q)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Potential, Tube};
+    use crate::scene::FeSpec;
+    use crate::stability::{Face, Sign};
+
+    fn model(sector: Option<usize>) -> FeModel {
+        let tube = Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 };
+        let fe = FeSpec { mesh_n: 4, ntheta: Some(if sector.is_some() { 12 } else { 96 }), sector, ..FeSpec::default() };
+        FeModel::new(&Potential::Parabolic, &tube, Sign::Tensile, Face::Inner, &fe, 1, 1.0).expect("model")
+    }
+
+    /// u = f(Theta) e_R with f = cos(m Theta + phase).
+    fn radial(model: &FeModel, m: f64, phase: f64) -> Vec<f64> {
+        model.problem.interpolate(
+            |x| {
+                let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
+                let f = (m * th + phase).cos();
+                [f * x[0] / r, f * x[1] / r]
+            },
+            |_| 0.0,
+        )
+    }
+
+    #[test]
+    fn a_cos_sin_pair_is_one_m_of_multiplicity_two() {
+        let m = model(None);
+        let (c, s) = (radial(&m, 7.0, 0.0), radial(&m, 7.0, -std::f64::consts::FRAC_PI_2));
+        let id = identify_mode(&m, &[0.1, 0.1 + 1e-9, 0.8], &[c.clone(), s, radial(&m, 3.0, 0.0)]).unwrap();
+        assert_eq!((id.m, id.multiplicity), (7, 2));
+        assert!(id.purity > 100.0, "{id:?}");
+        // Two different m with equal eigenvalues are not a pair.
+        let id = identify_mode(&m, &[0.1, 0.1], &[c, radial(&m, 5.0, 0.0)]).unwrap();
+        assert_eq!((id.m, id.multiplicity), (7, 1));
+    }
+
+    #[test]
+    fn a_sector_reports_multiples_of_k() {
+        let m = model(Some(8));
+        assert_eq!(dominant_m(&m, &radial(&m, 16.0, 0.3)).unwrap().0, 16);
+    }
+
+    #[test]
+    fn vertex_fields_are_scaled_to_unit_displacement() {
+        let m = model(None);
+        let (u, _) = vertex_fields(&m, &radial(&m, 4.0, 0.0).iter().map(|v| 3.0 * v).collect::<Vec<_>>());
+        let max = u.iter().map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
+        assert!((max - 1.0).abs() < 1e-12);
+    }
+}

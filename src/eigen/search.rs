@@ -150,6 +150,9 @@ impl Spectrum {
                 pairs.push((ev.re, x));
             }
         }
+        if pairs.is_empty() {
+            return Err(EigenError::Search(format!("SLEPc converged only non-finite eigenvalues at alpha = {alpha}")));
+        }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let below_target = if self.settings.inertia {
             self.eps
@@ -248,17 +251,13 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: 
     )))
 }
 
-/// Whether the inertia counts agree with the eigenvalues: no count below what SLEPc found, and
-/// a stable count (0) wherever lambda_min > target. None without inertia.
+/// Whether the inertia counts agree with the eigenvalues: never fewer eigenvalues below the
+/// target than SLEPc found there (more is possible: SLEPc finds only the nev nearest). None
+/// without inertia.
 fn inertia_consistency(history: &[Evaluation], target: f64) -> Option<bool> {
-    let mut any = false;
-    let mut ok = true;
-    for e in history {
-        if let Some(c) = e.below_target {
-            any = true;
-            let found = e.lambdas.iter().filter(|&&l| l < target).count() as i64;
-            ok &= c >= found && (e.lambda_min() <= target || c == 0 || c > found);
-        }
-    }
-    any.then_some(ok)
+    let counts: Vec<(i64, i64)> = history
+        .iter()
+        .filter_map(|e| e.below_target.map(|c| (c, e.lambdas.iter().filter(|&&l| l < target).count() as i64)))
+        .collect();
+    (!counts.is_empty()).then(|| counts.iter().all(|&(c, found)| c >= found))
 }

@@ -114,6 +114,9 @@ impl EigenReport {
                 fmt_num(self.riccati_critical.alpha)
             );
         }
+        if self.element == "taylor-hood" {
+            t += "caution: Taylor-Hood shows spurious mesh-scale instabilities on this problem (README, \"Finite elements\"); prefer --element mini\n";
+        }
         match self.inertia_agrees {
             Some(true) => t += "MUMPS inertia counts agree with the eigenvalue signs\n",
             Some(false) => {
