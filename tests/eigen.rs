@@ -221,3 +221,30 @@ fn bad_input_is_one_message_and_exit_code_2() {
         assert!(out.stdout.is_empty() && !err.contains("panicked"), "{args:?}: {}", text(&out));
     }
 }
+
+/// A scene's `[fe]` table drives the model; several signs give a JSON array; flags override it.
+#[test]
+fn scene_fe_table_and_overrides() {
+    let dir = std::env::temp_dir().join(format!("restube-eigen-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scene = dir.join("fe.toml");
+    std::fs::write(
+        &scene,
+        "potential = \"logarithmic\"\nsign = [\"tensile\", \"compressive\"]\n[tube]\nr_inner = 1.0\nr_outer = 2.0\nmu = 1.0\n\
+         [fe]\nelement = \"mini\"\nmesh_n = 8\nsector = 13\nntheta = 12\ngrading = 2.0\n",
+    )
+    .expect("scene written");
+    let r = eigen(2, &["--scene", scene.to_str().expect("utf-8")]);
+    let both = r.as_array().expect("an array for two signs");
+    assert_eq!(both.len(), 2);
+    for (case, sign) in both.iter().zip(["tensile", "compressive"]) {
+        assert_eq!(case["sign"], sign);
+        assert_eq!(case["m"], 13, "{case}");
+        assert!(case["mesh"].as_str().is_some_and(|m| m.contains("sector 2pi/13") && m.contains("8 x 12")), "{case}");
+    }
+    // logarithmic: alpha_-(m) = -alpha_+(m) for Riccati; the FE meshes differ (grading toward
+    // the face that wrinkles), so only the Riccati values are mirror images.
+    assert!((num(&both[0], "riccati_alpha") + num(&both[1], "riccati_alpha")).abs() < 1e-8);
+    let finer = eigen(1, &["--scene", scene.to_str().expect("utf-8"), "--sign", "tensile", "--mesh-n", "16"]);
+    assert!(num(&finer, "relative_difference") < num(&both[0], "relative_difference"), "refining lowers the error");
+}
