@@ -91,6 +91,14 @@ impl Operators {
         Ok(())
     }
 
+    /// The PETSc vector (K's layout) of a global state `x` (every rank holds all of it).
+    pub fn vector_from(&self, x: &[f64]) -> Result<Vector, EigenError> {
+        let (mut v, _) = self.k.create_vectors()?;
+        let range = v.ownership_range()?;
+        v.write(|local| local.copy_from_slice(&x[range]))?;
+        Ok(v)
+    }
+
     /// The Rayleigh quotients `x^T K x / x^T M x` of the current K, for vectors `x`. Collective.
     pub fn rayleigh(&self, x: &Vector) -> Result<f64, EigenError> {
         let mut y = x.duplicate()?;

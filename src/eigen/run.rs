@@ -16,6 +16,7 @@ use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
 use crate::petsc::Petsc;
 use crate::scene::Scene;
+use crate::stability::mode::mode_shape;
 use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
 use std::path::Path;
 use std::time::Instant;
@@ -58,7 +59,8 @@ pub fn threshold_report(
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()
     };
-    let found = find_threshold(petsc, &mut ops, critical.alpha.abs(), &eigen)?;
+    let guess = riccati_guess(&ops, p, critical)?;
+    let found = find_threshold(petsc, &mut ops, critical.alpha.abs(), guess, &eigen)?;
     let seconds = start.elapsed().as_secs_f64();
     let vectors: Vec<Vec<f64>> = found
         .vectors
@@ -124,6 +126,45 @@ pub fn threshold_report(
             .collect();
     }
     Ok(report)
+}
+
+/// The Riccati clamped-face mode of the critical m, `u = U(R) cos m Theta e_R + V(R) sin m Theta
+/// e_Theta` (U, V interpolated linearly in R; q = 0), and its copy turned by pi / (2m): the
+/// cos/sin pair as the first initial space of SLEPc. None if the mode cannot be computed.
+fn riccati_guess(ops: &Operators, p: &StabilityProblem, c: CriticalMode) -> Result<Vec<crate::petsc::Vector>, EigenError> {
+    let Ok(mode) = mode_shape(&p.with_m(c.m), c.alpha, &Default::default()) else {
+        return Ok(Vec::new());
+    };
+    let at = |r: f64| {
+        let i = mode.r.partition_point(|&x| x < r).clamp(1, mode.r.len() - 1);
+        let t = ((r - mode.r[i - 1]) / (mode.r[i] - mode.r[i - 1])).clamp(0.0, 1.0);
+        (mode.u[i - 1] + t * (mode.u[i] - mode.u[i - 1]), mode.v[i - 1] + t * (mode.v[i] - mode.v[i - 1]))
+    };
+    let m = c.m as f64;
+    let field = |shift: f64| {
+        ops.model.problem.interpolate(
+            |x| {
+                let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
+                let (u, v) = at(r);
+                let (ur, ut) = (u * (m * (th + shift)).cos(), v * (m * (th + shift)).sin());
+                let (s, co) = th.sin_cos();
+                [ur * co - ut * s, ur * s + ut * co]
+            },
+            |_| 0.0,
+        )
+    };
+    if mode.r.len() < 2 {
+        return Ok(Vec::new());
+    }
+    let mut out = Vec::new();
+    for shift in [0.0, std::f64::consts::FRAC_PI_2 / m] {
+        let mut x = field(shift);
+        for d in ops.model.problem.constrained_dofs() {
+            x[d] = 0.0;
+        }
+        out.push(ops.vector_from(&x)?);
+    }
+    Ok(out)
 }
 
 /// The critical eigenvector (vertex displacements, scaled to max |u| = 1, and pressures) as

@@ -188,15 +188,17 @@ pub fn evaluate_at(petsc: &Petsc, ops: &mut Operators, alphas: &[f64], settings:
     alphas.iter().map(|&a| spectrum.evaluate(ops, a, np).map(|(e, _)| e)).collect()
 }
 
-/// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value).
+/// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value) with
+/// `guess` (e.g. the Riccati mode, see [`Operators::vector_from`]) as the first initial space.
 /// Eigenvalues are reported in units of mu / Ri^2. Collective.
-pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
+pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec<Vector>, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
     if !(start.is_finite() && start > 0.0) {
         return Err(EigenError::Search(format!("the starting amplitude must be positive and finite (got {start})")));
     }
     let sign = ops.model.sign.factor();
     let np = ops.model.pressure_dofs();
     let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
+    spectrum.previous = guess;
     let mut history: Vec<Evaluation> = Vec::new();
     // The largest stable and the smallest unstable |alpha| seen.
     let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
