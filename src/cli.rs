@@ -93,6 +93,7 @@ pub struct FeOverrides {
     pub sector: Option<usize>,
     pub alpha_rtol: Option<f64>,
     pub verify: Option<f64>,
+    pub penalty: Option<f64>,
 }
 
 impl FeOverrides {
@@ -120,6 +121,9 @@ impl FeOverrides {
         }
         if self.verify.is_some() {
             fe.verify = self.verify;
+        }
+        if self.penalty.is_some() {
+            fe.penalty = self.penalty;
         }
     }
 }
@@ -210,6 +214,7 @@ impl Overrides {
         }
         check_finite("grading", self.fe.grading)?;
         check_finite("verify", self.fe.verify)?;
+        check_finite("penalty", self.fe.penalty)?;
         check_finite("alpha-rtol", self.fe.alpha_rtol)?;
         self.fe.apply(&mut scene.fe);
         scene.validate()?;

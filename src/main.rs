@@ -160,6 +160,9 @@ struct FeArgs {
     /// Relative tolerance on the FE threshold [default: 1e-8].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     alpha_rtol: Option<f64>,
+    /// Taylor-Hood: the divergence penalty kappa/mu of kappa ∫ div u div v (0 disables) [default: 10].
+    #[arg(long, value_name = "KAPPA", allow_negative_numbers = true)]
+    penalty: Option<f64>,
     /// Also compute the spectrum at alpha_c (1 - EPS) and alpha_c (1 + EPS) (a sign check).
     #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
     verify: Option<f64>,
@@ -179,6 +182,7 @@ impl FeArgs {
             sector: self.sector,
             alpha_rtol: self.alpha_rtol,
             verify: self.verify,
+            penalty: self.penalty,
         }
     }
 }

@@ -213,6 +213,7 @@ fn bad_input_is_one_message_and_exit_code_2() {
         vec!["--alpha-rtol", "-1"],
         vec!["--ratio", "0.5"],
         vec!["--potential", "alpha*R"],
+        vec!["--penalty", "5"],
     ] {
         let out = run(2, &args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -247,4 +248,24 @@ fn scene_fe_table_and_overrides() {
     assert!((num(&both[0], "riccati_alpha") + num(&both[1], "riccati_alpha")).abs() < 1e-8);
     let finer = eigen(1, &["--scene", scene.to_str().expect("utf-8"), "--sign", "tensile", "--mesh-n", "16"]);
     assert!(num(&finer, "relative_difference") < num(&both[0], "relative_difference"), "refining lowers the error");
+}
+
+/// Taylor–Hood with its default divergence penalty: within 2 % of Riccati on a coarse mesh, the
+/// error falling much faster than O(h^2) (about O(h^4)); without the penalty the inertia finds
+/// the spurious mesh-scale instability near alpha = 0.63 (a quarter of the physical threshold).
+#[test]
+fn taylor_hood_needs_its_divergence_penalty() {
+    let th = |n: &str, extra: &[&str]| eigen(2, &[&["--potential", "parabolic", "--element", "taylor-hood", "--mesh-n", n], extra].concat());
+    let (coarse, fine) = (th("8", &[]), th("16", &[]));
+    for r in [&coarse, &fine] {
+        assert_eq!(r["m"], 8, "{r}");
+        assert_eq!(r["multiplicity"], 2, "{r}");
+        assert_eq!(r["inertia_agrees"], true);
+        assert_eq!(r["penalty"], 10.0);
+    }
+    let (e1, e2) = (num(&coarse, "relative_difference"), num(&fine, "relative_difference"));
+    assert!(e1 > 0.0 && e1 < 0.02 && e2 > 0.0, "{e1} {e2}");
+    assert!(e1 / e2 > 8.0, "faster than O(h^3): {e1} -> {e2}");
+    let spurious = th("8", &["--penalty", "0"]);
+    assert!(num(&spurious, "alpha") < 0.3 * num(&spurious, "riccati_alpha"), "{spurious}");
 }

@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! K = sum_T K_T(u = 0, q = 0; alpha)   (clamped rows/columns zeroed, 1 on their diagonal)
+//!     + kappa ∫ div u div v             (Taylor–Hood: the augmented-Lagrangian penalty)
 //! M = sum_T M_T                         (displacement mass, zero pressure block, 0 on clamped rows)
 //! ```
 //! so the clamped dofs give infinite eigenvalues far from a target near 0. Off-part rows go
@@ -86,6 +87,10 @@ impl Operators {
         self.model
             .problem
             .tangent(&self.zeros, Some(self.part), &mut PetscTarget(&mut self.k))?;
+        if self.model.penalty > 0.0 {
+            let kappa = self.model.penalty;
+            self.model.problem.divergence_penalty(kappa, Some(self.part), &mut PetscTarget(&mut self.k))?;
+        }
         self.k.assemble()?;
         self.alpha = alpha;
         Ok(())

@@ -95,6 +95,7 @@ pub fn threshold_report(
         wrinkling_face: model.free_face.name(),
         clamped_face: model.clamped_face.name(),
         element: fe.element.name(),
+        penalty: model.penalty / p.tube.mu,
         mesh,
         cells: model.problem.mesh.num_cells(),
         dofs: model.problem.num_dofs(),

@@ -21,7 +21,13 @@ pub struct FeModel {
     pub clamped_face: BoundaryTag,
     /// The periodic sector's k (modes m = k, 2k, ...), if only a sector is meshed.
     pub sector: Option<usize>,
+    /// kappa of the divergence penalty kappa ∫ div u div v added to K (Taylor–Hood), absolute.
+    pub penalty: f64,
 }
+
+/// The default Taylor–Hood penalty, in units of mu: enough to remove the spurious modes on the
+/// paper's tube (2 mu is not), small enough to leave the error O(h^3) (README).
+pub const DEFAULT_PENALTY: f64 = 10.0;
 
 pub fn tag(face: Face) -> BoundaryTag {
     match face {
@@ -60,14 +66,11 @@ impl FeModel {
             alpha,
         };
         let problem = Problem::for_tube(mesh, kind, &material, partition, &[clamped_face])?;
-        Ok(FeModel {
-            problem,
-            material,
-            sign,
-            free_face,
-            clamped_face,
-            sector: fe.sector,
-        })
+        let penalty = match fe.element {
+            Element::TaylorHood => fe.penalty.unwrap_or(DEFAULT_PENALTY) * tube.mu,
+            Element::Mini => 0.0,
+        };
+        Ok(FeModel { problem, material, sign, free_face, clamped_face, sector: fe.sector, penalty })
     }
 
     fn mesh(tube: &Tube, free_face: BoundaryTag, fe: &FeSpec) -> Result<Mesh, EigenError> {

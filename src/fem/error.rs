@@ -15,4 +15,6 @@ pub enum FemError {
     Part { part: usize, parts: usize },
     #[error("the {0} face cannot be clamped: use inner, outer or a cut edge that the mesh has")]
     Clamp(&'static str),
+    #[error("{0}")]
+    Unsupported(&'static str),
 }

@@ -324,6 +324,35 @@ impl Problem {
         }
     }
 
+    /// Adds the augmented-Lagrangian term `kappa ∫ div u div v` (Taylor–Hood only) to `out`: the
+    /// tangent at u = 0 of `kappa/2 ∫ (det F - 1)^2`, which vanishes on incompressible fields, so
+    /// it changes no continuous threshold. It stiffens the weakly divergence-free P2 fields
+    /// whose local dilations otherwise carry the negative energy `1/2 tr(tau) |div u|^2`.
+    pub fn divergence_penalty<M: MatrixTarget + ?Sized>(&self, kappa: f64, part: Option<usize>, out: &mut M) -> Result<(), FemError> {
+        if self.kind() != ElementKind::TaylorHood {
+            return Err(FemError::Unsupported("the divergence penalty is implemented for the Taylor-Hood element only"));
+        }
+        const N: usize = taylor_hood::N;
+        self.assemble_matrix::<N, { N * N }, M>(None, part, out, 0.0, |c, _, ke| {
+            ke.fill(0.0);
+            let area = self.geometry[c].area;
+            for (l, w) in DEGREE6.iter() {
+                let g = self.shape_grads(c, l);
+                let mut b = [0.0; N];
+                for (s, gs) in g.iter().enumerate() {
+                    b[2 * s] = gs[0];
+                    b[2 * s + 1] = gs[1];
+                }
+                let f = w * area * kappa;
+                for i in 0..12 {
+                    for j in 0..12 {
+                        ke[i * N + j] += f * b[i] * b[j];
+                    }
+                }
+            }
+        })
+    }
+
     /// Adds the displacement mass matrix ∫ u . v (zero pressure block; `diagonal` on
     /// constrained rows) to `out`.
     pub fn mass<M: MatrixTarget + ?Sized>(&self, part: Option<usize>, diagonal: f64, out: &mut M) -> Result<(), FemError> {

@@ -28,6 +28,8 @@ pub struct EigenReport {
     pub wrinkling_face: &'static str,
     pub clamped_face: &'static str,
     pub element: &'static str,
+    /// The divergence penalty kappa / mu (Taylor–Hood; 0 for Mini).
+    pub penalty: f64,
     /// "structured nr x ntheta [graded g] [sector 2pi/k]" or the MSH file.
     pub mesh: String,
     pub cells: usize,
@@ -114,8 +116,8 @@ impl EigenReport {
                 fmt_num(self.riccati_critical.alpha)
             );
         }
-        if self.element == "taylor-hood" {
-            t += "caution: Taylor-Hood shows spurious mesh-scale instabilities on this problem (README, \"Finite elements\"); prefer --element mini\n";
+        if self.element == "taylor-hood" && self.penalty < 5.0 {
+            t += &format!("caution: Taylor-Hood with a divergence penalty of {} mu has spurious mesh-scale instabilities on this problem (README, \"Finite elements\"); use the default 10\n", self.penalty);
         }
         match self.inertia_agrees {
             Some(true) => t += "MUMPS inertia counts agree with the eigenvalue signs\n",

@@ -21,6 +21,7 @@
 //! grading = 4.0                  # thickest / thinnest layer, thinnest at the wrinkling face
 //! sector = 8                     # only a periodic sector 2 pi / 8: modes m = 8, 16, ...
 //! alpha_rtol = 1e-8              # relative tolerance of the threshold search
+//! penalty = 10.0                 # Taylor-Hood: kappa/mu of kappa ∫ div u div v [default: 10]
 //! ```
 
 use crate::model::{ModelError, Potential, Tube};
@@ -138,8 +139,8 @@ pub enum Element {
     /// above as O(h^2)).
     #[default]
     Mini,
-    /// P2 / P1. Caution: on the tube it shows mesh-scale instabilities far below the physical
-    /// threshold (the MUMPS inertia finds them; see the README).
+    /// P2 / P1 with an augmented-Lagrangian divergence penalty (without it, the tube shows
+    /// mesh-scale instabilities far below the physical threshold; see the README).
     TaylorHood,
 }
 
@@ -176,6 +177,10 @@ pub struct FeSpec {
     /// Relative tolerance on the FE threshold.
     #[serde(default = "default_fe_rtol")]
     pub alpha_rtol: f64,
+    /// Taylor–Hood: the augmented-Lagrangian term kappa ∫ div u div v, kappa in units of mu
+    /// [default: 10 for Taylor–Hood; Mini takes none].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub penalty: Option<f64>,
     /// Also evaluate the spectrum at alpha_c (1 -/+ verify), to check the sign change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub verify: Option<f64>,
@@ -190,7 +195,7 @@ fn default_fe_rtol() -> f64 {
 
 impl Default for FeSpec {
     fn default() -> Self {
-        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol(), verify: None }
+        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol(), penalty: None, verify: None }
     }
 }
 
@@ -213,6 +218,14 @@ impl FeSpec {
         if let Some(k) = self.sector {
             if k < 2 {
                 return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
+            }
+        }
+        if let Some(k) = self.penalty {
+            if !(k.is_finite() && (0.0..=1e8).contains(&k)) {
+                return bad("penalty", k, " and between 0 and 1e8");
+            }
+            if k > 0.0 && self.element == Element::Mini {
+                return bad("penalty", k, " and 0 for the Mini element (the divergence penalty is for Taylor-Hood)");
             }
         }
         if let Some(v) = self.verify {
