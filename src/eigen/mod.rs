@@ -9,7 +9,10 @@
 //!            [ B         -C  ]          [ 0    0 ]
 //! ```
 //! (C = 0 for Taylor–Hood; C > 0 for the Mini element with its bubble condensed, exact for
-//! the threshold: K is singular exactly when the uncondensed K is). The finite eigenvalues of
+//! the threshold: K is singular exactly when the uncondensed K is). For Taylor–Hood, A includes
+//! the augmented-Lagrangian term kappa ∫ div u div v (zero on incompressible fields): without it
+//! the weakly divergence-free P2 fields carry local dilations of negative energy
+//! `1/2 tr(tau) |div u|^2` and the discrete tube loses stability at a quarter of alpha_c. The finite eigenvalues of
 //! `K x = lambda M x` are those of K on the incompressible displacements (the pressure rows and
 //! clamped rows give infinite ones), so the ground state is stable while
 //!
