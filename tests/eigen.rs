@@ -269,3 +269,15 @@ fn taylor_hood_needs_its_divergence_penalty() {
     let spurious = th("8", &["--penalty", "0"]);
     assert!(num(&spurious, "alpha") < 0.3 * num(&spurious, "riccati_alpha"), "{spurious}");
 }
+
+/// Every PETSc/SLEPc object of a search (with `--verify`, a second solver) is freed: PETSc's
+/// `-malloc_dump` reports nothing at finalize.
+#[test]
+fn no_petsc_memory_is_leaked() {
+    let out = run(2, &["--potential", "parabolic", "--mesh-n", "8", "--verify", "1e-3", "--format", "json", "--", "-malloc_debug", "-malloc_dump"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let all = text(&out);
+    // The leak report's lines read "[rank] N bytes ...".
+    let leak = all.lines().find(|l| l.trim_start().starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes")));
+    assert!(leak.is_none(), "PETSc memory leaked:\n{all}");
+}
