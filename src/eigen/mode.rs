@@ -49,6 +49,9 @@ pub fn identify_mode(
     lambdas: &[f64],
     vectors: &[Vec<f64>],
 ) -> Result<ModeId, EigenError> {
+    if vectors.is_empty() || vectors.len() != lambdas.len() {
+        return Err(EigenError::Search(format!("{} eigenvalues for {} eigenvectors: nothing to identify", lambdas.len(), vectors.len())));
+    }
     let (m, purity) = dominant_m(model, &vectors[0])?;
     let scale = lambdas
         .iter()
