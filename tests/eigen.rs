@@ -5,8 +5,8 @@
 //! instead of blocking CI) and reads rank 0's JSON. Meshes are moderate (each run takes a few
 //! seconds); the 2e5-dof runs are in `scripts/bench-eigen`.
 //!
-//! Mesh choices: the low-m cases (parabolic tensile m = 8, logarithmic m = 10..13, exponential
-//! tensile m = 7) use the full annulus, where the FE picks its own m; the high-m cases
+//! Mesh choices: the low-m cases (parabolic tensile m = 8, logarithmic m = 13 with Taylor–Hood,
+//! exponential tensile m = 7) use the full annulus, where the FE picks its own m; the high-m cases
 //! (parabolic compressive m = 27, exponential compressive m = 51, the Riccati clamped critical
 //! modes) use a periodic sector 2 pi / m graded toward the wrinkling face, which fixes m.
 use serde_json::Value;
@@ -41,13 +41,14 @@ fn num(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("no number {key:?} in {v}"))
 }
 
-/// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing.
+/// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing
+/// (Mini unless the arguments say otherwise).
 fn check_against_riccati(args: &[&str], expect_m: Option<u64>) -> Value {
     let r = eigen(2, args);
     assert_eq!(r["ranks"], 2);
     let d = num(&r, "relative_difference");
     assert!(d.abs() < 0.02, "{args:?}: FE alpha {} vs Riccati {} (m = {}): {d:+.4}", r["alpha"], r["riccati_alpha"], r["m"]);
-    // The Mini element converges from above.
+    // Both elements converge from above.
     assert!(d > -1e-3, "{args:?}: FE below Riccati by {d}");
     if let Some(m) = expect_m {
         assert_eq!(r["m"].as_u64(), Some(m), "{args:?}: {r}");
@@ -71,12 +72,12 @@ fn parabolic_compressive_m27_matches_riccati_on_two_ranks() {
 
 #[test]
 fn logarithmic_tensile_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--mesh-n", "40"], None);
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
 }
 
 #[test]
 fn logarithmic_compressive_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--mesh-n", "40"], None);
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
 }
 
 #[test]
