@@ -5,8 +5,8 @@
 //! instead of blocking CI) and reads rank 0's JSON. Meshes are moderate (each run takes a few
 //! seconds); the 2e5-dof runs are in `scripts/bench-eigen`.
 //!
-//! Mesh choices: the low-m cases (parabolic tensile m = 8, logarithmic m = 10..13, exponential
-//! tensile m = 7) use the full annulus, where the FE picks its own m; the high-m cases
+//! Mesh choices: the low-m cases (parabolic tensile m = 8, logarithmic m = 13 with Taylor–Hood,
+//! exponential tensile m = 7) use the full annulus, where the FE picks its own m; the high-m cases
 //! (parabolic compressive m = 27, exponential compressive m = 51, the Riccati clamped critical
 //! modes) use a periodic sector 2 pi / m graded toward the wrinkling face, which fixes m.
 use serde_json::Value;
@@ -41,13 +41,14 @@ fn num(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("no number {key:?} in {v}"))
 }
 
-/// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing.
+/// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing
+/// (Mini unless the arguments say otherwise).
 fn check_against_riccati(args: &[&str], expect_m: Option<u64>) -> Value {
     let r = eigen(2, args);
     assert_eq!(r["ranks"], 2);
     let d = num(&r, "relative_difference");
     assert!(d.abs() < 0.02, "{args:?}: FE alpha {} vs Riccati {} (m = {}): {d:+.4}", r["alpha"], r["riccati_alpha"], r["m"]);
-    // The Mini element converges from above.
+    // Both elements converge from above.
     assert!(d > -1e-3, "{args:?}: FE below Riccati by {d}");
     if let Some(m) = expect_m {
         assert_eq!(r["m"].as_u64(), Some(m), "{args:?}: {r}");
@@ -71,12 +72,12 @@ fn parabolic_compressive_m27_matches_riccati_on_two_ranks() {
 
 #[test]
 fn logarithmic_tensile_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--mesh-n", "40"], None);
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
 }
 
 #[test]
 fn logarithmic_compressive_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--mesh-n", "40"], None);
+    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
 }
 
 #[test]
@@ -213,6 +214,7 @@ fn bad_input_is_one_message_and_exit_code_2() {
         vec!["--alpha-rtol", "-1"],
         vec!["--ratio", "0.5"],
         vec!["--potential", "alpha*R"],
+        vec!["--penalty", "5"],
     ] {
         let out = run(2, &args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -220,4 +222,63 @@ fn bad_input_is_one_message_and_exit_code_2() {
         assert_eq!(err.matches("error:").count(), 1, "{args:?}: one message from rank 0 only: {err}");
         assert!(out.stdout.is_empty() && !err.contains("panicked"), "{args:?}: {}", text(&out));
     }
+}
+
+/// A scene's `[fe]` table drives the model; several signs give a JSON array; flags override it.
+#[test]
+fn scene_fe_table_and_overrides() {
+    let dir = std::env::temp_dir().join(format!("restube-eigen-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scene = dir.join("fe.toml");
+    std::fs::write(
+        &scene,
+        "potential = \"logarithmic\"\nsign = [\"tensile\", \"compressive\"]\n[tube]\nr_inner = 1.0\nr_outer = 2.0\nmu = 1.0\n\
+         [fe]\nelement = \"mini\"\nmesh_n = 8\nsector = 13\nntheta = 12\ngrading = 2.0\n",
+    )
+    .expect("scene written");
+    let r = eigen(2, &["--scene", scene.to_str().expect("utf-8")]);
+    let both = r.as_array().expect("an array for two signs");
+    assert_eq!(both.len(), 2);
+    for (case, sign) in both.iter().zip(["tensile", "compressive"]) {
+        assert_eq!(case["sign"], sign);
+        assert_eq!(case["m"], 13, "{case}");
+        assert!(case["mesh"].as_str().is_some_and(|m| m.contains("sector 2pi/13") && m.contains("8 x 12")), "{case}");
+    }
+    // logarithmic: alpha_-(m) = -alpha_+(m) for Riccati; the FE meshes differ (grading toward
+    // the face that wrinkles), so only the Riccati values are mirror images.
+    assert!((num(&both[0], "riccati_alpha") + num(&both[1], "riccati_alpha")).abs() < 1e-8);
+    let finer = eigen(1, &["--scene", scene.to_str().expect("utf-8"), "--sign", "tensile", "--mesh-n", "16"]);
+    assert!(num(&finer, "relative_difference") < num(&both[0], "relative_difference"), "refining lowers the error");
+}
+
+/// Taylor–Hood with its default divergence penalty: within 2 % of Riccati on a coarse mesh, the
+/// error falling much faster than O(h^2) (about O(h^4)); without the penalty the inertia finds
+/// the spurious mesh-scale instability near alpha = 0.63 (a quarter of the physical threshold).
+#[test]
+fn taylor_hood_needs_its_divergence_penalty() {
+    let th = |n: &str, extra: &[&str]| eigen(2, &[&["--potential", "parabolic", "--element", "taylor-hood", "--mesh-n", n], extra].concat());
+    let (coarse, fine) = (th("8", &[]), th("16", &[]));
+    for r in [&coarse, &fine] {
+        assert_eq!(r["m"], 8, "{r}");
+        assert_eq!(r["multiplicity"], 2, "{r}");
+        assert_eq!(r["inertia_agrees"], true);
+        assert_eq!(r["penalty"], 10.0);
+    }
+    let (e1, e2) = (num(&coarse, "relative_difference"), num(&fine, "relative_difference"));
+    assert!(e1 > 0.0 && e1 < 0.02 && e2 > 0.0, "{e1} {e2}");
+    assert!(e1 / e2 > 8.0, "faster than O(h^3): {e1} -> {e2}");
+    let spurious = th("8", &["--penalty", "0"]);
+    assert!(num(&spurious, "alpha") < 0.3 * num(&spurious, "riccati_alpha"), "{spurious}");
+}
+
+/// Every PETSc/SLEPc object of a search (with `--verify`, a second solver) is freed: PETSc's
+/// `-malloc_dump` reports nothing at finalize.
+#[test]
+fn no_petsc_memory_is_leaked() {
+    let out = run(2, &["--potential", "parabolic", "--mesh-n", "8", "--verify", "1e-3", "--format", "json", "--", "-malloc_debug", "-malloc_dump"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let all = text(&out);
+    // The leak report's lines read "[rank] N bytes ...".
+    let leak = all.lines().find(|l| l.trim_start().starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes")));
+    assert!(leak.is_none(), "PETSc memory leaked:\n{all}");
 }

@@ -150,6 +150,9 @@ impl Spectrum {
                 pairs.push((ev.re, x));
             }
         }
+        if pairs.is_empty() {
+            return Err(EigenError::Search(format!("SLEPc converged only non-finite eigenvalues at alpha = {alpha}")));
+        }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let below_target = if self.settings.inertia {
             self.eps
@@ -185,15 +188,17 @@ pub fn evaluate_at(petsc: &Petsc, ops: &mut Operators, alphas: &[f64], settings:
     alphas.iter().map(|&a| spectrum.evaluate(ops, a, np).map(|(e, _)| e)).collect()
 }
 
-/// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value).
+/// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value) with
+/// `guess` (e.g. the Riccati mode, see [`Operators::vector_from`]) as the first initial space.
 /// Eigenvalues are reported in units of mu / Ri^2. Collective.
-pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
+pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec<Vector>, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
     if !(start.is_finite() && start > 0.0) {
         return Err(EigenError::Search(format!("the starting amplitude must be positive and finite (got {start})")));
     }
     let sign = ops.model.sign.factor();
     let np = ops.model.pressure_dofs();
     let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
+    spectrum.previous = guess;
     let mut history: Vec<Evaluation> = Vec::new();
     // The largest stable and the smallest unstable |alpha| seen.
     let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
@@ -204,7 +209,7 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: 
         let found_below = eval.lambdas.iter().filter(|&&l| l < settings.target).count() as i64;
         // Trusted: SLEPc saw every eigenvalue below the target, so lambda_min is the smallest
         // one (without inertia, trust the eigenvalues).
-        let trusted = eval.below_target.is_none_or(|c| c == found_below);
+        let trusted = eval.below_target.map_or(true, |c| c == found_below);
         let unstable = lam < 0.0 || eval.below_target.is_some_and(|c| c > 0);
         history.push(eval.clone());
         if unstable {
@@ -248,17 +253,13 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, settings: 
     )))
 }
 
-/// Whether the inertia counts agree with the eigenvalues: no count below what SLEPc found, and
-/// a stable count (0) wherever lambda_min > target. None without inertia.
+/// Whether the inertia counts agree with the eigenvalues: never fewer eigenvalues below the
+/// target than SLEPc found there (more is possible: SLEPc finds only the nev nearest). None
+/// without inertia.
 fn inertia_consistency(history: &[Evaluation], target: f64) -> Option<bool> {
-    let mut any = false;
-    let mut ok = true;
-    for e in history {
-        if let Some(c) = e.below_target {
-            any = true;
-            let found = e.lambdas.iter().filter(|&&l| l < target).count() as i64;
-            ok &= c >= found && (e.lambda_min() <= target || c == 0 || c > found);
-        }
-    }
-    any.then_some(ok)
+    let counts: Vec<(i64, i64)> = history
+        .iter()
+        .filter_map(|e| e.below_target.map(|c| (c, e.lambdas.iter().filter(|&&l| l < target).count() as i64)))
+        .collect();
+    (!counts.is_empty()).then(|| counts.iter().all(|&(c, found)| c >= found))
 }

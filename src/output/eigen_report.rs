@@ -28,6 +28,8 @@ pub struct EigenReport {
     pub wrinkling_face: &'static str,
     pub clamped_face: &'static str,
     pub element: &'static str,
+    /// The divergence penalty kappa / mu (Taylor–Hood; 0 for Mini).
+    pub penalty: f64,
     /// "structured nr x ntheta [graded g] [sector 2pi/k]" or the MSH file.
     pub mesh: String,
     pub cells: usize,
@@ -59,6 +61,8 @@ pub struct EigenReport {
     pub inertia_agrees: Option<bool>,
     /// Wall time of the FE work (setup, assembly, eigen solves), seconds.
     pub seconds: f64,
+    /// Of which: mesh, dof numbering, material cache, matrix preallocation and first assembly.
+    pub setup_seconds: f64,
     pub files: Vec<String>,
 }
 
@@ -111,6 +115,9 @@ impl EigenReport {
                 self.riccati_critical.m,
                 fmt_num(self.riccati_critical.alpha)
             );
+        }
+        if self.element == "taylor-hood" && self.penalty < 5.0 {
+            t += &format!("caution: Taylor-Hood with a divergence penalty of {} mu has spurious mesh-scale instabilities on this problem (README, \"Finite elements\"); use the default 10\n", self.penalty);
         }
         match self.inertia_agrees {
             Some(true) => t += "MUMPS inertia counts agree with the eigenvalue signs\n",
