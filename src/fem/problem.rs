@@ -405,7 +405,7 @@ impl Problem {
             return Err(FemError::Unsupported("the divergence penalty is implemented for the Taylor-Hood element only"));
         }
         const N: usize = taylor_hood::N;
-        self.assemble_matrix::<N, { N * N }, M>(None, part, out, 0.0, |c, _, ke| {
+        self.assemble_matrix::<N, { N * N }, [f64], M>(None, part, out, 0.0, |c, _, ke| {
             ke.fill(0.0);
             let area = self.geometry[c].area;
             for (l, w) in DEGREE6.iter() {
