@@ -10,17 +10,8 @@
 //! through PETSc's stash. M does not depend on alpha and is assembled once.
 
 use super::{EigenError, FeModel};
-use crate::fem::MatrixTarget;
+use crate::distributed::targets::MatrixBlocks as PetscTarget;
 use crate::petsc::{Int, Matrix, Petsc, Vector};
-
-/// The fem element target on a PETSc matrix (errors are kept until `assemble`).
-struct PetscTarget<'a>(&'a mut Matrix);
-
-impl MatrixTarget for PetscTarget<'_> {
-    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
-        self.0.add_block(rows, cols, values);
-    }
-}
 
 /// The model with its distributed K and M.
 pub struct Operators {
