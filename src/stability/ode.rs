@@ -341,7 +341,7 @@ pub mod radau {
             // Converged, or stalled at the rounding floor of a stiff (ill-conditioned) system:
             // the step-doubling estimate then judges the step.
             let theta = norm / previous;
-            if norm < 1e-2 || (norm < 1.0 && theta > 0.3) {
+            if norm < 1e-3 || (norm < 3e-2 && theta > 0.5) {
                 return Some([y[0] + z[6], y[1] + z[7], y[2] + z[8]]);
             }
             if theta > 2.0 {

@@ -191,7 +191,14 @@ pub fn integrate_impedance(
         Integrator::Explicit => integrate_with(problem, alpha, settings, trajectory, false, settings.max_steps),
         Integrator::Implicit => integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps),
         Integrator::Auto => {
-            let budget = settings.explicit_budget.min(settings.max_steps);
+            // A smooth wall needs at most ~25 DOP853 steps per unit of (1 + m) ln(Ro/Ri) (measured
+            // over potentials, signs, Ro/Ri in 1.01..20 and m in 2..200 at rtol 1e-10); far more
+            // means the explicit steps are limited by stability, not accuracy — a stiff wall, where
+            // the explicit result also loses accuracy. Hand those to Radau IIA.
+            let (s0, s1, _) = problem.integration_span();
+            let smooth = 60.0 * (1.0 + problem.m as f64) * (s1 - s0).abs() + 200.0;
+            let smooth = smooth * (1e-10 / settings.rtol).powf(0.125).max(1.0);
+            let budget = settings.explicit_budget.min(settings.max_steps).min(smooth as u32);
             let end = integrate_with(problem, alpha, settings, trajectory.as_deref_mut(), false, budget);
             if end.steps < budget {
                 end
@@ -240,7 +247,14 @@ fn integrate_with(
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        let st = if implicit { radau::step(&sys, s, &x, h, tol_of(chart)) } else { dop853_step(&sys, s, &x, &dx, h, tol_of(chart)) };
+        // Radau IIA's step-doubling estimate undershoots in stiff stretches (order reduction):
+        // it gets a hundredth of the tolerance (measured: then alpha_c meets the accuracy asked).
+        let st = if implicit {
+            let t = tol_of(chart);
+            radau::step(&sys, s, &x, h, Tolerance { atol: 0.01 * t.atol, rtol: 0.01 * t.rtol })
+        } else {
+            dop853_step(&sys, s, &x, &dx, h, tol_of(chart))
+        };
         steps += 1;
         if st.err <= 1.0 {
             s += h;
