@@ -94,12 +94,13 @@ impl EigenReport {
             (Some(a), Some(d)) => {
                 t += &format!("Riccati (clamped):  alpha = {:+.10}, m = {}\n", a, self.m);
                 t += &format!("relative difference {:+.3e}: ", d);
-                t += if self.agrees() == Some(true) {
-                    "agrees within the expected discretisation error (FE converges from above as O(h^2))\n"
+                let order = if self.element.starts_with("taylor") { "O(h^4)" } else { "O(h^2)" };
+                t += &if self.agrees() == Some(true) {
+                    format!("agrees within the expected discretisation error (FE converges from above as {order})\n")
                 } else if d < -AGREE_BELOW {
-                    "FE below Riccati: unexpected (FE thresholds converge from above); check the mesh\n"
+                    "FE below Riccati: unexpected (FE thresholds converge from above); check the mesh\n".to_string()
                 } else {
-                    "larger than a moderate mesh's error: refine the mesh (>= 15 elements per wavelength on the free face, or grading)\n"
+                    "larger than a moderate mesh's error: refine the mesh (>= 15 elements per wavelength on the free face, or grading)\n".to_string()
                 };
             }
             _ => {
