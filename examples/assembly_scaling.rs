@@ -91,8 +91,8 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
         },
         |x| 0.05 * (4.0 * x[1].atan2(x[0])).cos(),
     );
-    let mut assembler = None;
-    let layout = timed(petsc, || assembler = Some(Assembler::new(petsc, &p).unwrap()));
+    let (mut assembler, mut problem) = (None, Some(p));
+    let layout = timed(petsc, || assembler = problem.take().map(|p| Assembler::new(petsc, p).unwrap()));
     let mut asm = assembler.expect("made");
     let x = asm.vector_from(&x_all).unwrap();
     drop(x_all);
@@ -113,10 +113,10 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
         };
         println!(
             "| {name} | {} | {} | {} | {residual:.4} | {tangent:.4} | {:.2e} | {mib:.0} | {setup:.2} + {layout:.2} | {first:.4} | {} |",
-            p.mesh.num_cells(),
-            p.num_dofs(),
+            asm.problem().mesh.num_cells(),
+            asm.problem().num_dofs(),
             petsc.size(),
-            p.mesh.num_cells() as f64 / tangent,
+            asm.problem().mesh.num_cells() as f64 / tangent,
             info.nonzeros_used,
         );
     }

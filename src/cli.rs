@@ -28,6 +28,8 @@ pub enum AppError {
     Incomplete { output: String, failures: usize },
     #[error(transparent)]
     Eigen(crate::eigen::EigenError),
+    #[error(transparent)]
+    Continuation(crate::continuation::ContinuationError),
     /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
     #[error("")]
     Quiet(u8),
@@ -39,6 +41,16 @@ impl From<crate::eigen::EigenError> for AppError {
             AppError::Input(e.to_string())
         } else {
             AppError::Eigen(e)
+        }
+    }
+}
+
+impl From<crate::continuation::ContinuationError> for AppError {
+    fn from(e: crate::continuation::ContinuationError) -> Self {
+        if e.is_input() {
+            AppError::Input(e.to_string())
+        } else {
+            AppError::Continuation(e)
         }
     }
 }
@@ -100,6 +112,50 @@ pub struct FeOverrides {
     pub penalty: Option<f64>,
 }
 
+/// Flags of `restube buckle`; each overrides the scene's `[buckle]`.
+#[derive(Debug, Clone, Default)]
+pub struct BuckleOverrides {
+    pub start: Option<crate::scene::Start>,
+    pub imperfection: Option<f64>,
+    /// `--arclength` given (it can only switch arclength on).
+    pub arclength: bool,
+    pub alpha_max: Option<f64>,
+    pub max_steps: Option<usize>,
+    pub mirror: bool,
+    pub ds: Option<f64>,
+    pub ds_max: Option<f64>,
+    pub ds_min: Option<f64>,
+    pub count_shift: Option<f64>,
+}
+
+impl BuckleOverrides {
+    fn apply(&self, b: &mut crate::scene::BuckleSpec) {
+        if let Some(s) = self.start {
+            b.start = s;
+        }
+        if let Some(a) = self.imperfection {
+            b.imperfection = a;
+        }
+        if self.arclength {
+            b.arclength = Some(true);
+        }
+        if self.alpha_max.is_some() {
+            b.alpha_max = self.alpha_max;
+        }
+        if let Some(n) = self.max_steps {
+            b.max_steps = n;
+        }
+        if self.mirror {
+            b.mirror = true;
+        }
+        for (to, from) in [(&mut b.ds, self.ds), (&mut b.ds_max, self.ds_max), (&mut b.ds_min, self.ds_min), (&mut b.count_shift, self.count_shift)] {
+            if from.is_some() {
+                *to = from;
+            }
+        }
+    }
+}
+
 impl FeOverrides {
     fn apply(&self, fe: &mut FeSpec) {
         if let Some(e) = self.element {
@@ -157,6 +213,7 @@ impl Overrides {
                 sweep: None,
                 out: None,
                 fe: Default::default(),
+                buckle: Default::default(),
             },
         };
         for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max), ("accuracy", self.accuracy)] {
@@ -528,6 +585,64 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
     for p in scene.problems(m_min)? {
         let p = StabilityProblem { faces: Faces::Clamped, ..p };
         reports.push(crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref())?);
+    }
+    Ok(reports)
+}
+
+/// `restube buckle`: the post-buckling path of every (potential, sign) of the scene (one output
+/// directory each when there are several). Runs on every MPI rank; rank 0 prints, the others
+/// return an empty text, or [`AppError::Quiet`] on failure. `petsc_options` go to PETSc.
+pub fn buckle_command(
+    o: &Overrides,
+    b: &BuckleOverrides,
+    resume: bool,
+    json: bool,
+    petsc_options: &[String],
+    progress: bool,
+) -> Result<String, AppError> {
+    let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
+    let root = petsc.rank() == 0;
+    let result = buckle_reports(&petsc, o, b, resume, progress).and_then(|reports| {
+        if json {
+            let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
+            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+        } else {
+            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
+        }
+    });
+    match result {
+        Ok(text) if root => Ok(text),
+        Ok(_) => Ok(String::new()),
+        Err(e) if root => Err(e),
+        Err(e) => Err(AppError::Quiet(e.exit_code())),
+    }
+}
+
+fn buckle_reports(
+    petsc: &crate::petsc::Petsc,
+    o: &Overrides,
+    b: &BuckleOverrides,
+    resume: bool,
+    progress: bool,
+) -> Result<Vec<crate::output::buckle_report::BuckleReport>, AppError> {
+    if o.faces == Some(Faces::Free) {
+        return Err(AppError::Input("restube buckle clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
+    }
+    for (name, v) in [("imperfection", b.imperfection), ("alpha-max", b.alpha_max), ("ds", b.ds), ("ds-max", b.ds_max), ("ds-min", b.ds_min), ("count-shift", b.count_shift)] {
+        check_finite(name, v)?;
+    }
+    let mut scene = o.scene()?;
+    b.apply(&mut scene.buckle);
+    scene.validate()?;
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let dir = out_dir(&scene, "out/buckle");
+    let problems = scene.problems(m_min)?;
+    let mut reports = Vec::new();
+    for p in &problems {
+        let p = StabilityProblem { faces: Faces::Clamped, ..p.clone() };
+        let out = if problems.len() > 1 { dir.join(format!("buckle_{}", slug(&p))) } else { dir.clone() };
+        let request = crate::continuation::run::Request { problem: &p, scene: &scene, m_min, m_max, out: &out, resume, progress };
+        reports.push(crate::continuation::run::run(petsc, &request)?);
     }
     Ok(reports)
 }

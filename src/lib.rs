@@ -4,7 +4,9 @@
 //! of residually-stressed tubular tissues"): the plane-strain initially-stressed neo-Hookean model
 //! (`model`), the in-crate linear stability solvers (`stability`), the meshes and mixed finite
 //! elements (`mesh`, `fem`), the description of one problem
-//! (`scene`) and the formats results are written in (`output`).
+//! (`scene`), the formats results are written in (`output`), and the drivers that compose them on
+//! MPI ranks through PETSc/SLEPc: the eigenvalue threshold (`eigen`) and the post-buckling
+//! continuation (`continuation`).
 
 pub mod mesh;
 pub mod fem;
@@ -14,5 +16,6 @@ pub mod scene;
 pub mod output;
 pub mod cli;
 pub mod eigen;
+pub mod continuation;
 pub mod petsc;
 pub mod distributed;

@@ -24,6 +24,7 @@ use std::process::ExitCode;
 ///   restube mode --potential parabolic --ratio 2 --out out/mode
 ///   restube run                      # the paper's tube, all potentials, both signs
 ///   mpirun -n 2 restube eigen --potential parabolic --ratio 2 --mesh-n 16 -- -eps_view
+///   mpirun -n 2 restube buckle --potential parabolic --ratio 2 --mirror --mesh-n 16 --out out/buckle
 #[derive(Parser, Debug)]
 #[command(name = "restube", version, verbatim_doc_comment)]
 struct Cli {
@@ -76,6 +77,33 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
         /// Write the critical eigenvector (HDF5 + XDMF) and a PNG of the deformed mesh here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// PETSc/SLEPc options (after `--`).
+        #[arg(last = true, allow_hyphen_values = true)]
+        petsc: Vec<String>,
+    },
+    /// Post-buckling: follow the wrinkled branch from the threshold through its fold to creases
+    /// (finite elements, Newton by PETSc SNES, pseudo-arclength with the full bordered matrix),
+    /// writing every completed step to <out>/buckle.h5 (+ .xdmf for ParaView, + .csv) and figures.
+    /// Run under `mpirun -n K`; the face that does not wrinkle is clamped. `--start switch` leaves
+    /// the bifurcation located as `restube eigen` does, along the reflection-symmetric critical
+    /// mode; `--start imperfection` follows the paper's imperfect tube from small alpha.
+    /// `--resume` goes on from the last completed step. PETSc options go after `--`
+    /// (e.g. `-- -snes_monitor -snes_linesearch_type bt`).
+    ///
+    /// Example: mpirun -n 2 restube buckle --potential parabolic --ratio 2 --sign tensile --mirror --mesh-n 16 --out out/buckle
+    Buckle {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        #[command(flatten)]
+        fe: FeArgs,
+        #[command(flatten)]
+        buckle: BuckleArgs,
+        /// Output format of the final report.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Output directory [default: out/buckle].
         #[arg(long)]
         out: Option<PathBuf>,
         /// PETSc/SLEPc options (after `--`).
@@ -192,6 +220,50 @@ impl FeArgs {
     }
 }
 
+/// The continuation (flags override the scene's `[buckle]`). `--alpha-max` stops the path once
+/// |alpha| reaches it [default: 2 |alpha_c|].
+#[derive(Args, Debug, Clone)]
+struct BuckleArgs {
+    /// How to reach the buckled branch: switch (from the bifurcation, along the critical mode) or
+    /// imperfection (the paper's imperfect tube, from small alpha) [default: switch].
+    #[arg(long, value_enum)]
+    start: Option<StartArg>,
+    /// The imperfection amplitude on the free face, in units of Ri [default: 0.0025].
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    imperfection: Option<f64>,
+    /// Follow the path by pseudo-arclength, which passes folds (always so for --start switch;
+    /// without it --start imperfection takes Newton steps in alpha and stops at a fold).
+    #[arg(long)]
+    arclength: bool,
+    /// The most steps along the path [default: 200].
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
+    /// Model a mirror sector of half a wavelength (pi / m, symmetric cuts) instead of the ring.
+    #[arg(long)]
+    mirror: bool,
+    /// Go on from the last completed step of the run in --out.
+    #[arg(long)]
+    resume: bool,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 2e-3].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds: Option<f64>,
+    /// The largest arclength step [default: 5e-2].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds_max: Option<f64>,
+    /// The smallest arclength step before the run stops [default: 1e-6].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds_min: Option<f64>,
+    /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0 on a sector, 1e-6 on the ring].
+    #[arg(long, value_name = "SHIFT", allow_negative_numbers = true)]
+    count_shift: Option<f64>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum StartArg {
+    Switch,
+    Imperfection,
+}
+
 #[derive(ValueEnum, Clone, Copy, Debug)]
 enum ElementArg {
     Mini,
@@ -263,6 +335,25 @@ fn run(cli: Cli) -> Result<String, AppError> {
         Command::Eigen { problem, fe, format, out, petsc } => {
             let o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
             cli::eigen_command(&o, matches!(format, Format::Json), &petsc)
+        }
+        Command::Buckle { problem, fe, buckle, format, out, petsc } => {
+            let mut o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
+            let b = cli::BuckleOverrides {
+                start: buckle.start.map(|s| match s {
+                    StartArg::Switch => restube::scene::Start::Switch,
+                    StartArg::Imperfection => restube::scene::Start::Imperfection,
+                }),
+                imperfection: buckle.imperfection,
+                arclength: buckle.arclength,
+                alpha_max: o.alpha_max.take(),
+                max_steps: buckle.max_steps,
+                mirror: buckle.mirror,
+                ds: buckle.ds,
+                ds_max: buckle.ds_max,
+                ds_min: buckle.ds_min,
+                count_shift: buckle.count_shift,
+            };
+            cli::buckle_command(&o, &b, buckle.resume, matches!(format, Format::Json), &petsc, true)
         }
         Command::Run { scene, out } => cli::run_command(scene.as_deref(), out, progress),
     }

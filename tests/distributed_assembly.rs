@@ -112,7 +112,7 @@ fn dof_map(from: &Problem, to: &Problem) -> Vec<usize> {
 fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     let p = problem(source, kind, petsc.size() as usize);
     let x_all = state(&p);
-    let mut asm = Assembler::new(petsc, &p).unwrap();
+    let mut asm = Assembler::new(petsc, p.clone()).unwrap();
     let x = asm.vector_from(&x_all).unwrap();
     let mut r = asm.vector().unwrap();
     let mut k = asm.matrix().unwrap();
@@ -174,7 +174,7 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
 
     // A problem with the wrong number of parts is refused (on 2 ranks: a 1-part problem).
     let wrong = problem(source, kind, if petsc.size() == 1 { 2 } else { 1 });
-    let wrong_parts = Assembler::new(petsc, &wrong).err().map(|e| e.to_string());
+    let wrong_parts = Assembler::new(petsc, wrong).err().map(|e| e.to_string());
     drop((asm, x, r, k));
     json!({
         "owned": [owned.start, owned.end],

@@ -113,7 +113,11 @@ fn bad_meshes_get_clear_errors() {
     assert!(matches!(validate(&m, None), Err(MeshError::VertexIndex { cell: 0, .. })));
 
     assert!(AnnulusMesh::new(&t, 0).build().is_err());
-    assert!(AnnulusMesh::new(&t, 2).ntheta(7).build().is_err(), "odd ntheta with alternating diagonals");
+    // An odd ntheta with alternating diagonals (the legacy FEniCS meshes) is valid, with one seam
+    // where two neighbouring columns share a diagonal direction.
+    let odd = AnnulusMesh::new(&t, 2).ntheta(7).build().unwrap();
+    validate(&odd, Some(&t)).unwrap();
+    assert_eq!(odd.num_cells(), 2 * 2 * 7);
     assert!(Sector::new(1, CutCondition::Periodic).is_err());
     assert!(parse_msh(b"garbage").is_err());
     assert!(matches!(read_msh(Path::new("/nonexistent.msh")), Err(MeshError::Read { .. })));

@@ -25,27 +25,28 @@ use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
 use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
 use std::ops::Range;
 
-/// This rank's layout, ghost scatter and preallocation for one problem.
-pub struct Assembler<'p> {
-    problem: &'p Problem,
-    petsc: Petsc,
-    part: usize,
-    owned: Range<usize>,
+/// This rank's layout, ghost scatter and preallocation for one problem, which it owns: the
+/// material may change between assemblies ([`Assembler::set_material`]), the mesh and dofs not.
+pub struct Assembler {
+    pub(super) problem: Problem,
+    pub(super) petsc: Petsc,
+    pub(super) part: usize,
+    pub(super) owned: Range<usize>,
     scatter: Scatter,
-    diagonal_nnz: Vec<usize>,
-    off_diagonal_nnz: Vec<usize>,
-    off_rows: Vec<Int>,
-    off_values: Vec<f64>,
+    pub(super) diagonal_nnz: Vec<usize>,
+    pub(super) off_diagonal_nnz: Vec<usize>,
+    pub(super) off_rows: Vec<Int>,
+    pub(super) off_values: Vec<f64>,
     /// The global pattern's owned and ghost rows (other rows empty): the tangent's local sums.
-    local: CsrMatrix,
+    pub(super) local: CsrMatrix,
     /// The number of nonzeros of the whole pattern (checked against a matrix handed in).
-    pattern_nnz: u64,
+    pub(super) pattern_nnz: u64,
 }
 
-impl<'p> Assembler<'p> {
+impl Assembler {
     /// Prepares rank `petsc.rank()`'s share: part `rank` of `problem`'s partition, which must
     /// have `petsc.size()` parts. Collective.
-    pub fn new(petsc: &Petsc, problem: &'p Problem) -> Result<Self, DistributedError> {
+    pub fn new(petsc: &Petsc, problem: Problem) -> Result<Self, DistributedError> {
         let (parts, size) = (problem.partition.parts, petsc.size() as usize);
         if parts != size {
             return Err(DistributedError::Layout(format!(
@@ -82,8 +83,38 @@ impl<'p> Assembler<'p> {
         })
     }
 
-    pub fn problem(&self) -> &'p Problem {
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// Gives the problem back.
+    pub fn into_problem(self) -> Problem {
         self.problem
+    }
+
+    /// Recomputes the problem's material cache (e.g. at a new alpha). Local (every rank holds
+    /// the material of the whole mesh).
+    pub fn set_material(&mut self, material: &dyn crate::fem::MaterialField) {
+        self.problem.set_material(material);
+    }
+
+    /// `f(problem, part, state)` on this rank's view of the distributed state `x` (owned values
+    /// and gathered ghosts), e.g. the energy or deformation measures of the part's cells.
+    /// Collective (the ghost gather); reduce the results over the ranks yourself.
+    pub fn with_state<T>(
+        &mut self,
+        x: &Vector,
+        f: impl FnOnce(&Problem, usize, &GhostedValues) -> Result<T, DistributedError>,
+    ) -> Result<T, DistributedError> {
+        self.check_layout(x)?;
+        let (problem, part) = (&self.problem, self.part);
+        let mut out = None;
+        let local = at_state(problem, part, &mut self.scatter, x, |state| {
+            out = Some(f(problem, part, state)?);
+            Ok(())
+        });
+        self.agree(local)?;
+        out.ok_or_else(|| DistributedError::Layout("no value computed".into()))
     }
 
     /// The part (= rank) this assembler works for.
@@ -132,7 +163,7 @@ impl<'p> Assembler<'p> {
     pub fn residual(&mut self, x: &Vector, r: &mut Vector) -> Result<(), DistributedError> {
         self.check_layout(x)?;
         self.check_layout(r)?;
-        let (problem, part, owned) = (self.problem, self.part, self.owned.clone());
+        let (problem, part, owned) = (&self.problem, self.part, self.owned.clone());
         let (off_rows, off_values) = (&mut self.off_rows, &mut self.off_values);
         off_rows.clear();
         off_values.clear();
@@ -161,13 +192,17 @@ impl<'p> Assembler<'p> {
     pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
         self.check_layout(x)?;
         self.check_matrix(k)?;
-        let (problem, part) = (self.problem, self.part);
+        let summed = self.sum_tangent(x);
+        self.hand_over(summed, k)
+    }
+
+    /// The part's tangent contributions at `x` summed into `self.local` (owned and ghost rows).
+    /// Collective (the ghost gather).
+    pub(super) fn sum_tangent(&mut self, x: &Vector) -> Result<(), DistributedError> {
+        let (problem, part) = (&self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
-        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
-            Ok(problem.tangent(state, Some(part), local)?)
-        });
-        self.hand_over(summed, k)
+        at_state(problem, part, &mut self.scatter, x, |state| Ok(problem.tangent(state, Some(part), local)?))
     }
 
     /// `m = M`: the displacement mass matrix (`diagonal` on constrained rows; 0 makes their
@@ -182,7 +217,7 @@ impl<'p> Assembler<'p> {
         self.hand_over(summed, m)
     }
 
-    fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
+    pub(super) fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
         if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
             return Err(DistributedError::Layout(
                 "the matrix is not this assembler's (use Assembler::matrix)".into(),
@@ -220,7 +255,7 @@ impl<'p> Assembler<'p> {
     }
 
     /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
-    fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
+    pub(super) fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
         let (pattern, values) = (&self.local.pattern, &self.local.values);
         for &r in &self.problem.dofs.ghosts[self.part] {
             self.off_rows.clear();
@@ -235,7 +270,7 @@ impl<'p> Assembler<'p> {
     }
 
     /// An error on any rank becomes an error on every rank (the same message).
-    fn agree(&self, local: Result<(), DistributedError>) -> Result<(), DistributedError> {
+    pub(super) fn agree(&self, local: Result<(), DistributedError>) -> Result<(), DistributedError> {
         match self.petsc.agree(local.map_err(|e| e.to_string())) {
             None => Ok(()),
             Some((rank, why)) => Err(DistributedError::Layout(format!("rank {rank}: {why}"))),
@@ -252,7 +287,7 @@ impl<'p> Assembler<'p> {
         Ok(())
     }
 
-    fn check_layout(&self, v: &Vector) -> Result<(), DistributedError> {
+    pub(super) fn check_layout(&self, v: &Vector) -> Result<(), DistributedError> {
         if v.ownership_range()? != self.owned {
             return Err(DistributedError::Layout(
                 "the vector's entries are not this rank's dofs".into(),

@@ -10,10 +10,12 @@
 //! ```
 //! The physics modules know nothing of PETSc; this driver composes them: [`Assembler`] holds the
 //! rank's layout, the ghost scatter and the preallocation, [`targets`] adapts PETSc's `Vec` and
-//! `Mat` to fem's [`crate::fem::VectorTarget`] / [`crate::fem::MatrixTarget`], and [`memory`]
-//! reads the peak resident set for the benchmarks.
+//! `Mat` to fem's [`crate::fem::VectorTarget`] / [`crate::fem::MatrixTarget`], [`memory`]
+//! reads the peak resident set for the benchmarks, and `bordered` extends the tangent by one row
+//! and column for continuation (`Assembler::bordered_tangent`).
 
 mod assembler;
+mod bordered;
 mod error;
 pub mod memory;
 pub mod targets;

@@ -23,7 +23,7 @@ pub struct ModeId {
 /// The dominant wavenumber of the global state `x` on the free face and its purity.
 pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> {
     let profile = model.problem.face_profile(x, model.free_face)?;
-    let k = model.sector.unwrap_or(1);
+    let k = model.mode_step();
     let m_max = (profile.theta.len() * k / 2).max(2);
     let amps = fourier_amplitudes(&profile, m_max);
     let mut order: Vec<usize> = (1..amps.len()).filter(|m| m % k == 0).collect();

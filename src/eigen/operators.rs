@@ -71,17 +71,19 @@ impl Operators {
         Ok(ops)
     }
 
+    /// The model, K and M dropped.
+    pub fn into_model(self) -> FeModel {
+        self.model
+    }
+
     /// Reassembles K at `alpha` (signed). Collective.
     pub fn assemble_tangent(&mut self, alpha: f64) -> Result<(), EigenError> {
         self.model.set_alpha(alpha);
         self.k.zero_entries()?;
+        // With Taylor–Hood the problem carries the divergence penalty (its tangent at u = 0).
         self.model
             .problem
             .tangent(&self.zeros, Some(self.part), &mut PetscTarget(&mut self.k))?;
-        if self.model.penalty > 0.0 {
-            let kappa = self.model.penalty;
-            self.model.problem.divergence_penalty(kappa, Some(self.part), &mut PetscTarget(&mut self.k))?;
-        }
         self.k.assemble()?;
         self.alpha = alpha;
         Ok(())

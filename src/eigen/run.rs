@@ -21,21 +21,31 @@ use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, Thresho
 use std::path::Path;
 use std::time::Instant;
 
-/// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
-pub fn threshold_report(
-    petsc: &Petsc,
-    p: &StabilityProblem,
-    scene: &Scene,
-    m_min: u32,
-    m_max: u32,
-    out: Option<&Path>,
-) -> Result<EigenReport, EigenError> {
+/// The FE threshold located on the scene's FE model of `p`, with what it was found with.
+pub struct Located {
+    /// The model and its K, M (at the last alpha evaluated).
+    pub ops: Operators,
+    pub found: super::FeThreshold,
+    /// The eigenvectors of `found`, gathered on every rank.
+    pub vectors: Vec<Vec<f64>>,
+    /// The Riccati clamped-face critical mode the search started from.
+    pub critical: CriticalMode,
+    pub setup_seconds: f64,
+    /// Seconds from the model's set-up to the threshold.
+    pub seconds: f64,
+}
+
+/// Steps 1 and 2 of the module docs: the Riccati clamped-face scan over m_min..=m_max (or the
+/// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
+/// Collective.
+pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) -> Result<Located, EigenError> {
     let fe = &scene.fe;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
         ..ThresholdSettings::default()
     };
     let (lo, hi) = match fe.sector {
+        Some(k) if fe.mirror => ((k as u32 / 2).max(2), (k as u32 / 2).max(2)),
         Some(k) => (k as u32, k as u32),
         None => (m_min, m_max),
     };
@@ -67,6 +77,28 @@ pub fn threshold_report(
         .iter()
         .map(|v| v.to_vec_all())
         .collect::<Result<_, _>>()?;
+    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds })
+}
+
+/// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
+pub fn threshold_report(
+    petsc: &Petsc,
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+    out: Option<&Path>,
+) -> Result<EigenReport, EigenError> {
+    let fe = &scene.fe;
+    let settings = ThresholdSettings {
+        alpha_max: scene.alpha_max,
+        ..ThresholdSettings::default()
+    };
+    let eigen = EigenSettings {
+        rtol: fe.alpha_rtol,
+        ..EigenSettings::default()
+    };
+    let Located { mut ops, found, vectors, critical, setup_seconds, seconds } = locate(petsc, p, scene, m_min, m_max)?;
     let model = &ops.model;
     let id = identify_mode(model, &found.last.lambdas, &vectors)?;
     let riccati =
@@ -80,7 +112,7 @@ pub fn threshold_report(
                 d += &format!(", graded {g} toward the {} face", model.free_face.name());
             }
             if let Some(k) = fe.sector {
-                d += &format!(", periodic sector 2pi/{k}");
+                d += &format!(", {} sector 2pi/{k}", if fe.mirror { "mirror" } else { "periodic" });
             }
             d
         }

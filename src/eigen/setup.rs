@@ -19,8 +19,10 @@ pub struct FeModel {
     pub free_face: BoundaryTag,
     /// The face held fixed.
     pub clamped_face: BoundaryTag,
-    /// The periodic sector's k (modes m = k, 2k, ...), if only a sector is meshed.
+    /// The sector's k, if only a sector 2 pi / k is meshed.
     pub sector: Option<usize>,
+    /// Whether the sector's cuts are mirror planes (else periodic).
+    pub mirror: bool,
     /// kappa of the divergence penalty kappa ∫ div u div v added to K (Taylor–Hood), absolute.
     pub penalty: f64,
 }
@@ -65,12 +67,13 @@ impl FeModel {
             potential: potential.clone(),
             alpha,
         };
-        let problem = Problem::for_tube(mesh, kind, &material, partition, &[clamped_face])?;
+        let mut problem = Problem::for_tube(mesh, kind, &material, partition, &[clamped_face])?;
         let penalty = match fe.element {
             Element::TaylorHood => fe.penalty.unwrap_or(DEFAULT_PENALTY) * tube.mu,
             Element::Mini => 0.0,
         };
-        Ok(FeModel { problem, material, sign, free_face, clamped_face, sector: fe.sector, penalty })
+        problem.set_penalty(penalty)?;
+        Ok(FeModel { problem, material, sign, free_face, clamped_face, sector: fe.sector, mirror: fe.mirror, penalty })
     }
 
     fn mesh(tube: &Tube, free_face: BoundaryTag, fe: &FeSpec) -> Result<Mesh, EigenError> {
@@ -88,7 +91,8 @@ impl FeModel {
             spec = spec.graded(free_face, g);
         }
         if let Some(k) = fe.sector {
-            spec = spec.sector(Sector::new(k, CutCondition::Periodic)?);
+            let cut = if fe.mirror { CutCondition::Mirror } else { CutCondition::Periodic };
+            spec = spec.sector(Sector::new(k, cut)?);
         }
         Ok(spec.build()?)
     }
@@ -103,6 +107,16 @@ impl FeModel {
     /// K while the ground state is stable.
     pub fn pressure_dofs(&self) -> usize {
         self.problem.frames.num_nodes
+    }
+
+    /// The wavenumbers the mesh holds are the multiples of this: 1 on the ring, k on a periodic
+    /// sector 2 pi / k, k / 2 on a mirror one.
+    pub fn mode_step(&self) -> usize {
+        match self.sector {
+            None => 1,
+            Some(k) if self.mirror => (k / 2).max(1),
+            Some(k) => k,
+        }
     }
 
     /// The number of mesh edges on the free face.

@@ -56,6 +56,142 @@ impl Problem {
     }
 }
 
+/// One face of the deformed body as a polyline: the deformed positions `X + u(X)` of the face's
+/// nodes (vertices, and for Taylor–Hood the edge midpoints), in the order of their reference
+/// angle in [0, span).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeformedFace {
+    pub reference: Vec<[f64; 2]>,
+    pub deformed: Vec<[f64; 2]>,
+    /// The reference angle of each node.
+    pub theta: Vec<f64>,
+}
+
+impl DeformedFace {
+    /// max |x| - min |x| over the deformed face: the wrinkle amplitude of the paper's figure 8.
+    pub fn amplitude(&self) -> f64 {
+        let (lo, hi) = self
+            .deformed
+            .iter()
+            .map(|p| p[0].hypot(p[1]))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| (lo.min(r), hi.max(r)));
+        hi - lo
+    }
+}
+
+impl Problem {
+    /// The deformed face `tag` at state `x` (see [`DeformedFace`]).
+    pub fn deformed_face(&self, x: &[f64], tag: BoundaryTag) -> Result<DeformedFace, FemError> {
+        if x.len() != self.num_dofs() {
+            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+        }
+        let verts = self.mesh.face_vertices(tag);
+        if verts.is_empty() {
+            return Err(crate::mesh::MeshError::MissingFace(tag.name()).into());
+        }
+        let mut nodes: Vec<([f64; 2], [f64; 2])> = verts
+            .iter()
+            .map(|&v| {
+                let d = self.dofs.node_dof[self.frames.node_of_vertex[v]];
+                let (sn, cs) = self.frames.angle_of_vertex[v].sin_cos();
+                let (a, b) = (x[d], x[d + 1]);
+                (self.mesh.points[v], [cs * a - sn * b, sn * a + cs * b])
+            })
+            .collect();
+        if !self.dofs.edges.is_empty() {
+            // Taylor–Hood: the face edges' midpoints (never on a sector cut, so unrotated).
+            for f in self.mesh.facets.iter().filter(|f| f.tag == tag) {
+                let [a, b] = f.vertices;
+                let Ok(e) = self.dofs.edges.binary_search(&[a.min(b), a.max(b)]) else { continue };
+                let d = self.dofs.edge_dof[self.dofs.edge_node_of_edge[e]];
+                let (pa, pb) = (self.mesh.points[a], self.mesh.points[b]);
+                nodes.push(([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])], [x[d], x[d + 1]]));
+            }
+        }
+        let span = self.mesh.sector.map_or(TAU, |s| s.angle());
+        let angle = |p: [f64; 2]| {
+            let t = p[1].atan2(p[0]).rem_euclid(TAU);
+            if self.mesh.sector.is_some() && t > span + 1e-9 {
+                t - TAU
+            } else {
+                t
+            }
+        };
+        let mut keyed: Vec<(f64, [f64; 2], [f64; 2])> = nodes.into_iter().map(|(p, u)| (angle(p), p, u)).collect();
+        keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(DeformedFace {
+            theta: keyed.iter().map(|k| k.0).collect(),
+            reference: keyed.iter().map(|k| k.1).collect(),
+            deformed: keyed.iter().map(|k| [k.1[0] + k.2[0], k.1[1] + k.2[1]]).collect(),
+        })
+    }
+}
+
+/// A state as nodal fields on an output mesh that other tools read: the mesh vertices, and for
+/// Taylor–Hood also the edge midpoints with 6-node triangles (vertices, then the midpoints of
+/// edges 01, 12, 20: the XDMF/VTK order), so the P2 field is kept whole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodalFields {
+    pub nodes: Vec<[f64; 2]>,
+    /// 3 or 6 nodes per cell.
+    pub cells: Vec<Vec<usize>>,
+    /// The displacement (Cartesian) at each node.
+    pub displacement: Vec<[f64; 2]>,
+    /// The pressure deviation q = p - 2 Psi1 at each node (linear between vertices).
+    pub pressure: Vec<f64>,
+}
+
+impl Problem {
+    /// The output mesh of this problem and the fields of state `x` on it (see [`NodalFields`]).
+    pub fn nodal_fields(&self, x: &[f64]) -> Result<NodalFields, FemError> {
+        if x.len() != self.num_dofs() {
+            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+        }
+        let nv = self.mesh.num_vertices();
+        let mut nodes = self.mesh.points.clone();
+        let mut displacement = Vec::with_capacity(nv);
+        let mut pressure = Vec::with_capacity(nv);
+        for v in 0..nv {
+            let d = self.dofs.node_dof[self.frames.node_of_vertex[v]];
+            let (sn, cs) = self.frames.angle_of_vertex[v].sin_cos();
+            let (a, b) = (x[d], x[d + 1]);
+            displacement.push([cs * a - sn * b, sn * a + cs * b]);
+            pressure.push(x[d + 2]);
+        }
+        let mut cells: Vec<Vec<usize>> = self.mesh.cells.iter().map(|c| c.to_vec()).collect();
+        if !self.dofs.edges.is_empty() {
+            let ns = self.kind().slots();
+            let nl = self.kind().local_dofs();
+            for &[a, b] in &self.dofs.edges {
+                let (pa, pb) = (self.mesh.points[a], self.mesh.points[b]);
+                nodes.push([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]);
+                pressure.push(0.5 * (pressure[a] + pressure[b]));
+                displacement.push([0.0; 2]);
+            }
+            // The edge values in Cartesian components, from each cell's (possibly rotated) slots.
+            let (_, cell_edges) = self.mesh.edges();
+            for (c, cell) in cells.iter_mut().enumerate() {
+                let dofs = self.dofs.cell(c);
+                let mut local: [f64; 15] = std::array::from_fn(|i| if i < nl { x[dofs[i]] } else { 0.0 });
+                for s in 3..ns {
+                    let phi = self.dofs.slot_angles[ns * c + s];
+                    let (sn, cs) = phi.sin_cos();
+                    let (a, b) = (local[2 * s], local[2 * s + 1]);
+                    local[2 * s] = cs * a - sn * b;
+                    local[2 * s + 1] = sn * a + cs * b;
+                }
+                let edge_node = |i: usize| nv + cell_edges[c][i];
+                for (slot, i) in [(3usize, 0usize), (4, 1), (5, 2)] {
+                    displacement[edge_node(i)] = [local[2 * slot], local[2 * slot + 1]];
+                }
+                // XDMF Triangle_6: v0 v1 v2, then edges 01 (opposite 2), 12 (opposite 0), 20 (opposite 1).
+                cell.extend([edge_node(2), edge_node(0), edge_node(1)]);
+            }
+        }
+        Ok(NodalFields { nodes, cells, displacement, pressure })
+    }
+}
+
 /// `|c_m|` for m = 0..=m_max of a face profile (see the module docs).
 pub fn fourier_amplitudes(profile: &FaceProfile, m_max: usize) -> Vec<f64> {
     let (th, u) = (&profile.theta, &profile.u_r);

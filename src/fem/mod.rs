@@ -23,9 +23,9 @@ pub mod simplex;
 pub mod target;
 pub mod taylor_hood;
 
-pub use diagnostics::{fourier_amplitudes, FaceProfile};
+pub use diagnostics::{fourier_amplitudes, DeformedFace, FaceProfile, NodalFields};
 pub use dofmap::{DofMap, ElementKind};
 pub use error::FemError;
 pub use material::{MaterialField, PointMaterial, ResidualStress, Uniform};
-pub use problem::{Energy, ErrorNorms, Problem};
+pub use problem::{Deformation, Energy, ErrorNorms, Problem};
 pub use target::{CsrMatrix, CsrPattern, DofValues, GhostedValues, MatrixTarget, VectorTarget};

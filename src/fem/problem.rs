@@ -36,6 +36,25 @@ pub struct Energy {
     pub lagrangian: f64,
 }
 
+/// How far a state is from inverting or losing volume, over (part of) the mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Deformation {
+    /// The smallest det F at any quadrature point (degree 6; Mini with its bubble).
+    pub min_det: f64,
+    /// The largest cell-wise volume error |(1/|T|) ∫_T det F - 1| (exactly incompressible: 0).
+    pub max_volume_error: f64,
+}
+
+impl Deformation {
+    /// The identity of [`Deformation::combine`].
+    pub const NONE: Deformation = Deformation { min_det: f64::INFINITY, max_volume_error: 0.0 };
+
+    /// The worse of two (e.g. two parts).
+    pub fn combine(self, o: Deformation) -> Deformation {
+        Deformation { min_det: self.min_det.min(o.min_det), max_volume_error: self.max_volume_error.max(o.max_volume_error) }
+    }
+}
+
 /// Discretisation errors against an exact solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorNorms {
@@ -58,6 +77,8 @@ pub struct Problem {
     /// a generalized eigenproblem whose constrained modes should be infinite).
     pub dirichlet_diagonal: f64,
     mu: f64,
+    /// kappa of the Taylor–Hood divergence penalty kappa/2 ∫ (det F - 1)^2 (0: none).
+    penalty: f64,
     geometry: Vec<CellGeometry>,
     cache: Cache,
     constrained: Vec<bool>,
@@ -108,6 +129,7 @@ impl Problem {
             dofs,
             dirichlet_diagonal: 1.0,
             mu: material.mu(),
+            penalty: 0.0,
             geometry,
             cache: Cache::Mini(Vec::new()),
             constrained,
@@ -144,6 +166,26 @@ impl Problem {
                 (0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect(),
             ),
         };
+    }
+
+    /// Adds the augmented-Lagrangian term `kappa/2 ∫ (det F - 1)^2` to Pi (Taylor–Hood only; 0
+    /// removes it). It vanishes on incompressible fields, so it changes no continuous solution;
+    /// its tangent at u = 0 is `kappa ∫ div u div v`, which stiffens the weakly divergence-free
+    /// P2 fields whose local dilations otherwise carry the negative energy `1/2 tr(tau) |div u|^2`.
+    pub fn set_penalty(&mut self, kappa: f64) -> Result<(), FemError> {
+        if !(kappa.is_finite() && kappa >= 0.0) {
+            return Err(FemError::Unsupported("the divergence penalty must be finite and >= 0"));
+        }
+        if kappa > 0.0 && self.kind() != ElementKind::TaylorHood {
+            return Err(FemError::Unsupported("the divergence penalty is implemented for the Taylor-Hood element only"));
+        }
+        self.penalty = kappa;
+        Ok(())
+    }
+
+    /// The divergence penalty kappa (0: none).
+    pub fn penalty(&self) -> f64 {
+        self.penalty
     }
 
     pub fn kind(&self) -> ElementKind {
@@ -360,7 +402,7 @@ impl Problem {
             }),
             Cache::TaylorHood(m) => {
                 self.assemble_vector::<{ taylor_hood::N }, X, V>(Some(x), part, out, |c, ue, re| {
-                    taylor_hood::residual(&self.geometry[c], &m[c], ue, re)
+                    taylor_hood::residual(&self.geometry[c], &m[c], self.penalty, ue, re)
                 })
             }
         }
@@ -391,38 +433,9 @@ impl Problem {
                     part,
                     out,
                     d,
-                    |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], ue, ke),
+                    |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], self.penalty, ue, ke),
                 ),
         }
-    }
-
-    /// Adds the augmented-Lagrangian term `kappa ∫ div u div v` (Taylor–Hood only) to `out`: the
-    /// tangent at u = 0 of `kappa/2 ∫ (det F - 1)^2`, which vanishes on incompressible fields, so
-    /// it changes no continuous threshold. It stiffens the weakly divergence-free P2 fields
-    /// whose local dilations otherwise carry the negative energy `1/2 tr(tau) |div u|^2`.
-    pub fn divergence_penalty<M: MatrixTarget + ?Sized>(&self, kappa: f64, part: Option<usize>, out: &mut M) -> Result<(), FemError> {
-        if self.kind() != ElementKind::TaylorHood {
-            return Err(FemError::Unsupported("the divergence penalty is implemented for the Taylor-Hood element only"));
-        }
-        const N: usize = taylor_hood::N;
-        self.assemble_matrix::<N, { N * N }, [f64], M>(None, part, out, 0.0, |c, _, ke| {
-            ke.fill(0.0);
-            let area = self.geometry[c].area;
-            for (l, w) in DEGREE6.iter() {
-                let g = self.shape_grads(c, l);
-                let mut b = [0.0; N];
-                for (s, gs) in g.iter().enumerate() {
-                    b[2 * s] = gs[0];
-                    b[2 * s + 1] = gs[1];
-                }
-                let f = w * area * kappa;
-                for i in 0..12 {
-                    for j in 0..12 {
-                        ke[i * N + j] += f * b[i] * b[j];
-                    }
-                }
-            }
-        })
     }
 
     /// Adds the displacement mass matrix ∫ u . v (zero pressure block; `diagonal` on
@@ -539,13 +552,58 @@ impl Problem {
                 }
                 Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }, X>(c, x)),
                 Cache::TaylorHood(m) => {
-                    taylor_hood::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ taylor_hood::N }, X>(c, x))
+                    let ue = self.gather::<{ taylor_hood::N }, X>(c, x);
+                    taylor_hood::energy(&self.geometry[c], &m[c], self.mu, self.penalty, &ue)
                 }
             };
             e.strain += w;
             e.lagrangian += pi;
         }
         Ok(e)
+    }
+
+    /// det F at the degree-6 points and the volume error of the cells of `part` (all cells for
+    /// `None`) at state `x`.
+    pub fn deformation<X: DofValues + ?Sized>(&self, x: &X, part: Option<usize>) -> Result<Deformation, FemError> {
+        self.check_state(x)?;
+        let det = |f: [f64; 4]| f[0] * f[3] - f[1] * f[2];
+        let mut d = Deformation::NONE;
+        for c in self.cells(part)? {
+            let geo = &self.geometry[c];
+            // The displacement slots of the cell (Mini: 3 vertices + bubble; Taylor–Hood: 6).
+            let (ue, grads): ([f64; 15], fn(&CellGeometry, &[f64; 3]) -> [[f64; 2]; 6]) = match &self.cache {
+                Cache::Mini(m) => {
+                    let full = if self.kind() == ElementKind::MiniCondensed {
+                        mini::expand(geo, &m[c], &self.gather::<{ mini::NC }, X>(c, x))
+                    } else {
+                        self.gather::<{ mini::N }, X>(c, x)
+                    };
+                    let mut v = [0.0; 15];
+                    v[..8].copy_from_slice(&full[..8]);
+                    (v, |g, l| {
+                        let s = mini::shape_grad(g, l);
+                        [s[0], s[1], s[2], s[3], [0.0; 2], [0.0; 2]]
+                    })
+                }
+                Cache::TaylorHood(_) => (self.gather::<{ taylor_hood::N }, X>(c, x), taylor_hood::shape_grad),
+            };
+            let mut average = 0.0;
+            for (l, w) in DEGREE6.iter() {
+                let g = grads(geo, l);
+                let mut f = [1.0, 0.0, 0.0, 1.0];
+                for (s, gs) in g.iter().enumerate() {
+                    f[0] += ue[2 * s] * gs[0];
+                    f[1] += ue[2 * s] * gs[1];
+                    f[2] += ue[2 * s + 1] * gs[0];
+                    f[3] += ue[2 * s + 1] * gs[1];
+                }
+                let j = det(f);
+                d.min_det = d.min_det.min(j);
+                average += w * j;
+            }
+            d.max_volume_error = d.max_volume_error.max((average - 1.0).abs());
+        }
+        Ok(d)
     }
 
     /// E_theo = ∫ W(I) dX on this mesh (the ground state's energy, physics.md §5).

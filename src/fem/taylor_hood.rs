@@ -11,6 +11,11 @@
 //! (`ε_xy = 1 = -ε_yx`, the second derivative of det in 2-D). All integrals use the degree-6
 //! rule with A and 2 Psi1 precomputed at its points ([`qp_material`]).
 //!
+//! With a divergence penalty `kappa > 0` (an augmented Lagrangian) the Lagrangian gains
+//! `kappa/2 ∫ (det F - 1)^2`, which vanishes on incompressible fields; in the formulas above `p`
+//! becomes `p - kappa (det F - 1)` and the tangent gains `kappa [cof F grad φ_s]_i [cof F grad φ_t]_j`
+//! (at u = 0: `kappa ∫ div u div v`).
+//!
 //! Local dof order: `[U_0x, U_0y, ..., U_5x, U_5y, Q_0, Q_1, Q_2]` (slots 0–2 vertices,
 //! 3–5 edges).
 
@@ -67,12 +72,14 @@ fn at_point(geo: &CellGeometry, mat: &PointMaterial, q: usize, ue: &[f64; N]) ->
     (dg, f, p)
 }
 
-/// The local residual.
-pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], ue: &[f64; N], re: &mut [f64; N]) {
+/// The local residual (`kappa`: the divergence penalty, 0 for none).
+pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &[f64; N], re: &mut [f64; N]) {
     re.iter_mut().for_each(|v| *v = 0.0);
     for q in 0..NQ {
         let (l, w) = (&DEGREE6[q].0, DEGREE6[q].1 * geo.area);
         let (dg, f, p) = at_point(geo, &mat[q], q, ue);
+        let det_minus_one = f[0] * f[3] - f[1] * f[2] - 1.0;
+        let p = p - kappa * det_minus_one;
         let cof = cofactor(f);
         let a = mat[q].a;
         // P = F A - p cof F
@@ -84,20 +91,21 @@ pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], ue: &[f64; N], re
             re[2 * s] += w * v[0];
             re[2 * s + 1] += w * v[1];
         }
-        let det_minus_one = f[0] * f[3] - f[1] * f[2] - 1.0;
         for c in 0..3 {
             re[12 + c] -= w * l[c] * det_minus_one;
         }
     }
 }
 
-/// The local tangent, row-major N x N, symmetric.
-pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], ue: &[f64; N], ke: &mut [f64; N * N]) {
+/// The local tangent, row-major N x N, symmetric (`kappa`: the divergence penalty).
+pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &[f64; N], ke: &mut [f64; N * N]) {
     ke.iter_mut().for_each(|v| *v = 0.0);
     for q in 0..NQ {
         let (l, w) = (&DEGREE6[q].0, DEGREE6[q].1 * geo.area);
         let (dg, f, p) = at_point(geo, &mat[q], q, ue);
+        let p = p - kappa * (f[0] * f[3] - f[1] * f[2] - 1.0);
         let cof = cofactor(f);
+        let cgs: [[f64; 2]; 6] = std::array::from_fn(|s| mat_mul(cof, dg[s]));
         for s in 0..6 {
             let ag = sym_mul(mat[q].a, dg[s]);
             for t in s..6 {
@@ -107,8 +115,16 @@ pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], ue: &[f64; N], ke:
                 ke[(2 * s + 1) * N + 2 * t + 1] += e;
                 ke[(2 * s) * N + 2 * t + 1] -= c;
                 ke[(2 * s + 1) * N + 2 * t] += c;
+                if kappa != 0.0 {
+                    let kw = kappa * w;
+                    for i in 0..2 {
+                        for j in 0..2 {
+                            ke[(2 * s + i) * N + 2 * t + j] += kw * cgs[s][i] * cgs[t][j];
+                        }
+                    }
+                }
             }
-            let cg = mat_mul(cof, dg[s]);
+            let cg = cgs[s];
             for c in 0..3 {
                 ke[(2 * s) * N + 12 + c] -= w * l[c] * cg[0];
                 ke[(2 * s + 1) * N + 12 + c] -= w * l[c] * cg[1];
@@ -124,8 +140,8 @@ pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], ue: &[f64; N], ke:
     }
 }
 
-/// `(∫_T W(F), Pi_T)`.
-pub fn energy(geo: &CellGeometry, mat: &[PointMaterial; NQ], mu: f64, ue: &[f64; N]) -> (f64, f64) {
+/// `(∫_T W(F), Pi_T)` (Pi_T with the divergence penalty `kappa/2 ∫ (det F - 1)^2`).
+pub fn energy(geo: &CellGeometry, mat: &[PointMaterial; NQ], mu: f64, kappa: f64, ue: &[f64; N]) -> (f64, f64) {
     let (mut w_sum, mut pi) = (0.0, 0.0);
     for q in 0..NQ {
         let w = DEGREE6[q].1 * geo.area;
@@ -135,7 +151,8 @@ pub fn energy(geo: &CellGeometry, mat: &[PointMaterial; NQ], mu: f64, ue: &[f64;
         let r2 = sym_mul(a, [f[2], f[3]]);
         let wf = 0.5 * (f[0] * r1[0] + f[1] * r1[1] + f[2] * r2[0] + f[3] * r2[1]) - mu;
         w_sum += w * wf;
-        pi += w * (wf - p * (f[0] * f[3] - f[1] * f[2] - 1.0));
+        let det_minus_one = f[0] * f[3] - f[1] * f[2] - 1.0;
+        pi += w * (wf - p * det_minus_one + 0.5 * kappa * det_minus_one * det_minus_one);
     }
     (w_sum, pi)
 }

@@ -18,8 +18,9 @@ use std::f64::consts::PI;
 /// How each polar quadrilateral is cut into triangles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Diagonals {
-    /// Two triangles per quad, the diagonal direction alternating in a checkerboard
-    /// (the full annulus then needs an even `ntheta`, which the default rounds to).
+    /// Two triangles per quad, the diagonal direction alternating in a checkerboard. The default
+    /// `ntheta` of the full annulus is even; an odd one given explicitly leaves one seam (the
+    /// columns `ntheta - 1` and `0` have the same diagonal), as in the legacy FEniCS meshes.
     Alternating,
     /// Four triangles per quad about an extra vertex at its centre ("union jack").
     Crossed,
@@ -154,13 +155,6 @@ impl AnnulusMesh {
                 name: "ntheta",
                 value: n as f64,
                 why: "need >= 3 (full annulus) or >= 1 (sector)",
-            });
-        }
-        if self.sector.is_none() && self.diagonals == Diagonals::Alternating && n % 2 == 1 {
-            return Err(MeshError::Parameter {
-                name: "ntheta",
-                value: n as f64,
-                why: "alternating diagonals on the full annulus need an even ntheta (or use crossed diagonals)",
             });
         }
         Ok(n)

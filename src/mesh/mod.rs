@@ -9,12 +9,14 @@
 pub mod annulus;
 mod error;
 pub mod gmsh;
+pub mod imperfection;
 pub mod partition;
 pub mod sector;
 pub mod validate;
 
 pub use annulus::{AnnulusMesh, Diagonals, Grading};
 pub use error::MeshError;
+pub use imperfection::radial_imperfection;
 pub use partition::Partition;
 pub use sector::{CutCondition, NodeFrames, Sector};
 

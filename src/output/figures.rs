@@ -17,7 +17,7 @@ const FONT_PATHS: [&str; 3] = [
 ];
 
 /// Registers DejaVu Sans (Debian package fonts-dejavu-core) as plotters' "sans-serif".
-fn ensure_font() -> Result<(), String> {
+pub(super) fn ensure_font() -> Result<(), String> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let bytes = FONT_PATHS
@@ -30,12 +30,12 @@ fn ensure_font() -> Result<(), String> {
     .clone()
 }
 
-fn fig_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
+pub(super) fn fig_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
     OutputError::Figure { path: path.into(), message: e.to_string() }
 }
 
 /// Something drawable on any plotters backend.
-trait Figure {
+pub(super) trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
 }
 
@@ -53,7 +53,7 @@ fn png<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<PathBuf, Out
 }
 
 /// Draws `fig` into `<stem>.png` and `<stem>.svg`; returns both paths.
-fn both<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<Vec<PathBuf>, OutputError> {
+pub(super) fn both<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<Vec<PathBuf>, OutputError> {
     let png = png(stem, size, fig)?;
     let svg = stem.with_extension("svg");
     {

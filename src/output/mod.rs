@@ -1,5 +1,8 @@
 //! The formats restube writes: JSON reports, CSV tables, PNG/SVG figures.
 
+pub mod branch_figures;
+pub mod branch_file;
+pub mod buckle_report;
 pub mod eigen_report;
 pub mod fields;
 pub mod figures;

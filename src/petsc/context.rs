@@ -130,6 +130,30 @@ impl Petsc {
         m
     }
 
+    /// Rank 0's `values` on every rank (the length too). Collective.
+    pub fn broadcast(&self, values: &mut Vec<f64>) {
+        let root = self.comm.process_at_rank(0);
+        let mut len = values.len() as u64;
+        root.broadcast_into(&mut len);
+        values.resize(len as usize, 0.0);
+        if len > 0 {
+            root.broadcast_into(&mut values[..]);
+        }
+    }
+
+    /// Rank 0's `text` on every rank. Collective.
+    pub fn broadcast_text(&self, text: &mut String) {
+        let root = self.comm.process_at_rank(0);
+        let mut bytes = std::mem::take(text).into_bytes();
+        let mut len = bytes.len() as u64;
+        root.broadcast_into(&mut len);
+        bytes.resize(len as usize, 0);
+        if len > 0 {
+            root.broadcast_into(&mut bytes[..]);
+        }
+        *text = String::from_utf8_lossy(&bytes).into_owned();
+    }
+
     /// Agrees over the communicator whether any rank failed: `None` if none did, else the first
     /// failing rank and its message, the same on every rank. Collective.
     pub fn agree(&self, local: std::result::Result<(), String>) -> Option<(i32, String)> {

@@ -244,6 +244,13 @@ impl Matrix {
         check(unsafe { ffi::MatZeroEntries(self.raw) })
     }
 
+    /// `A += alpha B` for a matrix `B` of the same pattern (`MatAXPY`, `SAME_NONZERO_PATTERN`).
+    /// Collective.
+    pub fn axpy(&mut self, alpha: f64, b: &Matrix) -> Result<()> {
+        // SAFETY: two live, assembled Mats.
+        check(unsafe { ffi::MatAXPY(self.raw, alpha, b.raw, ffi::SAME_NONZERO_PATTERN) })
+    }
+
     /// `A *= alpha` (`MatScale`).
     pub fn scale(&mut self, alpha: f64) -> Result<()> {
         // SAFETY: live, assembled Mat.

@@ -107,6 +107,46 @@ impl<'a> Snes<'a> {
         &self.jacobian
     }
 
+    /// The Jacobian matrix, to assemble into it outside a solve (e.g. at the converged state,
+    /// before [`Snes::linear_solve`]).
+    pub fn jacobian_mut(&mut self) -> &mut Matrix {
+        &mut self.jacobian
+    }
+
+    /// Solves `J x = b` with the solver's own linear solver (KSP/PC, e.g. its MUMPS factor) and
+    /// the Jacobian matrix as it now holds (refactored if its values changed since the last
+    /// factorisation). PETSc's options are applied first if no solve has run yet. Collective.
+    pub fn linear_solve(&mut self, b: &Vector, x: &mut Vector) -> Result<()> {
+        self.configure()?;
+        let mut ksp = std::ptr::null_mut();
+        let (mut reason, mut its) = (0, 0);
+        // SAFETY: live SNES; its KSP belongs to it; the Jacobian and the Vecs are live.
+        check(unsafe { ffi::SNESGetKSP(self.raw, &mut ksp) })?;
+        check(unsafe { ffi::KSPSetOperators(ksp, self.jacobian.raw, self.jacobian.raw) })?;
+        check(unsafe { ffi::KSPSolve(ksp, b.raw, x.raw) })?;
+        check(unsafe { ffi::KSPGetConvergedReason(ksp, &mut reason) })?;
+        check(unsafe { ffi::KSPGetIterationNumber(ksp, &mut its) })?;
+        converged("KSP", reason, its as usize, std::ptr::null()).map(|_| ())
+    }
+
+    /// The line search by PETSc name (`SNESLineSearchSetType`: "bt", "basic", "l2", "cp").
+    pub fn set_line_search(&mut self, name: &str) -> Result<()> {
+        let c = cstring(name)?;
+        let mut ls = std::ptr::null_mut();
+        // SAFETY: live SNES; the line search belongs to it; valid C string.
+        check(unsafe { ffi::SNESGetLineSearch(self.raw, &mut ls) })?;
+        check(unsafe { ffi::SNESLineSearchSetType(ls, c.as_ptr()) })
+    }
+
+    fn configure(&mut self) -> Result<()> {
+        if !self.configured {
+            // SAFETY: live SNES.
+            check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
+            self.configured = true;
+        }
+        Ok(())
+    }
+
     /// Relative/absolute residual tolerances, step tolerance and the iteration cap.
     pub fn set_tolerances(&mut self, rtol: f64, atol: f64, stol: f64, max_iterations: usize) -> Result<()> {
         // SAFETY: live SNES.
@@ -138,11 +178,7 @@ impl<'a> Snes<'a> {
     /// Solves `F(x) = 0` from the initial guess `x` (`SNESSolve`). A closure error comes back as
     /// [`Error::Callback`] on every rank; divergence as [`Error::NotConverged`]. Collective.
     pub fn solve(&mut self, x: &mut Vector) -> Result<SnesReport> {
-        if !self.configured {
-            // SAFETY: live SNES.
-            check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
-            self.configured = true;
-        }
+        self.configure()?;
         self.callbacks.error = None;
         // SAFETY: live SNES and a Vec of the residual's layout.
         let code = unsafe { ffi::SNESSolve(self.raw, std::ptr::null_mut(), x.raw) };

@@ -130,9 +130,129 @@ pub struct Scene {
     /// Where figures and tables go.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub out: Option<PathBuf>,
-    /// The finite-element model (`restube eigen`).
+    /// The finite-element model (`restube eigen`, `restube buckle`).
     #[serde(default)]
     pub fe: FeSpec,
+    /// The post-buckling continuation (`restube buckle`).
+    #[serde(default)]
+    pub buckle: BuckleSpec,
+}
+
+/// How `restube buckle` reaches the buckled branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    /// Locate the bifurcation on the trivial branch (the eigen threshold of the same mesh) and
+    /// leave it along the critical eigenvector (its reflection-symmetric member).
+    #[default]
+    Switch,
+    /// The paper's imperfection: the mesh's free face moved by A cos(m Theta), Newton from small
+    /// alpha.
+    Imperfection,
+}
+
+impl Start {
+    pub fn name(self) -> &'static str {
+        match self {
+            Start::Switch => "switch",
+            Start::Imperfection => "imperfection",
+        }
+    }
+}
+
+/// The post-buckling continuation (`restube buckle`, the scene's `[buckle]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuckleSpec {
+    #[serde(default)]
+    pub start: Start,
+    /// The imperfection amplitude on the free face, in units of Ri (the paper: 0.0025).
+    #[serde(default = "default_imperfection")]
+    pub imperfection: f64,
+    /// Follow the path by pseudo-arclength (passes folds). Default: yes for `switch`; for
+    /// `imperfection` no (Newton in alpha, the paper's procedure, which stops at a fold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arclength: Option<bool>,
+    /// Stop once |alpha| reaches this [default: 2 |alpha_c|].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_max: Option<f64>,
+    /// The most steps along the path.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: usize,
+    /// Model a mirror sector of half a wavelength (pi / m, symmetric cuts) instead of the ring:
+    /// the critical eigenvalue is simple there, the problem 2m times smaller.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mirror: bool,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 2e-3].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds: Option<f64>,
+    /// The largest arclength step [default: 5e-2].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds_max: Option<f64>,
+    /// The smallest arclength step before the run stops [default: 1e-6].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds_min: Option<f64>,
+    /// Count as unstable only eigenvalues of K x = lambda M x below -shift mu / Ri^2 [default: 0
+    /// on a sector; 1e-6 on the ring, whose rotation (Goldstone) mode is near zero].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count_shift: Option<f64>,
+}
+
+fn default_imperfection() -> f64 {
+    0.0025
+}
+fn default_max_steps() -> usize {
+    200
+}
+
+impl Default for BuckleSpec {
+    fn default() -> Self {
+        BuckleSpec {
+            start: Start::default(),
+            imperfection: default_imperfection(),
+            arclength: None,
+            alpha_max: None,
+            max_steps: default_max_steps(),
+            mirror: false,
+            ds: None,
+            ds_max: None,
+            ds_min: None,
+            count_shift: None,
+        }
+    }
+}
+
+impl BuckleSpec {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |name, value: f64, extra| Err(ModelError::Parameter { name, value, extra });
+        if !(self.imperfection.is_finite() && self.imperfection.abs() < 0.5) {
+            return bad("imperfection", self.imperfection, " and |A| < 0.5 (in units of Ri)");
+        }
+        if self.start == Start::Imperfection && self.imperfection == 0.0 {
+            return bad("imperfection", 0.0, " and non-zero for start = imperfection (use start = switch for the perfect tube)");
+        }
+        if let Some(a) = self.alpha_max {
+            if !(a.is_finite() && a > 0.0) {
+                return bad("alpha_max", a, " and > 0");
+            }
+        }
+        if !(1..=100_000).contains(&self.max_steps) {
+            return bad("max_steps", self.max_steps as f64, " and between 1 and 100000");
+        }
+        for (name, v) in [("ds", self.ds), ("ds_max", self.ds_max), ("ds_min", self.ds_min)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0 && v <= 10.0) {
+                    return bad(name, v, " and in (0, 10]");
+                }
+            }
+        }
+        if let Some(c) = self.count_shift {
+            if !(c.is_finite() && c >= 0.0) {
+                return bad("count_shift", c, " and >= 0");
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The mixed element of the finite-element model.
@@ -175,9 +295,13 @@ pub struct FeSpec {
     /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grading: Option<f64>,
-    /// Mesh only the periodic sector 0 <= Theta <= 2 pi / k (modes m = k, 2k, ...).
+    /// Mesh only the sector 0 <= Theta <= 2 pi / k (periodic cuts: modes m = k, 2k, ...).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sector: Option<usize>,
+    /// The sector's cuts are mirror planes (u . e_Theta = 0) instead of periodic: the sector
+    /// holds the reflection-symmetric modes `u_R ~ cos m Theta` with m a multiple of k / 2.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mirror: bool,
     /// Relative tolerance on the FE threshold.
     #[serde(default = "default_fe_rtol")]
     pub alpha_rtol: f64,
@@ -199,7 +323,7 @@ fn default_fe_rtol() -> f64 {
 
 impl Default for FeSpec {
     fn default() -> Self {
-        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol(), penalty: None, verify: None }
+        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, mirror: false, alpha_rtol: default_fe_rtol(), penalty: None, verify: None }
     }
 }
 
@@ -223,6 +347,11 @@ impl FeSpec {
             if k < 2 {
                 return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
             }
+            if self.mirror && k % 2 == 1 {
+                return bad("sector", k as f64, " and even with mirror cuts (a mirror sector of angle pi / m is sector = 2 m)");
+            }
+        } else if self.mirror {
+            return bad("sector", 0.0, " given with mirror cuts (mirror = true needs sector = k)");
         }
         if let Some(k) = self.penalty {
             if !(k.is_finite() && (0.0..=1e8).contains(&k)) {
@@ -280,6 +409,7 @@ impl Scene {
             sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
             out: Some(PathBuf::from("out")),
             fe: FeSpec::default(),
+            buckle: BuckleSpec::default(),
         }
     }
 
@@ -303,6 +433,7 @@ impl Scene {
         self.tube.validate()?;
         self.modes.bounds()?;
         self.fe.validate()?;
+        self.buckle.validate()?;
         if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
             return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
         }

@@ -1,0 +1,226 @@
+//! The discrete problem along a branch (BifurcationKit's "problem"): on this rank's part,
+//!
+//! ```text
+//! R(x, alpha) = dPi/dx (x; alpha) - g(alpha),      K = dR/dx,      R_alpha = dR/dalpha
+//! ```
+//! with the material (tau, Psi1) at amplitude alpha. `g` is the **ground-state correction**: on a
+//! mesh, `u = 0` leaves an O(h^2) residual `R0(alpha) = dPi/dx (0; alpha)` (the polygonal faces,
+//! the quadrature of the curved material), so the discrete ground state is a tiny displacement,
+//! not the `u = 0` that `restube eigen` linearises about. With `g = R0` (branch switching),
+//! `u = 0` is the exact discrete ground state for every alpha and the bifurcation on it is the
+//! eigen threshold of the same mesh; the change is of the discretisation's own order. With
+//! `g = 0` (the paper's imperfect path) the residual is the plain one.
+//!
+//! `R_alpha` is a central difference in alpha of two residuals (the material is smooth in alpha;
+//! the Mini element's condensation makes it non-affine in the material moments). The path's
+//! inner product weighs displacements by the mass matrix, per unit area and Ri^2, so that steps
+//! are mesh- and sector-independent: `<(x, a), (y, b)> = x^T M y / (|Omega| Ri^2) + a b`.
+use super::ContinuationError;
+use crate::distributed::Assembler;
+use crate::fem::{Deformation, Energy, Problem, ResidualStress};
+use crate::petsc::{Factor, LinearSolver, Matrix, Petsc, Vector};
+
+/// The distributed branch problem of one rank.
+pub struct BranchProblem {
+    pub asm: Assembler,
+    pub material: ResidualStress,
+    /// Subtract `dPi/dx (0; alpha)` (see the module docs).
+    ground_correction: bool,
+    /// The alpha the material cache holds.
+    cached_alpha: f64,
+    /// The scale of alpha for difference steps (e.g. |alpha_c|).
+    alpha_scale: f64,
+    zero: Vector,
+    scratch: Vector,
+    /// The displacement mass matrix (0 on pressure and constrained rows).
+    mass: Matrix,
+    /// |Omega| Ri^2: the inner product's weight.
+    weight: f64,
+    pub petsc: Petsc,
+}
+
+impl BranchProblem {
+    /// The problem of `problem` (one part per rank) with `material`; `alpha_scale` sets the
+    /// difference step of `R_alpha`. Collective.
+    pub fn new(
+        petsc: &Petsc,
+        problem: Problem,
+        material: ResidualStress,
+        ground_correction: bool,
+        alpha_scale: f64,
+    ) -> Result<Self, ContinuationError> {
+        let area: f64 = (0..problem.mesh.num_cells()).map(|c| problem.mesh.signed_area(c)).sum();
+        let ri = material.tube.r_inner;
+        let mut asm = Assembler::new(petsc, problem)?;
+        asm.set_material(&material);
+        let mut mass = asm.matrix()?;
+        asm.mass(0.0, &mut mass)?;
+        let zero = asm.vector()?;
+        let scratch = asm.vector()?;
+        Ok(BranchProblem {
+            cached_alpha: material.alpha,
+            asm,
+            material,
+            ground_correction,
+            alpha_scale: alpha_scale.abs().max(f64::MIN_POSITIVE),
+            zero,
+            scratch,
+            mass,
+            weight: area * ri * ri,
+            petsc: petsc.clone(),
+        })
+    }
+
+    pub fn problem(&self) -> &Problem {
+        self.asm.problem()
+    }
+
+    /// The material at `alpha` (recomputed only when alpha changes).
+    pub fn set_alpha(&mut self, alpha: f64) {
+        if alpha != self.cached_alpha {
+            self.material.alpha = alpha;
+            self.asm.set_material(&self.material);
+            self.cached_alpha = alpha;
+        }
+    }
+
+    /// `r = R(x, alpha)`. Collective.
+    pub fn residual(&mut self, x: &Vector, alpha: f64, r: &mut Vector) -> Result<(), ContinuationError> {
+        self.set_alpha(alpha);
+        self.asm.residual(x, r)?;
+        if self.ground_correction {
+            self.asm.residual(&self.zero, &mut self.scratch)?;
+            r.axpy(-1.0, &self.scratch)?;
+        }
+        Ok(())
+    }
+
+    /// `c = dR/dalpha (x, alpha)` by a central difference. Collective.
+    pub fn residual_alpha(&mut self, x: &Vector, alpha: f64, c: &mut Vector) -> Result<(), ContinuationError> {
+        let h = 1e-6 * alpha.abs().max(self.alpha_scale);
+        let mut minus = self.asm.vector()?;
+        self.residual(x, alpha + h, c)?;
+        self.residual(x, alpha - h, &mut minus)?;
+        c.axpy(-1.0, &minus)?;
+        c.scale(0.5 / h)?;
+        Ok(())
+    }
+
+    /// A matrix laid out for the tangent.
+    pub fn matrix(&self) -> Result<Matrix, ContinuationError> {
+        let mut k = self.asm.matrix()?;
+        k.set_symmetric(true)?;
+        Ok(k)
+    }
+
+    /// `k = K(x, alpha)`. Collective.
+    pub fn tangent(&mut self, x: &Vector, alpha: f64, k: &mut Matrix) -> Result<(), ContinuationError> {
+        self.set_alpha(alpha);
+        Ok(self.asm.tangent(x, k)?)
+    }
+
+    /// `j = [K(x, alpha) c; w^T d]` (a matrix from `asm.bordered_matrix()`). Collective.
+    pub fn bordered(
+        &mut self,
+        x: &Vector,
+        alpha: f64,
+        c: &Vector,
+        w: &Vector,
+        d: f64,
+        j: &mut Matrix,
+    ) -> Result<(), ContinuationError> {
+        self.set_alpha(alpha);
+        Ok(self.asm.bordered_tangent(x, c, w, d, j)?)
+    }
+
+    /// `w = M v / (|Omega| Ri^2)`: then `<(v, a), (y, b)> = w . y + a b`. Collective.
+    pub fn weigh(&self, v: &Vector, w: &mut Vector) -> Result<(), ContinuationError> {
+        self.mass.mult(v, w)?;
+        w.scale(1.0 / self.weight)?;
+        Ok(())
+    }
+
+    /// `x^T M y / (|Omega| Ri^2)`. Collective.
+    pub fn inner(&mut self, x: &Vector, y: &Vector) -> Result<f64, ContinuationError> {
+        self.mass.mult(x, &mut self.scratch)?;
+        Ok(self.scratch.dot(y)? / self.weight)
+    }
+
+    /// The mass matrix (for shifted inertia counts).
+    pub fn mass(&self) -> &Matrix {
+        &self.mass
+    }
+
+    /// The energies of state `x` at alpha, summed over the ranks. Collective.
+    pub fn energy(&mut self, x: &Vector, alpha: f64) -> Result<Energy, ContinuationError> {
+        self.set_alpha(alpha);
+        let e = self
+            .asm
+            .with_state(x, |p, part, state| Ok(p.energy_of_part(state, Some(part))?))?;
+        Ok(Energy {
+            strain: self.petsc.sum(e.strain),
+            lagrangian: self.petsc.sum(e.lagrangian),
+        })
+    }
+
+    /// The energy of `u = 0` at alpha on this mesh (E_theo). Collective.
+    pub fn e_theo(&mut self, alpha: f64) -> Result<f64, ContinuationError> {
+        let zero = self.asm.vector()?;
+        Ok(self.energy(&zero, alpha)?.lagrangian)
+    }
+
+    /// The worst det F and volume error over every rank's cells. Collective.
+    pub fn deformation(&mut self, x: &Vector) -> Result<Deformation, ContinuationError> {
+        let d = self
+            .asm
+            .with_state(x, |p, part, state| Ok(p.deformation(state, Some(part))?))?;
+        Ok(Deformation {
+            min_det: -self.petsc.max(-d.min_det),
+            max_volume_error: self.petsc.max(d.max_volume_error),
+        })
+    }
+
+    /// The number of pressure unknowns (negative eigenvalues of a stable saddle-point tangent).
+    pub fn pressure_dofs(&self) -> usize {
+        self.problem().frames.num_nodes
+    }
+}
+
+/// The number of unstable directions at a state: the eigenvalues of `K x = lambda M x` below
+/// `-shift` (`shift` >= 0, in mu / Ri^2), from the MUMPS LDL^T inertia of `K + shift M`:
+/// `negative(K + shift M) - n_p` (every pressure dof adds one negative eigenvalue to the
+/// saddle-point matrix; the Mini bubble's condensation keeps the count, see `fem::mini`).
+/// A small shift hides the near-zero rotation (Goldstone) mode of a full ring.
+pub struct StabilityCount {
+    k: Matrix,
+    solver: LinearSolver,
+    shift: f64,
+}
+
+impl StabilityCount {
+    /// Options for this solver take the prefix `inertia_` (so `-ksp_type` for Newton leaves it a
+    /// direct factorisation). Collective.
+    pub fn new(problem: &BranchProblem, shift: f64) -> Result<Self, ContinuationError> {
+        let k = problem.matrix()?;
+        let mut solver = LinearSolver::direct(&k, Factor::Cholesky)?;
+        solver.set_options_prefix("inertia_")?;
+        solver.enable_inertia();
+        let mu = problem.material.tube.mu;
+        let ri = problem.material.tube.r_inner;
+        Ok(StabilityCount {
+            k,
+            solver,
+            shift: shift * mu / (ri * ri),
+        })
+    }
+
+    /// The count at `(x, alpha)`. Collective.
+    pub fn unstable(&mut self, problem: &mut BranchProblem, x: &Vector, alpha: f64) -> Result<i64, ContinuationError> {
+        problem.tangent(x, alpha, &mut self.k)?;
+        if self.shift != 0.0 {
+            self.k.axpy(self.shift, problem.mass())?;
+        }
+        let inertia = self.solver.inertia()?;
+        Ok(inertia.negative as i64 - problem.pressure_dofs() as i64)
+    }
+}

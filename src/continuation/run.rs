@@ -1,0 +1,1280 @@
+//! One `restube buckle` run, end to end:
+//!
+//! 1. the threshold on the perfect mesh, as `restube eigen` finds it (Riccati start, SLEPc,
+//!    MUMPS inertia), and the critical mode; with `mirror`, on a mirror sector pi / m;
+//! 2. the branch problem: **switch** — the same mesh with the ground-state correction, the
+//!    trivial branch sampled below and above alpha_c, and the path leaving the bifurcation along
+//!    the reflection-symmetric member of the critical eigenvectors; **imperfection** — the mesh's
+//!    free face moved by `A cos(m Theta)`, Newton from small alpha (then arclength if asked);
+//! 3. the path ([`super::path`]) until a stop condition, every accepted step written to
+//!    `<out>/buckle.h5` (+ `.xdmf`, `.csv`) as it completes, so that `--resume` can go on from
+//!    the last one;
+//! 4. figures (bifurcation diagram, energy ratio, deformed tubes) and the report.
+//!
+//! Every rank runs all of it; rank 0 writes. A failure on one rank is a failure on all.
+use super::branch::{BranchProblem, StabilityCount};
+use super::corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
+use super::measures::spectrum_len;
+use super::path::{Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop};
+use super::ContinuationError;
+use crate::eigen::run::{locate, Located};
+use crate::eigen::{identify_mode, FeModel};
+use crate::fem::{Problem, ResidualStress};
+use crate::mesh::{radial_imperfection, BoundaryTag, CutCondition, Sector};
+use crate::output::branch_figures::{branch_diagram, deformed_tube, ColouredMesh, Curve, Mark};
+use crate::output::branch_file::{BranchFile, Column, Layout, RunMesh, StepFields, Stored, Value};
+use crate::output::buckle_report::{Bifurcation, BuckleReport, EventRow, Fold, LastState};
+use crate::petsc::Petsc;
+use crate::scene::{Scene, Start};
+use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
+use std::io::IsTerminal;
+use std::path::{Path as FsPath, PathBuf};
+use std::time::Instant;
+
+/// What one run is asked to do.
+pub struct Request<'a> {
+    /// The problem (its faces are taken as clamped: the FE model fixes the other face).
+    pub problem: &'a StabilityProblem,
+    pub scene: &'a Scene,
+    pub m_min: u32,
+    pub m_max: u32,
+    pub out: &'a FsPath,
+    pub resume: bool,
+    /// Show progress (rank 0, stderr): a bar on a terminal, else one line per step.
+    pub progress: bool,
+}
+
+/// The trivial branch is sampled at these fractions of alpha_c (switch).
+const TRIVIAL: [f64; 6] = [0.25, 0.5, 0.75, 0.9, 0.99, 1.01];
+
+/// The per-step columns of the run file.
+fn layout(spectrum: usize) -> Layout {
+    Layout {
+        steps: vec![
+            Column::integer("step"),
+            Column::integer("branch"),
+            Column::real("alpha"),
+            Column::real("arclength"),
+            Column::real("ds"),
+            Column::real("ds_next"),
+            Column::real("tangent_alpha"),
+            Column::real("energy"),
+            Column::real("strain_energy"),
+            Column::real("e_theo"),
+            Column::real("energy_ratio"),
+            Column::real("energy_ratio_relative"),
+            Column::real("amplitude"),
+            Column::integer("dominant_m"),
+            Column::integer("newton_iterations"),
+            Column::integer("unstable"),
+            Column::integer("stable"),
+            Column::real("min_det_f"),
+            Column::real("max_volume_error"),
+            Column::real("seconds"),
+        ],
+        events: vec![
+            Column::integer("kind"),
+            Column::real("alpha"),
+            Column::real("amplitude"),
+            Column::real("arclength"),
+            Column::integer("step"),
+            Column::integer("unstable_before"),
+            Column::integer("unstable_after"),
+            Column::real("theta"),
+        ],
+        spectrum,
+    }
+}
+
+/// Column indices (the layout's order).
+mod col {
+    pub const BRANCH: usize = 1;
+    pub const ALPHA: usize = 2;
+    pub const ARCLENGTH: usize = 3;
+    pub const DS: usize = 4;
+    pub const DS_NEXT: usize = 5;
+    pub const TANGENT_ALPHA: usize = 6;
+    pub const ENERGY_RATIO: usize = 10;
+    pub const ENERGY_RATIO_RELATIVE: usize = 11;
+    pub const AMPLITUDE: usize = 12;
+    pub const DOMINANT_M: usize = 13;
+    pub const UNSTABLE: usize = 15;
+    pub const MIN_DET: usize = 17;
+    pub const VOLUME: usize = 18;
+}
+
+/// Checks (rank 0) that `dir` is a directory restube can write into; the answer on every rank.
+fn prepare_out(petsc: &Petsc, dir: &FsPath) -> Result<(), ContinuationError> {
+    let local = if petsc.rank() == 0 {
+        std::fs::create_dir_all(dir)
+            .and_then(|()| {
+                let probe = dir.join(format!(".restube-probe-{}", std::process::id()));
+                std::fs::write(&probe, b"")?;
+                std::fs::remove_file(&probe)
+            })
+            .map_err(|e| format!("cannot write into {}: {e}", dir.display()))
+    } else {
+        Ok(())
+    };
+    match petsc.agree(local) {
+        None => Ok(()),
+        Some((_, why)) => Err(ContinuationError::Input(why)),
+    }
+}
+
+/// The run's defining parameters: a resumed run must have the same.
+fn fingerprint(req: &Request, scene: &Scene, ranks: i32) -> String {
+    let b = &scene.buckle;
+    serde_json::json!({
+        "potential": req.problem.potential.name(),
+        "tube": req.problem.tube,
+        "sign": req.problem.sign.name(),
+        "fe": scene.fe,
+        "start": b.start.name(),
+        "imperfection": b.imperfection,
+        "arclength": arclength_of(scene),
+        "mirror": b.mirror,
+        "m": scene.modes.m,
+        "m_range": [req.m_min, req.m_max],
+        "ranks": ranks,
+    })
+    .to_string()
+}
+
+fn arclength_of(scene: &Scene) -> bool {
+    scene.buckle.arclength.unwrap_or(scene.buckle.start == Start::Switch)
+}
+
+fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
+    let b = &scene.buckle;
+    let d = PathSettings::default();
+    PathSettings {
+        ds: b.ds.unwrap_or(d.ds),
+        ds_max: b.ds_max.unwrap_or(d.ds_max),
+        ds_min: b.ds_min.unwrap_or(d.ds_min),
+        max_steps: b.max_steps,
+        alpha_max: b.alpha_max.unwrap_or(2.0 * alpha_c.abs()),
+        natural_step: d.natural_step * alpha_c.abs(),
+        natural_step_min: d.natural_step_min * alpha_c.abs(),
+        ..d
+    }
+}
+
+/// The reflection-symmetric member of the critical eigenvectors: on the ring, the combination
+/// of the cos/sin pair without sin(m Theta) content on the free face; one vector otherwise.
+/// Signed so that its cos(m Theta) content is positive.
+fn symmetric_mode(model: &FeModel, vectors: &[Vec<f64>], m: u32, pair: bool) -> Result<Vec<f64>, ContinuationError> {
+    let content = |x: &[f64]| -> Result<(f64, f64), ContinuationError> {
+        let profile = model.problem.face_profile(x, model.free_face)?;
+        let (mut c, mut s) = (0.0, 0.0);
+        let n = profile.theta.len();
+        let segs = if model.sector.is_none() { n } else { n - 1 };
+        for i in 0..segs {
+            let j = (i + 1) % n;
+            let (t0, mut t1) = (profile.theta[i], profile.theta[j]);
+            if j == 0 {
+                t1 += std::f64::consts::TAU;
+            }
+            let h = 0.5 * (t1 - t0);
+            for (t, u) in [(t0, profile.u_r[i]), (t1, profile.u_r[j])] {
+                c += h * u * (m as f64 * t).cos();
+                s += h * u * (m as f64 * t).sin();
+            }
+        }
+        Ok((c, s))
+    };
+    let first = vectors
+        .first()
+        .ok_or_else(|| ContinuationError::Diverged("SLEPc returned no eigenvector".into()))?;
+    let mut phi = first.clone();
+    if pair && vectors.len() >= 2 {
+        let ((_, s1), (_, s2)) = (content(&vectors[0])?, content(&vectors[1])?);
+        phi = vectors[0]
+            .iter()
+            .zip(&vectors[1])
+            .map(|(a, b)| s2 * a - s1 * b)
+            .collect();
+    }
+    let (c, _) = content(&phi)?;
+    if c < 0.0 {
+        phi.iter_mut().for_each(|v| *v = -*v);
+    }
+    Ok(phi)
+}
+
+/// The mesh described in words (report).
+fn mesh_description(scene: &Scene, model: &FeModel) -> String {
+    let fe = &scene.fe;
+    match &fe.mesh {
+        Some(f) => f.display().to_string(),
+        None => {
+            let mut d = format!("structured {} x {}", fe.mesh_n, model.free_face_edges());
+            if let Some(g) = fe.grading {
+                d += &format!(", graded {g} toward the {} face", model.free_face.name());
+            }
+            if let Some(k) = fe.sector {
+                d += &format!(", {} sector 2pi/{k}", if fe.mirror { "mirror" } else { "periodic" });
+            }
+            d
+        }
+    }
+}
+
+/// A step as the report and figures keep it.
+#[derive(Debug, Clone)]
+struct Summary {
+    branch: u8,
+    alpha: f64,
+    amplitude: f64,
+    energy_ratio: f64,
+    unstable: i64,
+    dominant_m: u32,
+    min_det: f64,
+    volume_error: f64,
+}
+
+/// Writes accepted steps and events (rank 0) and keeps their summaries.
+struct Writer {
+    petsc: Petsc,
+    file: Option<BranchFile>,
+    summaries: Vec<Summary>,
+    events: Vec<Event>,
+    first_ratio: Option<f64>,
+    started: Instant,
+    bar: Option<indicatif::ProgressBar>,
+    lines: bool,
+}
+
+impl Writer {
+    fn new(petsc: &Petsc, file: Option<BranchFile>, progress: bool, max_steps: usize) -> Writer {
+        let root = petsc.rank() == 0;
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (progress && root && terminal).then(|| {
+            let b = indicatif::ProgressBar::new(max_steps as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} step {pos}/{len} {msg} [{elapsed}]")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+            );
+            b
+        });
+        Writer {
+            petsc: petsc.clone(),
+            file,
+            summaries: Vec::new(),
+            events: Vec::new(),
+            first_ratio: None,
+            started: Instant::now(),
+            bar,
+            lines: progress && root && !terminal,
+        }
+    }
+
+    /// `local` (rank 0's write) agreed over the ranks.
+    fn agreed(&self, local: Result<(), ContinuationError>) -> Result<(), ContinuationError> {
+        match self.petsc.agree(local.map_err(|e| e.to_string())) {
+            None => Ok(()),
+            Some((rank, why)) => Err(ContinuationError::Output(crate::output::OutputError::Io {
+                path: self
+                    .file
+                    .as_ref()
+                    .map_or_else(PathBuf::new, |f| f.h5_path().to_path_buf()),
+                source: std::io::Error::other(format!("rank {rank}: {why}")),
+            })),
+        }
+    }
+
+    fn restore(&mut self, stored: &Stored) {
+        for row in &stored.steps {
+            self.summaries.push(Summary {
+                branch: row[col::BRANCH] as u8,
+                alpha: row[col::ALPHA],
+                amplitude: row[col::AMPLITUDE],
+                energy_ratio: row[col::ENERGY_RATIO],
+                unstable: row[col::UNSTABLE] as i64,
+                dominant_m: row[col::DOMINANT_M] as u32,
+                min_det: row[col::MIN_DET],
+                volume_error: row[col::VOLUME],
+            });
+            if row[col::BRANCH] == 1.0 && self.first_ratio.is_none() {
+                let (r, rel) = (row[col::ENERGY_RATIO], row[col::ENERGY_RATIO_RELATIVE]);
+                self.first_ratio = Some(r / rel);
+            }
+        }
+        for e in &stored.events {
+            if let Some(kind) = EventKind::from_code(e[0] as i64) {
+                self.events.push(Event {
+                    kind,
+                    alpha: e[1],
+                    amplitude: e[2],
+                    arclength: e[3],
+                    step: e[4] as usize,
+                    unstable_before: e[5] as i64,
+                    unstable_after: e[6] as i64,
+                    theta: e[7].is_finite().then_some(e[7]),
+                });
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl Observer for Writer {
+    fn accepted(&mut self, a: &Accepted, problem: &Problem) -> Result<(), ContinuationError> {
+        let t_all = match a.tangent {
+            Some(t) => Some(t.x.to_vec_all()?),
+            None => None,
+        };
+        let m = &a.evaluated.measures;
+        let ratio = m.energy_ratio();
+        if a.branch == 1 && self.first_ratio.is_none() {
+            self.first_ratio = Some(ratio);
+        }
+        let step = self.summaries.len();
+        let row = [
+            step as f64,
+            a.branch as f64,
+            a.point.alpha,
+            a.arclength,
+            a.ds,
+            a.ds_next,
+            a.tangent.map_or(f64::NAN, |t| t.alpha),
+            m.energy,
+            m.strain_energy,
+            m.e_theo,
+            ratio,
+            ratio / self.first_ratio.unwrap_or(ratio),
+            m.amplitude,
+            m.dominant_m as f64,
+            a.iterations as f64,
+            a.evaluated.unstable as f64,
+            f64::from(u8::from(a.evaluated.unstable == 0)),
+            m.min_det_f,
+            m.max_volume_error,
+            self.started.elapsed().as_secs_f64(),
+        ];
+        let local = match &mut self.file {
+            Some(f) => (|| {
+                let fields = problem.nodal_fields(&a.evaluated.x_all)?;
+                let zeros;
+                let tangent: &[f64] = match &t_all {
+                    Some(t) => t,
+                    None => {
+                        zeros = vec![0.0; a.evaluated.x_all.len()];
+                        &zeros
+                    }
+                };
+                f.append(
+                    &row,
+                    &m.spectrum,
+                    &StepFields {
+                        displacement: &fields.displacement,
+                        pressure: &fields.pressure,
+                        raw: vec![("state", &a.evaluated.x_all), ("tangent", tangent)],
+                    },
+                )?;
+                Ok(())
+            })(),
+            None => Ok(()),
+        };
+        self.agreed(local)?;
+        self.summaries.push(Summary {
+            branch: a.branch,
+            alpha: a.point.alpha,
+            amplitude: m.amplitude,
+            energy_ratio: ratio,
+            unstable: a.evaluated.unstable,
+            dominant_m: m.dominant_m,
+            min_det: m.min_det_f,
+            volume_error: m.max_volume_error,
+        });
+        let msg = format!(
+            "alpha = {:+.6e}  A = {:.4e}  m = {}  unstable = {}  Newton {}  ds = {:.2e}",
+            a.point.alpha, m.amplitude, m.dominant_m, a.evaluated.unstable, a.iterations, a.ds
+        );
+        if let Some(b) = &self.bar {
+            b.set_position(step as u64 + 1);
+            b.set_message(msg);
+        } else if self.lines {
+            eprintln!("restube buckle: step {step}: {msg}");
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), ContinuationError> {
+        let row = [
+            e.kind.code() as f64,
+            e.alpha,
+            e.amplitude,
+            e.arclength,
+            e.step as f64,
+            e.unstable_before as f64,
+            e.unstable_after as f64,
+            e.theta.unwrap_or(f64::NAN),
+        ];
+        let local = match &mut self.file {
+            Some(f) => f.add_event(&row).map_err(ContinuationError::from),
+            None => Ok(()),
+        };
+        self.agreed(local)?;
+        if self.lines {
+            eprintln!(
+                "restube buckle: {:?} at alpha = {:+.10e}, A = {:.4e}",
+                e.kind, e.alpha, e.amplitude
+            );
+        }
+        self.events.push(*e);
+        Ok(())
+    }
+}
+
+/// The attributes of the run file.
+fn attributes(
+    req: &Request,
+    scene: &Scene,
+    model: &FeModel,
+    fp: &str,
+    bif: &Bifurcation,
+    mesh: &str,
+) -> Vec<(&'static str, Value)> {
+    let p = req.problem;
+    vec![
+        ("potential", Value::Text(p.potential.name())),
+        ("ratio", Value::Real(p.tube.ratio())),
+        ("r_inner", Value::Real(p.tube.r_inner)),
+        ("r_outer", Value::Real(p.tube.r_outer)),
+        ("mu", Value::Real(p.tube.mu)),
+        ("sign", Value::Text(p.sign.name().into())),
+        ("element", Value::Text(scene.fe.element.name().into())),
+        ("mesh", Value::Text(mesh.into())),
+        ("dofs", Value::Integer(model.problem.num_dofs() as i64)),
+        ("cells", Value::Integer(model.problem.mesh.num_cells() as i64)),
+        ("start", Value::Text(scene.buckle.start.name().into())),
+        ("imperfection", Value::Real(scene.buckle.imperfection)),
+        ("mirror", Value::Integer(i64::from(scene.buckle.mirror))),
+        ("m", Value::Integer(bif.m as i64)),
+        ("alpha_c", Value::Real(bif.alpha)),
+        ("eigen_alpha", Value::Real(bif.eigen_alpha)),
+        ("riccati_alpha", Value::Real(bif.riccati_alpha.unwrap_or(f64::NAN))),
+        ("fingerprint", Value::Text(fp.into())),
+    ]
+}
+
+/// The branch problem's FE problem: the perfect mesh (switch) or the imperfect one.
+fn branch_problem(
+    model: FeModel,
+    scene: &Scene,
+    m: u32,
+    alpha: f64,
+) -> Result<(Problem, ResidualStress, bool), ContinuationError> {
+    let FeModel {
+        problem,
+        mut material,
+        free_face,
+        clamped_face,
+        penalty,
+        ..
+    } = model;
+    material.alpha = alpha;
+    match scene.buckle.start {
+        Start::Switch => Ok((problem, material, true)),
+        Start::Imperfection => {
+            let radius = |t: BoundaryTag| {
+                if t == BoundaryTag::Inner {
+                    material.tube.r_inner
+                } else {
+                    material.tube.r_outer
+                }
+            };
+            let a = scene.buckle.imperfection * material.tube.r_inner;
+            let mesh = radial_imperfection(&problem.mesh, m, a, radius(free_face), radius(clamped_face))?;
+            let mut moved = Problem::new(
+                mesh,
+                problem.kind(),
+                &material,
+                problem.partition.clone(),
+                &[clamped_face],
+            )?;
+            moved.set_penalty(penalty)?;
+            Ok((moved, material, false))
+        }
+    }
+}
+
+/// The critical m of the Riccati clamped-face scan (for the mirror sector's size).
+fn riccati_m(req: &Request) -> Result<u32, ContinuationError> {
+    if let Some(m) = req.scene.modes.m {
+        return Ok(m);
+    }
+    let settings = ThresholdSettings {
+        alpha_max: req.scene.alpha_max,
+        ..ThresholdSettings::default()
+    };
+    let scan = scan_modes(&req.problem.with_m(req.m_min), req.m_min, req.m_max, &settings)
+        .map_err(|e| ContinuationError::Input(e.to_string()))?;
+    scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
+        ContinuationError::Input(format!(
+            "no Riccati threshold for m = {}..{} below |alpha| = {}: nothing to buckle",
+            req.m_min, req.m_max, req.scene.alpha_max
+        ))
+    })
+}
+
+/// Runs `restube buckle` for one problem (see the module docs). Collective.
+pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationError> {
+    let started = Instant::now();
+    prepare_out(petsc, req.out)?;
+    let mut scene = req.scene.clone();
+    if scene.buckle.mirror {
+        if scene.fe.mesh.is_some() || scene.fe.sector.is_some() {
+            return Err(ContinuationError::Input(
+                "--mirror makes its own sector mesh: leave out --mesh and --sector".into(),
+            ));
+        }
+        let m = riccati_m(req)?;
+        scene.fe.sector = Some(2 * m as usize);
+        scene.fe.mirror = true;
+    }
+    scene.fe.validate()?;
+    let stem = req.out.join("buckle");
+    let fp = fingerprint(req, &scene, petsc.size());
+    if req.resume {
+        return resume(petsc, req, &scene, &stem, &fp, started);
+    }
+
+    // 1. The threshold on the perfect mesh.
+    let Located {
+        ops, found, vectors, ..
+    } = locate(petsc, req.problem, &scene, req.m_min, req.m_max)?;
+    let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
+    let m = scene.modes.m.unwrap_or(id.m);
+    let riccati = critical_amplitude(
+        &req.problem.with_m(id.m.max(2)),
+        &ThresholdSettings {
+            alpha_max: scene.alpha_max,
+            ..ThresholdSettings::default()
+        },
+    )
+    .ok()
+    .flatten()
+    .map(|a| a * req.problem.sign.factor());
+    let bif = Bifurcation {
+        alpha: found.alpha,
+        m: id.m,
+        eigen_alpha: found.alpha,
+        riccati_alpha: riccati,
+    };
+    let model = ops.into_model();
+    let mesh = mesh_description(&scene, &model);
+    let phi = match scene.buckle.start {
+        Start::Switch => Some(symmetric_mode(&model, &vectors, id.m, id.multiplicity >= 2)?),
+        Start::Imperfection => None,
+    };
+    let attrs = attributes(req, &scene, &model, &fp, &bif, &mesh);
+    let sign = req.problem.sign.factor();
+    let settings = settings_of(&scene, found.alpha);
+    let alpha0 = match scene.buckle.start {
+        Start::Switch => found.alpha,
+        Start::Imperfection => sign * settings.natural_step,
+    };
+    let (free, sector) = (model.free_face, model.problem.mesh.sector);
+    let (problem, material, ground) = branch_problem(model, &scene, m, alpha0)?;
+    let branch = BranchProblem::new(petsc, problem, material, ground, found.alpha)?;
+
+    // 2. The run file.
+    let spectrum = spectrum_len(&branch, free);
+    let file = if petsc.rank() == 0 {
+        let fields = branch.problem().nodal_fields(&vec![0.0; branch.problem().num_dofs()]);
+        let made = fields.map_err(ContinuationError::from).and_then(|f| {
+            Ok(BranchFile::create(
+                &stem,
+                &RunMesh {
+                    nodes: &f.nodes,
+                    cells: &f.cells,
+                },
+                &attrs,
+                layout(spectrum),
+            )?)
+        });
+        Some(made)
+    } else {
+        None
+    };
+    let file = match petsc.agree(
+        file.as_ref()
+            .map_or(Ok(()), |f| f.as_ref().map(|_| ()).map_err(|e| e.to_string())),
+    ) {
+        None => file.map(|f| f.expect("agreed")),
+        Some((_, why)) => return Err(ContinuationError::Input(format!("cannot create the run file: {why}"))),
+    };
+    let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
+
+    // 3. The path.
+    let shared = Shared::new(branch)?;
+    let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
+    let shift = scene
+        .buckle
+        .count_shift
+        .unwrap_or(if sector.is_some() { 0.0 } else { 1e-6 });
+    let stability = StabilityCount::new(&shared.problem.borrow(), shift)?;
+    let mut path = Path {
+        corrector: &mut corrector,
+        stability,
+        settings,
+        free,
+        steps: 0,
+    };
+    let zero = shared.problem.borrow().asm.vector()?;
+    let stop = match scene.buckle.start {
+        Start::Switch => {
+            let mut counts = Vec::new();
+            for f in TRIVIAL {
+                let point = Point {
+                    x: super::corrector::copy(&zero)?,
+                    alpha: f * found.alpha,
+                };
+                let ev = path.evaluate(&point)?;
+                counts.push(ev.unstable);
+                let a = Accepted {
+                    point: &point,
+                    tangent: None,
+                    evaluated: &ev,
+                    iterations: 0,
+                    ds: 0.0,
+                    ds_next: 0.0,
+                    arclength: 0.0,
+                    branch: 0,
+                };
+                writer.accepted(&a, path.corrector.problem().problem())?;
+                path.steps += 1;
+            }
+            let n = TRIVIAL.len();
+            writer.event(&Event {
+                kind: EventKind::Bifurcation,
+                alpha: found.alpha,
+                amplitude: 0.0,
+                arclength: 0.0,
+                step: n - 1,
+                unstable_before: counts[n - 2],
+                unstable_after: counts[n - 1],
+                theta: None,
+            })?;
+            let mut t = shared
+                .problem
+                .borrow()
+                .asm
+                .vector_from(phi.as_deref().expect("switch has a mode"))?;
+            let norm = shared.problem.borrow_mut().inner(&t, &t)?.sqrt();
+            t.scale(1.0 / norm)?;
+            let start = Resume {
+                point: Point {
+                    x: super::corrector::copy(&zero)?,
+                    alpha: found.alpha,
+                },
+                tangent: Tangent { x: t, alpha: 0.0 },
+                ds: settings.ds,
+                arclength: 0.0,
+                steps: path.steps,
+                unstable: None,
+            };
+            path.arclength(start, &mut writer)?
+        }
+        Start::Imperfection => match path.natural_start(alpha0, &zero, sign * settings.natural_step, &mut writer)? {
+            Err(stop) => stop,
+            Ok(natural) if arclength_of(&scene) => {
+                let previous = Tangent {
+                    x: super::corrector::copy(&zero)?,
+                    alpha: sign,
+                };
+                let tangent = path.corrector.tangent(&natural.current, &previous)?;
+                let start = Resume {
+                    point: natural.current,
+                    tangent,
+                    ds: settings.ds,
+                    arclength: 0.0,
+                    steps: path.steps,
+                    unstable: Some(natural.unstable),
+                };
+                path.arclength(start, &mut writer)?
+            }
+            Ok(natural) => path.natural(natural, &mut writer)?,
+        },
+    };
+    let problem = shared.problem.borrow();
+    finish(
+        petsc,
+        req,
+        &scene,
+        &mut writer,
+        problem.problem(),
+        sector,
+        stop,
+        bif,
+        mesh,
+        false,
+        started,
+    )
+}
+
+/// Goes on with the run in `<stem>.h5` from its last completed step. Collective.
+fn resume(
+    petsc: &Petsc,
+    req: &Request,
+    scene: &Scene,
+    stem: &FsPath,
+    fp: &str,
+    started: Instant,
+) -> Result<BuckleReport, ContinuationError> {
+    // Rank 0 reads; everything the ranks need is broadcast.
+    let probe_spectrum = 0;
+    let opened = if petsc.rank() == 0 {
+        Some(BranchFile::open(stem, layout(probe_spectrum)))
+    } else {
+        None
+    };
+    let mut why = String::new();
+    if let Some(Err(e)) = &opened {
+        why = e.to_string();
+    }
+    if let Some(Ok((_, stored))) = &opened {
+        match stored.attribute("fingerprint") {
+            Some(Value::Text(t)) if t == fp => {}
+            Some(Value::Text(t)) => {
+                why = format!(
+                    "{} was made by another run ({t}); this one is {fp}",
+                    stem.with_extension("h5").display()
+                )
+            }
+            _ => why = "the run file has no fingerprint".into(),
+        }
+        if stored.steps.is_empty() {
+            why = "the run file holds no completed step".into();
+        }
+    }
+    petsc.broadcast_text(&mut why);
+    if !why.is_empty() {
+        return Err(ContinuationError::Resume(why));
+    }
+    let (file, stored) = match opened {
+        Some(Ok((f, s))) => (Some(f), Some(s)),
+        _ => (None, None),
+    };
+    // The scalars every rank needs: the last two rows, the bifurcation, the step count.
+    let mut head: Vec<f64> = match &stored {
+        Some(s) => {
+            let a = |n: &str| match s.attribute(n) {
+                Some(Value::Real(v)) => *v,
+                Some(Value::Integer(v)) => *v as f64,
+                _ => f64::NAN,
+            };
+            let last = s.steps.last().expect("checked").clone();
+            let before = s
+                .steps
+                .len()
+                .checked_sub(2)
+                .map(|i| s.steps[i].clone())
+                .unwrap_or_else(|| last.clone());
+            let mut v = vec![
+                s.steps.len() as f64,
+                a("m"),
+                a("alpha_c"),
+                a("eigen_alpha"),
+                a("riccati_alpha"),
+            ];
+            v.extend(last);
+            v.extend(before);
+            v
+        }
+        None => Vec::new(),
+    };
+    petsc.broadcast(&mut head);
+    let ncol = layout(0).steps.len();
+    let (steps, m, alpha_c, eigen_alpha, riccati) = (head[0] as usize, head[1] as u32, head[2], head[3], head[4]);
+    let last = head[5..5 + ncol].to_vec();
+    let before = head[5 + ncol..5 + 2 * ncol].to_vec();
+    let stored_stop = stored.as_ref().and_then(|s| match s.attribute("stop") {
+        Some(Value::Text(t)) => Some(t.clone()),
+        _ => None,
+    });
+    let raw = |step: usize, name: &str| -> Result<Vec<f64>, ContinuationError> {
+        let mut v = match &file {
+            Some(f) => f.read_raw(step, name)?,
+            None => Vec::new(),
+        };
+        petsc.broadcast(&mut v);
+        Ok(v)
+    };
+    let x_last = raw(steps - 1, "state")?;
+    let t_last = raw(steps - 1, "tangent")?;
+    let x_before = raw(steps.saturating_sub(2), "state")?;
+    let bif = Bifurcation {
+        alpha: alpha_c,
+        m,
+        eigen_alpha,
+        riccati_alpha: riccati.is_finite().then_some(riccati),
+    };
+    let model = FeModel::new(
+        &req.problem.potential,
+        &req.problem.tube,
+        req.problem.sign,
+        req.problem.wrinkling_face(),
+        &scene.fe,
+        petsc.size() as usize,
+        last[col::ALPHA],
+    )?;
+    let mesh = mesh_description(scene, &model);
+    let (free, sector) = (model.free_face, model.problem.mesh.sector);
+    let settings = settings_of(scene, alpha_c);
+    let (problem, material, ground) = branch_problem(model, scene, m, last[col::ALPHA])?;
+    let branch = BranchProblem::new(petsc, problem, material, ground, alpha_c)?;
+    if branch.problem().num_dofs() != x_last.len() {
+        return Err(ContinuationError::Resume(format!(
+            "the run file's states have {} values for {} dofs",
+            x_last.len(),
+            branch.problem().num_dofs()
+        )));
+    }
+    let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
+    if let Some(s) = &stored {
+        writer.restore(s);
+    }
+    let mut counts = writer.summaries.iter().map(|s| s.unstable as f64).collect::<Vec<f64>>();
+    petsc.broadcast(&mut counts);
+    if petsc.rank() != 0 {
+        // The other ranks keep the same summaries (the report and decisions use them).
+        writer.summaries = counts
+            .iter()
+            .map(|&u| Summary {
+                branch: 1,
+                alpha: f64::NAN,
+                amplitude: f64::NAN,
+                energy_ratio: f64::NAN,
+                unstable: u as i64,
+                dominant_m: 0,
+                min_det: f64::NAN,
+                volume_error: f64::NAN,
+            })
+            .collect();
+    }
+    let shared = Shared::new(branch)?;
+    let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
+    let shift = scene
+        .buckle
+        .count_shift
+        .unwrap_or(if sector.is_some() { 0.0 } else { 1e-6 });
+    let stability = StabilityCount::new(&shared.problem.borrow(), shift)?;
+    let mut path = Path {
+        corrector: &mut corrector,
+        stability,
+        settings,
+        free,
+        steps,
+    };
+    let terminal = matches!(stored_stop.as_deref(), Some("self_contact") | Some("inverted"));
+    let vector = |v: &[f64]| shared.problem.borrow().asm.vector_from(v);
+    let stop = if terminal {
+        match stored_stop.as_deref() {
+            Some("self_contact") => Stop::SelfContact { theta: f64::NAN },
+            _ => Stop::Inverted,
+        }
+    } else if last[col::TANGENT_ALPHA].is_finite() {
+        let start = Resume {
+            point: Point {
+                x: vector(&x_last)?,
+                alpha: last[col::ALPHA],
+            },
+            tangent: Tangent {
+                x: vector(&t_last)?,
+                alpha: last[col::TANGENT_ALPHA],
+            },
+            ds: last[col::DS_NEXT],
+            arclength: last[col::ARCLENGTH],
+            steps,
+            unstable: Some(last[col::UNSTABLE] as i64),
+        };
+        path.arclength(start, &mut writer)?
+    } else {
+        let previous = (steps >= 2 && before[col::BRANCH] == 1.0 && before[col::ALPHA] != last[col::ALPHA])
+            .then(|| -> Result<Point, ContinuationError> {
+                Ok(Point {
+                    x: vector(&x_before)?,
+                    alpha: before[col::ALPHA],
+                })
+            })
+            .transpose()?;
+        let natural = Natural {
+            previous,
+            current: Point {
+                x: vector(&x_last)?,
+                alpha: last[col::ALPHA],
+            },
+            d: last[col::DS_NEXT],
+            d_previous: if last[col::DS] != 0.0 {
+                last[col::DS]
+            } else {
+                last[col::DS_NEXT]
+            },
+            unstable: last[col::UNSTABLE] as i64,
+            arclength: last[col::ARCLENGTH],
+        };
+        path.natural(natural, &mut writer)?
+    };
+    let problem = shared.problem.borrow();
+    finish(
+        petsc,
+        req,
+        scene,
+        &mut writer,
+        problem.problem(),
+        sector,
+        stop,
+        bif,
+        mesh,
+        true,
+        started,
+    )
+}
+
+/// The stop recorded, the figures drawn, the report made. Collective.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    petsc: &Petsc,
+    req: &Request,
+    scene: &Scene,
+    writer: &mut Writer,
+    problem: &Problem,
+    sector: Option<Sector>,
+    stop: Stop,
+    bif: Bifurcation,
+    mesh: String,
+    resumed: bool,
+    started: Instant,
+) -> Result<BuckleReport, ContinuationError> {
+    writer.finish();
+    let stop_message = match &stop {
+        Stop::MinStep(why) => format!("the corrector failed at the smallest step: {why}"),
+        Stop::SelfContact { theta } if theta.is_finite() => {
+            format!("the free face touches itself at theta = {theta:.4} rad: a crease")
+        }
+        Stop::SelfContact { .. } => "the free face touches itself: a crease".into(),
+        Stop::Inverted => "an element inverts (det F <= 0) beyond the last step".into(),
+        Stop::AlphaMax => format!(
+            "|alpha| reached alpha_max = {}",
+            settings_of(scene, bif.alpha).alpha_max
+        ),
+        Stop::MaxSteps => format!("{} steps (max_steps)", scene.buckle.max_steps),
+    };
+    let figures = if petsc.rank() == 0 {
+        let local = (|| -> Result<Vec<String>, ContinuationError> {
+            let f = writer.file.as_ref().expect("rank 0 writes");
+            f.set_attribute("stop", &Value::Text(stop.name().into()))?;
+            f.set_attribute("stop_message", &Value::Text(stop_message.clone()))?;
+            Ok(draw(req, writer, problem, sector, &bif)?
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect())
+        })();
+        Some(local)
+    } else {
+        None
+    };
+    let agreed = petsc.agree(match &figures {
+        Some(Err(e)) => Err(e.to_string()),
+        _ => Ok(()),
+    });
+    if let Some((rank, why)) = agreed {
+        return Err(ContinuationError::Input(format!("rank {rank}: {why}")));
+    }
+    let path: Vec<&Summary> = writer.summaries.iter().filter(|s| s.branch == 1).collect();
+    let fold = writer.events.iter().find(|e| e.kind == EventKind::Fold).map(|e| Fold {
+        alpha: e.alpha,
+        amplitude: e.amplitude,
+    });
+    let (direction, exponent) = direction(scene.buckle.start, &path, &writer.events, &bif);
+    let p = req.problem;
+    let files = writer.file.as_ref().map(|f| {
+        (
+            f.h5_path().display().to_string(),
+            f.xdmf_path().display().to_string(),
+            f.csv_path().display().to_string(),
+        )
+    });
+    let (h5, xdmf, csv) = files.unwrap_or_default();
+    Ok(BuckleReport {
+        potential: p.potential.name(),
+        ratio: p.tube.ratio(),
+        r_inner: p.tube.r_inner,
+        r_outer: p.tube.r_outer,
+        mu: p.tube.mu,
+        sign: p.sign.name(),
+        faces: "clamped",
+        wrinkling_face: p.wrinkling_face().name(),
+        clamped_face: p.wrinkling_face().other().name(),
+        element: scene.fe.element.name(),
+        mesh,
+        cells: problem.mesh.num_cells(),
+        dofs: problem.num_dofs(),
+        ranks: petsc.size() as usize,
+        start: scene.buckle.start.name(),
+        arclength: arclength_of(scene),
+        mirror: scene.buckle.mirror,
+        imperfection: (scene.buckle.start == Start::Imperfection).then_some(scene.buckle.imperfection),
+        bifurcation: bif,
+        direction,
+        exponent,
+        fold,
+        events: writer
+            .events
+            .iter()
+            .map(|e| EventRow {
+                kind: format!("{:?}", e.kind).to_lowercase(),
+                alpha: e.alpha,
+                amplitude: e.amplitude,
+                arclength: e.arclength,
+                step: e.step,
+                unstable_before: e.unstable_before,
+                unstable_after: e.unstable_after,
+                theta: e.theta,
+            })
+            .collect(),
+        steps: writer.summaries.len(),
+        stop: stop.name(),
+        stop_message,
+        last: writer.summaries.last().map(|s| LastState {
+            alpha: s.alpha,
+            amplitude: s.amplitude,
+            unstable: s.unstable,
+            dominant_m: s.dominant_m,
+            min_det_f: s.min_det,
+            max_volume_error: s.volume_error,
+        }),
+        resumed,
+        h5,
+        xdmf,
+        csv,
+        figures: figures.and_then(|f| f.ok()).unwrap_or_default(),
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Sub- or supercritical, and the exponent p of |alpha - alpha_c| ~ A^p over the first path steps
+/// (before any fold), by least squares in logs.
+fn direction(
+    start: Start,
+    path: &[&Summary],
+    events: &[Event],
+    bif: &Bifurcation,
+) -> (Option<&'static str>, Option<f64>) {
+    let ac = bif.alpha;
+    match start {
+        Start::Switch => {
+            let fold_alpha = events.iter().find(|e| e.kind == EventKind::Fold).map(|e| e.alpha);
+            let early: Vec<(f64, f64)> = path
+                .iter()
+                .take_while(|s| fold_alpha.is_none_or(|f| (s.alpha - ac).abs() < 0.5 * (f - ac).abs()))
+                .take(6)
+                .filter(|s| s.amplitude > 0.0 && s.alpha != ac)
+                .map(|s| (s.amplitude.ln(), (s.alpha - ac).abs().ln()))
+                .collect();
+            let dir = path.first().map(|s| {
+                if (s.alpha.abs() - ac.abs()) < 0.0 {
+                    "subcritical"
+                } else {
+                    "supercritical"
+                }
+            });
+            let p = (early.len() >= 3).then(|| {
+                let n = early.len() as f64;
+                let (mx, my) = (
+                    early.iter().map(|e| e.0).sum::<f64>() / n,
+                    early.iter().map(|e| e.1).sum::<f64>() / n,
+                );
+                let sxy: f64 = early.iter().map(|e| (e.0 - mx) * (e.1 - my)).sum();
+                let sxx: f64 = early.iter().map(|e| (e.0 - mx).powi(2)).sum();
+                sxy / sxx
+            });
+            (dir, p.filter(|p| p.is_finite()))
+        }
+        Start::Imperfection => {
+            let fold = events.iter().find(|e| e.kind == EventKind::Fold);
+            (
+                fold.map(|f| {
+                    if f.alpha.abs() < ac.abs() {
+                        "subcritical"
+                    } else {
+                        "supercritical"
+                    }
+                }),
+                None,
+            )
+        }
+    }
+}
+
+/// The bifurcation diagram, the energy ratio and a few deformed tubes (rank 0).
+fn draw(
+    req: &Request,
+    writer: &Writer,
+    problem: &Problem,
+    sector: Option<Sector>,
+    bif: &Bifurcation,
+) -> Result<Vec<PathBuf>, ContinuationError> {
+    let p = req.problem;
+    let title = format!(
+        "{} {}, Ro/Ri = {}, m = {}",
+        p.potential.name(),
+        p.sign.name(),
+        p.tube.ratio(),
+        bif.m
+    );
+    let curve = |branch: u8, label: &str, value: &dyn Fn(&Summary) -> f64| Curve {
+        label: label.into(),
+        alpha: writer
+            .summaries
+            .iter()
+            .filter(|s| s.branch == branch)
+            .map(|s| s.alpha)
+            .collect(),
+        value: writer
+            .summaries
+            .iter()
+            .filter(|s| s.branch == branch)
+            .map(value)
+            .collect(),
+        stable: writer
+            .summaries
+            .iter()
+            .filter(|s| s.branch == branch)
+            .map(|s| s.unstable == 0)
+            .collect(),
+    };
+    let label = if req.scene.buckle.start == Start::Imperfection {
+        "imperfect path"
+    } else {
+        "buckled branch"
+    };
+    let mut curves = vec![curve(1, label, &|s| s.amplitude)];
+    if writer.summaries.iter().any(|s| s.branch == 0) {
+        curves.insert(0, curve(0, "trivial branch", &|s| s.amplitude));
+    }
+    let marks: Vec<Mark> = writer
+        .events
+        .iter()
+        .map(|e| Mark {
+            label: format!("{:?}", e.kind).to_lowercase(),
+            alpha: e.alpha,
+            value: if e.amplitude.is_finite() { e.amplitude } else { 0.0 },
+        })
+        .collect();
+    let out = req.out;
+    let mut files = branch_diagram(
+        &out.join("buckle_bifurcation"),
+        &format!("{title}: amplitude"),
+        "A = max - min radius of the free face",
+        &curves,
+        &marks,
+    )?;
+    let ratio = vec![curve(1, label, &|s| s.energy_ratio)];
+    files.extend(branch_diagram(
+        &out.join("buckle_energy_ratio"),
+        &format!("{title}: energy ratio"),
+        "E / E_theo",
+        &ratio,
+        &[],
+    )?);
+    // Deformed tubes: a third of the way, two thirds, and the last step of the path.
+    let file = writer.file.as_ref().expect("rank 0 writes");
+    let path_steps: Vec<usize> = writer
+        .summaries
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.branch == 1)
+        .map(|(i, _)| i)
+        .collect();
+    let n = path_steps.len();
+    let mut chosen: Vec<usize> = [n / 3, (2 * n) / 3, n.saturating_sub(1)]
+        .iter()
+        .filter(|&&i| i < n)
+        .map(|&i| path_steps[i])
+        .collect();
+    chosen.dedup();
+    for step in chosen {
+        let x = file.read_raw(step, "state")?;
+        let f = problem.nodal_fields(&x)?;
+        let s = &writer.summaries[step];
+        let mesh = ring_mesh(&f, sector);
+        files.extend(deformed_tube(
+            &out.join(format!("buckle_tube_step{step:04}")),
+            &format!("{title}: alpha = {:+.6}, A = {:.4}", s.alpha, s.amplitude),
+            "u . e_R",
+            &mesh,
+        )?);
+    }
+    Ok(files)
+}
+
+/// The deformed whole ring (triangles of the output mesh and their images for a sector), with the
+/// radial displacement as value.
+fn ring_mesh(f: &crate::fem::NodalFields, sector: Option<Sector>) -> ColouredMesh {
+    // Linear maps x -> Q x of the images (rotations, and reflections for mirror sectors).
+    let maps: Vec<[f64; 4]> = match sector {
+        None => vec![[1.0, 0.0, 0.0, 1.0]],
+        Some(s) => {
+            let beta = s.angle();
+            let rot = |phi: f64| [phi.cos(), -phi.sin(), phi.sin(), phi.cos()];
+            match s.cut {
+                CutCondition::Periodic => (0..s.k).map(|j| rot(j as f64 * beta)).collect(),
+                CutCondition::Mirror => (0..s.k.div_ceil(2))
+                    .flat_map(|j| {
+                        let r = rot(2.0 * j as f64 * beta);
+                        let (c, sn) = ((2.0 * beta).cos(), (2.0 * beta).sin());
+                        let refl = [c, sn, sn, -c];
+                        let mul = |a: [f64; 4], b: [f64; 4]| {
+                            [
+                                a[0] * b[0] + a[1] * b[2],
+                                a[0] * b[1] + a[1] * b[3],
+                                a[2] * b[0] + a[3] * b[2],
+                                a[2] * b[1] + a[3] * b[3],
+                            ]
+                        };
+                        [r, mul(r, refl)]
+                    })
+                    .collect(),
+            }
+        }
+    };
+    let apply = |q: &[f64; 4], v: [f64; 2]| [q[0] * v[0] + q[1] * v[1], q[2] * v[0] + q[3] * v[1]];
+    let mut out = ColouredMesh {
+        points: Vec::new(),
+        triangles: Vec::new(),
+        values: Vec::new(),
+    };
+    for q in &maps {
+        let base = out.points.len();
+        for (x, u) in f.nodes.iter().zip(&f.displacement) {
+            let (xq, uq) = (apply(q, *x), apply(q, *u));
+            let r = xq[0].hypot(xq[1]);
+            out.points.push([xq[0] + uq[0], xq[1] + uq[1]]);
+            out.values.push((uq[0] * xq[0] + uq[1] * xq[1]) / r);
+        }
+        for c in &f.cells {
+            let t = |i: usize| base + c[i];
+            if c.len() == 6 {
+                // A quadratic triangle as four: (v0, m01, m20), (m01, v1, m12), (m20, m12, v2), (m01, m12, m20).
+                out.triangles.extend([
+                    [t(0), t(3), t(5)],
+                    [t(3), t(1), t(4)],
+                    [t(5), t(4), t(2)],
+                    [t(3), t(4), t(5)],
+                ]);
+            } else {
+                out.triangles.push([t(0), t(1), t(2)]);
+            }
+        }
+    }
+    out
+}
