@@ -190,6 +190,10 @@ struct FeArgs {
     /// Mesh only the periodic sector 2 pi / K (modes m = K, 2K, ...; the search starts at m = K).
     #[arg(long, value_name = "K")]
     sector: Option<usize>,
+    /// Mirror cuts (u . e_Theta = 0) instead of periodic ones; without --sector, the mirror
+    /// sector of half a wavelength, pi / m, of the critical m (or --m): the cos mode alone.
+    #[arg(long)]
+    mirror: bool,
     /// Relative tolerance on the FE threshold [default: 1e-8].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     alpha_rtol: Option<f64>,
@@ -213,6 +217,7 @@ impl FeArgs {
             mesh: self.mesh.clone(),
             grading: self.grading,
             sector: self.sector,
+            mirror: self.mirror,
             alpha_rtol: self.alpha_rtol,
             verify: self.verify,
             penalty: self.penalty,
@@ -238,13 +243,16 @@ struct BuckleArgs {
     /// The most steps along the path [default: 200].
     #[arg(long, value_name = "N")]
     max_steps: Option<usize>,
-    /// Model a mirror sector of half a wavelength (pi / m, symmetric cuts) instead of the ring.
-    #[arg(long)]
-    mirror: bool,
     /// Go on from the last completed step of the run in --out.
     #[arg(long)]
     resume: bool,
-    /// The first arclength step (RMS displacement / Ri and alpha) [default: 2e-3].
+    /// Newton in alpha (--start imperfection): the first alpha and the step [default: 0.1 |alpha_c|].
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    alpha_step: Option<f64>,
+    /// The factor a step grows by after an easy Newton solve (1: constant steps) [default: 1.5].
+    #[arg(long, value_name = "G")]
+    step_growth: Option<f64>,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 1e-3].
     #[arg(long, value_name = "DS", allow_negative_numbers = true)]
     ds: Option<f64>,
     /// The largest arclength step [default: 5e-2].
@@ -253,7 +261,7 @@ struct BuckleArgs {
     /// The smallest arclength step before the run stops [default: 1e-6].
     #[arg(long, value_name = "DS", allow_negative_numbers = true)]
     ds_min: Option<f64>,
-    /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0 on a sector, 1e-6 on the ring].
+    /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0].
     #[arg(long, value_name = "SHIFT", allow_negative_numbers = true)]
     count_shift: Option<f64>,
 }
@@ -347,7 +355,8 @@ fn run(cli: Cli) -> Result<String, AppError> {
                 arclength: buckle.arclength,
                 alpha_max: o.alpha_max.take(),
                 max_steps: buckle.max_steps,
-                mirror: buckle.mirror,
+                alpha_step: buckle.alpha_step,
+                step_growth: buckle.step_growth,
                 ds: buckle.ds,
                 ds_max: buckle.ds_max,
                 ds_min: buckle.ds_min,

@@ -255,23 +255,33 @@ impl<'a> Corrector<'a> {
     /// The unit tangent at `at`, oriented along `previous` (`J T = (0, 1)` with `previous` in
     /// the border). `previous = (0, ±1)` gives the natural-parameter tangent. Collective.
     pub fn tangent(&mut self, at: &Point, previous: &Tangent) -> Result<Tangent, ContinuationError> {
-        let (mut w, mut col, mut rhs, mut sol) = {
-            let p = self.shared.problem.borrow();
-            (
-                p.asm.vector()?,
-                p.asm.vector()?,
-                p.asm.bordered_vector()?,
-                p.asm.bordered_vector()?,
-            )
-        };
         {
             let mut p = self.shared.problem.borrow_mut();
+            let mut w = p.asm.vector()?;
+            let mut col = p.asm.vector()?;
             p.weigh(&previous.x, &mut w)?;
             p.residual_alpha(&at.x, at.alpha, &mut col)?;
             p.bordered(&at.x, at.alpha, &col, &w, previous.alpha, self.extended.jacobian_mut())?;
-            let zero = p.asm.vector()?;
-            p.asm.join(&zero, 1.0, &mut rhs)?;
         }
+        self.solve_tangent()
+    }
+
+    /// After an arclength solve that took at least one Newton iteration: the tangent from the
+    /// factor of its last Jacobian (at the last iterate but one, with the step's tangent in the
+    /// border), which costs one solve instead of a factorisation. Collective.
+    pub fn tangent_from_last_factor(&mut self) -> Result<Tangent, ContinuationError> {
+        self.solve_tangent()
+    }
+
+    /// `J T = (0, 1)` with the matrix the extended solver holds, normalised.
+    fn solve_tangent(&mut self) -> Result<Tangent, ContinuationError> {
+        let (rhs, mut sol) = {
+            let p = self.shared.problem.borrow();
+            let zero = p.asm.vector()?;
+            let mut rhs = p.asm.bordered_vector()?;
+            p.asm.join(&zero, 1.0, &mut rhs)?;
+            (rhs, p.asm.bordered_vector()?)
+        };
         self.extended.linear_solve(&rhs, &mut sol)?;
         let mut p = self.shared.problem.borrow_mut();
         let mut tx = p.asm.vector()?;
@@ -281,10 +291,7 @@ impl<'a> Corrector<'a> {
             return Err(ContinuationError::Diverged(format!("the tangent has norm {norm}")));
         }
         tx.scale(1.0 / norm)?;
-        Ok(Tangent {
-            x: tx,
-            alpha: ta / norm,
-        })
+        Ok(Tangent { x: tx, alpha: ta / norm })
     }
 
     /// The problem (between solves).

@@ -52,7 +52,7 @@ pub struct PathSettings {
 impl Default for PathSettings {
     fn default() -> Self {
         PathSettings {
-            ds: 2e-3,
+            ds: 1e-3,
             ds_min: 1e-6,
             ds_max: 5e-2,
             grow: 1.5,
@@ -260,7 +260,11 @@ impl<'c, 'a> Path<'c, 'a> {
                     continue;
                 }
             };
-            let next_tangent = match self.corrector.tangent(&solved.point, &tangent) {
+            let next_tangent = match if solved.iterations > 0 {
+                self.corrector.tangent_from_last_factor()
+            } else {
+                self.corrector.tangent(&solved.point, &tangent)
+            } {
                 Ok(t) => t,
                 Err(e) => {
                     last_failure = e.to_string();
@@ -295,7 +299,7 @@ impl<'c, 'a> Path<'c, 'a> {
             let folded = tangent.alpha != 0.0 && sign(tangent.alpha) != sign(next_tangent.alpha);
             if folded {
                 let before = unstable.unwrap_or(evaluated.unstable);
-                let e = self.locate_fold(&point, &tangent, ds, arclength, (before, evaluated.unstable))?;
+                let e = self.locate_fold(&point, &tangent, ds, (&next, next_tangent.alpha), arclength, (before, evaluated.unstable))?;
                 observer.event(&e)?;
             }
             if let Some(u) =
@@ -374,7 +378,10 @@ impl<'c, 'a> Path<'c, 'a> {
             EventKind::Inversion
         };
         if let Some((solved, ev, sigma)) = &good {
-            let t = self.corrector.tangent(&solved.point, tangent)?;
+            let t = match self.corrector.tangent(&solved.point, tangent) {
+                Ok(t) => t,
+                Err(_) => tangent.copy()?,
+            };
             let a = Accepted {
                 point: &solved.point,
                 tangent: Some(&t),
@@ -411,20 +418,19 @@ impl<'c, 'a> Path<'c, 'a> {
 
     /// The fold between `point` and the point at `ds`: secant (Illinois) on the tangent's
     /// alpha component.
+    #[allow(clippy::too_many_arguments)]
     fn locate_fold(
         &mut self,
         point: &Point,
         tangent: &Tangent,
         ds: f64,
+        end: (&Point, f64),
         arclength: f64,
         counts: (i64, i64),
     ) -> Result<Event, ContinuationError> {
         let (mut lo, mut hi) = (0.0, ds);
-        let mut g_lo = tangent.alpha;
-        // g at hi from the full step (recomputed below only if needed).
-        let end = self.corrector.arclength(point, tangent, ds)?;
-        let mut g_hi = self.corrector.tangent(&end.point, tangent)?.alpha;
-        let mut best: (f64, Solved) = (g_hi.abs(), end);
+        let (mut g_lo, mut g_hi) = (tangent.alpha, end.1);
+        let mut best: (f64, Point) = (g_hi.abs(), end.0.copy()?);
         let mut best_sigma = ds;
         let (mut side, tol) = (0i8, self.settings.locate_rtol.sqrt() * ds);
         for _ in 0..60 {
@@ -435,21 +441,12 @@ impl<'c, 'a> Path<'c, 'a> {
             if !(sigma > lo && sigma < hi) {
                 sigma = 0.5 * (lo + hi);
             }
-            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else {
-                sigma = 0.5 * (lo + hi);
-                let solved = self.corrector.arclength(point, tangent, sigma)?;
-                let g = self.corrector.tangent(&solved.point, tangent)?.alpha;
-                if sign(g) == sign(g_lo) {
-                    (lo, g_lo) = (sigma, g);
-                } else {
-                    (hi, g_hi) = (sigma, g);
-                }
-                continue;
-            };
-            let g = self.corrector.tangent(&solved.point, tangent)?.alpha;
+            // A corrector failure inside the bracket ends the search with the best point so far.
+            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else { break };
+            let Ok(g) = self.corrector.tangent(&solved.point, tangent).map(|t| t.alpha) else { break };
             if g.abs() < best.0 {
                 best_sigma = sigma;
-                best = (g.abs(), solved);
+                best = (g.abs(), solved.point);
             }
             // Illinois: halve the stale end's value when the same side moves twice.
             if sign(g) == sign(g_lo) {
@@ -469,7 +466,7 @@ impl<'c, 'a> Path<'c, 'a> {
                 break;
             }
         }
-        let at = &best.1.point;
+        let at = &best.1;
         let ev = self.evaluate(at)?;
         Ok(Event {
             kind: EventKind::Fold,
@@ -497,7 +494,8 @@ impl<'c, 'a> Path<'c, 'a> {
         let mut amplitude = f64::NAN;
         for _ in 0..60 {
             let sigma = 0.5 * (lo + hi);
-            let solved = self.corrector.arclength(point, tangent, sigma)?;
+            // A corrector failure inside the bracket ends the search with what is known.
+            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else { break };
             let ev = self.evaluate(&solved.point)?;
             if ev.unstable == counts.0 {
                 (lo, alpha_lo) = (sigma, solved.point.alpha);
@@ -563,7 +561,10 @@ impl<'c, 'a> Path<'c, 'a> {
     }
 
     /// Natural continuation in alpha from `state` until a stop condition. Collective.
-    pub fn natural(&mut self, state: Natural, observer: &mut dyn Observer) -> Result<Stop, ContinuationError> {
+    /// With `hand_over`, the first failed Newton solve returns the state instead of cutting the
+    /// step: pseudo-arclength takes over from there (the steep part of an imperfect path, where
+    /// Newton in alpha struggles, is where a fold may come). Collective.
+    pub fn natural(&mut self, state: Natural, hand_over: bool, observer: &mut dyn Observer) -> Result<Result<Stop, Natural>, ContinuationError> {
         let s = self.settings;
         let Natural {
             mut previous,
@@ -576,13 +577,13 @@ impl<'c, 'a> Path<'c, 'a> {
         let mut last_failure = String::new();
         loop {
             if self.steps >= s.max_steps {
-                return Ok(Stop::MaxSteps);
+                return Ok(Ok(Stop::MaxSteps));
             }
             if current.alpha.abs() >= s.alpha_max {
-                return Ok(Stop::AlphaMax);
+                return Ok(Ok(Stop::AlphaMax));
             }
             if d.abs() < s.natural_step_min {
-                return Ok(Stop::MinStep(last_failure));
+                return Ok(Ok(Stop::MinStep(last_failure)));
             }
             let alpha = current.alpha + d;
             let mut guess = copy(&current.x)?;
@@ -593,6 +594,9 @@ impl<'c, 'a> Path<'c, 'a> {
             }
             let solved = match self.corrector.natural(alpha, &guess) {
                 Ok(v) => v,
+                Err(_) if hand_over => {
+                    return Ok(Err(Natural { previous, current, d, d_previous, unstable, arclength }));
+                }
                 Err(e) => {
                     last_failure = e.to_string();
                     d *= s.shrink;
@@ -601,7 +605,7 @@ impl<'c, 'a> Path<'c, 'a> {
             };
             let ev = self.evaluate(&solved.point)?;
             if let Some(stop) = self.boundary(&ev, alpha, arclength, unstable, observer)? {
-                return Ok(stop);
+                return Ok(Ok(stop));
             }
             if ev.unstable != unstable {
                 let e = self.locate_natural_change(&current, alpha, (unstable, ev.unstable), arclength)?;
@@ -676,7 +680,7 @@ impl<'c, 'a> Path<'c, 'a> {
                 break;
             }
             let mid = 0.5 * (lo + hi);
-            let solved = self.corrector.natural(mid, &from.x)?;
+            let Ok(solved) = self.corrector.natural(mid, &from.x) else { break };
             let ev = self.evaluate(&solved.point)?;
             if ev.unstable == counts.0 {
                 lo = mid;

@@ -1,7 +1,7 @@
 //! One `restube buckle` run, end to end:
 //!
 //! 1. the threshold on the perfect mesh, as `restube eigen` finds it (Riccati start, SLEPc,
-//!    MUMPS inertia), and the critical mode; with `mirror`, on a mirror sector pi / m;
+//!    MUMPS inertia), and the critical mode; with `[fe] mirror`, on a mirror sector pi / m;
 //! 2. the branch problem: **switch** — the same mesh with the ground-state correction, the
 //!    trivial branch sampled below and above alpha_c, and the path leaving the bifurcation along
 //!    the reflection-symmetric member of the critical eigenvectors; **imperfection** — the mesh's
@@ -17,7 +17,7 @@ use super::corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
 use super::measures::spectrum_len;
 use super::path::{Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop};
 use super::ContinuationError;
-use crate::eigen::run::{locate, Located};
+use crate::eigen::run::{locate, mesh_spec, Located};
 use crate::eigen::{identify_mode, FeModel};
 use crate::fem::{Problem, ResidualStress};
 use crate::mesh::{radial_imperfection, BoundaryTag, CutCondition, Sector};
@@ -26,7 +26,7 @@ use crate::output::branch_file::{BranchFile, Column, Layout, RunMesh, StepFields
 use crate::output::buckle_report::{Bifurcation, BuckleReport, EventRow, Fold, LastState};
 use crate::petsc::Petsc;
 use crate::scene::{Scene, Start};
-use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
+use crate::stability::{critical_amplitude, StabilityProblem, ThresholdSettings};
 use std::io::IsTerminal;
 use std::path::{Path as FsPath, PathBuf};
 use std::time::Instant;
@@ -133,7 +133,6 @@ fn fingerprint(req: &Request, scene: &Scene, ranks: i32) -> String {
         "start": b.start.name(),
         "imperfection": b.imperfection,
         "arclength": arclength_of(scene),
-        "mirror": b.mirror,
         "m": scene.modes.m,
         "m_range": [req.m_min, req.m_max],
         "ranks": ranks,
@@ -154,7 +153,8 @@ fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
         ds_min: b.ds_min.unwrap_or(d.ds_min),
         max_steps: b.max_steps,
         alpha_max: b.alpha_max.unwrap_or(2.0 * alpha_c.abs()),
-        natural_step: d.natural_step * alpha_c.abs(),
+        grow: b.step_growth.unwrap_or(d.grow),
+        natural_step: b.alpha_step.unwrap_or(d.natural_step * alpha_c.abs()),
         natural_step_min: d.natural_step_min * alpha_c.abs(),
         ..d
     }
@@ -455,7 +455,7 @@ fn attributes(
         ("cells", Value::Integer(model.problem.mesh.num_cells() as i64)),
         ("start", Value::Text(scene.buckle.start.name().into())),
         ("imperfection", Value::Real(scene.buckle.imperfection)),
-        ("mirror", Value::Integer(i64::from(scene.buckle.mirror))),
+        ("mirror", Value::Integer(i64::from(scene.fe.mirror))),
         ("m", Value::Integer(bif.m as i64)),
         ("alpha_c", Value::Real(bif.alpha)),
         ("eigen_alpha", Value::Real(bif.eigen_alpha)),
@@ -481,7 +481,16 @@ fn branch_problem(
     } = model;
     material.alpha = alpha;
     match scene.buckle.start {
-        Start::Switch => Ok((problem, material, true)),
+        Start::Switch => {
+            // On the ring, fix the rotation of the pattern (the reflection-symmetric branch has
+            // u_Theta = 0 on Theta = 0): without it the bordered matrix is nearly singular along
+            // the rotated copy of the state.
+            let mut problem = problem;
+            if problem.mesh.sector.is_none() {
+                problem.fix_rotation()?;
+            }
+            Ok((problem, material, true))
+        }
         Start::Imperfection => {
             let radius = |t: BoundaryTag| {
                 if t == BoundaryTag::Inner {
@@ -505,41 +514,13 @@ fn branch_problem(
     }
 }
 
-/// The critical m of the Riccati clamped-face scan (for the mirror sector's size).
-fn riccati_m(req: &Request) -> Result<u32, ContinuationError> {
-    if let Some(m) = req.scene.modes.m {
-        return Ok(m);
-    }
-    let settings = ThresholdSettings {
-        alpha_max: req.scene.alpha_max,
-        ..ThresholdSettings::default()
-    };
-    let scan = scan_modes(&req.problem.with_m(req.m_min), req.m_min, req.m_max, &settings)
-        .map_err(|e| ContinuationError::Input(e.to_string()))?;
-    scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
-        ContinuationError::Input(format!(
-            "no Riccati threshold for m = {}..{} below |alpha| = {}: nothing to buckle",
-            req.m_min, req.m_max, req.scene.alpha_max
-        ))
-    })
-}
-
 /// Runs `restube buckle` for one problem (see the module docs). Collective.
 pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationError> {
     let started = Instant::now();
     prepare_out(petsc, req.out)?;
+    // The mesh as `restube eigen` makes it (a mirror half-wavelength sector made explicit).
     let mut scene = req.scene.clone();
-    if scene.buckle.mirror {
-        if scene.fe.mesh.is_some() || scene.fe.sector.is_some() {
-            return Err(ContinuationError::Input(
-                "--mirror makes its own sector mesh: leave out --mesh and --sector".into(),
-            ));
-        }
-        let m = riccati_m(req)?;
-        scene.fe.sector = Some(2 * m as usize);
-        scene.fe.mirror = true;
-    }
-    scene.fe.validate()?;
+    scene.fe = mesh_spec(req.problem, &scene, req.m_min, req.m_max)?;
     let stem = req.out.join("buckle");
     let fp = fingerprint(req, &scene, petsc.size());
     if req.resume {
@@ -685,23 +666,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         }
         Start::Imperfection => match path.natural_start(alpha0, &zero, sign * settings.natural_step, &mut writer)? {
             Err(stop) => stop,
-            Ok(natural) if arclength_of(&scene) => {
-                let previous = Tangent {
-                    x: super::corrector::copy(&zero)?,
-                    alpha: sign,
-                };
-                let tangent = path.corrector.tangent(&natural.current, &previous)?;
-                let start = Resume {
-                    point: natural.current,
-                    tangent,
-                    ds: settings.ds,
-                    arclength: 0.0,
-                    steps: path.steps,
-                    unstable: Some(natural.unstable),
-                };
-                path.arclength(start, &mut writer)?
-            }
-            Ok(natural) => path.natural(natural, &mut writer)?,
+            Ok(natural) => natural_then_arclength(&mut path, natural, arclength_of(&scene), sign, &mut writer)?,
         },
     };
     let problem = shared.problem.borrow();
@@ -921,7 +886,7 @@ fn resume(
             unstable: last[col::UNSTABLE] as i64,
             arclength: last[col::ARCLENGTH],
         };
-        path.natural(natural, &mut writer)?
+        natural_then_arclength(&mut path, natural, arclength_of(scene), req.problem.sign.factor(), &mut writer)?
     };
     let problem = shared.problem.borrow();
     finish(
@@ -937,6 +902,33 @@ fn resume(
         true,
         started,
     )
+}
+
+/// Newton in alpha from `natural`; with `arclength`, pseudo-arclength takes over at the first
+/// failed Newton solve (the tangent there from the alpha direction `sign`). Collective.
+fn natural_then_arclength(
+    path: &mut Path,
+    natural: Natural,
+    arclength: bool,
+    sign: f64,
+    writer: &mut Writer,
+) -> Result<Stop, ContinuationError> {
+    match path.natural(natural, arclength, writer)? {
+        Ok(stop) => Ok(stop),
+        Err(natural) => {
+            let zero = path.corrector.problem().asm.vector()?;
+            let tangent = path.corrector.tangent(&natural.current, &Tangent { x: zero, alpha: sign })?;
+            let start = Resume {
+                point: natural.current,
+                tangent,
+                ds: path.settings.ds,
+                arclength: natural.arclength,
+                steps: path.steps,
+                unstable: Some(natural.unstable),
+            };
+            path.arclength(start, writer)
+        }
+    }
 }
 
 /// The stop recorded, the figures drawn, the report made. Collective.
@@ -1021,7 +1013,7 @@ fn finish(
         ranks: petsc.size() as usize,
         start: scene.buckle.start.name(),
         arclength: arclength_of(scene),
-        mirror: scene.buckle.mirror,
+        mirror: scene.fe.mirror,
         imperfection: (scene.buckle.start == Start::Imperfection).then_some(scene.buckle.imperfection),
         bifurcation: bif,
         direction,
@@ -1076,7 +1068,7 @@ fn direction(
             let early: Vec<(f64, f64)> = path
                 .iter()
                 .take_while(|s| fold_alpha.is_none_or(|f| (s.alpha - ac).abs() < 0.5 * (f - ac).abs()))
-                .take(6)
+                .take(4)
                 .filter(|s| s.amplitude > 0.0 && s.alpha != ac)
                 .map(|s| (s.amplitude.ln(), (s.alpha - ac).abs().ln()))
                 .collect();

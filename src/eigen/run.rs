@@ -15,7 +15,7 @@ use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
 use crate::petsc::Petsc;
-use crate::scene::Scene;
+use crate::scene::{FeSpec, Scene};
 use crate::stability::mode::mode_shape;
 use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
 use std::path::Path;
@@ -33,13 +33,40 @@ pub struct Located {
     pub setup_seconds: f64,
     /// Seconds from the model's set-up to the threshold.
     pub seconds: f64,
+    /// The FE mesh the model was built with (see [`mesh_spec`]).
+    pub fe: FeSpec,
+}
+
+/// The scene's FE mesh with a mirror sector of half a wavelength made explicit: `mirror` without
+/// `sector` is the sector pi / m of the critical m (`modes.m`, else the Riccati clamped-face scan
+/// over m_min..=m_max).
+pub fn mesh_spec(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) -> Result<FeSpec, EigenError> {
+    let mut fe = scene.fe.clone();
+    if fe.mirror && fe.sector.is_none() {
+        if fe.mesh.is_some() {
+            return Err(EigenError::Search("a mirror sector of half a wavelength is a generated mesh: leave out --mesh (or give --sector)".into()));
+        }
+        let m = match scene.modes.m {
+            Some(m) => m,
+            None => {
+                let settings = ThresholdSettings { alpha_max: scene.alpha_max, ..ThresholdSettings::default() };
+                let scan = scan_modes(&p.with_m(m_min), m_min, m_max, &settings)?;
+                scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
+                    EigenError::Search(format!("no Riccati clamped-face threshold for m = {m_min}..{m_max} below |alpha| = {}: no wavelength to mesh half of", scene.alpha_max))
+                })?
+            }
+        };
+        fe.sector = Some(2 * m as usize);
+    }
+    fe.validate()?;
+    Ok(fe)
 }
 
 /// Steps 1 and 2 of the module docs: the Riccati clamped-face scan over m_min..=m_max (or the
 /// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
 /// Collective.
 pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) -> Result<Located, EigenError> {
-    let fe = &scene.fe;
+    let fe = &mesh_spec(p, scene, m_min, m_max)?;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
         ..ThresholdSettings::default()
@@ -77,7 +104,7 @@ pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_
         .iter()
         .map(|v| v.to_vec_all())
         .collect::<Result<_, _>>()?;
-    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds })
+    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds, fe: fe.clone() })
 }
 
 /// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
@@ -89,7 +116,8 @@ pub fn threshold_report(
     m_max: u32,
     out: Option<&Path>,
 ) -> Result<EigenReport, EigenError> {
-    let fe = &scene.fe;
+    let Located { mut ops, found, vectors, critical, setup_seconds, seconds, fe } = locate(petsc, p, scene, m_min, m_max)?;
+    let fe = &fe;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
         ..ThresholdSettings::default()
@@ -98,7 +126,6 @@ pub fn threshold_report(
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()
     };
-    let Located { mut ops, found, vectors, critical, setup_seconds, seconds } = locate(petsc, p, scene, m_min, m_max)?;
     let model = &ops.model;
     let id = identify_mode(model, &found.last.lambdas, &vectors)?;
     let riccati =

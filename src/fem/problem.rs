@@ -196,6 +196,43 @@ impl Problem {
         self.dofs.num_dofs
     }
 
+    /// Removes the rigid rotation of a full annulus, the near-zero ("Goldstone") mode of its
+    /// wrinkled states, by holding the tangential displacement `u . e_Theta = u_y` on the ray
+    /// Theta = 0 (its vertices, and its edges for Taylor–Hood). Reflection-symmetric states
+    /// (`u_R` even in Theta) have `u_Theta = 0` there already, so they are unchanged; the
+    /// rotated copies of a pattern are excluded. Returns the number of held dofs (an error if
+    /// the mesh has no vertex on the ray, or is a sector). Call before assembling.
+    pub fn fix_rotation(&mut self) -> Result<usize, FemError> {
+        if self.mesh.sector.is_some() {
+            return Err(FemError::Unsupported("a sector has no rigid rotation to fix"));
+        }
+        let on_ray: Vec<bool> = self.mesh.points.iter().map(|p| p[0] > 0.0 && p[1].abs() <= 1e-12 * p[0]).collect();
+        let mut held: Vec<usize> = (0..self.mesh.num_vertices())
+            .filter(|&v| on_ray[v])
+            .map(|v| self.dofs.node_dof[self.frames.node_of_vertex[v]] + 1)
+            .collect();
+        for (e, &[a, b]) in self.dofs.edges.iter().enumerate() {
+            if on_ray[a] && on_ray[b] {
+                held.push(self.dofs.edge_dof[self.dofs.edge_node_of_edge[e]] + 1);
+            }
+        }
+        if held.is_empty() {
+            return Err(FemError::Unsupported("no mesh vertex lies on the ray Theta = 0 to fix the rotation"));
+        }
+        for &d in &held {
+            self.constrained[d] = true;
+        }
+        let nl = self.kind().local_dofs();
+        for (c, mask) in self.cell_mask.iter_mut().enumerate() {
+            for (i, &d) in self.dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate() {
+                if self.constrained[d] {
+                    *mask |= 1 << i;
+                }
+            }
+        }
+        Ok(held.len())
+    }
+
     /// The constrained dofs, sorted.
     pub fn constrained_dofs(&self) -> Vec<usize> {
         (0..self.num_dofs()).filter(|&d| self.constrained[d]).collect()

@@ -142,7 +142,10 @@ impl AnnulusMesh {
             None => {
                 let h = (self.r_outer - self.r_inner) / self.nr.max(1) as f64;
                 let n = (span * 0.5 * (self.r_inner + self.r_outer) / h).round().max(1.0) as usize;
-                if self.sector.is_none() && self.diagonals == Diagonals::Alternating {
+                // Even on the ring (the checkerboard closes) and on mirror sectors (the mesh is
+                // then symmetric about the sector's midline, as the modes are).
+                let mirror = self.sector.is_some_and(|s| s.cut == super::CutCondition::Mirror);
+                if (self.sector.is_none() || mirror) && self.diagonals == Diagonals::Alternating {
                     n + n % 2
                 } else {
                     n

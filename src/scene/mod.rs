@@ -179,11 +179,14 @@ pub struct BuckleSpec {
     /// The most steps along the path.
     #[serde(default = "default_max_steps")]
     pub max_steps: usize,
-    /// Model a mirror sector of half a wavelength (pi / m, symmetric cuts) instead of the ring:
-    /// the critical eigenvalue is simple there, the problem 2m times smaller.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub mirror: bool,
-    /// The first arclength step (RMS displacement / Ri and alpha) [default: 2e-3].
+    /// Newton in alpha (the imperfect path): the first alpha and the step [default: 0.1 |alpha_c|].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_step: Option<f64>,
+    /// The factor a step grows by after an easy Newton solve (>= 1; 1: constant steps)
+    /// [default: 1.5].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_growth: Option<f64>,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 1e-3].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ds: Option<f64>,
     /// The largest arclength step [default: 5e-2].
@@ -192,8 +195,7 @@ pub struct BuckleSpec {
     /// The smallest arclength step before the run stops [default: 1e-6].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ds_min: Option<f64>,
-    /// Count as unstable only eigenvalues of K x = lambda M x below -shift mu / Ri^2 [default: 0
-    /// on a sector; 1e-6 on the ring, whose rotation (Goldstone) mode is near zero].
+    /// Count as unstable only eigenvalues of K x = lambda M x below -shift mu / Ri^2 [default: 0].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub count_shift: Option<f64>,
 }
@@ -213,7 +215,8 @@ impl Default for BuckleSpec {
             arclength: None,
             alpha_max: None,
             max_steps: default_max_steps(),
-            mirror: false,
+            alpha_step: None,
+            step_growth: None,
             ds: None,
             ds_max: None,
             ds_min: None,
@@ -239,11 +242,16 @@ impl BuckleSpec {
         if !(1..=100_000).contains(&self.max_steps) {
             return bad("max_steps", self.max_steps as f64, " and between 1 and 100000");
         }
-        for (name, v) in [("ds", self.ds), ("ds_max", self.ds_max), ("ds_min", self.ds_min)] {
+        for (name, v) in [("ds", self.ds), ("ds_max", self.ds_max), ("ds_min", self.ds_min), ("alpha_step", self.alpha_step)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0 && v <= 10.0) {
                     return bad(name, v, " and in (0, 10]");
                 }
+            }
+        }
+        if let Some(g) = self.step_growth {
+            if !(g.is_finite() && (1.0..=4.0).contains(&g)) {
+                return bad("step_growth", g, " and between 1 and 4");
             }
         }
         if let Some(c) = self.count_shift {
@@ -300,6 +308,9 @@ pub struct FeSpec {
     pub sector: Option<usize>,
     /// The sector's cuts are mirror planes (u . e_Theta = 0) instead of periodic: the sector
     /// holds the reflection-symmetric modes `u_R ~ cos m Theta` with m a multiple of k / 2.
+    /// Without `sector`: the mirror sector of half a wavelength, pi / m, of the critical m (the
+    /// Riccati clamped-face one, or `modes.m`), where the critical eigenvalue is simple and the
+    /// problem 2m times smaller than the ring.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub mirror: bool,
     /// Relative tolerance on the FE threshold.
@@ -350,8 +361,6 @@ impl FeSpec {
             if self.mirror && k % 2 == 1 {
                 return bad("sector", k as f64, " and even with mirror cuts (a mirror sector of angle pi / m is sector = 2 m)");
             }
-        } else if self.mirror {
-            return bad("sector", 0.0, " given with mirror cuts (mirror = true needs sector = k)");
         }
         if let Some(k) = self.penalty {
             if !(k.is_finite() && (0.0..=1e8).contains(&k)) {
