@@ -124,6 +124,7 @@ pub struct BuckleOverrides {
     pub max_steps: Option<usize>,
     pub alpha_step: Option<f64>,
     pub step_growth: Option<f64>,
+    pub locate_rtol: Option<f64>,
     pub ds: Option<f64>,
     pub ds_max: Option<f64>,
     pub ds_min: Option<f64>,
@@ -147,7 +148,7 @@ impl BuckleOverrides {
         if let Some(n) = self.max_steps {
             b.max_steps = n;
         }
-        for (to, from) in [(&mut b.alpha_step, self.alpha_step), (&mut b.step_growth, self.step_growth), (&mut b.ds, self.ds), (&mut b.ds_max, self.ds_max), (&mut b.ds_min, self.ds_min), (&mut b.count_shift, self.count_shift)] {
+        for (to, from) in [(&mut b.alpha_step, self.alpha_step), (&mut b.step_growth, self.step_growth), (&mut b.locate_rtol, self.locate_rtol), (&mut b.ds, self.ds), (&mut b.ds_max, self.ds_max), (&mut b.ds_min, self.ds_min), (&mut b.count_shift, self.count_shift)] {
             if from.is_some() {
                 *to = from;
             }
@@ -630,7 +631,7 @@ fn buckle_reports(
     if o.faces == Some(Faces::Free) {
         return Err(AppError::Input("restube buckle clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
     }
-    for (name, v) in [("imperfection", b.imperfection), ("alpha-max", b.alpha_max), ("alpha-step", b.alpha_step), ("step-growth", b.step_growth), ("ds", b.ds), ("ds-max", b.ds_max), ("ds-min", b.ds_min), ("count-shift", b.count_shift)] {
+    for (name, v) in [("imperfection", b.imperfection), ("alpha-max", b.alpha_max), ("alpha-step", b.alpha_step), ("step-growth", b.step_growth), ("locate-rtol", b.locate_rtol), ("ds", b.ds), ("ds-max", b.ds_max), ("ds-min", b.ds_min), ("count-shift", b.count_shift)] {
         check_finite(name, v)?;
     }
     let mut scene = o.scene()?;

@@ -252,6 +252,9 @@ struct BuckleArgs {
     /// The factor a step grows by after an easy Newton solve (1: constant steps) [default: 1.5].
     #[arg(long, value_name = "G")]
     step_growth: Option<f64>,
+    /// Relative tolerance (in alpha) of located folds and bifurcations [default: 1e-8].
+    #[arg(long, value_name = "TOL")]
+    locate_rtol: Option<f64>,
     /// The first arclength step (RMS displacement / Ri and alpha) [default: 1e-3].
     #[arg(long, value_name = "DS", allow_negative_numbers = true)]
     ds: Option<f64>,
@@ -357,6 +360,7 @@ fn run(cli: Cli) -> Result<String, AppError> {
                 max_steps: buckle.max_steps,
                 alpha_step: buckle.alpha_step,
                 step_growth: buckle.step_growth,
+                locate_rtol: buckle.locate_rtol,
                 ds: buckle.ds,
                 ds_max: buckle.ds_max,
                 ds_min: buckle.ds_min,

@@ -14,7 +14,9 @@
 //! `R_alpha` is a central difference in alpha of two residuals (the material is smooth in alpha;
 //! the Mini element's condensation makes it non-affine in the material moments). The path's
 //! inner product weighs displacements by the mass matrix, per unit area and Ri^2, so that steps
-//! are mesh- and sector-independent: `<(x, a), (y, b)> = x^T M y / (|Omega| Ri^2) + a b`.
+//! are mesh- and sector-independent, and alpha relative to its scale |alpha_c|, so that a unit of
+//! path length is as much a 100 % change of alpha as an RMS displacement of Ri:
+//! `<(x, a), (y, b)> = x^T M y / (|Omega| Ri^2) + theta a b`, `theta = 1 / alpha_c^2`.
 use super::ContinuationError;
 use crate::distributed::Assembler;
 use crate::fem::{Deformation, Energy, Problem, ResidualStress};
@@ -133,7 +135,7 @@ impl BranchProblem {
         Ok(self.asm.bordered_tangent(x, c, w, d, j)?)
     }
 
-    /// `w = M v / (|Omega| Ri^2)`: then `<(v, a), (y, b)> = w . y + a b`. Collective.
+    /// `w = M v / (|Omega| Ri^2)`: then `<(v, a), (y, b)> = w . y + theta a b`. Collective.
     pub fn weigh(&self, v: &Vector, w: &mut Vector) -> Result<(), ContinuationError> {
         self.mass.mult(v, w)?;
         w.scale(1.0 / self.weight)?;
@@ -178,6 +180,11 @@ impl BranchProblem {
             min_det: -self.petsc.max(-d.min_det),
             max_volume_error: self.petsc.max(d.max_volume_error),
         })
+    }
+
+    /// theta, the weight of alpha in the path's inner product (see the module docs).
+    pub fn alpha_weight(&self) -> f64 {
+        1.0 / (self.alpha_scale * self.alpha_scale)
     }
 
     /// The number of pressure unknowns (negative eigenvalues of a stable saddle-point tangent).

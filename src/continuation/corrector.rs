@@ -6,7 +6,7 @@
 //!
 //! ```text
 //! F(X) = [ R(x, alpha)                                  ]     J = [ K      R_alpha ]
-//!        [ <T0, X - X0> - ds = w0.(x - x0) + a0 (alpha - alpha0) - ds ]         [ w0^T   a0      ]
+//!        [ <T0, X - X0> - ds = w0.(x - x0) + theta a0 (alpha - alpha0) - ds ]  [ w0^T  theta a0 ]
 //! ```
 //! with `(x0, alpha0)` the last point, `T0 = (t0, a0)` its unit tangent and `w0 = M t0 / (|Omega|
 //! Ri^2)` (the path's inner product). J is assembled whole and factored by MUMPS LU: it stays
@@ -229,7 +229,7 @@ impl<'a> Corrector<'a> {
             let mut c = self.shared.constraint.borrow_mut();
             p.weigh(&tangent.x, &mut c.w)?;
             c.w_x0 = c.w.dot(&from.x)?;
-            c.a0 = tangent.alpha;
+            c.a0 = p.alpha_weight() * tangent.alpha;
             c.alpha0 = from.alpha;
             c.ds = ds;
         }
@@ -261,7 +261,8 @@ impl<'a> Corrector<'a> {
             let mut col = p.asm.vector()?;
             p.weigh(&previous.x, &mut w)?;
             p.residual_alpha(&at.x, at.alpha, &mut col)?;
-            p.bordered(&at.x, at.alpha, &col, &w, previous.alpha, self.extended.jacobian_mut())?;
+            let corner = p.alpha_weight() * previous.alpha;
+            p.bordered(&at.x, at.alpha, &col, &w, corner, self.extended.jacobian_mut())?;
         }
         self.solve_tangent()
     }
@@ -286,7 +287,7 @@ impl<'a> Corrector<'a> {
         let mut p = self.shared.problem.borrow_mut();
         let mut tx = p.asm.vector()?;
         let ta = p.asm.split(&sol, &mut tx)?;
-        let norm = (p.inner(&tx, &tx)? + ta * ta).sqrt();
+        let norm = (p.inner(&tx, &tx)? + p.alpha_weight() * ta * ta).sqrt();
         if !(norm.is_finite() && norm > 0.0) {
             return Err(ContinuationError::Diverged(format!("the tangent has norm {norm}")));
         }

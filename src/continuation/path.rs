@@ -39,6 +39,9 @@ pub struct PathSettings {
     pub hard: usize,
     /// The largest angle (radians) between consecutive tangents of an accepted step.
     pub max_turn: f64,
+    /// The largest corrector displacement from the predictor, relative to the step: larger
+    /// means the corrector jumped (e.g. back onto another branch), and the step is retried shorter.
+    pub max_correction: f64,
     pub max_steps: usize,
     /// Stop once |alpha| reaches this.
     pub alpha_max: f64,
@@ -60,6 +63,7 @@ impl Default for PathSettings {
             easy: 3,
             hard: 7,
             max_turn: 0.35,
+            max_correction: 0.5,
             max_steps: 200,
             alpha_max: f64::INFINITY,
             locate_rtol: 1e-8,
@@ -204,6 +208,8 @@ pub struct Path<'c, 'a> {
     pub free: BoundaryTag,
     /// Accepted steps so far (the observer's numbering).
     pub steps: usize,
+    /// How many of them are not on the path (trivial-branch samples): `max_steps` counts the rest.
+    pub samples: usize,
 }
 
 fn sign(v: f64) -> f64 {
@@ -229,7 +235,8 @@ impl<'c, 'a> Path<'c, 'a> {
     }
 
     fn inner(&mut self, a: &Tangent, b: &Tangent) -> Result<f64, ContinuationError> {
-        Ok(self.corrector.problem().inner(&a.x, &b.x)? + a.alpha * b.alpha)
+        let p = &mut *self.corrector.problem();
+        Ok(p.inner(&a.x, &b.x)? + p.alpha_weight() * a.alpha * b.alpha)
     }
 
     /// Pseudo-arclength continuation from `start` until a stop condition. Collective.
@@ -246,7 +253,7 @@ impl<'c, 'a> Path<'c, 'a> {
         self.steps = steps;
         let mut last_failure = String::new();
         loop {
-            if self.steps >= s.max_steps {
+            if self.steps >= s.max_steps + self.samples {
                 return Ok(Stop::MaxSteps);
             }
             if ds < s.ds_min {
@@ -272,6 +279,19 @@ impl<'c, 'a> Path<'c, 'a> {
                     continue;
                 }
             };
+            // The corrector's distance from the predictor point + ds T.
+            let correction = {
+                let mut dx = copy(&solved.point.x)?;
+                dx.axpy(-1.0, &point.x)?;
+                dx.axpy(-ds, &tangent.x)?;
+                let d = Tangent { x: dx, alpha: solved.point.alpha - point.alpha - ds * tangent.alpha };
+                self.inner(&d, &d)?.sqrt()
+            };
+            if correction > s.max_correction * ds && ds * s.shrink >= s.ds_min {
+                last_failure = format!("the corrector moved {:.2} step lengths from the predictor", correction / ds);
+                ds *= s.shrink;
+                continue;
+            }
             let turn = self.inner(&tangent, &next_tangent)?.clamp(-1.0, 1.0).acos();
             if turn > s.max_turn && ds * s.shrink >= s.ds_min {
                 last_failure = format!("the tangent turned by {turn:.2} rad");
@@ -561,9 +581,10 @@ impl<'c, 'a> Path<'c, 'a> {
     }
 
     /// Natural continuation in alpha from `state` until a stop condition. Collective.
-    /// With `hand_over`, the first failed Newton solve returns the state instead of cutting the
-    /// step: pseudo-arclength takes over from there (the steep part of an imperfect path, where
-    /// Newton in alpha struggles, is where a fold may come). Collective.
+    /// With `hand_over`, the first failed or hard Newton solve, or one where the unstable count
+    /// changes, returns the last state instead: pseudo-arclength takes over from there (the steep
+    /// part of an imperfect path, where Newton in alpha struggles, is where a fold may come).
+    /// Collective.
     pub fn natural(&mut self, state: Natural, hand_over: bool, observer: &mut dyn Observer) -> Result<Result<Stop, Natural>, ContinuationError> {
         let s = self.settings;
         let Natural {
@@ -576,7 +597,7 @@ impl<'c, 'a> Path<'c, 'a> {
         } = state;
         let mut last_failure = String::new();
         loop {
-            if self.steps >= s.max_steps {
+            if self.steps >= s.max_steps + self.samples {
                 return Ok(Ok(Stop::MaxSteps));
             }
             if current.alpha.abs() >= s.alpha_max {
@@ -606,6 +627,11 @@ impl<'c, 'a> Path<'c, 'a> {
             let ev = self.evaluate(&solved.point)?;
             if let Some(stop) = self.boundary(&ev, alpha, arclength, unstable, observer)? {
                 return Ok(Ok(stop));
+            }
+            // Handing over, a hard Newton solve or a changed count (a fold may be near, and Newton
+            // in alpha can jump over it onto another branch) leaves the rest to arclength.
+            if hand_over && (solved.iterations > s.easy || ev.unstable != unstable) {
+                return Ok(Err(Natural { previous, current, d, d_previous, unstable, arclength }));
             }
             if ev.unstable != unstable {
                 let e = self.locate_natural_change(&current, alpha, (unstable, ev.unstable), arclength)?;

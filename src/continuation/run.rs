@@ -154,6 +154,7 @@ fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
         max_steps: b.max_steps,
         alpha_max: b.alpha_max.unwrap_or(2.0 * alpha_c.abs()),
         grow: b.step_growth.unwrap_or(d.grow),
+        locate_rtol: b.locate_rtol.unwrap_or(d.locate_rtol),
         natural_step: b.alpha_step.unwrap_or(d.natural_step * alpha_c.abs()),
         natural_step_min: d.natural_step_min * alpha_c.abs(),
         ..d
@@ -597,17 +598,14 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     // 3. The path.
     let shared = Shared::new(branch)?;
     let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
-    let shift = scene
-        .buckle
-        .count_shift
-        .unwrap_or(if sector.is_some() { 0.0 } else { 1e-6 });
-    let stability = StabilityCount::new(&shared.problem.borrow(), shift)?;
+    let stability = StabilityCount::new(&shared.problem.borrow(), scene.buckle.count_shift.unwrap_or(0.0))?;
     let mut path = Path {
         corrector: &mut corrector,
         stability,
         settings,
         free,
         steps: 0,
+        samples: 0,
     };
     let zero = shared.problem.borrow().asm.vector()?;
     let stop = match scene.buckle.start {
@@ -632,6 +630,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
                 };
                 writer.accepted(&a, path.corrector.problem().problem())?;
                 path.steps += 1;
+                path.samples += 1;
             }
             let n = TRIVIAL.len();
             writer.event(&Event {
@@ -639,7 +638,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
                 alpha: found.alpha,
                 amplitude: 0.0,
                 arclength: 0.0,
-                step: n - 1,
+                step: n - 2,
                 unstable_before: counts[n - 2],
                 unstable_after: counts[n - 1],
                 theta: None,
@@ -804,40 +803,25 @@ fn resume(
         )));
     }
     let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
-    if let Some(s) = &stored {
-        writer.restore(s);
-    }
-    let mut counts = writer.summaries.iter().map(|s| s.unstable as f64).collect::<Vec<f64>>();
-    petsc.broadcast(&mut counts);
-    if petsc.rank() != 0 {
-        // The other ranks keep the same summaries (the report and decisions use them).
-        writer.summaries = counts
-            .iter()
-            .map(|&u| Summary {
-                branch: 1,
-                alpha: f64::NAN,
-                amplitude: f64::NAN,
-                energy_ratio: f64::NAN,
-                unstable: u as i64,
-                dominant_m: 0,
-                min_det: f64::NAN,
-                volume_error: f64::NAN,
-            })
-            .collect();
-    }
+    // Every rank restores the same table (decisions and the report use it).
+    let table = |rows: Option<&Vec<Vec<f64>>>, width: usize| -> Vec<Vec<f64>> {
+        let mut flat: Vec<f64> = rows.map(|r| r.iter().flatten().copied().collect()).unwrap_or_default();
+        petsc.broadcast(&mut flat);
+        flat.chunks(width).map(|c| c.to_vec()).collect()
+    };
+    let steps_table = table(stored.as_ref().map(|s| &s.steps), layout(0).steps.len());
+    let events_table = table(stored.as_ref().map(|s| &s.events), layout(0).events.len());
+    writer.restore(&Stored { attributes: Vec::new(), steps: steps_table, spectra: Vec::new(), events: events_table });
     let shared = Shared::new(branch)?;
     let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
-    let shift = scene
-        .buckle
-        .count_shift
-        .unwrap_or(if sector.is_some() { 0.0 } else { 1e-6 });
-    let stability = StabilityCount::new(&shared.problem.borrow(), shift)?;
+    let stability = StabilityCount::new(&shared.problem.borrow(), scene.buckle.count_shift.unwrap_or(0.0))?;
     let mut path = Path {
         corrector: &mut corrector,
         stability,
         settings,
         free,
         steps,
+        samples: writer.summaries.iter().filter(|s| s.branch == 0).count(),
     };
     let terminal = matches!(stored_stop.as_deref(), Some("self_contact") | Some("inverted"));
     let vector = |v: &[f64]| shared.problem.borrow().asm.vector_from(v);
@@ -1033,7 +1017,8 @@ fn finish(
                 theta: e.theta,
             })
             .collect(),
-        steps: writer.summaries.len(),
+        steps: writer.summaries.iter().filter(|s| s.branch == 1).count(),
+        samples: writer.summaries.iter().filter(|s| s.branch == 0).count(),
         stop: stop.name(),
         stop_message,
         last: writer.summaries.last().map(|s| LastState {

@@ -78,8 +78,11 @@ pub struct BuckleReport {
     /// The first fold of the path.
     pub fold: Option<Fold>,
     pub events: Vec<EventRow>,
-    /// Steps recorded in the run file (trivial-branch samples and path steps).
+    /// Steps along the path (in the run file after the trivial-branch samples).
     pub steps: usize,
+    /// Trivial-branch samples recorded before the path (switch: its stability below and above
+    /// alpha_c).
+    pub samples: usize,
     pub stop: &'static str,
     pub stop_message: String,
     pub last: Option<LastState>,

@@ -182,6 +182,9 @@ pub struct BuckleSpec {
     /// Newton in alpha (the imperfect path): the first alpha and the step [default: 0.1 |alpha_c|].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alpha_step: Option<f64>,
+    /// Relative tolerance (in alpha) of located folds and bifurcations [default: 1e-8].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub locate_rtol: Option<f64>,
     /// The factor a step grows by after an easy Newton solve (>= 1; 1: constant steps)
     /// [default: 1.5].
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -216,6 +219,7 @@ impl Default for BuckleSpec {
             alpha_max: None,
             max_steps: default_max_steps(),
             alpha_step: None,
+            locate_rtol: None,
             step_growth: None,
             ds: None,
             ds_max: None,
@@ -247,6 +251,11 @@ impl BuckleSpec {
                 if !(v.is_finite() && v > 0.0 && v <= 10.0) {
                     return bad(name, v, " and in (0, 10]");
                 }
+            }
+        }
+        if let Some(r) = self.locate_rtol {
+            if !(r.is_finite() && r >= 1e-14 && r <= 1e-1) {
+                return bad("locate_rtol", r, " and between 1e-14 and 1e-1");
             }
         }
         if let Some(g) = self.step_growth {
