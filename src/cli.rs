@@ -4,8 +4,10 @@
 use crate::model::{ModelError, Potential, Tube};
 use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_tube};
 use crate::output::report::ThresholdReport;
-use crate::output::table::write_csv;
-use crate::output::{ensure_dir, write_text, OutputError};
+use crate::output::report::{fmt_alpha, fmt_num, fmt_sig};
+use crate::output::progress::Progress;
+use crate::output::table::{write_csv, Cell};
+use crate::output::{write_text, OutputError};
 use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
@@ -31,6 +33,9 @@ pub enum AppError {
     /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
     #[error("")]
     Quiet(u8),
+    /// On rank 0: the failure of another rank (its message and exit code), printed once.
+    #[error("rank {rank}: {message}")]
+    OtherRank { rank: i32, message: String, code: u8 },
 }
 
 impl From<crate::eigen::EigenError> for AppError {
@@ -55,14 +60,85 @@ impl From<SceneError> for AppError {
 }
 
 impl AppError {
-    /// 2 for bad input (as clap does for bad flags), 1 for a failed computation or write.
+    /// 2 for bad input (as clap does for bad flags) or an output directory that cannot be
+    /// written (checked before the work), 1 for a failed computation or write.
     pub fn exit_code(&self) -> u8 {
         match self {
-            AppError::Input(_) => 2,
-            AppError::Quiet(code) => *code,
+            AppError::Input(_) | AppError::Output(OutputError::Unusable { .. }) => 2,
+            AppError::Quiet(code) | AppError::OtherRank { code, .. } => *code,
             _ => 1,
         }
     }
+}
+
+/// The exit codes of every command, for `--help` and the README.
+pub const EXIT_CODES: &str = "Exit codes:
+  0  success
+  1  the computation failed, in part or whole (e.g. a wall too stiff to integrate at some m):
+     everything that was computed is still printed and written, and the failures are named
+  2  bad input (flags, scene file, expression, limits) or an --out that cannot be written;
+     one message on stderr, nothing computed
+Under mpirun every rank exits with the same code, and rank 0 prints the one message.";
+
+/// # Errors under MPI
+///
+/// A command that runs on several MPI ranks must never leave one rank waiting in a collective
+/// call for a rank that has already failed. Every step that can fail on one rank alone (writing a
+/// file on rank 0, a local check) therefore ends with `on_all_ranks(&petsc, result)`: a
+/// collective that returns `Ok` on every rank if no rank failed, and otherwise `Err` on every
+/// rank: on rank 0 its own error or [`AppError::OtherRank`] (the first failing rank's message
+/// and the largest exit code, printed once), on the other ranks [`AppError::Quiet`] (that exit
+/// code, nothing printed). Call it at the same point on every rank (it is collective); a rank
+/// that returns early without it hangs the others. Steps that are deterministic on every rank
+/// (parsing the same flags and scene) need it only to print one message instead of K.
+pub fn on_all_ranks<T>(petsc: &crate::petsc::Petsc, local: Result<T, AppError>) -> Result<T, AppError> {
+    let code = local.as_ref().err().map_or(0.0, |e| f64::from(e.exit_code().max(1)));
+    let agreed = petsc.agree(local.as_ref().map(|_| ()).map_err(|e| e.to_string()));
+    let Some((rank, message)) = agreed else { return local };
+    let code = petsc.max(code) as u8;
+    match local {
+        Err(e) if petsc.rank() == 0 => Err(e),
+        _ if petsc.rank() == 0 => Err(AppError::OtherRank { rank, message, code }),
+        _ => Err(AppError::Quiet(code)),
+    }
+}
+
+/// Checks on every rank, before the work starts, that the output directory `dir` (if any) can be
+/// written ([`crate::output::check_output_dir`]), and agrees on the outcome
+/// ([`on_all_ranks`]): an unwritable `--out` ends every rank with exit code 2 in a second.
+/// Collective. For serial commands, see [`prepare_out_dir`].
+pub fn prepare_output(petsc: &crate::petsc::Petsc, dir: Option<&Path>) -> Result<(), AppError> {
+    let local = dir.map_or(Ok(()), |d| crate::output::check_output_dir(d).map_err(AppError::from));
+    on_all_ranks(petsc, local)
+}
+
+/// The serial form of [`prepare_output`]: the output directory created and checked writable.
+pub fn prepare_out_dir(dir: &Path) -> Result<(), AppError> {
+    Ok(crate::output::check_output_dir(dir)?)
+}
+
+/// The words after `--` that go to PETSc must be options (`-name`), each followed by at most one
+/// value (a word without a leading `-`, or a number): `-- eps_view` or `-- -eps_nev 5 6` is
+/// refused (exit 2) instead of being silently ignored by PETSc.
+pub fn check_petsc_options(words: &[String]) -> Result<(), AppError> {
+    let is_option = |w: &str| w.len() > 1 && w.starts_with('-') && w.parse::<f64>().is_err();
+    let mut value_allowed = false;
+    for w in words {
+        if is_option(w) {
+            if w == "--" {
+                return Err(AppError::Input("PETSc options: '--' may appear only once (restube's flags go before it, PETSc's after)".into()));
+            }
+            value_allowed = true;
+        } else if value_allowed {
+            value_allowed = false;
+        } else {
+            let hint = if w.starts_with('-') { String::new() } else { format!(" (did you mean -{w}?)") };
+            return Err(AppError::Input(format!(
+                "PETSc options after '--' must start with '-', each followed by at most one value: '{w}' is neither{hint}"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Flags that describe the problem; each overrides the scene file's value.
@@ -84,6 +160,8 @@ pub struct Overrides {
     pub ratios: Option<String>,
     pub out: Option<PathBuf>,
     pub fe: FeOverrides,
+    /// Run past the work limits ([`check_work`]).
+    pub force: bool,
 }
 
 /// Flags of the finite-element model (`restube eigen`); each overrides the scene's `[fe]`.
@@ -178,14 +256,17 @@ impl Overrides {
                 scene.tube.r_outer = ro;
                 scene.tube.r_inner = ro / k;
             }
-            (None, ri, ro) => {
-                if let Some(ri) = ri {
-                    scene.tube.r_inner = ri;
-                }
-                if let Some(ro) = ro {
-                    scene.tube.r_outer = ro;
-                }
+            (None, Some(ri), Some(ro)) => {
+                scene.tube.r_inner = ri;
+                scene.tube.r_outer = ro;
             }
+            (None, Some(_), None) | (None, None, Some(_)) => {
+                let (given, other) = if self.r_inner.is_some() { ("--r-inner", "--r-outer") } else { ("--r-outer", "--r-inner") };
+                return Err(AppError::Input(format!(
+                    "{given} alone is ambiguous (keep the other radius, or Ro/Ri?): give {other} too, or --ratio (with {given} to set the scale)"
+                )));
+            }
+            (None, None, None) => {}
         }
         if let Some(mu) = self.mu {
             scene.tube.mu = mu;
@@ -195,6 +276,9 @@ impl Overrides {
         }
         if let Some(f) = self.faces {
             scene.faces = f;
+        }
+        if self.m.is_some() && (self.m_min.is_some() || self.m_max.is_some()) {
+            return Err(AppError::Input("give --m (one wavenumber) or --m-min/--m-max (a range), not both".into()));
         }
         if self.m.is_some() {
             scene.modes.m = self.m;
@@ -230,6 +314,96 @@ impl Overrides {
     }
 }
 
+/// # Work limits
+///
+/// A request whose estimated cost exceeds [`MAX_SECONDS`] (or, for `eigen`, [`MAX_FE_DOFS`]
+/// unknowns) is refused with exit code 2 before any work, unless `--force` is given; a sweep of
+/// more than [`MAX_RATIOS`] ratios is refused even then. The estimate of one threshold solve is
+/// the measured 0.025 ms per unit of (1 + m) ln(Ro/Ri) on this project's 2-core machine (README,
+/// "Performance"), twice that for a user expression; stiff walls can take longer.
+pub const MAX_SECONDS: f64 = 600.0;
+/// The largest finite-element model `eigen` builds without `--force` (10x the README's largest
+/// benchmark, which takes a few seconds).
+pub const MAX_FE_DOFS: f64 = 2e6;
+/// The most ratios a sweep takes, with or without `--force`.
+pub const MAX_RATIOS: usize = 100_000;
+
+/// What a command computes, for [`check_work`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Work {
+    /// Thresholds over the scene's m range (threshold, mode).
+    Scan,
+    /// The scan at every ratio of the scene's sweep too (sweep, run with a `[sweep]`).
+    Sweep,
+    /// The Riccati scan and the finite-element model (eigen).
+    Eigen,
+}
+
+/// Estimated seconds of one scan of m_min..=m_max at `ratio` (one core).
+fn scan_seconds(ratio: f64, m_min: u32, m_max: u32, user: bool) -> f64 {
+    let n = f64::from(m_max - m_min + 1);
+    let units = n * (1.0 + 0.5 * f64::from(m_min + m_max)) * ratio.ln().max(0.05);
+    (2e-5 * n + 2.5e-5 * units) * if user { 2.0 } else { 1.0 }
+}
+
+/// The number of ratios of a FIRST:LAST:COUNT spec, refused above [`MAX_RATIOS`] before the list
+/// is built (`1.1:2:100000000` would allocate 800 MB).
+fn ratio_count(spec: &str) -> Result<usize, AppError> {
+    let count = spec.rsplit(':').next().and_then(|c| c.trim().parse::<f64>().ok()).unwrap_or(0.0);
+    if count > MAX_RATIOS as f64 {
+        return Err(AppError::Input(format!(
+            "--ratios {spec} asks for {count} ratios: at most {MAX_RATIOS} (the curves are smooth; 60 to 200 ratios draw them)"
+        )));
+    }
+    Ok(parse_ratios(spec)?.len())
+}
+
+/// Refuses, before the work, a request estimated above the work limits, unless `force`.
+pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError> {
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let potentials = scene.potential.to_vec();
+    let signs = scene.sign.to_vec().len() as f64;
+    let user = |p: &Potential| matches!(p, Potential::User(_));
+    let mut seconds: f64 = potentials.iter().map(|p| signs * scan_seconds(scene.tube.ratio(), m_min, m_max, user(p))).sum();
+    let mut what = format!("{} (potential, sign) scan(s) of m = {m_min}..{m_max}", potentials.len() as f64 * signs);
+    if work == Work::Sweep {
+        if let Some(spec) = &scene.sweep {
+            ratio_count(&spec.ratios)?;
+            let ratios = parse_ratios(&spec.ratios)?;
+            let cores = rayon::current_num_threads().max(1) as f64;
+            let per: f64 = ratios.iter().map(|&k| potentials.iter().map(|p| scan_seconds(k, m_min, m_max, user(p))).sum::<f64>()).sum();
+            seconds += signs * per / cores;
+            what += &format!(" at {} ratios", ratios.len());
+        }
+    }
+    if work == Work::Eigen && scene.fe.mesh.is_none() {
+        let fe = &scene.fe;
+        let mut spec = crate::mesh::AnnulusMesh::new(&scene.tube, fe.mesh_n);
+        if let Some(n) = fe.ntheta {
+            spec = spec.ntheta(n);
+        }
+        if let Some(k) = fe.sector {
+            spec = spec.sector(crate::mesh::Sector::new(k, crate::mesh::CutCondition::Periodic).map_err(|e| AppError::Input(e.to_string()))?);
+        }
+        let ntheta = spec.resolved_ntheta().map_err(|e| AppError::Input(e.to_string()))? as f64;
+        let vertices = (fe.mesh_n as f64 + 1.0) * (ntheta + 1.0);
+        let dofs = vertices * if fe.element == Element::TaylorHood { 9.0 } else { 3.0 } * potentials.len() as f64 * signs;
+        if dofs > MAX_FE_DOFS && !force {
+            return Err(AppError::Input(format!(
+                "the finite-element model would have about {} unknowns (mesh-n {} x ntheta {ntheta}, {} element), above the limit of {} without --force: a coarser mesh, a sector, or --force",
+                fmt_sig(dofs, 2, false), fe.mesh_n, fe.element.name(), fmt_sig(MAX_FE_DOFS, 2, false)
+            )));
+        }
+    }
+    if seconds > MAX_SECONDS && !force {
+        return Err(AppError::Input(format!(
+            "this request ({what}) is estimated at {} s of computing, above the limit of {} s without --force: fewer ratios or a smaller m range, or --force",
+            fmt_sig(seconds, 2, false), MAX_SECONDS
+        )));
+    }
+    Ok(())
+}
+
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
     ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::for_accuracy(scene.accuracy) }
 }
@@ -246,8 +420,12 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
     let (m_min, m_max) = scene.modes.bounds()?;
     let s = settings(scene, method);
     let mut out = Vec::new();
-    for p in scene.problems(m_min)? {
+    let problems = scene.problems(m_min)?;
+    let progress = Progress::new(problems.len() as u64, "problems");
+    for p in problems {
+        progress.set_message(&format!("{} {}: m = {m_min}..{m_max}", p.potential, p.sign.name()));
         let scan = scan_modes(&p, m_min, m_max, &s)?;
+        progress.step();
         out.push(ThresholdReport::new(
             p.potential.name(),
             &p.tube,
@@ -260,12 +438,14 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
             &scan,
         ));
     }
+    progress.finish();
     Ok(out)
 }
 
 /// `restube threshold`: text table(s) or JSON (one object, or an array for several problems).
 pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
+    check_work(&scene, Work::Scan, o.force)?;
     let reports = thresholds(&scene, method)?;
     let output = if json {
         let v = if reports.len() == 1 {
@@ -303,41 +483,48 @@ fn slug(p: &StabilityProblem) -> String {
 fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
     let mode = mode_shape(p, alpha, &Default::default())?;
     let stem = dir.join(format!("mode_{}_m{}", slug(p), p.m));
-    let rows: Vec<Vec<Option<f64>>> =
-        (0..mode.r.len()).map(|i| vec![Some(mode.r[i]), Some(mode.u[i]), Some(mode.v[i])]).collect();
+    let rows: Vec<Vec<Cell>> =
+        (0..mode.r.len()).map(|i| vec![Cell::Real(mode.r[i]), Cell::Real(mode.u[i]), Cell::Real(mode.v[i])]).collect();
     let csv = stem.with_extension("csv");
     write_csv(&csv, &["R", "U", "V"], &rows)?;
     let json = stem.with_extension("json");
-    write_text(&json, &serde_json::to_string_pretty(&mode).unwrap_or_default())?;
-    let title = format!("{} {}, Ro/Ri = {}, m = {}, alpha = {:.5}", p.potential.name(), p.sign.name(), p.tube.ratio(), p.m, alpha);
+    let doc = serde_json::json!({
+        "potential": p.potential.name(), "ratio": p.tube.ratio(), "r_inner": p.tube.r_inner, "r_outer": p.tube.r_outer,
+        "mu": p.tube.mu, "sign": p.sign, "faces": p.faces, "wrinkling_face": p.wrinkling_face().name(),
+        "m": mode.m, "alpha": mode.alpha, "r": mode.r, "u": mode.u, "v": mode.v,
+    });
+    write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    let title = format!("{} {}, Ro/Ri = {}, m = {}, alpha = {}", p.potential.name(), p.sign.name(), fmt_num(p.tube.ratio()), p.m, fmt_sig(alpha, 6, true));
     let mut files = vec![csv, json];
     files.extend(wrinkled_tube(&stem, &title, &p.tube, &mode)?);
     Ok(files)
 }
 
-/// `restube mode`: the mode at --m (or the critical m), written to --out.
+/// `restube mode`: the mode at --m (or the critical m), written to --out, with the same
+/// failures, notes and exit code as `restube threshold` on the same scene.
 pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let scene = o.scene()?;
+    check_work(&scene, Work::Scan, o.force)?;
     let dir = out_dir(&scene, "out/mode");
-    ensure_dir(&dir)?;
-    let (m_min, m_max) = scene.modes.bounds()?;
-    let s = settings(&scene, Method::Riccati);
+    prepare_out_dir(&dir)?;
+    let (m_min, _) = scene.modes.bounds()?;
+    let reports = thresholds(&scene, Method::Riccati)?;
     let mut text = String::new();
-    for p in scene.problems(m_min)? {
-        let scan = scan_modes(&p, m_min, m_max, &s)?;
-        let Some(c) = scan.critical else {
-            text += &format!("{} {}: no threshold below |alpha| = {}: no mode to draw\n", p.potential, p.sign.name(), scene.alpha_max);
+    for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
+        text += &format!("{} {} {} faces: {}\n", p.potential, p.sign.name(), p.faces.name(), r.critical_line());
+        for line in r.failure_lines().iter().chain(&r.notes()) {
+            text += &format!("  {line}\n");
+        }
+        let Some(c) = r.critical else {
+            text += "  no mode to draw\n";
             continue;
         };
-        let q = p.with_m(c.m);
         let alpha = c.alpha.unwrap_or_default();
-        let files = write_mode(&q, alpha, &dir)?;
-        text += &format!("{} {} {} faces: m = {}, alpha = {:+.10}\n", p.potential, p.sign.name(), p.faces.name(), c.m, alpha);
-        for f in files {
+        for f in write_mode(&p.with_m(c.m), alpha, &dir)? {
             text += &format!("  wrote {}\n", f.display());
         }
     }
-    Ok(text)
+    complete_or(text, reports.iter().map(|r| r.errors.len()).sum())
 }
 
 /// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
@@ -351,59 +538,74 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
     let s = settings(scene, Method::Riccati);
     let problems = scene.problems(m_min)?;
     let bar = if progress {
-        indicatif::ProgressBar::new((ratios.len() * problems.len()) as u64)
+        Progress::new((ratios.len() * problems.len()) as u64, "ratios")
     } else {
-        indicatif::ProgressBar::hidden()
+        Progress::with((ratios.len() * problems.len()) as u64, "ratios", false)
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} ratios, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
     let mut files = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
     for p in &problems {
-        bar.set_message(format!("{} {}", p.potential, p.sign.name()));
-        let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.inc(1))?;
-        let failed: usize = points.iter().map(|pt| pt.scan.errors.len()).sum();
-        if failed > 0 {
-            failures += failed;
-            text += &format!("{} {}: {} (ratio, m) cases failed (see the JSON's errors)\n", p.potential, p.sign.name(), failed);
+        let name = format!("sweep {} {}", p.potential, p.sign.name());
+        bar.set_message(&name);
+        let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.step())?;
+        let failed: Vec<String> = points
+            .iter()
+            .flat_map(|pt| pt.scan.errors.iter().map(move |e| format!("Ro/Ri = {}, m = {}: failed: {}", fmt_num(pt.ratio), e.m, e.error)))
+            .collect();
+        if !failed.is_empty() {
+            failures += failed.len();
+            text += &format!("{} {}: {} (ratio, m) case(s) failed:\n", p.potential, p.sign.name(), failed.len());
+            for line in failed.iter().take(10) {
+                text += &format!("  {line}\n");
+            }
+            if failed.len() > 10 {
+                text += &format!("  ... and {} more (all in the JSON's errors)\n", failed.len() - 10);
+            }
         }
         let stem = dir.join(format!("sweep_{}", slug(p)));
-        files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
+        files.extend(write_sweep(&stem, p, &points, m_min, m_max, &spec.ratios)?);
         let crit: Vec<(f64, u32, f64)> = points
             .iter()
             .filter_map(|pt| pt.scan.critical.and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a))))
             .collect();
         text += &match (crit.first(), crit.last()) {
             (Some(a), Some(b)) => format!(
-                "{} {}: {} ratios; critical m = {} (alpha {:+.5}) at Ro/Ri = {:.3} ... m = {} (alpha {:+.5}) at Ro/Ri = {:.3}\n",
+                "{} {}: {} ratios; critical m = {} (alpha {}) at Ro/Ri = {} ... m = {} (alpha {}) at Ro/Ri = {}\n",
                 p.potential,
                 p.sign.name(),
                 points.len(),
                 a.1,
-                a.2,
-                a.0,
+                fmt_sig(a.2, 6, true),
+                fmt_sig(a.0, 4, false),
                 b.1,
-                b.2,
-                b.0
+                fmt_sig(b.2, 6, true),
+                fmt_sig(b.0, 4, false)
             ),
-            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio\n", p.potential, p.sign.name(), scene.alpha_max),
+            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(scene.alpha_max)),
         };
+        let at_edge = points.iter().filter(|pt| m_max > m_min && pt.scan.critical.is_some_and(|c| c.m == m_max)).count();
+        if at_edge > 0 {
+            text += &format!("  note: at {at_edge} ratio(s) the critical m is the largest scanned (m = {m_max}); a larger --m-max may find a lower threshold\n");
+        }
     }
-    bar.finish_and_clear();
+    bar.finish();
     Ok((text, files, failures))
 }
 
-fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32) -> Result<Vec<PathBuf>, AppError> {
+fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32, ratios: &str) -> Result<Vec<PathBuf>, AppError> {
     let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
     header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
-    let rows: Vec<Vec<Option<f64>>> = points
+    let rows: Vec<Vec<Cell>> = points
         .iter()
         .map(|pt| {
-            let mut row = vec![Some(pt.ratio), pt.scan.critical.map(|c| c.m as f64), pt.scan.critical.and_then(|c| c.alpha)];
-            row.extend(pt.scan.modes.iter().map(|t| t.alpha));
+            let failed = !pt.scan.errors.is_empty();
+            let mut row = vec![
+                Cell::Real(pt.ratio),
+                pt.scan.critical.map_or(if failed { Cell::Failed } else { Cell::None }, |c| Cell::Int(i64::from(c.m))),
+                Cell::threshold(pt.scan.critical.and_then(|c| c.alpha), failed),
+            ];
+            row.extend(pt.scan.modes.iter().map(|t| Cell::threshold(t.alpha, t.failed)));
             row
         })
         .collect();
@@ -411,25 +613,30 @@ fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: 
     write_csv(&csv, &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &rows)?;
     let json = stem.with_extension("json");
     let doc = serde_json::json!({
-        "potential": p.potential.name(), "sign": p.sign, "faces": p.faces, "mu": p.tube.mu, "points": points,
+        "potential": p.potential.name(), "ratios": ratios, "r_inner": 1.0, "mu": p.tube.mu, "sign": p.sign, "faces": p.faces,
+        "wrinkling_face": p.wrinkling_face().name(), "m_min": m_min, "m_max": m_max, "points": points,
     });
     write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
     let mut files = vec![csv, json];
+    if points.iter().all(|pt| pt.scan.critical.is_none()) {
+        return Ok(files); // nothing to draw: no empty chart
+    }
     let title = format!("{} potential, {} (alpha {}), {} faces", p.potential, p.sign.name(), if p.sign == Sign::Tensile { "> 0" } else { "< 0" }, p.faces.name());
     let mut curves = stem.as_os_str().to_owned();
     curves.push("_curves");
     files.extend(instability_curves(Path::new(&curves), &title, points)?);
     let mut crit = stem.as_os_str().to_owned();
     crit.push("_critical_m");
-    files.extend(critical_wavenumber(Path::new(&crit), &title, points)?);
+    files.extend(critical_wavenumber(Path::new(&crit), &title, points, m_max)?);
     Ok(files)
 }
 
 /// `restube sweep`.
 pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
+    check_work(&scene, Work::Sweep, o.force)?;
     let dir = out_dir(&scene, "out/sweep");
-    ensure_dir(&dir)?;
+    prepare_out_dir(&dir)?;
     let (mut text, files, failures) = sweep_scene(&scene, &dir, progress)?;
     for f in files {
         text += &format!("  wrote {}\n", f.display());
@@ -439,7 +646,7 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
 
 /// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
 /// sweep if the scene has one.
-pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bool) -> Result<String, AppError> {
+pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bool, force: bool) -> Result<String, AppError> {
     let mut scene = match scene_path {
         Some(p) => Scene::from_file(p)?,
         None => Scene::paper_default(),
@@ -447,8 +654,9 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     if out.is_some() {
         scene.out = out;
     }
+    check_work(&scene, Work::Sweep, force)?;
     let dir = out_dir(&scene, "out");
-    ensure_dir(&dir)?;
+    prepare_out_dir(&dir)?;
     let reports = thresholds(&scene, Method::Riccati)?;
     let mut text = format!(
         "restube run: {}\nRo/Ri = {} (Ri = {}, Ro = {}), {} faces, m = {}..{}\n\n",
@@ -464,16 +672,26 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
     let mut files = Vec::new();
     let (m_min, _) = scene.modes.bounds()?;
+    let mut notes = String::new();
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
+        let failed = if r.errors.is_empty() { String::new() } else { format!("  ({} m failed)", r.errors.len()) };
         match r.critical {
             Some(c) => {
                 let alpha = c.alpha.unwrap_or_default();
-                let edge = if r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
-                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, edge);
+                let edge = if r.modes.len() > 1 && r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
+                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, fmt_alpha(alpha), edge, failed);
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
+            None if !r.errors.is_empty() => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "failed", failed),
             None => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
         }
+        for line in r.failure_lines() {
+            notes += &format!("{} {}: {line}\n", r.potential, r.sign.name());
+        }
+    }
+    if !notes.is_empty() {
+        text += "\n";
+        text += &notes;
     }
     let json = dir.join("thresholds.json");
     write_text(&json, &serde_json::to_string_pretty(&reports).unwrap_or_default())?;
@@ -498,7 +716,7 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
 pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Result<String, AppError> {
     let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
     let root = petsc.rank() == 0;
-    let result = eigen_reports(&petsc, o).and_then(|reports| {
+    let result = check_petsc_options(petsc_options).and_then(|()| eigen_reports(&petsc, o)).and_then(|reports| {
         if json {
             let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
             Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
@@ -506,11 +724,26 @@ pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Res
             Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
         }
     });
+    let result = on_all_ranks(&petsc, result);
+    if result.is_ok() && root {
+        warn_unused_petsc_options(&petsc, petsc_options);
+    }
     match result {
         Ok(text) if root => Ok(text),
         Ok(_) => Ok(String::new()),
-        Err(e) if root => Err(e),
-        Err(e) => Err(AppError::Quiet(e.exit_code())),
+        Err(e) => Err(e),
+    }
+}
+
+/// After a successful MPI command, on rank 0: a warning for each option the user gave after `--`
+/// that PETSc never read (a typo such as `-eps_nevv`, or an option of a solver not in use).
+pub fn warn_unused_petsc_options(petsc: &crate::petsc::Petsc, given: &[String]) {
+    let Ok(unused) = petsc.unused_options() else { return };
+    for u in unused {
+        let name = u.split_whitespace().next().unwrap_or_default();
+        if given.iter().any(|g| g == name) {
+            eprintln!("warning: PETSc option {u} was given but never used: a typo, or an option of a solver restube does not run (`-- -help` lists the options PETSc reads)");
+        }
     }
 }
 
@@ -519,15 +752,28 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
         return Err(AppError::Input("restube eigen clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
     }
     let scene = o.scene()?;
+    let mut scene = scene;
+    if let Some(m) = scene.modes.m {
+        // One wavenumber: the FE model is the periodic sector 2 pi / m, which holds only
+        // m, 2m, 3m, ... (the search finds m's threshold, the lowest of them in practice).
+        match (scene.fe.sector, &scene.fe.mesh) {
+            (_, Some(_)) => return Err(AppError::Input("--m restricts the FE model to the sector 2 pi / m, which a mesh file cannot be: leave out --m or --mesh".into())),
+            (Some(k), None) if k as u32 != m => {
+                return Err(AppError::Input(format!("--m {m} and --sector {k} disagree: --m meshes the sector 2 pi / m (give one of them)")))
+            }
+            _ => scene.fe.sector = Some(m as usize),
+        }
+    }
+    check_work(&scene, Work::Eigen, o.force)?;
     let (m_min, m_max) = scene.modes.bounds()?;
     let dir = scene.out.clone();
-    if let (Some(d), 0) = (&dir, petsc.rank()) {
-        ensure_dir(d)?;
-    }
+    prepare_output(petsc, dir.as_deref())?;
     let mut reports = Vec::new();
     for p in scene.problems(m_min)? {
         let p = StabilityProblem { faces: Faces::Clamped, ..p };
-        reports.push(crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref())?);
+        // Rank 0 writes the files: agree before the next (collective) problem.
+        let report = crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
+        reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
     }
     Ok(reports)
 }

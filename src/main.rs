@@ -25,7 +25,7 @@ use std::process::ExitCode;
 ///   restube run                      # the paper's tube, all potentials, both signs
 ///   mpirun -n 2 restube eigen --potential parabolic --ratio 2 --mesh-n 16 -- -eps_view
 #[derive(Parser, Debug)]
-#[command(name = "restube", version, verbatim_doc_comment)]
+#[command(name = "restube", version, verbatim_doc_comment, after_help = cli::EXIT_CODES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -91,6 +91,9 @@ enum Command {
         /// Output directory [default: the scene's `out`, else out/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run past the work limits (see `restube threshold --help`).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -100,17 +103,22 @@ struct ProblemArgs {
     /// Read the inputs from a scene file (TOML); flags given too override it.
     #[arg(long, value_name = "FILE.toml")]
     scene: Option<PathBuf>,
-    /// parabolic | logarithmic | exponential | an expression f(R) in R, Ri, Ro, alpha, mu
-    /// (must vanish at R = Ri and R = Ro), e.g. 'alpha*mu*R*(R-Ri)*(R-Ro)/Ri^2'.
-    #[arg(long, allow_hyphen_values = true)]
+    /// parabolic | logarithmic | exponential | an expression f(R), which must vanish at R = Ri
+    /// and R = Ro, e.g. 'alpha*mu*R*(R-Ri)*(R-Ro)/Ri^2'. Grammar: numbers 2, 0.5, 1e-3;
+    /// variables R, Ri, Ro, alpha, mu; constants pi, e; operators + - * / ^ and parentheses
+    /// (^ before * and / before + and -; write -(R^2), not -R^2, and (a^b)^c, not a^b^c);
+    /// functions sqrt exp ln log(=ln) log10 log2 sin cos tan asin acos atan sinh cosh tanh cbrt
+    /// abs. f' and f'' are exact (forward-mode derivatives); abs(x) is not differentiable where
+    /// x = 0, and restube warns if that happens inside the wall.
+    #[arg(long, allow_hyphen_values = true, verbatim_doc_comment)]
     potential: Option<String>,
-    /// Ro/Ri (with Ri = 1 unless --r-inner or --r-outer is given) [default: 2].
+    /// Ro/Ri, with Ri = 1 (or the --r-inner/--r-outer given with it) [default: 2].
     #[arg(long, allow_negative_numbers = true)]
     ratio: Option<f64>,
-    /// Inner radius Ri.
+    /// Inner radius Ri: with --r-outer, or with --ratio (alone it is refused as ambiguous).
     #[arg(long, allow_negative_numbers = true)]
     r_inner: Option<f64>,
-    /// Outer radius Ro.
+    /// Outer radius Ro: with --r-inner, or with --ratio (alone it is refused as ambiguous).
     #[arg(long, allow_negative_numbers = true)]
     r_outer: Option<f64>,
     /// Shear modulus mu [default: 1].
@@ -123,7 +131,8 @@ struct ProblemArgs {
     /// fixed (what an FE model with a clamped face computes) [default: free].
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
-    /// One wavenumber (>= 2).
+    /// One wavenumber (>= 2), instead of --m-min/--m-max. For `eigen`: the FE model is then the
+    /// periodic sector 2 pi / m (which holds only m, 2m, ...).
     #[arg(long)]
     m: Option<u32>,
     /// Smallest wavenumber of the scan [default: 2].
@@ -139,6 +148,10 @@ struct ProblemArgs {
     /// [default: 1e-10].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     accuracy: Option<f64>,
+    /// Run a request estimated above the work limits (10 minutes of computing, or 2e6 FE
+    /// unknowns), which is otherwise refused before it starts.
+    #[arg(long)]
+    force: bool,
 }
 
 /// The finite-element model (flags override the scene's `[fe]`).
@@ -244,6 +257,7 @@ impl ProblemArgs {
             ratios,
             out,
             fe: Default::default(),
+            force: self.force,
         }
     }
 }
@@ -264,7 +278,7 @@ fn run(cli: Cli) -> Result<String, AppError> {
             let o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
             cli::eigen_command(&o, matches!(format, Format::Json), &petsc)
         }
-        Command::Run { scene, out } => cli::run_command(scene.as_deref(), out, progress),
+        Command::Run { scene, out, force } => cli::run_command(scene.as_deref(), out, progress, force),
     }
 }
 
@@ -277,7 +291,7 @@ fn main() -> ExitCode {
         }
         Err(AppError::Incomplete { output, failures }) => {
             print!("{output}");
-            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output");
+            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
             ExitCode::from(1)
         }
         Err(AppError::Quiet(code)) => ExitCode::from(code),

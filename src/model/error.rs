@@ -8,6 +8,8 @@ pub enum ModelError {
     Radii { ri: f64, ro: f64 },
     #[error("invalid {name}: {value} (must be finite{extra})")]
     Parameter { name: &'static str, value: f64, extra: &'static str },
+    #[error("{0} = [] lists nothing to compute: give at least one (or leave the key out for the default)")]
+    Empty(&'static str),
     #[error("unknown potential '{0}': use parabolic, logarithmic, exponential, or an expression in R, Ri, Ro, alpha, mu such as 'alpha*mu*R*(R-Ri)*(R-Ro)'")]
     UnknownPotential(String),
     #[error("potential expression '{expr}' does not parse: {reason}")]

@@ -1,21 +1,142 @@
-//! A user-given stress potential: an expression in R, Ri, Ro, alpha, mu (parsed by `exmex`), with
-//! f' and f'' from exmex's exact symbolic differentiation in R.
+//! A user-given stress potential: an expression in R, Ri, Ro, alpha, mu.
+//!
+//! The expression is parsed once by `exmex` into a flat expression over second-order dual
+//! numbers ([`num_dual::Dual2_64`]: a value with its first and second derivative in R), so one
+//! evaluation gives f, f' and f'' exactly (forward-mode differentiation, no symbolic derivative
+//! expressions to evaluate). A small scan of the text before exmex ([`diagnose`]) names what is
+//! wrong in the user's terms (the token and its position) instead of the parser's internals.
+//!
+//! The grammar (also in `restube threshold --help` and the README):
+//!
+//! ```text
+//! numbers     2  0.5  .5  1e-3  2E+1
+//! variables   R  Ri  Ro  alpha  mu
+//! constants   pi (also PI, π)  e
+//! operators   +  -  *  /  ^  ( )     precedence: ^ over * and / over + and -;
+//!             a unary minus before an operand raised to a power is refused as ambiguous
+//!             (write -(R^2) or (-R)^2), and so is a^b^c (write (a^b)^c or a^(b^c))
+//! functions   sqrt exp ln log (= ln) log10 log2 sin cos tan asin acos atan sinh cosh tanh abs
+//! ```
+//! `abs(x)` is not differentiable where x = 0: there restube uses the derivative 0 (sign(0) = 0),
+//! and if x changes sign inside the wall, f' or f'' jumps at that radius (tau_TT = f' is then
+//! discontinuous); [`UserPotential::kinks`] finds such radii so the command line can say so.
 
 use super::{ModelError, PotentialValues, Tube};
 use exmex::prelude::*;
-use exmex::Differentiate;
+use exmex::{literal_matcher_from_pattern, BinOp, MakeOperators, MatchLiteral, Operator};
+use num_dual::{Dual2_64, DualNum};
 use std::fmt;
+use std::str::FromStr;
 
 /// The variable names a potential expression may use.
 pub const VARIABLES: [&str; 5] = ["R", "Ri", "Ro", "alpha", "mu"];
+/// The functions a potential expression may call.
+pub const FUNCTIONS: [&str; 17] =
+    ["sqrt", "exp", "ln", "log", "log10", "log2", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "abs", "cbrt"];
+/// The named constants.
+pub const CONSTANTS: [&str; 4] = ["pi", "PI", "π", "e"];
+
+/// f and its first two derivatives in R at one point, as exmex's value type.
+#[derive(Clone, Copy, Debug)]
+pub struct Jet(Dual2_64);
+
+impl Default for Jet {
+    fn default() -> Self {
+        Jet(Dual2_64::from_re(0.0))
+    }
+}
+
+impl FromStr for Jet {
+    type Err = std::num::ParseFloatError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(Jet(Dual2_64::from_re(s.parse()?)))
+    }
+}
+
+impl Jet {
+    fn is_constant(&self) -> bool {
+        self.0.v1 == 0.0 && self.0.v2 == 0.0
+    }
+}
+
+fn pow(a: Jet, b: Jet) -> Jet {
+    if b.is_constant() {
+        let e = b.0.re;
+        // Integer powers of negative bases ((R - Ro)^2) must not go through ln.
+        if e.fract() == 0.0 && e.abs() < 1e9 {
+            Jet(a.0.powi(e as i32))
+        } else {
+            Jet(a.0.powf(e))
+        }
+    } else {
+        Jet(a.0.powd(b.0))
+    }
+}
+
+/// |x| with the derivative sign(x), 0 at x = 0 itself.
+fn abs(a: Jet) -> Jet {
+    let s = if a.0.re > 0.0 {
+        1.0
+    } else if a.0.re < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    Jet(Dual2_64::new(a.0.re.abs(), s * a.0.v1, s * a.0.v2))
+}
+
+/// The operators of restube's expression grammar on [`Jet`]s (exmex's float set, less the
+/// non-differentiable and binary-function ones, with dual-number arithmetic).
+#[derive(Clone, Debug)]
+pub struct JetOps;
+
+impl MakeOperators<Jet> for JetOps {
+    fn make<'a>() -> Vec<Operator<'a, Jet>> {
+        let c = |x: f64| Jet(Dual2_64::from_re(x));
+        vec![
+            Operator::make_bin("^", BinOp { apply: pow, prio: 4, is_commutative: false }),
+            Operator::make_bin("*", BinOp { apply: |a, b| Jet(a.0 * b.0), prio: 2, is_commutative: true }),
+            Operator::make_bin("/", BinOp { apply: |a, b| Jet(a.0 / b.0), prio: 3, is_commutative: false }),
+            Operator::make_bin_unary("+", BinOp { apply: |a, b| Jet(a.0 + b.0), prio: 0, is_commutative: true }, |a| a),
+            Operator::make_bin_unary("-", BinOp { apply: |a, b| Jet(a.0 - b.0), prio: 1, is_commutative: false }, |a| Jet(-a.0)),
+            Operator::make_unary("abs", abs),
+            Operator::make_unary("sin", |a| Jet(a.0.sin())),
+            Operator::make_unary("cos", |a| Jet(a.0.cos())),
+            Operator::make_unary("tan", |a| Jet(a.0.tan())),
+            Operator::make_unary("asin", |a| Jet(a.0.asin())),
+            Operator::make_unary("acos", |a| Jet(a.0.acos())),
+            Operator::make_unary("atan", |a| Jet(a.0.atan())),
+            Operator::make_unary("sinh", |a| Jet(a.0.sinh())),
+            Operator::make_unary("cosh", |a| Jet(a.0.cosh())),
+            Operator::make_unary("tanh", |a| Jet(a.0.tanh())),
+            Operator::make_unary("exp", |a| Jet(a.0.exp())),
+            Operator::make_unary("sqrt", |a| Jet(a.0.sqrt())),
+            Operator::make_unary("cbrt", |a| Jet(a.0.cbrt())),
+            Operator::make_unary("ln", |a| Jet(a.0.ln())),
+            Operator::make_unary("log", |a| Jet(a.0.ln())),
+            Operator::make_unary("log10", |a| Jet(a.0.log10())),
+            Operator::make_unary("log2", |a| Jet(a.0.log2())),
+            Operator::make_constant("pi", c(std::f64::consts::PI)),
+            Operator::make_constant("PI", c(std::f64::consts::PI)),
+            Operator::make_constant("π", c(std::f64::consts::PI)),
+            Operator::make_constant("e", c(std::f64::consts::E)),
+        ]
+    }
+}
+
+// Decimal numbers with an optional exponent: 2, 0.5, .5, 2., 1e-3, 2E+1.
+literal_matcher_from_pattern!(NumberMatcher, r"^(([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+
+type JetExpr = FlatEx<Jet, JetOps, NumberMatcher>;
 
 #[derive(Clone)]
 pub struct UserPotential {
     text: String,
-    /// f, f', f'' as flat expressions.
-    exprs: [FlatEx<f64>; 3],
-    /// For each expression, the index into `VARIABLES` of each of its (sorted) variables.
-    slots: [Vec<usize>; 3],
+    expr: JetExpr,
+    /// The index into `VARIABLES` of each of the expression's (sorted) variables.
+    slots: Vec<usize>,
+    /// The arguments of every `abs(...)`, as expressions of their own (for [`Self::kinks`]).
+    abs_args: Vec<(String, JetExpr, Vec<usize>)>,
 }
 
 impl fmt::Debug for UserPotential {
@@ -24,62 +145,82 @@ impl fmt::Debug for UserPotential {
     }
 }
 
-fn slots_of(expr: &FlatEx<f64>, text: &str) -> Result<Vec<usize>, ModelError> {
-    expr.var_names()
+fn compile(text: &str, whole: &str) -> Result<(JetExpr, Vec<usize>), ModelError> {
+    let syntax = |reason: String| ModelError::ExpressionSyntax { expr: whole.to_string(), reason };
+    let expr = JetExpr::parse(text).map_err(|e| syntax(format!("{e} (please report this expression: restube's own check let it through)")))?;
+    let slots = expr
+        .var_names()
         .iter()
         .map(|v| {
-            VARIABLES.iter().position(|k| k == v).ok_or_else(|| ModelError::ExpressionVariable {
-                expr: text.to_string(),
-                var: v.clone(),
-            })
+            VARIABLES.iter().position(|k| k == v).ok_or_else(|| ModelError::ExpressionVariable { expr: whole.to_string(), var: v.clone() })
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((expr, slots))
+}
+
+fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
+    let mut buf = [Jet::default(); 5];
+    for (b, &s) in buf.iter_mut().zip(slots) {
+        let x = Dual2_64::from_re(vals[s]);
+        *b = Jet(if s == 0 { x.derivative() } else { x });
+    }
+    // Evaluation of a parsed, variable-checked expression fails only on arity mismatches, which
+    // `slots` rules out; NaN then marks the value as unusable.
+    expr.eval(&buf[..slots.len()]).map_or(Dual2_64::from_re(f64::NAN), |j| j.0)
 }
 
 impl UserPotential {
-    /// Parses `text`; errors name the problem (syntax, unknown variable).
+    /// Parses `text`; errors name the problem (the token and its position).
     pub fn parse(text: &str) -> Result<Self, ModelError> {
-        let syntax = |e: exmex::ExError| ModelError::ExpressionSyntax {
-            expr: text.to_string(),
-            reason: e.to_string(),
-        };
-        let f = exmex::parse::<f64>(text).map_err(syntax)?;
-        let slots0 = slots_of(&f, text)?;
-        let r_index = f.var_names().iter().position(|v| v == "R");
-        let (df, ddf) = match r_index {
-            Some(i) => {
-                let df = f.clone().partial(i).map_err(syntax)?;
-                let ddf = match df.var_names().iter().position(|v| v == "R") {
-                    Some(j) => df.clone().partial(j).map_err(syntax)?,
-                    None => exmex::parse::<f64>("0").map_err(syntax)?,
-                };
-                (df, ddf)
-            }
-            None => (exmex::parse::<f64>("0").map_err(syntax)?, exmex::parse::<f64>("0").map_err(syntax)?),
-        };
-        let slots = [slots0, slots_of(&df, text)?, slots_of(&ddf, text)?];
-        Ok(UserPotential { text: text.to_string(), exprs: [f, df, ddf], slots })
+        let spans = diagnose(text).map_err(|reason| ModelError::ExpressionSyntax { expr: text.to_string(), reason })?;
+        let (expr, slots) = compile(text, text)?;
+        let abs_args = spans
+            .abs_arguments
+            .iter()
+            .map(|arg| compile(arg, text).map(|(e, s)| (arg.clone(), e, s)))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(UserPotential { text: text.to_string(), expr, slots, abs_args })
     }
 
     pub fn text(&self) -> &str {
         &self.text
     }
 
-    fn eval_one(&self, k: usize, vals: &[f64; 5]) -> f64 {
-        let mut buf = [0.0f64; 5];
-        let slots = &self.slots[k];
-        for (b, &s) in buf.iter_mut().zip(slots) {
-            *b = vals[s];
-        }
-        // Evaluation of a parsed, variable-checked expression fails only on arity mismatches,
-        // which `slots` rules out; NaN then marks the value as unusable.
-        self.exprs[k].eval(&buf[..slots.len()]).unwrap_or(f64::NAN)
-    }
-
     /// f, f', f'' at radius r.
     pub fn eval(&self, tube: &Tube, alpha: f64, r: f64) -> PotentialValues {
-        let vals = [r, tube.r_inner, tube.r_outer, alpha, tube.mu];
-        PotentialValues { f: self.eval_one(0, &vals), df: self.eval_one(1, &vals), ddf: self.eval_one(2, &vals) }
+        let j = eval_jet(&self.expr, &self.slots, &[r, tube.r_inner, tube.r_outer, alpha, tube.mu]);
+        PotentialValues { f: j.re, df: j.v1, ddf: j.v2 }
+    }
+
+    /// The radii inside the wall (Ri < R < Ro) where the argument of an `abs(...)` changes sign
+    /// at amplitude `alpha`, so that f is not twice differentiable there: (argument, R).
+    pub fn kinks(&self, tube: &Tube, alpha: f64) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        let n = 512;
+        let at = |i: usize| tube.r_inner + tube.thickness() * i as f64 / n as f64;
+        for (text, expr, slots) in &self.abs_args {
+            let g = |r: f64| eval_jet(expr, slots, &[r, tube.r_inner, tube.r_outer, alpha, tube.mu]).re;
+            for i in 0..n {
+                let (mut lo, mut hi) = (at(i), at(i + 1));
+                if (g(lo) < 0.0) == (g(hi) < 0.0) {
+                    continue;
+                }
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if (g(mid) < 0.0) == (g(lo) < 0.0) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let r = 0.5 * (lo + hi);
+                let edge = 1e-9 * tube.thickness();
+                if r > tube.r_inner + edge && r < tube.r_outer - edge {
+                    out.push((text.clone(), r));
+                }
+            }
+        }
+        out
     }
 
     /// f(Ri) = f(Ro) = 0 to rounding, and f, f' finite through the wall.
@@ -109,5 +250,252 @@ impl UserPotential {
             }
         }
         Ok(())
+    }
+}
+
+/// What [`diagnose`] learnt of a well-formed expression.
+#[derive(Debug, Default)]
+pub struct Spans {
+    /// The text inside each `abs(...)`.
+    pub abs_arguments: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Tok {
+    Num(String),
+    Name(String),
+    Op(char),
+    Open,
+    Close,
+}
+
+fn show(t: &Tok) -> String {
+    match t {
+        Tok::Num(s) | Tok::Name(s) => s.clone(),
+        Tok::Op(c) => c.to_string(),
+        Tok::Open => "(".into(),
+        Tok::Close => ")".into(),
+    }
+}
+
+fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, String> {
+    let chars: Vec<(usize, char)> = text.char_indices().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < chars.len() {
+        let (pos, c) = chars[i];
+        let col = text[..pos].chars().count() + 1;
+        if c.is_whitespace() {
+            i += 1;
+        } else if c.is_ascii_digit() || c == '.' {
+            let start = i;
+            while i < chars.len() && (chars[i].1.is_ascii_digit() || chars[i].1 == '.') {
+                i += 1;
+            }
+            // An exponent: e or E, an optional sign, digits.
+            if i < chars.len() && matches!(chars[i].1, 'e' | 'E') {
+                let mut j = i + 1;
+                if j < chars.len() && matches!(chars[j].1, '+' | '-') {
+                    j += 1;
+                }
+                if j < chars.len() && chars[j].1.is_ascii_digit() {
+                    while j < chars.len() && chars[j].1.is_ascii_digit() {
+                        j += 1;
+                    }
+                    i = j;
+                }
+            }
+            let s: String = chars[start..i].iter().map(|c| c.1).collect();
+            if s.parse::<f64>().is_err() || s.chars().filter(|&c| c == '.').count() > 1 || s == "." {
+                return Err(format!("malformed number '{s}' at position {col} (numbers look like 2, 0.5, 1e-3)"));
+            }
+            out.push((col, Tok::Num(s)));
+        } else if c.is_alphabetic() || c == '_' {
+            let start = i;
+            while i < chars.len() && (chars[i].1.is_alphanumeric() || chars[i].1 == '_') {
+                i += 1;
+            }
+            out.push((col, Tok::Name(chars[start..i].iter().map(|c| c.1).collect())));
+        } else if "+-*/^".contains(c) {
+            out.push((col, Tok::Op(c)));
+            i += 1;
+        } else if c == '(' {
+            out.push((col, Tok::Open));
+            i += 1;
+        } else if c == ')' {
+            out.push((col, Tok::Close));
+            i += 1;
+        } else {
+            let hint = match c {
+                '[' | ']' | '{' | '}' => " (use round parentheses)",
+                ',' => " (functions take one argument; there is no min/max/atan2)",
+                '|' => " (write abs(x) for |x|)",
+                _ => "",
+            };
+            return Err(format!("unexpected character '{c}' at position {col}{hint}"));
+        }
+    }
+    Ok(out)
+}
+
+/// One parenthesis level of [`diagnose`].
+struct Level {
+    /// Where its '(' is (0 for the whole expression), and the byte offset of its contents if it
+    /// is the argument of `abs`.
+    open: usize,
+    abs_start: Option<usize>,
+    /// A unary sign stands right before the group.
+    unary_before: bool,
+    /// The position of the last '^' at this level since the last other operator.
+    power_at: Option<usize>,
+}
+
+/// Checks the expression against restube's grammar (module docs) and names the first problem
+/// with its position, e.g. "unknown function 'sinh2' at position 5"; returns the arguments of
+/// its `abs(...)` calls.
+pub fn diagnose(text: &str) -> Result<Spans, String> {
+    let toks = tokens(text)?;
+    if toks.is_empty() {
+        return Err("the expression is empty".into());
+    }
+    let functions = FUNCTIONS.join(", ");
+    let byte_of = |col: usize| text.char_indices().nth(col - 1).map_or(text.len(), |(b, _)| b);
+    let mut levels = vec![Level { open: 0, abs_start: None, unary_before: false, power_at: None }];
+    let mut spans = Spans::default();
+    let mut want_operand = true;
+    // A unary sign right before the current operand.
+    let mut unary = false;
+    for (k, (col, t)) in toks.iter().enumerate() {
+        let col = *col;
+        let next = toks.get(k + 1).map(|x| &x.1);
+        let prev = k.checked_sub(1).map(|j| &toks[j].1);
+        if want_operand {
+            match t {
+                Tok::Num(_) => want_operand = false,
+                Tok::Name(n) if FUNCTIONS.contains(&n.as_str()) => {
+                    if next != Some(&Tok::Open) {
+                        return Err(format!("function '{n}' at position {col} needs its argument in parentheses: {n}(x)"));
+                    }
+                }
+                Tok::Name(n) if next == Some(&Tok::Open) => {
+                    return Err(format!("unknown function '{n}' at position {col} (functions: {functions})"));
+                }
+                Tok::Name(n) if VARIABLES.contains(&n.as_str()) || CONSTANTS.contains(&n.as_str()) => want_operand = false,
+                Tok::Name(n) => {
+                    return Err(format!(
+                        "unknown variable '{n}' at position {col} (variables: {}; constants: pi, e; names are case-sensitive)",
+                        VARIABLES.join(", ")
+                    ))
+                }
+                Tok::Open => {
+                    let is_abs = prev == Some(&Tok::Name("abs".into()));
+                    levels.push(Level { open: col, abs_start: is_abs.then(|| byte_of(col) + 1), unary_before: unary, power_at: None });
+                    unary = false;
+                }
+                Tok::Op('+' | '-') => {
+                    if unary {
+                        return Err(format!("two signs in a row at position {col}: write -(-x) if you mean it"));
+                    }
+                    unary = true;
+                }
+                Tok::Op(o) => {
+                    return Err(if *o == '*' && prev == Some(&Tok::Op('*')) {
+                        format!("'**' at position {} is not an operator: write powers as x^2", col - 1)
+                    } else if k == 0 {
+                        format!("the expression starts with the operator '{o}'")
+                    } else {
+                        format!("operator '{o}' at position {col} follows another operator or '(': an operand is missing")
+                    });
+                }
+                Tok::Close => {
+                    return Err(if prev == Some(&Tok::Open) {
+                        format!("empty parentheses at position {}", col - 1)
+                    } else {
+                        format!("an operand is missing before ')' at position {col}")
+                    });
+                }
+            }
+            if !want_operand {
+                if unary && next == Some(&Tok::Op('^')) {
+                    let x = show(t);
+                    return Err(format!("'-{x}^...' at position {col} is ambiguous: write -({x}^...) or (-{x})^..."));
+                }
+                unary = false;
+            }
+        } else {
+            match t {
+                Tok::Op(o) => {
+                    let level = levels.last_mut().expect("the outermost level is never popped");
+                    if *o == '^' {
+                        if let Some(p) = level.power_at {
+                            return Err(format!("'a^b^c' at position {p} is ambiguous: write (a^b)^c or a^(b^c)"));
+                        }
+                        level.power_at = Some(col);
+                    } else {
+                        level.power_at = None;
+                    }
+                    want_operand = true;
+                }
+                Tok::Close => {
+                    if levels.len() == 1 {
+                        return Err(format!("unmatched ')' at position {col}"));
+                    }
+                    let level = levels.pop().expect("checked above");
+                    if let Some(b) = level.abs_start {
+                        spans.abs_arguments.push(text[b..byte_of(col)].trim().to_string());
+                    }
+                    if level.unary_before && next == Some(&Tok::Op('^')) {
+                        return Err(format!("'-(...)^...' closing at position {col} is ambiguous: write -((...)^...) or (-(...))^..."));
+                    }
+                }
+                _ => {
+                    let (a, b) = (prev.map(show).unwrap_or_default(), show(t));
+                    return Err(format!("missing operator between '{a}' and '{b}' at position {col} (write {a}*{b})"));
+                }
+            }
+        }
+    }
+    if want_operand {
+        return Err("the expression ends with an operator: an operand is missing".into());
+    }
+    if levels.len() > 1 {
+        return Err(format!("unclosed '(' at position {}", levels[levels.len() - 1].open));
+    }
+    Ok(spans)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tube() -> Tube {
+        Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 }
+    }
+
+    #[test]
+    fn derivatives_are_exact() {
+        let p = UserPotential::parse("alpha*mu*R*(R-Ri)*(R-Ro)^2/Ri^3 + 1e-3*sin(pi*R)^2*0").unwrap();
+        let r = 1.3;
+        let v = p.eval(&tube(), 2.0, r);
+        let f = |r: f64| 2.0 * r * (r - 1.0) * (r - 2.0) * (r - 2.0);
+        assert!((v.f - f(r)).abs() < 1e-14);
+        let h = 1e-5;
+        assert!((v.df - (f(r + h) - f(r - h)) / (2.0 * h)).abs() < 1e-8);
+        assert!((v.ddf - (f(r + h) - 2.0 * f(r) + f(r - h)) / (h * h)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn precedence_is_the_usual_one() {
+        let t = tube();
+        let v = |s: &str| UserPotential::parse(s).unwrap().eval(&t, 1.0, 1.5).f;
+        assert_eq!(v("8/4/2"), 1.0);
+        assert_eq!(v("8-4-2"), 2.0);
+        assert_eq!(v("2*3^2"), 18.0);
+        assert_eq!(v("-R*2"), -3.0);
+        assert_eq!(v("2^-1"), 0.5);
+        assert_eq!(v("1-2+3"), 2.0);
+        assert_eq!(v("(2^3)^2"), 64.0);
+        assert!((v("e") - std::f64::consts::E).abs() < 1e-15);
+        assert!((v("2.5E+1") - 25.0).abs() < 1e-15);
     }
 }

@@ -3,6 +3,7 @@ use serde::{Deserialize, Serialize};
 
 /// The reference annulus `r_inner <= R <= r_outer` with shear modulus `mu`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Tube {
     pub r_inner: f64,
     pub r_outer: f64,

@@ -69,6 +69,8 @@ struct ChartDraw<'a> {
     title: &'a str,
     points: &'a [SweepPoint],
     critical_m: bool,
+    /// The largest m scanned (a critical m equal to it may lie beyond the scan).
+    m_max: u32,
 }
 
 impl Figure for ChartDraw<'_> {
@@ -144,12 +146,13 @@ impl ChartDraw<'_> {
 
 /// The instability curves |alpha_c|(Ro/Ri) of every m (grey) and the critical envelope (blue).
 pub fn instability_curves(stem: &Path, title: &str, points: &[SweepPoint]) -> Result<Vec<PathBuf>, OutputError> {
-    both(stem, (900, 640), &ChartDraw { title, points, critical_m: false })
+    let m_max = points.first().and_then(|p| p.scan.modes.last()).map_or(0, |t| t.m);
+    both(stem, (900, 640), &ChartDraw { title, points, critical_m: false, m_max })
 }
 
 /// The critical wavenumber against Ro/Ri.
-pub fn critical_wavenumber(stem: &Path, title: &str, points: &[SweepPoint]) -> Result<Vec<PathBuf>, OutputError> {
-    both(stem, (900, 640), &ChartDraw { title, points, critical_m: true })
+pub fn critical_wavenumber(stem: &Path, title: &str, points: &[SweepPoint], m_max: u32) -> Result<Vec<PathBuf>, OutputError> {
+    both(stem, (900, 640), &ChartDraw { title, points, critical_m: true, m_max })
 }
 
 struct TubeDraw<'a> {

@@ -2,6 +2,7 @@
 
 pub mod eigen_report;
 pub mod fields;
+pub mod progress;
 pub mod figures;
 pub mod report;
 pub mod table;
@@ -11,6 +12,9 @@ pub mod table;
 pub enum OutputError {
     #[error("cannot write {path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },
+    /// The output directory cannot be created or written (checked before the work starts).
+    #[error("cannot write to the output directory {path}: {source} (choose another --out)")]
+    Unusable { path: std::path::PathBuf, source: std::io::Error },
     #[error("cannot draw figure {path}: {message}")]
     Figure { path: std::path::PathBuf, message: String },
 }
@@ -18,6 +22,21 @@ pub enum OutputError {
 /// Creates `dir` (and parents).
 pub fn ensure_dir(dir: &std::path::Path) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(|source| OutputError::Io { path: dir.into(), source })
+}
+
+/// Checks, before any work, that `dir` can take the outputs: creates it (and its parents) and
+/// writes and removes a probe file, so that an unwritable `--out` (a read-only place, an existing
+/// file, `/proc/...`) fails in a second instead of after the computation. Serial commands call it
+/// directly; MPI commands through [`crate::cli::prepare_output`], which agrees on it over the ranks.
+pub fn check_output_dir(dir: &std::path::Path) -> Result<(), OutputError> {
+    let unusable = |source: std::io::Error| OutputError::Unusable { path: dir.into(), source };
+    if dir.exists() && !dir.is_dir() {
+        return Err(unusable(std::io::Error::other("it exists and is not a directory")));
+    }
+    std::fs::create_dir_all(dir).map_err(unusable)?;
+    let probe = dir.join(format!(".restube-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"restube").map_err(unusable)?;
+    std::fs::remove_file(&probe).map_err(unusable)
 }
 
 /// Writes `text` to `path`.

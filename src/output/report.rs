@@ -68,29 +68,117 @@ impl ThresholdReport {
         for t in &self.modes {
             let mark = if Some(*t) == self.critical { "  <- critical" } else { "" };
             match (t.alpha, self.errors.iter().find(|e| e.m == t.m)) {
-                (Some(a), _) => s += &format!("  {:4}   {:+.10}{}\n", t.m, a, mark),
+                (Some(a), _) => s += &format!("  {:4}   {}{}\n", t.m, fmt_alpha(a), mark),
                 (None, Some(e)) => s += &format!("  {:4}   failed: {}\n", t.m, e.error),
                 (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
             }
         }
-        match self.critical {
-            Some(c) => {
-                s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or_default());
-                if !self.errors.is_empty() {
-                    s += &format!("note: {} wavenumber(s) failed; the critical m is the smallest threshold among the others\n", self.errors.len());
-                }
-                if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
-                    s += "note: the critical m is the largest scanned; a larger --m-max may find a lower threshold\n";
-                }
-            }
-            None if !self.errors.is_empty() => s += "critical: unknown (no wavenumber could be computed)\n",
-            None => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
+        s += &self.critical_line();
+        s.push('\n');
+        for n in self.notes() {
+            s += &n;
+            s.push('\n');
         }
         s
     }
+
+    /// `critical: m = .., alpha = ..`, or why there is none (failed / none below alpha_max).
+    pub fn critical_line(&self) -> String {
+        match self.critical {
+            Some(c) => format!("critical: m = {}, alpha = {}", c.m, fmt_alpha(c.alpha.unwrap_or_default())),
+            None if !self.errors.is_empty() => {
+                let stable = self.modes.len() - self.errors.len();
+                if stable == 0 {
+                    "critical: unknown (no wavenumber could be computed)".to_string()
+                } else {
+                    format!("critical: unknown (the computed wavenumbers have no threshold below |alpha| = {}, the others failed)", fmt_num(self.alpha_max))
+                }
+            }
+            None => format!("critical: no threshold below |alpha| = {}", fmt_num(self.alpha_max)),
+        }
+    }
+
+    /// What a reader of the critical (m, alpha) must know: failed wavenumbers (each with its
+    /// reason, in every command's output) and a critical m at the edge of the scan.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if !self.errors.is_empty() {
+            let ms: Vec<String> = self.errors.iter().map(|e| e.m.to_string()).collect();
+            let rest = if self.critical.is_some() { "; the critical m is the smallest threshold among the others" } else { "" };
+            notes.push(format!("note: {} wavenumber(s) failed (m = {}){rest}", self.errors.len(), ms.join(", ")));
+        }
+        if let Some(c) = self.critical {
+            if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
+                notes.push("note: the critical m is the largest scanned; a larger --m-max may find a lower threshold".into());
+            }
+        }
+        notes
+    }
+
+    /// The failed wavenumbers, one line each: `m = 2: failed: <reason>`.
+    pub fn failure_lines(&self) -> Vec<String> {
+        self.errors.iter().map(|e| format!("m = {}: failed: {}", e.m, e.error)).collect()
+    }
 }
 
-/// Shortest round-trip form of a number for text output.
+/// alpha (or any result) to 11 significant digits, signed: fixed notation for 1e-4 <= |x| < 1e7,
+/// scientific outside, so that small thresholds keep their digits (`+2.8273812345e-5`).
+pub fn fmt_alpha(x: f64) -> String {
+    fmt_sig(x, 11, true)
+}
+
+/// `x` to `digits` significant digits (`sign`: always print + or -): fixed notation for
+/// 1e-4 <= |x| < 1e7, scientific outside; `0` for zero; `nan`/`inf` as Rust prints them.
+pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
+    let digits = digits.max(1);
+    if !x.is_finite() || x == 0.0 {
+        return if sign && x == 0.0 { "+0".into() } else { format!("{x}") };
+    }
+    let e = x.abs().log10().floor() as i32;
+    let body = if (-4..7).contains(&e) {
+        // Rounding can carry into the next power of ten (9.99999 -> 10.0000): one digit fewer.
+        let decimals = (digits as i32 - 1 - e).max(0) as usize;
+        let t = format!("{:.*}", decimals, x.abs());
+        let int_digits = t.split('.').next().map_or(0, |i| i.trim_start_matches('0').len()) as i32;
+        if int_digits > e + 1 && decimals > 0 {
+            format!("{:.*}", decimals - 1, x.abs())
+        } else {
+            t
+        }
+    } else {
+        format!("{:.*e}", digits - 1, x.abs())
+    };
+    let s = if x < 0.0 { "-" } else if sign { "+" } else { "" };
+    format!("{s}{body}")
+}
+
+/// Shortest round-trip form of an input number for text output (`2`, `0.5`), in scientific
+/// notation when very large or small (`1e300`, not a 301-digit integer).
 pub fn fmt_num(x: f64) -> String {
-    format!("{x}")
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits_keep_small_and_large_numbers_readable() {
+        assert_eq!(fmt_alpha(2.5133628987123), "+2.5133628987");
+        assert_eq!(fmt_alpha(-4.0214480534), "-4.0214480534");
+        assert_eq!(fmt_alpha(2.82738123456e-5), "+2.8273812346e-5");
+        assert_eq!(fmt_alpha(0.000123456789012), "+0.00012345678901");
+        assert_eq!(fmt_alpha(1234.5678901234), "+1234.5678901");
+        assert_eq!(fmt_alpha(3.0e12), "+3.0000000000e12");
+        assert_eq!(fmt_sig(9.9999999, 3, false), "10.0");
+        assert_eq!(fmt_sig(-1.5e-9, 3, false), "-1.50e-9");
+        assert_eq!(fmt_num(1e300), "1e300");
+        assert_eq!(fmt_num(2.0), "2");
+        assert_eq!(fmt_num(0.5), "0.5");
+        assert_eq!(fmt_num(3e-7), "3e-7");
+    }
 }

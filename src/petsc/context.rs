@@ -182,6 +182,27 @@ impl Petsc {
         Ok(set == ffi::PETSC_TRUE)
     }
 
+    /// The options in PETSc's database that no object has queried so far (PETSc's
+    /// `-options_left` logic, `PetscOptionsLeftGet`), as `-name` or `-name value`: called after
+    /// the solvers are configured, these are typos or options of solvers that were never built.
+    pub fn unused_options(&self) -> Result<Vec<String>> {
+        let mut n: ffi::PetscInt = 0;
+        let mut names: *mut *mut c_char = std::ptr::null_mut();
+        let mut values: *mut *mut c_char = std::ptr::null_mut();
+        // SAFETY: PETSc is initialised; it allocates the arrays, which are restored below.
+        check(unsafe { ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values) })?;
+        let mut out = Vec::with_capacity(n.max(0) as usize);
+        for i in 0..n.max(0) as usize {
+            // SAFETY: PETSc returned `n` entries in each array (a value may be null).
+            let (name, value) = unsafe { (super::error::c_text(*names.add(i)), super::error::c_text(*values.add(i))) };
+            let name = format!("-{}", name.trim_start_matches('-'));
+            out.push(if value.is_empty() { name } else { format!("{name} {value}") });
+        }
+        // SAFETY: the arrays PetscOptionsLeftGet allocated, handed back once.
+        check(unsafe { ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values) })?;
+        Ok(out)
+    }
+
     /// The communicator as PETSc's `MPI_Comm` (OpenMPI: the pointer inside rsmpi's newtype, retyped).
     pub(crate) fn raw_comm(&self) -> ffi::MPI_Comm {
         self.comm.as_raw().0 as ffi::MPI_Comm

@@ -293,14 +293,26 @@ impl Scene {
     }
 
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        let scene: Scene =
-            toml::from_str(text).map_err(|e| SceneError::Parse { path: PathBuf::new(), message: e.to_string() })?;
+        let parse = |message: String| SceneError::Parse { path: PathBuf::new(), message };
+        let raw: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+        if let Some(modes) = raw.get("modes").and_then(|m| m.as_table()) {
+            if modes.contains_key("m") && (modes.contains_key("m_min") || modes.contains_key("m_max")) {
+                return Err(parse("[modes] gives m and m_min/m_max: give one wavenumber (m) or a range (m_min, m_max), not both".into()));
+            }
+        }
+        let scene: Scene = raw.try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?;
         scene.validate()?;
         Ok(scene)
     }
 
     pub fn validate(&self) -> Result<(), ModelError> {
         self.tube.validate()?;
+        if self.potential.to_vec().is_empty() {
+            return Err(ModelError::Empty("potential"));
+        }
+        if self.sign.to_vec().is_empty() {
+            return Err(ModelError::Empty("sign"));
+        }
         self.modes.bounds()?;
         self.fe.validate()?;
         if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
