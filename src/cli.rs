@@ -404,6 +404,28 @@ pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError
     Ok(())
 }
 
+/// Warns (stderr) where the argument of an `abs(...)` in a user potential changes sign inside
+/// the wall: |.| is not differentiable there, so tau_TT = f' (or f'') jumps at that radius.
+pub fn warn_non_smooth(scene: &Scene) {
+    let mut seen = Vec::new();
+    for p in scene.potential.to_vec() {
+        let Potential::User(u) = &p else { continue };
+        for sign in scene.sign.to_vec() {
+            for (arg, r) in u.kinks(&scene.tube, sign.factor()) {
+                let line = format!(
+                    "warning: in '{}', abs({arg}) changes sign at R = {} inside the wall: |.| is not differentiable there, so f' or f'' jumps (tau_TT = f' is discontinuous if f' does); restube uses the derivative 0 at that point",
+                    u.text(),
+                    fmt_sig(r, 6, false)
+                );
+                if !seen.contains(&line) {
+                    eprintln!("{line}");
+                    seen.push(line);
+                }
+            }
+        }
+    }
+}
+
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
     ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::for_accuracy(scene.accuracy) }
 }
@@ -446,6 +468,7 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
 pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
     check_work(&scene, Work::Scan, o.force)?;
+    warn_non_smooth(&scene);
     let reports = thresholds(&scene, method)?;
     let output = if json {
         let v = if reports.len() == 1 {
@@ -505,6 +528,7 @@ fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBu
 pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let scene = o.scene()?;
     check_work(&scene, Work::Scan, o.force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out/mode");
     prepare_out_dir(&dir)?;
     let (m_min, _) = scene.modes.bounds()?;
@@ -577,10 +601,10 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
                 points.len(),
                 a.1,
                 fmt_sig(a.2, 6, true),
-                fmt_sig(a.0, 4, false),
+                fmt_num(a.0),
                 b.1,
                 fmt_sig(b.2, 6, true),
-                fmt_sig(b.0, 4, false)
+                fmt_num(b.0)
             ),
             _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(scene.alpha_max)),
         };
@@ -635,6 +659,7 @@ fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: 
 pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
     check_work(&scene, Work::Sweep, o.force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out/sweep");
     prepare_out_dir(&dir)?;
     let (mut text, files, failures) = sweep_scene(&scene, &dir, progress)?;
@@ -655,6 +680,7 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
         scene.out = out;
     }
     check_work(&scene, Work::Sweep, force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out");
     prepare_out_dir(&dir)?;
     let reports = thresholds(&scene, Method::Riccati)?;
@@ -765,6 +791,9 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
         }
     }
     check_work(&scene, Work::Eigen, o.force)?;
+    if petsc.rank() == 0 {
+        warn_non_smooth(&scene);
+    }
     let (m_min, m_max) = scene.modes.bounds()?;
     let dir = scene.out.clone();
     prepare_output(petsc, dir.as_deref())?;

@@ -73,6 +73,45 @@ pub fn identify_mode(
 /// The vertex displacements (Cartesian) and pressures of the global state `x`, scaled so that
 /// the largest displacement is 1.
 pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let (mut u, mut q) = vertex_values(model, x);
+    normalise(&mut u, &mut q);
+    (u, q)
+}
+
+/// The Taylor–Hood P2 field of the global state `x` on the 6-node triangles of the mesh
+/// (XDMF `Triangle_6`): the vertices, then one node per mesh edge at its midpoint; each cell
+/// lists its vertices, then its mid-edge nodes of edges (0,1), (1,2), (2,0). Displacements are
+/// Cartesian and scaled so that the largest is 1 (pressures by the same factor; the P1 pressure
+/// is interpolated linearly at the mid-edges). None for other elements.
+pub fn p2_fields(model: &FeModel, x: &[f64]) -> Option<(Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>)> {
+    let p = &model.problem;
+    if p.dofs.kind != crate::fem::ElementKind::TaylorHood {
+        return None;
+    }
+    let mesh = &p.mesh;
+    let (edges, cell_edges) = mesh.edges();
+    let nv = mesh.num_vertices();
+    let rotate = |angle: f64, a: f64, b: f64| {
+        let (sn, cs) = angle.sin_cos();
+        [cs * a - sn * b, sn * a + cs * b]
+    };
+    let (mut u, mut q) = vertex_values(model, x);
+    let mut points = mesh.points.clone();
+    for (e, &[a, b]) in edges.iter().enumerate() {
+        let d = p.dofs.edge_dof[p.dofs.edge_node_of_edge[e]];
+        let (pa, pb) = (p.frames.angle_of_vertex[a], p.frames.angle_of_vertex[b]);
+        u.push(rotate(if pa == pb { pa } else { 0.0 }, x[d], x[d + 1]));
+        q.push(0.5 * (q[a] + q[b]));
+        points.push([0.5 * (mesh.points[a][0] + mesh.points[b][0]), 0.5 * (mesh.points[a][1] + mesh.points[b][1])]);
+    }
+    // Local edge i of a cell is opposite its vertex i: (0,1) is local edge 2, (1,2) 0, (2,0) 1.
+    let cells = mesh.cells.iter().zip(&cell_edges).map(|(t, e)| vec![t[0], t[1], t[2], nv + e[2], nv + e[0], nv + e[1]]).collect();
+    normalise(&mut u, &mut q);
+    Some((points, cells, u, q))
+}
+
+/// Unscaled vertex displacements (Cartesian) and pressures.
+fn vertex_values(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
     let p = &model.problem;
     let n = p.mesh.num_vertices();
     let (mut u, mut q) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -83,6 +122,10 @@ pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
         u.push([cs * a - sn * b, sn * a + cs * b]);
         q.push(x[d + 2]);
     }
+    (u, q)
+}
+
+fn normalise(u: &mut [[f64; 2]], q: &mut [f64]) {
     let umax = u.iter().fold(0.0f64, |s, w| s.max(w[0].hypot(w[1])));
     if umax > 0.0 {
         u.iter_mut().for_each(|w| {
@@ -91,7 +134,6 @@ pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
         });
         q.iter_mut().for_each(|w| *w /= umax);
     }
-    (u, q)
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@
 //! 4. on rank 0, with an output directory: the eigenvector as HDF5 + XDMF and a PNG of the
 //!    deformed mesh.
 
-use super::mode::vertex_fields;
+use super::mode::{p2_fields, vertex_fields};
 use super::{evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
 use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
@@ -92,6 +92,7 @@ pub fn threshold_report(
         r_outer: p.tube.r_outer,
         mu: p.tube.mu,
         sign: p.sign.name(),
+        faces: "clamped",
         wrinkling_face: model.free_face.name(),
         clamped_face: model.clamped_face.name(),
         element: fe.element.name(),
@@ -121,7 +122,7 @@ pub fn threshold_report(
     }
     let model = &ops.model;
     if let (Some(dir), true) = (out, petsc.rank() == 0) {
-        report.files = write_mode(model, &report, &vectors[0], dir)?
+        report.files = write_mode(model, &report, &vectors, dir)?
             .iter()
             .map(|f| f.display().to_string())
             .collect();
@@ -168,14 +169,17 @@ fn riccati_guess(ops: &Operators, p: &StabilityProblem, c: CriticalMode) -> Resu
     Ok(out)
 }
 
-/// The critical eigenvector (vertex displacements, scaled to max |u| = 1, and pressures) as
-/// HDF5 + XDMF, and the deformed mesh as PNG.
+/// The critical eigenvector (and, for a cos/sin pair, its partner) as HDF5 + XDMF: the P1
+/// vertex field for Mini, the P2 field on 6-node triangles for Taylor–Hood (displacements scaled
+/// to max |u| = 1, pressures by the same factor), with the problem's parameters as attributes;
+/// and the deformed mesh as PNG.
 fn write_mode(
     model: &FeModel,
     r: &EigenReport,
-    x: &[f64],
+    vectors: &[Vec<f64>],
     dir: &Path,
 ) -> Result<Vec<std::path::PathBuf>, EigenError> {
+    use crate::output::fields::Attr;
     let name: String = r
         .potential
         .chars()
@@ -183,35 +187,54 @@ fn write_mode(
         .take(40)
         .collect();
     let stem = dir.join(format!("eigen_{name}_{}_{}_m{}", r.sign, r.element, r.m));
-    let (u, q) = vertex_fields(model, x);
+    let x = &vectors[0];
+    let pair = (r.multiplicity >= 2 && vectors.len() >= 2).then(|| &vectors[1]);
     let mesh = &model.problem.mesh;
-    let cells: Vec<Vec<usize>> = mesh.cells.iter().map(|c| c.to_vec()).collect();
+    let fields_of = |x: &[f64]| match p2_fields(model, x) {
+        Some((points, cells, u, q)) => (points, cells, u, q),
+        None => {
+            let (u, q) = vertex_fields(model, x);
+            (mesh.points.clone(), mesh.cells.iter().map(|c| c.to_vec()).collect(), u, q)
+        }
+    };
+    let (points, cells, u, q) = fields_of(x);
+    let partner = pair.map(|y| fields_of(y));
+    let mut fields = vec![("displacement", NodalField::Vector(&u)), ("pressure", NodalField::Scalar(&q))];
+    if let Some((_, _, u2, q2)) = &partner {
+        fields.push(("displacement_pair", NodalField::Vector(u2)));
+        fields.push(("pressure_pair", NodalField::Scalar(q2)));
+    }
     let file = FieldFile {
-        nodes: &mesh.points,
+        nodes: &points,
         cells: &cells,
-        fields: vec![
-            ("displacement", NodalField::Vector(&u)),
-            ("pressure", NodalField::Scalar(&q)),
-        ],
+        fields,
         attributes: vec![
-            ("alpha", r.alpha),
-            ("m", r.m as f64),
-            ("lambda_min", r.lambdas[0]),
-            ("dofs", r.dofs as f64),
+            ("potential", Attr::Text(r.potential.clone())),
+            ("ratio", Attr::Real(r.ratio)),
+            ("r_inner", Attr::Real(r.r_inner)),
+            ("r_outer", Attr::Real(r.r_outer)),
+            ("mu", Attr::Real(r.mu)),
+            ("sign", Attr::Text(r.sign.into())),
+            ("faces", Attr::Text(format!("{} face clamped", r.clamped_face))),
+            ("wrinkling_face", Attr::Text(r.wrinkling_face.into())),
+            ("element", Attr::Text(r.element.into())),
+            ("penalty", Attr::Real(r.penalty)),
+            ("mesh", Attr::Text(r.mesh.clone())),
+            ("alpha", Attr::Real(r.alpha)),
+            ("m", Attr::Int(i64::from(r.m))),
+            ("multiplicity", Attr::Int(r.multiplicity as i64)),
+            ("lambda_min", Attr::Real(r.lambdas[0])),
+            ("dofs", Attr::Int(r.dofs as i64)),
+            ("cells", Attr::Int(r.cells as i64)),
+            ("ranks", Attr::Int(r.ranks as i64)),
         ],
     };
     let mut files = file.write(&stem)?;
     let title = format!(
-        "{} {}, Ro/Ri = {}, FE m = {}, alpha = {:+.6}",
-        r.potential, r.sign, r.ratio, r.m, r.alpha
+        "{} {}, Ro/Ri = {}, FE m = {}, alpha = {}",
+        r.potential, r.sign, crate::output::report::fmt_num(r.ratio), r.m, crate::output::report::fmt_sig(r.alpha, 7, true)
     );
-    files.push(deformed_mesh(
-        &stem,
-        &title,
-        &mesh.points,
-        &mesh.cells,
-        &u,
-        0.04,
-    )?);
+    let (uv, _) = vertex_fields(model, x);
+    files.push(deformed_mesh(&stem, &title, &mesh.points, &mesh.cells, &uv, 0.04, model.sector)?);
     Ok(files)
 }

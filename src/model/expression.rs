@@ -124,6 +124,173 @@ impl MakeOperators<Jet> for JetOps {
     }
 }
 
+/// The expression compiled once into a tree over dual numbers (constants folded), evaluated by
+/// recursion: about 5x faster than exmex's flat evaluation, which keeps a user expression equal
+/// to a built-in within 2x of the built-in's cost. It is built from the token stream that
+/// [`diagnose`] has checked, and used only after it has reproduced exmex's value at sample
+/// points ([`UserPotential::parse`]); exmex stays the reference (and the fallback).
+#[derive(Debug, Clone)]
+enum Node {
+    Const(Dual2_64),
+    /// A variable (index into `VARIABLES`; 0 is R, the one carrying the derivative).
+    Var(usize),
+    Neg(Box<Node>),
+    Add(Box<Node>, Box<Node>),
+    Sub(Box<Node>, Box<Node>),
+    Mul(Box<Node>, Box<Node>),
+    Div(Box<Node>, Box<Node>),
+    /// x^n for an integer constant n.
+    PowI(Box<Node>, i32),
+    Pow(Box<Node>, Box<Node>),
+    Fun(fn(Jet) -> Jet, Box<Node>),
+}
+
+impl Node {
+    #[inline]
+    fn eval(&self, v: &[Dual2_64; 5]) -> Dual2_64 {
+        match self {
+            Node::Const(c) => *c,
+            Node::Var(i) => v[*i],
+            Node::Neg(a) => -a.eval(v),
+            Node::Add(a, b) => a.eval(v) + b.eval(v),
+            Node::Sub(a, b) => a.eval(v) - b.eval(v),
+            Node::Mul(a, b) => a.eval(v) * b.eval(v),
+            Node::Div(a, b) => a.eval(v) / b.eval(v),
+            Node::PowI(a, n) => a.eval(v).powi(*n),
+            Node::Pow(a, b) => pow(Jet(a.eval(v)), Jet(b.eval(v))).0,
+            Node::Fun(f, a) => f(Jet(a.eval(v))).0,
+        }
+    }
+
+    fn constant(&self) -> Option<Dual2_64> {
+        match self {
+            Node::Const(c) => Some(*c),
+            _ => None,
+        }
+    }
+
+    /// `op(a, b)`, folded when both are constants.
+    fn fold(self, other: Node, make: fn(Box<Node>, Box<Node>) -> Node) -> Node {
+        let n = make(Box::new(self), Box::new(other));
+        match &n {
+            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) | Node::Pow(a, b)
+                if a.constant().is_some() && b.constant().is_some() =>
+            {
+                Node::Const(n.eval(&[Dual2_64::from_re(0.0); 5]))
+            }
+            Node::Pow(a, b) => match b.constant() {
+                Some(e) if e.re.fract() == 0.0 && e.re.abs() < 1e9 => Node::PowI(a.clone(), e.re as i32),
+                _ => n,
+            },
+            _ => n,
+        }
+    }
+}
+
+/// A recursive-descent reader of the checked token stream (precedence as in the module docs).
+struct Reader<'t> {
+    toks: &'t [(usize, Tok)],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn peek(&self) -> Option<&Tok> {
+        self.toks.get(self.at).map(|t| &t.1)
+    }
+    fn next(&mut self) -> Option<Tok> {
+        self.at += 1;
+        self.toks.get(self.at - 1).map(|t| t.1.clone())
+    }
+    fn sum(&mut self) -> Option<Node> {
+        let mut a = self.product()?;
+        while let Some(Tok::Op(o @ ('+' | '-'))) = self.peek().cloned() {
+            self.next();
+            let b = self.product()?;
+            a = if o == '+' { a.fold(b, Node::Add) } else { a.fold(b, Node::Sub) };
+        }
+        Some(a)
+    }
+    fn product(&mut self) -> Option<Node> {
+        let mut a = self.signed()?;
+        while let Some(Tok::Op(o @ ('*' | '/'))) = self.peek().cloned() {
+            self.next();
+            let b = self.signed()?;
+            a = if o == '*' { a.fold(b, Node::Mul) } else { a.fold(b, Node::Div) };
+        }
+        Some(a)
+    }
+    fn signed(&mut self) -> Option<Node> {
+        match self.peek() {
+            Some(Tok::Op('-')) => {
+                self.next();
+                let a = self.signed()?;
+                Some(match a.constant() {
+                    Some(c) => Node::Const(-c),
+                    None => Node::Neg(Box::new(a)),
+                })
+            }
+            Some(Tok::Op('+')) => {
+                self.next();
+                self.signed()
+            }
+            _ => self.power(),
+        }
+    }
+    fn power(&mut self) -> Option<Node> {
+        let base = self.atom()?;
+        if self.peek() == Some(&Tok::Op('^')) {
+            self.next();
+            let e = self.signed()?;
+            return Some(base.fold(e, Node::Pow));
+        }
+        Some(base)
+    }
+    fn atom(&mut self) -> Option<Node> {
+        match self.next()? {
+            Tok::Num(s) => Some(Node::Const(Dual2_64::from_re(s.parse().ok()?))),
+            Tok::Name(n) => {
+                if let Some(i) = VARIABLES.iter().position(|v| *v == n) {
+                    return Some(Node::Var(i));
+                }
+                let c = match n.as_str() {
+                    "pi" | "PI" | "π" => Some(std::f64::consts::PI),
+                    "e" => Some(std::f64::consts::E),
+                    _ => None,
+                };
+                if let Some(c) = c {
+                    return Some(Node::Const(Dual2_64::from_re(c)));
+                }
+                let f = JetOps::make().into_iter().find(|o| o.repr() == n && o.has_unary())?.unary().ok()?;
+                if self.next()? != Tok::Open {
+                    return None;
+                }
+                let a = self.sum()?;
+                if self.next()? != Tok::Close {
+                    return None;
+                }
+                Some(match a.constant() {
+                    Some(c) => Node::Const(f(Jet(c)).0),
+                    None => Node::Fun(f, Box::new(a)),
+                })
+            }
+            Tok::Open => {
+                let a = self.sum()?;
+                (self.next()? == Tok::Close).then_some(a)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The compiled tree of a [`diagnose`]d expression (None if the reader fails, which the
+/// grammar check should rule out).
+fn compile_tree(text: &str) -> Option<Node> {
+    let toks = tokens(text).ok()?;
+    let mut r = Reader { toks: &toks, at: 0 };
+    let n = r.sum()?;
+    (r.at == toks.len()).then_some(n)
+}
+
 // Decimal numbers with an optional exponent: 2, 0.5, .5, 2., 1e-3, 2E+1.
 literal_matcher_from_pattern!(NumberMatcher, r"^(([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?)");
 
@@ -137,6 +304,8 @@ pub struct UserPotential {
     slots: Vec<usize>,
     /// The arguments of every `abs(...)`, as expressions of their own (for [`Self::kinks`]).
     abs_args: Vec<(String, JetExpr, Vec<usize>)>,
+    /// The fast evaluator, when it reproduced exmex at the sample points.
+    tree: Option<Node>,
 }
 
 impl fmt::Debug for UserPotential {
@@ -169,6 +338,31 @@ fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
     expr.eval(&buf[..slots.len()]).map_or(Dual2_64::from_re(f64::NAN), |j| j.0)
 }
 
+/// The variables as duals: R carries the derivative.
+#[inline]
+fn duals(vals: &[f64; 5]) -> [Dual2_64; 5] {
+    let mut d = vals.map(Dual2_64::from_re);
+    d[0] = d[0].derivative();
+    d
+}
+
+/// The compiled tree gives exmex's f, f', f'' (to rounding: the two associate sums and products
+/// differently) at sample points of a few tubes and amplitudes; NaN where exmex has NaN.
+fn agrees_with_exmex(tree: &Node, expr: &JetExpr, slots: &[usize]) -> bool {
+    let close = |a: f64, b: f64| (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-9 * (a.abs() + b.abs());
+    for (ri, ro, alpha, mu) in [(1.0, 2.0, 1.3, 1.0), (0.5, 3.2, -0.7, 2.5), (2.0, 2.5, 10.0, 0.3)] {
+        for k in 0..=6 {
+            let r: f64 = ri + (ro - ri) * f64::from(k) / 6.0;
+            let vals = [r, ri, ro, alpha, mu];
+            let (a, b) = (tree.eval(&duals(&vals)), eval_jet(expr, slots, &vals));
+            if !(close(a.re, b.re) && close(a.v1, b.v1) && close(a.v2, b.v2)) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 impl UserPotential {
     /// Parses `text`; errors name the problem (the token and its position).
     pub fn parse(text: &str) -> Result<Self, ModelError> {
@@ -179,7 +373,13 @@ impl UserPotential {
             .iter()
             .map(|arg| compile(arg, text).map(|(e, s)| (arg.clone(), e, s)))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(UserPotential { text: text.to_string(), expr, slots, abs_args })
+        let tree = compile_tree(text).filter(|t| agrees_with_exmex(t, &expr, &slots));
+        Ok(UserPotential { text: text.to_string(), expr, slots, abs_args, tree })
+    }
+
+    /// Whether the fast compiled evaluator is in use (it is whenever it reproduces exmex).
+    pub fn is_compiled(&self) -> bool {
+        self.tree.is_some()
     }
 
     pub fn text(&self) -> &str {
@@ -187,8 +387,13 @@ impl UserPotential {
     }
 
     /// f, f', f'' at radius r.
+    #[inline]
     pub fn eval(&self, tube: &Tube, alpha: f64, r: f64) -> PotentialValues {
-        let j = eval_jet(&self.expr, &self.slots, &[r, tube.r_inner, tube.r_outer, alpha, tube.mu]);
+        let vals = [r, tube.r_inner, tube.r_outer, alpha, tube.mu];
+        let j = match &self.tree {
+            Some(t) => t.eval(&duals(&vals)),
+            None => eval_jet(&self.expr, &self.slots, &vals),
+        };
         PotentialValues { f: j.re, df: j.v1, ddf: j.v2 }
     }
 
@@ -482,6 +687,13 @@ mod tests {
         let h = 1e-5;
         assert!((v.df - (f(r + h) - f(r - h)) / (2.0 * h)).abs() < 1e-8);
         assert!((v.ddf - (f(r + h) - 2.0 * f(r) + f(r - h)) / (h * h)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_compiled_tree_is_used_for_ordinary_expressions() {
+        for e in ["alpha*mu*R*log(R/Ri)*log(R/Ro)", "alpha*mu*R*(exp(R/Ri-1)-1)*(exp(R/Ro-1)-1)", "alpha*mu*R*(R-Ri)*abs(R-Ro)^2*2e0/pi"] {
+            assert!(UserPotential::parse(e).unwrap().is_compiled(), "{e}");
+        }
     }
 
     #[test]

@@ -25,6 +25,8 @@ pub struct EigenReport {
     pub r_outer: f64,
     pub mu: f64,
     pub sign: &'static str,
+    /// Always "clamped": the face that does not wrinkle is fixed in the FE model.
+    pub faces: &'static str,
     pub wrinkling_face: &'static str,
     pub clamped_face: &'static str,
     pub element: &'static str,

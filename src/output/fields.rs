@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! <stem>.h5    /mesh/geometry (N x 2 f64), /mesh/topology (M x k i64: 3 or 6 nodes),
-//!              /fields/<name> (N x 3 f64 vectors, z = 0; or N scalars), /attributes
+//!              /fields/<name> (N x 3 f64 vectors, z = 0; or N scalars), and attributes on the
+//!              root group: reals (f64), integers (i64: m, dofs, ...) and text (potential, ...)
 //! <stem>.xdmf  XDMF 3 description pointing into <stem>.h5
 //! ```
 //! Written from one process (the drivers gather to rank 0 first).
@@ -16,14 +17,22 @@ pub enum NodalField<'a> {
     Scalar(&'a [f64]),
 }
 
+/// An attribute of the file: a real, an integer or a text.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Attr {
+    Real(f64),
+    Int(i64),
+    Text(String),
+}
+
 /// A triangle mesh and its nodal fields.
 pub struct FieldFile<'a> {
     pub nodes: &'a [[f64; 2]],
     /// Triangles (3 nodes) or quadratic triangles (6 nodes: vertices, then mid-edges 01, 12, 20).
     pub cells: &'a [Vec<usize>],
     pub fields: Vec<(&'a str, NodalField<'a>)>,
-    /// Scalar attributes stored on the root group (alpha, m, ...).
-    pub attributes: Vec<(&'a str, f64)>,
+    /// Attributes stored on the root group (alpha, m, potential, ...).
+    pub attributes: Vec<(&'a str, Attr)>,
 }
 
 fn h5err(path: &Path, e: impl std::fmt::Display) -> OutputError {
@@ -77,7 +86,15 @@ impl FieldFile<'_> {
             }
         }
         for (name, value) in &self.attributes {
-            file.new_attr::<f64>().create(*name).and_then(|a| a.write_scalar(value)).map_err(|e| h5err(&h5, e))?;
+            match value {
+                Attr::Real(v) => file.new_attr::<f64>().create(*name).and_then(|a| a.write_scalar(v)),
+                Attr::Int(v) => file.new_attr::<i64>().create(*name).and_then(|a| a.write_scalar(v)),
+                Attr::Text(t) => {
+                    let t: hdf5::types::VarLenUnicode = t.parse().map_err(|e| h5err(&h5, format!("attribute {name}: {e}")))?;
+                    file.new_attr::<hdf5::types::VarLenUnicode>().create(*name).and_then(|a| a.write_scalar(&t))
+                }
+            }
+            .map_err(|e| h5err(&h5, e))?;
         }
         drop(file);
         let topo = if k == 6 { "Triangle_6" } else { "Triangle" };
@@ -102,7 +119,7 @@ mod tests {
         let cells = vec![vec![0, 1, 2], vec![1, 3, 2]];
         let u = [[0.1, 0.0], [0.2, 0.1], [0.0, -0.3], [0.5, 0.5]];
         let p = [1.0, 2.0, 3.0, 4.0];
-        let f = FieldFile { nodes: &nodes, cells: &cells, fields: vec![("u", NodalField::Vector(&u)), ("p", NodalField::Scalar(&p))], attributes: vec![("alpha", 2.5)] };
+        let f = FieldFile { nodes: &nodes, cells: &cells, fields: vec![("u", NodalField::Vector(&u)), ("p", NodalField::Scalar(&p))], attributes: vec![("alpha", Attr::Real(2.5)), ("m", Attr::Int(8)), ("potential", Attr::Text("parabolic".into()))] };
         let files = f.write(&dir.join("t")).unwrap();
         let h = hdf5::File::open(&files[0]).unwrap();
         let g: Vec<f64> = h.dataset("mesh/geometry").unwrap().read_raw().unwrap();
@@ -113,6 +130,11 @@ mod tests {
         assert_eq!(uu[3..6], [0.2, 0.1, 0.0]);
         let a: f64 = h.attr("alpha").unwrap().read_scalar().unwrap();
         assert_eq!(a, 2.5);
+        let m = h.attr("m").unwrap();
+        assert_eq!(m.dtype().unwrap().to_descriptor().unwrap(), hdf5::types::TypeDescriptor::Integer(hdf5::types::IntSize::U8));
+        assert_eq!(m.read_scalar::<i64>().unwrap(), 8);
+        let t: hdf5::types::VarLenUnicode = h.attr("potential").unwrap().read_scalar().unwrap();
+        assert_eq!(t.as_str(), "parabolic");
         let x = std::fs::read_to_string(&files[1]).unwrap();
         assert!(x.contains("TopologyType=\"Triangle\"") && x.contains("t.h5:/fields/u") && x.contains("Dimensions=\"4 3\""));
         // Bad input is an error, not a corrupt file.

@@ -35,13 +35,13 @@ impl Progress {
     /// `terminal`: a bar; otherwise lines on stderr.
     pub fn with(total: u64, unit: &str, terminal: bool) -> Progress {
         let shown = if terminal {
-            let bar = indicatif::ProgressBar::new(total);
+            // Hidden until the command has run QUIET_SECONDS: a quick command does not flash a bar.
+            let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
             bar.set_style(
                 indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} {prefix}, {elapsed} (eta {eta})")
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             bar.set_prefix(unit.to_string());
-            bar.enable_steady_tick(Duration::from_millis(200));
             Shown::Bar(bar)
         } else {
             Shown::Lines
@@ -68,7 +68,13 @@ impl Progress {
     pub fn step(&self) {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         match &self.shown {
-            Shown::Bar(b) => b.inc(1),
+            Shown::Bar(b) => {
+                if b.is_hidden() && self.start.elapsed().as_secs_f64() >= QUIET_SECONDS {
+                    b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                    b.enable_steady_tick(Duration::from_millis(200));
+                }
+                b.inc(1)
+            }
             Shown::Lines => {
                 let t = self.start.elapsed().as_secs_f64();
                 if t >= QUIET_SECONDS {
