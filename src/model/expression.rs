@@ -124,15 +124,24 @@ impl MakeOperators<Jet> for JetOps {
     }
 }
 
-/// The expression compiled once into a tree over dual numbers (constants folded), evaluated by
-/// recursion: about 5x faster than exmex's flat evaluation, which keeps a user expression equal
-/// to a built-in within 2x of the built-in's cost. It is built from the token stream that
-/// [`diagnose`] has checked, and used only after it has reproduced exmex's value at sample
-/// points ([`UserPotential::parse`]); exmex stays the reference (and the fallback).
+/// The expression compiled once into a tree (constants folded), evaluated by recursion: the
+/// subtrees that do not depend on R in plain f64, the others in dual numbers (with the cheap
+/// dual-times-real forms where one operand is plain). About 5x faster than exmex's flat
+/// evaluation of the same dual numbers, which keeps a user expression equal to a built-in
+/// within about 2x of the built-in's cost. It is built from the token stream that [`diagnose`]
+/// has checked, and used only after it has reproduced exmex's value at sample points
+/// ([`UserPotential::parse`]); exmex stays the reference (and the fallback).
 #[derive(Debug, Clone)]
-enum Node {
-    Const(Dual2_64),
-    /// A variable (index into `VARIABLES`; 0 is R, the one carrying the derivative).
+struct Node {
+    op: Op,
+    /// Whether the subtree depends on R (the variable carrying the derivative).
+    r: bool,
+}
+
+#[derive(Debug, Clone)]
+enum Op {
+    Const(f64),
+    /// A variable (index into `VARIABLES`; 0 is R).
     Var(usize),
     Neg(Box<Node>),
     Add(Box<Node>, Box<Node>),
@@ -142,47 +151,133 @@ enum Node {
     /// x^n for an integer constant n.
     PowI(Box<Node>, i32),
     Pow(Box<Node>, Box<Node>),
-    Fun(fn(Jet) -> Jet, Box<Node>),
+    /// A function, in duals and in plain numbers.
+    Fun(fn(Jet) -> Jet, fn(f64) -> f64, Box<Node>),
+}
+
+/// x^y in plain numbers, as [`pow`] does it in duals.
+fn pow_plain(x: f64, y: f64) -> f64 {
+    if y.fract() == 0.0 && y.abs() < 1e9 {
+        x.powi(y as i32)
+    } else {
+        x.powf(y)
+    }
+}
+
+/// The plain-number form of a grammar function.
+fn plain_fn(name: &str) -> Option<fn(f64) -> f64> {
+    Some(match name {
+        "abs" => f64::abs,
+        "sin" => f64::sin,
+        "cos" => f64::cos,
+        "tan" => f64::tan,
+        "asin" => f64::asin,
+        "acos" => f64::acos,
+        "atan" => f64::atan,
+        "sinh" => f64::sinh,
+        "cosh" => f64::cosh,
+        "tanh" => f64::tanh,
+        "exp" => f64::exp,
+        "sqrt" => f64::sqrt,
+        "cbrt" => f64::cbrt,
+        "ln" | "log" => f64::ln,
+        "log10" => f64::log10,
+        "log2" => f64::log2,
+        _ => return None,
+    })
 }
 
 impl Node {
-    #[inline]
-    fn eval(&self, v: &[Dual2_64; 5]) -> Dual2_64 {
-        match self {
-            Node::Const(c) => *c,
-            Node::Var(i) => v[*i],
-            Node::Neg(a) => -a.eval(v),
-            Node::Add(a, b) => a.eval(v) + b.eval(v),
-            Node::Sub(a, b) => a.eval(v) - b.eval(v),
-            Node::Mul(a, b) => a.eval(v) * b.eval(v),
-            Node::Div(a, b) => a.eval(v) / b.eval(v),
-            Node::PowI(a, n) => a.eval(v).powi(*n),
-            Node::Pow(a, b) => pow(Jet(a.eval(v)), Jet(b.eval(v))).0,
-            Node::Fun(f, a) => f(Jet(a.eval(v))).0,
+    fn leaf(op: Op) -> Node {
+        let r = matches!(op, Op::Var(0));
+        Node { op, r }
+    }
+
+    fn unary(op: fn(Box<Node>) -> Op, a: Node) -> Node {
+        let r = a.r;
+        Node { op: op(Box::new(a)), r }.folded()
+    }
+
+    /// `make(self, other)`, folded when both are constants; x^n for integer constants n.
+    fn fold(self, other: Node, make: fn(Box<Node>, Box<Node>) -> Op) -> Node {
+        let r = self.r || other.r;
+        Node { op: make(Box::new(self), Box::new(other)), r }.folded()
+    }
+
+    fn folded(self) -> Node {
+        let all_const = match &self.op {
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::Pow(a, b) => a.constant().is_some() && b.constant().is_some(),
+            Op::Neg(a) | Op::PowI(a, _) | Op::Fun(_, _, a) => a.constant().is_some(),
+            _ => false,
+        };
+        if all_const {
+            return Node::leaf(Op::Const(self.plain(&[0.0; 5])));
+        }
+        match self.op {
+            Op::Pow(a, b) => match b.constant() {
+                Some(e) if e.fract() == 0.0 && e.abs() < 1e9 => Node { op: Op::PowI(a, e as i32), r: self.r },
+                _ => Node { op: Op::Pow(a, b), r: self.r },
+            },
+            op => Node { op, r: self.r },
         }
     }
 
-    fn constant(&self) -> Option<Dual2_64> {
-        match self {
-            Node::Const(c) => Some(*c),
+    fn constant(&self) -> Option<f64> {
+        match self.op {
+            Op::Const(c) => Some(c),
             _ => None,
         }
     }
 
-    /// `op(a, b)`, folded when both are constants.
-    fn fold(self, other: Node, make: fn(Box<Node>, Box<Node>) -> Node) -> Node {
-        let n = make(Box::new(self), Box::new(other));
-        match &n {
-            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) | Node::Pow(a, b)
-                if a.constant().is_some() && b.constant().is_some() =>
-            {
-                Node::Const(n.eval(&[Dual2_64::from_re(0.0); 5]))
-            }
-            Node::Pow(a, b) => match b.constant() {
-                Some(e) if e.re.fract() == 0.0 && e.re.abs() < 1e9 => Node::PowI(a.clone(), e.re as i32),
-                _ => n,
+    /// The value of an R-independent subtree (or any subtree, ignoring derivatives).
+    fn plain(&self, v: &[f64; 5]) -> f64 {
+        match &self.op {
+            Op::Const(c) => *c,
+            Op::Var(i) => v[*i],
+            Op::Neg(a) => -a.plain(v),
+            Op::Add(a, b) => a.plain(v) + b.plain(v),
+            Op::Sub(a, b) => a.plain(v) - b.plain(v),
+            Op::Mul(a, b) => a.plain(v) * b.plain(v),
+            Op::Div(a, b) => a.plain(v) / b.plain(v),
+            Op::PowI(a, n) => a.plain(v).powi(*n),
+            Op::Pow(a, b) => pow_plain(a.plain(v), b.plain(v)),
+            Op::Fun(_, g, a) => g(a.plain(v)),
+        }
+    }
+
+    /// Value, first and second derivative in R.
+    #[inline]
+    fn dual(&self, v: &[f64; 5]) -> Dual2_64 {
+        if !self.r {
+            return Dual2_64::from_re(self.plain(v));
+        }
+        match &self.op {
+            Op::Var(_) => Dual2_64::new(v[0], 1.0, 0.0),
+            Op::Neg(a) => -a.dual(v),
+            Op::Add(a, b) => match (a.r, b.r) {
+                (true, true) => a.dual(v) + b.dual(v),
+                (true, false) => a.dual(v) + b.plain(v),
+                _ => b.dual(v) + a.plain(v),
             },
-            _ => n,
+            Op::Sub(a, b) => match (a.r, b.r) {
+                (true, true) => a.dual(v) - b.dual(v),
+                (true, false) => a.dual(v) - b.plain(v),
+                _ => -b.dual(v) + a.plain(v),
+            },
+            Op::Mul(a, b) => match (a.r, b.r) {
+                (true, true) => a.dual(v) * b.dual(v),
+                (true, false) => a.dual(v) * b.plain(v),
+                _ => b.dual(v) * a.plain(v),
+            },
+            Op::Div(a, b) => match (a.r, b.r) {
+                (true, false) => a.dual(v) / b.plain(v),
+                (false, _) => b.dual(v).recip() * a.plain(v),
+                _ => a.dual(v) / b.dual(v),
+            },
+            Op::PowI(a, n) => a.dual(v).powi(*n),
+            Op::Pow(a, b) => pow(Jet(a.dual(v)), Jet(b.dual(v))).0,
+            Op::Fun(f, _, a) => f(Jet(a.dual(v))).0,
+            Op::Const(c) => Dual2_64::from_re(*c),
         }
     }
 }
@@ -206,7 +301,7 @@ impl Reader<'_> {
         while let Some(Tok::Op(o @ ('+' | '-'))) = self.peek().cloned() {
             self.next();
             let b = self.product()?;
-            a = if o == '+' { a.fold(b, Node::Add) } else { a.fold(b, Node::Sub) };
+            a = if o == '+' { a.fold(b, Op::Add) } else { a.fold(b, Op::Sub) };
         }
         Some(a)
     }
@@ -215,7 +310,7 @@ impl Reader<'_> {
         while let Some(Tok::Op(o @ ('*' | '/'))) = self.peek().cloned() {
             self.next();
             let b = self.signed()?;
-            a = if o == '*' { a.fold(b, Node::Mul) } else { a.fold(b, Node::Div) };
+            a = if o == '*' { a.fold(b, Op::Mul) } else { a.fold(b, Op::Div) };
         }
         Some(a)
     }
@@ -224,10 +319,7 @@ impl Reader<'_> {
             Some(Tok::Op('-')) => {
                 self.next();
                 let a = self.signed()?;
-                Some(match a.constant() {
-                    Some(c) => Node::Const(-c),
-                    None => Node::Neg(Box::new(a)),
-                })
+                Some(Node::unary(Op::Neg, a))
             }
             Some(Tok::Op('+')) => {
                 self.next();
@@ -241,16 +333,16 @@ impl Reader<'_> {
         if self.peek() == Some(&Tok::Op('^')) {
             self.next();
             let e = self.signed()?;
-            return Some(base.fold(e, Node::Pow));
+            return Some(base.fold(e, Op::Pow));
         }
         Some(base)
     }
     fn atom(&mut self) -> Option<Node> {
         match self.next()? {
-            Tok::Num(s) => Some(Node::Const(Dual2_64::from_re(s.parse().ok()?))),
+            Tok::Num(s) => Some(Node::leaf(Op::Const(s.parse().ok()?))),
             Tok::Name(n) => {
                 if let Some(i) = VARIABLES.iter().position(|v| *v == n) {
-                    return Some(Node::Var(i));
+                    return Some(Node::leaf(Op::Var(i)));
                 }
                 let c = match n.as_str() {
                     "pi" | "PI" | "π" => Some(std::f64::consts::PI),
@@ -258,9 +350,10 @@ impl Reader<'_> {
                     _ => None,
                 };
                 if let Some(c) = c {
-                    return Some(Node::Const(Dual2_64::from_re(c)));
+                    return Some(Node::leaf(Op::Const(c)));
                 }
                 let f = JetOps::make().into_iter().find(|o| o.repr() == n && o.has_unary())?.unary().ok()?;
+                let g = plain_fn(&n)?;
                 if self.next()? != Tok::Open {
                     return None;
                 }
@@ -268,10 +361,8 @@ impl Reader<'_> {
                 if self.next()? != Tok::Close {
                     return None;
                 }
-                Some(match a.constant() {
-                    Some(c) => Node::Const(f(Jet(c)).0),
-                    None => Node::Fun(f, Box::new(a)),
-                })
+                let r = a.r;
+                Some(Node { op: Op::Fun(f, g, Box::new(a)), r }.folded())
             }
             Tok::Open => {
                 let a = self.sum()?;
@@ -338,14 +429,6 @@ fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
     expr.eval(&buf[..slots.len()]).map_or(Dual2_64::from_re(f64::NAN), |j| j.0)
 }
 
-/// The variables as duals: R carries the derivative.
-#[inline]
-fn duals(vals: &[f64; 5]) -> [Dual2_64; 5] {
-    let mut d = vals.map(Dual2_64::from_re);
-    d[0] = d[0].derivative();
-    d
-}
-
 /// The compiled tree gives exmex's f, f', f'' (to rounding: the two associate sums and products
 /// differently) at sample points of a few tubes and amplitudes; NaN where exmex has NaN.
 fn agrees_with_exmex(tree: &Node, expr: &JetExpr, slots: &[usize]) -> bool {
@@ -354,7 +437,7 @@ fn agrees_with_exmex(tree: &Node, expr: &JetExpr, slots: &[usize]) -> bool {
         for k in 0..=6 {
             let r: f64 = ri + (ro - ri) * f64::from(k) / 6.0;
             let vals = [r, ri, ro, alpha, mu];
-            let (a, b) = (tree.eval(&duals(&vals)), eval_jet(expr, slots, &vals));
+            let (a, b) = (tree.dual(&vals), eval_jet(expr, slots, &vals));
             if !(close(a.re, b.re) && close(a.v1, b.v1) && close(a.v2, b.v2)) {
                 return false;
             }
@@ -391,7 +474,7 @@ impl UserPotential {
     pub fn eval(&self, tube: &Tube, alpha: f64, r: f64) -> PotentialValues {
         let vals = [r, tube.r_inner, tube.r_outer, alpha, tube.mu];
         let j = match &self.tree {
-            Some(t) => t.eval(&duals(&vals)),
+            Some(t) => t.dual(&vals),
             None => eval_jet(&self.expr, &self.slots, &vals),
         };
         PotentialValues { f: j.re, df: j.v1, ddf: j.v2 }

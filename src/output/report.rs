@@ -139,8 +139,8 @@ pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
         // Rounding can carry into the next power of ten (9.99999 -> 10.0000): one digit fewer.
         let decimals = (digits as i32 - 1 - e).max(0) as usize;
         let t = format!("{:.*}", decimals, x.abs());
-        let int_digits = t.split('.').next().map_or(0, |i| i.trim_start_matches('0').len()) as i32;
-        if int_digits > e + 1 && decimals > 0 {
+        let carried = t.parse::<f64>().is_ok_and(|v| v >= 10f64.powi(e + 1));
+        if carried && decimals > 0 {
             format!("{:.*}", decimals - 1, x.abs())
         } else {
             t
@@ -176,6 +176,8 @@ mod tests {
         assert_eq!(fmt_alpha(3.0e12), "+3.0000000000e12");
         assert_eq!(fmt_sig(9.9999999, 3, false), "10.0");
         assert_eq!(fmt_sig(-1.5e-9, 3, false), "-1.50e-9");
+        assert_eq!(fmt_sig(0.0026149999, 6, true), "+0.00261500");
+        assert_eq!(fmt_sig(0.00999999999, 3, false), "0.0100");
         assert_eq!(fmt_num(1e300), "1e300");
         assert_eq!(fmt_num(2.0), "2");
         assert_eq!(fmt_num(0.5), "0.5");
