@@ -244,40 +244,262 @@ impl Node {
             Op::Fun(_, g, a) => g(a.plain(v)),
         }
     }
+}
 
-    /// Value, first and second derivative in R.
-    #[inline]
-    fn dual(&self, v: &[f64; 5]) -> Dual2_64 {
-        if !self.r {
-            return Dual2_64::from_re(self.plain(v));
+/// One instruction of the [`Tape`]: `P*` work on the stack of plain numbers (R-independent
+/// values), `D*` on the stack of duals; `DxP` combines the dual below with the plain on top,
+/// `PxD` the plain below... (operand order as written: `PSubD` is p - d).
+#[derive(Debug, Clone, Copy)]
+enum Ins {
+    PConst(f64),
+    PVar(usize),
+    PNeg,
+    PAdd,
+    PSub,
+    PMul,
+    PDiv,
+    PPowI(i32),
+    PPow,
+    PFun(fn(f64) -> f64),
+    DR,
+    DNeg,
+    DAdd,
+    DSub,
+    DMul,
+    DDiv,
+    DSquare,
+    DPowI(i32),
+    DPow,
+    DFun(fn(Jet) -> Jet),
+    DAddP,
+    DSubP,
+    PSubD,
+    DMulP,
+    DDivP,
+    PDivD,
+    /// A dual base raised to a plain (non-integer) exponent, or a plain base to a dual one.
+    DPowP,
+    PPowD,
+}
+
+/// The deepest stack a tape may use (deeper expressions use the tree).
+const STACK: usize = 10;
+
+/// The compiled expression as a flat program over two small stacks: no recursion, no pointer
+/// chasing, the dual/plain choice of every operation made once at compile time.
+#[derive(Debug, Clone)]
+struct Tape(Vec<Ins>);
+
+impl Tape {
+    fn new(node: &Node) -> Option<Tape> {
+        let mut code = Vec::new();
+        emit(node, &mut code);
+        // Check the stack depths once.
+        let (mut p, mut d, mut pmax, mut dmax) = (0i32, 0i32, 0, 0);
+        for ins in &code {
+            let (dp, dd) = match ins {
+                Ins::PConst(_) | Ins::PVar(_) => (1, 0),
+                Ins::PNeg | Ins::PPowI(_) | Ins::PFun(_) => (0, 0),
+                Ins::PAdd | Ins::PSub | Ins::PMul | Ins::PDiv | Ins::PPow => (-1, 0),
+                Ins::DR => (0, 1),
+                Ins::DNeg | Ins::DSquare | Ins::DPowI(_) | Ins::DFun(_) => (0, 0),
+                Ins::DAdd | Ins::DSub | Ins::DMul | Ins::DDiv | Ins::DPow => (0, -1),
+                Ins::DAddP | Ins::DSubP | Ins::PSubD | Ins::DMulP | Ins::DDivP | Ins::PDivD | Ins::DPowP | Ins::PPowD => (-1, 0),
+            };
+            p += dp;
+            d += dd;
+            if p < 0 || d < 0 {
+                return None;
+            }
+            pmax = pmax.max(p);
+            dmax = dmax.max(d);
         }
-        match &self.op {
-            Op::Var(_) => Dual2_64::new(v[0], 1.0, 0.0),
-            Op::Neg(a) => -a.dual(v),
-            Op::Add(a, b) => match (a.r, b.r) {
-                (true, true) => a.dual(v) + b.dual(v),
-                (true, false) => a.dual(v) + b.plain(v),
-                _ => b.dual(v) + a.plain(v),
-            },
-            Op::Sub(a, b) => match (a.r, b.r) {
-                (true, true) => a.dual(v) - b.dual(v),
-                (true, false) => a.dual(v) - b.plain(v),
-                _ => -b.dual(v) + a.plain(v),
-            },
-            Op::Mul(a, b) => match (a.r, b.r) {
-                (true, true) => a.dual(v) * b.dual(v),
-                (true, false) => a.dual(v) * b.plain(v),
-                _ => b.dual(v) * a.plain(v),
-            },
-            Op::Div(a, b) => match (a.r, b.r) {
-                (true, false) => a.dual(v) / b.plain(v),
-                (false, _) => b.dual(v).recip() * a.plain(v),
-                _ => a.dual(v) / b.dual(v),
-            },
-            Op::PowI(a, n) => a.dual(v).powi(*n),
-            Op::Pow(a, b) => pow(Jet(a.dual(v)), Jet(b.dual(v))).0,
-            Op::Fun(f, _, a) => f(Jet(a.dual(v))).0,
-            Op::Const(c) => Dual2_64::from_re(*c),
+        (p + d == 1 && pmax <= STACK as i32 && dmax <= STACK as i32).then_some(Tape(code))
+    }
+
+    #[inline]
+    fn run(&self, v: &[f64; 5]) -> Dual2_64 {
+        let mut ps = [0.0f64; STACK];
+        let mut ds = [Dual2_64::from_re(0.0); STACK];
+        let (mut p, mut d) = (0usize, 0usize);
+        for ins in &self.0 {
+            match *ins {
+                Ins::PConst(c) => {
+                    ps[p] = c;
+                    p += 1;
+                }
+                Ins::PVar(i) => {
+                    ps[p] = v[i];
+                    p += 1;
+                }
+                Ins::PNeg => ps[p - 1] = -ps[p - 1],
+                Ins::PAdd => {
+                    p -= 1;
+                    ps[p - 1] += ps[p];
+                }
+                Ins::PSub => {
+                    p -= 1;
+                    ps[p - 1] -= ps[p];
+                }
+                Ins::PMul => {
+                    p -= 1;
+                    ps[p - 1] *= ps[p];
+                }
+                Ins::PDiv => {
+                    p -= 1;
+                    ps[p - 1] /= ps[p];
+                }
+                Ins::PPowI(n) => ps[p - 1] = ps[p - 1].powi(n),
+                Ins::PPow => {
+                    p -= 1;
+                    ps[p - 1] = pow_plain(ps[p - 1], ps[p]);
+                }
+                Ins::PFun(f) => ps[p - 1] = f(ps[p - 1]),
+                Ins::DR => {
+                    ds[d] = Dual2_64::new(v[0], 1.0, 0.0);
+                    d += 1;
+                }
+                Ins::DNeg => ds[d - 1] = -ds[d - 1],
+                Ins::DAdd => {
+                    d -= 1;
+                    ds[d - 1] = ds[d - 1] + ds[d];
+                }
+                Ins::DSub => {
+                    d -= 1;
+                    ds[d - 1] = ds[d - 1] - ds[d];
+                }
+                Ins::DMul => {
+                    d -= 1;
+                    ds[d - 1] = ds[d - 1] * ds[d];
+                }
+                Ins::DDiv => {
+                    d -= 1;
+                    ds[d - 1] = ds[d - 1] / ds[d];
+                }
+                Ins::DSquare => ds[d - 1] = ds[d - 1] * ds[d - 1],
+                Ins::DPowI(n) => ds[d - 1] = ds[d - 1].powi(n),
+                Ins::DPow => {
+                    d -= 1;
+                    ds[d - 1] = pow(Jet(ds[d - 1]), Jet(ds[d])).0;
+                }
+                Ins::DFun(f) => ds[d - 1] = f(Jet(ds[d - 1])).0,
+                Ins::DAddP => {
+                    p -= 1;
+                    ds[d - 1] = ds[d - 1] + ps[p];
+                }
+                Ins::DSubP => {
+                    p -= 1;
+                    ds[d - 1] = ds[d - 1] - ps[p];
+                }
+                Ins::PSubD => {
+                    p -= 1;
+                    ds[d - 1] = -ds[d - 1] + ps[p];
+                }
+                Ins::DMulP => {
+                    p -= 1;
+                    ds[d - 1] = ds[d - 1] * ps[p];
+                }
+                Ins::DDivP => {
+                    p -= 1;
+                    ds[d - 1] = ds[d - 1] * ps[p].recip();
+                }
+                Ins::PDivD => {
+                    p -= 1;
+                    ds[d - 1] = ds[d - 1].recip() * ps[p];
+                }
+                Ins::DPowP => {
+                    p -= 1;
+                    ds[d - 1] = pow(Jet(ds[d - 1]), Jet(Dual2_64::from_re(ps[p]))).0;
+                }
+                Ins::PPowD => {
+                    p -= 1;
+                    ds[d - 1] = pow(Jet(Dual2_64::from_re(ps[p])), Jet(ds[d - 1])).0;
+                }
+            }
+        }
+        if d == 1 {
+            ds[0]
+        } else {
+            Dual2_64::from_re(ps[0])
+        }
+    }
+}
+
+/// Post-order code of `n`: plain code for an R-independent subtree, dual code otherwise, with the
+/// operand that is plain pushed on the plain stack. Operands are emitted left then right, so the
+/// `PxD` forms (plain left operand) see the plain value pushed before the dual one.
+fn emit(n: &Node, code: &mut Vec<Ins>) {
+    if !n.r {
+        emit_plain(n, code);
+        return;
+    }
+    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, dd: Ins, dp: Ins, pd: Ins| {
+        match (a.r, b.r) {
+            (true, true) => {
+                emit(a, code);
+                emit(b, code);
+                code.push(dd);
+            }
+            (true, false) => {
+                emit(a, code);
+                emit_plain(b, code);
+                code.push(dp);
+            }
+            _ => {
+                emit_plain(a, code);
+                emit(b, code);
+                code.push(pd);
+            }
+        }
+    };
+    match &n.op {
+        Op::Var(_) => code.push(Ins::DR),
+        Op::Const(c) => code.push(Ins::PConst(*c)),
+        Op::Neg(a) => {
+            emit(a, code);
+            code.push(Ins::DNeg);
+        }
+        Op::Add(a, b) => bin(a, b, code, Ins::DAdd, Ins::DAddP, Ins::DAddP),
+        Op::Sub(a, b) => bin(a, b, code, Ins::DSub, Ins::DSubP, Ins::PSubD),
+        Op::Mul(a, b) => bin(a, b, code, Ins::DMul, Ins::DMulP, Ins::DMulP),
+        Op::Div(a, b) => bin(a, b, code, Ins::DDiv, Ins::DDivP, Ins::PDivD),
+        Op::Pow(a, b) => bin(a, b, code, Ins::DPow, Ins::DPowP, Ins::PPowD),
+        Op::PowI(a, k) => {
+            emit(a, code);
+            code.push(if *k == 2 { Ins::DSquare } else { Ins::DPowI(*k) });
+        }
+        Op::Fun(f, _, a) => {
+            emit(a, code);
+            code.push(Ins::DFun(*f));
+        }
+    }
+}
+
+fn emit_plain(n: &Node, code: &mut Vec<Ins>) {
+    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, ins: Ins| {
+        emit_plain(a, code);
+        emit_plain(b, code);
+        code.push(ins);
+    };
+    match &n.op {
+        Op::Const(c) => code.push(Ins::PConst(*c)),
+        Op::Var(i) => code.push(Ins::PVar(*i)),
+        Op::Neg(a) => {
+            emit_plain(a, code);
+            code.push(Ins::PNeg);
+        }
+        Op::Add(a, b) => bin(a, b, code, Ins::PAdd),
+        Op::Sub(a, b) => bin(a, b, code, Ins::PSub),
+        Op::Mul(a, b) => bin(a, b, code, Ins::PMul),
+        Op::Div(a, b) => bin(a, b, code, Ins::PDiv),
+        Op::Pow(a, b) => bin(a, b, code, Ins::PPow),
+        Op::PowI(a, k) => {
+            emit_plain(a, code);
+            code.push(Ins::PPowI(*k));
+        }
+        Op::Fun(_, g, a) => {
+            emit_plain(a, code);
+            code.push(Ins::PFun(*g));
         }
     }
 }
@@ -396,7 +618,7 @@ pub struct UserPotential {
     /// The arguments of every `abs(...)`, as expressions of their own (for [`Self::kinks`]).
     abs_args: Vec<(String, JetExpr, Vec<usize>)>,
     /// The fast evaluator, when it reproduced exmex at the sample points.
-    tree: Option<Node>,
+    tree: Option<Tape>,
 }
 
 impl fmt::Debug for UserPotential {
@@ -431,13 +653,13 @@ fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
 
 /// The compiled tree gives exmex's f, f', f'' (to rounding: the two associate sums and products
 /// differently) at sample points of a few tubes and amplitudes; NaN where exmex has NaN.
-fn agrees_with_exmex(tree: &Node, expr: &JetExpr, slots: &[usize]) -> bool {
+fn agrees_with_exmex(tree: &Tape, expr: &JetExpr, slots: &[usize]) -> bool {
     let close = |a: f64, b: f64| (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-9 * (a.abs() + b.abs());
     for (ri, ro, alpha, mu) in [(1.0, 2.0, 1.3, 1.0), (0.5, 3.2, -0.7, 2.5), (2.0, 2.5, 10.0, 0.3)] {
         for k in 0..=6 {
             let r: f64 = ri + (ro - ri) * f64::from(k) / 6.0;
             let vals = [r, ri, ro, alpha, mu];
-            let (a, b) = (tree.dual(&vals), eval_jet(expr, slots, &vals));
+            let (a, b) = (tree.run(&vals), eval_jet(expr, slots, &vals));
             if !(close(a.re, b.re) && close(a.v1, b.v1) && close(a.v2, b.v2)) {
                 return false;
             }
@@ -456,7 +678,7 @@ impl UserPotential {
             .iter()
             .map(|arg| compile(arg, text).map(|(e, s)| (arg.clone(), e, s)))
             .collect::<Result<Vec<_>, _>>()?;
-        let tree = compile_tree(text).filter(|t| agrees_with_exmex(t, &expr, &slots));
+        let tree = compile_tree(text).and_then(|t| Tape::new(&t)).filter(|t| agrees_with_exmex(t, &expr, &slots));
         Ok(UserPotential { text: text.to_string(), expr, slots, abs_args, tree })
     }
 
@@ -474,7 +696,7 @@ impl UserPotential {
     pub fn eval(&self, tube: &Tube, alpha: f64, r: f64) -> PotentialValues {
         let vals = [r, tube.r_inner, tube.r_outer, alpha, tube.mu];
         let j = match &self.tree {
-            Some(t) => t.dual(&vals),
+            Some(t) => t.run(&vals),
             None => eval_jet(&self.expr, &self.slots, &vals),
         };
         PotentialValues { f: j.re, df: j.v1, ddf: j.v2 }
