@@ -355,7 +355,14 @@ fn ratio_count(spec: &str) -> Result<usize, AppError> {
             "--ratios {spec} asks for {count} ratios: at most {MAX_RATIOS} (the curves are smooth; 60 to 200 ratios draw them)"
         )));
     }
-    Ok(parse_ratios(spec)?.len())
+    Ok(ratios_of(spec)?.len())
+}
+
+/// The ratios of a FIRST:LAST:COUNT spec; a malformed one is named in the message.
+fn ratios_of(spec: &str) -> Result<Vec<f64>, AppError> {
+    parse_ratios(spec).map_err(|_| {
+        AppError::Input(format!("invalid --ratios '{spec}': give FIRST:LAST:COUNT with 1 < FIRST < LAST and COUNT >= 2, e.g. 1.1:4:60"))
+    })
 }
 
 /// Refuses, before the work, a request estimated above the work limits, unless `force`.
@@ -369,7 +376,7 @@ pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError
     if work == Work::Sweep {
         if let Some(spec) = &scene.sweep {
             ratio_count(&spec.ratios)?;
-            let ratios = parse_ratios(&spec.ratios)?;
+            let ratios = ratios_of(&spec.ratios)?;
             let cores = rayon::current_num_threads().max(1) as f64;
             let per: f64 = ratios.iter().map(|&k| potentials.iter().map(|p| scan_seconds(k, m_min, m_max, user(p))).sum::<f64>()).sum();
             seconds += signs * per / cores;
@@ -557,7 +564,7 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
         .sweep
         .as_ref()
         .ok_or_else(|| AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into()))?;
-    let ratios = parse_ratios(&spec.ratios)?;
+    let ratios = ratios_of(&spec.ratios)?;
     let (m_min, m_max) = scene.modes.bounds()?;
     let s = settings(scene, Method::Riccati);
     let problems = scene.problems(m_min)?;
@@ -687,9 +694,9 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     let mut text = format!(
         "restube run: {}\nRo/Ri = {} (Ri = {}, Ro = {}), {} faces, m = {}..{}\n\n",
         scene.name.clone().unwrap_or_else(|| "scene".into()),
-        scene.tube.ratio(),
-        scene.tube.r_inner,
-        scene.tube.r_outer,
+        fmt_num(scene.tube.ratio()),
+        fmt_num(scene.tube.r_inner),
+        fmt_num(scene.tube.r_outer),
         scene.faces.name(),
         scene.modes.bounds()?.0,
         scene.modes.bounds()?.1

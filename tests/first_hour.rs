@@ -259,10 +259,15 @@ fn numbers_keep_their_significant_digits() {
     let text = stdout(&restube(&args));
     let printed: f64 = text.lines().find_map(|l| l.strip_prefix("critical: m = 8, alpha = ")).expect(&text).parse().unwrap();
     assert!(((printed - alpha) / alpha).abs() < 1e-10, "{printed} vs {alpha}\n{text}");
-    // Huge moduli print in scientific notation (not a 301-digit integer).
-    let text = stdout(&restube(&["threshold", "--mu", "1e300", "--m", "8"]));
-    assert!(text.contains("mu = 1e300"), "{text}");
+    // Huge moduli print in scientific notation (not a 101-digit integer) and give mu = 1's alpha;
+    // past 1e100 mu is refused (its square overflows), with the reason.
+    let text = stdout(&restube(&["threshold", "--mu", "1e100", "--m", "8"]));
+    assert!(text.contains("mu = 1e100"), "{text}");
+    assert!(text.contains("critical: m = 8, alpha = +2.5133628987"), "{text}");
     assert!(text.lines().all(|l| l.len() < 200), "{text}");
+    let o = restube(&["threshold", "--mu", "1e300", "--m", "8"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("thresholds do not depend on mu"), "{}", stderr(&o));
     // The sweep summary keeps digits of small alphas.
     let dir = tmpdir("digits");
     let o = restube(&["sweep", "--potential", "parabolic", "--ratios", "100:1000:2", "--m-max", "10", "--out", dir.to_str().unwrap()]);
@@ -351,6 +356,7 @@ fn bad_inputs() -> Vec<Vec<&'static str>> {
         vec!["threshold", "--potential", "alpha*mu*R*(R-Ri)*(R-Ro)*exp(-R^2)"],
         vec!["threshold", "--alpha-max", "-3"],
         vec!["threshold", "--mu", "0"],
+        vec!["threshold", "--mu", "1e300"],
         vec!["threshold", "--accuracy", "1e-20"],
         vec!["threshold", "--m-max", "100000"],
         vec!["sweep", "--ratios", "4:1:10"],

@@ -10,7 +10,7 @@ mod potential;
 mod residual_stress;
 mod tube;
 
-pub use error::ModelError;
+pub use error::{fmt_num, ModelError};
 pub use expression::UserPotential;
 pub use material::{MaterialPoint, neo_hookean_energy};
 pub use potential::{Potential, PotentialValues};

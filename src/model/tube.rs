@@ -33,8 +33,14 @@ impl Tube {
         if !(ri.is_finite() && ro.is_finite() && ri > 0.0 && ro > ri) {
             return Err(ModelError::Radii { ri, ro });
         }
-        if !(self.mu.is_finite() && self.mu > 0.0) {
-            return Err(ModelError::Parameter { name: "mu", value: self.mu, extra: " and > 0" });
+        // mu scales out of every threshold (alpha is in units of mu); beyond 1e+-100 its square
+        // and the stresses' products overflow or underflow in double precision.
+        if !(self.mu.is_finite() && (1e-100..=1e100).contains(&self.mu)) {
+            return Err(ModelError::Parameter {
+                name: "mu",
+                value: self.mu,
+                extra: " and between 1e-100 and 1e100; thresholds do not depend on mu (alpha is in units of mu), so mu = 1 loses nothing",
+            });
         }
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! The report of `restube eigen`: the FE threshold beside the Riccati clamped-face value of the
 //! same m, as JSON (`relative_difference = (alpha_FE - alpha_R) / alpha_R`) or text.
 
-use super::report::fmt_num;
+use super::report::{fmt_alpha, fmt_num};
 use crate::eigen::Evaluation;
 use serde::Serialize;
 
@@ -78,7 +78,14 @@ impl EigenReport {
     pub fn to_text(&self) -> String {
         let mut t = format!(
             "potential {}, Ro/Ri = {} (Ri = {}, Ro = {}, mu = {}), {}, {} face clamped, wrinkles on the {} face\n",
-            self.potential, self.ratio, self.r_inner, self.r_outer, self.mu, self.sign, self.clamped_face, self.wrinkling_face
+            self.potential,
+            fmt_num(self.ratio),
+            fmt_num(self.r_inner),
+            fmt_num(self.r_outer),
+            fmt_num(self.mu),
+            self.sign,
+            self.clamped_face,
+            self.wrinkling_face
         );
         t += &format!(
             "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s), {:.2} s\n",
@@ -91,10 +98,10 @@ impl EigenReport {
         } else {
             String::new()
         };
-        t += &format!("FE threshold:       alpha = {:+.10}, m = {}{pair}, {:.0} elements per wavelength on the free face\n", self.alpha, self.m, self.elements_per_wavelength);
+        t += &format!("FE threshold:       alpha = {}, m = {}{pair}, {:.0} elements per wavelength on the free face\n", fmt_alpha(self.alpha), self.m, self.elements_per_wavelength);
         match (self.riccati_alpha, self.relative_difference) {
             (Some(a), Some(d)) => {
-                t += &format!("Riccati (clamped):  alpha = {:+.10}, m = {}\n", a, self.m);
+                t += &format!("Riccati (clamped):  alpha = {}, m = {}\n", fmt_alpha(a), self.m);
                 t += &format!("relative difference {:+.3e}: ", d);
                 let order = if self.element.starts_with("taylor") { "O(h^4)" } else { "O(h^2)" };
                 t += &if self.agrees() == Some(true) {

@@ -69,13 +69,13 @@ impl ThresholdReport {
             let mark = if Some(*t) == self.critical { "  <- critical" } else { "" };
             match (t.alpha, self.errors.iter().find(|e| e.m == t.m)) {
                 (Some(a), _) => s += &format!("  {:4}   {}{}\n", t.m, fmt_alpha(a), mark),
-                (None, Some(e)) => s += &format!("  {:4}   failed: {}\n", t.m, e.error),
+                (None, Some(_)) => s += &format!("  {:4}   failed (the reason is below)\n", t.m),
                 (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
             }
         }
         s += &self.critical_line();
         s.push('\n');
-        for n in self.notes() {
+        for n in self.failure_lines().into_iter().chain(self.notes()) {
             s += &n;
             s.push('\n');
         }
@@ -152,15 +152,8 @@ pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
     format!("{s}{body}")
 }
 
-/// Shortest round-trip form of an input number for text output (`2`, `0.5`), in scientific
-/// notation when very large or small (`1e300`, not a 301-digit integer).
-pub fn fmt_num(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
+/// Shortest round-trip form of an input number for text output (`2`, `0.5`, `1e300`).
+pub use crate::model::fmt_num;
 
 #[cfg(test)]
 mod tests {
