@@ -20,7 +20,9 @@ fn scans(c: &mut Criterion) {
             let pot = Potential::parse(text).unwrap();
             let p = StabilityProblem::new(pot, Tube::with_ratio(2.0).unwrap(), Sign::Tensile, Faces::Free, 2).unwrap();
             let s = ThresholdSettings::default();
-            g.bench_function(format!("{builtin}_{label}"), |b| b.iter(|| scan_modes(black_box(&p), 2, 60, &s).unwrap()));
+            g.bench_function(format!("{builtin}_{label}"), |b| {
+                b.iter(|| scan_modes(black_box(&p), 2, 60, &s).unwrap())
+            });
         }
     }
     g.finish();

@@ -15,14 +15,28 @@ fn main() {
         ("exponential", "alpha*mu*R*(exp(R/Ri-1)-1)*(exp(R/Ro-1)-1)"),
     ];
     let s = ThresholdSettings::default();
-    println!("{:<12} {:>12} {:>14} {:>8}", "potential", "built-in ms", "expression ms", "ratio");
+    println!(
+        "{:<12} {:>12} {:>14} {:>8}",
+        "potential", "built-in ms", "expression ms", "ratio"
+    );
     for (builtin, expr) in cases {
         let problem = |text: &str| {
-            StabilityProblem::new(Potential::parse(text).unwrap(), Tube::with_ratio(2.0).unwrap(), Sign::Tensile, Faces::Free, 2).unwrap()
+            StabilityProblem::new(
+                Potential::parse(text).unwrap(),
+                Tube::with_ratio(2.0).unwrap(),
+                Sign::Tensile,
+                Faces::Free,
+                2,
+            )
+            .unwrap()
         };
         let (pb, pe) = (problem(builtin), problem(expr));
         let (a, b) = (scan_modes(&pb, 2, 60, &s).unwrap(), scan_modes(&pe, 2, 60, &s).unwrap());
-        let agree = a.modes.iter().zip(&b.modes).all(|(x, y)| (x.alpha.unwrap() - y.alpha.unwrap()).abs() < 1e-9 * x.alpha.unwrap().abs());
+        let agree = a
+            .modes
+            .iter()
+            .zip(&b.modes)
+            .all(|(x, y)| (x.alpha.unwrap() - y.alpha.unwrap()).abs() < 1e-9 * x.alpha.unwrap().abs());
         let (mut tb, mut te, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..15 {
             let t = Instant::now();

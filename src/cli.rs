@@ -805,11 +805,16 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
     let dir = scene.out.clone();
     prepare_output(petsc, dir.as_deref())?;
     let mut reports = Vec::new();
-    for p in scene.problems(m_min)? {
+    let problems = scene.problems(m_min)?;
+    let progress = if petsc.rank() == 0 { Progress::new(problems.len() as u64, "problems") } else { Progress::hidden() };
+    for p in problems {
+        progress.set_message(&format!("eigen {} {}", p.potential, p.sign.name()));
         let p = StabilityProblem { faces: Faces::Clamped, ..p };
         // Rank 0 writes the files: agree before the next (collective) problem.
         let report = crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
         reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
+        progress.step();
     }
+    progress.finish();
     Ok(reports)
 }

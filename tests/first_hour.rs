@@ -7,7 +7,10 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn restube(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_restube")).args(args).output().expect("run restube")
+    Command::new(env!("CARGO_BIN_EXE_restube"))
+        .args(args)
+        .output()
+        .expect("run restube")
 }
 
 fn stdout(o: &Output) -> String {
@@ -50,9 +53,17 @@ fn an_unwritable_output_ends_every_rank_within_seconds() {
             let (o, took) = mpirun(2, &args);
             let err = stderr(&o);
             assert_ne!(o.status.code(), Some(124), "{args:?} hung:\n{err}");
-            assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?}: exit {:?}\n{err}", o.status.code());
+            assert!(
+                matches!(o.status.code(), Some(1 | 2)),
+                "{args:?}: exit {:?}\n{err}",
+                o.status.code()
+            );
             assert!(took < Duration::from_secs(20), "{args:?} took {took:?}");
-            assert_eq!(err.matches("cannot write to the output directory").count(), 1, "{args:?}: one message from rank 0:\n{err}");
+            assert_eq!(
+                err.matches("cannot write to the output directory").count(),
+                1,
+                "{args:?}: one message from rank 0:\n{err}"
+            );
         }
     }
     // The serial commands check before the work too.
@@ -60,7 +71,11 @@ fn an_unwritable_output_ends_every_rank_within_seconds() {
         let args = [cmd, &["--out", "/proc/restube"]].concat();
         let o = restube(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains("cannot write to the output directory /proc/restube"), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("cannot write to the output directory /proc/restube"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
         assert!(o.stdout.is_empty());
     }
 }
@@ -71,42 +86,109 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
     let dir = tmpdir("failures");
     let d = dir.to_str().unwrap().to_string();
     let scene = dir.join("stiff.toml");
-    std::fs::write(&scene, "name = \"stiff\"\npotential = \"exponential\"\n[tube]\nr_inner = 1.0\nr_outer = 10.0\n[modes]\nm = 2\n").unwrap();
-    let json = restube(&["threshold", "--potential", "exponential", "--ratio", "10", "--m", "2", "--format", "json"]);
+    std::fs::write(
+        &scene,
+        "name = \"stiff\"\npotential = \"exponential\"\n[tube]\nr_inner = 1.0\nr_outer = 10.0\n[modes]\nm = 2\n",
+    )
+    .unwrap();
+    let json = restube(&[
+        "threshold",
+        "--potential",
+        "exponential",
+        "--ratio",
+        "10",
+        "--m",
+        "2",
+        "--format",
+        "json",
+    ]);
     assert_eq!(json.status.code(), Some(1), "{}", stderr(&json));
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
-    let reason = v["errors"][0]["error"].as_str().expect("the failure and its reason").to_string();
+    let reason = v["errors"][0]["error"]
+        .as_str()
+        .expect("the failure and its reason")
+        .to_string();
     let line = format!("m = 2: failed: {reason}");
     let runs: Vec<(Vec<String>, Output)> = std::thread::scope(|s| {
         let cases: Vec<Vec<String>> = vec![
-            vec!["threshold".into(), "--potential".into(), "exponential".into(), "--ratio".into(), "10".into(), "--m".into(), "2".into()],
-            vec!["mode".into(), "--potential".into(), "exponential".into(), "--ratio".into(), "10".into(), "--m".into(), "2".into(), "--out".into(), d.clone()],
-            vec!["sweep".into(), "--potential".into(), "exponential".into(), "--ratios".into(), "5:10:2".into(), "--m".into(), "2".into(), "--out".into(), d.clone()],
+            vec![
+                "threshold".into(),
+                "--potential".into(),
+                "exponential".into(),
+                "--ratio".into(),
+                "10".into(),
+                "--m".into(),
+                "2".into(),
+            ],
+            vec![
+                "mode".into(),
+                "--potential".into(),
+                "exponential".into(),
+                "--ratio".into(),
+                "10".into(),
+                "--m".into(),
+                "2".into(),
+                "--out".into(),
+                d.clone(),
+            ],
+            vec![
+                "sweep".into(),
+                "--potential".into(),
+                "exponential".into(),
+                "--ratios".into(),
+                "5:10:2".into(),
+                "--m".into(),
+                "2".into(),
+                "--out".into(),
+                d.clone(),
+            ],
             vec!["run".into(), scene.to_str().unwrap().into(), "--out".into(), d.clone()],
         ];
         let handles: Vec<_> = cases
             .into_iter()
-            .map(|c| s.spawn(move || {
-                let args: Vec<&str> = c.iter().map(String::as_str).collect();
-                let o = restube(&args);
-                (c, o)
-            }))
+            .map(|c| {
+                s.spawn(move || {
+                    let args: Vec<&str> = c.iter().map(String::as_str).collect();
+                    let o = restube(&args);
+                    (c, o)
+                })
+            })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     for (args, o) in runs {
         let (out, err) = (stdout(&o), stderr(&o));
-        assert_eq!(o.status.code(), Some(1), "{args:?}: the same exit code as threshold:\n{out}\n{err}");
-        assert!(out.contains(&format!("{line}")) || out.contains(&format!("Ro/Ri = 10, {line}")), "{args:?}: the same failure line:\n{out}");
+        assert_eq!(
+            o.status.code(),
+            Some(1),
+            "{args:?}: the same exit code as threshold:\n{out}\n{err}"
+        );
+        assert!(
+            out.contains(&format!("{line}")) || out.contains(&format!("Ro/Ri = 10, {line}")),
+            "{args:?}: the same failure line:\n{out}"
+        );
         assert!(err.contains("could not be computed"), "{args:?}: {err}");
-        assert!(!out.contains("no threshold below"), "{args:?}: a failure is not stability:\n{out}");
+        assert!(
+            !out.contains("no threshold below"),
+            "{args:?}: a failure is not stability:\n{out}"
+        );
     }
 }
 
 #[test]
 fn expressions_as_people_write_them() {
     let json = |p: &str| {
-        let o = restube(&["threshold", "--potential", p, "--ratio", "2", "--m", "8", "--format", "json"]);
+        let o = restube(&[
+            "threshold",
+            "--potential",
+            p,
+            "--ratio",
+            "2",
+            "--m",
+            "8",
+            "--format",
+            "json",
+        ]);
         assert!(o.status.success(), "{p}: {}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         v["critical"]["alpha"].as_f64().unwrap()
@@ -119,12 +201,27 @@ fn expressions_as_people_write_them() {
     assert!((json("pi*alpha*mu*R*(R-Ri)*(R-Ro)/(pi*Ri^2)") - base).abs() < 1e-8 * base);
     assert!((json("-alpha*mu*R*(R-Ri)*abs(R-Ro)/Ri^2") - base).abs() < 1e-8 * base);
     // abs with its kink inside the wall: computed, with a warning naming the radius.
-    let o = restube(&["threshold", "--potential", "alpha*mu*R*(R-Ri)*(R-Ro)*abs(R-1.5)", "--ratio", "2", "--m", "8"]);
+    let o = restube(&[
+        "threshold",
+        "--potential",
+        "alpha*mu*R*(R-Ri)*(R-Ro)*abs(R-1.5)",
+        "--ratio",
+        "2",
+        "--m",
+        "8",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("abs(R-1.5) changes sign at R = 1.5"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("abs(R-1.5) changes sign at R = 1.5"),
+        "{}",
+        stderr(&o)
+    );
     // Messages name the bad token and its position, never the parser's internals.
     for (expr, needle) in [
-        ("alpha*mu*R*(R-Ri)*(R-Ro)*sinh2(R)", "unknown function 'sinh2' at position 26"),
+        (
+            "alpha*mu*R*(R-Ri)*(R-Ro)*sinh2(R)",
+            "unknown function 'sinh2' at position 26",
+        ),
         ("alpha*mu*R*(R-Ri)*(R-Ro)*q", "unknown variable 'q' at position 26"),
         ("alpha*mu*R*(R-Ri)*(R-Ro)**2", "'**' at position 25 is not an operator"),
         ("alpha*mu*R*(R-Ri)*(R-Ro)*2..0", "malformed number '2..0'"),
@@ -144,7 +241,8 @@ fn expressions_as_people_write_them() {
             assert!(!err.contains(internal), "{expr}: parser internals in {err}");
         }
     }
-    // The grammar is in --help.
+    // The grammar is in --help, the exit codes in the top-level help.
+    assert!(stdout(&restube(&["--help"])).contains("Exit codes:"));
     let help = stdout(&restube(&["threshold", "--help"]));
     for word in ["1e-3", "pi", "abs", "sqrt", "-(R^2)"] {
         assert!(help.contains(word), "--help lacks {word}");
@@ -190,9 +288,18 @@ fn every_scene_table_rejects_unknown_keys() {
         }
     }
     for (text, needle) in [
-        ("potential = []\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n", "potential = [] lists nothing"),
-        ("potential = \"parabolic\"\nsign = []\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n", "sign = [] lists nothing"),
-        ("potential = \"parabolic\"\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n[modes]\nm = 8\nm_min = 10\n", "not both"),
+        (
+            "potential = []\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n",
+            "potential = [] lists nothing",
+        ),
+        (
+            "potential = \"parabolic\"\nsign = []\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n",
+            "sign = [] lists nothing",
+        ),
+        (
+            "potential = \"parabolic\"\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n[modes]\nm = 8\nm_min = 10\n",
+            "not both",
+        ),
     ] {
         let f = dir.join("case.toml");
         std::fs::write(&f, text).unwrap();
@@ -200,6 +307,14 @@ fn every_scene_table_rejects_unknown_keys() {
         assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{text}: {}", stderr(&o));
     }
+    // The shipped user-potential scene says what restube computes: the outer face wrinkles (its
+    // hoop stress is the more compressive), so "clamped" holds the inner one.
+    let user = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/user_potential.toml");
+    let v: serde_json::Value =
+        serde_json::from_slice(&restube(&["threshold", "--scene", user, "--m", "5", "--format", "json"]).stdout)
+            .unwrap();
+    assert_eq!(v["wrinkling_face"], "outer");
+    assert!(std::fs::read_to_string(user).unwrap().contains("clamped inner face"));
     // Flags: a lone radius is refused the same way for either face; --m with a range is refused.
     for args in [&["threshold", "--r-inner", "2"][..], &["threshold", "--r-outer", "5"]] {
         let o = restube(args);
@@ -210,10 +325,17 @@ fn every_scene_table_rejects_unknown_keys() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not both"), "{}", stderr(&o));
     // Radii with --ratio: either face sets the scale.
-    for args in [&["--ratio", "3", "--r-inner", "2"][..], &["--ratio", "3", "--r-outer", "6"]] {
+    for args in [
+        &["--ratio", "3", "--r-inner", "2"][..],
+        &["--ratio", "3", "--r-outer", "6"],
+    ] {
         let o = restube(&[&["threshold", "--m", "8", "--format", "json"], args].concat());
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        assert_eq!((v["r_inner"].as_f64(), v["r_outer"].as_f64()), (Some(2.0), Some(6.0)), "{args:?}");
+        assert_eq!(
+            (v["r_inner"].as_f64(), v["r_outer"].as_f64()),
+            (Some(2.0), Some(6.0)),
+            "{args:?}"
+        );
     }
 }
 
@@ -230,7 +352,11 @@ fn unbounded_work_is_refused_before_it_starts() {
         let o = restube(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
-        assert!(start.elapsed() < Duration::from_secs(10), "{args:?} took {:?}", start.elapsed());
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "{args:?} took {:?}",
+            start.elapsed()
+        );
     }
 }
 
@@ -238,14 +364,30 @@ fn unbounded_work_is_refused_before_it_starts() {
 fn petsc_option_typos_are_warned_and_non_options_refused() {
     let (o, _) = mpirun(1, &["eigen", "--mesh-n", "6", "--", "-eps_nevv", "5"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("PETSc option -eps_nevv 5 was given but never used"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("PETSc option -eps_nevv 5 was given but never used"),
+        "{}",
+        stderr(&o)
+    );
     // A used option is not reported.
     let (o, _) = mpirun(1, &["eigen", "--mesh-n", "6", "--", "-eps_ncv", "12"]);
-    assert!(o.status.success() && !stderr(&o).contains("never used"), "{}", stderr(&o));
-    for (args, needle) in [(&["--", "eps_view"][..], "did you mean -eps_view"), (&["--", "-eps_nev", "5", "6"], "'6' is neither")] {
+    assert!(
+        o.status.success() && !stderr(&o).contains("never used"),
+        "{}",
+        stderr(&o)
+    );
+    for (args, needle) in [
+        (&["--", "eps_view"][..], "did you mean -eps_view"),
+        (&["--", "-eps_nev", "5", "6"], "'6' is neither"),
+    ] {
         let (o, _) = mpirun(2, &[&["eigen", "--mesh-n", "6"], args].concat());
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        assert_eq!(stderr(&o).matches(needle).count(), 1, "{args:?}: one message:\n{}", stderr(&o));
+        assert_eq!(
+            stderr(&o).matches(needle).count(),
+            1,
+            "{args:?}: one message:\n{}",
+            stderr(&o)
+        );
     }
 }
 
@@ -253,12 +395,21 @@ fn petsc_option_typos_are_warned_and_non_options_refused() {
 fn numbers_keep_their_significant_digits() {
     // A thick wall: alpha_c is small; the text keeps 11 significant digits of the JSON value.
     let args = ["threshold", "--potential", "parabolic", "--ratio", "1000", "--m", "8"];
-    let v: serde_json::Value = serde_json::from_slice(&restube(&[&args[..], &["--format", "json"]].concat()).stdout).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&restube(&[&args[..], &["--format", "json"]].concat()).stdout).unwrap();
     let alpha = v["critical"]["alpha"].as_f64().unwrap();
     assert!(alpha.abs() < 1e-3, "{alpha}");
     let text = stdout(&restube(&args));
-    let printed: f64 = text.lines().find_map(|l| l.strip_prefix("critical: m = 8, alpha = ")).expect(&text).parse().unwrap();
-    assert!(((printed - alpha) / alpha).abs() < 1e-10, "{printed} vs {alpha}\n{text}");
+    let printed: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("critical: m = 8, alpha = "))
+        .expect(&text)
+        .parse()
+        .unwrap();
+    assert!(
+        ((printed - alpha) / alpha).abs() < 1e-10,
+        "{printed} vs {alpha}\n{text}"
+    );
     // Huge moduli print in scientific notation (not a 101-digit integer) and give mu = 1's alpha;
     // past 1e100 mu is refused (its square overflows), with the reason.
     let text = stdout(&restube(&["threshold", "--mu", "1e100", "--m", "8"]));
@@ -270,7 +421,17 @@ fn numbers_keep_their_significant_digits() {
     assert!(stderr(&o).contains("thresholds do not depend on mu"), "{}", stderr(&o));
     // The sweep summary keeps digits of small alphas.
     let dir = tmpdir("digits");
-    let o = restube(&["sweep", "--potential", "parabolic", "--ratios", "100:1000:2", "--m-max", "10", "--out", dir.to_str().unwrap()]);
+    let o = restube(&[
+        "sweep",
+        "--potential",
+        "parabolic",
+        "--ratios",
+        "100:1000:2",
+        "--m-max",
+        "10",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stdout(&o).contains("+0.00000"), "{}", stdout(&o));
     assert!(stdout(&o).contains("e-"), "{}", stdout(&o));
@@ -281,7 +442,19 @@ fn csv_and_json_outputs_are_complete() {
     let dir = tmpdir("tables");
     let d = dir.to_str().unwrap();
     // alpha_max 3: m = 8 has a threshold (2.51), m = 2 (3.84) has none below 3.
-    let o = restube(&["sweep", "--potential", "parabolic", "--ratios", "1.9:2:2", "--m-max", "9", "--alpha-max", "3", "--out", d]);
+    let o = restube(&[
+        "sweep",
+        "--potential",
+        "parabolic",
+        "--ratios",
+        "1.9:2:2",
+        "--m-max",
+        "9",
+        "--alpha-max",
+        "3",
+        "--out",
+        d,
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("sweep_parabolic_tensile_free.csv")).unwrap();
     let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
@@ -289,19 +462,32 @@ fn csv_and_json_outputs_are_complete() {
     assert_eq!(row[1], "8", "critical m as an integer: {csv}");
     assert_eq!(row[3], "none", "no threshold below alpha_max: {csv}");
     assert!(!csv.contains("e1,") && !csv.contains(",,"), "{csv}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("sweep_parabolic_tensile_free.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep_parabolic_tensile_free.json")).unwrap()).unwrap();
     for key in ["potential", "ratios", "sign", "faces", "mu"] {
         assert!(!v[key].is_null(), "sweep JSON lacks {key}");
     }
     // A failed wavenumber is "failed", not blank.
-    let o = restube(&["sweep", "--potential", "exponential", "--ratios", "5:10:2", "--m", "2", "--out", d]);
+    let o = restube(&[
+        "sweep",
+        "--potential",
+        "exponential",
+        "--ratios",
+        "5:10:2",
+        "--m",
+        "2",
+        "--out",
+        d,
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let csv = std::fs::read_to_string(dir.join("sweep_exponential_tensile_free.csv")).unwrap();
     assert!(csv.lines().last().unwrap().ends_with(",failed,failed,failed"), "{csv}");
     // The mode JSON says what it is the mode of.
     let o = restube(&["mode", "--potential", "parabolic", "--m", "8", "--out", d]);
     assert!(o.status.success());
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("mode_parabolic_tensile_free_m8.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("mode_parabolic_tensile_free_m8.json")).unwrap())
+            .unwrap();
     for key in ["potential", "ratio", "sign", "faces", "m", "alpha", "r", "u", "v"] {
         assert!(!v[key].is_null(), "mode JSON lacks {key}");
     }
@@ -310,11 +496,30 @@ fn csv_and_json_outputs_are_complete() {
 #[test]
 fn hdf5_holds_the_taylor_hood_p2_field_and_the_parameters() {
     let dir = tmpdir("hdf5");
-    let (o, _) = mpirun(2, &["eigen", "--element", "taylor-hood", "--mesh-n", "4", "--format", "json", "--out", dir.to_str().unwrap()]);
+    let (o, _) = mpirun(
+        2,
+        &[
+            "eigen",
+            "--element",
+            "taylor-hood",
+            "--mesh-n",
+            "4",
+            "--format",
+            "json",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(r["faces"], "clamped");
-    let h5 = r["files"].as_array().unwrap().iter().find_map(|f| f.as_str().filter(|f| f.ends_with(".h5"))).unwrap().to_string();
+    let h5 = r["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|f| f.as_str().filter(|f| f.ends_with(".h5")))
+        .unwrap()
+        .to_string();
     let f = hdf5::File::open(&h5).unwrap();
     let topo = f.dataset("mesh/topology").unwrap();
     assert_eq!(topo.shape()[1], 6, "6-node triangles");
@@ -326,17 +531,32 @@ fn hdf5_holds_the_taylor_hood_p2_field_and_the_parameters() {
     assert!(geometry > cells / 2 + cells, "{geometry} nodes for {cells} cells");
     assert_eq!(f.dataset("fields/displacement").unwrap().shape(), vec![geometry, 3]);
     let m = f.attr("m").unwrap();
-    assert!(matches!(m.dtype().unwrap().to_descriptor().unwrap(), hdf5::types::TypeDescriptor::Integer(_)), "m is an integer");
+    assert!(
+        matches!(
+            m.dtype().unwrap().to_descriptor().unwrap(),
+            hdf5::types::TypeDescriptor::Integer(_)
+        ),
+        "m is an integer"
+    );
     assert_eq!(m.read_scalar::<i64>().unwrap(), r["m"].as_i64().unwrap());
-    assert_eq!(f.attr("dofs").unwrap().read_scalar::<i64>().unwrap(), r["dofs"].as_i64().unwrap());
+    assert_eq!(
+        f.attr("dofs").unwrap().read_scalar::<i64>().unwrap(),
+        r["dofs"].as_i64().unwrap()
+    );
     for key in ["potential", "sign", "element", "faces"] {
         let v: hdf5::types::VarLenUnicode = f.attr(key).unwrap().read_scalar().unwrap();
         assert!(!v.as_str().is_empty(), "{key}");
     }
-    assert_eq!(f.attr("alpha").unwrap().read_scalar::<f64>().unwrap(), r["alpha"].as_f64().unwrap());
+    assert_eq!(
+        f.attr("alpha").unwrap().read_scalar::<f64>().unwrap(),
+        r["alpha"].as_f64().unwrap()
+    );
     assert!(f.attr("ratio").is_ok());
     if r["multiplicity"] == 2 {
-        assert!(f.dataset("fields/displacement_pair").is_ok(), "both members of the cos/sin pair");
+        assert!(
+            f.dataset("fields/displacement_pair").is_ok(),
+            "both members of the cos/sin pair"
+        );
     }
     let xdmf = std::fs::read_to_string(h5.replace(".h5", ".xdmf")).unwrap();
     assert!(xdmf.contains("Triangle_6"), "{xdmf}");
@@ -379,18 +599,44 @@ fn the_readme_bad_input_table_is_true() {
         let err = stderr(&o);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(matches!(code, 1 | 2), "{args:?}: exit {code}: {err}");
-        let first = err.lines().find(|l| l.starts_with("error:") || l.starts_with("warning:")).unwrap_or("").trim();
-        let quoted: Vec<String> = args.iter().map(|a| if a.contains(['*', '(', ' ']) { format!("'{a}'") } else { a.to_string() }).collect();
+        let first = err
+            .lines()
+            .find(|l| l.starts_with("error:") || l.starts_with("warning:"))
+            .unwrap_or("")
+            .trim();
+        let quoted: Vec<String> = args
+            .iter()
+            .map(|a| {
+                if a.contains(['*', '(', ' ']) {
+                    format!("'{a}'")
+                } else {
+                    a.to_string()
+                }
+            })
+            .collect();
         let message = first.replace('|', "\\|");
-        table += &format!("| `restube {}` | {code} | {message} |\n", quoted.join(" ").replace('|', "\\|"));
+        table += &format!(
+            "| `restube {}` | {code} | {message} |\n",
+            quoted.join(" ").replace('|', "\\|")
+        );
     }
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
     let readme = std::fs::read_to_string(path).unwrap();
-    let (start, end) = ("<!-- bad-input-table: generated by tests/first_hour.rs -->\n", "<!-- end of bad-input-table -->");
-    let (a, b) = (readme.find(start).expect("README has the table's start marker") + start.len(), readme.find(end).expect("and its end marker"));
+    let (start, end) = (
+        "<!-- bad-input-table: generated by tests/first_hour.rs -->\n",
+        "<!-- end of bad-input-table -->",
+    );
+    let (a, b) = (
+        readme.find(start).expect("README has the table's start marker") + start.len(),
+        readme.find(end).expect("and its end marker"),
+    );
     if std::env::var("RESTUBE_UPDATE_README").is_ok() {
         std::fs::write(path, format!("{}{table}{}", &readme[..a], &readme[b..])).unwrap();
     } else {
-        assert_eq!(readme[a..b], table, "the README's bad-input table is stale: rerun with RESTUBE_UPDATE_README=1");
+        assert_eq!(
+            readme[a..b],
+            table,
+            "the README's bad-input table is stale: rerun with RESTUBE_UPDATE_README=1"
+        );
     }
 }

@@ -31,8 +31,10 @@ use std::str::FromStr;
 /// The variable names a potential expression may use.
 pub const VARIABLES: [&str; 5] = ["R", "Ri", "Ro", "alpha", "mu"];
 /// The functions a potential expression may call.
-pub const FUNCTIONS: [&str; 17] =
-    ["sqrt", "exp", "ln", "log", "log10", "log2", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "abs", "cbrt"];
+pub const FUNCTIONS: [&str; 17] = [
+    "sqrt", "exp", "ln", "log", "log10", "log2", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh",
+    "abs", "cbrt",
+];
 /// The named constants.
 pub const CONSTANTS: [&str; 4] = ["pi", "PI", "π", "e"];
 
@@ -94,11 +96,48 @@ impl MakeOperators<Jet> for JetOps {
     fn make<'a>() -> Vec<Operator<'a, Jet>> {
         let c = |x: f64| Jet(Dual2_64::from_re(x));
         vec![
-            Operator::make_bin("^", BinOp { apply: pow, prio: 4, is_commutative: false }),
-            Operator::make_bin("*", BinOp { apply: |a, b| Jet(a.0 * b.0), prio: 2, is_commutative: true }),
-            Operator::make_bin("/", BinOp { apply: |a, b| Jet(a.0 / b.0), prio: 3, is_commutative: false }),
-            Operator::make_bin_unary("+", BinOp { apply: |a, b| Jet(a.0 + b.0), prio: 0, is_commutative: true }, |a| a),
-            Operator::make_bin_unary("-", BinOp { apply: |a, b| Jet(a.0 - b.0), prio: 1, is_commutative: false }, |a| Jet(-a.0)),
+            Operator::make_bin(
+                "^",
+                BinOp {
+                    apply: pow,
+                    prio: 4,
+                    is_commutative: false,
+                },
+            ),
+            Operator::make_bin(
+                "*",
+                BinOp {
+                    apply: |a, b| Jet(a.0 * b.0),
+                    prio: 2,
+                    is_commutative: true,
+                },
+            ),
+            Operator::make_bin(
+                "/",
+                BinOp {
+                    apply: |a, b| Jet(a.0 / b.0),
+                    prio: 3,
+                    is_commutative: false,
+                },
+            ),
+            Operator::make_bin_unary(
+                "+",
+                BinOp {
+                    apply: |a, b| Jet(a.0 + b.0),
+                    prio: 0,
+                    is_commutative: true,
+                },
+                |a| a,
+            ),
+            Operator::make_bin_unary(
+                "-",
+                BinOp {
+                    apply: |a, b| Jet(a.0 - b.0),
+                    prio: 1,
+                    is_commutative: false,
+                },
+                |a| Jet(-a.0),
+            ),
             Operator::make_unary("abs", abs),
             Operator::make_unary("sin", |a| Jet(a.0.sin())),
             Operator::make_unary("cos", |a| Jet(a.0.cos())),
@@ -201,12 +240,18 @@ impl Node {
     /// `make(self, other)`, folded when both are constants; x^n for integer constants n.
     fn fold(self, other: Node, make: fn(Box<Node>, Box<Node>) -> Op) -> Node {
         let r = self.r || other.r;
-        Node { op: make(Box::new(self), Box::new(other)), r }.folded()
+        Node {
+            op: make(Box::new(self), Box::new(other)),
+            r,
+        }
+        .folded()
     }
 
     fn folded(self) -> Node {
         let all_const = match &self.op {
-            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::Pow(a, b) => a.constant().is_some() && b.constant().is_some(),
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::Pow(a, b) => {
+                a.constant().is_some() && b.constant().is_some()
+            }
             Op::Neg(a) | Op::PowI(a, _) | Op::Fun(_, _, a) => a.constant().is_some(),
             _ => false,
         };
@@ -215,8 +260,14 @@ impl Node {
         }
         match self.op {
             Op::Pow(a, b) => match b.constant() {
-                Some(e) if e.fract() == 0.0 && e.abs() < 1e9 => Node { op: Op::PowI(a, e as i32), r: self.r },
-                _ => Node { op: Op::Pow(a, b), r: self.r },
+                Some(e) if e.fract() == 0.0 && e.abs() < 1e9 => Node {
+                    op: Op::PowI(a, e as i32),
+                    r: self.r,
+                },
+                _ => Node {
+                    op: Op::Pow(a, b),
+                    r: self.r,
+                },
             },
             op => Node { op, r: self.r },
         }
@@ -304,7 +355,14 @@ impl Tape {
                 Ins::DR => (0, 1),
                 Ins::DNeg | Ins::DSquare | Ins::DPowI(_) | Ins::DFun(_) => (0, 0),
                 Ins::DAdd | Ins::DSub | Ins::DMul | Ins::DDiv | Ins::DPow => (0, -1),
-                Ins::DAddP | Ins::DSubP | Ins::PSubD | Ins::DMulP | Ins::DDivP | Ins::PDivD | Ins::DPowP | Ins::PPowD => (-1, 0),
+                Ins::DAddP
+                | Ins::DSubP
+                | Ins::PSubD
+                | Ins::DMulP
+                | Ins::DDivP
+                | Ins::PDivD
+                | Ins::DPowP
+                | Ins::PPowD => (-1, 0),
             };
             p += dp;
             d += dd;
@@ -433,23 +491,21 @@ fn emit(n: &Node, code: &mut Vec<Ins>) {
         emit_plain(n, code);
         return;
     }
-    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, dd: Ins, dp: Ins, pd: Ins| {
-        match (a.r, b.r) {
-            (true, true) => {
-                emit(a, code);
-                emit(b, code);
-                code.push(dd);
-            }
-            (true, false) => {
-                emit(a, code);
-                emit_plain(b, code);
-                code.push(dp);
-            }
-            _ => {
-                emit_plain(a, code);
-                emit(b, code);
-                code.push(pd);
-            }
+    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, dd: Ins, dp: Ins, pd: Ins| match (a.r, b.r) {
+        (true, true) => {
+            emit(a, code);
+            emit(b, code);
+            code.push(dd);
+        }
+        (true, false) => {
+            emit(a, code);
+            emit_plain(b, code);
+            code.push(dp);
+        }
+        _ => {
+            emit_plain(a, code);
+            emit(b, code);
+            code.push(pd);
         }
     };
     match &n.op {
@@ -523,7 +579,11 @@ impl Reader<'_> {
         while let Some(Tok::Op(o @ ('+' | '-'))) = self.peek().cloned() {
             self.next();
             let b = self.product()?;
-            a = if o == '+' { a.fold(b, Op::Add) } else { a.fold(b, Op::Sub) };
+            a = if o == '+' {
+                a.fold(b, Op::Add)
+            } else {
+                a.fold(b, Op::Sub)
+            };
         }
         Some(a)
     }
@@ -532,7 +592,11 @@ impl Reader<'_> {
         while let Some(Tok::Op(o @ ('*' | '/'))) = self.peek().cloned() {
             self.next();
             let b = self.signed()?;
-            a = if o == '*' { a.fold(b, Op::Mul) } else { a.fold(b, Op::Div) };
+            a = if o == '*' {
+                a.fold(b, Op::Mul)
+            } else {
+                a.fold(b, Op::Div)
+            };
         }
         Some(a)
     }
@@ -574,7 +638,11 @@ impl Reader<'_> {
                 if let Some(c) = c {
                     return Some(Node::leaf(Op::Const(c)));
                 }
-                let f = JetOps::make().into_iter().find(|o| o.repr() == n && o.has_unary())?.unary().ok()?;
+                let f = JetOps::make()
+                    .into_iter()
+                    .find(|o| o.repr() == n && o.has_unary())?
+                    .unary()
+                    .ok()?;
                 let g = plain_fn(&n)?;
                 if self.next()? != Tok::Open {
                     return None;
@@ -584,7 +652,13 @@ impl Reader<'_> {
                     return None;
                 }
                 let r = a.r;
-                Some(Node { op: Op::Fun(f, g, Box::new(a)), r }.folded())
+                Some(
+                    Node {
+                        op: Op::Fun(f, g, Box::new(a)),
+                        r,
+                    }
+                    .folded(),
+                )
             }
             Tok::Open => {
                 let a = self.sum()?;
@@ -628,13 +702,26 @@ impl fmt::Debug for UserPotential {
 }
 
 fn compile(text: &str, whole: &str) -> Result<(JetExpr, Vec<usize>), ModelError> {
-    let syntax = |reason: String| ModelError::ExpressionSyntax { expr: whole.to_string(), reason };
-    let expr = JetExpr::parse(text).map_err(|e| syntax(format!("{e} (please report this expression: restube's own check let it through)")))?;
+    let syntax = |reason: String| ModelError::ExpressionSyntax {
+        expr: whole.to_string(),
+        reason,
+    };
+    let expr = JetExpr::parse(text).map_err(|e| {
+        syntax(format!(
+            "{e} (please report this expression: restube's own check let it through)"
+        ))
+    })?;
     let slots = expr
         .var_names()
         .iter()
         .map(|v| {
-            VARIABLES.iter().position(|k| k == v).ok_or_else(|| ModelError::ExpressionVariable { expr: whole.to_string(), var: v.clone() })
+            VARIABLES
+                .iter()
+                .position(|k| k == v)
+                .ok_or_else(|| ModelError::ExpressionVariable {
+                    expr: whole.to_string(),
+                    var: v.clone(),
+                })
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((expr, slots))
@@ -648,7 +735,8 @@ fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
     }
     // Evaluation of a parsed, variable-checked expression fails only on arity mismatches, which
     // `slots` rules out; NaN then marks the value as unusable.
-    expr.eval(&buf[..slots.len()]).map_or(Dual2_64::from_re(f64::NAN), |j| j.0)
+    expr.eval(&buf[..slots.len()])
+        .map_or(Dual2_64::from_re(f64::NAN), |j| j.0)
 }
 
 /// The compiled tree gives exmex's f, f', f'' (to rounding: the two associate sums and products
@@ -671,15 +759,26 @@ fn agrees_with_exmex(tree: &Tape, expr: &JetExpr, slots: &[usize]) -> bool {
 impl UserPotential {
     /// Parses `text`; errors name the problem (the token and its position).
     pub fn parse(text: &str) -> Result<Self, ModelError> {
-        let spans = diagnose(text).map_err(|reason| ModelError::ExpressionSyntax { expr: text.to_string(), reason })?;
+        let spans = diagnose(text).map_err(|reason| ModelError::ExpressionSyntax {
+            expr: text.to_string(),
+            reason,
+        })?;
         let (expr, slots) = compile(text, text)?;
         let abs_args = spans
             .abs_arguments
             .iter()
             .map(|arg| compile(arg, text).map(|(e, s)| (arg.clone(), e, s)))
             .collect::<Result<Vec<_>, _>>()?;
-        let tree = compile_tree(text).and_then(|t| Tape::new(&t)).filter(|t| agrees_with_exmex(t, &expr, &slots));
-        Ok(UserPotential { text: text.to_string(), expr, slots, abs_args, tree })
+        let tree = compile_tree(text)
+            .and_then(|t| Tape::new(&t))
+            .filter(|t| agrees_with_exmex(t, &expr, &slots));
+        Ok(UserPotential {
+            text: text.to_string(),
+            expr,
+            slots,
+            abs_args,
+            tree,
+        })
     }
 
     /// Whether the fast compiled evaluator is in use (it is whenever it reproduces exmex).
@@ -699,7 +798,11 @@ impl UserPotential {
             Some(t) => t.run(&vals),
             None => eval_jet(&self.expr, &self.slots, &vals),
         };
-        PotentialValues { f: j.re, df: j.v1, ddf: j.v2 }
+        PotentialValues {
+            f: j.re,
+            df: j.v1,
+            ddf: j.v2,
+        }
     }
 
     /// The radii inside the wall (Ri < R < Ro) where the argument of an `abs(...)` changes sign
@@ -756,7 +859,11 @@ impl UserPotential {
             let f_ro = self.eval(tube, a, tube.r_outer).f;
             let tol = 1e-10 * scale.max(f64::MIN_POSITIVE);
             if f_ri.abs() > tol || f_ro.abs() > tol {
-                return Err(ModelError::NotTractionFree { expr: self.text.clone(), f_ri, f_ro });
+                return Err(ModelError::NotTractionFree {
+                    expr: self.text.clone(),
+                    f_ri,
+                    f_ro,
+                });
             }
         }
         Ok(())
@@ -817,7 +924,9 @@ fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, String> {
             }
             let s: String = chars[start..i].iter().map(|c| c.1).collect();
             if s.parse::<f64>().is_err() || s.chars().filter(|&c| c == '.').count() > 1 || s == "." {
-                return Err(format!("malformed number '{s}' at position {col} (numbers look like 2, 0.5, 1e-3)"));
+                return Err(format!(
+                    "malformed number '{s}' at position {col} (numbers look like 2, 0.5, 1e-3)"
+                ));
             }
             out.push((col, Tok::Num(s)));
         } else if c.is_alphabetic() || c == '_' {
@@ -870,7 +979,12 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
     }
     let functions = FUNCTIONS.join(", ");
     let byte_of = |col: usize| text.char_indices().nth(col - 1).map_or(text.len(), |(b, _)| b);
-    let mut levels = vec![Level { open: 0, abs_start: None, unary_before: false, power_at: None }];
+    let mut levels = vec![Level {
+        open: 0,
+        abs_start: None,
+        unary_before: false,
+        power_at: None,
+    }];
     let mut spans = Spans::default();
     let mut want_operand = true;
     // A unary sign right before the current operand.
@@ -928,7 +1042,9 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
             if !want_operand {
                 if unary && next == Some(&Tok::Op('^')) {
                     let x = show(t);
-                    return Err(format!("'-{x}^...' at position {col} is ambiguous: write -({x}^...) or (-{x})^..."));
+                    return Err(format!(
+                        "'-{x}^...' at position {col} is ambiguous: write -({x}^...) or (-{x})^..."
+                    ));
                 }
                 unary = false;
             }
@@ -938,7 +1054,9 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
                     let level = levels.last_mut().expect("the outermost level is never popped");
                     if *o == '^' {
                         if let Some(p) = level.power_at {
-                            return Err(format!("'a^b^c' at position {p} is ambiguous: write (a^b)^c or a^(b^c)"));
+                            return Err(format!(
+                                "'a^b^c' at position {p} is ambiguous: write (a^b)^c or a^(b^c)"
+                            ));
                         }
                         level.power_at = Some(col);
                     } else {
@@ -955,12 +1073,16 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
                         spans.abs_arguments.push(text[b..byte_of(col)].trim().to_string());
                     }
                     if level.unary_before && next == Some(&Tok::Op('^')) {
-                        return Err(format!("'-(...)^...' closing at position {col} is ambiguous: write -((...)^...) or (-(...))^..."));
+                        return Err(format!(
+                            "'-(...)^...' closing at position {col} is ambiguous: write -((...)^...) or (-(...))^..."
+                        ));
                     }
                 }
                 _ => {
                     let (a, b) = (prev.map(show).unwrap_or_default(), show(t));
-                    return Err(format!("missing operator between '{a}' and '{b}' at position {col} (write {a}*{b})"));
+                    return Err(format!(
+                        "missing operator between '{a}' and '{b}' at position {col} (write {a}*{b})"
+                    ));
                 }
             }
         }
@@ -979,7 +1101,11 @@ mod tests {
     use super::*;
 
     fn tube() -> Tube {
-        Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 }
+        Tube {
+            r_inner: 1.0,
+            r_outer: 2.0,
+            mu: 1.0,
+        }
     }
 
     #[test]
@@ -996,7 +1122,11 @@ mod tests {
 
     #[test]
     fn the_compiled_tree_is_used_for_ordinary_expressions() {
-        for e in ["alpha*mu*R*log(R/Ri)*log(R/Ro)", "alpha*mu*R*(exp(R/Ri-1)-1)*(exp(R/Ro-1)-1)", "alpha*mu*R*(R-Ri)*abs(R-Ro)^2*2e0/pi"] {
+        for e in [
+            "alpha*mu*R*log(R/Ri)*log(R/Ro)",
+            "alpha*mu*R*(exp(R/Ri-1)-1)*(exp(R/Ro-1)-1)",
+            "alpha*mu*R*(R-Ri)*abs(R-Ro)^2*2e0/pi",
+        ] {
             assert!(UserPotential::parse(e).unwrap().is_compiled(), "{e}");
         }
     }

@@ -417,7 +417,7 @@ impl Figure for MeshDraw<'_> {
         for j in 0..copies {
             chart.draw_series(self.cells.iter().map(|c| Polygon::new(c.iter().map(|&v| at(v, j)).collect::<Vec<_>>(), shade(c).filled()))).map_err(e)?;
         }
-        if self.cells.len() * copies <= 20_000 {
+        if self.cells.len() * copies <= 6_000 {
             let edge = BLACK.mix(0.25);
             for j in 0..copies {
                 chart.draw_series(self.cells.iter().map(|c| PathElement::new(vec![at(c[0], j), at(c[1], j), at(c[2], j), at(c[0], j)], edge))).map_err(e)?;

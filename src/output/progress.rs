@@ -1,6 +1,7 @@
 //! Progress of long commands on stderr: a bar on a terminal; when stderr is piped or redirected
-//! (a log file, CI), one plain line per step, printed once the command has run for
-//! [`QUIET_SECONDS`] (so short commands stay silent). Safe to tick from rayon's threads.
+//! (a log file, CI), one plain line per step (at most one a second, and always the last), printed
+//! once the command has run for [`QUIET_SECONDS`] (so short commands stay silent). Safe to tick
+//! from rayon's threads.
 
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -24,6 +25,8 @@ pub struct Progress {
     done: AtomicU64,
     message: Mutex<String>,
     start: Instant,
+    /// Seconds since `start` of the last line printed (piped mode).
+    last_line: Mutex<f64>,
 }
 
 impl Progress {
@@ -38,20 +41,38 @@ impl Progress {
             // Hidden until the command has run QUIET_SECONDS: a quick command does not flash a bar.
             let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
             bar.set_style(
-                indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} {prefix}, {elapsed} (eta {eta})")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(
+                    "{msg:28} [{bar:40}] {pos}/{len} {prefix}, {elapsed} (eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             bar.set_prefix(unit.to_string());
             Shown::Bar(bar)
         } else {
             Shown::Lines
         };
-        Progress { shown, total, unit: unit.into(), done: AtomicU64::new(0), message: Mutex::new(String::new()), start: Instant::now() }
+        Progress {
+            shown,
+            total,
+            unit: unit.into(),
+            done: AtomicU64::new(0),
+            message: Mutex::new(String::new()),
+            start: Instant::now(),
+            last_line: Mutex::new(f64::NEG_INFINITY),
+        }
     }
 
     /// Shows nothing.
     pub fn hidden() -> Progress {
-        Progress { shown: Shown::Hidden, total: 0, unit: String::new(), done: AtomicU64::new(0), message: Mutex::new(String::new()), start: Instant::now() }
+        Progress {
+            shown: Shown::Hidden,
+            total: 0,
+            unit: String::new(),
+            done: AtomicU64::new(0),
+            message: Mutex::new(String::new()),
+            start: Instant::now(),
+            last_line: Mutex::new(f64::NEG_INFINITY),
+        }
     }
 
     /// What is being computed now (e.g. "parabolic tensile").
@@ -77,10 +98,20 @@ impl Progress {
             }
             Shown::Lines => {
                 let t = self.start.elapsed().as_secs_f64();
-                if t >= QUIET_SECONDS {
+                let due = self.last_line.lock().map_or(true, |mut last| {
+                    let due = t - *last >= 1.0 || done == self.total;
+                    if due {
+                        *last = t;
+                    }
+                    due
+                });
+                if t >= QUIET_SECONDS && due {
                     let eta = t / done as f64 * self.total.saturating_sub(done) as f64;
                     let message = self.message.lock().map(|m| m.clone()).unwrap_or_default();
-                    eprintln!("restube: {message}: {done}/{} {}, {t:.0} s elapsed, about {eta:.0} s to go", self.total, self.unit);
+                    eprintln!(
+                        "restube: {message}: {done}/{} {}, {t:.0} s elapsed, about {eta:.0} s to go",
+                        self.total, self.unit
+                    );
                 }
             }
             Shown::Hidden => {}

@@ -62,8 +62,17 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("restube-csv-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("t.csv");
-        let rows = vec![vec![Cell::Real(2.5), Cell::Int(40), Cell::threshold(None, false), Cell::threshold(None, true), Cell::Real(1e-7)]];
+        let rows = vec![vec![
+            Cell::Real(2.5),
+            Cell::Int(40),
+            Cell::threshold(None, false),
+            Cell::threshold(None, true),
+            Cell::Real(1e-7),
+        ]];
         write_csv(&f, &["a", "b", "c", "d", "e"], &rows).unwrap();
-        assert_eq!(std::fs::read_to_string(&f).unwrap(), "a,b,c,d,e\n2.5,40,none,failed,1e-7\n");
+        assert_eq!(
+            std::fs::read_to_string(&f).unwrap(),
+            "a,b,c,d,e\n2.5,40,none,failed,1e-7\n"
+        );
     }
 }
