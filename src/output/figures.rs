@@ -117,6 +117,18 @@ fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, lo: f64, hi: f6
     Ok(())
 }
 
+/// The series labels of `chart`, upper left, in the house style.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(chart: &mut ChartContext<'a, DB, CT>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(|x| x.to_string())
+}
+
 /// Tick values of a log axis: 1, 2, 5 x 10^k inside [lo, hi] (only 1 x 10^k beyond 3 decades),
 /// and at least the two ends' round neighbours.
 fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -211,14 +223,7 @@ impl ChartDraw<'_> {
             .map_err(e)?
             .label("critical envelope (smallest |alpha| over m)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         colour_bar(&bar, f64::from(m_lo), f64::from(m_hi.max(m_lo + 1)), "m", true)
     }
 
@@ -262,14 +267,7 @@ impl ChartDraw<'_> {
                 .label(format!("m = {} = the largest scanned: the critical m may be larger", self.m_max))
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, red.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         Ok(())
     }
 }
