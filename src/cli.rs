@@ -664,6 +664,9 @@ fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: 
 
 /// `restube sweep`.
 pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> {
+    if o.ratio.is_some() || o.r_inner.is_some() || o.r_outer.is_some() {
+        return Err(AppError::Input("sweep takes its ratios Ro/Ri from --ratios FIRST:LAST:COUNT (with Ri = 1): --ratio, --r-inner and --r-outer do not apply".into()));
+    }
     let scene = o.scene()?;
     check_work(&scene, Work::Sweep, o.force)?;
     warn_non_smooth(&scene);

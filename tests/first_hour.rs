@@ -562,6 +562,16 @@ fn hdf5_holds_the_taylor_hood_p2_field_and_the_parameters() {
     assert!(xdmf.contains("Triangle_6"), "{xdmf}");
 }
 
+#[test]
+fn eigen_honours_a_single_m_with_its_sector() {
+    let (o, _) = mpirun(2, &["eigen", "--m", "8", "--mesh-n", "6", "--format", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(r["mesh"].as_str().unwrap().contains("periodic sector 2pi/8"), "{r}");
+    assert_eq!(r["m"].as_u64().map(|m| m % 8), Some(0), "{r}");
+    assert_eq!(r["riccati_critical"]["m"], 8);
+}
+
 /// The bad inputs of the README's table: (arguments, what the message must say).
 fn bad_inputs() -> Vec<Vec<&'static str>> {
     vec![
@@ -580,6 +590,7 @@ fn bad_inputs() -> Vec<Vec<&'static str>> {
         vec!["threshold", "--accuracy", "1e-20"],
         vec!["threshold", "--m-max", "100000"],
         vec!["sweep", "--ratios", "4:1:10"],
+        vec!["sweep", "--ratio", "3", "--ratios", "1.1:4:10"],
         vec!["sweep", "--ratios", "1.1:2:100000000"],
         vec!["mode", "--out", "/proc/restube"],
         vec!["eigen", "--faces", "free"],
