@@ -764,10 +764,40 @@ pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Res
     if result.is_ok() && root {
         warn_unused_petsc_options(&petsc, petsc_options);
     }
+    finish_on_all_ranks(&petsc, result)
+}
+
+/// Prints a command's failure as `main` does: the output kept (stdout) and a warning for
+/// [`AppError::Incomplete`], else `error: ...` on stderr ([`AppError::Quiet`] prints nothing).
+pub fn report_error(e: &AppError) {
+    use std::io::Write;
+    match e {
+        AppError::Incomplete { output, failures } => {
+            print!("{output}");
+            let _ = std::io::stdout().flush();
+            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
+        }
+        AppError::Quiet(_) => {}
+        e => eprintln!("error: {e}"),
+    }
+}
+
+/// The end of an MPI command, after [`on_all_ranks`]: on success rank 0's text (empty on the
+/// others); on failure rank 0 prints its message *now*, before the ranks part, and every rank
+/// returns [`AppError::Quiet`] with the agreed exit code. (mpirun aborts the job as soon as one
+/// rank exits non-zero, which could kill rank 0 before `main` has printed.) Collective.
+pub fn finish_on_all_ranks(petsc: &crate::petsc::Petsc, result: Result<String, AppError>) -> Result<String, AppError> {
+    use mpi::collective::CommunicatorCollectives;
+    let root = petsc.rank() == 0;
     match result {
-        Ok(text) if root => Ok(text),
-        Ok(_) => Ok(String::new()),
-        Err(e) => Err(e),
+        Ok(text) => Ok(if root { text } else { String::new() }),
+        Err(e) => {
+            if root {
+                report_error(&e);
+            }
+            petsc.comm().barrier();
+            Err(AppError::Quiet(e.exit_code()))
+        }
     }
 }
 

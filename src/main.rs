@@ -289,14 +289,8 @@ fn main() -> ExitCode {
             print!("{text}");
             ExitCode::SUCCESS
         }
-        Err(AppError::Incomplete { output, failures }) => {
-            print!("{output}");
-            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
-            ExitCode::from(1)
-        }
-        Err(AppError::Quiet(code)) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {e}");
+            cli::report_error(&e);
             ExitCode::from(e.exit_code())
         }
     }
