@@ -105,17 +105,7 @@ mod col {
 
 /// Checks (rank 0) that `dir` is a directory restube can write into; the answer on every rank.
 fn prepare_out(petsc: &Petsc, dir: &FsPath) -> Result<(), ContinuationError> {
-    let local = if petsc.rank() == 0 {
-        std::fs::create_dir_all(dir)
-            .and_then(|()| {
-                let probe = dir.join(format!(".restube-probe-{}", std::process::id()));
-                std::fs::write(&probe, b"")?;
-                std::fs::remove_file(&probe)
-            })
-            .map_err(|e| format!("cannot write into {}: {e}", dir.display()))
-    } else {
-        Ok(())
-    };
+    let local = if petsc.rank() == 0 { crate::output::check_output_dir(dir).map_err(|e| e.to_string()) } else { Ok(()) };
     match petsc.agree(local) {
         None => Ok(()),
         Some((_, why)) => Err(ContinuationError::Input(why)),
