@@ -268,7 +268,7 @@ struct BuckleArgs {
     /// Relative tolerance (in alpha) of located folds and bifurcations [default: 1e-8].
     #[arg(long, value_name = "TOL")]
     locate_rtol: Option<f64>,
-    /// The first arclength step (RMS displacement / Ri and alpha) [default: 1e-3].
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 5e-4].
     #[arg(long, value_name = "DS", allow_negative_numbers = true)]
     ds: Option<f64>,
     /// The largest arclength step [default: 5e-2].

@@ -277,6 +277,7 @@ fn killed_run_is_readable_and_resumes_to_the_same_state() {
     let last = x.stored.steps.len() - 1;
     let (sx, sy) = (x.file.read_raw(last, "state").unwrap(), y.file.read_raw(last, "state").unwrap());
     let scale = sx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 1e-3, "the final state should be a wrinkled one (max |x| = {scale:e})");
     let diff = sx.iter().zip(&sy).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     assert!(diff <= 1e-10 * scale, "resumed final state differs by {diff:e} (scale {scale:e})");
     let (ax, ay) = (x.column("alpha"), y.column("alpha"));
@@ -293,7 +294,7 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     assert!(["min_step", "max_steps"].contains(&stop), "stop {stop}: {b}");
     let ds = read(&forced).column("ds");
     let first = ds.iter().copied().filter(|&d| d > 0.0).fold(f64::INFINITY, f64::min);
-    assert!(first < 1e-3, "a failed step should have been cut below the first step 1e-3 (smallest {first})");
+    assert!(first < 5e-4, "a failed step should have been cut below the first step 5e-4 (smallest {first})");
 
     let deep = dir("deep");
     let b = json("buckle", &[&mirror("6")[..], &["--max-steps", "400", "--alpha-max", "100", "--out", deep.to_str().unwrap()]].concat());
@@ -301,4 +302,39 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     assert!(["self_contact", "inverted", "min_step"].contains(&stop), "a deep run should end at contact, inversion or the step floor: {b}");
     let h5 = deep.join("buckle.h5");
     assert!(h5.exists() && deep.join("buckle.xdmf").exists() && deep.join("buckle.csv").exists());
+}
+
+/// The legacy-FEniCS peer's imperfect path on the same mesh (`../shared/reference`, copied to
+/// `tests/data/`): amplitude and E - E_theo agree where both solved (the peer's energies carry
+/// another u-independent part: its E_theo is 1/4 of restube's ∫W(I), so only differences and
+/// shapes compare), and restube passes the point where the peer's Newton stopped (alpha = 2.3719).
+#[test]
+fn imperfect_path_matches_the_fenics_peer_on_its_mesh() {
+    let out = dir("peer");
+    let args = [
+        "--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n", "16", "--ntheta", "151", "--m", "8",
+        "--start", "imperfection", "--imperfection", "0.0025", "--alpha-step", "0.25", "--step-growth", "1",
+        "--max-steps", "12", "--out", out.to_str().unwrap(),
+    ];
+    let b = json("buckle", &args);
+    assert!((num(&b, &["bifurcation", "eigen_alpha"]) - 2.6220).abs() < 5e-4, "the peer's threshold on this mesh is 2.6220: {b}");
+    let peer = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/fenics_imperfect_path_parabolic_N16.csv")).expect("peer data");
+    let mut lines = peer.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let run = read(&out);
+    let (alpha, amp, e, et) = (run.column("alpha"), run.column("amplitude"), run.column("energy"), run.column("e_theo"));
+    let mut compared = 0;
+    for r in &rows {
+        let Some(i) = alpha.iter().position(|a| (a - r[at("alpha")]).abs() < 1e-9) else { continue };
+        let tol = if r[at("alpha")] < 2.0 { 2e-3 } else { 1e-2 };
+        let da = amp[i] / r[at("A_maxmin")] - 1.0;
+        let de = (e[i] - et[i]) / (r[at("E_num")] - r[at("E_theo")]) - 1.0;
+        assert!(da.abs() < tol && de.abs() < tol, "alpha {}: amplitude {da:+e}, E - E_theo {de:+e} relative to the peer", alpha[i]);
+        compared += 1;
+    }
+    assert!(compared >= 4, "only {compared} common alphas");
+    let last = *alpha.last().unwrap();
+    assert!(last > 2.3719, "restube's imperfect path should pass the peer's last point (got to {last})");
 }

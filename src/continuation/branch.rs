@@ -15,8 +15,11 @@
 //! the Mini element's condensation makes it non-affine in the material moments). The path's
 //! inner product weighs displacements by the mass matrix, per unit area and Ri^2, so that steps
 //! are mesh- and sector-independent, and alpha relative to its scale |alpha_c|, so that a unit of
-//! path length is as much a 100 % change of alpha as an RMS displacement of Ri:
-//! `<(x, a), (y, b)> = x^T M y / (|Omega| Ri^2) + theta a b`, `theta = 1 / alpha_c^2`.
+//! path length is as much a 200 % change of alpha as an RMS displacement of Ri:
+//! `<(x, a), (y, b)> = x^T M y / (|Omega| Ri^2) + theta a b`, `theta = 1 / (2 alpha_c)^2`. (The
+//! wrinkle is localised at the free face, so the domain's RMS displacement is a few times smaller
+//! than the wrinkle's amplitude; with a heavier alpha the path would be measured almost in alpha
+//! alone, and long steps could land on the nearby trivial branch.)
 use super::ContinuationError;
 use crate::distributed::Assembler;
 use crate::fem::{Deformation, Energy, Problem, ResidualStress};
@@ -184,7 +187,7 @@ impl BranchProblem {
 
     /// theta, the weight of alpha in the path's inner product (see the module docs).
     pub fn alpha_weight(&self) -> f64 {
-        1.0 / (self.alpha_scale * self.alpha_scale)
+        0.25 / (self.alpha_scale * self.alpha_scale)
     }
 
     /// The number of pressure unknowns (negative eigenvalues of a stable saddle-point tangent).

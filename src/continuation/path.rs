@@ -55,7 +55,7 @@ pub struct PathSettings {
 impl Default for PathSettings {
     fn default() -> Self {
         PathSettings {
-            ds: 1e-3,
+            ds: 5e-4,
             ds_min: 1e-6,
             ds_max: 5e-2,
             grow: 1.5,
@@ -267,6 +267,13 @@ impl<'c, 'a> Path<'c, 'a> {
                     continue;
                 }
             };
+            // A hard step (more than `hard` Newton iterations) is retried shorter: it is how a
+            // corrector that jumps to another branch shows itself.
+            if solved.iterations > s.hard && ds * s.shrink >= s.ds_min {
+                last_failure = format!("Newton needed {} iterations", solved.iterations);
+                ds *= s.shrink;
+                continue;
+            }
             let next_tangent = match if solved.iterations > 0 {
                 self.corrector.tangent_from_last_factor()
             } else {

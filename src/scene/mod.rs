@@ -189,7 +189,7 @@ pub struct BuckleSpec {
     /// [default: 1.5].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_growth: Option<f64>,
-    /// The first arclength step (RMS displacement / Ri and alpha) [default: 1e-3].
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 5e-4].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ds: Option<f64>,
     /// The largest arclength step [default: 5e-2].
