@@ -120,6 +120,15 @@ impl EventKind {
             EventKind::Inversion => 3,
         }
     }
+    /// The name in reports (as serialized).
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Bifurcation => "bifurcation",
+            EventKind::Fold => "fold",
+            EventKind::SelfContact => "self_contact",
+            EventKind::Inversion => "inversion",
+        }
+    }
     pub fn from_code(c: i64) -> Option<Self> {
         [
             EventKind::Bifurcation,

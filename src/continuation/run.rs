@@ -213,20 +213,68 @@ fn mesh_description(scene: &Scene, model: &FeModel) -> String {
 
 /// A step as the report and figures keep it.
 #[derive(Debug, Clone)]
-struct Summary {
-    branch: u8,
-    alpha: f64,
-    amplitude: f64,
-    energy_ratio: f64,
-    unstable: i64,
-    dominant_m: u32,
-    min_det: f64,
-    volume_error: f64,
+pub struct Summary {
+    /// 0: the trivial branch (sampled), 1: the followed path.
+    pub branch: u8,
+    pub alpha: f64,
+    pub amplitude: f64,
+    pub energy_ratio: f64,
+    pub unstable: i64,
+    pub dominant_m: u32,
+    pub min_det: f64,
+    pub volume_error: f64,
+}
+
+/// A run's steps and events, as its run file keeps them (for figures of one or several runs).
+pub struct Branch {
+    pub label: String,
+    pub steps: Vec<Summary>,
+    pub events: Vec<Event>,
+}
+
+impl Branch {
+    /// The branch of the run file in `out` (`<out>/buckle.h5`).
+    pub fn read(out: &FsPath, label: &str) -> Result<Branch, ContinuationError> {
+        let (_, stored) = BranchFile::open(&out.join("buckle"), layout(0))?;
+        let mut w = Writer { petsc: None, file: None, summaries: Vec::new(), events: Vec::new(), first_ratio: None, started: Instant::now(), bar: None, lines: false };
+        w.restore(&stored);
+        Ok(Branch { label: label.into(), steps: w.summaries, events: w.events })
+    }
+
+    fn curve(&self, branch: u8, label: &str, value: &dyn Fn(&Summary) -> f64) -> Curve {
+        let on = || self.steps.iter().filter(|s| s.branch == branch);
+        Curve { label: label.into(), alpha: on().map(|s| s.alpha).collect(), value: on().map(value).collect(), stable: on().map(|s| s.unstable == 0).collect() }
+    }
+}
+
+/// The bifurcation diagram (amplitude against alpha: trivial branches, paths, their events) and
+/// the energy ratio of `branches`, into `<dir>/<name>_bifurcation` and `<dir>/<name>_energy_ratio`
+/// (PNG and SVG).
+pub fn branch_figures(branches: &[Branch], dir: &FsPath, name: &str, title: &str) -> Result<Vec<PathBuf>, ContinuationError> {
+    let mut curves = Vec::new();
+    let mut ratios = Vec::new();
+    let mut marks = Vec::new();
+    for b in branches {
+        if b.steps.iter().any(|s| s.branch == 0) {
+            curves.push(b.curve(0, &format!("{}: trivial branch", b.label), &|s| s.amplitude));
+        }
+        curves.push(b.curve(1, &b.label, &|s| s.amplitude));
+        ratios.push(b.curve(1, &b.label, &|s| s.energy_ratio));
+        marks.extend(b.events.iter().map(|e| Mark {
+            label: e.kind.name().to_string(),
+            alpha: e.alpha,
+            value: if e.amplitude.is_finite() { e.amplitude } else { 0.0 },
+        }));
+    }
+    let mut files = branch_diagram(&dir.join(format!("{name}_bifurcation")), &format!("{title}: amplitude"), "A = max - min radius of the free face", &curves, &marks)?;
+    files.extend(branch_diagram(&dir.join(format!("{name}_energy_ratio")), &format!("{title}: energy ratio"), "E / E_theo", &ratios, &[])?);
+    Ok(files)
 }
 
 /// Writes accepted steps and events (rank 0) and keeps their summaries.
 struct Writer {
-    petsc: Petsc,
+    /// None when only reading a run file back.
+    petsc: Option<Petsc>,
     file: Option<BranchFile>,
     summaries: Vec<Summary>,
     events: Vec<Event>,
@@ -249,7 +297,7 @@ impl Writer {
             b
         });
         Writer {
-            petsc: petsc.clone(),
+            petsc: Some(petsc.clone()),
             file,
             summaries: Vec::new(),
             events: Vec::new(),
@@ -262,7 +310,8 @@ impl Writer {
 
     /// `local` (rank 0's write) agreed over the ranks.
     fn agreed(&self, local: Result<(), ContinuationError>) -> Result<(), ContinuationError> {
-        match self.petsc.agree(local.map_err(|e| e.to_string())) {
+        let Some(petsc) = &self.petsc else { return local };
+        match petsc.agree(local.map_err(|e| e.to_string())) {
             None => Ok(()),
             Some((rank, why)) => Err(ContinuationError::Output(crate::output::OutputError::Io {
                 path: self
@@ -414,8 +463,10 @@ impl Observer for Writer {
         self.agreed(local)?;
         if self.lines {
             eprintln!(
-                "restube buckle: {:?} at alpha = {:+.10e}, A = {:.4e}",
-                e.kind, e.alpha, e.amplitude
+                "restube buckle: {} at alpha = {:+.10e}, A = {:.4e}",
+                e.kind.name(),
+                e.alpha,
+                e.amplitude
             );
         }
         self.events.push(*e);
@@ -997,7 +1048,7 @@ fn finish(
             .events
             .iter()
             .map(|e| EventRow {
-                kind: format!("{:?}", e.kind).to_lowercase(),
+                kind: e.kind.name().to_string(),
                 alpha: e.alpha,
                 amplitude: e.amplitude,
                 arclength: e.arclength,
@@ -1098,61 +1149,10 @@ fn draw(
         p.tube.ratio(),
         bif.m
     );
-    let curve = |branch: u8, label: &str, value: &dyn Fn(&Summary) -> f64| Curve {
-        label: label.into(),
-        alpha: writer
-            .summaries
-            .iter()
-            .filter(|s| s.branch == branch)
-            .map(|s| s.alpha)
-            .collect(),
-        value: writer
-            .summaries
-            .iter()
-            .filter(|s| s.branch == branch)
-            .map(value)
-            .collect(),
-        stable: writer
-            .summaries
-            .iter()
-            .filter(|s| s.branch == branch)
-            .map(|s| s.unstable == 0)
-            .collect(),
-    };
-    let label = if req.scene.buckle.start == Start::Imperfection {
-        "imperfect path"
-    } else {
-        "buckled branch"
-    };
-    let mut curves = vec![curve(1, label, &|s| s.amplitude)];
-    if writer.summaries.iter().any(|s| s.branch == 0) {
-        curves.insert(0, curve(0, "trivial branch", &|s| s.amplitude));
-    }
-    let marks: Vec<Mark> = writer
-        .events
-        .iter()
-        .map(|e| Mark {
-            label: format!("{:?}", e.kind).to_lowercase(),
-            alpha: e.alpha,
-            value: if e.amplitude.is_finite() { e.amplitude } else { 0.0 },
-        })
-        .collect();
+    let label = if req.scene.buckle.start == Start::Imperfection { "imperfect path" } else { "buckled branch" };
+    let branch = Branch { label: label.into(), steps: writer.summaries.clone(), events: writer.events.clone() };
     let out = req.out;
-    let mut files = branch_diagram(
-        &out.join("buckle_bifurcation"),
-        &format!("{title}: amplitude"),
-        "A = max - min radius of the free face",
-        &curves,
-        &marks,
-    )?;
-    let ratio = vec![curve(1, label, &|s| s.energy_ratio)];
-    files.extend(branch_diagram(
-        &out.join("buckle_energy_ratio"),
-        &format!("{title}: energy ratio"),
-        "E / E_theo",
-        &ratio,
-        &[],
-    )?);
+    let mut files = branch_figures(std::slice::from_ref(&branch), out, "buckle", &title)?;
     // Deformed tubes: a third of the way, two thirds, and the last step of the path.
     let file = writer.file.as_ref().expect("rank 0 writes");
     let path_steps: Vec<usize> = writer

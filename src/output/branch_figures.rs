@@ -65,7 +65,7 @@ impl Figure for Diagram<'_> {
         let (x0, x1) = extent(xs);
         let (y0, y1) = extent(ys);
         let mut chart = ChartBuilder::on(root)
-            .caption(self.title, ("sans-serif", 20))
+            .caption(format!("{} (solid: stable, dashed: unstable)", self.title), ("sans-serif", 18))
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(70)
@@ -83,35 +83,25 @@ impl Figure for Diagram<'_> {
             let pts: Vec<(f64, f64)> = c.alpha.iter().copied().zip(c.value.iter().copied()).collect();
             // Consecutive points of equal stability as one run; unstable runs dashed.
             let mut start = 0;
-            let mut labelled = false;
             while start + 1 < pts.len() {
                 let mut end = start + 1;
                 while end + 1 < pts.len() && c.stable[end] == c.stable[start] && c.stable[end + 1] == c.stable[start] {
                     end += 1;
                 }
                 let seg = pts[start..=end].to_vec();
-                let stable = c.stable[start] && c.stable[end];
-                if stable {
-                    let s = chart
-                        .draw_series(LineSeries::new(seg, color.stroke_width(2)))
-                        .map_err(e)?;
-                    if !labelled {
-                        s.label(format!("{} (stable solid)", c.label))
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                        labelled = true;
-                    }
+                if c.stable[start] && c.stable[end] {
+                    chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(e)?;
                 } else {
-                    let s = chart
-                        .draw_series(DashedLineSeries::new(seg, 6, 4, color.stroke_width(2)))
-                        .map_err(e)?;
-                    if !labelled {
-                        s.label(format!("{} (unstable dashed)", c.label))
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                        labelled = true;
-                    }
+                    chart.draw_series(DashedLineSeries::new(seg, 6, 4, color.stroke_width(2))).map_err(e)?;
                 }
                 start = end;
             }
+            // The legend entry (a point off the chart is not drawn).
+            chart
+                .draw_series(std::iter::once(PathElement::new(Vec::<(f64, f64)>::new(), color.stroke_width(2))))
+                .map_err(e)?
+                .label(c.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
             if pts.len() == 1 {
                 chart
                     .draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
@@ -136,6 +126,7 @@ impl Figure for Diagram<'_> {
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
             .border_style(BLACK)
             .background_style(WHITE.mix(0.85))
             .label_font(("sans-serif", 14))
