@@ -118,7 +118,8 @@ fn main() {
             )
         });
 
-    let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("petsc_bindings.rs");
+    let out =
+        PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("petsc_bindings.rs");
     bindings
         .write_to_file(&out)
         .unwrap_or_else(|e| panic!("writing {}: {e}", out.display()));

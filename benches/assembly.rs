@@ -13,9 +13,15 @@ fn setup(kind: ElementKind, nr: usize) -> (Problem, Vec<f64>) {
     let tube = Tube::with_ratio(2.0).unwrap();
     let mesh = AnnulusMesh::new(&tube, nr).build().unwrap();
     let part = Partition::serial(&mesh);
-    let mat = ResidualStress { tube, potential: Potential::Parabolic, alpha: 2.0 };
+    let mat = ResidualStress {
+        tube,
+        potential: Potential::Parabolic,
+        alpha: 2.0,
+    };
     let p = Problem::new(mesh, kind, &mat, part, &[BoundaryTag::Outer]).unwrap();
-    let mut x: Vec<f64> = (0..p.num_dofs()).map(|i| 1e-3 * ((i * 37 % 101) as f64 / 101.0 - 0.5)).collect();
+    let mut x: Vec<f64> = (0..p.num_dofs())
+        .map(|i| 1e-3 * ((i * 37 % 101) as f64 / 101.0 - 0.5))
+        .collect();
     for d in p.constrained_dofs() {
         x[d] = 0.0;
     }
@@ -39,30 +45,44 @@ fn assembly(c: &mut Criterion) {
         .warm_up_time(std::time::Duration::from_secs(1));
     // nr = 23 -> 10 028 cells, nr = 73 -> 100 448 cells (square cells at the mid radius)
     for (nr, label) in [(23, "1e4"), (73, "1e5")] {
-        for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+        for kind in [
+            ElementKind::Mini,
+            ElementKind::MiniCondensed,
+            ElementKind::TaylorHood,
+        ] {
             let (p, x) = setup(kind, nr);
             let cells = p.mesh.num_cells() as u64;
             group.throughput(Throughput::Elements(cells));
             let mut k = CsrMatrix::zeros(p.pattern());
-            group.bench_with_input(BenchmarkId::new(format!("{kind:?}/tangent"), label), &x, |b, x| {
-                b.iter(|| {
-                    k.values.iter_mut().for_each(|v| *v = 0.0);
-                    p.tangent(x, None, &mut k).unwrap();
-                })
-            });
+            group.bench_with_input(
+                BenchmarkId::new(format!("{kind:?}/tangent"), label),
+                &x,
+                |b, x| {
+                    b.iter(|| {
+                        k.values.iter_mut().for_each(|v| *v = 0.0);
+                        p.tangent(x, None, &mut k).unwrap();
+                    })
+                },
+            );
             if nr == 73 {
                 let mut sink = Sink(0.0);
-                group.bench_with_input(BenchmarkId::new(format!("{kind:?}/tangent-kernel-only"), label), &x, |b, x| {
-                    b.iter(|| p.tangent(x, None, &mut sink).unwrap())
-                });
+                group.bench_with_input(
+                    BenchmarkId::new(format!("{kind:?}/tangent-kernel-only"), label),
+                    &x,
+                    |b, x| b.iter(|| p.tangent(x, None, &mut sink).unwrap()),
+                );
             }
             let mut r = vec![0.0; p.num_dofs()];
-            group.bench_with_input(BenchmarkId::new(format!("{kind:?}/residual"), label), &x, |b, x| {
-                b.iter(|| {
-                    r.iter_mut().for_each(|v| *v = 0.0);
-                    p.residual(x, None, &mut r).unwrap();
-                })
-            });
+            group.bench_with_input(
+                BenchmarkId::new(format!("{kind:?}/residual"), label),
+                &x,
+                |b, x| {
+                    b.iter(|| {
+                        r.iter_mut().for_each(|v| *v = 0.0);
+                        p.residual(x, None, &mut r).unwrap();
+                    })
+                },
+            );
         }
     }
     group.finish();

@@ -18,7 +18,14 @@ fn scans(c: &mut Criterion) {
     for (builtin, expr) in cases {
         for (label, text) in [("builtin", builtin), ("expression", expr)] {
             let pot = Potential::parse(text).unwrap();
-            let p = StabilityProblem::new(pot, Tube::with_ratio(2.0).unwrap(), Sign::Tensile, Faces::Free, 2).unwrap();
+            let p = StabilityProblem::new(
+                pot,
+                Tube::with_ratio(2.0).unwrap(),
+                Sign::Tensile,
+                Faces::Free,
+                2,
+            )
+            .unwrap();
             let s = ThresholdSettings::default();
             g.bench_function(format!("{builtin}_{label}"), |b| {
                 b.iter(|| scan_modes(black_box(&p), 2, 60, &s).unwrap())

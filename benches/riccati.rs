@@ -7,15 +7,32 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use restube::model::{Potential, Tube};
 use restube::stability::sweep::{parse_ratios, sweep_ratios};
-use restube::stability::{critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdSettings};
+use restube::stability::{
+    critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdSettings,
+};
 use std::time::Duration;
 
 fn single_solves(c: &mut Criterion) {
     let mut g = c.benchmark_group("critical_alpha");
-    for (pot, m) in [(Potential::Parabolic, 8), (Potential::Parabolic, 40), (Potential::Logarithmic, 13), (Potential::Exponential, 6)] {
+    for (pot, m) in [
+        (Potential::Parabolic, 8),
+        (Potential::Parabolic, 40),
+        (Potential::Logarithmic, 13),
+        (Potential::Exponential, 6),
+    ] {
         for method in [Method::Riccati, Method::Compound] {
-            let p = StabilityProblem::new(pot.clone(), Tube::with_ratio(2.0).unwrap(), Sign::Tensile, Faces::Free, m).unwrap();
-            let s = ThresholdSettings { method, ..Default::default() };
+            let p = StabilityProblem::new(
+                pot.clone(),
+                Tube::with_ratio(2.0).unwrap(),
+                Sign::Tensile,
+                Faces::Free,
+                m,
+            )
+            .unwrap();
+            let s = ThresholdSettings {
+                method,
+                ..Default::default()
+            };
             g.bench_function(format!("{}_m{}_{:?}", pot.name(), m, method), |b| {
                 b.iter(|| critical_amplitude(black_box(&p), &s).unwrap())
             });
@@ -32,8 +49,18 @@ fn chart(c: &mut Criterion) {
         b.iter(|| {
             for pot in Potential::builtins() {
                 for sign in Sign::both() {
-                    let p = StabilityProblem::new(pot.clone(), Tube::with_ratio(2.0).unwrap(), sign, Faces::Free, 2).unwrap();
-                    black_box(sweep_ratios(&p, &ratios, 2, 40, &ThresholdSettings::default(), &|| {}).unwrap());
+                    let p = StabilityProblem::new(
+                        pot.clone(),
+                        Tube::with_ratio(2.0).unwrap(),
+                        sign,
+                        Faces::Free,
+                        2,
+                    )
+                    .unwrap();
+                    black_box(
+                        sweep_ratios(&p, &ratios, 2, 40, &ThresholdSettings::default(), &|| {})
+                            .unwrap(),
+                    );
                 }
             }
         })

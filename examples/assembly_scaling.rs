@@ -36,8 +36,16 @@ fn main() {
                     other => panic!("--element mini|condensed|taylor-hood, not {other:?}"),
                 }
             }
-            "--repeat" => repeat = args.next().and_then(|n| n.parse().ok()).expect("--repeat N"),
-            n => sizes.push(n.parse::<f64>().unwrap_or_else(|_| panic!("a cell count, not {n:?}")) as usize),
+            "--repeat" => {
+                repeat = args
+                    .next()
+                    .and_then(|n| n.parse().ok())
+                    .expect("--repeat N")
+            }
+            n => sizes.push(
+                n.parse::<f64>()
+                    .unwrap_or_else(|_| panic!("a cell count, not {n:?}")) as usize,
+            ),
         }
     }
     let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
@@ -72,14 +80,18 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
     let tube = Tube::with_ratio(2.0).unwrap();
     let mut problem = None;
     let setup = timed(petsc, || {
-        let mesh = AnnulusMesh::new(&tube, layers_for(&tube, cells)).build().unwrap();
+        let mesh = AnnulusMesh::new(&tube, layers_for(&tube, cells))
+            .build()
+            .unwrap();
         let partition = Partition::angular(&mesh, petsc.size() as usize).unwrap();
         let material = ResidualStress {
             tube,
             potential: Potential::Parabolic,
             alpha: 2.0,
         };
-        problem = Some(Problem::for_tube(mesh, kind, &material, partition, &[BoundaryTag::Outer]).unwrap());
+        problem = Some(
+            Problem::for_tube(mesh, kind, &material, partition, &[BoundaryTag::Outer]).unwrap(),
+        );
     });
     let p = problem.expect("built");
     let ro = tube.r_outer;
@@ -92,14 +104,20 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
         |x| 0.05 * (4.0 * x[1].atan2(x[0])).cos(),
     );
     let (mut assembler, mut problem) = (None, Some(p));
-    let layout = timed(petsc, || assembler = problem.take().map(|p| Assembler::new(petsc, p).unwrap()));
+    let layout = timed(petsc, || {
+        assembler = problem.take().map(|p| Assembler::new(petsc, p).unwrap())
+    });
     let mut asm = assembler.expect("made");
     let x = asm.vector_from(&x_all).unwrap();
     drop(x_all);
     let mut r = asm.vector().unwrap();
     let mut k = asm.matrix().unwrap();
     let first = timed(petsc, || asm.tangent(&x, &mut k).unwrap());
-    let best = |f: &mut dyn FnMut()| (0..repeat).map(|_| timed(petsc, &mut *f)).fold(f64::INFINITY, f64::min);
+    let best = |f: &mut dyn FnMut()| {
+        (0..repeat)
+            .map(|_| timed(petsc, &mut *f))
+            .fold(f64::INFINITY, f64::min)
+    };
     let residual = best(&mut || asm.residual(&x, &mut r).unwrap());
     let tangent = best(&mut || asm.tangent(&x, &mut k).unwrap());
     let info = k.info().unwrap();

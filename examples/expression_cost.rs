@@ -31,12 +31,13 @@ fn main() {
             .unwrap()
         };
         let (pb, pe) = (problem(builtin), problem(expr));
-        let (a, b) = (scan_modes(&pb, 2, 60, &s).unwrap(), scan_modes(&pe, 2, 60, &s).unwrap());
-        let agree = a
-            .modes
-            .iter()
-            .zip(&b.modes)
-            .all(|(x, y)| (x.alpha.unwrap() - y.alpha.unwrap()).abs() < 1e-9 * x.alpha.unwrap().abs());
+        let (a, b) = (
+            scan_modes(&pb, 2, 60, &s).unwrap(),
+            scan_modes(&pe, 2, 60, &s).unwrap(),
+        );
+        let agree = a.modes.iter().zip(&b.modes).all(|(x, y)| {
+            (x.alpha.unwrap() - y.alpha.unwrap()).abs() < 1e-9 * x.alpha.unwrap().abs()
+        });
         let (mut tb, mut te, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..15 {
             let t = Instant::now();

@@ -24,18 +24,29 @@ fn main() {
         _ => ElementKind::MiniCondensed,
     };
     let petsc = Petsc::initialize(&options_after_dashdash(std::env::args())).expect("PETSc starts");
-    let tube = Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 };
-    let material = ResidualStress { tube, potential: Potential::Parabolic, alpha };
+    let tube = Tube {
+        r_inner: 1.0,
+        r_outer: 2.0,
+        mu: 1.0,
+    };
+    let material = ResidualStress {
+        tube,
+        potential: Potential::Parabolic,
+        alpha,
+    };
     let mesh = AnnulusMesh::new(&tube, n).build().expect("mesh");
-    let mesh = radial_imperfection(&mesh, 8, 0.0025, tube.r_inner, tube.r_outer).expect("imperfection");
+    let mesh =
+        radial_imperfection(&mesh, 8, 0.0025, tube.r_inner, tube.r_outer).expect("imperfection");
     let partition = Partition::angular(&mesh, petsc.size() as usize).expect("partition");
     let setup = Instant::now();
-    let mut problem = Problem::new(mesh, kind, &material, partition, &[BoundaryTag::Outer]).expect("problem");
+    let mut problem =
+        Problem::new(mesh, kind, &material, partition, &[BoundaryTag::Outer]).expect("problem");
     if kind == ElementKind::TaylorHood {
         problem.set_penalty(10.0).expect("penalty");
     }
     let dofs = problem.num_dofs();
-    let branch = BranchProblem::new(&petsc, problem, material, false, alpha).expect("branch problem");
+    let branch =
+        BranchProblem::new(&petsc, problem, material, false, alpha).expect("branch problem");
     let shared = Shared::new(branch).expect("shared");
     let mut corrector = Corrector::new(&shared, NewtonSettings::default()).expect("corrector");
     let zero = shared.problem.borrow().asm.vector().expect("vector");

@@ -3,15 +3,17 @@
 
 use crate::model::{ModelError, Potential, Tube};
 use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_tube};
+use crate::output::progress::Progress;
 use crate::output::report::ThresholdReport;
 use crate::output::report::{fmt_alpha, fmt_num, fmt_sig};
-use crate::output::progress::Progress;
 use crate::output::table::{write_csv, Cell};
 use crate::output::{write_text, OutputError};
 use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
-use crate::stability::{scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings};
+use crate::stability::{
+    scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings,
+};
 use std::path::{Path, PathBuf};
 
 /// Any failure of a command, with the exit code it maps to.
@@ -37,7 +39,11 @@ pub enum AppError {
     Quiet(u8),
     /// On rank 0: the failure of another rank (its message and exit code), printed once.
     #[error("rank {rank}: {message}")]
-    OtherRank { rank: i32, message: String, code: u8 },
+    OtherRank {
+        rank: i32,
+        message: String,
+        code: u8,
+    },
 }
 
 impl From<crate::eigen::EigenError> for AppError {
@@ -103,14 +109,26 @@ Under mpirun every rank exits with the same code, and rank 0 prints the one mess
 /// code, nothing printed). Call it at the same point on every rank (it is collective); a rank
 /// that returns early without it hangs the others. Steps that are deterministic on every rank
 /// (parsing the same flags and scene) need it only to print one message instead of K.
-pub fn on_all_ranks<T>(petsc: &crate::petsc::Petsc, local: Result<T, AppError>) -> Result<T, AppError> {
-    let code = local.as_ref().err().map_or(0.0, |e| f64::from(e.exit_code().max(1)));
+pub fn on_all_ranks<T>(
+    petsc: &crate::petsc::Petsc,
+    local: Result<T, AppError>,
+) -> Result<T, AppError> {
+    let code = local
+        .as_ref()
+        .err()
+        .map_or(0.0, |e| f64::from(e.exit_code().max(1)));
     let agreed = petsc.agree(local.as_ref().map(|_| ()).map_err(|e| e.to_string()));
-    let Some((rank, message)) = agreed else { return local };
+    let Some((rank, message)) = agreed else {
+        return local;
+    };
     let code = petsc.max(code) as u8;
     match local {
         Err(e) if petsc.rank() == 0 => Err(e),
-        _ if petsc.rank() == 0 => Err(AppError::OtherRank { rank, message, code }),
+        _ if petsc.rank() == 0 => Err(AppError::OtherRank {
+            rank,
+            message,
+            code,
+        }),
         _ => Err(AppError::Quiet(code)),
     }
 }
@@ -120,7 +138,9 @@ pub fn on_all_ranks<T>(petsc: &crate::petsc::Petsc, local: Result<T, AppError>) 
 /// ([`on_all_ranks`]): an unwritable `--out` ends every rank with exit code 2 in a second.
 /// Collective. For serial commands, see [`prepare_out_dir`].
 pub fn prepare_output(petsc: &crate::petsc::Petsc, dir: Option<&Path>) -> Result<(), AppError> {
-    let local = dir.map_or(Ok(()), |d| crate::output::check_output_dir(d).map_err(AppError::from));
+    let local = dir.map_or(Ok(()), |d| {
+        crate::output::check_output_dir(d).map_err(AppError::from)
+    });
     on_all_ranks(petsc, local)
 }
 
@@ -144,7 +164,11 @@ pub fn check_petsc_options(words: &[String]) -> Result<(), AppError> {
         } else if value_allowed {
             value_allowed = false;
         } else {
-            let hint = if w.starts_with('-') { String::new() } else { format!(" (did you mean -{w}?)") };
+            let hint = if w.starts_with('-') {
+                String::new()
+            } else {
+                format!(" (did you mean -{w}?)")
+            };
             return Err(AppError::Input(format!(
                 "PETSc options after '--' must start with '-', each followed by at most one value: '{w}' is neither{hint}"
             )));
@@ -226,7 +250,15 @@ impl BuckleOverrides {
         if let Some(n) = self.max_steps {
             b.max_steps = n;
         }
-        for (to, from) in [(&mut b.alpha_step, self.alpha_step), (&mut b.step_growth, self.step_growth), (&mut b.locate_rtol, self.locate_rtol), (&mut b.ds, self.ds), (&mut b.ds_max, self.ds_max), (&mut b.ds_min, self.ds_min), (&mut b.count_shift, self.count_shift)] {
+        for (to, from) in [
+            (&mut b.alpha_step, self.alpha_step),
+            (&mut b.step_growth, self.step_growth),
+            (&mut b.locate_rtol, self.locate_rtol),
+            (&mut b.ds, self.ds),
+            (&mut b.ds_max, self.ds_max),
+            (&mut b.ds_min, self.ds_min),
+            (&mut b.count_shift, self.count_shift),
+        ] {
             if from.is_some() {
                 *to = from;
             }
@@ -271,7 +303,11 @@ impl FeOverrides {
 
 fn check_finite(name: &'static str, v: Option<f64>) -> Result<(), ModelError> {
     match v {
-        Some(x) if !x.is_finite() => Err(ModelError::Parameter { name, value: x, extra: "" }),
+        Some(x) if !x.is_finite() => Err(ModelError::Parameter {
+            name,
+            value: x,
+            extra: "",
+        }),
         _ => Ok(()),
     }
 }
@@ -284,7 +320,11 @@ impl Overrides {
             Some(path) => Scene::from_file(path)?,
             None => Scene {
                 name: None,
-                tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+                tube: Tube {
+                    r_inner: 1.0,
+                    r_outer: 2.0,
+                    mu: 1.0,
+                },
                 potential: OneOrMany::One(Potential::Parabolic),
                 sign: OneOrMany::One(Sign::Tensile),
                 faces: Faces::Free,
@@ -297,7 +337,14 @@ impl Overrides {
                 buckle: Default::default(),
             },
         };
-        for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max), ("accuracy", self.accuracy)] {
+        for (name, v) in [
+            ("ratio", self.ratio),
+            ("r-inner", self.r_inner),
+            ("r-outer", self.r_outer),
+            ("mu", self.mu),
+            ("alpha-max", self.alpha_max),
+            ("accuracy", self.accuracy),
+        ] {
             check_finite(name, v)?;
         }
         if let Some(p) = &self.potential {
@@ -305,7 +352,9 @@ impl Overrides {
         }
         match (self.ratio, self.r_inner, self.r_outer) {
             (Some(_), Some(_), Some(_)) => {
-                return Err(AppError::Input("give --ratio or --r-inner/--r-outer, not all three".into()))
+                return Err(AppError::Input(
+                    "give --ratio or --r-inner/--r-outer, not all three".into(),
+                ))
             }
             (Some(k), ri, None) => {
                 let ri = ri.unwrap_or(1.0);
@@ -321,7 +370,11 @@ impl Overrides {
                 scene.tube.r_outer = ro;
             }
             (None, Some(_), None) | (None, None, Some(_)) => {
-                let (given, other) = if self.r_inner.is_some() { ("--r-inner", "--r-outer") } else { ("--r-outer", "--r-inner") };
+                let (given, other) = if self.r_inner.is_some() {
+                    ("--r-inner", "--r-outer")
+                } else {
+                    ("--r-outer", "--r-inner")
+                };
                 return Err(AppError::Input(format!(
                     "{given} alone is ambiguous (keep the other radius, or Ro/Ri?): give {other} too, or --ratio (with {given} to set the scale)"
                 )));
@@ -338,7 +391,9 @@ impl Overrides {
             scene.faces = f;
         }
         if self.m.is_some() && (self.m_min.is_some() || self.m_max.is_some()) {
-            return Err(AppError::Input("give --m (one wavenumber) or --m-min/--m-max (a range), not both".into()));
+            return Err(AppError::Input(
+                "give --m (one wavenumber) or --m-min/--m-max (a range), not both".into(),
+            ));
         }
         if self.m.is_some() {
             scene.modes.m = self.m;
@@ -409,7 +464,11 @@ fn scan_seconds(ratio: f64, m_min: u32, m_max: u32, user: bool) -> f64 {
 /// The number of ratios of a FIRST:LAST:COUNT spec, refused above [`MAX_RATIOS`] before the list
 /// is built (`1.1:2:100000000` would allocate 800 MB).
 fn ratio_count(spec: &str) -> Result<usize, AppError> {
-    let count = spec.rsplit(':').next().and_then(|c| c.trim().parse::<f64>().ok()).unwrap_or(0.0);
+    let count = spec
+        .rsplit(':')
+        .next()
+        .and_then(|c| c.trim().parse::<f64>().ok())
+        .unwrap_or(0.0);
     if count > MAX_RATIOS as f64 {
         return Err(AppError::Input(format!(
             "--ratios {spec} asks for {count} ratios: at most {MAX_RATIOS} (the curves are smooth; 60 to 200 ratios draw them)"
@@ -431,14 +490,28 @@ pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError
     let potentials = scene.potential.to_vec();
     let signs = scene.sign.to_vec().len() as f64;
     let user = |p: &Potential| matches!(p, Potential::User(_));
-    let mut seconds: f64 = potentials.iter().map(|p| signs * scan_seconds(scene.tube.ratio(), m_min, m_max, user(p))).sum();
-    let mut what = format!("{} (potential, sign) scan(s) of m = {m_min}..{m_max}", potentials.len() as f64 * signs);
+    let mut seconds: f64 = potentials
+        .iter()
+        .map(|p| signs * scan_seconds(scene.tube.ratio(), m_min, m_max, user(p)))
+        .sum();
+    let mut what = format!(
+        "{} (potential, sign) scan(s) of m = {m_min}..{m_max}",
+        potentials.len() as f64 * signs
+    );
     if work == Work::Sweep {
         if let Some(spec) = &scene.sweep {
             ratio_count(&spec.ratios)?;
             let ratios = ratios_of(&spec.ratios)?;
             let cores = rayon::current_num_threads().max(1) as f64;
-            let per: f64 = ratios.iter().map(|&k| potentials.iter().map(|p| scan_seconds(k, m_min, m_max, user(p))).sum::<f64>()).sum();
+            let per: f64 = ratios
+                .iter()
+                .map(|&k| {
+                    potentials
+                        .iter()
+                        .map(|p| scan_seconds(k, m_min, m_max, user(p)))
+                        .sum::<f64>()
+                })
+                .sum();
             seconds += signs * per / cores;
             what += &format!(" at {} ratios", ratios.len());
         }
@@ -450,11 +523,23 @@ pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError
             spec = spec.ntheta(n);
         }
         if let Some(k) = fe.sector {
-            spec = spec.sector(crate::mesh::Sector::new(k, crate::mesh::CutCondition::Periodic).map_err(|e| AppError::Input(e.to_string()))?);
+            spec = spec.sector(
+                crate::mesh::Sector::new(k, crate::mesh::CutCondition::Periodic)
+                    .map_err(|e| AppError::Input(e.to_string()))?,
+            );
         }
-        let ntheta = spec.resolved_ntheta().map_err(|e| AppError::Input(e.to_string()))? as f64;
+        let ntheta = spec
+            .resolved_ntheta()
+            .map_err(|e| AppError::Input(e.to_string()))? as f64;
         let vertices = (fe.mesh_n as f64 + 1.0) * (ntheta + 1.0);
-        let dofs = vertices * if fe.element == Element::TaylorHood { 9.0 } else { 3.0 } * potentials.len() as f64 * signs;
+        let dofs = vertices
+            * if fe.element == Element::TaylorHood {
+                9.0
+            } else {
+                3.0
+            }
+            * potentials.len() as f64
+            * signs;
         if dofs > MAX_FE_DOFS && !force {
             return Err(AppError::Input(format!(
                 "the finite-element model would have about {} unknowns (mesh-n {} x ntheta {ntheta}, {} element), above the limit of {} without --force: a coarser mesh, a sector, or --force",
@@ -494,7 +579,11 @@ pub fn warn_non_smooth(scene: &Scene) {
 }
 
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
-    ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::for_accuracy(scene.accuracy) }
+    ThresholdSettings {
+        alpha_max: scene.alpha_max,
+        method,
+        ..ThresholdSettings::for_accuracy(scene.accuracy)
+    }
 }
 
 fn method_name(method: Method) -> &'static str {
@@ -512,7 +601,11 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
     let problems = scene.problems(m_min)?;
     let progress = Progress::new(problems.len() as u64, "problems");
     for p in problems {
-        progress.set_message(&format!("{} {}: m = {m_min}..{m_max}", p.potential, p.sign.name()));
+        progress.set_message(&format!(
+            "{} {}: m = {m_min}..{m_max}",
+            p.potential,
+            p.sign.name()
+        ));
         let scan = scan_modes(&p, m_min, m_max, &s)?;
         progress.step();
         out.push(ThresholdReport::new(
@@ -545,7 +638,11 @@ pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<St
         };
         v.map_err(|e| AppError::Input(e.to_string()))? + "\n"
     } else {
-        reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n")
+        reports
+            .iter()
+            .map(|r| r.to_text())
+            .collect::<Vec<_>>()
+            .join("\n")
     };
     complete_or(output, reports.iter().map(|r| r.errors.len()).sum())
 }
@@ -564,8 +661,17 @@ fn out_dir(scene: &Scene, fallback: &str) -> PathBuf {
 }
 
 fn slug(p: &StabilityProblem) -> String {
-    let name: String = p.potential.name().chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-    let name = if name.len() > 40 { format!("user{:x}", name.len()) } else { name };
+    let name: String = p
+        .potential
+        .name()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let name = if name.len() > 40 {
+        format!("user{:x}", name.len())
+    } else {
+        name
+    };
     format!("{}_{}_{}", name, p.sign.name(), p.faces.name())
 }
 
@@ -573,8 +679,15 @@ fn slug(p: &StabilityProblem) -> String {
 fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
     let mode = mode_shape(p, alpha, &Default::default())?;
     let stem = dir.join(format!("mode_{}_m{}", slug(p), p.m));
-    let rows: Vec<Vec<Cell>> =
-        (0..mode.r.len()).map(|i| vec![Cell::Real(mode.r[i]), Cell::Real(mode.u[i]), Cell::Real(mode.v[i])]).collect();
+    let rows: Vec<Vec<Cell>> = (0..mode.r.len())
+        .map(|i| {
+            vec![
+                Cell::Real(mode.r[i]),
+                Cell::Real(mode.u[i]),
+                Cell::Real(mode.v[i]),
+            ]
+        })
+        .collect();
     let csv = stem.with_extension("csv");
     write_csv(&csv, &["R", "U", "V"], &rows)?;
     let json = stem.with_extension("json");
@@ -583,8 +696,18 @@ fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBu
         "mu": p.tube.mu, "sign": p.sign, "faces": p.faces, "wrinkling_face": p.wrinkling_face().name(),
         "m": mode.m, "alpha": mode.alpha, "r": mode.r, "u": mode.u, "v": mode.v,
     });
-    write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
-    let title = format!("{} {}, Ro/Ri = {}, m = {}, alpha = {}", p.potential.name(), p.sign.name(), fmt_num(p.tube.ratio()), p.m, fmt_sig(alpha, 6, true));
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+    )?;
+    let title = format!(
+        "{} {}, Ro/Ri = {}, m = {}, alpha = {}",
+        p.potential.name(),
+        p.sign.name(),
+        fmt_num(p.tube.ratio()),
+        p.m,
+        fmt_sig(alpha, 6, true)
+    );
     let mut files = vec![csv, json];
     files.extend(wrinkled_tube(&stem, &title, &p.tube, &mode)?);
     Ok(files)
@@ -602,7 +725,13 @@ pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let reports = thresholds(&scene, Method::Riccati)?;
     let mut text = String::new();
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
-        text += &format!("{} {} {} faces: {}\n", p.potential, p.sign.name(), p.faces.name(), r.critical_line());
+        text += &format!(
+            "{} {} {} faces: {}\n",
+            p.potential,
+            p.sign.name(),
+            p.faces.name(),
+            r.critical_line()
+        );
         for line in r.failure_lines().iter().chain(&r.notes()) {
             text += &format!("  {line}\n");
         }
@@ -619,11 +748,14 @@ pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
 }
 
 /// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
-fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec<PathBuf>, usize), AppError> {
-    let spec = scene
-        .sweep
-        .as_ref()
-        .ok_or_else(|| AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into()))?;
+fn sweep_scene(
+    scene: &Scene,
+    dir: &Path,
+    progress: bool,
+) -> Result<(String, Vec<PathBuf>, usize), AppError> {
+    let spec = scene.sweep.as_ref().ok_or_else(|| {
+        AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into())
+    })?;
     let ratios = ratios_of(&spec.ratios)?;
     let (m_min, m_max) = scene.modes.bounds()?;
     let s = settings(scene, Method::Riccati);
@@ -642,23 +774,44 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
         let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.step())?;
         let failed: Vec<String> = points
             .iter()
-            .flat_map(|pt| pt.scan.errors.iter().map(move |e| format!("Ro/Ri = {}, m = {}: failed: {}", fmt_num(pt.ratio), e.m, e.error)))
+            .flat_map(|pt| {
+                pt.scan.errors.iter().map(move |e| {
+                    format!(
+                        "Ro/Ri = {}, m = {}: failed: {}",
+                        fmt_num(pt.ratio),
+                        e.m,
+                        e.error
+                    )
+                })
+            })
             .collect();
         if !failed.is_empty() {
             failures += failed.len();
-            text += &format!("{} {}: {} (ratio, m) case(s) failed:\n", p.potential, p.sign.name(), failed.len());
+            text += &format!(
+                "{} {}: {} (ratio, m) case(s) failed:\n",
+                p.potential,
+                p.sign.name(),
+                failed.len()
+            );
             for line in failed.iter().take(10) {
                 text += &format!("  {line}\n");
             }
             if failed.len() > 10 {
-                text += &format!("  ... and {} more (all in the JSON's errors)\n", failed.len() - 10);
+                text += &format!(
+                    "  ... and {} more (all in the JSON's errors)\n",
+                    failed.len() - 10
+                );
             }
         }
         let stem = dir.join(format!("sweep_{}", slug(p)));
         files.extend(write_sweep(&stem, p, &points, m_min, m_max, &spec.ratios)?);
         let crit: Vec<(f64, u32, f64)> = points
             .iter()
-            .filter_map(|pt| pt.scan.critical.and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a))))
+            .filter_map(|pt| {
+                pt.scan
+                    .critical
+                    .and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a)))
+            })
             .collect();
         text += &match (crit.first(), crit.last()) {
             (Some(a), Some(b)) => format!(
@@ -675,7 +828,10 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
             ),
             _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(scene.alpha_max)),
         };
-        let at_edge = points.iter().filter(|pt| m_max > m_min && pt.scan.critical.is_some_and(|c| c.m == m_max)).count();
+        let at_edge = points
+            .iter()
+            .filter(|pt| m_max > m_min && pt.scan.critical.is_some_and(|c| c.m == m_max))
+            .count();
         if at_edge > 0 {
             text += &format!("  note: at {at_edge} ratio(s) the critical m is the largest scanned (m = {m_max}); a larger --m-max may find a lower threshold\n");
         }
@@ -684,8 +840,16 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
     Ok((text, files, failures))
 }
 
-fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32, ratios: &str) -> Result<Vec<PathBuf>, AppError> {
-    let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
+fn write_sweep(
+    stem: &Path,
+    p: &StabilityProblem,
+    points: &[SweepPoint],
+    m_min: u32,
+    m_max: u32,
+    ratios: &str,
+) -> Result<Vec<PathBuf>, AppError> {
+    let mut header: Vec<String> =
+        vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
     header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
     let rows: Vec<Vec<Cell>> = points
         .iter()
@@ -693,32 +857,63 @@ fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: 
             let failed = !pt.scan.errors.is_empty();
             let mut row = vec![
                 Cell::Real(pt.ratio),
-                pt.scan.critical.map_or(if failed { Cell::Failed } else { Cell::None }, |c| Cell::Int(i64::from(c.m))),
+                pt.scan
+                    .critical
+                    .map_or(if failed { Cell::Failed } else { Cell::None }, |c| {
+                        Cell::Int(i64::from(c.m))
+                    }),
                 Cell::threshold(pt.scan.critical.and_then(|c| c.alpha), failed),
             ];
-            row.extend(pt.scan.modes.iter().map(|t| Cell::threshold(t.alpha, t.failed)));
+            row.extend(
+                pt.scan
+                    .modes
+                    .iter()
+                    .map(|t| Cell::threshold(t.alpha, t.failed)),
+            );
             row
         })
         .collect();
     let csv = stem.with_extension("csv");
-    write_csv(&csv, &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &rows)?;
+    write_csv(
+        &csv,
+        &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        &rows,
+    )?;
     let json = stem.with_extension("json");
     let doc = serde_json::json!({
         "potential": p.potential.name(), "ratios": ratios, "r_inner": 1.0, "mu": p.tube.mu, "sign": p.sign, "faces": p.faces,
         "wrinkling_face": p.wrinkling_face().name(), "m_min": m_min, "m_max": m_max, "points": points,
     });
-    write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+    )?;
     let mut files = vec![csv, json];
     if points.iter().all(|pt| pt.scan.critical.is_none()) {
         return Ok(files); // nothing to draw: no empty chart
     }
-    let title = format!("{} potential, {} (alpha {}), {} faces", p.potential, p.sign.name(), if p.sign == Sign::Tensile { "> 0" } else { "< 0" }, p.faces.name());
+    let title = format!(
+        "{} potential, {} (alpha {}), {} faces",
+        p.potential,
+        p.sign.name(),
+        if p.sign == Sign::Tensile {
+            "> 0"
+        } else {
+            "< 0"
+        },
+        p.faces.name()
+    );
     let mut curves = stem.as_os_str().to_owned();
     curves.push("_curves");
     files.extend(instability_curves(Path::new(&curves), &title, points)?);
     let mut crit = stem.as_os_str().to_owned();
     crit.push("_critical_m");
-    files.extend(critical_wavenumber(Path::new(&crit), &title, points, m_max)?);
+    files.extend(critical_wavenumber(
+        Path::new(&crit),
+        &title,
+        points,
+        m_max,
+    )?);
     Ok(files)
 }
 
@@ -741,7 +936,12 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
 
 /// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
 /// sweep if the scene has one.
-pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bool, force: bool) -> Result<String, AppError> {
+pub fn run_command(
+    scene_path: Option<&Path>,
+    out: Option<PathBuf>,
+    progress: bool,
+    force: bool,
+) -> Result<String, AppError> {
     let mut scene = match scene_path {
         Some(p) => Scene::from_file(p)?,
         None => Scene::paper_default(),
@@ -764,22 +964,66 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
         scene.modes.bounds()?.0,
         scene.modes.bounds()?.1
     );
-    let w = reports.iter().map(|r| r.potential.len()).max().unwrap_or(9).max(14);
-    text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
+    let w = reports
+        .iter()
+        .map(|r| r.potential.len())
+        .max()
+        .unwrap_or(9)
+        .max(14);
+    text += &format!(
+        "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
+        "potential", "sign", "face", "m_c", "alpha_c"
+    );
     let mut files = Vec::new();
     let (m_min, _) = scene.modes.bounds()?;
     let mut notes = String::new();
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
-        let failed = if r.errors.is_empty() { String::new() } else { format!("  ({} m failed)", r.errors.len()) };
+        let failed = if r.errors.is_empty() {
+            String::new()
+        } else {
+            format!("  ({} m failed)", r.errors.len())
+        };
         match r.critical {
             Some(c) => {
                 let alpha = c.alpha.unwrap_or_default();
-                let edge = if r.modes.len() > 1 && r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
-                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, fmt_alpha(alpha), edge, failed);
+                let edge = if r.modes.len() > 1 && r.modes.last().map(|t| t.m) == Some(c.m) {
+                    "  (largest m scanned)"
+                } else {
+                    ""
+                };
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    c.m,
+                    fmt_alpha(alpha),
+                    edge,
+                    failed
+                );
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
-            None if !r.errors.is_empty() => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "failed", failed),
-            None => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
+            None if !r.errors.is_empty() => {
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "-",
+                    "failed",
+                    failed
+                )
+            }
+            None => {
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "-",
+                    "none"
+                )
+            }
         }
         for line in r.failure_lines() {
             notes += &format!("{} {}: {line}\n", r.potential, r.sign.name());
@@ -790,7 +1034,10 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
         text += &notes;
     }
     let json = dir.join("thresholds.json");
-    write_text(&json, &serde_json::to_string_pretty(&reports).unwrap_or_default())?;
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&reports).unwrap_or_default(),
+    )?;
     files.push(json);
     let mut failures: usize = reports.iter().map(|r| r.errors.len()).sum();
     if scene.sweep.is_some() {
@@ -809,17 +1056,46 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
 /// ...`); rank 0 prints and writes (the eigenvector as HDF5 + XDMF and a PNG of the deformed
 /// mesh, with `--out`), the other ranks return an empty text, or [`AppError::Quiet`] on failure.
 /// `petsc_options` (the words after `--`) go to PETSc and override restube's solver defaults.
-pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Result<String, AppError> {
-    let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
+pub fn eigen_command(
+    o: &Overrides,
+    json: bool,
+    petsc_options: &[String],
+) -> Result<String, AppError> {
+    mpi_command(
+        petsc_options,
+        json,
+        |r: &crate::output::eigen_report::EigenReport| r.to_text(),
+        |petsc| eigen_reports(petsc, o),
+    )
+}
+
+/// An MPI command's frame: PETSc (and MPI) initialised with `petsc_options` (checked first),
+/// `body` on every rank, its reports as JSON (one object, or an array) or text, the PETSc options
+/// PETSc never read warned about, and the failure protocol ([`on_all_ranks`],
+/// [`finish_on_all_ranks`]): rank 0 prints, the other ranks return an empty text.
+fn mpi_command<R: serde::Serialize>(
+    petsc_options: &[String],
+    json: bool,
+    text: impl Fn(&R) -> String,
+    body: impl FnOnce(&crate::petsc::Petsc) -> Result<Vec<R>, AppError>,
+) -> Result<String, AppError> {
+    let petsc =
+        crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
     let root = petsc.rank() == 0;
-    let result = check_petsc_options(petsc_options).and_then(|()| eigen_reports(&petsc, o)).and_then(|reports| {
-        if json {
-            let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
-            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
-        } else {
-            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
-        }
-    });
+    let result = check_petsc_options(petsc_options)
+        .and_then(|()| body(&petsc))
+        .and_then(|reports| {
+            if json {
+                let v = if reports.len() == 1 {
+                    serde_json::to_string_pretty(&reports[0])
+                } else {
+                    serde_json::to_string_pretty(&reports)
+                };
+                Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+            } else {
+                Ok(reports.iter().map(&text).collect::<Vec<_>>().join("\n"))
+            }
+        });
     let result = on_all_ranks(&petsc, result);
     if result.is_ok() && root {
         warn_unused_petsc_options(&petsc, petsc_options);
@@ -846,7 +1122,10 @@ pub fn report_error(e: &AppError) {
 /// others); on failure rank 0 prints its message *now*, before the ranks part, and every rank
 /// returns [`AppError::Quiet`] with the agreed exit code. (mpirun aborts the job as soon as one
 /// rank exits non-zero, which could kill rank 0 before `main` has printed.) Collective.
-pub fn finish_on_all_ranks(petsc: &crate::petsc::Petsc, result: Result<String, AppError>) -> Result<String, AppError> {
+pub fn finish_on_all_ranks(
+    petsc: &crate::petsc::Petsc,
+    result: Result<String, AppError>,
+) -> Result<String, AppError> {
     use mpi::collective::CommunicatorCollectives;
     let root = petsc.rank() == 0;
     match result {
@@ -864,7 +1143,9 @@ pub fn finish_on_all_ranks(petsc: &crate::petsc::Petsc, result: Result<String, A
 /// After a successful MPI command, on rank 0: a warning for each option the user gave after `--`
 /// that PETSc never read (a typo such as `-eps_nevv`, or an option of a solver not in use).
 pub fn warn_unused_petsc_options(petsc: &crate::petsc::Petsc, given: &[String]) {
-    let Ok(unused) = petsc.unused_options() else { return };
+    let Ok(unused) = petsc.unused_options() else {
+        return;
+    };
     for u in unused {
         let name = u.split_whitespace().next().unwrap_or_default();
         if given.iter().any(|g| g == name) {
@@ -873,7 +1154,10 @@ pub fn warn_unused_petsc_options(petsc: &crate::petsc::Petsc, given: &[String]) 
     }
 }
 
-fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate::output::eigen_report::EigenReport>, AppError> {
+fn eigen_reports(
+    petsc: &crate::petsc::Petsc,
+    o: &Overrides,
+) -> Result<Vec<crate::output::eigen_report::EigenReport>, AppError> {
     if o.faces == Some(Faces::Free) {
         return Err(AppError::Input("restube eigen clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
     }
@@ -901,12 +1185,20 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
     prepare_output(petsc, dir.as_deref())?;
     let mut reports = Vec::new();
     let problems = scene.problems(m_min)?;
-    let progress = if petsc.rank() == 0 { Progress::new(problems.len() as u64, "problems") } else { Progress::hidden() };
+    let progress = if petsc.rank() == 0 {
+        Progress::new(problems.len() as u64, "problems")
+    } else {
+        Progress::hidden()
+    };
     for p in problems {
         progress.set_message(&format!("eigen {} {}", p.potential, p.sign.name()));
-        let p = StabilityProblem { faces: Faces::Clamped, ..p };
+        let p = StabilityProblem {
+            faces: Faces::Clamped,
+            ..p
+        };
         // Rank 0 writes the files: agree before the next (collective) problem.
-        let report = crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
+        let report =
+            crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
         reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
         progress.step();
     }
@@ -926,21 +1218,12 @@ pub fn buckle_command(
     petsc_options: &[String],
     progress: bool,
 ) -> Result<String, AppError> {
-    let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
-    let root = petsc.rank() == 0;
-    let result = check_petsc_options(petsc_options).and_then(|()| buckle_reports(&petsc, o, b, resume, progress)).and_then(|reports| {
-        if json {
-            let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
-            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
-        } else {
-            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
-        }
-    });
-    let result = on_all_ranks(&petsc, result);
-    if result.is_ok() && root {
-        warn_unused_petsc_options(&petsc, petsc_options);
-    }
-    finish_on_all_ranks(&petsc, result)
+    mpi_command(
+        petsc_options,
+        json,
+        |r: &crate::output::buckle_report::BuckleReport| r.to_text(),
+        |petsc| buckle_reports(petsc, o, b, resume, progress),
+    )
 }
 
 fn buckle_reports(
@@ -953,7 +1236,17 @@ fn buckle_reports(
     if o.faces == Some(Faces::Free) {
         return Err(AppError::Input("restube buckle clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
     }
-    for (name, v) in [("imperfection", b.imperfection), ("alpha-max", b.alpha_max), ("alpha-step", b.alpha_step), ("step-growth", b.step_growth), ("locate-rtol", b.locate_rtol), ("ds", b.ds), ("ds-max", b.ds_max), ("ds-min", b.ds_min), ("count-shift", b.count_shift)] {
+    for (name, v) in [
+        ("imperfection", b.imperfection),
+        ("alpha-max", b.alpha_max),
+        ("alpha-step", b.alpha_step),
+        ("step-growth", b.step_growth),
+        ("locate-rtol", b.locate_rtol),
+        ("ds", b.ds),
+        ("ds-max", b.ds_max),
+        ("ds-min", b.ds_min),
+        ("count-shift", b.count_shift),
+    ] {
         check_finite(name, v)?;
     }
     let mut scene = o.scene()?;
@@ -969,9 +1262,24 @@ fn buckle_reports(
     let problems = scene.problems(m_min)?;
     let mut reports = Vec::new();
     for p in &problems {
-        let p = StabilityProblem { faces: Faces::Clamped, ..p.clone() };
-        let out = if problems.len() > 1 { dir.join(format!("buckle_{}", slug(&p))) } else { dir.clone() };
-        let request = crate::continuation::run::Request { problem: &p, scene: &scene, m_min, m_max, out: &out, resume, progress };
+        let p = StabilityProblem {
+            faces: Faces::Clamped,
+            ..p.clone()
+        };
+        let out = if problems.len() > 1 {
+            dir.join(format!("buckle_{}", slug(&p)))
+        } else {
+            dir.clone()
+        };
+        let request = crate::continuation::run::Request {
+            problem: &p,
+            scene: &scene,
+            m_min,
+            m_max,
+            out: &out,
+            resume,
+            progress,
+        };
         let report = crate::continuation::run::run(petsc, &request).map_err(AppError::from);
         reports.push(on_all_ranks(petsc, report)?);
     }

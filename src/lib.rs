@@ -8,14 +8,14 @@
 //! MPI ranks through PETSc/SLEPc: the eigenvalue threshold (`eigen`) and the post-buckling
 //! continuation (`continuation`).
 
-pub mod mesh;
-pub mod fem;
-pub mod model;
-pub mod stability;
-pub mod scene;
-pub mod output;
 pub mod cli;
-pub mod eigen;
 pub mod continuation;
-pub mod petsc;
 pub mod distributed;
+pub mod eigen;
+pub mod fem;
+pub mod mesh;
+pub mod model;
+pub mod output;
+pub mod petsc;
+pub mod scene;
+pub mod stability;

@@ -348,21 +348,52 @@ impl ProblemArgs {
 fn run(cli: Cli) -> Result<String, AppError> {
     let progress = std::io::stderr().is_terminal();
     match cli.command {
-        Command::Threshold { problem, format, method } => {
+        Command::Threshold {
+            problem,
+            format,
+            method,
+        } => {
             let method = match method {
                 MethodArg::Riccati => Method::Riccati,
                 MethodArg::Compound => Method::Compound,
             };
-            cli::threshold_command(&problem.overrides(None, None), method, matches!(format, Format::Json))
+            cli::threshold_command(
+                &problem.overrides(None, None),
+                method,
+                matches!(format, Format::Json),
+            )
         }
-        Command::Sweep { problem, ratios, out } => cli::sweep_command(&problem.overrides(ratios, out), progress),
+        Command::Sweep {
+            problem,
+            ratios,
+            out,
+        } => cli::sweep_command(&problem.overrides(ratios, out), progress),
         Command::Mode { problem, out } => cli::mode_command(&problem.overrides(None, out)),
-        Command::Eigen { problem, fe, format, out, petsc } => {
-            let o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
+        Command::Eigen {
+            problem,
+            fe,
+            format,
+            out,
+            petsc,
+        } => {
+            let o = Overrides {
+                fe: fe.overrides(),
+                ..problem.overrides(None, out)
+            };
             cli::eigen_command(&o, matches!(format, Format::Json), &petsc)
         }
-        Command::Buckle { problem, fe, buckle, format, out, petsc } => {
-            let mut o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
+        Command::Buckle {
+            problem,
+            fe,
+            buckle,
+            format,
+            out,
+            petsc,
+        } => {
+            let mut o = Overrides {
+                fe: fe.overrides(),
+                ..problem.overrides(None, out)
+            };
             let b = cli::BuckleOverrides {
                 start: buckle.start.map(|s| match s {
                     StartArg::Switch => restube::scene::Start::Switch,
@@ -380,9 +411,18 @@ fn run(cli: Cli) -> Result<String, AppError> {
                 ds_min: buckle.ds_min,
                 count_shift: buckle.count_shift,
             };
-            cli::buckle_command(&o, &b, buckle.resume, matches!(format, Format::Json), &petsc, true)
+            cli::buckle_command(
+                &o,
+                &b,
+                buckle.resume,
+                matches!(format, Format::Json),
+                &petsc,
+                true,
+            )
         }
-        Command::Run { scene, out, force } => cli::run_command(scene.as_deref(), out, progress, force),
+        Command::Run { scene, out, force } => {
+            cli::run_command(scene.as_deref(), out, progress, force)
+        }
     }
 }
 

@@ -13,17 +13,29 @@ use std::process::{Command, Output, Stdio};
 
 fn mpirun(ranks: usize, sub: &str, args: &[&str], limit: u32) -> Command {
     let mut c = Command::new("timeout");
-    c.args(["-k", "10", &limit.to_string(), "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(env!("CARGO_BIN_EXE_restube"))
-        .arg(sub)
-        .args(args)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c.args([
+        "-k",
+        "10",
+        &limit.to_string(),
+        "mpirun",
+        "-n",
+        &ranks.to_string(),
+        "--oversubscribe",
+    ])
+    .arg(env!("CARGO_BIN_EXE_restube"))
+    .arg(sub)
+    .args(args)
+    .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
     c
 }
 
 fn text(out: &Output) -> String {
-    format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+    format!(
+        "{}\n--- stderr ---\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
 }
 
 /// Runs `restube <sub> <args> --format json` on 2 ranks; rank 0's JSON.
@@ -32,9 +44,19 @@ fn json(sub: &str, args: &[&str]) -> Value {
     let cut = args.iter().position(|&a| a == "--").unwrap_or(args.len());
     let all = [&args[..cut], &["--format", "json"], &args[cut..]].concat();
     let out = mpirun(2, sub, &all, 600).output().expect("mpirun runs");
-    assert_ne!(out.status.code(), Some(124), "restube {sub} {args:?} timed out:\n{}", text(&out));
-    assert!(out.status.success(), "restube {sub} {args:?} failed:\n{}", text(&out));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&out)))
+    assert_ne!(
+        out.status.code(),
+        Some(124),
+        "restube {sub} {args:?} timed out:\n{}",
+        text(&out)
+    );
+    assert!(
+        out.status.success(),
+        "restube {sub} {args:?} failed:\n{}",
+        text(&out)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&out)))
 }
 
 fn dir(name: &str) -> PathBuf {
@@ -48,7 +70,8 @@ fn num(v: &Value, path: &[&str]) -> f64 {
     for k in path {
         x = &x[*k];
     }
-    x.as_f64().unwrap_or_else(|| panic!("no number at {path:?} in {v}"))
+    x.as_f64()
+        .unwrap_or_else(|| panic!("no number at {path:?} in {v}"))
 }
 
 /// The per-step columns and events of a run (the layout's names are looked up, not assumed).
@@ -60,29 +83,92 @@ struct Run {
 }
 
 const STEP_COLUMNS: [&str; 20] = [
-    "step", "branch", "alpha", "arclength", "ds", "ds_next", "tangent_alpha", "energy", "strain_energy", "e_theo",
-    "energy_ratio", "energy_ratio_relative", "amplitude", "dominant_m", "newton_iterations", "unstable", "stable",
-    "min_det_f", "max_volume_error", "seconds",
+    "step",
+    "branch",
+    "alpha",
+    "arclength",
+    "ds",
+    "ds_next",
+    "tangent_alpha",
+    "energy",
+    "strain_energy",
+    "e_theo",
+    "energy_ratio",
+    "energy_ratio_relative",
+    "amplitude",
+    "dominant_m",
+    "newton_iterations",
+    "unstable",
+    "stable",
+    "min_det_f",
+    "max_volume_error",
+    "seconds",
 ];
-const EVENT_COLUMNS: [&str; 8] = ["kind", "alpha", "amplitude", "arclength", "step", "unstable_before", "unstable_after", "theta"];
-const INTEGERS: [&str; 9] = ["step", "branch", "dominant_m", "newton_iterations", "unstable", "stable", "kind", "unstable_before", "unstable_after"];
+const EVENT_COLUMNS: [&str; 8] = [
+    "kind",
+    "alpha",
+    "amplitude",
+    "arclength",
+    "step",
+    "unstable_before",
+    "unstable_after",
+    "theta",
+];
+const INTEGERS: [&str; 9] = [
+    "step",
+    "branch",
+    "dominant_m",
+    "newton_iterations",
+    "unstable",
+    "stable",
+    "kind",
+    "unstable_before",
+    "unstable_after",
+];
 
 fn read(out: &Path) -> Run {
-    let col = |n: &'static str| if INTEGERS.contains(&n) { Column::integer(n) } else { Column::real(n) };
-    let layout = Layout { steps: STEP_COLUMNS.iter().map(|&n| col(n)).collect(), events: EVENT_COLUMNS.iter().map(|&n| col(n)).collect(), spectrum: 0 };
+    let col = |n: &'static str| {
+        if INTEGERS.contains(&n) {
+            Column::integer(n)
+        } else {
+            Column::real(n)
+        }
+    };
+    let layout = Layout {
+        steps: STEP_COLUMNS.iter().map(|&n| col(n)).collect(),
+        events: EVENT_COLUMNS.iter().map(|&n| col(n)).collect(),
+        spectrum: 0,
+    };
     let (file, stored) = BranchFile::open(&out.join("buckle"), layout).expect("the run file opens");
-    Run { stored, columns: STEP_COLUMNS.to_vec(), events: EVENT_COLUMNS.to_vec(), file }
+    Run {
+        stored,
+        columns: STEP_COLUMNS.to_vec(),
+        events: EVENT_COLUMNS.to_vec(),
+        file,
+    }
 }
 
 impl Run {
     fn column(&self, name: &str) -> Vec<f64> {
-        let i = self.columns.iter().position(|&c| c == name).expect("a column");
+        let i = self
+            .columns
+            .iter()
+            .position(|&c| c == name)
+            .expect("a column");
         self.stored.steps.iter().map(|r| r[i]).collect()
     }
     /// (alpha, amplitude, unstable) of the followed path (branch 1).
     fn path(&self) -> Vec<(f64, f64, i64)> {
-        let (b, a, amp, u) = (self.column("branch"), self.column("alpha"), self.column("amplitude"), self.column("unstable"));
-        (0..b.len()).filter(|&i| b[i] == 1.0).map(|i| (a[i], amp[i], u[i] as i64)).collect()
+        let (b, a, amp, u) = (
+            self.column("branch"),
+            self.column("alpha"),
+            self.column("amplitude"),
+            self.column("unstable"),
+        );
+        (0..b.len())
+            .filter(|&i| b[i] == 1.0)
+            .map(|i| (a[i], amp[i], u[i] as i64))
+            .collect()
     }
     fn event_steps(&self) -> Vec<usize> {
         let i = self.events.iter().position(|&c| c == "step").expect("step");
@@ -92,42 +178,91 @@ impl Run {
 
 /// The paper's tube, Mini, on a mirror sector of half a wavelength of m = 8 (radial layers `n`).
 fn mirror(n: &str) -> Vec<&str> {
-    vec!["--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mirror", "--mesh-n", n]
+    vec![
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "2",
+        "--sign",
+        "tensile",
+        "--mirror",
+        "--mesh-n",
+        n,
+    ]
 }
 
 /// alpha at amplitude `a` on a path, by linear interpolation between the bracketing steps
 /// before the first fold (where alpha is a function of A).
 fn alpha_at(path: &[(f64, f64, i64)], a: f64) -> Option<f64> {
-    path.windows(2).find(|w| (w[0].1 - a) * (w[1].1 - a) <= 0.0).map(|w| {
-        let t = (a - w[0].1) / (w[1].1 - w[0].1);
-        w[0].0 + t * (w[1].0 - w[0].0)
-    })
+    path.windows(2)
+        .find(|w| (w[0].1 - a) * (w[1].1 - a) <= 0.0)
+        .map(|w| {
+            let t = (a - w[0].1) / (w[1].1 - w[0].1);
+            w[0].0 + t * (w[1].0 - w[0].0)
+        })
 }
 
 #[test]
 fn bifurcation_is_the_eigen_threshold_and_the_branch_leaves_along_its_mode() {
     let out = dir("switch");
-    let mesh = ["--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n", "12", "--ntheta", "128"];
+    let mesh = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "2",
+        "--sign",
+        "tensile",
+        "--mesh-n",
+        "12",
+        "--ntheta",
+        "128",
+    ];
     let eigen = json("eigen", &mesh);
     // On the ring the symmetric branch soon loses stability to other modes: those events are
     // located loosely here (the fold and bifurcation tolerances are tested on the sector).
-    let args = [&mesh[..], &["--max-steps", "6", "--locate-rtol", "1e-3", "--out", out.to_str().unwrap()]].concat();
+    let args = [
+        &mesh[..],
+        &[
+            "--max-steps",
+            "6",
+            "--locate-rtol",
+            "1e-3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ]
+    .concat();
     let b = json("buckle", &args);
     let (alpha_b, alpha_e) = (num(&b, &["bifurcation", "alpha"]), num(&eigen, &["alpha"]));
-    assert!(((alpha_b - alpha_e) / alpha_e).abs() < 1e-6, "buckle's bifurcation {alpha_b} vs eigen {alpha_e}");
+    assert!(
+        ((alpha_b - alpha_e) / alpha_e).abs() < 1e-6,
+        "buckle's bifurcation {alpha_b} vs eigen {alpha_e}"
+    );
     assert_eq!(b["bifurcation"]["m"], eigen["m"], "{b}");
     let run = read(&out);
     let m = run.column("dominant_m");
     let branch = run.column("branch");
     let first = branch.iter().position(|&b| b == 1.0).expect("path steps");
-    assert_eq!(m[first] as u64, eigen["m"].as_u64().unwrap(), "the first step's dominant m");
+    assert_eq!(
+        m[first] as u64,
+        eigen["m"].as_u64().unwrap(),
+        "the first step's dominant m"
+    );
     // The trivial branch: stable below alpha_c, unstable just above.
     let (alpha, unstable) = (run.column("alpha"), run.column("unstable"));
     for i in 0..first {
         if alpha[i] < alpha_e {
-            assert_eq!(unstable[i], 0.0, "trivial branch at alpha = {}: {} unstable", alpha[i], unstable[i]);
+            assert_eq!(
+                unstable[i], 0.0,
+                "trivial branch at alpha = {}: {} unstable",
+                alpha[i], unstable[i]
+            );
         } else {
-            assert!(unstable[i] > 0.0, "trivial branch above alpha_c at {} is stable", alpha[i]);
+            assert!(
+                unstable[i] > 0.0,
+                "trivial branch above alpha_c at {} is stable",
+                alpha[i]
+            );
         }
     }
 }
@@ -137,14 +272,28 @@ fn bifurcation_is_the_eigen_threshold_and_the_branch_leaves_along_its_mode() {
 #[test]
 fn pitchfork_is_subcritical_with_amplitude_squared() {
     let out = dir("pitchfork");
-    let b = json("buckle", &[&mirror("12")[..], &["--max-steps", "8", "--out", out.to_str().unwrap()]].concat());
+    let b = json(
+        "buckle",
+        &[
+            &mirror("12")[..],
+            &["--max-steps", "8", "--out", out.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert_eq!(b["direction"], "subcritical", "{b}");
     let p = num(&b, &["exponent"]);
     assert!((p - 2.0).abs() < 0.15, "exponent {p}");
     let ac = num(&b, &["bifurcation", "alpha"]);
     let path = read(&out).path();
-    let pts: Vec<(f64, f64)> = path.iter().take(4).map(|s| (s.1.ln(), (ac - s.0).ln())).collect();
-    assert!(path.iter().take(4).all(|s| s.0 < ac), "alpha falls below alpha_c: {path:?}");
+    let pts: Vec<(f64, f64)> = path
+        .iter()
+        .take(4)
+        .map(|s| (s.1.ln(), (ac - s.0).ln()))
+        .collect();
+    assert!(
+        path.iter().take(4).all(|s| s.0 < ac),
+        "alpha falls below alpha_c: {path:?}"
+    );
     let slope = (pts[3].1 - pts[0].1) / (pts[3].0 - pts[0].0);
     assert!((slope - 2.0).abs() < 0.15, "slope {slope} from {path:?}");
 }
@@ -157,26 +306,54 @@ fn arclength_passes_the_fold_which_converges_under_refinement() {
     let mut folds = Vec::new();
     for n in ["6", "8", "12"] {
         let out = dir(&format!("fold{n}"));
-        let b = json("buckle", &[&mirror(n)[..], &["--max-steps", "60", "--out", out.to_str().unwrap()]].concat());
+        let b = json(
+            "buckle",
+            &[
+                &mirror(n)[..],
+                &["--max-steps", "60", "--out", out.to_str().unwrap()],
+            ]
+            .concat(),
+        );
         let fold = num(&b, &["fold", "alpha"]);
         let ac = num(&b, &["bifurcation", "alpha"]);
-        assert!(fold < ac, "mesh {n}: the fold {fold} lies below alpha_c {ac}");
+        assert!(
+            fold < ac,
+            "mesh {n}: the fold {fold} lies below alpha_c {ac}"
+        );
         let run = read(&out);
         let path = run.path();
         let lowest = path.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
         let i = path.iter().position(|s| s.0 == lowest).unwrap();
-        assert!(i > 0 && i + 1 < path.len(), "mesh {n}: alpha falls then rises: {path:?}");
-        assert!(path.last().unwrap().0 > lowest, "mesh {n}: alpha rises after the fold");
-        assert!((fold - lowest) <= 1e-9 * fold.abs() + 1e-12, "mesh {n}: located fold {fold} above the lowest step {lowest}");
+        assert!(
+            i > 0 && i + 1 < path.len(),
+            "mesh {n}: alpha falls then rises: {path:?}"
+        );
+        assert!(
+            path.last().unwrap().0 > lowest,
+            "mesh {n}: alpha rises after the fold"
+        );
+        assert!(
+            (fold - lowest) <= 1e-9 * fold.abs() + 1e-12,
+            "mesh {n}: located fold {fold} above the lowest step {lowest}"
+        );
         // Between the bifurcation and the fold at least one direction is unstable; the count
         // changes only between steps where an event was located.
-        assert!(path[..i].iter().all(|s| s.2 > 0), "mesh {n}: unstable before the fold: {path:?}");
+        assert!(
+            path[..i].iter().all(|s| s.2 > 0),
+            "mesh {n}: unstable before the fold: {path:?}"
+        );
         let unstable = run.column("unstable");
         let branch = run.column("branch");
         let events = run.event_steps();
         for k in 1..unstable.len() {
             if branch[k] == 1.0 && branch[k - 1] == 1.0 && unstable[k] != unstable[k - 1] {
-                assert!(events.contains(&(k - 1)), "mesh {n}: count {} -> {} between steps {} and {k} with no event ({events:?})", unstable[k - 1], unstable[k], k - 1);
+                assert!(
+                    events.contains(&(k - 1)),
+                    "mesh {n}: count {} -> {} between steps {} and {k} with no event ({events:?})",
+                    unstable[k - 1],
+                    unstable[k],
+                    k - 1
+                );
             }
         }
         folds.push(fold);
@@ -190,9 +367,36 @@ fn arclength_passes_the_fold_which_converges_under_refinement() {
 #[test]
 fn mirror_sector_and_ring_follow_the_same_branch() {
     let (a, b) = (dir("sector"), dir("ring"));
-    let common = ["--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n", "12", "--max-steps", "12", "--locate-rtol", "1e-3"];
-    let s = json("buckle", &[&common[..], &["--mirror", "--ntheta", "8", "--out", a.to_str().unwrap()]].concat());
-    let r = json("buckle", &[&common[..], &["--ntheta", "128", "--out", b.to_str().unwrap()]].concat());
+    let common = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "2",
+        "--sign",
+        "tensile",
+        "--mesh-n",
+        "12",
+        "--max-steps",
+        "12",
+        "--locate-rtol",
+        "1e-3",
+    ];
+    let s = json(
+        "buckle",
+        &[
+            &common[..],
+            &["--mirror", "--ntheta", "8", "--out", a.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let r = json(
+        "buckle",
+        &[
+            &common[..],
+            &["--ntheta", "128", "--out", b.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert_eq!(s["bifurcation"]["m"], 8);
     assert_eq!(r["bifurcation"]["m"], 8);
     let (ps, pr) = (read(&a).path(), read(&b).path());
@@ -201,11 +405,17 @@ fn mirror_sector_and_ring_follow_the_same_branch() {
     for k in 1..=5 {
         let amp = top * k as f64 / 6.0;
         if let (Some(x), Some(y)) = (alpha_at(&ps, amp), alpha_at(&pr, amp)) {
-            assert!(((x - y) / x).abs() < 1e-6, "at A = {amp}: sector alpha {x}, ring {y}");
+            assert!(
+                ((x - y) / x).abs() < 1e-6,
+                "at A = {amp}: sector alpha {x}, ring {y}"
+            );
             compared += 1;
         }
     }
-    assert!(compared >= 4, "too few common amplitudes ({compared}): {ps:?} vs {pr:?}");
+    assert!(
+        compared >= 4,
+        "too few common amplitudes ({compared}): {ps:?} vs {pr:?}"
+    );
 }
 
 /// The paper's imperfection: the imperfect path's first fold lies below alpha_c and approaches
@@ -214,20 +424,47 @@ fn mirror_sector_and_ring_follow_the_same_branch() {
 #[test]
 fn imperfect_folds_tend_to_the_perfect_branch() {
     let perfect = dir("perfect");
-    let b = json("buckle", &[&mirror("8")[..], &["--max-steps", "40", "--out", perfect.to_str().unwrap()]].concat());
+    let b = json(
+        "buckle",
+        &[
+            &mirror("8")[..],
+            &["--max-steps", "40", "--out", perfect.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     let ac = num(&b, &["bifurcation", "alpha"]);
     let branch = read(&perfect).path();
     let mut gaps = Vec::new();
     for a in ["0.004", "0.002", "0.001"] {
         let out = dir(&format!("imp{a}"));
-        let r = json("buckle", &[&mirror("8")[..], &["--start", "imperfection", "--imperfection", a, "--arclength", "--max-steps", "80", "--out", out.to_str().unwrap()]].concat());
+        let r = json(
+            "buckle",
+            &[
+                &mirror("8")[..],
+                &[
+                    "--start",
+                    "imperfection",
+                    "--imperfection",
+                    a,
+                    "--arclength",
+                    "--max-steps",
+                    "80",
+                    "--out",
+                    out.to_str().unwrap(),
+                ],
+            ]
+            .concat(),
+        );
         let (fa, famp) = (num(&r, &["fold", "alpha"]), num(&r, &["fold", "amplitude"]));
         assert!(fa < ac, "imperfection {a}: fold {fa} below alpha_c {ac}");
         let on_branch = alpha_at(&branch, famp).unwrap_or(ac);
         gaps.push(((ac - fa), (on_branch - fa).abs()));
     }
     for w in gaps.windows(2) {
-        assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "gaps to alpha_c and to the perfect branch should shrink: {gaps:?}");
+        assert!(
+            w[1].0 < w[0].0 && w[1].1 < w[0].1,
+            "gaps to alpha_c and to the perfect branch should shrink: {gaps:?}"
+        );
     }
 }
 
@@ -237,51 +474,105 @@ fn imperfect_folds_tend_to_the_perfect_branch() {
 fn killed_run_is_readable_and_resumes_to_the_same_state() {
     let (whole, cut) = (dir("whole"), dir("cut"));
     let args = |out: &Path| -> Vec<String> {
-        [&mirror("12")[..], &["--max-steps", "24", "--out", out.to_str().unwrap()]].concat().iter().map(|s| s.to_string()).collect()
+        [
+            &mirror("12")[..],
+            &["--max-steps", "24", "--out", out.to_str().unwrap()],
+        ]
+        .concat()
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     };
     let a = args(&whole);
     json("buckle", &a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     // The same run, killed once it has written a few steps.
     let b = args(&cut);
-    let mut child = mpirun(2, "buckle", &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), 600)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("mpirun starts");
+    let mut child = mpirun(
+        2,
+        "buckle",
+        &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        600,
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .expect("mpirun starts");
     let csv = cut.join("buckle.csv");
     let started = std::time::Instant::now();
     loop {
-        let lines = std::fs::read_to_string(&csv).map(|t| t.lines().count()).unwrap_or(0);
+        let lines = std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
         if lines >= 12 || started.elapsed().as_secs() > 300 {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let _ = Command::new("pkill").args(["-9", "-f", cut.to_str().unwrap()]).status();
+    let _ = Command::new("pkill")
+        .args(["-9", "-f", cut.to_str().unwrap()])
+        .status();
     let _ = child.kill();
     let _ = child.wait();
     let h5 = cut.join("buckle.h5");
-    let dump = Command::new("h5dump").args(["-d", "/steps/alpha"]).arg(&h5).output().expect("h5dump (hdf5-tools) runs");
-    assert!(dump.status.success(), "h5dump cannot open the killed run's file:\n{}", text(&dump));
+    let dump = Command::new("h5dump")
+        .args(["-d", "/steps/alpha"])
+        .arg(&h5)
+        .output()
+        .expect("h5dump (hdf5-tools) runs");
+    assert!(
+        dump.status.success(),
+        "h5dump cannot open the killed run's file:\n{}",
+        text(&dump)
+    );
     let kept = read(&cut);
     let n = kept.stored.steps.len();
     assert!(n >= 6, "the killed run kept {n} steps");
     assert!(n < 30, "the run was not cut ({n} steps)");
     // Every completed step is whole: its fields are there.
-    kept.file.read_raw(n - 1, "state").expect("the last completed step's state");
+    kept.file
+        .read_raw(n - 1, "state")
+        .expect("the last completed step's state");
     drop(kept);
-    let resumed = json("buckle", &[&b.iter().map(|s| s.as_str()).collect::<Vec<_>>()[..], &["--resume"]].concat());
+    let resumed = json(
+        "buckle",
+        &[
+            &b.iter().map(|s| s.as_str()).collect::<Vec<_>>()[..],
+            &["--resume"],
+        ]
+        .concat(),
+    );
     assert_eq!(resumed["resumed"], true);
     let (x, y) = (read(&whole), read(&cut));
-    assert_eq!(x.stored.steps.len(), y.stored.steps.len(), "same number of steps");
+    assert_eq!(
+        x.stored.steps.len(),
+        y.stored.steps.len(),
+        "same number of steps"
+    );
     let last = x.stored.steps.len() - 1;
-    let (sx, sy) = (x.file.read_raw(last, "state").unwrap(), y.file.read_raw(last, "state").unwrap());
+    let (sx, sy) = (
+        x.file.read_raw(last, "state").unwrap(),
+        y.file.read_raw(last, "state").unwrap(),
+    );
     let scale = sx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(scale > 1e-3, "the final state should be a wrinkled one (max |x| = {scale:e})");
-    let diff = sx.iter().zip(&sy).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(diff <= 1e-10 * scale, "resumed final state differs by {diff:e} (scale {scale:e})");
+    assert!(
+        scale > 1e-3,
+        "the final state should be a wrinkled one (max |x| = {scale:e})"
+    );
+    let diff = sx
+        .iter()
+        .zip(&sy)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        diff <= 1e-10 * scale,
+        "resumed final state differs by {diff:e} (scale {scale:e})"
+    );
     let (ax, ay) = (x.column("alpha"), y.column("alpha"));
-    assert!((ax[last] - ay[last]).abs() <= 1e-10 * ax[last].abs(), "final alpha {} vs {}", ax[last], ay[last]);
+    assert!(
+        (ax[last] - ay[last]).abs() <= 1e-10 * ax[last].abs(),
+        "final alpha {} vs {}",
+        ax[last],
+        ay[last]
+    );
 }
 
 /// A forced SNES failure (one Newton iteration allowed) cuts steps instead of aborting; a deep run
@@ -289,17 +580,59 @@ fn killed_run_is_readable_and_resumes_to_the_same_state() {
 #[test]
 fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     let forced = dir("forced");
-    let b = json("buckle", &[&mirror("6")[..], &["--max-steps", "6", "--out", forced.to_str().unwrap(), "--", "-snes_max_it", "1"]].concat());
+    let b = json(
+        "buckle",
+        &[
+            &mirror("6")[..],
+            &[
+                "--max-steps",
+                "6",
+                "--out",
+                forced.to_str().unwrap(),
+                "--",
+                "-snes_max_it",
+                "1",
+            ],
+        ]
+        .concat(),
+    );
     let stop = b["stop"].as_str().unwrap();
-    assert!(["min_step", "max_steps"].contains(&stop), "stop {stop}: {b}");
+    assert!(
+        ["min_step", "max_steps"].contains(&stop),
+        "stop {stop}: {b}"
+    );
     let ds = read(&forced).column("ds");
-    let first = ds.iter().copied().filter(|&d| d > 0.0).fold(f64::INFINITY, f64::min);
-    assert!(first < 5e-4, "a failed step should have been cut below the first step 5e-4 (smallest {first})");
+    let first = ds
+        .iter()
+        .copied()
+        .filter(|&d| d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        first < 5e-4,
+        "a failed step should have been cut below the first step 5e-4 (smallest {first})"
+    );
 
     let deep = dir("deep");
-    let b = json("buckle", &[&mirror("6")[..], &["--max-steps", "400", "--alpha-max", "100", "--out", deep.to_str().unwrap()]].concat());
+    let b = json(
+        "buckle",
+        &[
+            &mirror("6")[..],
+            &[
+                "--max-steps",
+                "400",
+                "--alpha-max",
+                "100",
+                "--out",
+                deep.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
     let stop = b["stop"].as_str().unwrap();
-    assert!(["self_contact", "inverted", "min_step"].contains(&stop), "a deep run should end at contact, inversion or the step floor: {b}");
+    assert!(
+        ["self_contact", "inverted", "min_step"].contains(&stop),
+        "a deep run should end at contact, inversion or the step floor: {b}"
+    );
     let h5 = deep.join("buckle.h5");
     assert!(h5.exists() && deep.join("buckle.xdmf").exists() && deep.join("buckle.csv").exists());
 }
@@ -312,29 +645,73 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
 fn imperfect_path_matches_the_fenics_peer_on_its_mesh() {
     let out = dir("peer");
     let args = [
-        "--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n", "16", "--ntheta", "151", "--m", "8",
-        "--start", "imperfection", "--imperfection", "0.0025", "--alpha-step", "0.25", "--step-growth", "1",
-        "--max-steps", "12", "--out", out.to_str().unwrap(),
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "2",
+        "--sign",
+        "tensile",
+        "--mesh-n",
+        "16",
+        "--ntheta",
+        "151",
+        "--m",
+        "8",
+        "--start",
+        "imperfection",
+        "--imperfection",
+        "0.0025",
+        "--alpha-step",
+        "0.25",
+        "--step-growth",
+        "1",
+        "--max-steps",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
     ];
     let b = json("buckle", &args);
-    assert!((num(&b, &["bifurcation", "eigen_alpha"]) - 2.6220).abs() < 5e-4, "the peer's threshold on this mesh is 2.6220: {b}");
-    let peer = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/fenics_imperfect_path_parabolic_N16.csv")).expect("peer data");
+    assert!(
+        (num(&b, &["bifurcation", "eigen_alpha"]) - 2.6220).abs() < 5e-4,
+        "the peer's threshold on this mesh is 2.6220: {b}"
+    );
+    let peer = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/fenics_imperfect_path_parabolic_N16.csv"
+    ))
+    .expect("peer data");
     let mut lines = peer.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     let at = |n: &str| head.iter().position(|h| *h == n).unwrap();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     let run = read(&out);
-    let (alpha, amp, e, et) = (run.column("alpha"), run.column("amplitude"), run.column("energy"), run.column("e_theo"));
+    let (alpha, amp, e, et) = (
+        run.column("alpha"),
+        run.column("amplitude"),
+        run.column("energy"),
+        run.column("e_theo"),
+    );
     let mut compared = 0;
     for r in &rows {
-        let Some(i) = alpha.iter().position(|a| (a - r[at("alpha")]).abs() < 1e-9) else { continue };
+        let Some(i) = alpha.iter().position(|a| (a - r[at("alpha")]).abs() < 1e-9) else {
+            continue;
+        };
         let tol = if r[at("alpha")] < 2.0 { 2e-3 } else { 1e-2 };
         let da = amp[i] / r[at("A_maxmin")] - 1.0;
         let de = (e[i] - et[i]) / (r[at("E_num")] - r[at("E_theo")]) - 1.0;
-        assert!(da.abs() < tol && de.abs() < tol, "alpha {}: amplitude {da:+e}, E - E_theo {de:+e} relative to the peer", alpha[i]);
+        assert!(
+            da.abs() < tol && de.abs() < tol,
+            "alpha {}: amplitude {da:+e}, E - E_theo {de:+e} relative to the peer",
+            alpha[i]
+        );
         compared += 1;
     }
     assert!(compared >= 4, "only {compared} common alphas");
     let last = *alpha.last().unwrap();
-    assert!(last > 2.3719, "restube's imperfect path should pass the peer's last point (got to {last})");
+    assert!(
+        last > 2.3719,
+        "restube's imperfect path should pass the peer's last point (got to {last})"
+    );
 }

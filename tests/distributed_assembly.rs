@@ -39,8 +39,13 @@ enum Source {
 
 fn mesh(source: Source) -> Mesh {
     match source {
-        Source::Annulus => AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 5).build().unwrap(),
-        Source::Gmsh => read_msh(&Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/annulus_coarse.msh")).unwrap(),
+        Source::Annulus => AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 5)
+            .build()
+            .unwrap(),
+        Source::Gmsh => {
+            read_msh(&Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/annulus_coarse.msh"))
+                .unwrap()
+        }
     }
 }
 
@@ -130,7 +135,10 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
             owned: asm.owned(),
             owned_values: &x_all[asm.owned()],
             ghosts: &p.dofs.ghosts[asm.part()],
-            ghost_values: &p.dofs.ghosts[asm.part()].iter().map(|&g| x_all[g]).collect::<Vec<_>>(),
+            ghost_values: &p.dofs.ghosts[asm.part()]
+                .iter()
+                .map(|&g| x_all[g])
+                .collect::<Vec<_>>(),
         },
         Some(asm.part()),
         &mut MatrixBlocks(&mut by_element),
@@ -229,10 +237,21 @@ struct Assembled {
 /// Runs `test` of this binary on `ranks` ranks; checks exit, hang, leaks and storage, and
 /// collects the ranks' rows.
 fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Assembled {
-    let dir = ResultsDir(std::env::temp_dir().join(format!("restube-dist-{}-{test}-{ranks}", std::process::id())));
+    let dir = ResultsDir(std::env::temp_dir().join(format!(
+        "restube-dist-{}-{test}-{ranks}",
+        std::process::id()
+    )));
     std::fs::create_dir_all(&dir.0).expect("results directory");
     let out = Command::new("timeout")
-        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .args([
+            "-k",
+            "10",
+            "120",
+            "mpirun",
+            "-n",
+            &ranks.to_string(),
+            "--oversubscribe",
+        ])
         .arg(std::env::current_exe().expect("test binary"))
         .args([test, "--exact", "--nocapture", "--test-threads=1"])
         .env(CHILD, test)
@@ -263,7 +282,10 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
             && l.split_once(']')
                 .is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
     });
-    assert!(leak.is_none(), "{test} on {ranks} ranks leaked PETSc memory:\n{text}");
+    assert!(
+        leak.is_none(),
+        "{test} on {ranks} ranks leaked PETSc memory:\n{text}"
+    );
 
     let mut all = Assembled {
         residual: vec![f64::NAN; num_dofs],
@@ -279,7 +301,10 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
         assert_eq!(owned[0], end, "contiguous ownership");
         end = owned[1];
-        assert_eq!(v["mallocs"], 0, "{ranks} ranks: PETSc allocated during assembly");
+        assert_eq!(
+            v["mallocs"], 0,
+            "{ranks} ranks: PETSc allocated during assembly"
+        );
         assert_eq!(
             v["nz_allocated"], v["nz_used"],
             "{ranks} ranks: preallocation not exact"
@@ -328,7 +353,11 @@ fn assert_rows_equal(what: &str, rows: &[Vec<(usize, f64)>], map: &[usize], k_re
     let ks = max_abs(k_ref.values.iter().copied());
     let mut count = 0;
     for (d, row) in rows.iter().enumerate() {
-        assert_eq!(row.len(), k_ref.pattern.row(map[d]).len(), "{what}: row {d} length");
+        assert_eq!(
+            row.len(),
+            k_ref.pattern.row(map[d]).len(),
+            "{what}: row {d} length"
+        );
         for &(c, x) in row {
             let y = k_ref.get(map[d], map[c]);
             assert!((x - y).abs() <= 1e-12 * ks, "{what}: [{d}, {c}] {x} vs {y}");
@@ -339,15 +368,30 @@ fn assert_rows_equal(what: &str, rows: &[Vec<(usize, f64)>], map: &[usize], k_re
 }
 
 /// The ranks' residual, tangent (both ways) and mass equal the references through `map`.
-fn assert_equal(what: &str, a: &Assembled, map: &[usize], r_ref: &[f64], k_ref: &CsrMatrix, m_ref: &CsrMatrix) {
+fn assert_equal(
+    what: &str,
+    a: &Assembled,
+    map: &[usize],
+    r_ref: &[f64],
+    k_ref: &CsrMatrix,
+    m_ref: &CsrMatrix,
+) {
     let rs = max_abs(r_ref.iter().copied());
     assert!(rs > 1e-3, "{what}: a non-trivial residual ({rs})");
     for (d, &x) in a.residual.iter().enumerate() {
         let y = r_ref[map[d]];
-        assert!((x - y).abs() <= 1e-12 * rs, "{what}: residual[{d}] {x} vs {y}");
+        assert!(
+            (x - y).abs() <= 1e-12 * rs,
+            "{what}: residual[{d}] {x} vs {y}"
+        );
     }
     assert_rows_equal(&format!("{what}, tangent"), &a.rows, map, k_ref);
-    assert_rows_equal(&format!("{what}, tangent by element"), &a.element_rows, map, k_ref);
+    assert_rows_equal(
+        &format!("{what}, tangent by element"),
+        &a.element_rows,
+        map,
+        k_ref,
+    );
     assert_rows_equal(&format!("{what}, mass"), &a.mass_rows, map, m_ref);
 }
 
@@ -380,9 +424,19 @@ fn check(test: &str, source: Source, kind: ElementKind) {
     let id: Vec<usize> = (0..p1.num_dofs()).collect();
     assert_equal("1 rank vs serial CSR", &one, &id, &r1, &k1, &m1);
     let id: Vec<usize> = (0..p2.num_dofs()).collect();
-    assert_equal("2 ranks vs serial CSR (2-part numbering)", &two, &id, &r2, &k2, &m2);
+    assert_equal(
+        "2 ranks vs serial CSR (2-part numbering)",
+        &two,
+        &id,
+        &r2,
+        &k2,
+        &m2,
+    );
     // 2 ranks vs 1 rank: the 1-rank PETSc assembly as the reference, renumbered.
-    let (k_one, m_one) = (csr(&k1.pattern, &one.rows), csr(&k1.pattern, &one.mass_rows));
+    let (k_one, m_one) = (
+        csr(&k1.pattern, &one.rows),
+        csr(&k1.pattern, &one.mass_rows),
+    );
     assert_equal(
         "2 ranks vs 1 rank",
         &two,
@@ -406,7 +460,11 @@ macro_rules! case {
     };
 }
 
-case!(mini_on_1_and_2_ranks_equals_serial, Source::Annulus, ElementKind::Mini);
+case!(
+    mini_on_1_and_2_ranks_equals_serial,
+    Source::Annulus,
+    ElementKind::Mini
+);
 case!(
     condensed_mini_on_1_and_2_ranks_equals_serial,
     Source::Annulus,

@@ -15,13 +15,26 @@ use std::process::Command;
 /// Runs `restube eigen <args> --format json` on `ranks` ranks; returns the JSON of rank 0.
 fn eigen(ranks: usize, args: &[&str]) -> Value {
     let out = run(ranks, &[args, &["--format", "json"]].concat());
-    assert!(out.status.success(), "restube eigen {args:?} on {ranks} ranks failed:\n{}", text(&out));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&out)))
+    assert!(
+        out.status.success(),
+        "restube eigen {args:?} on {ranks} ranks failed:\n{}",
+        text(&out)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&out)))
 }
 
 fn run(ranks: usize, args: &[&str]) -> std::process::Output {
     let out = Command::new("timeout")
-        .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .args([
+            "-k",
+            "10",
+            "120",
+            "mpirun",
+            "-n",
+            &ranks.to_string(),
+            "--oversubscribe",
+        ])
         .arg(env!("CARGO_BIN_EXE_restube"))
         .arg("eigen")
         .args(args)
@@ -29,16 +42,27 @@ fn run(ranks: usize, args: &[&str]) -> std::process::Output {
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .output()
         .expect("mpirun (openmpi-bin) and timeout (coreutils) run");
-    assert_ne!(out.status.code(), Some(124), "restube eigen {args:?} on {ranks} ranks timed out (hang):\n{}", text(&out));
+    assert_ne!(
+        out.status.code(),
+        Some(124),
+        "restube eigen {args:?} on {ranks} ranks timed out (hang):\n{}",
+        text(&out)
+    );
     out
 }
 
 fn text(out: &std::process::Output) -> String {
-    format!("{}\n--- stderr ---\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+    format!(
+        "{}\n--- stderr ---\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
 }
 
 fn num(v: &Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or_else(|| panic!("no number {key:?} in {v}"))
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key:?} in {v}"))
 }
 
 /// FE within 2 % of the Riccati clamped value of the same m, a cos/sin pair, inertia agreeing
@@ -47,47 +71,136 @@ fn check_against_riccati(args: &[&str], expect_m: Option<u64>) -> Value {
     let r = eigen(2, args);
     assert_eq!(r["ranks"], 2);
     let d = num(&r, "relative_difference");
-    assert!(d.abs() < 0.02, "{args:?}: FE alpha {} vs Riccati {} (m = {}): {d:+.4}", r["alpha"], r["riccati_alpha"], r["m"]);
+    assert!(
+        d.abs() < 0.02,
+        "{args:?}: FE alpha {} vs Riccati {} (m = {}): {d:+.4}",
+        r["alpha"],
+        r["riccati_alpha"],
+        r["m"]
+    );
     // Both elements converge from above.
     assert!(d > -1e-3, "{args:?}: FE below Riccati by {d}");
     if let Some(m) = expect_m {
         assert_eq!(r["m"].as_u64(), Some(m), "{args:?}: {r}");
     }
-    assert_eq!(r["multiplicity"], 2, "{args:?}: the cos/sin pair should be a double eigenvalue: {r}");
+    assert_eq!(
+        r["multiplicity"], 2,
+        "{args:?}: the cos/sin pair should be a double eigenvalue: {r}"
+    );
     assert_eq!(r["inertia_agrees"], true, "{args:?}: {r}");
-    let sign = if args.contains(&"compressive") { -1.0 } else { 1.0 };
+    let sign = if args.contains(&"compressive") {
+        -1.0
+    } else {
+        1.0
+    };
     assert!(num(&r, "alpha") * sign > 0.0);
     r
 }
 
 #[test]
 fn parabolic_tensile_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "32"], Some(8));
+    check_against_riccati(
+        &[
+            "--potential",
+            "parabolic",
+            "--sign",
+            "tensile",
+            "--mesh-n",
+            "32",
+        ],
+        Some(8),
+    );
 }
 
 #[test]
 fn parabolic_compressive_m27_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "parabolic", "--sign", "compressive", "--mesh-n", "24", "--grading", "8", "--sector", "27", "--ntheta", "40"], Some(27));
+    check_against_riccati(
+        &[
+            "--potential",
+            "parabolic",
+            "--sign",
+            "compressive",
+            "--mesh-n",
+            "24",
+            "--grading",
+            "8",
+            "--sector",
+            "27",
+            "--ntheta",
+            "40",
+        ],
+        Some(27),
+    );
 }
 
 #[test]
 fn logarithmic_tensile_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "tensile", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
+    check_against_riccati(
+        &[
+            "--potential",
+            "logarithmic",
+            "--sign",
+            "tensile",
+            "--element",
+            "taylor-hood",
+            "--mesh-n",
+            "16",
+        ],
+        Some(13),
+    );
 }
 
 #[test]
 fn logarithmic_compressive_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "logarithmic", "--sign", "compressive", "--element", "taylor-hood", "--mesh-n", "16"], Some(13));
+    check_against_riccati(
+        &[
+            "--potential",
+            "logarithmic",
+            "--sign",
+            "compressive",
+            "--element",
+            "taylor-hood",
+            "--mesh-n",
+            "16",
+        ],
+        Some(13),
+    );
 }
 
 #[test]
 fn exponential_tensile_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "exponential", "--sign", "tensile", "--mesh-n", "32"], Some(7));
+    check_against_riccati(
+        &[
+            "--potential",
+            "exponential",
+            "--sign",
+            "tensile",
+            "--mesh-n",
+            "32",
+        ],
+        Some(7),
+    );
 }
 
 #[test]
 fn exponential_compressive_m51_matches_riccati_on_two_ranks() {
-    check_against_riccati(&["--potential", "exponential", "--sign", "compressive", "--mesh-n", "24", "--grading", "8", "--sector", "51", "--ntheta", "40"], Some(51));
+    check_against_riccati(
+        &[
+            "--potential",
+            "exponential",
+            "--sign",
+            "compressive",
+            "--mesh-n",
+            "24",
+            "--grading",
+            "8",
+            "--sector",
+            "51",
+            "--ntheta",
+            "40",
+        ],
+        Some(51),
+    );
 }
 
 /// Three meshes (h, h/2, h/4) of the m = 8 sector: the error against the Riccati value falls
@@ -97,23 +210,53 @@ fn mini_threshold_error_shrinks_at_second_order() {
     let errors: Vec<f64> = ["8", "16", "32"]
         .iter()
         .map(|n| {
-            let r = eigen(2, &["--potential", "parabolic", "--sign", "tensile", "--sector", "8", "--mesh-n", n]);
+            let r = eigen(
+                2,
+                &[
+                    "--potential",
+                    "parabolic",
+                    "--sign",
+                    "tensile",
+                    "--sector",
+                    "8",
+                    "--mesh-n",
+                    n,
+                ],
+            );
             assert_eq!(r["m"], 8);
             num(&r, "relative_difference")
         })
         .collect();
-    assert!(errors.iter().all(|&e| e > 0.0), "FE should lie above Riccati: {errors:?}");
+    assert!(
+        errors.iter().all(|&e| e > 0.0),
+        "FE should lie above Riccati: {errors:?}"
+    );
     for w in errors.windows(2) {
         let rate = (w[0] / w[1]).log2();
-        assert!((1.7..2.5).contains(&rate), "convergence rate {rate} (errors {errors:?})");
+        assert!(
+            (1.7..2.5).contains(&rate),
+            "convergence rate {rate} (errors {errors:?})"
+        );
     }
 }
 
 #[test]
 fn one_and_two_ranks_agree() {
-    let args = ["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "16", "--alpha-rtol", "1e-10"];
+    let args = [
+        "--potential",
+        "parabolic",
+        "--sign",
+        "tensile",
+        "--mesh-n",
+        "16",
+        "--alpha-rtol",
+        "1e-10",
+    ];
     let (a1, a2) = (eigen(1, &args), eigen(2, &args));
-    assert_eq!((a1["ranks"].as_u64(), a2["ranks"].as_u64()), (Some(1), Some(2)));
+    assert_eq!(
+        (a1["ranks"].as_u64(), a2["ranks"].as_u64()),
+        (Some(1), Some(2))
+    );
     assert_eq!(a1["dofs"], a2["dofs"]);
     assert_eq!(a1["m"], a2["m"]);
     let (x, y) = (num(&a1, "alpha"), num(&a2, "alpha"));
@@ -125,19 +268,41 @@ fn one_and_two_ranks_agree() {
 /// twice.
 #[test]
 fn just_below_and_above_the_threshold() {
-    let r = eigen(2, &["--potential", "parabolic", "--sign", "tensile", "--mesh-n", "16", "--verify", "1e-3"]);
+    let r = eigen(
+        2,
+        &[
+            "--potential",
+            "parabolic",
+            "--sign",
+            "tensile",
+            "--mesh-n",
+            "16",
+            "--verify",
+            "1e-3",
+        ],
+    );
     let checks = r["checks"].as_array().expect("checks");
     let (below, above) = (&checks[0], &checks[1]);
     let lam = |c: &Value, i: usize| c["lambdas"][i].as_f64().expect("lambda");
     assert!(lam(below, 0) > 0.0, "below: {below}");
     assert_eq!(below["below_target"], 0, "{below}");
-    assert!(lam(above, 0) < -0.01 && lam(above, 1) < -0.01, "above: {above}");
+    assert!(
+        lam(above, 0) < -0.01 && lam(above, 1) < -0.01,
+        "above: {above}"
+    );
     assert!(lam(above, 2) > 0.0, "above: only the pair crosses: {above}");
     assert_eq!(above["below_target"], 2, "{above}");
     // The double eigenvalue: equal to rounding at the threshold, one m.
     let l = r["lambdas"].as_array().expect("lambdas");
-    let (l0, l1, l2) = (l[0].as_f64().unwrap(), l[1].as_f64().unwrap(), l[2].as_f64().unwrap());
-    assert!((l0 - l1).abs() < 1e-6 * l2.abs(), "pair {l0} {l1} (next {l2})");
+    let (l0, l1, l2) = (
+        l[0].as_f64().unwrap(),
+        l[1].as_f64().unwrap(),
+        l[2].as_f64().unwrap(),
+    );
+    assert!(
+        (l0 - l1).abs() < 1e-6 * l2.abs(),
+        "pair {l0} {l1} (next {l2})"
+    );
     assert_eq!(r["multiplicity"], 2);
     assert!(num(&r, "purity") > 10.0, "{r}");
 }
@@ -146,7 +311,21 @@ fn just_below_and_above_the_threshold() {
 #[test]
 fn exponential_thick_wall_behaves() {
     for sign in ["tensile", "compressive"] {
-        let out = run(2, &["--potential", "exponential", "--ratio", "4", "--sign", sign, "--mesh-n", "24", "--format", "json"]);
+        let out = run(
+            2,
+            &[
+                "--potential",
+                "exponential",
+                "--ratio",
+                "4",
+                "--sign",
+                sign,
+                "--mesh-n",
+                "24",
+                "--format",
+                "json",
+            ],
+        );
         if out.status.success() {
             let r: Value = serde_json::from_slice(&out.stdout).expect("JSON");
             let a = num(&r, "alpha");
@@ -156,7 +335,10 @@ fn exponential_thick_wall_behaves() {
         } else {
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{}", text(&out));
-            assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+            assert!(
+                err.starts_with("error: ") && !err.contains("panicked"),
+                "{err}"
+            );
         }
     }
 }
@@ -165,28 +347,74 @@ fn exponential_thick_wall_behaves() {
 fn writes_the_eigenvector_and_a_figure() {
     let dir = std::env::temp_dir().join(format!("restube-eigen-out-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let r = eigen(2, &["--potential", "parabolic", "--mesh-n", "8", "--out", dir.to_str().expect("utf-8 path")]);
-    let files: Vec<&str> = r["files"].as_array().expect("files").iter().filter_map(|f| f.as_str()).collect();
+    let r = eigen(
+        2,
+        &[
+            "--potential",
+            "parabolic",
+            "--mesh-n",
+            "8",
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+        ],
+    );
+    let files: Vec<&str> = r["files"]
+        .as_array()
+        .expect("files")
+        .iter()
+        .filter_map(|f| f.as_str())
+        .collect();
     assert_eq!(files.len(), 3, "{files:?}");
     for ext in ["h5", "xdmf", "png"] {
-        let f = files.iter().find(|f| f.ends_with(ext)).unwrap_or_else(|| panic!("no .{ext} in {files:?}"));
-        assert!(std::fs::metadata(f).map(|m| m.len() > 100).unwrap_or(false), "{f}");
+        let f = files
+            .iter()
+            .find(|f| f.ends_with(ext))
+            .unwrap_or_else(|| panic!("no .{ext} in {files:?}"));
+        assert!(
+            std::fs::metadata(f).map(|m| m.len() > 100).unwrap_or(false),
+            "{f}"
+        );
     }
-    let h5 = hdf5::File::open(files.iter().find(|f| f.ends_with("h5")).unwrap()).expect("HDF5 opens");
-    let u: Vec<f64> = h5.dataset("fields/displacement").and_then(|d| d.read_raw()).expect("displacement");
+    let h5 =
+        hdf5::File::open(files.iter().find(|f| f.ends_with("h5")).unwrap()).expect("HDF5 opens");
+    let u: Vec<f64> = h5
+        .dataset("fields/displacement")
+        .and_then(|d| d.read_raw())
+        .expect("displacement");
     let max = u.chunks(3).map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
-    assert!((max - 1.0).abs() < 1e-12, "normalised to max |u| = 1: {max}");
-    let xdmf = std::fs::read_to_string(files.iter().find(|f| f.ends_with("xdmf")).unwrap()).expect("xdmf");
+    assert!(
+        (max - 1.0).abs() < 1e-12,
+        "normalised to max |u| = 1: {max}"
+    );
+    let xdmf =
+        std::fs::read_to_string(files.iter().find(|f| f.ends_with("xdmf")).unwrap()).expect("xdmf");
     assert!(xdmf.contains("/fields/displacement"));
 }
 
 /// PETSc options after `--` reach PETSc and override restube's defaults.
 #[test]
 fn petsc_options_reach_petsc() {
-    let out = run(2, &["--potential", "parabolic", "--mesh-n", "8", "--format", "json", "--", "-eps_view", "-st_pc_factor_mat_solver_type", "superlu_dist"]);
+    let out = run(
+        2,
+        &[
+            "--potential",
+            "parabolic",
+            "--mesh-n",
+            "8",
+            "--format",
+            "json",
+            "--",
+            "-eps_view",
+            "-st_pc_factor_mat_solver_type",
+            "superlu_dist",
+        ],
+    );
     assert!(out.status.success(), "{}", text(&out));
     let s = String::from_utf8_lossy(&out.stdout);
-    assert!(s.contains("EPS Object") && s.contains("superlu_dist"), "{s}");
+    assert!(
+        s.contains("EPS Object") && s.contains("superlu_dist"),
+        "{s}"
+    );
     // SuperLU_DIST's factor (it also reports an inertia) gives MUMPS's threshold.
     let json_start = s.find("{\n").expect("JSON after the EPS view");
     let r: Value = serde_json::from_str(s[json_start..].trim()).expect("JSON");
@@ -199,8 +427,13 @@ fn petsc_options_reach_petsc() {
 fn reads_a_gmsh_mesh() {
     let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/annulus_coarse.msh");
     let r = eigen(2, &["--potential", "parabolic", "--mesh", mesh]);
-    assert!(num(&r, "relative_difference").abs() < 0.5 && num(&r, "alpha") > 0.0, "{r}");
-    assert!(r["mesh"].as_str().is_some_and(|m| m.ends_with("annulus_coarse.msh")));
+    assert!(
+        num(&r, "relative_difference").abs() < 0.5 && num(&r, "alpha") > 0.0,
+        "{r}"
+    );
+    assert!(r["mesh"]
+        .as_str()
+        .is_some_and(|m| m.ends_with("annulus_coarse.msh")));
 }
 
 #[test]
@@ -219,8 +452,16 @@ fn bad_input_is_one_message_and_exit_code_2() {
         let out = run(2, &args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out));
-        assert_eq!(err.matches("error:").count(), 1, "{args:?}: one message from rank 0 only: {err}");
-        assert!(out.stdout.is_empty() && !err.contains("panicked"), "{args:?}: {}", text(&out));
+        assert_eq!(
+            err.matches("error:").count(),
+            1,
+            "{args:?}: one message from rank 0 only: {err}"
+        );
+        assert!(
+            out.stdout.is_empty() && !err.contains("panicked"),
+            "{args:?}: {}",
+            text(&out)
+        );
     }
 }
 
@@ -242,13 +483,31 @@ fn scene_fe_table_and_overrides() {
     for (case, sign) in both.iter().zip(["tensile", "compressive"]) {
         assert_eq!(case["sign"], sign);
         assert_eq!(case["m"], 13, "{case}");
-        assert!(case["mesh"].as_str().is_some_and(|m| m.contains("sector 2pi/13") && m.contains("8 x 12")), "{case}");
+        assert!(
+            case["mesh"]
+                .as_str()
+                .is_some_and(|m| m.contains("sector 2pi/13") && m.contains("8 x 12")),
+            "{case}"
+        );
     }
     // logarithmic: alpha_-(m) = -alpha_+(m) for Riccati; the FE meshes differ (grading toward
     // the face that wrinkles), so only the Riccati values are mirror images.
     assert!((num(&both[0], "riccati_alpha") + num(&both[1], "riccati_alpha")).abs() < 1e-8);
-    let finer = eigen(1, &["--scene", scene.to_str().expect("utf-8"), "--sign", "tensile", "--mesh-n", "16"]);
-    assert!(num(&finer, "relative_difference") < num(&both[0], "relative_difference"), "refining lowers the error");
+    let finer = eigen(
+        1,
+        &[
+            "--scene",
+            scene.to_str().expect("utf-8"),
+            "--sign",
+            "tensile",
+            "--mesh-n",
+            "16",
+        ],
+    );
+    assert!(
+        num(&finer, "relative_difference") < num(&both[0], "relative_difference"),
+        "refining lowers the error"
+    );
 }
 
 /// Taylor–Hood with its default divergence penalty: within 2 % of Riccati on a coarse mesh, the
@@ -256,7 +515,23 @@ fn scene_fe_table_and_overrides() {
 /// the spurious mesh-scale instability near alpha = 0.63 (a quarter of the physical threshold).
 #[test]
 fn taylor_hood_needs_its_divergence_penalty() {
-    let th = |n: &str, extra: &[&str]| eigen(2, &[&["--potential", "parabolic", "--element", "taylor-hood", "--mesh-n", n], extra].concat());
+    let th = |n: &str, extra: &[&str]| {
+        eigen(
+            2,
+            &[
+                &[
+                    "--potential",
+                    "parabolic",
+                    "--element",
+                    "taylor-hood",
+                    "--mesh-n",
+                    n,
+                ],
+                extra,
+            ]
+            .concat(),
+        )
+    };
     let (coarse, fine) = (th("8", &[]), th("16", &[]));
     for r in [&coarse, &fine] {
         assert_eq!(r["m"], 8, "{r}");
@@ -264,21 +539,46 @@ fn taylor_hood_needs_its_divergence_penalty() {
         assert_eq!(r["inertia_agrees"], true);
         assert_eq!(r["penalty"], 10.0);
     }
-    let (e1, e2) = (num(&coarse, "relative_difference"), num(&fine, "relative_difference"));
+    let (e1, e2) = (
+        num(&coarse, "relative_difference"),
+        num(&fine, "relative_difference"),
+    );
     assert!(e1 > 0.0 && e1 < 0.02 && e2 > 0.0, "{e1} {e2}");
     assert!(e1 / e2 > 8.0, "faster than O(h^3): {e1} -> {e2}");
     let spurious = th("8", &["--penalty", "0"]);
-    assert!(num(&spurious, "alpha") < 0.3 * num(&spurious, "riccati_alpha"), "{spurious}");
+    assert!(
+        num(&spurious, "alpha") < 0.3 * num(&spurious, "riccati_alpha"),
+        "{spurious}"
+    );
 }
 
 /// Every PETSc/SLEPc object of a search (with `--verify`, a second solver) is freed: PETSc's
 /// `-malloc_dump` reports nothing at finalize.
 #[test]
 fn no_petsc_memory_is_leaked() {
-    let out = run(2, &["--potential", "parabolic", "--mesh-n", "8", "--verify", "1e-3", "--format", "json", "--", "-malloc_debug", "-malloc_dump"]);
+    let out = run(
+        2,
+        &[
+            "--potential",
+            "parabolic",
+            "--mesh-n",
+            "8",
+            "--verify",
+            "1e-3",
+            "--format",
+            "json",
+            "--",
+            "-malloc_debug",
+            "-malloc_dump",
+        ],
+    );
     assert!(out.status.success(), "{}", text(&out));
     let all = text(&out);
     // The leak report's lines read "[rank] N bytes ...".
-    let leak = all.lines().find(|l| l.trim_start().starts_with('[') && l.split_once(']').is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes")));
+    let leak = all.lines().find(|l| {
+        l.trim_start().starts_with('[')
+            && l.split_once(']')
+                .is_some_and(|(_, rest)| rest.trim_start().split(' ').nth(1) == Some("bytes"))
+    });
     assert!(leak.is_none(), "PETSc memory leaked:\n{all}");
 }

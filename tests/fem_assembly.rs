@@ -1,7 +1,10 @@
 //! Assembly across mesh sources and partitions, sectors against the full annulus, the mass
 //! matrix and the face diagnostics.
 
-use restube::fem::{fourier_amplitudes, CsrMatrix, ElementKind, GhostedValues, MaterialField, Problem, ResidualStress};
+use restube::fem::{
+    fourier_amplitudes, CsrMatrix, ElementKind, GhostedValues, MaterialField, Problem,
+    ResidualStress,
+};
 use restube::mesh::gmsh::{parse_msh, read_msh, to_msh_string};
 use restube::mesh::{AnnulusMesh, BoundaryTag, CutCondition, Diagonals, Mesh, Partition, Sector};
 use restube::model::{Potential, Tube};
@@ -13,7 +16,11 @@ fn tube() -> Tube {
 }
 
 fn material(alpha: f64) -> ResidualStress {
-    ResidualStress { tube: tube(), potential: Potential::Parabolic, alpha }
+    ResidualStress {
+        tube: tube(),
+        potential: Potential::Parabolic,
+        alpha,
+    }
 }
 
 fn problem(mesh: Mesh, kind: ElementKind, mat: &dyn MaterialField, part: Partition) -> Problem {
@@ -27,7 +34,10 @@ fn mode(m: f64, eps: f64) -> (impl Fn([f64; 2]) -> [f64; 2], impl Fn([f64; 2]) -
     let ro = tube().r_outer;
     let u = move |x: [f64; 2]| {
         let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
-        let (ur, ut) = (eps * (r - ro) * (m * th).cos(), 0.5 * eps * (r - ro) * (m * th).sin());
+        let (ur, ut) = (
+            eps * (r - ro) * (m * th).cos(),
+            0.5 * eps * (r - ro) * (m * th).sin(),
+        );
         let (c, s) = (th.cos(), th.sin());
         [ur * c - ut * s, ur * s + ut * c]
     };
@@ -45,7 +55,10 @@ fn csr_tangent(p: &Problem, x: &[f64], part: Option<usize>, into: Option<CsrMatr
 fn msh_round_trip_assembles_the_same_matrix() {
     let t = tube();
     for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
-        let m = AnnulusMesh::new(&t, 3).diagonals(Diagonals::Crossed).build().unwrap();
+        let m = AnnulusMesh::new(&t, 3)
+            .diagonals(Diagonals::Crossed)
+            .build()
+            .unwrap();
         let back = parse_msh(to_msh_string(&m).as_bytes()).unwrap();
         let (pa, pb) = (
             problem(m.clone(), kind, &material(1.0), Partition::serial(&m)),
@@ -54,7 +67,11 @@ fn msh_round_trip_assembles_the_same_matrix() {
         let (u, q) = mode(3.0, 0.05);
         let x = pa.interpolate(&u, &q);
         assert_eq!(pa.pattern(), pb.pattern());
-        assert_eq!(csr_tangent(&pa, &x, None, None).values, csr_tangent(&pb, &x, None, None).values, "{kind:?}");
+        assert_eq!(
+            csr_tangent(&pa, &x, None, None).values,
+            csr_tangent(&pb, &x, None, None).values,
+            "{kind:?}"
+        );
     }
 }
 
@@ -64,7 +81,11 @@ fn gmsh_mesh_gives_the_same_energies_as_the_generated_mesh() {
     let mat = material(2.0);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
     let mut e_gmsh = Vec::new();
-    for name in ["annulus_coarse.msh", "annulus_medium.msh", "annulus_fine.msh"] {
+    for name in [
+        "annulus_coarse.msh",
+        "annulus_medium.msh",
+        "annulus_fine.msh",
+    ] {
         let m = read_msh(&dir.join(name)).unwrap();
         let p = problem(m.clone(), ElementKind::Mini, &mat, Partition::serial(&m));
         let (u, q) = mode(4.0, 0.05);
@@ -75,21 +96,37 @@ fn gmsh_mesh_gives_the_same_energies_as_the_generated_mesh() {
     let p = problem(g.clone(), ElementKind::Mini, &mat, Partition::serial(&g));
     let (u, q) = mode(4.0, 0.05);
     let e_gen = (p.e_theo(), p.energy(&p.interpolate(&u, &q)).unwrap().strain);
-    eprintln!("gmsh (cells, E_theo, E(mode)): {e_gmsh:?}\ngenerated nr = 20 ({} cells): {e_gen:?}", g.num_cells());
+    eprintln!(
+        "gmsh (cells, E_theo, E(mode)): {e_gmsh:?}\ngenerated nr = 20 ({} cells): {e_gen:?}",
+        g.num_cells()
+    );
     // Differences shrink with refinement (discretisation error, O(h^2)) and are small on the finest.
     let d: Vec<f64> = e_gmsh.iter().map(|e| (e.1 - e_gen.0).abs()).collect();
-    assert!(d[2] < d[0] / 4.0 && d[2] < 2e-3 * e_gen.0.abs(), "E_theo differences {d:?}");
+    assert!(
+        d[2] < d[0] / 4.0 && d[2] < 2e-3 * e_gen.0.abs(),
+        "E_theo differences {d:?}"
+    );
     let d: Vec<f64> = e_gmsh.iter().map(|e| (e.2 - e_gen.1).abs()).collect();
-    assert!(d[2] < d[0] / 4.0 && d[2] < 2e-3 * e_gen.1.abs(), "mode-energy differences {d:?}");
+    assert!(
+        d[2] < d[0] / 4.0 && d[2] < 2e-3 * e_gen.1.abs(),
+        "mode-energy differences {d:?}"
+    );
 }
 
 #[test]
 fn partitioned_assembly_equals_serial() {
     let t = tube();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
-    let meshes = [AnnulusMesh::new(&t, 4).build().unwrap(), read_msh(&dir.join("annulus_coarse.msh")).unwrap()];
+    let meshes = [
+        AnnulusMesh::new(&t, 4).build().unwrap(),
+        read_msh(&dir.join("annulus_coarse.msh")).unwrap(),
+    ];
     for (mi, mesh) in meshes.iter().enumerate() {
-        for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+        for kind in [
+            ElementKind::Mini,
+            ElementKind::MiniCondensed,
+            ElementKind::TaylorHood,
+        ] {
             for parts in [2, 3] {
                 let partition = if mi == 0 {
                     Partition::angular(mesh, parts).unwrap()
@@ -103,7 +140,9 @@ fn partitioned_assembly_equals_serial() {
                 for p in 0..parts {
                     assert_eq!(pp.dofs.owned[p].start, end);
                     end = pp.dofs.owned[p].end;
-                    assert!(pp.dofs.ghosts[p].iter().all(|g| !pp.dofs.owned[p].contains(g) && pp.dofs.owner(*g) != p));
+                    assert!(pp.dofs.ghosts[p]
+                        .iter()
+                        .all(|g| !pp.dofs.owned[p].contains(g) && pp.dofs.owner(*g) != p));
                     // an entity belongs to the lowest part using it: part 0 has no ghosts, the others do
                     assert_eq!(pp.dofs.ghosts[p].is_empty(), p == 0, "part {p}");
                 }
@@ -130,27 +169,49 @@ fn partitioned_assembly_equals_serial() {
                     pp.tangent(&view, Some(p), &mut k_sum).unwrap();
                     e_sum += pp.energy_of_part(&view, Some(p)).unwrap().lagrangian;
                 }
-                assert!((e_sum - pp.energy(&xp).unwrap().lagrangian).abs() < 1e-12, "{kind:?}: energy over parts");
+                assert!(
+                    (e_sum - pp.energy(&xp).unwrap().lagrangian).abs() < 1e-12,
+                    "{kind:?}: energy over parts"
+                );
                 let mut r_all = vec![0.0; pp.num_dofs()];
                 pp.residual(&xp, None, &mut r_all).unwrap();
                 let k_all = csr_tangent(&pp, &xp, None, None);
-                let dr = r_sum.iter().zip(&r_all).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                let dk = k_sum.values.iter().zip(&k_all.values).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                assert!(dr < 1e-14 && dk < 1e-12, "{kind:?} {parts} parts: residual {dr:e}, matrix {dk:e}");
+                let dr = r_sum
+                    .iter()
+                    .zip(&r_all)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                let dk = k_sum
+                    .values
+                    .iter()
+                    .zip(&k_all.values)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    dr < 1e-14 && dk < 1e-12,
+                    "{kind:?} {parts} parts: residual {dr:e}, matrix {dk:e}"
+                );
                 // and the serial numbering gives the same residual norm, energy and nnz
                 let mut rs = vec![0.0; ps.num_dofs()];
                 ps.residual(&xs, None, &mut rs).unwrap();
                 let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
                 assert!((norm(&rs) - norm(&r_all)).abs() < 1e-12 * norm(&rs));
-                assert!((ps.energy(&xs).unwrap().lagrangian - pp.energy(&xp).unwrap().lagrangian).abs() < 1e-12);
+                assert!(
+                    (ps.energy(&xs).unwrap().lagrangian - pp.energy(&xp).unwrap().lagrangian).abs()
+                        < 1e-12
+                );
                 assert_eq!(ps.pattern().nnz(), pp.pattern().nnz());
                 let pattern = pp.pattern();
                 let (d, o) = pattern.block_counts(pp.dofs.owned[1].clone());
                 assert_eq!(
                     d.iter().sum::<usize>() + o.iter().sum::<usize>(),
-                    pp.dofs.owned[1].clone().map(|r| pattern.row(r).len()).sum::<usize>()
+                    pp.dofs.owned[1]
+                        .clone()
+                        .map(|r| pattern.row(r).len())
+                        .sum::<usize>()
                 );
-                assert!(o.iter().any(|&n| n > 0), "part 1 couples to dofs it does not own");
+                assert!(
+                    o.iter().any(|&n| n > 0),
+                    "part 1 couples to dofs it does not own"
+                );
             }
         }
     }
@@ -162,14 +223,22 @@ fn partitioned_assembly_equals_serial() {
 fn sectors_reproduce_the_full_annulus() {
     let t = tube();
     let k = 4;
-    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+    for kind in [
+        ElementKind::Mini,
+        ElementKind::MiniCondensed,
+        ElementKind::TaylorHood,
+    ] {
         let full = AnnulusMesh::new(&t, 4).ntheta(4 * k).build().unwrap();
         let pf = problem(full.clone(), kind, &material(1.0), Partition::serial(&full));
         let (u, q) = mode(k as f64, 0.1);
         let xf = pf.interpolate(&u, &q);
         let ef = pf.energy(&xf).unwrap();
         for cut in [CutCondition::Periodic, CutCondition::Mirror] {
-            let sec = AnnulusMesh::new(&t, 4).ntheta(4).sector(Sector::new(k, cut).unwrap()).build().unwrap();
+            let sec = AnnulusMesh::new(&t, 4)
+                .ntheta(4)
+                .sector(Sector::new(k, cut).unwrap())
+                .build()
+                .unwrap();
             let ps = problem(sec.clone(), kind, &material(1.0), Partition::serial(&sec));
             let xs = ps.interpolate(&u, &q);
             let es = ps.energy(&xs).unwrap();
@@ -183,8 +252,16 @@ fn sectors_reproduce_the_full_annulus() {
             assert!((pf.e_theo() - k as f64 * ps.e_theo()).abs() < 1e-12 * pf.e_theo().abs());
             // the mode's state satisfies the constraints (for Taylor–Hood the outer edge midpoints
             // lie inside the circle, where the mode is not zero)
-            for d in ps.constrained_dofs().into_iter().filter(|_| kind != ElementKind::TaylorHood) {
-                assert!(xs[d].abs() < 1e-14, "{kind:?} {cut:?}: constrained dof {d} = {}", xs[d]);
+            for d in ps
+                .constrained_dofs()
+                .into_iter()
+                .filter(|_| kind != ElementKind::TaylorHood)
+            {
+                assert!(
+                    xs[d].abs() < 1e-14,
+                    "{kind:?} {cut:?}: constrained dof {d} = {}",
+                    xs[d]
+                );
             }
         }
     }
@@ -205,7 +282,10 @@ fn mass_matrix_is_symmetric_and_integrates_constants() {
         let ones = p.interpolate(|_| [1.0, 0.0], |_| 0.0);
         let mx = mm.mul_vec(&ones);
         let total: f64 = ones.iter().zip(&mx).map(|(a, b)| a * b).sum();
-        assert!((total - area).abs() < 1e-12 * area, "{kind:?}: {total} vs {area}");
+        assert!(
+            (total - area).abs() < 1e-12 * area,
+            "{kind:?}: {total} vs {area}"
+        );
         // zero pressure block
         let q = p.interpolate(|_| [0.0, 0.0], |_| 1.0);
         assert!(mm.mul_vec(&q).iter().all(|v| *v == 0.0));
@@ -216,22 +296,51 @@ fn mass_matrix_is_symmetric_and_integrates_constants() {
 fn free_face_profile_and_fourier_content_find_the_mode() {
     let t = tube();
     let m = AnnulusMesh::new(&t, 3).ntheta(64).build().unwrap();
-    let p = problem(m.clone(), ElementKind::Mini, &material(1.0), Partition::serial(&m));
+    let p = problem(
+        m.clone(),
+        ElementKind::Mini,
+        &material(1.0),
+        Partition::serial(&m),
+    );
     let (u, q) = mode(6.0, 0.01);
     let x = p.interpolate(&u, &q);
     let prof = p.face_profile(&x, BoundaryTag::Inner).unwrap();
     assert_eq!(prof.theta.len(), 64);
     let amp = fourier_amplitudes(&prof, 12);
     let expected = 0.01 * (t.r_outer - t.r_inner); // |u_R| at the inner face
-    let (best, _) = amp.iter().enumerate().fold((0, 0.0), |b, (i, &a)| if a > b.1 { (i, a) } else { b });
+    let (best, _) = amp
+        .iter()
+        .enumerate()
+        .fold((0, 0.0), |b, (i, &a)| if a > b.1 { (i, a) } else { b });
     eprintln!("amplitudes {amp:?}");
     assert_eq!(best, 6);
-    assert!((amp[6] - expected).abs() < 1e-2 * expected, "{} vs {expected}", amp[6]);
-    assert!(amp.iter().enumerate().all(|(i, &a)| i == 6 || a < 1e-3 * expected));
+    assert!(
+        (amp[6] - expected).abs() < 1e-2 * expected,
+        "{} vs {expected}",
+        amp[6]
+    );
+    assert!(amp
+        .iter()
+        .enumerate()
+        .all(|(i, &a)| i == 6 || a < 1e-3 * expected));
     // sector: the profile spans the sector and finds the same amplitude
-    let s = AnnulusMesh::new(&t, 3).ntheta(16).sector(Sector::new(4, CutCondition::Periodic).unwrap()).build().unwrap();
-    let ps = problem(s.clone(), ElementKind::Mini, &material(1.0), Partition::serial(&s));
-    let prof = ps.face_profile(&ps.interpolate(&mode(8.0, 0.01).0, |_| 0.0), BoundaryTag::Inner).unwrap();
+    let s = AnnulusMesh::new(&t, 3)
+        .ntheta(16)
+        .sector(Sector::new(4, CutCondition::Periodic).unwrap())
+        .build()
+        .unwrap();
+    let ps = problem(
+        s.clone(),
+        ElementKind::Mini,
+        &material(1.0),
+        Partition::serial(&s),
+    );
+    let prof = ps
+        .face_profile(
+            &ps.interpolate(&mode(8.0, 0.01).0, |_| 0.0),
+            BoundaryTag::Inner,
+        )
+        .unwrap();
     assert!((prof.span - PI / 2.0).abs() < 1e-15 && prof.theta.len() == 17);
     let amp = fourier_amplitudes(&prof, 8);
     assert!((amp[8] - expected).abs() < 2e-2 * expected, "{amp:?}");
@@ -239,12 +348,31 @@ fn free_face_profile_and_fourier_content_find_the_mode() {
 
 #[test]
 fn tube_problems_check_the_mesh_radii() {
-    let mesh = AnnulusMesh::new(&Tube::new(1.0, 2.5, 1.0).unwrap(), 2).build().unwrap();
+    let mesh = AnnulusMesh::new(&Tube::new(1.0, 2.5, 1.0).unwrap(), 2)
+        .build()
+        .unwrap();
     let part = Partition::serial(&mesh);
-    let err = Problem::for_tube(mesh, ElementKind::Mini, &material(1.0), part, &[BoundaryTag::Outer]).unwrap_err();
+    let err = Problem::for_tube(
+        mesh,
+        ElementKind::Mini,
+        &material(1.0),
+        part,
+        &[BoundaryTag::Outer],
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("outer radius is 2"), "{err}");
     let mesh = AnnulusMesh::new(&tube(), 2).build().unwrap();
     let part = Partition::serial(&mesh);
-    let err = Problem::for_tube(mesh, ElementKind::Mini, &material(1.0), part, &[BoundaryTag::CutEnd]).unwrap_err();
-    assert!(err.to_string().contains("cut_end face cannot be clamped"), "{err}");
+    let err = Problem::for_tube(
+        mesh,
+        ElementKind::Mini,
+        &material(1.0),
+        part,
+        &[BoundaryTag::CutEnd],
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("cut_end face cannot be clamped"),
+        "{err}"
+    );
 }

@@ -27,7 +27,10 @@ fn u_exact(x: [f64; 2]) -> [f64; 2] {
 fn grad_u_exact(x: [f64; 2]) -> [[f64; 2]; 2] {
     let (s1, c1) = (A * x[0]).sin_cos();
     let (s2, c2) = (B * x[1]).sin_cos();
-    [[A * B * c1 * c2, -B * B * s1 * s2], [A * A * s1 * s2, -A * B * c1 * c2]]
+    [
+        [A * B * c1 * c2, -B * B * s1 * s2],
+        [A * A * s1 * s2, -A * B * c1 * c2],
+    ]
 }
 
 fn q_exact(x: [f64; 2]) -> f64 {
@@ -38,7 +41,10 @@ fn q_exact(x: [f64; 2]) -> f64 {
 fn body_force(x: [f64; 2]) -> [f64; 2] {
     let u = u_exact(x);
     let k = A * A + B * B;
-    [k * u[0] - x[0].sin() * x[1].sin(), k * u[1] + x[0].cos() * x[1].cos()]
+    [
+        k * u[0] - x[0].sin() * x[1].sin(),
+        k * u[1] + x[0].cos() * x[1].cos(),
+    ]
 }
 
 fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
@@ -64,7 +70,12 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
         kind,
         &Uniform::stress_free(1.0),
         p.partition.clone(),
-        &[BoundaryTag::Inner, BoundaryTag::Outer, BoundaryTag::CutStart, BoundaryTag::CutEnd],
+        &[
+            BoundaryTag::Inner,
+            BoundaryTag::Outer,
+            BoundaryTag::CutStart,
+            BoundaryTag::CutEnd,
+        ],
     )
     .unwrap();
     let mut fixed = vec![false; n];
@@ -77,7 +88,11 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
     let fixed_list: Vec<usize> = (0..n).filter(|&d| fixed[d]).collect();
     let kff = DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]);
     let rhs = DVector::from_fn(free.len(), |i, _| {
-        f[free[i]] - fixed_list.iter().map(|&d| k[(free[i], d)] * exact[d]).sum::<f64>()
+        f[free[i]]
+            - fixed_list
+                .iter()
+                .map(|&d| k[(free[i], d)] * exact[d])
+                .sum::<f64>()
     });
     let sol = kff.lu().solve(&rhs).expect("singular Stokes system");
     let mut x = exact.clone();
@@ -96,15 +111,24 @@ fn solve(kind: ElementKind, nr: usize) -> ErrorNorms {
         p.errors(&y, u_exact, grad_u_exact, q_exact).unwrap()
     };
     let (e0, ep, em) = (shifted(0.0), shifted(1.0), shifted(-1.0));
-    let (mean, area) =
-        ((ep.q_l2.powi(2) - em.q_l2.powi(2)) / 4.0, (ep.q_l2.powi(2) + em.q_l2.powi(2) - 2.0 * e0.q_l2.powi(2)) / 2.0);
-    ErrorNorms { q_l2: (e0.q_l2.powi(2) - mean * mean / area).max(0.0).sqrt(), ..e0 }
+    let (mean, area) = (
+        (ep.q_l2.powi(2) - em.q_l2.powi(2)) / 4.0,
+        (ep.q_l2.powi(2) + em.q_l2.powi(2) - 2.0 * e0.q_l2.powi(2)) / 2.0,
+    );
+    ErrorNorms {
+        q_l2: (e0.q_l2.powi(2) - mean * mean / area).max(0.0).sqrt(),
+        ..e0
+    }
 }
 
 fn rates(kind: ElementKind, levels: &[usize]) -> (Vec<ErrorNorms>, [f64; 3]) {
     let e: Vec<ErrorNorms> = levels.iter().map(|&nr| solve(kind, nr)).collect();
     let (a, b) = (&e[e.len() - 2], &e[e.len() - 1]);
-    let r = [(a.u_l2 / b.u_l2).log2(), (a.u_h1 / b.u_h1).log2(), (a.q_l2 / b.q_l2).log2()];
+    let r = [
+        (a.u_l2 / b.u_l2).log2(),
+        (a.u_h1 / b.u_h1).log2(),
+        (a.q_l2 / b.q_l2).log2(),
+    ];
     eprintln!("{kind:?}: {e:?}\n  rates (L2 u, H1 u, L2 q) = {r:.2?}");
     (e, r)
 }

@@ -10,10 +10,19 @@ fn tube() -> Tube {
 }
 
 fn material(potential: Potential, alpha: f64) -> ResidualStress {
-    ResidualStress { tube: tube(), potential, alpha }
+    ResidualStress {
+        tube: tube(),
+        potential,
+        alpha,
+    }
 }
 
-fn problem(mesh: AnnulusMesh, kind: ElementKind, mat: &dyn MaterialField, clamped: &[BoundaryTag]) -> Problem {
+fn problem(
+    mesh: AnnulusMesh,
+    kind: ElementKind,
+    mat: &dyn MaterialField,
+    clamped: &[BoundaryTag],
+) -> Problem {
     let mesh = mesh.build().unwrap();
     let part = Partition::serial(&mesh);
     Problem::new(mesh, kind, mat, part, clamped).unwrap()
@@ -29,23 +38,37 @@ fn ground_residual_norm(p: &Problem) -> f64 {
 /// O(h^2) (Euclidean norm of the assembled vector), for every potential and both signs of alpha.
 #[test]
 fn ground_state_residual_converges_at_order_two() {
-    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+    for kind in [
+        ElementKind::Mini,
+        ElementKind::MiniCondensed,
+        ElementKind::TaylorHood,
+    ] {
         for potential in Potential::builtins() {
             for alpha in [1.5, -1.5] {
                 let mat = material(potential.clone(), alpha);
                 let norms: Vec<f64> = [4, 8, 16]
                     .iter()
                     .map(|&nr| {
-                        ground_residual_norm(&problem(AnnulusMesh::new(&tube(), nr), kind, &mat, &[BoundaryTag::Outer]))
+                        ground_residual_norm(&problem(
+                            AnnulusMesh::new(&tube(), nr),
+                            kind,
+                            &mat,
+                            &[BoundaryTag::Outer],
+                        ))
                     })
                     .collect();
                 let rates: Vec<f64> = norms.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-                eprintln!("{kind:?} {potential} alpha = {alpha}: |R| = {norms:?}, rates {rates:.2?}");
+                eprintln!(
+                    "{kind:?} {potential} alpha = {alpha}: |R| = {norms:?}, rates {rates:.2?}"
+                );
                 assert!(
                     norms[2] < norms[0] / 10.0,
                     "{kind:?} {potential} {alpha}: residual does not shrink: {norms:?}"
                 );
-                assert!(rates[1] > 1.8, "{kind:?} {potential} {alpha}: rate {rates:?} below 2");
+                assert!(
+                    rates[1] > 1.8,
+                    "{kind:?} {potential} {alpha}: rate {rates:?} below 2"
+                );
             }
         }
     }
@@ -86,14 +109,28 @@ fn residual(p: &Problem, x: &[f64]) -> Vec<f64> {
 fn tangent_matches_finite_differences_and_is_symmetric() {
     let t = tube();
     let cases = [
-        (ElementKind::Mini, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
-        (ElementKind::MiniCondensed, AnnulusMesh::new(&t, 3).ntheta(10), "annulus"),
+        (
+            ElementKind::Mini,
+            AnnulusMesh::new(&t, 3).ntheta(10),
+            "annulus",
+        ),
         (
             ElementKind::MiniCondensed,
-            AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()),
+            AnnulusMesh::new(&t, 3).ntheta(10),
+            "annulus",
+        ),
+        (
+            ElementKind::MiniCondensed,
+            AnnulusMesh::new(&t, 3)
+                .ntheta(4)
+                .sector(Sector::new(4, CutCondition::Periodic).unwrap()),
             "periodic sector",
         ),
-        (ElementKind::TaylorHood, AnnulusMesh::new(&t, 2).ntheta(8), "annulus"),
+        (
+            ElementKind::TaylorHood,
+            AnnulusMesh::new(&t, 2).ntheta(8),
+            "annulus",
+        ),
         (
             ElementKind::Mini,
             AnnulusMesh::new(&t, 3)
@@ -104,17 +141,23 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
         ),
         (
             ElementKind::TaylorHood,
-            AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(4, CutCondition::Periodic).unwrap()),
+            AnnulusMesh::new(&t, 2)
+                .ntheta(4)
+                .sector(Sector::new(4, CutCondition::Periodic).unwrap()),
             "periodic sector",
         ),
         (
             ElementKind::Mini,
-            AnnulusMesh::new(&t, 3).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()),
+            AnnulusMesh::new(&t, 3)
+                .ntheta(4)
+                .sector(Sector::new(3, CutCondition::Mirror).unwrap()),
             "mirror sector",
         ),
         (
             ElementKind::TaylorHood,
-            AnnulusMesh::new(&t, 2).ntheta(4).sector(Sector::new(3, CutCondition::Mirror).unwrap()),
+            AnnulusMesh::new(&t, 2)
+                .ntheta(4)
+                .sector(Sector::new(3, CutCondition::Mirror).unwrap()),
             "mirror sector",
         ),
     ];
@@ -125,7 +168,10 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
         let k = dense_tangent(&p, &x);
         let n = p.num_dofs();
         let asym = (&k - k.transpose()).amax() / k.amax();
-        assert!(asym < 1e-14, "{kind:?} {name}: tangent not symmetric ({asym:e})");
+        assert!(
+            asym < 1e-14,
+            "{kind:?} {name}: tangent not symmetric ({asym:e})"
+        );
         let h = 1e-6;
         let mut fd = DMatrix::zeros(n, n);
         let mut xp = x.clone();
@@ -147,7 +193,10 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
         }
         let err = (&fd - &k).amax() / k.amax();
         eprintln!("{kind:?} {name}: {n} dofs, |K - FD|/|K| = {err:.2e}, asymmetry {asym:.1e}");
-        assert!(err < 1e-7, "{kind:?} {name}: tangent differs from FD by {err:e}");
+        assert!(
+            err < 1e-7,
+            "{kind:?} {name}: tangent differs from FD by {err:e}"
+        );
     }
 }
 
@@ -155,7 +204,11 @@ fn tangent_matches_finite_differences_and_is_symmetric() {
 #[test]
 fn residual_is_gradient_of_lagrangian() {
     let t = tube();
-    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+    for kind in [
+        ElementKind::Mini,
+        ElementKind::MiniCondensed,
+        ElementKind::TaylorHood,
+    ] {
         let mat = material(Potential::Exponential, -1.0);
         let p = problem(AnnulusMesh::new(&t, 2).ntheta(8), kind, &mat, &[]);
         let x = state(&p, 0.2);
@@ -173,7 +226,10 @@ fn residual_is_gradient_of_lagrangian() {
         }
         let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         eprintln!("{kind:?}: |dPi/dx - R| / |R| = {:.2e}", worst / scale);
-        assert!(worst < 1e-7 * scale, "{kind:?}: residual is not dPi/dx ({worst:e})");
+        assert!(
+            worst < 1e-7 * scale,
+            "{kind:?}: residual is not dPi/dx ({worst:e})"
+        );
     }
 }
 
@@ -187,7 +243,8 @@ fn e_theo_converges_to_the_exact_integral() {
         let n = 20000;
         let h = t.thickness() / n as f64;
         let f = |r: f64| {
-            let s = restube::model::LocalStress::from_potential(potential.eval(&t, 2.0, r), r, t.mu);
+            let s =
+                restube::model::LocalStress::from_potential(potential.eval(&t, 2.0, r), r, t.mu);
             2.0 * std::f64::consts::PI * r * (0.5 * (s.d_rr + s.d_tt) - t.mu)
         };
         let exact: f64 = (0..n)
@@ -198,10 +255,16 @@ fn e_theo_converges_to_the_exact_integral() {
             .sum();
         let errs: Vec<f64> = [8, 16]
             .iter()
-            .map(|&nr| (problem(AnnulusMesh::new(&t, nr), ElementKind::Mini, &mat, &[]).e_theo() - exact).abs())
+            .map(|&nr| {
+                (problem(AnnulusMesh::new(&t, nr), ElementKind::Mini, &mat, &[]).e_theo() - exact)
+                    .abs()
+            })
             .collect();
         eprintln!("{potential}: E_theo exact {exact:.6e}, errors {errs:?}");
-        assert!(errs[1] < errs[0] / 3.0 && errs[1] < 1e-2 * exact.abs().max(1e-3), "{potential}: {errs:?} vs {exact}");
+        assert!(
+            errs[1] < errs[0] / 3.0 && errs[1] < 1e-2 * exact.abs().max(1e-3),
+            "{potential}: {errs:?} vs {exact}"
+        );
     }
 }
 
@@ -217,7 +280,12 @@ fn condensed_mini_is_the_exact_schur_complement() {
     let mat = material(Potential::Parabolic, 2.0);
     let mesh = AnnulusMesh::new(&t, 2).ntheta(8);
     let (pc, pf) = (
-        problem(mesh.clone(), ElementKind::MiniCondensed, &mat, &[BoundaryTag::Outer]),
+        problem(
+            mesh.clone(),
+            ElementKind::MiniCondensed,
+            &mat,
+            &[BoundaryTag::Outer],
+        ),
         problem(mesh, ElementKind::Mini, &mat, &[BoundaryTag::Outer]),
     );
     let xc = state(&pc, 0.3);
@@ -245,21 +313,52 @@ fn condensed_mini_is_the_exact_schur_complement() {
     let (rc, rf) = (residual(&pc, &xc), residual(&pf, &xf));
     let scale = rf.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for (i, &j) in map.iter().enumerate() {
-        assert!((rc[i] - rf[j]).abs() < 1e-13 * scale, "residual row {i}: {} vs {}", rc[i], rf[j]);
+        assert!(
+            (rc[i] - rf[j]).abs() < 1e-13 * scale,
+            "residual row {i}: {} vs {}",
+            rc[i],
+            rf[j]
+        );
     }
-    let bubbles: Vec<usize> = pf.dofs.bubble_dof.iter().flat_map(|&d| [d, d + 1]).collect();
+    let bubbles: Vec<usize> = pf
+        .dofs
+        .bubble_dof
+        .iter()
+        .flat_map(|&d| [d, d + 1])
+        .collect();
     for &b in &bubbles {
-        assert!(rf[b].abs() < 1e-13 * scale, "bubble residual {} not stationary", rf[b]);
+        assert!(
+            rf[b].abs() < 1e-13 * scale,
+            "bubble residual {} not stationary",
+            rf[b]
+        );
     }
     let (kc, kf) = (dense_tangent(&pc, &xc), dense_tangent(&pf, &xf));
     let kcb = DMatrix::from_fn(map.len(), bubbles.len(), |i, j| kf[(map[i], bubbles[j])]);
-    let kbb = DMatrix::from_fn(bubbles.len(), bubbles.len(), |i, j| kf[(bubbles[i], bubbles[j])]);
+    let kbb = DMatrix::from_fn(bubbles.len(), bubbles.len(), |i, j| {
+        kf[(bubbles[i], bubbles[j])]
+    });
     let kcc = DMatrix::from_fn(map.len(), map.len(), |i, j| kf[(map[i], map[j])]);
     let schur = &kcc - &kcb * kbb.clone().try_inverse().unwrap() * kcb.transpose();
     let err = (&schur - &kc).amax() / kc.amax();
-    assert!(err < 1e-12, "condensed tangent differs from the Schur complement by {err:e}");
-    let negatives = |m: &DMatrix<f64>| m.clone().symmetric_eigen().eigenvalues.iter().filter(|&&l| l < 0.0).count();
-    assert!(kbb.clone().symmetric_eigen().eigenvalues.iter().all(|&l| l > 0.0));
+    assert!(
+        err < 1e-12,
+        "condensed tangent differs from the Schur complement by {err:e}"
+    );
+    let negatives = |m: &DMatrix<f64>| {
+        m.clone()
+            .symmetric_eigen()
+            .eigenvalues
+            .iter()
+            .filter(|&&l| l < 0.0)
+            .count()
+    };
+    assert!(kbb
+        .clone()
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .all(|&l| l > 0.0));
     assert_eq!(negatives(&kc), negatives(&kf));
     assert_eq!(pf.num_dofs() - pc.num_dofs(), 2 * pc.mesh.num_cells());
 }
@@ -273,7 +372,11 @@ fn homogeneous_finite_deformation_passes_the_patch_test() {
     let t = tube();
     let f = [[1.3, 0.4], [0.1, (1.0 + 0.4 * 0.1) / 1.3]]; // det F = 1
     let p0 = 1.7; // q = p0 - 2 Psi1 = p0 - 1
-    for kind in [ElementKind::Mini, ElementKind::MiniCondensed, ElementKind::TaylorHood] {
+    for kind in [
+        ElementKind::Mini,
+        ElementKind::MiniCondensed,
+        ElementKind::TaylorHood,
+    ] {
         let p = problem(
             AnnulusMesh::new(&t, 3).ntheta(12),
             kind,
@@ -281,16 +384,34 @@ fn homogeneous_finite_deformation_passes_the_patch_test() {
             &[BoundaryTag::Inner, BoundaryTag::Outer],
         );
         let x = p.interpolate(
-            |x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]],
+            |x| {
+                [
+                    (f[0][0] - 1.0) * x[0] + f[0][1] * x[1],
+                    f[1][0] * x[0] + (f[1][1] - 1.0) * x[1],
+                ]
+            },
             |_| p0 - 1.0,
         );
         let r = residual(&p, &x);
         let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(worst < 1e-13, "{kind:?}: residual {worst:e} at an exact homogeneous equilibrium");
+        assert!(
+            worst < 1e-13,
+            "{kind:?}: residual {worst:e} at an exact homogeneous equilibrium"
+        );
         // and the mesh sees a non-trivial state: unclamped, the boundary rows carry the traction
-        let free = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &Uniform::stress_free(1.0), &[]);
+        let free = problem(
+            AnnulusMesh::new(&t, 3).ntheta(12),
+            kind,
+            &Uniform::stress_free(1.0),
+            &[],
+        );
         let xf = free.interpolate(
-            |x| [(f[0][0] - 1.0) * x[0] + f[0][1] * x[1], f[1][0] * x[0] + (f[1][1] - 1.0) * x[1]],
+            |x| {
+                [
+                    (f[0][0] - 1.0) * x[0] + f[0][1] * x[1],
+                    f[1][0] * x[0] + (f[1][1] - 1.0) * x[1],
+                ]
+            },
             |_| p0 - 1.0,
         );
         assert!(residual(&free, &xf).iter().any(|v| v.abs() > 1e-3));
@@ -307,12 +428,25 @@ fn rigid_rotation_is_objective() {
     let (s, c) = angle.sin_cos();
     for kind in [ElementKind::Mini, ElementKind::TaylorHood] {
         let p = problem(AnnulusMesh::new(&t, 3).ntheta(12), kind, &mat, &[]);
-        let x = p.interpolate(|x| [(c - 1.0) * x[0] - s * x[1], s * x[0] + (c - 1.0) * x[1]], |_| 0.0);
+        let x = p.interpolate(
+            |x| [(c - 1.0) * x[0] - s * x[1], s * x[0] + (c - 1.0) * x[1]],
+            |_| 0.0,
+        );
         let e = p.energy(&x).unwrap();
-        assert!((e.strain - p.e_theo()).abs() < 1e-12 * p.e_theo().abs(), "{kind:?}: {} vs {}", e.strain, p.e_theo());
+        assert!(
+            (e.strain - p.e_theo()).abs() < 1e-12 * p.e_theo().abs(),
+            "{kind:?}: {} vs {}",
+            e.strain,
+            p.e_theo()
+        );
         assert!((e.lagrangian - p.e_theo()).abs() < 1e-12 * p.e_theo().abs());
         let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
         let (r, r0) = (residual(&p, &x), residual(&p, &vec![0.0; p.num_dofs()]));
-        assert!((norm(&r) - norm(&r0)).abs() < 1e-10 * norm(&r0), "{kind:?}: |R| {} vs {}", norm(&r), norm(&r0));
+        assert!(
+            (norm(&r) - norm(&r0)).abs() < 1e-10 * norm(&r0),
+            "{kind:?}: |R| {} vs {}",
+            norm(&r),
+            norm(&r0)
+        );
     }
 }

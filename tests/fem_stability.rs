@@ -17,7 +17,11 @@ fn negative_eigenvalues(p: &Problem) -> usize {
     let n = p.num_dofs();
     let mut k = DMatrix::zeros(n, n);
     p.tangent(&vec![0.0; n], None, &mut k).unwrap();
-    k.symmetric_eigen().eigenvalues.iter().filter(|&&l| l < 0.0).count()
+    k.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .filter(|&&l| l < 0.0)
+        .count()
 }
 
 #[test]
@@ -30,8 +34,19 @@ fn tangent_inertia_brackets_the_wrinkling_threshold() {
         .build()
         .unwrap();
     for kind in [ElementKind::MiniCondensed, ElementKind::Mini] {
-        let mut mat = ResidualStress { tube, potential: Potential::Parabolic, alpha: 0.0 };
-        let mut p = Problem::new(mesh.clone(), kind, &mat, Partition::serial(&mesh), &[BoundaryTag::Outer]).unwrap();
+        let mut mat = ResidualStress {
+            tube,
+            potential: Potential::Parabolic,
+            alpha: 0.0,
+        };
+        let mut p = Problem::new(
+            mesh.clone(),
+            kind,
+            &mat,
+            Partition::serial(&mesh),
+            &[BoundaryTag::Outer],
+        )
+        .unwrap();
         let base = negative_eigenvalues(&p);
         let mut extra = Vec::new();
         for alpha in [2.4, 3.1] {
@@ -39,6 +54,10 @@ fn tangent_inertia_brackets_the_wrinkling_threshold() {
             p.set_material(&mat);
             extra.push(negative_eigenvalues(&p) - base);
         }
-        assert_eq!(extra, vec![0, 2], "{kind:?}: extra negative eigenvalues at alpha = 2.4, 3.1");
+        assert_eq!(
+            extra,
+            vec![0, 2],
+            "{kind:?}: extra negative eigenvalues at alpha = 2.4, 3.1"
+        );
     }
 }

@@ -29,7 +29,15 @@ fn tmpdir(name: &str) -> std::path::PathBuf {
 fn mpirun(ranks: usize, args: &[&str]) -> (Output, Duration) {
     let start = Instant::now();
     let out = Command::new("timeout")
-        .args(["-k", "5", "60", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+        .args([
+            "-k",
+            "5",
+            "60",
+            "mpirun",
+            "-n",
+            &ranks.to_string(),
+            "--oversubscribe",
+        ])
         .arg(env!("CARGO_BIN_EXE_restube"))
         .args(args)
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
@@ -40,7 +48,10 @@ fn mpirun(ranks: usize, args: &[&str]) -> (Output, Duration) {
 }
 
 /// Every command that runs under MPI, with small arguments (`buckle` joins this list).
-const MPI_COMMANDS: &[&[&str]] = &[&["eigen", "--mesh-n", "8"], &["buckle", "--mirror", "--mesh-n", "6", "--max-steps", "2"]];
+const MPI_COMMANDS: &[&[&str]] = &[
+    &["eigen", "--mesh-n", "8"],
+    &["buckle", "--mirror", "--mesh-n", "6", "--max-steps", "2"],
+];
 
 #[test]
 fn an_unwritable_output_ends_every_rank_within_seconds() {
@@ -142,7 +153,12 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
                 "--out".into(),
                 d.clone(),
             ],
-            vec!["run".into(), scene.to_str().unwrap().into(), "--out".into(), d.clone()],
+            vec![
+                "run".into(),
+                scene.to_str().unwrap().into(),
+                "--out".into(),
+                d.clone(),
+            ],
         ];
         let handles: Vec<_> = cases
             .into_iter()
@@ -222,15 +238,24 @@ fn expressions_as_people_write_them() {
             "alpha*mu*R*(R-Ri)*(R-Ro)*sinh2(R)",
             "unknown function 'sinh2' at position 26",
         ),
-        ("alpha*mu*R*(R-Ri)*(R-Ro)*q", "unknown variable 'q' at position 26"),
-        ("alpha*mu*R*(R-Ri)*(R-Ro)**2", "'**' at position 25 is not an operator"),
+        (
+            "alpha*mu*R*(R-Ri)*(R-Ro)*q",
+            "unknown variable 'q' at position 26",
+        ),
+        (
+            "alpha*mu*R*(R-Ri)*(R-Ro)**2",
+            "'**' at position 25 is not an operator",
+        ),
         ("alpha*mu*R*(R-Ri)*(R-Ro)*2..0", "malformed number '2..0'"),
         ("alpha*mu*R*(R-Ri)*(R-Ro))", "unmatched ')' at position 25"),
         ("alpha*mu*R*(R-Ri*(R-Ro)", "unclosed '(' at position 12"),
         ("alpha*mu*R*(R-Ri)*(R-Ro)*exp(-R^2)", "ambiguous"),
         ("alpha*mu*R*(R-Ri)*(R-Ro)^2^1", "ambiguous"),
         ("alpha*mu*R*(R-Ri)*(R-Ro) R", "missing operator"),
-        ("alpha*mu*R*(R-Ri)*(R-Ro)*sin R", "needs its argument in parentheses"),
+        (
+            "alpha*mu*R*(R-Ri)*(R-Ro)*sin R",
+            "needs its argument in parentheses",
+        ),
         ("alpha*mu*R*(R-Ri)*(R-Ro)*|R|", "write abs(x)"),
     ] {
         let o = restube(&["threshold", "--potential", expr]);
@@ -310,16 +335,26 @@ fn every_scene_table_rejects_unknown_keys() {
     // The shipped user-potential scene says what restube computes: the outer face wrinkles (its
     // hoop stress is the more compressive), so "clamped" holds the inner one.
     let user = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/user_potential.toml");
-    let v: serde_json::Value =
-        serde_json::from_slice(&restube(&["threshold", "--scene", user, "--m", "5", "--format", "json"]).stdout)
-            .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(
+        &restube(&["threshold", "--scene", user, "--m", "5", "--format", "json"]).stdout,
+    )
+    .unwrap();
     assert_eq!(v["wrinkling_face"], "outer");
-    assert!(std::fs::read_to_string(user).unwrap().contains("clamped inner face"));
+    assert!(std::fs::read_to_string(user)
+        .unwrap()
+        .contains("clamped inner face"));
     // Flags: a lone radius is refused the same way for either face; --m with a range is refused.
-    for args in [&["threshold", "--r-inner", "2"][..], &["threshold", "--r-outer", "5"]] {
+    for args in [
+        &["threshold", "--r-inner", "2"][..],
+        &["threshold", "--r-outer", "5"],
+    ] {
         let o = restube(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
-        assert!(stderr(&o).contains("alone is ambiguous"), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("alone is ambiguous"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
     }
     let o = restube(&["threshold", "--m", "8", "--m-min", "10", "--m-max", "20"]);
     assert_eq!(o.status.code(), Some(2));
@@ -342,10 +377,22 @@ fn every_scene_table_rejects_unknown_keys() {
 #[test]
 fn unbounded_work_is_refused_before_it_starts() {
     for (args, needle) in [
-        (&["sweep", "--ratios", "1.1:2:100000000"][..], "at most 100000"),
-        (&["sweep", "--ratios", "1.1:2:90000", "--m-max", "60"], "--force"),
-        (&["threshold", "--m-min", "2", "--m-max", "100000"], "--force"),
-        (&["eigen", "--mesh-n", "4", "--ntheta", "1000000"], "unknowns"),
+        (
+            &["sweep", "--ratios", "1.1:2:100000000"][..],
+            "at most 100000",
+        ),
+        (
+            &["sweep", "--ratios", "1.1:2:90000", "--m-max", "60"],
+            "--force",
+        ),
+        (
+            &["threshold", "--m-min", "2", "--m-max", "100000"],
+            "--force",
+        ),
+        (
+            &["eigen", "--mesh-n", "4", "--ntheta", "1000000"],
+            "unknowns",
+        ),
         (&["eigen", "--mesh-n", "3000"], "unknowns"),
     ] {
         let start = Instant::now();
@@ -394,9 +441,18 @@ fn petsc_option_typos_are_warned_and_non_options_refused() {
 #[test]
 fn numbers_keep_their_significant_digits() {
     // A thick wall: alpha_c is small; the text keeps 11 significant digits of the JSON value.
-    let args = ["threshold", "--potential", "parabolic", "--ratio", "1000", "--m", "8"];
+    let args = [
+        "threshold",
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "1000",
+        "--m",
+        "8",
+    ];
     let v: serde_json::Value =
-        serde_json::from_slice(&restube(&[&args[..], &["--format", "json"]].concat()).stdout).unwrap();
+        serde_json::from_slice(&restube(&[&args[..], &["--format", "json"]].concat()).stdout)
+            .unwrap();
     let alpha = v["critical"]["alpha"].as_f64().unwrap();
     assert!(alpha.abs() < 1e-3, "{alpha}");
     let text = stdout(&restube(&args));
@@ -414,11 +470,18 @@ fn numbers_keep_their_significant_digits() {
     // past 1e100 mu is refused (its square overflows), with the reason.
     let text = stdout(&restube(&["threshold", "--mu", "1e100", "--m", "8"]));
     assert!(text.contains("mu = 1e100"), "{text}");
-    assert!(text.contains("critical: m = 8, alpha = +2.5133628987"), "{text}");
+    assert!(
+        text.contains("critical: m = 8, alpha = +2.5133628987"),
+        "{text}"
+    );
     assert!(text.lines().all(|l| l.len() < 200), "{text}");
     let o = restube(&["threshold", "--mu", "1e300", "--m", "8"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("thresholds do not depend on mu"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("thresholds do not depend on mu"),
+        "{}",
+        stderr(&o)
+    );
     // The sweep summary keeps digits of small alphas.
     let dir = tmpdir("digits");
     let o = restube(&[
@@ -462,8 +525,10 @@ fn csv_and_json_outputs_are_complete() {
     assert_eq!(row[1], "8", "critical m as an integer: {csv}");
     assert_eq!(row[3], "none", "no threshold below alpha_max: {csv}");
     assert!(!csv.contains("e1,") && !csv.contains(",,"), "{csv}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep_parabolic_tensile_free.json")).unwrap()).unwrap();
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("sweep_parabolic_tensile_free.json")).unwrap(),
+    )
+    .unwrap();
     for key in ["potential", "ratios", "sign", "faces", "mu"] {
         assert!(!v[key].is_null(), "sweep JSON lacks {key}");
     }
@@ -481,14 +546,31 @@ fn csv_and_json_outputs_are_complete() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let csv = std::fs::read_to_string(dir.join("sweep_exponential_tensile_free.csv")).unwrap();
-    assert!(csv.lines().last().unwrap().ends_with(",failed,failed,failed"), "{csv}");
+    assert!(
+        csv.lines()
+            .last()
+            .unwrap()
+            .ends_with(",failed,failed,failed"),
+        "{csv}"
+    );
     // The mode JSON says what it is the mode of.
     let o = restube(&["mode", "--potential", "parabolic", "--m", "8", "--out", d]);
     assert!(o.status.success());
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("mode_parabolic_tensile_free_m8.json")).unwrap())
-            .unwrap();
-    for key in ["potential", "ratio", "sign", "faces", "m", "alpha", "r", "u", "v"] {
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("mode_parabolic_tensile_free_m8.json")).unwrap(),
+    )
+    .unwrap();
+    for key in [
+        "potential",
+        "ratio",
+        "sign",
+        "faces",
+        "m",
+        "alpha",
+        "r",
+        "u",
+        "v",
+    ] {
         assert!(!v[key].is_null(), "mode JSON lacks {key}");
     }
 }
@@ -528,8 +610,14 @@ fn hdf5_holds_the_taylor_hood_p2_field_and_the_parameters() {
     let t: Vec<i64> = topo.read_raw().unwrap();
     assert!(t.iter().all(|&i| (i as usize) < geometry));
     // Vertices plus one node per edge: more nodes than a P1 field would have.
-    assert!(geometry > cells / 2 + cells, "{geometry} nodes for {cells} cells");
-    assert_eq!(f.dataset("fields/displacement").unwrap().shape(), vec![geometry, 3]);
+    assert!(
+        geometry > cells / 2 + cells,
+        "{geometry} nodes for {cells} cells"
+    );
+    assert_eq!(
+        f.dataset("fields/displacement").unwrap().shape(),
+        vec![geometry, 3]
+    );
     let m = f.attr("m").unwrap();
     assert!(
         matches!(
@@ -564,10 +652,19 @@ fn hdf5_holds_the_taylor_hood_p2_field_and_the_parameters() {
 
 #[test]
 fn eigen_honours_a_single_m_with_its_sector() {
-    let (o, _) = mpirun(2, &["eigen", "--m", "8", "--mesh-n", "6", "--format", "json"]);
+    let (o, _) = mpirun(
+        2,
+        &["eigen", "--m", "8", "--mesh-n", "6", "--format", "json"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(r["mesh"].as_str().unwrap().contains("periodic sector 2pi/8"), "{r}");
+    assert!(
+        r["mesh"]
+            .as_str()
+            .unwrap()
+            .contains("periodic sector 2pi/8"),
+        "{r}"
+    );
     assert_eq!(r["m"].as_u64().map(|m| m % 8), Some(0), "{r}");
     assert_eq!(r["riccati_critical"]["m"], 8);
 }
@@ -581,9 +678,17 @@ fn bad_inputs() -> Vec<Vec<&'static str>> {
         vec!["threshold", "--m", "8", "--m-min", "10", "--m-max", "20"],
         vec!["threshold", "--potential", "hyperbolic"],
         vec!["threshold", "--potential", "alpha*mu*R*(R-Ri)"],
-        vec!["threshold", "--potential", "alpha*mu*R*(R-Ri)*(R-Ro)*sinh2(R)"],
+        vec![
+            "threshold",
+            "--potential",
+            "alpha*mu*R*(R-Ri)*(R-Ro)*sinh2(R)",
+        ],
         vec!["threshold", "--potential", "alpha*mu*R*(R-Ri)*(R-Ro)**2"],
-        vec!["threshold", "--potential", "alpha*mu*R*(R-Ri)*(R-Ro)*exp(-R^2)"],
+        vec![
+            "threshold",
+            "--potential",
+            "alpha*mu*R*(R-Ri)*(R-Ro)*exp(-R^2)",
+        ],
         vec!["threshold", "--alpha-max", "-3"],
         vec!["threshold", "--mu", "0"],
         vec!["threshold", "--mu", "1e300"],
@@ -597,7 +702,15 @@ fn bad_inputs() -> Vec<Vec<&'static str>> {
         vec!["eigen", "--mesh-n", "4", "--ntheta", "1000000"],
         vec!["eigen", "--m", "8", "--sector", "6"],
         vec!["eigen", "--", "eps_view"],
-        vec!["threshold", "--potential", "exponential", "--ratio", "10", "--m", "2"],
+        vec![
+            "threshold",
+            "--potential",
+            "exponential",
+            "--ratio",
+            "10",
+            "--m",
+            "2",
+        ],
     ]
 }
 
@@ -638,7 +751,10 @@ fn the_readme_bad_input_table_is_true() {
         "<!-- end of bad-input-table -->",
     );
     let (a, b) = (
-        readme.find(start).expect("README has the table's start marker") + start.len(),
+        readme
+            .find(start)
+            .expect("README has the table's start marker")
+            + start.len(),
         readme.find(end).expect("and its end marker"),
     );
     if std::env::var("RESTUBE_UPDATE_README").is_ok() {

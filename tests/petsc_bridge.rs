@@ -7,8 +7,8 @@
 use mpi::traits::Communicator;
 use nalgebra::{DMatrix, DVector};
 use restube::petsc::{
-    self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix, Petsc, ProblemType,
-    Scatter, Snes, Vector,
+    self, local_range, CallbackResult, Eigensolver, Error, Factor, Int, LinearSolver, Matrix,
+    Petsc, ProblemType, Scatter, Snes, Vector,
 };
 use serde_json::{json, Map, Value};
 use std::cell::Cell;
@@ -83,18 +83,31 @@ impl Drop for ResultsDir {
 /// `options`; asserts a normal exit, no hang (timeout) and no leak report.
 fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     let exe = std::env::current_exe().expect("test binary path");
-    let dir = ResultsDir(std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id())));
+    let dir = ResultsDir(
+        std::env::temp_dir().join(format!("restube-mpi-{}-{test}-{ranks}", std::process::id())),
+    );
     let _ = std::fs::remove_dir_all(&dir.0);
     std::fs::create_dir_all(&dir.0).expect("results directory");
     let dir = &dir.0;
     let launch = || {
         Command::new("timeout")
-            .args(["-k", "10", "120", "mpirun", "-n", &ranks.to_string(), "--oversubscribe"])
+            .args([
+                "-k",
+                "10",
+                "120",
+                "mpirun",
+                "-n",
+                &ranks.to_string(),
+                "--oversubscribe",
+            ])
             .arg(&exe)
             .args([test, "--exact", "--nocapture", "--test-threads=1"])
             .env(CHILD, test)
             .env(RESULTS, &dir)
-            .env(CHILD_OPTIONS, format!("-malloc_debug -malloc_dump {options}"))
+            .env(
+                CHILD_OPTIONS,
+                format!("-malloc_debug -malloc_dump {options}"),
+            )
             .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
             .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
             .output()
@@ -111,7 +124,10 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
     // A launcher failure before any rank ran the test (seen once, under load, output lost) is
     // retried once, and said so; a failure of the test itself never is.
     if !out.status.success() && !String::from_utf8_lossy(&out.stdout).contains("running 1 test") {
-        eprintln!("mpirun failed before the test started; retrying once:\n{}", text(&out));
+        eprintln!(
+            "mpirun failed before the test started; retrying once:\n{}",
+            text(&out)
+        );
         out = launch();
     }
     let output = text(&out);
@@ -135,7 +151,10 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
             text.lines()
                 .map(|line| {
                     let v: Value = serde_json::from_str(line).expect("result lines are JSON");
-                    (v["key"].as_str().expect("key").to_string(), v["value"].clone())
+                    (
+                        v["key"].as_str().expect("key").to_string(),
+                        v["value"].clone(),
+                    )
                 })
                 .collect::<Map<String, Value>>()
         })
@@ -261,7 +280,11 @@ fn petsc_matrix(petsc: &Petsc, n: usize, t: &[(usize, usize, f64)]) -> petsc::Re
 /// `values[i]` at global `i`, for this rank's rows of `v`.
 fn fill(v: &mut Vector, values: impl Fn(usize) -> f64) -> petsc::Result<()> {
     let start = v.ownership_range()?.start;
-    v.write(|s| s.iter_mut().enumerate().for_each(|(i, x)| *x = values(start + i)))
+    v.write(|s| {
+        s.iter_mut()
+            .enumerate()
+            .for_each(|(i, x)| *x = values(start + i))
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -295,7 +318,11 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     report(petsc, "gmres_iterations", json!(it.iterations));
     gmres.set_tolerances(1e-12, 1e-14, 2)?;
     x.set(0.0)?;
-    report(petsc, "gmres_capped", json!(format!("{:?}", gmres.solve(&b, &mut x))));
+    report(
+        petsc,
+        "gmres_capped",
+        json!(format!("{:?}", gmres.solve(&b, &mut x))),
+    );
 
     // Symmetric Dirichlet conditions on an SPD matrix, solved by CG.
     let mut k = petsc_matrix(petsc, LINEAR_N, &laplacian_entries(LINEAR_N, 0.0))?;
@@ -345,7 +372,11 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let mut chol = LinearSolver::direct(&singular, Factor::Cholesky)?;
     chol.enable_inertia();
     let i = chol.inertia()?;
-    report(petsc, "singular_inertia", json!([i.negative, i.zero, i.positive]));
+    report(
+        petsc,
+        "singular_inertia",
+        json!([i.negative, i.zero, i.positive]),
+    );
 
     // More entries in a row than preallocated is an error from PETSc, with its own message.
     let mut small = Matrix::new(petsc, 2, 2, &[1, 1], &[0, 0])?;
@@ -399,7 +430,9 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     let k_free = DMatrix::from_fn(free.len(), free.len(), |a, c| k[(free[a], free[c])]);
     let u_free = k_free.cholesky().expect("SPD").solve(&rhs_free);
     let mut u_ref = g.clone();
-    free.iter().enumerate().for_each(|(a, &i)| u_ref[i] = u_free[a]);
+    free.iter()
+        .enumerate()
+        .for_each(|(a, &i)| u_ref[i] = u_free[a]);
 
     // Neumann reference: the zero-mean solution, from L + 1 1^T / n (b is orthogonal to 1).
     let l = dense(n, &neumann_entries(n)).add_scalar(1.0 / n as f64);
@@ -411,8 +444,18 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     for ranks in [1, 2] {
         let run = mpirun("linear_solves_match_dense_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
-            assert_close(&run.vec(r, "x_lu"), x_ref.as_slice(), 1e-12, "MUMPS LU vs nalgebra LU");
-            assert_close(&run.vec(r, "x_gmres"), x_ref.as_slice(), 1e-9, "GMRES vs nalgebra LU");
+            assert_close(
+                &run.vec(r, "x_lu"),
+                x_ref.as_slice(),
+                1e-12,
+                "MUMPS LU vs nalgebra LU",
+            );
+            assert_close(
+                &run.vec(r, "x_gmres"),
+                x_ref.as_slice(),
+                1e-9,
+                "GMRES vs nalgebra LU",
+            );
             assert_close(
                 &run.vec(r, "x_dirichlet"),
                 u_ref.as_slice(),
@@ -420,7 +463,11 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
                 "CG with MatZeroRowsColumns vs dense",
             );
             assert!(run.get(r, "gmres_iterations").as_u64().unwrap() > 1);
-            assert_eq!(run.get(r, "singular_lu"), &json!(true), "preonly LU reports success");
+            assert_eq!(
+                run.get(r, "singular_lu"),
+                &json!(true),
+                "preonly LU reports success"
+            );
             assert!(
                 run.get(r, "singular_x_max").as_f64().unwrap() > 1e8,
                 "and returns a meaningless x"
@@ -438,16 +485,27 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
             let y = run.vec(r, "x_neumann");
             let mean = y.iter().sum::<f64>() / n as f64;
             let y0: Vec<f64> = y.iter().map(|v| v - mean).collect();
-            assert_close(&y0, y_ref.as_slice(), 1e-8, "CG with a constant null space vs dense");
+            assert_close(
+                &y0,
+                y_ref.as_slice(),
+                1e-8,
+                "CG with a constant null space vs dense",
+            );
             assert_eq!(
                 run.get(r, "dup_norm2"),
                 &json!(12.0 * ranks as f64),
                 "a vector of 3 twos per rank"
             );
-            assert_eq!(run.get(r, "rank_sum"), &json!((ranks * (ranks + 1) / 2) as f64));
+            assert_eq!(
+                run.get(r, "rank_sum"),
+                &json!((ranks * (ranks + 1) / 2) as f64)
+            );
             assert_eq!(run.get(r, "rank_max"), &json!((ranks - 1) as f64));
             let err = run.get(r, "pattern_error").as_str().unwrap();
-            assert!(err.starts_with("PETSc error 63: Argument out of range"), "{err}");
+            assert!(
+                err.starts_with("PETSc error 63: Argument out of range"),
+                "{err}"
+            );
             assert!(
                 err.contains("caused a malloc") && err.contains("MatSetValues"),
                 "PETSc's own text and traceback: {err}"
@@ -502,7 +560,8 @@ fn neighbours(m: usize, k: usize) -> Vec<usize> {
 /// The Bratu residual `-Δu - λ e^u` at unknown `k`, reading neighbours through `u(k)`.
 fn bratu_residual(m: usize, k: usize, u: impl Fn(usize) -> f64) -> f64 {
     let h2 = 1.0 / ((m + 1) as f64).powi(2);
-    (4.0 * u(k) - neighbours(m, k).into_iter().map(&u).sum::<f64>()) / h2 - BRATU_LAMBDA * u(k).exp()
+    (4.0 * u(k) - neighbours(m, k).into_iter().map(&u).sum::<f64>()) / h2
+        - BRATU_LAMBDA * u(k).exp()
 }
 
 /// A planned failure: on `rank`, the `countdown`-th next evaluation of the residual (or of the
@@ -517,7 +576,9 @@ struct Failure {
 
 /// Whether this evaluation (`jacobian` or residual, on `rank`) is the planned failure; counts down.
 fn fails_now(fail: &Cell<Option<Failure>>, rank: i32, jacobian: bool) -> Option<Failure> {
-    let f = fail.get().filter(|f| f.rank == rank && f.jacobian == jacobian)?;
+    let f = fail
+        .get()
+        .filter(|f| f.rank == rank && f.jacobian == jacobian)?;
     if f.countdown > 1 {
         fail.set(Some(Failure {
             countdown: f.countdown - 1,
@@ -537,7 +598,12 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
     let rows = local_range(petsc, local);
     let pattern: Vec<Vec<Int>> = rows
         .clone()
-        .map(|k| std::iter::once(k).chain(neighbours(m, k)).map(|c| c as Int).collect())
+        .map(|k| {
+            std::iter::once(k)
+                .chain(neighbours(m, k))
+                .map(|c| c as Int)
+                .collect()
+        })
         .collect();
     let jac = Matrix::from_pattern(petsc, local, local, &pattern)?;
     let (x, _) = jac.create_vectors()?;
@@ -546,7 +612,8 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
     ghosts.dedup();
     let mut scatter_f = Scatter::new(&x, &ghosts)?;
     let mut scatter_j = Scatter::new(&x, &ghosts)?;
-    let at = |g: &[Int], u: &[f64], k: usize| u[g.binary_search(&(k as Int)).expect("ghost gathered")];
+    let at =
+        |g: &[Int], u: &[f64], k: usize| u[g.binary_search(&(k as Int)).expect("ghost gathered")];
     let (ghosts_f, ghosts_j, rows_f, rows_j) = (ghosts.clone(), ghosts, rows.clone(), rows);
     let rank = petsc.rank();
     let residual = move |x: &Vector, f: &mut Vector| -> CallbackResult {
@@ -572,7 +639,10 @@ fn bratu<'a>(petsc: &Petsc, fail: &'a Cell<Option<Failure>>) -> petsc::Result<(S
         let h2 = 1.0 / ((m + 1) as f64).powi(2);
         for k in rows_j.clone() {
             let nb = neighbours(m, k);
-            let cols: Vec<Int> = std::iter::once(k).chain(nb.iter().copied()).map(|c| c as Int).collect();
+            let cols: Vec<Int> = std::iter::once(k)
+                .chain(nb.iter().copied())
+                .map(|c| c as Int)
+                .collect();
             let mut vals = vec![-1.0 / h2; cols.len()];
             vals[0] = 4.0 / h2 - BRATU_LAMBDA * at(&ghosts_j, &u, k).exp();
             j.set_values(&[k as Int], &cols, &vals)?;
@@ -596,7 +666,11 @@ fn bratu_child(petsc: &Petsc) -> petsc::Result<()> {
     let mut chol = LinearSolver::direct(snes.jacobian(), Factor::Cholesky)?;
     chol.enable_inertia();
     let i = chol.inertia()?;
-    report(petsc, "jacobian_inertia", json!([i.negative, i.zero, i.positive]));
+    report(
+        petsc,
+        "jacobian_inertia",
+        json!([i.negative, i.zero, i.positive]),
+    );
     drop(chol);
     snes.set_tolerances(1e-12, 1e-50, 0.0, 2)?;
     x.set(0.0)?;
@@ -631,8 +705,15 @@ fn bratu_snes_converges_quadratically_on_1_and_2_ranks() {
             );
             let norms = run.vec(r, "norms");
             let u = run.vec(r, "u");
-            assert_eq!(norms.len(), run.get(r, "iterations").as_u64().unwrap() as usize + 1);
-            assert!(norms.len() <= 8, "Newton took {} steps: {norms:?}", norms.len() - 1);
+            assert_eq!(
+                norms.len(),
+                run.get(r, "iterations").as_u64().unwrap() as usize + 1
+            );
+            assert!(
+                norms.len() <= 8,
+                "Newton took {} steps: {norms:?}",
+                norms.len() - 1
+            );
             let last = norms[norms.len() - 1];
             assert!(last < 1e-12 * norms[0], "not converged: {norms:?}");
             // Quadratic: once in the asymptotic range, ||F_{k+1}|| <= C ||F_k||^2.
@@ -724,7 +805,11 @@ fn snes_callback_error_returns_on_every_rank() {
                 json!(ranks - 1),
                 "the failing rank, seen on rank {r}: {err}"
             );
-            assert_eq!(err["message"], json!("Bratu residual refuses"), "on rank {r}");
+            assert_eq!(
+                err["message"],
+                json!("Bratu residual refuses"),
+                "on rank {r}"
+            );
             let panic = run.get(r, "panic");
             assert_eq!(
                 panic,
@@ -761,7 +846,13 @@ fn eigen_child(petsc: &Petsc) -> petsc::Result<()> {
     eps.set_tolerances(1e-12, 1000)?;
     eps.shift_and_invert(SADDLE_TARGET, Factor::Lu)?;
     let (mut start, _) = k.create_vectors()?;
-    fill(&mut start, |i| if i < SADDLE_U { 1.0 + (i % 3) as f64 } else { 0.0 })?;
+    fill(&mut start, |i| {
+        if i < SADDLE_U {
+            1.0 + (i % 3) as f64
+        } else {
+            0.0
+        }
+    })?;
     eps.set_initial_space(&[&start])?;
     let nconv = eps.solve()?;
     report(petsc, "nconv", json!(nconv));
@@ -804,7 +895,11 @@ fn saddle_reference() -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
         .filter(|l| l.abs() > 1e-8)
         .collect();
     assert_eq!(finite.len(), SADDLE_U - SADDLE_P);
-    finite.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
+    finite.sort_by(|x, y| {
+        (x - SADDLE_TARGET)
+            .abs()
+            .total_cmp(&(y - SADDLE_TARGET).abs())
+    });
     (k, m, finite)
 }
 
@@ -822,7 +917,10 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
             "-eps_view",
         );
         assert!(
-            run.output.contains("type: sinvert") && run.output.contains("generalized symmetric eigenvalue problem")
+            run.output.contains("type: sinvert")
+                && run
+                    .output
+                    .contains("generalized symmetric eigenvalue problem")
         );
         for r in 0..ranks {
             assert!(run.get(r, "nconv").as_u64().unwrap() as usize >= SADDLE_NEV);
@@ -844,7 +942,11 @@ fn saddle_point_eigenproblem_with_singular_b_matches_dense_on_1_and_2_ranks() {
                 assert!(run.get(r, &format!("error{i}")).as_f64().unwrap() < 1e-8);
             }
             let mut doubled: Vec<f64> = finite.iter().map(|l| 2.0 * l).collect();
-            doubled.sort_by(|x, y| (x - SADDLE_TARGET).abs().total_cmp(&(y - SADDLE_TARGET).abs()));
+            doubled.sort_by(|x, y| {
+                (x - SADDLE_TARGET)
+                    .abs()
+                    .total_cmp(&(y - SADDLE_TARGET).abs())
+            });
             assert_close(
                 &run.vec(r, "doubled"),
                 &doubled[..SADDLE_NEV],
@@ -865,7 +967,11 @@ const INERTIA_SHIFTS: [f64; 4] = [1.3, 0.05, 2.9, 3.99];
 
 fn inertia_child(petsc: &Petsc) -> petsc::Result<()> {
     // One factorisation object, refactored as the shift moves (a threshold search's loop).
-    let mut a = petsc_matrix(petsc, INERTIA_N, &laplacian_entries(INERTIA_N, INERTIA_SHIFTS[0]))?;
+    let mut a = petsc_matrix(
+        petsc,
+        INERTIA_N,
+        &laplacian_entries(INERTIA_N, INERTIA_SHIFTS[0]),
+    )?;
     a.set_symmetric(true)?;
     let mut chol = LinearSolver::direct(&a, Factor::Cholesky)?;
     chol.enable_inertia();
@@ -900,7 +1006,10 @@ fn inertia_child(petsc: &Petsc) -> petsc::Result<()> {
 /// (negative, zero, positive) eigenvalue counts of a dense symmetric matrix.
 fn dense_inertia(a: DMatrix<f64>) -> Vec<f64> {
     let e = a.symmetric_eigen().eigenvalues;
-    assert!(e.iter().all(|l| l.abs() > 1e-8), "test matrix must be nonsingular");
+    assert!(
+        e.iter().all(|l| l.abs() > 1e-8),
+        "test matrix must be nonsingular"
+    );
     let neg = e.iter().filter(|&&l| l < 0.0).count();
     vec![neg as f64, 0.0, (e.len() - neg) as f64]
 }
@@ -935,9 +1044,14 @@ fn mumps_inertia_counts_match_dense_eigenvalues_on_1_and_2_ranks() {
             "",
         );
         for r in 0..ranks {
-            let got: Vec<Vec<f64>> = serde_json::from_value(run.get(r, "laplacian").clone()).unwrap();
+            let got: Vec<Vec<f64>> =
+                serde_json::from_value(run.get(r, "laplacian").clone()).unwrap();
             assert_eq!(got, lap, "shifted Laplacians on {ranks} ranks");
-            assert_eq!(run.vec(r, "saddle"), saddle, "shifted saddle point on {ranks} ranks");
+            assert_eq!(
+                run.vec(r, "saddle"),
+                saddle,
+                "shifted saddle point on {ranks} ranks"
+            );
         }
     }
 }
@@ -968,7 +1082,11 @@ fn petsc_options_override_restube_defaults() {
         .solve(&DVector::from_fn(LINEAR_N, |i, _| rhs(i)))
         .unwrap();
     let plain = mpirun("petsc_options_override_restube_defaults", 2, "");
-    assert_eq!(plain.get(0, "iterations"), &json!(1), "preonly LU by default");
+    assert_eq!(
+        plain.get(0, "iterations"),
+        &json!(1),
+        "preonly LU by default"
+    );
     assert_eq!(plain.get(0, "has_log_view"), &json!(false));
     let run = mpirun(
         "petsc_options_override_restube_defaults",
@@ -985,6 +1103,14 @@ fn petsc_options_override_restube_defaults() {
         "-ksp_view output:\n{}",
         run.output
     );
-    assert!(run.output.contains("Performance Summary"), "-log_view output missing");
-    assert_close(&run.vec(0, "x"), x_ref.as_slice(), 1e-9, "GMRES from options vs dense");
+    assert!(
+        run.output.contains("Performance Summary"),
+        "-log_view output missing"
+    );
+    assert_close(
+        &run.vec(0, "x"),
+        x_ref.as_slice(),
+        1e-9,
+        "GMRES from options vs dense",
+    );
 }

@@ -54,7 +54,9 @@ impl BranchProblem {
         ground_correction: bool,
         alpha_scale: f64,
     ) -> Result<Self, ContinuationError> {
-        let area: f64 = (0..problem.mesh.num_cells()).map(|c| problem.mesh.signed_area(c)).sum();
+        let area: f64 = (0..problem.mesh.num_cells())
+            .map(|c| problem.mesh.signed_area(c))
+            .sum();
         let ri = material.tube.r_inner;
         let mut asm = Assembler::new(petsc, problem)?;
         asm.set_material(&material);
@@ -90,7 +92,12 @@ impl BranchProblem {
     }
 
     /// `r = R(x, alpha)`. Collective.
-    pub fn residual(&mut self, x: &Vector, alpha: f64, r: &mut Vector) -> Result<(), ContinuationError> {
+    pub fn residual(
+        &mut self,
+        x: &Vector,
+        alpha: f64,
+        r: &mut Vector,
+    ) -> Result<(), ContinuationError> {
         self.set_alpha(alpha);
         self.asm.residual(x, r)?;
         if self.ground_correction {
@@ -101,7 +108,12 @@ impl BranchProblem {
     }
 
     /// `c = dR/dalpha (x, alpha)` by a central difference. Collective.
-    pub fn residual_alpha(&mut self, x: &Vector, alpha: f64, c: &mut Vector) -> Result<(), ContinuationError> {
+    pub fn residual_alpha(
+        &mut self,
+        x: &Vector,
+        alpha: f64,
+        c: &mut Vector,
+    ) -> Result<(), ContinuationError> {
         let h = 1e-6 * alpha.abs().max(self.alpha_scale);
         let mut minus = self.asm.vector()?;
         self.residual(x, alpha + h, c)?;
@@ -119,7 +131,12 @@ impl BranchProblem {
     }
 
     /// `k = K(x, alpha)`. Collective.
-    pub fn tangent(&mut self, x: &Vector, alpha: f64, k: &mut Matrix) -> Result<(), ContinuationError> {
+    pub fn tangent(
+        &mut self,
+        x: &Vector,
+        alpha: f64,
+        k: &mut Matrix,
+    ) -> Result<(), ContinuationError> {
         self.set_alpha(alpha);
         Ok(self.asm.tangent(x, k)?)
     }
@@ -225,7 +242,12 @@ impl StabilityCount {
     }
 
     /// The count at `(x, alpha)`. Collective.
-    pub fn unstable(&mut self, problem: &mut BranchProblem, x: &Vector, alpha: f64) -> Result<i64, ContinuationError> {
+    pub fn unstable(
+        &mut self,
+        problem: &mut BranchProblem,
+        x: &Vector,
+        alpha: f64,
+    ) -> Result<i64, ContinuationError> {
         problem.tangent(x, alpha, &mut self.k)?;
         if self.shift != 0.0 {
             self.k.axpy(self.shift, problem.mass())?;

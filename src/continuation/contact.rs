@@ -28,7 +28,9 @@ fn reflect(p: [f64; 2], phi: f64) -> [f64; 2] {
 /// The closed polygon of the whole ring's face from the face polyline of the mesh (ordered by
 /// reference angle; for a sector it runs from the start cut to the end cut, both included).
 pub fn ring_polygon(face: &[[f64; 2]], sector: Option<Sector>) -> Vec<[f64; 2]> {
-    let Some(s) = sector else { return face.to_vec() };
+    let Some(s) = sector else {
+        return face.to_vec();
+    };
     if face.len() < 2 {
         return face.to_vec();
     }
@@ -41,10 +43,20 @@ pub fn ring_polygon(face: &[[f64; 2]], sector: Option<Sector>) -> Vec<[f64; 2]> 
         CutCondition::Mirror => {
             // One period: the face, then its mirror image about the end cut, walked back.
             let mut period: Vec<[f64; 2]> = open.to_vec();
-            period.extend(face[1..].iter().rev().map(|&p| reflect(p, beta)).take(face.len() - 1));
+            period.extend(
+                face[1..]
+                    .iter()
+                    .rev()
+                    .map(|&p| reflect(p, beta))
+                    .take(face.len() - 1),
+            );
             let copies = s.k.div_ceil(2);
             (0..copies)
-                .flat_map(|j| period.iter().map(move |&p| rotate(p, 2.0 * j as f64 * beta)))
+                .flat_map(|j| {
+                    period
+                        .iter()
+                        .map(move |&p| rotate(p, 2.0 * j as f64 * beta))
+                })
                 .collect()
         }
     }
@@ -61,7 +73,8 @@ fn intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<[f64;
     }
     let t = (q[0] * s[1] - q[1] * s[0]) / denom;
     let u = (q[0] * r[1] - q[1] * r[0]) / denom;
-    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| [a[0] + t * r[0], a[1] + t * r[1]])
+    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u))
+        .then(|| [a[0] + t * r[0], a[1] + t * r[1]])
 }
 
 /// The first crossing of two non-adjacent edges of the closed polygon `p`, if any. Edges are

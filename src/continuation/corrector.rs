@@ -162,19 +162,25 @@ impl<'a> Corrector<'a> {
             p.asm.join(r, n, f).map_err(|e| boxed(e.into()))?;
             Ok(())
         };
-        let jac = move |xx: &Vector, j: &mut crate::petsc::Matrix| -> crate::petsc::CallbackResult {
-            let mut p = shared.problem.borrow_mut();
-            let mut w = shared.work.borrow_mut();
-            let c = shared.constraint.borrow();
-            let Work { x, c: col, .. } = &mut *w;
-            let alpha = p.asm.split(xx, x).map_err(|e| boxed(e.into()))?;
-            p.residual_alpha(x, alpha, col).map_err(boxed)?;
-            p.bordered(x, alpha, col, &c.w, c.a0, j).map_err(boxed)?;
-            Ok(())
-        };
+        let jac =
+            move |xx: &Vector, j: &mut crate::petsc::Matrix| -> crate::petsc::CallbackResult {
+                let mut p = shared.problem.borrow_mut();
+                let mut w = shared.work.borrow_mut();
+                let c = shared.constraint.borrow();
+                let Work { x, c: col, .. } = &mut *w;
+                let alpha = p.asm.split(xx, x).map_err(|e| boxed(e.into()))?;
+                p.residual_alpha(x, alpha, col).map_err(boxed)?;
+                p.bordered(x, alpha, col, &c.w, c.a0, j).map_err(boxed)?;
+                Ok(())
+            };
         let mut extended = Snes::new(&big, jacobian, residual, jac)?;
         extended.use_direct_solver(Factor::Lu)?;
-        extended.set_tolerances(settings.rtol, settings.atol, settings.stol, settings.max_iterations)?;
+        extended.set_tolerances(
+            settings.rtol,
+            settings.atol,
+            settings.stol,
+            settings.max_iterations,
+        )?;
         extended.set_line_search("basic")?;
         Ok(Corrector {
             shared,
@@ -194,12 +200,21 @@ impl<'a> Corrector<'a> {
             };
             let residual = move |x: &Vector, r: &mut Vector| -> crate::petsc::CallbackResult {
                 let alpha = shared.constraint.borrow().alpha;
-                shared.problem.borrow_mut().residual(x, alpha, r).map_err(boxed)
+                shared
+                    .problem
+                    .borrow_mut()
+                    .residual(x, alpha, r)
+                    .map_err(boxed)
             };
-            let jac = move |x: &Vector, k: &mut crate::petsc::Matrix| -> crate::petsc::CallbackResult {
-                let alpha = shared.constraint.borrow().alpha;
-                shared.problem.borrow_mut().tangent(x, alpha, k).map_err(boxed)
-            };
+            let jac =
+                move |x: &Vector, k: &mut crate::petsc::Matrix| -> crate::petsc::CallbackResult {
+                    let alpha = shared.constraint.borrow().alpha;
+                    shared
+                        .problem
+                        .borrow_mut()
+                        .tangent(x, alpha, k)
+                        .map_err(boxed)
+                };
             let mut snes = Snes::new(&template, k, residual, jac)?;
             snes.use_direct_solver(Factor::Cholesky)?;
             let s = self.settings;
@@ -223,7 +238,12 @@ impl<'a> Corrector<'a> {
 
     /// The point at arclength `ds` from `from` along `tangent`: predictor `from + ds tangent`,
     /// Newton on the extended system. Collective.
-    pub fn arclength(&mut self, from: &Point, tangent: &Tangent, ds: f64) -> Result<Solved, ContinuationError> {
+    pub fn arclength(
+        &mut self,
+        from: &Point,
+        tangent: &Tangent,
+        ds: f64,
+    ) -> Result<Solved, ContinuationError> {
         {
             let p = self.shared.problem.borrow();
             let mut c = self.shared.constraint.borrow_mut();
@@ -254,7 +274,11 @@ impl<'a> Corrector<'a> {
 
     /// The unit tangent at `at`, oriented along `previous` (`J T = (0, 1)` with `previous` in
     /// the border). `previous = (0, ±1)` gives the natural-parameter tangent. Collective.
-    pub fn tangent(&mut self, at: &Point, previous: &Tangent) -> Result<Tangent, ContinuationError> {
+    pub fn tangent(
+        &mut self,
+        at: &Point,
+        previous: &Tangent,
+    ) -> Result<Tangent, ContinuationError> {
         {
             let mut p = self.shared.problem.borrow_mut();
             let mut w = p.asm.vector()?;
@@ -262,7 +286,14 @@ impl<'a> Corrector<'a> {
             p.weigh(&previous.x, &mut w)?;
             p.residual_alpha(&at.x, at.alpha, &mut col)?;
             let corner = p.alpha_weight() * previous.alpha;
-            p.bordered(&at.x, at.alpha, &col, &w, corner, self.extended.jacobian_mut())?;
+            p.bordered(
+                &at.x,
+                at.alpha,
+                &col,
+                &w,
+                corner,
+                self.extended.jacobian_mut(),
+            )?;
         }
         self.solve_tangent()
     }
@@ -289,10 +320,15 @@ impl<'a> Corrector<'a> {
         let ta = p.asm.split(&sol, &mut tx)?;
         let norm = (p.inner(&tx, &tx)? + p.alpha_weight() * ta * ta).sqrt();
         if !(norm.is_finite() && norm > 0.0) {
-            return Err(ContinuationError::Diverged(format!("the tangent has norm {norm}")));
+            return Err(ContinuationError::Diverged(format!(
+                "the tangent has norm {norm}"
+            )));
         }
         tx.scale(1.0 / norm)?;
-        Ok(Tangent { x: tx, alpha: ta / norm })
+        Ok(Tangent {
+            x: tx,
+            alpha: ta / norm,
+        })
     }
 
     /// The problem (between solves).
@@ -306,6 +342,8 @@ fn finite(x: &Vector) -> Result<(), ContinuationError> {
     if n.is_finite() {
         Ok(())
     } else {
-        Err(ContinuationError::Diverged("the Newton iterate is not finite".into()))
+        Err(ContinuationError::Diverged(
+            "the Newton iterate is not finite".into(),
+        ))
     }
 }

@@ -60,7 +60,9 @@ impl ContinuationError {
     /// Whether the error is the user's input (exit code 2) rather than a failed computation.
     pub fn is_input(&self) -> bool {
         match self {
-            ContinuationError::Input(_) | ContinuationError::Model(_) | ContinuationError::Resume(_) => true,
+            ContinuationError::Input(_)
+            | ContinuationError::Model(_)
+            | ContinuationError::Resume(_) => true,
             ContinuationError::Eigen(e) => e.is_input(),
             _ => false,
         }

@@ -205,7 +205,11 @@ pub struct Natural {
 /// What a run does with accepted steps and located events.
 pub trait Observer {
     /// A step is accepted (`problem`: to turn the state into output fields).
-    fn accepted(&mut self, step: &Accepted, problem: &crate::fem::Problem) -> Result<(), ContinuationError>;
+    fn accepted(
+        &mut self,
+        step: &Accepted,
+        problem: &crate::fem::Problem,
+    ) -> Result<(), ContinuationError>;
     fn event(&mut self, event: &Event) -> Result<(), ContinuationError>;
 }
 
@@ -249,7 +253,11 @@ impl<'c, 'a> Path<'c, 'a> {
     }
 
     /// Pseudo-arclength continuation from `start` until a stop condition. Collective.
-    pub fn arclength(&mut self, start: Resume, observer: &mut dyn Observer) -> Result<Stop, ContinuationError> {
+    pub fn arclength(
+        &mut self,
+        start: Resume,
+        observer: &mut dyn Observer,
+    ) -> Result<Stop, ContinuationError> {
         let s = self.settings;
         let Resume {
             mut point,
@@ -300,11 +308,17 @@ impl<'c, 'a> Path<'c, 'a> {
                 let mut dx = copy(&solved.point.x)?;
                 dx.axpy(-1.0, &point.x)?;
                 dx.axpy(-ds, &tangent.x)?;
-                let d = Tangent { x: dx, alpha: solved.point.alpha - point.alpha - ds * tangent.alpha };
+                let d = Tangent {
+                    x: dx,
+                    alpha: solved.point.alpha - point.alpha - ds * tangent.alpha,
+                };
                 self.inner(&d, &d)?.sqrt()
             };
             if correction > s.max_correction * ds && ds * s.shrink >= s.ds_min {
-                last_failure = format!("the corrector moved {:.2} step lengths from the predictor", correction / ds);
+                last_failure = format!(
+                    "the corrector moved {:.2} step lengths from the predictor",
+                    correction / ds
+                );
                 ds *= s.shrink;
                 continue;
             }
@@ -335,13 +349,26 @@ impl<'c, 'a> Path<'c, 'a> {
             let folded = tangent.alpha != 0.0 && sign(tangent.alpha) != sign(next_tangent.alpha);
             if folded {
                 let before = unstable.unwrap_or(evaluated.unstable);
-                let e = self.locate_fold(&point, &tangent, ds, (&next, next_tangent.alpha), arclength, (before, evaluated.unstable))?;
+                let e = self.locate_fold(
+                    &point,
+                    &tangent,
+                    ds,
+                    (&next, next_tangent.alpha),
+                    arclength,
+                    (before, evaluated.unstable),
+                )?;
                 observer.event(&e)?;
             }
-            if let Some(u) =
-                unstable.filter(|&u| u != evaluated.unstable && !(folded && (evaluated.unstable - u).abs() == 1))
-            {
-                let e = self.locate_count_change(&point, &tangent, ds, arclength, (u, evaluated.unstable))?;
+            if let Some(u) = unstable.filter(|&u| {
+                u != evaluated.unstable && !(folded && (evaluated.unstable - u).abs() == 1)
+            }) {
+                let e = self.locate_count_change(
+                    &point,
+                    &tangent,
+                    ds,
+                    arclength,
+                    (u, evaluated.unstable),
+                )?;
                 observer.event(&e)?;
             }
             arclength += ds;
@@ -364,7 +391,8 @@ impl<'c, 'a> Path<'c, 'a> {
             };
             observer.accepted(&a, self.corrector.problem().problem())?;
             self.steps += 1;
-            (point, tangent, unstable, ds) = (next, next_tangent, Some(evaluated.unstable), ds_next);
+            (point, tangent, unstable, ds) =
+                (next, next_tangent, Some(evaluated.unstable), ds_next);
             if point.alpha.abs() >= s.alpha_max {
                 return Ok(Stop::AlphaMax);
             }
@@ -403,7 +431,9 @@ impl<'c, 'a> Path<'c, 'a> {
             }
             let alpha_lo = good.as_ref().map_or(point.alpha, |g| g.0.point.alpha);
             let alpha_hi = crossing.as_ref().map_or(alpha_lo, |c| c.1);
-            if (alpha_hi - alpha_lo).abs() <= self.settings.locate_rtol * alpha_lo.abs() && (hi - lo) <= 1e-3 * ds {
+            if (alpha_hi - alpha_lo).abs() <= self.settings.locate_rtol * alpha_lo.abs()
+                && (hi - lo) <= 1e-3 * ds
+            {
                 break;
             }
         }
@@ -478,8 +508,16 @@ impl<'c, 'a> Path<'c, 'a> {
                 sigma = 0.5 * (lo + hi);
             }
             // A corrector failure inside the bracket ends the search with the best point so far.
-            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else { break };
-            let Ok(g) = self.corrector.tangent(&solved.point, tangent).map(|t| t.alpha) else { break };
+            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else {
+                break;
+            };
+            let Ok(g) = self
+                .corrector
+                .tangent(&solved.point, tangent)
+                .map(|t| t.alpha)
+            else {
+                break;
+            };
             if g.abs() < best.0 {
                 best_sigma = sigma;
                 best = (g.abs(), solved.point);
@@ -531,7 +569,9 @@ impl<'c, 'a> Path<'c, 'a> {
         for _ in 0..60 {
             let sigma = 0.5 * (lo + hi);
             // A corrector failure inside the bracket ends the search with what is known.
-            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else { break };
+            let Ok(solved) = self.corrector.arclength(point, tangent, sigma) else {
+                break;
+            };
             let ev = self.evaluate(&solved.point)?;
             if ev.unstable == counts.0 {
                 (lo, alpha_lo) = (sigma, solved.point.alpha);
@@ -539,7 +579,9 @@ impl<'c, 'a> Path<'c, 'a> {
                 (hi, alpha_hi) = (sigma, solved.point.alpha);
                 amplitude = ev.measures.amplitude;
             }
-            if (alpha_hi - alpha_lo).abs() <= self.settings.locate_rtol * alpha_lo.abs() || hi - lo <= 1e-12 * ds {
+            if (alpha_hi - alpha_lo).abs() <= self.settings.locate_rtol * alpha_lo.abs()
+                || hi - lo <= 1e-12 * ds
+            {
                 break;
             }
         }
@@ -569,7 +611,20 @@ impl<'c, 'a> Path<'c, 'a> {
         step: f64,
         observer: &mut dyn Observer,
     ) -> Result<Result<Natural, Stop>, ContinuationError> {
-        let first = self.corrector.natural(alpha, guess)?;
+        // A failed first solve is retried closer to alpha = 0 (where u = 0 is nearly the
+        // solution), down to the smallest step.
+        let mut alpha = alpha;
+        let first = loop {
+            match self.corrector.natural(alpha, guess) {
+                Ok(first) => break first,
+                Err(_)
+                    if (alpha * self.settings.shrink).abs() >= self.settings.natural_step_min =>
+                {
+                    alpha *= self.settings.shrink;
+                }
+                Err(e) => return Ok(Err(Stop::MinStep(e.to_string()))),
+            }
+        };
         let ev = self.evaluate(&first.point)?;
         if let Some(stop) = self.boundary(&ev, alpha, 0.0, ev.unstable, observer)? {
             return Ok(Err(stop));
@@ -601,7 +656,12 @@ impl<'c, 'a> Path<'c, 'a> {
     /// changes, returns the last state instead: pseudo-arclength takes over from there (the steep
     /// part of an imperfect path, where Newton in alpha struggles, is where a fold may come).
     /// Collective.
-    pub fn natural(&mut self, state: Natural, hand_over: bool, observer: &mut dyn Observer) -> Result<Result<Stop, Natural>, ContinuationError> {
+    pub fn natural(
+        &mut self,
+        state: Natural,
+        hand_over: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<Result<Stop, Natural>, ContinuationError> {
         let s = self.settings;
         let Natural {
             mut previous,
@@ -632,7 +692,14 @@ impl<'c, 'a> Path<'c, 'a> {
             let solved = match self.corrector.natural(alpha, &guess) {
                 Ok(v) => v,
                 Err(_) if hand_over => {
-                    return Ok(Err(Natural { previous, current, d, d_previous, unstable, arclength }));
+                    return Ok(Err(Natural {
+                        previous,
+                        current,
+                        d,
+                        d_previous,
+                        unstable,
+                        arclength,
+                    }));
                 }
                 Err(e) => {
                     last_failure = e.to_string();
@@ -647,14 +714,30 @@ impl<'c, 'a> Path<'c, 'a> {
             // Handing over, a hard Newton solve or a changed count (a fold may be near, and Newton
             // in alpha can jump over it onto another branch) leaves the rest to arclength.
             if hand_over && (solved.iterations > s.easy || ev.unstable != unstable) {
-                return Ok(Err(Natural { previous, current, d, d_previous, unstable, arclength }));
+                return Ok(Err(Natural {
+                    previous,
+                    current,
+                    d,
+                    d_previous,
+                    unstable,
+                    arclength,
+                }));
             }
             if ev.unstable != unstable {
-                let e = self.locate_natural_change(&current, alpha, (unstable, ev.unstable), arclength)?;
+                let e = self.locate_natural_change(
+                    &current,
+                    alpha,
+                    (unstable, ev.unstable),
+                    arclength,
+                )?;
                 observer.event(&e)?;
             }
             arclength += d.abs();
-            let ds_next = if solved.iterations <= s.easy { d * s.grow } else { d };
+            let ds_next = if solved.iterations <= s.easy {
+                d * s.grow
+            } else {
+                d
+            };
             let a = Accepted {
                 point: &solved.point,
                 tangent: None,
@@ -722,7 +805,9 @@ impl<'c, 'a> Path<'c, 'a> {
                 break;
             }
             let mid = 0.5 * (lo + hi);
-            let Ok(solved) = self.corrector.natural(mid, &from.x) else { break };
+            let Ok(solved) = self.corrector.natural(mid, &from.x) else {
+                break;
+            };
             let ev = self.evaluate(&solved.point)?;
             if ev.unstable == counts.0 {
                 lo = mid;

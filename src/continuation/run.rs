@@ -15,7 +15,9 @@
 use super::branch::{BranchProblem, StabilityCount};
 use super::corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
 use super::measures::spectrum_len;
-use super::path::{Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop};
+use super::path::{
+    Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop,
+};
 use super::ContinuationError;
 use crate::eigen::run::{locate, mesh_spec, Located};
 use crate::eigen::{identify_mode, FeModel};
@@ -105,7 +107,11 @@ mod col {
 
 /// Checks (rank 0) that `dir` is a directory restube can write into; the answer on every rank.
 fn prepare_out(petsc: &Petsc, dir: &FsPath) -> Result<(), ContinuationError> {
-    let local = if petsc.rank() == 0 { crate::output::check_output_dir(dir).map_err(|e| e.to_string()) } else { Ok(()) };
+    let local = if petsc.rank() == 0 {
+        crate::output::check_output_dir(dir).map_err(|e| e.to_string())
+    } else {
+        Ok(())
+    };
     match petsc.agree(local) {
         None => Ok(()),
         Some((_, why)) => Err(ContinuationError::Input(why)),
@@ -131,7 +137,10 @@ fn fingerprint(req: &Request, scene: &Scene, ranks: i32) -> String {
 }
 
 fn arclength_of(scene: &Scene) -> bool {
-    scene.buckle.arclength.unwrap_or(scene.buckle.start == Start::Switch)
+    scene
+        .buckle
+        .arclength
+        .unwrap_or(scene.buckle.start == Start::Switch)
 }
 
 fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
@@ -154,7 +163,12 @@ fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
 /// The reflection-symmetric member of the critical eigenvectors: on the ring, the combination
 /// of the cos/sin pair without sin(m Theta) content on the free face; one vector otherwise.
 /// Signed so that its cos(m Theta) content is positive.
-fn symmetric_mode(model: &FeModel, vectors: &[Vec<f64>], m: u32, pair: bool) -> Result<Vec<f64>, ContinuationError> {
+fn symmetric_mode(
+    model: &FeModel,
+    vectors: &[Vec<f64>],
+    m: u32,
+    pair: bool,
+) -> Result<Vec<f64>, ContinuationError> {
     let content = |x: &[f64]| -> Result<(f64, f64), ContinuationError> {
         let profile = model.problem.face_profile(x, model.free_face)?;
         let (mut c, mut s) = (0.0, 0.0);
@@ -193,24 +207,6 @@ fn symmetric_mode(model: &FeModel, vectors: &[Vec<f64>], m: u32, pair: bool) -> 
     Ok(phi)
 }
 
-/// The mesh described in words (report).
-fn mesh_description(scene: &Scene, model: &FeModel) -> String {
-    let fe = &scene.fe;
-    match &fe.mesh {
-        Some(f) => f.display().to_string(),
-        None => {
-            let mut d = format!("structured {} x {}", fe.mesh_n, model.free_face_edges());
-            if let Some(g) = fe.grading {
-                d += &format!(", graded {g} toward the {} face", model.free_face.name());
-            }
-            if let Some(k) = fe.sector {
-                d += &format!(", {} sector 2pi/{k}", if fe.mirror { "mirror" } else { "periodic" });
-            }
-            d
-        }
-    }
-}
-
 /// A step as the report and figures keep it.
 #[derive(Debug, Clone)]
 pub struct Summary {
@@ -236,21 +232,44 @@ impl Branch {
     /// The branch of the run file in `out` (`<out>/buckle.h5`).
     pub fn read(out: &FsPath, label: &str) -> Result<Branch, ContinuationError> {
         let (_, stored) = BranchFile::open(&out.join("buckle"), layout(0))?;
-        let mut w = Writer { petsc: None, file: None, summaries: Vec::new(), events: Vec::new(), first_ratio: None, started: Instant::now(), bar: None, lines: false };
+        let mut w = Writer {
+            petsc: None,
+            file: None,
+            summaries: Vec::new(),
+            events: Vec::new(),
+            first_ratio: None,
+            started: Instant::now(),
+            bar: None,
+            lines: false,
+        };
         w.restore(&stored);
-        Ok(Branch { label: label.into(), steps: w.summaries, events: w.events })
+        Ok(Branch {
+            label: label.into(),
+            steps: w.summaries,
+            events: w.events,
+        })
     }
 
     fn curve(&self, branch: u8, label: &str, value: &dyn Fn(&Summary) -> f64) -> Curve {
         let on = || self.steps.iter().filter(|s| s.branch == branch);
-        Curve { label: label.into(), alpha: on().map(|s| s.alpha).collect(), value: on().map(value).collect(), stable: on().map(|s| s.unstable == 0).collect() }
+        Curve {
+            label: label.into(),
+            alpha: on().map(|s| s.alpha).collect(),
+            value: on().map(value).collect(),
+            stable: on().map(|s| s.unstable == 0).collect(),
+        }
     }
 }
 
 /// The bifurcation diagram (amplitude against alpha: trivial branches, paths, their events) and
 /// the energy ratio of `branches`, into `<dir>/<name>_bifurcation` and `<dir>/<name>_energy_ratio`
 /// (PNG and SVG).
-pub fn branch_figures(branches: &[Branch], dir: &FsPath, name: &str, title: &str) -> Result<Vec<PathBuf>, ContinuationError> {
+pub fn branch_figures(
+    branches: &[Branch],
+    dir: &FsPath,
+    name: &str,
+    title: &str,
+) -> Result<Vec<PathBuf>, ContinuationError> {
     let mut curves = Vec::new();
     let mut ratios = Vec::new();
     let mut marks = Vec::new();
@@ -263,11 +282,27 @@ pub fn branch_figures(branches: &[Branch], dir: &FsPath, name: &str, title: &str
         marks.extend(b.events.iter().map(|e| Mark {
             label: e.kind.name().to_string(),
             alpha: e.alpha,
-            value: if e.amplitude.is_finite() { e.amplitude } else { 0.0 },
+            value: if e.amplitude.is_finite() {
+                e.amplitude
+            } else {
+                0.0
+            },
         }));
     }
-    let mut files = branch_diagram(&dir.join(format!("{name}_bifurcation")), &format!("{title}: amplitude"), "A = max - min radius of the free face", &curves, &marks)?;
-    files.extend(branch_diagram(&dir.join(format!("{name}_energy_ratio")), &format!("{title}: energy ratio"), "E / E_theo", &ratios, &[])?);
+    let mut files = branch_diagram(
+        &dir.join(format!("{name}_bifurcation")),
+        &format!("{title}: amplitude"),
+        "A = max - min radius of the free face",
+        &curves,
+        &marks,
+    )?;
+    files.extend(branch_diagram(
+        &dir.join(format!("{name}_energy_ratio")),
+        &format!("{title}: energy ratio"),
+        "E / E_theo",
+        &ratios,
+        &[],
+    )?);
     Ok(files)
 }
 
@@ -291,8 +326,10 @@ impl Writer {
         let bar = (progress && root && terminal).then(|| {
             let b = indicatif::ProgressBar::new(max_steps as u64);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} step {pos}/{len} {msg} [{elapsed}]")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} step {pos}/{len} {msg} [{elapsed}]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
             );
             b
         });
@@ -310,7 +347,9 @@ impl Writer {
 
     /// `local` (rank 0's write) agreed over the ranks.
     fn agreed(&self, local: Result<(), ContinuationError>) -> Result<(), ContinuationError> {
-        let Some(petsc) = &self.petsc else { return local };
+        let Some(petsc) = &self.petsc else {
+            return local;
+        };
         match petsc.agree(local.map_err(|e| e.to_string())) {
             None => Ok(()),
             Some((rank, why)) => Err(ContinuationError::Output(crate::output::OutputError::Io {
@@ -494,14 +533,20 @@ fn attributes(
         ("element", Value::Text(scene.fe.element.name().into())),
         ("mesh", Value::Text(mesh.into())),
         ("dofs", Value::Integer(model.problem.num_dofs() as i64)),
-        ("cells", Value::Integer(model.problem.mesh.num_cells() as i64)),
+        (
+            "cells",
+            Value::Integer(model.problem.mesh.num_cells() as i64),
+        ),
         ("start", Value::Text(scene.buckle.start.name().into())),
         ("imperfection", Value::Real(scene.buckle.imperfection)),
         ("mirror", Value::Integer(i64::from(scene.fe.mirror))),
         ("m", Value::Integer(bif.m as i64)),
         ("alpha_c", Value::Real(bif.alpha)),
         ("eigen_alpha", Value::Real(bif.eigen_alpha)),
-        ("riccati_alpha", Value::Real(bif.riccati_alpha.unwrap_or(f64::NAN))),
+        (
+            "riccati_alpha",
+            Value::Real(bif.riccati_alpha.unwrap_or(f64::NAN)),
+        ),
         ("fingerprint", Value::Text(fp.into())),
     ]
 }
@@ -542,7 +587,8 @@ fn branch_problem(
                 }
             };
             let a = scene.buckle.imperfection * material.tube.r_inner;
-            let mesh = radial_imperfection(&problem.mesh, m, a, radius(free_face), radius(clamped_face))?;
+            let mesh =
+                radial_imperfection(&problem.mesh, m, a, radius(free_face), radius(clamped_face))?;
             let mut moved = Problem::new(
                 mesh,
                 problem.kind(),
@@ -571,7 +617,10 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
 
     // 1. The threshold on the perfect mesh.
     let Located {
-        ops, found, vectors, ..
+        ops,
+        found,
+        vectors,
+        ..
     } = locate(petsc, req.problem, &scene, req.m_min, req.m_max)?;
     let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
     let m = scene.modes.m.unwrap_or(id.m);
@@ -592,9 +641,14 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         riccati_alpha: riccati,
     };
     let model = ops.into_model();
-    let mesh = mesh_description(&scene, &model);
+    let mesh = model.describe_mesh(&scene.fe);
     let phi = match scene.buckle.start {
-        Start::Switch => Some(symmetric_mode(&model, &vectors, id.m, id.multiplicity >= 2)?),
+        Start::Switch => Some(symmetric_mode(
+            &model,
+            &vectors,
+            id.m,
+            id.multiplicity >= 2,
+        )?),
         Start::Imperfection => None,
     };
     let attrs = attributes(req, &scene, &model, &fp, &bif, &mesh);
@@ -611,7 +665,9 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     // 2. The run file.
     let spectrum = spectrum_len(&branch, free);
     let file = if petsc.rank() == 0 {
-        let fields = branch.problem().nodal_fields(&vec![0.0; branch.problem().num_dofs()]);
+        let fields = branch
+            .problem()
+            .nodal_fields(&vec![0.0; branch.problem().num_dofs()]);
         let made = fields.map_err(ContinuationError::from).and_then(|f| {
             Ok(BranchFile::create(
                 &stem,
@@ -627,100 +683,168 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     } else {
         None
     };
-    let file = match petsc.agree(
-        file.as_ref()
-            .map_or(Ok(()), |f| f.as_ref().map(|_| ()).map_err(|e| e.to_string())),
-    ) {
+    let file = match petsc.agree(file.as_ref().map_or(Ok(()), |f| {
+        f.as_ref().map(|_| ()).map_err(|e| e.to_string())
+    })) {
         None => file.map(|f| f.expect("agreed")),
-        Some((_, why)) => return Err(ContinuationError::Input(format!("cannot create the run file: {why}"))),
+        Some((_, why)) => {
+            return Err(ContinuationError::Input(format!(
+                "cannot create the run file: {why}"
+            )))
+        }
     };
     let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
 
     // 3. The path.
+    let samples = if scene.buckle.start == Start::Switch {
+        TRIVIAL.len()
+    } else {
+        0
+    };
+    let walk = |path: &mut Path, writer: &mut Writer| -> Result<Stop, ContinuationError> {
+        let zero = path.corrector.problem().asm.vector()?;
+        match scene.buckle.start {
+            Start::Switch => {
+                let mut counts = Vec::new();
+                for f in TRIVIAL {
+                    let point = Point {
+                        x: super::corrector::copy(&zero)?,
+                        alpha: f * found.alpha,
+                    };
+                    let ev = path.evaluate(&point)?;
+                    counts.push(ev.unstable);
+                    let a = Accepted {
+                        point: &point,
+                        tangent: None,
+                        evaluated: &ev,
+                        iterations: 0,
+                        ds: 0.0,
+                        ds_next: 0.0,
+                        arclength: 0.0,
+                        branch: 0,
+                    };
+                    writer.accepted(&a, path.corrector.problem().problem())?;
+                    path.steps += 1;
+                }
+                let n = TRIVIAL.len();
+                writer.event(&Event {
+                    kind: EventKind::Bifurcation,
+                    alpha: found.alpha,
+                    amplitude: 0.0,
+                    arclength: 0.0,
+                    step: n - 2,
+                    unstable_before: counts[n - 2],
+                    unstable_after: counts[n - 1],
+                    theta: None,
+                })?;
+                let mut t = path
+                    .corrector
+                    .problem()
+                    .asm
+                    .vector_from(phi.as_deref().expect("switch has a mode"))?;
+                let norm = path.corrector.problem().inner(&t, &t)?.sqrt();
+                t.scale(1.0 / norm)?;
+                let start = Resume {
+                    point: Point {
+                        x: super::corrector::copy(&zero)?,
+                        alpha: found.alpha,
+                    },
+                    tangent: Tangent { x: t, alpha: 0.0 },
+                    ds: settings.ds,
+                    arclength: 0.0,
+                    steps: path.steps,
+                    unstable: None,
+                };
+                path.arclength(start, writer)
+            }
+            Start::Imperfection => {
+                match path.natural_start(alpha0, &zero, sign * settings.natural_step, writer)? {
+                    Err(stop) => Ok(stop),
+                    Ok(natural) => {
+                        natural_then_arclength(path, natural, arclength_of(&scene), sign, writer)
+                    }
+                }
+            }
+        }
+    };
+    let course = Course {
+        branch,
+        settings,
+        free,
+        sector,
+        steps: 0,
+        samples,
+        bif,
+        mesh,
+        resumed: false,
+    };
+    follow(petsc, req, &scene, course, &mut writer, started, walk)
+}
+
+/// What a path is followed on: the problem, the settings, where it starts counting.
+struct Course {
+    branch: BranchProblem,
+    settings: PathSettings,
+    free: BoundaryTag,
+    sector: Option<Sector>,
+    /// Steps already recorded, and how many of them are trivial-branch samples.
+    steps: usize,
+    samples: usize,
+    bif: Bifurcation,
+    mesh: String,
+    resumed: bool,
+}
+
+/// The correctors and the stability count on the course's problem, `walk` along the path, then
+/// the stop recorded, the figures drawn and the report made. Collective.
+fn follow(
+    petsc: &Petsc,
+    req: &Request,
+    scene: &Scene,
+    course: Course,
+    writer: &mut Writer,
+    started: Instant,
+    walk: impl FnOnce(&mut Path, &mut Writer) -> Result<Stop, ContinuationError>,
+) -> Result<BuckleReport, ContinuationError> {
+    let Course {
+        branch,
+        settings,
+        free,
+        sector,
+        steps,
+        samples,
+        bif,
+        mesh,
+        resumed,
+    } = course;
     let shared = Shared::new(branch)?;
     let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
-    let stability = StabilityCount::new(&shared.problem.borrow(), scene.buckle.count_shift.unwrap_or(0.0))?;
+    let stability = StabilityCount::new(
+        &shared.problem.borrow(),
+        scene.buckle.count_shift.unwrap_or(0.0),
+    )?;
     let mut path = Path {
         corrector: &mut corrector,
         stability,
         settings,
         free,
-        steps: 0,
-        samples: 0,
+        steps,
+        samples,
     };
-    let zero = shared.problem.borrow().asm.vector()?;
-    let stop = match scene.buckle.start {
-        Start::Switch => {
-            let mut counts = Vec::new();
-            for f in TRIVIAL {
-                let point = Point {
-                    x: super::corrector::copy(&zero)?,
-                    alpha: f * found.alpha,
-                };
-                let ev = path.evaluate(&point)?;
-                counts.push(ev.unstable);
-                let a = Accepted {
-                    point: &point,
-                    tangent: None,
-                    evaluated: &ev,
-                    iterations: 0,
-                    ds: 0.0,
-                    ds_next: 0.0,
-                    arclength: 0.0,
-                    branch: 0,
-                };
-                writer.accepted(&a, path.corrector.problem().problem())?;
-                path.steps += 1;
-                path.samples += 1;
-            }
-            let n = TRIVIAL.len();
-            writer.event(&Event {
-                kind: EventKind::Bifurcation,
-                alpha: found.alpha,
-                amplitude: 0.0,
-                arclength: 0.0,
-                step: n - 2,
-                unstable_before: counts[n - 2],
-                unstable_after: counts[n - 1],
-                theta: None,
-            })?;
-            let mut t = shared
-                .problem
-                .borrow()
-                .asm
-                .vector_from(phi.as_deref().expect("switch has a mode"))?;
-            let norm = shared.problem.borrow_mut().inner(&t, &t)?.sqrt();
-            t.scale(1.0 / norm)?;
-            let start = Resume {
-                point: Point {
-                    x: super::corrector::copy(&zero)?,
-                    alpha: found.alpha,
-                },
-                tangent: Tangent { x: t, alpha: 0.0 },
-                ds: settings.ds,
-                arclength: 0.0,
-                steps: path.steps,
-                unstable: None,
-            };
-            path.arclength(start, &mut writer)?
-        }
-        Start::Imperfection => match path.natural_start(alpha0, &zero, sign * settings.natural_step, &mut writer)? {
-            Err(stop) => stop,
-            Ok(natural) => natural_then_arclength(&mut path, natural, arclength_of(&scene), sign, &mut writer)?,
-        },
-    };
+    let stop = walk(&mut path, writer)?;
+    drop(path);
     let problem = shared.problem.borrow();
     finish(
         petsc,
         req,
-        &scene,
-        &mut writer,
+        scene,
+        writer,
         problem.problem(),
         sector,
         stop,
         bif,
         mesh,
-        false,
+        resumed,
         started,
     )
 }
@@ -798,7 +922,8 @@ fn resume(
     };
     petsc.broadcast(&mut head);
     let ncol = layout(0).steps.len();
-    let (steps, m, alpha_c, eigen_alpha, riccati) = (head[0] as usize, head[1] as u32, head[2], head[3], head[4]);
+    let (steps, m, alpha_c, eigen_alpha, riccati) =
+        (head[0] as usize, head[1] as u32, head[2], head[3], head[4]);
     let last = head[5..5 + ncol].to_vec();
     let before = head[5 + ncol..5 + 2 * ncol].to_vec();
     let stored_stop = stored.as_ref().and_then(|s| match s.attribute("stop") {
@@ -831,7 +956,7 @@ fn resume(
         petsc.size() as usize,
         last[col::ALPHA],
     )?;
-    let mesh = mesh_description(scene, &model);
+    let mesh = model.describe_mesh(&scene.fe);
     let (free, sector) = (model.free_face, model.problem.mesh.sector);
     let settings = settings_of(scene, alpha_c);
     let (problem, material, ground) = branch_problem(model, scene, m, last[col::ALPHA])?;
@@ -846,60 +971,63 @@ fn resume(
     let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
     // Every rank restores the same table (decisions and the report use it).
     let table = |rows: Option<&Vec<Vec<f64>>>, width: usize| -> Vec<Vec<f64>> {
-        let mut flat: Vec<f64> = rows.map(|r| r.iter().flatten().copied().collect()).unwrap_or_default();
+        let mut flat: Vec<f64> = rows
+            .map(|r| r.iter().flatten().copied().collect())
+            .unwrap_or_default();
         petsc.broadcast(&mut flat);
         flat.chunks(width).map(|c| c.to_vec()).collect()
     };
     let steps_table = table(stored.as_ref().map(|s| &s.steps), layout(0).steps.len());
     let events_table = table(stored.as_ref().map(|s| &s.events), layout(0).events.len());
-    writer.restore(&Stored { attributes: Vec::new(), steps: steps_table, spectra: Vec::new(), events: events_table });
-    let shared = Shared::new(branch)?;
-    let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
-    let stability = StabilityCount::new(&shared.problem.borrow(), scene.buckle.count_shift.unwrap_or(0.0))?;
-    let mut path = Path {
-        corrector: &mut corrector,
-        stability,
-        settings,
-        free,
-        steps,
-        samples: writer.summaries.iter().filter(|s| s.branch == 0).count(),
-    };
-    let terminal = matches!(stored_stop.as_deref(), Some("self_contact") | Some("inverted"));
-    let vector = |v: &[f64]| shared.problem.borrow().asm.vector_from(v);
-    let stop = if terminal {
-        match stored_stop.as_deref() {
-            Some("self_contact") => Stop::SelfContact { theta: f64::NAN },
-            _ => Stop::Inverted,
+    writer.restore(&Stored {
+        attributes: Vec::new(),
+        steps: steps_table,
+        spectra: Vec::new(),
+        events: events_table,
+    });
+    let samples = writer.summaries.iter().filter(|s| s.branch == 0).count();
+    let terminal = matches!(
+        stored_stop.as_deref(),
+        Some("self_contact") | Some("inverted")
+    );
+    let walk = |path: &mut Path, writer: &mut Writer| -> Result<Stop, ContinuationError> {
+        let vector = |p: &mut Path, v: &[f64]| p.corrector.problem().asm.vector_from(v);
+        if terminal {
+            return Ok(match stored_stop.as_deref() {
+                Some("self_contact") => Stop::SelfContact { theta: f64::NAN },
+                _ => Stop::Inverted,
+            });
         }
-    } else if last[col::TANGENT_ALPHA].is_finite() {
-        let start = Resume {
-            point: Point {
-                x: vector(&x_last)?,
-                alpha: last[col::ALPHA],
-            },
-            tangent: Tangent {
-                x: vector(&t_last)?,
-                alpha: last[col::TANGENT_ALPHA],
-            },
-            ds: last[col::DS_NEXT],
-            arclength: last[col::ARCLENGTH],
-            steps,
-            unstable: Some(last[col::UNSTABLE] as i64),
-        };
-        path.arclength(start, &mut writer)?
-    } else {
-        let previous = (steps >= 2 && before[col::BRANCH] == 1.0 && before[col::ALPHA] != last[col::ALPHA])
-            .then(|| -> Result<Point, ContinuationError> {
-                Ok(Point {
-                    x: vector(&x_before)?,
+        if last[col::TANGENT_ALPHA].is_finite() {
+            let start = Resume {
+                point: Point {
+                    x: vector(path, &x_last)?,
+                    alpha: last[col::ALPHA],
+                },
+                tangent: Tangent {
+                    x: vector(path, &t_last)?,
+                    alpha: last[col::TANGENT_ALPHA],
+                },
+                ds: last[col::DS_NEXT],
+                arclength: last[col::ARCLENGTH],
+                steps,
+                unstable: Some(last[col::UNSTABLE] as i64),
+            };
+            return path.arclength(start, writer);
+        }
+        let previous =
+            if steps >= 2 && before[col::BRANCH] == 1.0 && before[col::ALPHA] != last[col::ALPHA] {
+                Some(Point {
+                    x: vector(path, &x_before)?,
                     alpha: before[col::ALPHA],
                 })
-            })
-            .transpose()?;
+            } else {
+                None
+            };
         let natural = Natural {
             previous,
             current: Point {
-                x: vector(&x_last)?,
+                x: vector(path, &x_last)?,
                 alpha: last[col::ALPHA],
             },
             d: last[col::DS_NEXT],
@@ -911,22 +1039,26 @@ fn resume(
             unstable: last[col::UNSTABLE] as i64,
             arclength: last[col::ARCLENGTH],
         };
-        natural_then_arclength(&mut path, natural, arclength_of(scene), req.problem.sign.factor(), &mut writer)?
+        natural_then_arclength(
+            path,
+            natural,
+            arclength_of(scene),
+            req.problem.sign.factor(),
+            writer,
+        )
     };
-    let problem = shared.problem.borrow();
-    finish(
-        petsc,
-        req,
-        scene,
-        &mut writer,
-        problem.problem(),
+    let course = Course {
+        branch,
+        settings,
+        free,
         sector,
-        stop,
+        steps,
+        samples,
         bif,
         mesh,
-        true,
-        started,
-    )
+        resumed: true,
+    };
+    follow(petsc, req, scene, course, &mut writer, started, walk)
 }
 
 /// Newton in alpha from `natural`; with `arclength`, pseudo-arclength takes over at the first
@@ -942,7 +1074,13 @@ fn natural_then_arclength(
         Ok(stop) => Ok(stop),
         Err(natural) => {
             let zero = path.corrector.problem().asm.vector()?;
-            let tangent = path.corrector.tangent(&natural.current, &Tangent { x: zero, alpha: sign })?;
+            let tangent = path.corrector.tangent(
+                &natural.current,
+                &Tangent {
+                    x: zero,
+                    alpha: sign,
+                },
+            )?;
             let start = Resume {
                 point: natural.current,
                 tangent,
@@ -1007,10 +1145,14 @@ fn finish(
         return Err(ContinuationError::Input(format!("rank {rank}: {why}")));
     }
     let path: Vec<&Summary> = writer.summaries.iter().filter(|s| s.branch == 1).collect();
-    let fold = writer.events.iter().find(|e| e.kind == EventKind::Fold).map(|e| Fold {
-        alpha: e.alpha,
-        amplitude: e.amplitude,
-    });
+    let fold = writer
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Fold)
+        .map(|e| Fold {
+            alpha: e.alpha,
+            amplitude: e.amplitude,
+        });
     let (direction, exponent) = direction(scene.buckle.start, &path, &writer.events, &bif);
     let p = req.problem;
     let files = writer.file.as_ref().map(|f| {
@@ -1039,7 +1181,8 @@ fn finish(
         start: scene.buckle.start.name(),
         arclength: arclength_of(scene),
         mirror: scene.fe.mirror,
-        imperfection: (scene.buckle.start == Start::Imperfection).then_some(scene.buckle.imperfection),
+        imperfection: (scene.buckle.start == Start::Imperfection)
+            .then_some(scene.buckle.imperfection),
         bifurcation: bif,
         direction,
         exponent,
@@ -1090,10 +1233,15 @@ fn direction(
     let ac = bif.alpha;
     match start {
         Start::Switch => {
-            let fold_alpha = events.iter().find(|e| e.kind == EventKind::Fold).map(|e| e.alpha);
+            let fold_alpha = events
+                .iter()
+                .find(|e| e.kind == EventKind::Fold)
+                .map(|e| e.alpha);
             let early: Vec<(f64, f64)> = path
                 .iter()
-                .take_while(|s| fold_alpha.is_none_or(|f| (s.alpha - ac).abs() < 0.5 * (f - ac).abs()))
+                .take_while(|s| {
+                    fold_alpha.is_none_or(|f| (s.alpha - ac).abs() < 0.5 * (f - ac).abs())
+                })
                 .take(4)
                 .filter(|s| s.amplitude > 0.0 && s.alpha != ac)
                 .map(|s| (s.amplitude.ln(), (s.alpha - ac).abs().ln()))
@@ -1149,8 +1297,16 @@ fn draw(
         p.tube.ratio(),
         bif.m
     );
-    let label = if req.scene.buckle.start == Start::Imperfection { "imperfect path" } else { "buckled branch" };
-    let branch = Branch { label: label.into(), steps: writer.summaries.clone(), events: writer.events.clone() };
+    let label = if req.scene.buckle.start == Start::Imperfection {
+        "imperfect path"
+    } else {
+        "buckled branch"
+    };
+    let branch = Branch {
+        label: label.into(),
+        steps: writer.summaries.clone(),
+        events: writer.events.clone(),
+    };
     let out = req.out;
     let mut files = branch_figures(std::slice::from_ref(&branch), out, "buckle", &title)?;
     // Deformed tubes: a third of the way, two thirds, and the last step of the path.

@@ -66,7 +66,10 @@ impl Assembler {
         let pattern_nnz = pattern.nnz() as u64;
         let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
         let template = Vector::new(petsc, owned.len())?;
-        let ghosts: Vec<Int> = problem.dofs.ghosts[part].iter().map(|&d| d as Int).collect();
+        let ghosts: Vec<Int> = problem.dofs.ghosts[part]
+            .iter()
+            .map(|&d| d as Int)
+            .collect();
         let scatter = Scatter::new(&template, &ghosts)?;
         Ok(Assembler {
             problem,
@@ -147,7 +150,13 @@ impl Assembler {
     /// with zeros in it (so its storage order is the pattern's). Collective.
     pub fn matrix(&self) -> Result<Matrix, DistributedError> {
         let n = self.owned.len();
-        let mut k = Matrix::new(&self.petsc, n, n, &self.diagonal_nnz, &self.off_diagonal_nnz)?;
+        let mut k = Matrix::new(
+            &self.petsc,
+            n,
+            n,
+            &self.diagonal_nnz,
+            &self.off_diagonal_nnz,
+        )?;
         let mut cols: Vec<Int> = Vec::new();
         for r in self.owned.clone() {
             cols.clear();
@@ -202,7 +211,9 @@ impl Assembler {
         let (problem, part) = (&self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
-        at_state(problem, part, &mut self.scatter, x, |state| Ok(problem.tangent(state, Some(part), local)?))
+        at_state(problem, part, &mut self.scatter, x, |state| {
+            Ok(problem.tangent(state, Some(part), local)?)
+        })
     }
 
     /// `m = M`: the displacement mass matrix (`diagonal` on constrained rows; 0 makes their
@@ -229,7 +240,11 @@ impl Assembler {
     /// Ends a matrix assembly whose local sums are in `self.local` (if `summed` is Ok): owned rows
     /// copied, a flush (PETSc needs one between inserting and adding), ghost rows added, final
     /// assembly; an error on any rank is an error on every rank. Collective.
-    fn hand_over(&mut self, summed: Result<(), DistributedError>, k: &mut Matrix) -> Result<(), DistributedError> {
+    fn hand_over(
+        &mut self,
+        summed: Result<(), DistributedError>,
+        k: &mut Matrix,
+    ) -> Result<(), DistributedError> {
         // Every rank reaches the collective steps, also after a local failure.
         let owned_rows = summed.and_then(|()| self.copy_owned_rows(k));
         let flushed = k.flush();
@@ -259,7 +274,8 @@ impl Assembler {
         let (pattern, values) = (&self.local.pattern, &self.local.values);
         for &r in &self.problem.dofs.ghosts[self.part] {
             self.off_rows.clear();
-            self.off_rows.extend(pattern.row(r).iter().map(|&c| c as Int));
+            self.off_rows
+                .extend(pattern.row(r).iter().map(|&c| c as Int));
             k.add_values(
                 &[r as Int],
                 &self.off_rows,
@@ -270,7 +286,10 @@ impl Assembler {
     }
 
     /// An error on any rank becomes an error on every rank (the same message).
-    pub(super) fn agree(&self, local: Result<(), DistributedError>) -> Result<(), DistributedError> {
+    pub(super) fn agree(
+        &self,
+        local: Result<(), DistributedError>,
+    ) -> Result<(), DistributedError> {
         match self.petsc.agree(local.map_err(|e| e.to_string())) {
             None => Ok(()),
             Some((rank, why)) => Err(DistributedError::Layout(format!("rank {rank}: {why}"))),

@@ -64,8 +64,16 @@ impl Assembler {
         let n = self.problem.num_dofs();
         let border = self.owns_border();
         let rows = self.bordered_rows();
-        let mut diagonal: Vec<usize> = self.diagonal_nnz.iter().map(|d| d + usize::from(border)).collect();
-        let mut off: Vec<usize> = self.off_diagonal_nnz.iter().map(|o| o + usize::from(!border)).collect();
+        let mut diagonal: Vec<usize> = self
+            .diagonal_nnz
+            .iter()
+            .map(|d| d + usize::from(border))
+            .collect();
+        let mut off: Vec<usize> = self
+            .off_diagonal_nnz
+            .iter()
+            .map(|o| o + usize::from(!border))
+            .collect();
         if border {
             diagonal.push(self.owned.len() + 1);
             off.push(n - self.owned.len());
@@ -112,7 +120,8 @@ impl Assembler {
             let values = &self.local.values;
             let start = pattern.row_ptr[owned.start];
             let stored = pattern.row_ptr[owned.end] - start + owned.len();
-            let mut buffer = Vec::with_capacity(stored + if self.owns_border() { n + 1 } else { 0 });
+            let mut buffer =
+                Vec::with_capacity(stored + if self.owns_border() { n + 1 } else { 0 });
             let mut offsets = Vec::with_capacity(owned.len() + 2);
             offsets.push(0);
             c.read(|cs| {

@@ -50,7 +50,11 @@ pub fn identify_mode(
     vectors: &[Vec<f64>],
 ) -> Result<ModeId, EigenError> {
     if vectors.is_empty() || vectors.len() != lambdas.len() {
-        return Err(EigenError::Search(format!("{} eigenvalues for {} eigenvectors: nothing to identify", lambdas.len(), vectors.len())));
+        return Err(EigenError::Search(format!(
+            "{} eigenvalues for {} eigenvectors: nothing to identify",
+            lambdas.len(),
+            vectors.len()
+        )));
     }
     let (m, purity) = dominant_m(model, &vectors[0])?;
     let scale = lambdas
@@ -83,7 +87,10 @@ pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
 /// lists its vertices, then its mid-edge nodes of edges (0,1), (1,2), (2,0). Displacements are
 /// Cartesian and scaled so that the largest is 1 (pressures by the same factor; the P1 pressure
 /// is interpolated linearly at the mid-edges). None for other elements.
-pub fn p2_fields(model: &FeModel, x: &[f64]) -> Option<(Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>)> {
+pub fn p2_fields(
+    model: &FeModel,
+    x: &[f64],
+) -> Option<(Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>)> {
     let p = &model.problem;
     if p.dofs.kind != crate::fem::ElementKind::TaylorHood {
         return None;
@@ -102,10 +109,18 @@ pub fn p2_fields(model: &FeModel, x: &[f64]) -> Option<(Vec<[f64; 2]>, Vec<Vec<u
         let (pa, pb) = (p.frames.angle_of_vertex[a], p.frames.angle_of_vertex[b]);
         u.push(rotate(if pa == pb { pa } else { 0.0 }, x[d], x[d + 1]));
         q.push(0.5 * (q[a] + q[b]));
-        points.push([0.5 * (mesh.points[a][0] + mesh.points[b][0]), 0.5 * (mesh.points[a][1] + mesh.points[b][1])]);
+        points.push([
+            0.5 * (mesh.points[a][0] + mesh.points[b][0]),
+            0.5 * (mesh.points[a][1] + mesh.points[b][1]),
+        ]);
     }
     // Local edge i of a cell is opposite its vertex i: (0,1) is local edge 2, (1,2) 0, (2,0) 1.
-    let cells = mesh.cells.iter().zip(&cell_edges).map(|(t, e)| vec![t[0], t[1], t[2], nv + e[2], nv + e[0], nv + e[1]]).collect();
+    let cells = mesh
+        .cells
+        .iter()
+        .zip(&cell_edges)
+        .map(|(t, e)| vec![t[0], t[1], t[2], nv + e[2], nv + e[0], nv + e[1]])
+        .collect();
     normalise(&mut u, &mut q);
     Some((points, cells, u, q))
 }
@@ -144,9 +159,27 @@ mod tests {
     use crate::stability::{Face, Sign};
 
     fn model(sector: Option<usize>) -> FeModel {
-        let tube = Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 };
-        let fe = FeSpec { mesh_n: 4, ntheta: Some(if sector.is_some() { 12 } else { 96 }), sector, ..FeSpec::default() };
-        FeModel::new(&Potential::Parabolic, &tube, Sign::Tensile, Face::Inner, &fe, 1, 1.0).expect("model")
+        let tube = Tube {
+            r_inner: 1.0,
+            r_outer: 2.0,
+            mu: 1.0,
+        };
+        let fe = FeSpec {
+            mesh_n: 4,
+            ntheta: Some(if sector.is_some() { 12 } else { 96 }),
+            sector,
+            ..FeSpec::default()
+        };
+        FeModel::new(
+            &Potential::Parabolic,
+            &tube,
+            Sign::Tensile,
+            Face::Inner,
+            &fe,
+            1,
+            1.0,
+        )
+        .expect("model")
     }
 
     /// u = f(Theta) e_R with f = cos(m Theta + phase).
@@ -164,8 +197,16 @@ mod tests {
     #[test]
     fn a_cos_sin_pair_is_one_m_of_multiplicity_two() {
         let m = model(None);
-        let (c, s) = (radial(&m, 7.0, 0.0), radial(&m, 7.0, -std::f64::consts::FRAC_PI_2));
-        let id = identify_mode(&m, &[0.1, 0.1 + 1e-9, 0.8], &[c.clone(), s, radial(&m, 3.0, 0.0)]).unwrap();
+        let (c, s) = (
+            radial(&m, 7.0, 0.0),
+            radial(&m, 7.0, -std::f64::consts::FRAC_PI_2),
+        );
+        let id = identify_mode(
+            &m,
+            &[0.1, 0.1 + 1e-9, 0.8],
+            &[c.clone(), s, radial(&m, 3.0, 0.0)],
+        )
+        .unwrap();
         assert_eq!((id.m, id.multiplicity), (7, 2));
         assert!(id.purity > 100.0, "{id:?}");
         // Two different m with equal eigenvalues are not a pair.
@@ -182,7 +223,13 @@ mod tests {
     #[test]
     fn vertex_fields_are_scaled_to_unit_displacement() {
         let m = model(None);
-        let (u, _) = vertex_fields(&m, &radial(&m, 4.0, 0.0).iter().map(|v| 3.0 * v).collect::<Vec<_>>());
+        let (u, _) = vertex_fields(
+            &m,
+            &radial(&m, 4.0, 0.0)
+                .iter()
+                .map(|v| 3.0 * v)
+                .collect::<Vec<_>>(),
+        );
         let max = u.iter().map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
         assert!((max - 1.0).abs() < 1e-12);
     }

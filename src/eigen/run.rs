@@ -10,7 +10,9 @@
 //!    deformed mesh.
 
 use super::mode::{p2_fields, vertex_fields};
-use super::{evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
+use super::{
+    evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators,
+};
 use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
@@ -40,7 +42,12 @@ pub struct Located {
 /// The scene's FE mesh with a mirror sector of half a wavelength made explicit: `mirror` without
 /// `sector` is the sector pi / m of the critical m (`modes.m`, else the Riccati clamped-face scan
 /// over m_min..=m_max).
-pub fn mesh_spec(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) -> Result<FeSpec, EigenError> {
+pub fn mesh_spec(
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+) -> Result<FeSpec, EigenError> {
     let mut fe = scene.fe.clone();
     if fe.mirror && fe.sector.is_none() {
         if fe.mesh.is_some() {
@@ -49,7 +56,10 @@ pub fn mesh_spec(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) ->
         let m = match scene.modes.m {
             Some(m) => m,
             None => {
-                let settings = ThresholdSettings { alpha_max: scene.alpha_max, ..ThresholdSettings::default() };
+                let settings = ThresholdSettings {
+                    alpha_max: scene.alpha_max,
+                    ..ThresholdSettings::default()
+                };
                 let scan = scan_modes(&p.with_m(m_min), m_min, m_max, &settings)?;
                 scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
                     EigenError::Search(format!("no Riccati clamped-face threshold for m = {m_min}..{m_max} below |alpha| = {}: no wavelength to mesh half of", scene.alpha_max))
@@ -65,7 +75,13 @@ pub fn mesh_spec(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) ->
 /// Steps 1 and 2 of the module docs: the Riccati clamped-face scan over m_min..=m_max (or the
 /// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
 /// Collective.
-pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32) -> Result<Located, EigenError> {
+pub fn locate(
+    petsc: &Petsc,
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+) -> Result<Located, EigenError> {
     let fe = &mesh_spec(p, scene, m_min, m_max)?;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
@@ -104,7 +120,15 @@ pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_
         .iter()
         .map(|v| v.to_vec_all())
         .collect::<Result<_, _>>()?;
-    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds, fe: fe.clone() })
+    Ok(Located {
+        ops,
+        found,
+        vectors,
+        critical,
+        setup_seconds,
+        seconds,
+        fe: fe.clone(),
+    })
 }
 
 /// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
@@ -116,7 +140,15 @@ pub fn threshold_report(
     m_max: u32,
     out: Option<&Path>,
 ) -> Result<EigenReport, EigenError> {
-    let Located { mut ops, found, vectors, critical, setup_seconds, seconds, fe } = locate(petsc, p, scene, m_min, m_max)?;
+    let Located {
+        mut ops,
+        found,
+        vectors,
+        critical,
+        setup_seconds,
+        seconds,
+        fe,
+    } = locate(petsc, p, scene, m_min, m_max)?;
     let fe = &fe;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
@@ -130,20 +162,7 @@ pub fn threshold_report(
     let id = identify_mode(model, &found.last.lambdas, &vectors)?;
     let riccati =
         critical_amplitude(&p.with_m(id.m.max(2)), &settings)?.map(|a| a * p.sign.factor());
-    let mesh = match &fe.mesh {
-        Some(f) => f.display().to_string(),
-        None => {
-            let nt = model.free_face_edges();
-            let mut d = format!("structured {} x {}", fe.mesh_n, nt);
-            if let Some(g) = fe.grading {
-                d += &format!(", graded {g} toward the {} face", model.free_face.name());
-            }
-            if let Some(k) = fe.sector {
-                d += &format!(", {} sector 2pi/{k}", if fe.mirror { "mirror" } else { "periodic" });
-            }
-            d
-        }
-    };
+    let mesh = model.describe_mesh(fe);
     let mut report = EigenReport {
         potential: p.potential.name(),
         ratio: p.tube.ratio(),
@@ -177,7 +196,12 @@ pub fn threshold_report(
         files: Vec::new(),
     };
     if let Some(eps) = fe.verify {
-        report.checks = evaluate_at(petsc, &mut ops, &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)], &eigen)?;
+        report.checks = evaluate_at(
+            petsc,
+            &mut ops,
+            &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)],
+            &eigen,
+        )?;
     }
     let model = &ops.model;
     if let (Some(dir), true) = (out, petsc.rank() == 0) {
@@ -192,14 +216,24 @@ pub fn threshold_report(
 /// The Riccati clamped-face mode of the critical m, `u = U(R) cos m Theta e_R + V(R) sin m Theta
 /// e_Theta` (U, V interpolated linearly in R; q = 0), and its copy turned by pi / (2m): the
 /// cos/sin pair as the first initial space of SLEPc. None if the mode cannot be computed.
-fn riccati_guess(ops: &Operators, p: &StabilityProblem, c: CriticalMode) -> Result<Vec<crate::petsc::Vector>, EigenError> {
+fn riccati_guess(
+    ops: &Operators,
+    p: &StabilityProblem,
+    c: CriticalMode,
+) -> Result<Vec<crate::petsc::Vector>, EigenError> {
     let Ok(mode) = mode_shape(&p.with_m(c.m), c.alpha, &Default::default()) else {
         return Ok(Vec::new());
     };
     let at = |r: f64| {
-        let i = mode.r.partition_point(|&x| x < r).clamp(1, mode.r.len() - 1);
+        let i = mode
+            .r
+            .partition_point(|&x| x < r)
+            .clamp(1, mode.r.len() - 1);
         let t = ((r - mode.r[i - 1]) / (mode.r[i] - mode.r[i - 1])).clamp(0.0, 1.0);
-        (mode.u[i - 1] + t * (mode.u[i] - mode.u[i - 1]), mode.v[i - 1] + t * (mode.v[i] - mode.v[i - 1]))
+        (
+            mode.u[i - 1] + t * (mode.u[i] - mode.u[i - 1]),
+            mode.v[i - 1] + t * (mode.v[i] - mode.v[i - 1]),
+        )
     };
     let m = c.m as f64;
     let field = |shift: f64| {
@@ -253,12 +287,20 @@ fn write_mode(
         Some((points, cells, u, q)) => (points, cells, u, q),
         None => {
             let (u, q) = vertex_fields(model, x);
-            (mesh.points.clone(), mesh.cells.iter().map(|c| c.to_vec()).collect(), u, q)
+            (
+                mesh.points.clone(),
+                mesh.cells.iter().map(|c| c.to_vec()).collect(),
+                u,
+                q,
+            )
         }
     };
     let (points, cells, u, q) = fields_of(x);
     let partner = pair.map(|y| fields_of(y));
-    let mut fields = vec![("displacement", NodalField::Vector(&u)), ("pressure", NodalField::Scalar(&q))];
+    let mut fields = vec![
+        ("displacement", NodalField::Vector(&u)),
+        ("pressure", NodalField::Scalar(&q)),
+    ];
     if let Some((_, _, u2, q2)) = &partner {
         fields.push(("displacement_pair", NodalField::Vector(u2)));
         fields.push(("pressure_pair", NodalField::Scalar(q2)));
@@ -274,7 +316,10 @@ fn write_mode(
             ("r_outer", Attr::Real(r.r_outer)),
             ("mu", Attr::Real(r.mu)),
             ("sign", Attr::Text(r.sign.into())),
-            ("faces", Attr::Text(format!("{} face clamped", r.clamped_face))),
+            (
+                "faces",
+                Attr::Text(format!("{} face clamped", r.clamped_face)),
+            ),
             ("wrinkling_face", Attr::Text(r.wrinkling_face.into())),
             ("element", Attr::Text(r.element.into())),
             ("penalty", Attr::Real(r.penalty)),
@@ -291,9 +336,21 @@ fn write_mode(
     let mut files = file.write(&stem)?;
     let title = format!(
         "{} {}, Ro/Ri = {}, FE m = {}, alpha = {}",
-        r.potential, r.sign, crate::output::report::fmt_num(r.ratio), r.m, crate::output::report::fmt_sig(r.alpha, 7, true)
+        r.potential,
+        r.sign,
+        crate::output::report::fmt_num(r.ratio),
+        r.m,
+        crate::output::report::fmt_sig(r.alpha, 7, true)
     );
     let (uv, _) = vertex_fields(model, x);
-    files.push(deformed_mesh(&stem, &title, &mesh.points, &mesh.cells, &uv, 0.04, model.sector)?);
+    files.push(deformed_mesh(
+        &stem,
+        &title,
+        &mesh.points,
+        &mesh.cells,
+        &uv,
+        0.04,
+        model.sector,
+    )?);
     Ok(files)
 }

@@ -151,7 +151,9 @@ impl Spectrum {
             }
         }
         if pairs.is_empty() {
-            return Err(EigenError::Search(format!("SLEPc converged only non-finite eigenvalues at alpha = {alpha}")));
+            return Err(EigenError::Search(format!(
+                "SLEPc converged only non-finite eigenvalues at alpha = {alpha}"
+            )));
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let below_target = if self.settings.inertia {
@@ -182,18 +184,34 @@ impl Spectrum {
 
 /// The spectrum at each signed alpha of `alphas` (e.g. just below and above a threshold).
 /// Collective.
-pub fn evaluate_at(petsc: &Petsc, ops: &mut Operators, alphas: &[f64], settings: &EigenSettings) -> Result<Vec<Evaluation>, EigenError> {
+pub fn evaluate_at(
+    petsc: &Petsc,
+    ops: &mut Operators,
+    alphas: &[f64],
+    settings: &EigenSettings,
+) -> Result<Vec<Evaluation>, EigenError> {
     let np = ops.model.pressure_dofs();
     let mut spectrum = Spectrum::new(petsc, ops, *settings)?;
-    alphas.iter().map(|&a| spectrum.evaluate(ops, a, np).map(|(e, _)| e)).collect()
+    alphas
+        .iter()
+        .map(|&a| spectrum.evaluate(ops, a, np).map(|(e, _)| e))
+        .collect()
 }
 
 /// The FE threshold of `ops`'s model, starting from |alpha| = `start` (the Riccati value) with
 /// `guess` (e.g. the Riccati mode, see [`Operators::vector_from`]) as the first initial space.
 /// Eigenvalues are reported in units of mu / Ri^2. Collective.
-pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec<Vector>, settings: &EigenSettings) -> Result<FeThreshold, EigenError> {
+pub fn find_threshold(
+    petsc: &Petsc,
+    ops: &mut Operators,
+    start: f64,
+    guess: Vec<Vector>,
+    settings: &EigenSettings,
+) -> Result<FeThreshold, EigenError> {
     if !(start.is_finite() && start > 0.0) {
-        return Err(EigenError::Search(format!("the starting amplitude must be positive and finite (got {start})")));
+        return Err(EigenError::Search(format!(
+            "the starting amplitude must be positive and finite (got {start})"
+        )));
     }
     let sign = ops.model.sign.factor();
     let np = ops.model.pressure_dofs();
@@ -206,7 +224,11 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec
     for _ in 0..settings.max_iterations {
         let (eval, vectors) = spectrum.evaluate(ops, sign * a, np)?;
         let lam = eval.lambda_min();
-        let found_below = eval.lambdas.iter().filter(|&&l| l < settings.target).count() as i64;
+        let found_below = eval
+            .lambdas
+            .iter()
+            .filter(|&&l| l < settings.target)
+            .count() as i64;
         // Trusted: SLEPc saw every eigenvalue below the target, so lambda_min is the smallest
         // one (without inertia, trust the eigenvalues).
         let trusted = eval.below_target.map_or(true, |c| c == found_below);
@@ -237,9 +259,19 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec
         let step = (next - a).abs();
         let narrow = matches!((lo, hi), (Some(l), Some(h)) if (h - l) <= settings.rtol * h);
         if (trusted && step <= settings.rtol * a) || narrow || lam == 0.0 {
-            let alpha = if narrow { 0.5 * (lo.unwrap_or(a) + hi.unwrap_or(a)) } else { next };
+            let alpha = if narrow {
+                0.5 * (lo.unwrap_or(a) + hi.unwrap_or(a))
+            } else {
+                next
+            };
             let inertia_agrees = inertia_consistency(&history, settings.target);
-            return Ok(FeThreshold { alpha: sign * alpha, last: eval, vectors, history, inertia_agrees });
+            return Ok(FeThreshold {
+                alpha: sign * alpha,
+                last: eval,
+                vectors,
+                history,
+                inertia_agrees,
+            });
         }
         a = next;
         if !(1e-8 * start..=1e8 * start).contains(&a) {
@@ -259,7 +291,10 @@ pub fn find_threshold(petsc: &Petsc, ops: &mut Operators, start: f64, guess: Vec
 fn inertia_consistency(history: &[Evaluation], target: f64) -> Option<bool> {
     let counts: Vec<(i64, i64)> = history
         .iter()
-        .filter_map(|e| e.below_target.map(|c| (c, e.lambdas.iter().filter(|&&l| l < target).count() as i64)))
+        .filter_map(|e| {
+            e.below_target
+                .map(|c| (c, e.lambdas.iter().filter(|&&l| l < target).count() as i64))
+        })
         .collect();
     (!counts.is_empty()).then(|| counts.iter().all(|&(c, found)| c >= found))
 }

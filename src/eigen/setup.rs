@@ -73,7 +73,16 @@ impl FeModel {
             Element::Mini => 0.0,
         };
         problem.set_penalty(penalty)?;
-        Ok(FeModel { problem, material, sign, free_face, clamped_face, sector: fe.sector, mirror: fe.mirror, penalty })
+        Ok(FeModel {
+            problem,
+            material,
+            sign,
+            free_face,
+            clamped_face,
+            sector: fe.sector,
+            mirror: fe.mirror,
+            penalty,
+        })
     }
 
     fn mesh(tube: &Tube, free_face: BoundaryTag, fe: &FeSpec) -> Result<Mesh, EigenError> {
@@ -91,7 +100,11 @@ impl FeModel {
             spec = spec.graded(free_face, g);
         }
         if let Some(k) = fe.sector {
-            let cut = if fe.mirror { CutCondition::Mirror } else { CutCondition::Periodic };
+            let cut = if fe.mirror {
+                CutCondition::Mirror
+            } else {
+                CutCondition::Periodic
+            };
             spec = spec.sector(Sector::new(k, cut)?);
         }
         Ok(spec.build()?)
@@ -119,9 +132,34 @@ impl FeModel {
         }
     }
 
+    /// The mesh in words (reports): the file, or "structured N x NT" with its grading and sector.
+    pub fn describe_mesh(&self, fe: &FeSpec) -> String {
+        match &fe.mesh {
+            Some(f) => f.display().to_string(),
+            None => {
+                let mut d = format!("structured {} x {}", fe.mesh_n, self.free_face_edges());
+                if let Some(g) = fe.grading {
+                    d += &format!(", graded {g} toward the {} face", self.free_face.name());
+                }
+                if let Some(k) = fe.sector {
+                    d += &format!(
+                        ", {} sector 2pi/{k}",
+                        if fe.mirror { "mirror" } else { "periodic" }
+                    );
+                }
+                d
+            }
+        }
+    }
+
     /// The number of mesh edges on the free face.
     pub fn free_face_edges(&self) -> usize {
-        self.problem.mesh.facets.iter().filter(|f| f.tag == self.free_face).count()
+        self.problem
+            .mesh
+            .facets
+            .iter()
+            .filter(|f| f.tag == self.free_face)
+            .count()
     }
 
     /// Elements per wavelength of mode m along the free face.

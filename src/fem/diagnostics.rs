@@ -24,7 +24,10 @@ impl Problem {
     /// u_R at the vertices of face `tag` for state `x`.
     pub fn face_profile(&self, x: &[f64], tag: BoundaryTag) -> Result<FaceProfile, FemError> {
         if x.len() != self.num_dofs() {
-            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+            return Err(FemError::StateLength {
+                got: x.len(),
+                expected: self.num_dofs(),
+            });
         }
         let verts = self.mesh.face_vertices(tag);
         if verts.is_empty() {
@@ -52,7 +55,11 @@ impl Problem {
             }
         }
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Ok(FaceProfile { theta: pts.iter().map(|p| p.0).collect(), u_r: pts.iter().map(|p| p.1).collect(), span })
+        Ok(FaceProfile {
+            theta: pts.iter().map(|p| p.0).collect(),
+            u_r: pts.iter().map(|p| p.1).collect(),
+            span,
+        })
     }
 }
 
@@ -74,7 +81,9 @@ impl DeformedFace {
             .deformed
             .iter()
             .map(|p| p[0].hypot(p[1]))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| (lo.min(r), hi.max(r)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r), hi.max(r))
+            });
         hi - lo
     }
 }
@@ -83,7 +92,10 @@ impl Problem {
     /// The deformed face `tag` at state `x` (see [`DeformedFace`]).
     pub fn deformed_face(&self, x: &[f64], tag: BoundaryTag) -> Result<DeformedFace, FemError> {
         if x.len() != self.num_dofs() {
-            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+            return Err(FemError::StateLength {
+                got: x.len(),
+                expected: self.num_dofs(),
+            });
         }
         let verts = self.mesh.face_vertices(tag);
         if verts.is_empty() {
@@ -102,10 +114,15 @@ impl Problem {
             // Taylor–Hood: the face edges' midpoints (never on a sector cut, so unrotated).
             for f in self.mesh.facets.iter().filter(|f| f.tag == tag) {
                 let [a, b] = f.vertices;
-                let Ok(e) = self.dofs.edges.binary_search(&[a.min(b), a.max(b)]) else { continue };
+                let Ok(e) = self.dofs.edges.binary_search(&[a.min(b), a.max(b)]) else {
+                    continue;
+                };
                 let d = self.dofs.edge_dof[self.dofs.edge_node_of_edge[e]];
                 let (pa, pb) = (self.mesh.points[a], self.mesh.points[b]);
-                nodes.push(([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])], [x[d], x[d + 1]]));
+                nodes.push((
+                    [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])],
+                    [x[d], x[d + 1]],
+                ));
             }
         }
         let span = self.mesh.sector.map_or(TAU, |s| s.angle());
@@ -117,12 +134,16 @@ impl Problem {
                 t
             }
         };
-        let mut keyed: Vec<(f64, [f64; 2], [f64; 2])> = nodes.into_iter().map(|(p, u)| (angle(p), p, u)).collect();
+        let mut keyed: Vec<(f64, [f64; 2], [f64; 2])> =
+            nodes.into_iter().map(|(p, u)| (angle(p), p, u)).collect();
         keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
         Ok(DeformedFace {
             theta: keyed.iter().map(|k| k.0).collect(),
             reference: keyed.iter().map(|k| k.1).collect(),
-            deformed: keyed.iter().map(|k| [k.1[0] + k.2[0], k.1[1] + k.2[1]]).collect(),
+            deformed: keyed
+                .iter()
+                .map(|k| [k.1[0] + k.2[0], k.1[1] + k.2[1]])
+                .collect(),
         })
     }
 }
@@ -145,7 +166,10 @@ impl Problem {
     /// The output mesh of this problem and the fields of state `x` on it (see [`NodalFields`]).
     pub fn nodal_fields(&self, x: &[f64]) -> Result<NodalFields, FemError> {
         if x.len() != self.num_dofs() {
-            return Err(FemError::StateLength { got: x.len(), expected: self.num_dofs() });
+            return Err(FemError::StateLength {
+                got: x.len(),
+                expected: self.num_dofs(),
+            });
         }
         let nv = self.mesh.num_vertices();
         let mut nodes = self.mesh.points.clone();
@@ -172,7 +196,8 @@ impl Problem {
             let (_, cell_edges) = self.mesh.edges();
             for (c, cell) in cells.iter_mut().enumerate() {
                 let dofs = self.dofs.cell(c);
-                let mut local: [f64; 15] = std::array::from_fn(|i| if i < nl { x[dofs[i]] } else { 0.0 });
+                let mut local: [f64; 15] =
+                    std::array::from_fn(|i| if i < nl { x[dofs[i]] } else { 0.0 });
                 for s in 3..ns {
                     let phi = self.dofs.slot_angles[ns * c + s];
                     let (sn, cs) = phi.sin_cos();
@@ -188,7 +213,12 @@ impl Problem {
                 cell.extend([edge_node(2), edge_node(0), edge_node(1)]);
             }
         }
-        Ok(NodalFields { nodes, cells, displacement, pressure })
+        Ok(NodalFields {
+            nodes,
+            cells,
+            displacement,
+            pressure,
+        })
     }
 }
 

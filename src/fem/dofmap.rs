@@ -75,10 +75,16 @@ pub struct DofMap {
 }
 
 impl DofMap {
-    pub fn new(mesh: &Mesh, frames: &NodeFrames, kind: ElementKind, partition: &Partition) -> Result<Self, FemError> {
+    pub fn new(
+        mesh: &Mesh,
+        frames: &NodeFrames,
+        kind: ElementKind,
+        partition: &Partition,
+    ) -> Result<Self, FemError> {
         let parts = partition.parts;
         let nc = mesh.num_cells();
-        if partition.part_of_cell.len() != nc || partition.part_of_cell.iter().any(|&p| p >= parts) {
+        if partition.part_of_cell.len() != nc || partition.part_of_cell.iter().any(|&p| p >= parts)
+        {
             return Err(crate::mesh::MeshError::Partition {
                 cells: nc,
                 parts,
@@ -86,7 +92,11 @@ impl DofMap {
             }
             .into());
         }
-        let (edges, cell_edges) = if kind == ElementKind::TaylorHood { mesh.edges() } else { (Vec::new(), Vec::new()) };
+        let (edges, cell_edges) = if kind == ElementKind::TaylorHood {
+            mesh.edges()
+        } else {
+            (Vec::new(), Vec::new())
+        };
         // Edge nodes: edges with the same pair of nodes are one (periodic cuts).
         let mut edge_node_of_edge = Vec::with_capacity(edges.len());
         let mut key_to_node: HashMap<[usize; 2], usize> = HashMap::with_capacity(edges.len());
@@ -127,7 +137,11 @@ impl DofMap {
 
         let mut node_dof = vec![usize::MAX; frames.num_nodes];
         let mut edge_dof = vec![usize::MAX; num_edge_nodes];
-        let mut bubble_dof = if kind == ElementKind::Mini { vec![0; nc] } else { Vec::new() };
+        let mut bubble_dof = if kind == ElementKind::Mini {
+            vec![0; nc]
+        } else {
+            Vec::new()
+        };
         let mut owned = Vec::with_capacity(parts);
         let mut next = 0;
         for p in 0..parts {
@@ -221,12 +235,24 @@ impl DofMap {
 
     /// Displacement dofs to fix: both components on the faces `clamped`, and the normal
     /// (second frame) component on mirror cuts. Sorted, without repeats.
-    pub fn constrained(&self, mesh: &Mesh, frames: &NodeFrames, clamped: &[BoundaryTag]) -> Vec<usize> {
+    pub fn constrained(
+        &self,
+        mesh: &Mesh,
+        frames: &NodeFrames,
+        clamped: &[BoundaryTag],
+    ) -> Vec<usize> {
         let mut fixed = Vec::new();
-        let edge_index: HashMap<[usize; 2], usize> = self.edges.iter().enumerate().map(|(i, &e)| (e, i)).collect();
+        let edge_index: HashMap<[usize; 2], usize> = self
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| (e, i))
+            .collect();
         let edge_dof_of = |f: &crate::mesh::Facet| {
             let [a, b] = f.vertices;
-            edge_index.get(&[a.min(b), a.max(b)]).map(|&e| self.edge_dof[self.edge_node_of_edge[e]])
+            edge_index
+                .get(&[a.min(b), a.max(b)])
+                .map(|&e| self.edge_dof[self.edge_node_of_edge[e]])
         };
         for f in &mesh.facets {
             if clamped.contains(&f.tag) {
@@ -243,7 +269,11 @@ impl DofMap {
             for &n in &frames.normal_constrained {
                 fixed.push(self.node_dof[n] + 1);
             }
-            for f in mesh.facets.iter().filter(|f| matches!(f.tag, BoundaryTag::CutStart | BoundaryTag::CutEnd)) {
+            for f in mesh
+                .facets
+                .iter()
+                .filter(|f| matches!(f.tag, BoundaryTag::CutStart | BoundaryTag::CutEnd))
+            {
                 if let Some(d) = edge_dof_of(f) {
                     fixed.push(d + 1);
                 }

@@ -37,9 +37,16 @@ impl MaterialField for ResidualStress {
     fn at(&self, x: [f64; 2]) -> PointMaterial {
         let xv = Vector2::new(x[0], x[1]);
         let r = xv.norm();
-        let s = LocalStress::from_potential(self.potential.eval(&self.tube, self.alpha, r), r, self.tube.mu);
+        let s = LocalStress::from_potential(
+            self.potential.eval(&self.tube, self.alpha, r),
+            r,
+            self.tube.mu,
+        );
         let m = MaterialPoint::new(xv, &s, self.tube.mu);
-        PointMaterial { a: [m.a[(0, 0)], m.a[(0, 1)], m.a[(1, 1)]], two_psi1: m.ground_pressure() }
+        PointMaterial {
+            a: [m.a[(0, 0)], m.a[(0, 1)], m.a[(1, 1)]],
+            two_psi1: m.ground_pressure(),
+        }
     }
 }
 
@@ -54,7 +61,11 @@ pub struct Uniform {
 impl Uniform {
     /// The stress-free neo-Hookean solid: A = mu I, p_tau = mu.
     pub fn stress_free(mu: f64) -> Self {
-        Uniform { a: [mu, 0.0, mu], two_psi1: mu, mu }
+        Uniform {
+            a: [mu, 0.0, mu],
+            two_psi1: mu,
+            mu,
+        }
     }
 }
 
@@ -64,6 +75,9 @@ impl MaterialField for Uniform {
     }
 
     fn at(&self, _x: [f64; 2]) -> PointMaterial {
-        PointMaterial { a: self.a, two_psi1: self.two_psi1 }
+        PointMaterial {
+            a: self.a,
+            two_psi1: self.two_psi1,
+        }
     }
 }

@@ -53,7 +53,10 @@ impl MiniMoments {
         for (l, w) in DEGREE6.iter() {
             let w = w * geo.area;
             let (m0, m1, m2) = (27.0 * l[1] * l[2], 27.0 * l[0] * l[2], 27.0 * l[0] * l[1]);
-            let gb = [m0 * g[0][0] + m1 * g[1][0] + m2 * g[2][0], m0 * g[0][1] + m1 * g[1][1] + m2 * g[2][1]];
+            let gb = [
+                m0 * g[0][0] + m1 * g[1][0] + m2 * g[2][0],
+                m0 * g[0][1] + m1 * g[1][1] + m2 * g[2][1],
+            ];
             let pm = material.at(point(p, l));
             let agb = sym_mul(pm.a, gb);
             for k in 0..3 {
@@ -95,14 +98,25 @@ fn kinematics(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N]) -> Kinematics 
         f0[3] += uy * g[a][1];
     }
     let kb = K_BUBBLE * geo.area;
-    let k = [[kb * g[0][0], kb * g[0][1]], [kb * g[1][0], kb * g[1][1]], [kb * g[2][0], kb * g[2][1]]];
+    let k = [
+        [kb * g[0][0], kb * g[0][1]],
+        [kb * g[1][0], kb * g[1][1]],
+        [kb * g[2][0], kb * g[2][1]],
+    ];
     let q = [ue[8], ue[9], ue[10]];
     let p_int = geo.area / 3.0 * (q[0] + q[1] + q[2]) + m.psi;
     let p_b = [
         q[0] * k[0][0] + q[1] * k[1][0] + q[2] * k[2][0] + m.psi_b[0],
         q[0] * k[0][1] + q[1] * k[1][1] + q[2] * k[2][1] + m.psi_b[1],
     ];
-    Kinematics { f0, cof: cofactor(f0), ub: [ue[6], ue[7]], p_int, p_b, k }
+    Kinematics {
+        f0,
+        cof: cofactor(f0),
+        ub: [ue[6], ue[7]],
+        p_int,
+        p_b,
+        k,
+    }
 }
 
 /// The local residual `dPi_T / d(local dofs)`.
@@ -110,7 +124,14 @@ fn kinematics(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N]) -> Kinematics 
 pub fn residual(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], re: &mut [f64; N]) {
     let g = geo.grad;
     let kin = kinematics(geo, m, ue);
-    let Kinematics { f0, cof, ub, p_int, p_b, k } = kin;
+    let Kinematics {
+        f0,
+        cof,
+        ub,
+        p_int,
+        p_b,
+        k,
+    } = kin;
     let det_minus_one = f0[0] * f0[3] - f0[1] * f0[2] - 1.0;
     for a in 0..3 {
         let fag = mat_mul(f0, sym_mul(m.a, g[a]));
@@ -133,7 +154,14 @@ pub fn residual(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], re: &mut [f6
 #[inline]
 pub fn tangent(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], ke: &mut [f64; N * N]) {
     let g = geo.grad;
-    let Kinematics { cof, ub, p_int, p_b, k, .. } = kinematics(geo, m, ue);
+    let Kinematics {
+        cof,
+        ub,
+        p_int,
+        p_b,
+        k,
+        ..
+    } = kinematics(geo, m, ue);
     let mut set = |i: usize, j: usize, v: f64| {
         ke[i * N + j] = v;
         ke[j * N + i] = v;
@@ -181,7 +209,14 @@ pub fn tangent(geo: &CellGeometry, m: &MiniMoments, ue: &[f64; N], ke: &mut [f64
 /// `(∫_T W(F), Pi_T)`: the strain energy and the Lagrangian of the cell.
 #[inline]
 pub fn energy(geo: &CellGeometry, m: &MiniMoments, mu: f64, ue: &[f64; N]) -> (f64, f64) {
-    let Kinematics { f0, cof, ub, p_int, p_b, .. } = kinematics(geo, m, ue);
+    let Kinematics {
+        f0,
+        cof,
+        ub,
+        p_int,
+        p_b,
+        ..
+    } = kinematics(geo, m, ue);
     let r1 = sym_mul(m.a, [f0[0], f0[1]]);
     let r2 = sym_mul(m.a, [f0[2], f0[3]]);
     let faf = f0[0] * r1[0] + f0[1] * r1[1] + f0[2] * r2[0] + f0[3] * r2[1];
@@ -223,7 +258,15 @@ pub fn shape(l: &[f64; 3]) -> [f64; 4] {
 pub fn shape_grad(geo: &CellGeometry, l: &[f64; 3]) -> [[f64; 2]; 4] {
     let g = geo.grad;
     let (m0, m1, m2) = (27.0 * l[1] * l[2], 27.0 * l[0] * l[2], 27.0 * l[0] * l[1]);
-    [g[0], g[1], g[2], [m0 * g[0][0] + m1 * g[1][0] + m2 * g[2][0], m0 * g[0][1] + m1 * g[1][1] + m2 * g[2][1]]]
+    [
+        g[0],
+        g[1],
+        g[2],
+        [
+            m0 * g[0][0] + m1 * g[1][0] + m2 * g[2][0],
+            m0 * g[0][1] + m1 * g[1][1] + m2 * g[2][1],
+        ],
+    ]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -286,7 +329,12 @@ pub fn condensed_residual(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC], r
 
 /// The condensed tangent `K_cc - K_cb K_bc / beta` at U_b*, row-major NC x NC, symmetric.
 #[inline]
-pub fn condensed_tangent(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC], ke: &mut [f64; NC * NC]) {
+pub fn condensed_tangent(
+    geo: &CellGeometry,
+    m: &MiniMoments,
+    uc: &[f64; NC],
+    ke: &mut [f64; NC * NC],
+) {
     let ue = expand(geo, m, uc);
     let mut k = [0.0; N * N];
     tangent(geo, m, &ue, &mut k);
@@ -305,7 +353,12 @@ pub fn condensed_tangent(geo: &CellGeometry, m: &MiniMoments, uc: &[f64; NC], ke
 
 /// `(∫_T W(F), Pi_T)` at U_b*.
 #[inline]
-pub fn condensed_energy(geo: &CellGeometry, m: &MiniMoments, mu: f64, uc: &[f64; NC]) -> (f64, f64) {
+pub fn condensed_energy(
+    geo: &CellGeometry,
+    m: &MiniMoments,
+    mu: f64,
+    uc: &[f64; NC],
+) -> (f64, f64) {
     energy(geo, m, mu, &expand(geo, m, uc))
 }
 

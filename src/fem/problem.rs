@@ -47,11 +47,17 @@ pub struct Deformation {
 
 impl Deformation {
     /// The identity of [`Deformation::combine`].
-    pub const NONE: Deformation = Deformation { min_det: f64::INFINITY, max_volume_error: 0.0 };
+    pub const NONE: Deformation = Deformation {
+        min_det: f64::INFINITY,
+        max_volume_error: 0.0,
+    };
 
     /// The worse of two (e.g. two parts).
     pub fn combine(self, o: Deformation) -> Deformation {
-        Deformation { min_det: self.min_det.min(o.min_det), max_volume_error: self.max_volume_error.max(o.max_volume_error) }
+        Deformation {
+            min_det: self.min_det.min(o.min_det),
+            max_volume_error: self.max_volume_error.max(o.max_volume_error),
+        }
     }
 }
 
@@ -111,17 +117,27 @@ impl Problem {
         let nl = kind.local_dofs();
         let cell_mask = (0..mesh.num_cells())
             .map(|c| {
-                dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate().fold(0u16, |m, (i, &d)| {
-                    if constrained[d] {
-                        m | 1 << i
-                    } else {
-                        m
-                    }
-                })
+                dofs.cell_dofs[nl * c..nl * (c + 1)]
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        0u16,
+                        |m, (i, &d)| {
+                            if constrained[d] {
+                                m | 1 << i
+                            } else {
+                                m
+                            }
+                        },
+                    )
             })
             .collect();
-        let geometry = (0..mesh.num_cells()).map(|c| CellGeometry::new(&mesh.cell_points(c))).collect();
-        let cells_of_part = (0..partition.parts).map(|p| partition.cells_of(p)).collect();
+        let geometry = (0..mesh.num_cells())
+            .map(|c| CellGeometry::new(&mesh.cell_points(c)))
+            .collect();
+        let cells_of_part = (0..partition.parts)
+            .map(|p| partition.cells_of(p))
+            .collect();
         let mut problem = Problem {
             mesh,
             frames,
@@ -149,7 +165,9 @@ impl Problem {
         partition: Partition,
         clamped: &[BoundaryTag],
     ) -> Result<Self, FemError> {
-        material.potential.validate(&material.tube, material.alpha)?;
+        material
+            .potential
+            .validate(&material.tube, material.alpha)?;
         validate::validate(&mesh, Some(&material.tube))?;
         Problem::new(mesh, kind, material, partition, clamped)
     }
@@ -160,10 +178,14 @@ impl Problem {
         let pts = |c: usize| self.mesh.cell_points(c);
         self.cache = match self.dofs.kind {
             ElementKind::Mini | ElementKind::MiniCondensed => Cache::Mini(
-                (0..self.mesh.num_cells()).map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material)).collect(),
+                (0..self.mesh.num_cells())
+                    .map(|c| MiniMoments::new(&pts(c), &self.geometry[c], material))
+                    .collect(),
             ),
             ElementKind::TaylorHood => Cache::TaylorHood(
-                (0..self.mesh.num_cells()).map(|c| taylor_hood::qp_material(&pts(c), material)).collect(),
+                (0..self.mesh.num_cells())
+                    .map(|c| taylor_hood::qp_material(&pts(c), material))
+                    .collect(),
             ),
         };
     }
@@ -174,10 +196,14 @@ impl Problem {
     /// P2 fields whose local dilations otherwise carry the negative energy `1/2 tr(tau) |div u|^2`.
     pub fn set_penalty(&mut self, kappa: f64) -> Result<(), FemError> {
         if !(kappa.is_finite() && kappa >= 0.0) {
-            return Err(FemError::Unsupported("the divergence penalty must be finite and >= 0"));
+            return Err(FemError::Unsupported(
+                "the divergence penalty must be finite and >= 0",
+            ));
         }
         if kappa > 0.0 && self.kind() != ElementKind::TaylorHood {
-            return Err(FemError::Unsupported("the divergence penalty is implemented for the Taylor-Hood element only"));
+            return Err(FemError::Unsupported(
+                "the divergence penalty is implemented for the Taylor-Hood element only",
+            ));
         }
         self.penalty = kappa;
         Ok(())
@@ -204,9 +230,16 @@ impl Problem {
     /// the mesh has no vertex on the ray, or is a sector). Call before assembling.
     pub fn fix_rotation(&mut self) -> Result<usize, FemError> {
         if self.mesh.sector.is_some() {
-            return Err(FemError::Unsupported("a sector has no rigid rotation to fix"));
+            return Err(FemError::Unsupported(
+                "a sector has no rigid rotation to fix",
+            ));
         }
-        let on_ray: Vec<bool> = self.mesh.points.iter().map(|p| p[0] > 0.0 && p[1].abs() <= 1e-12 * p[0]).collect();
+        let on_ray: Vec<bool> = self
+            .mesh
+            .points
+            .iter()
+            .map(|p| p[0] > 0.0 && p[1].abs() <= 1e-12 * p[0])
+            .collect();
         let mut held: Vec<usize> = (0..self.mesh.num_vertices())
             .filter(|&v| on_ray[v])
             .map(|v| self.dofs.node_dof[self.frames.node_of_vertex[v]] + 1)
@@ -217,7 +250,9 @@ impl Problem {
             }
         }
         if held.is_empty() {
-            return Err(FemError::Unsupported("no mesh vertex lies on the ray Theta = 0 to fix the rotation"));
+            return Err(FemError::Unsupported(
+                "no mesh vertex lies on the ray Theta = 0 to fix the rotation",
+            ));
         }
         for &d in &held {
             self.constrained[d] = true;
@@ -235,7 +270,9 @@ impl Problem {
 
     /// The constrained dofs, sorted.
     pub fn constrained_dofs(&self) -> Vec<usize> {
-        (0..self.num_dofs()).filter(|&d| self.constrained[d]).collect()
+        (0..self.num_dofs())
+            .filter(|&d| self.constrained[d])
+            .collect()
     }
 
     /// The sparsity pattern of K and M (all couplings of each cell's dofs, and the diagonal).
@@ -288,14 +325,22 @@ impl Problem {
     fn cells(&self, part: Option<usize>) -> Result<Box<dyn Iterator<Item = usize> + '_>, FemError> {
         match part {
             None => Ok(Box::new(0..self.mesh.num_cells())),
-            Some(p) if p < self.partition.parts => Ok(Box::new(self.cells_of_part[p].iter().copied())),
-            Some(p) => Err(FemError::Part { part: p, parts: self.partition.parts }),
+            Some(p) if p < self.partition.parts => {
+                Ok(Box::new(self.cells_of_part[p].iter().copied()))
+            }
+            Some(p) => Err(FemError::Part {
+                part: p,
+                parts: self.partition.parts,
+            }),
         }
     }
 
     fn check_state<X: DofValues + ?Sized>(&self, x: &X) -> Result<(), FemError> {
         if x.num_dofs() != self.num_dofs() {
-            return Err(FemError::StateLength { got: x.num_dofs(), expected: self.num_dofs() });
+            return Err(FemError::StateLength {
+                got: x.num_dofs(),
+                expected: self.num_dofs(),
+            });
         }
         Ok(())
     }
@@ -313,7 +358,11 @@ impl Problem {
 
     /// The local state of cell `c` (zero without a state: mass and load).
     #[inline(always)]
-    fn local_state<const N: usize, X: DofValues + ?Sized>(&self, c: usize, x: Option<&X>) -> [f64; N] {
+    fn local_state<const N: usize, X: DofValues + ?Sized>(
+        &self,
+        c: usize,
+        x: Option<&X>,
+    ) -> [f64; N] {
         x.map_or([0.0; N], |x| self.gather::<N, X>(c, x))
     }
 
@@ -381,7 +430,12 @@ impl Problem {
         Ok(())
     }
 
-    fn assemble_matrix<const N: usize, const NN: usize, X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(
+    fn assemble_matrix<
+        const N: usize,
+        const NN: usize,
+        X: DofValues + ?Sized,
+        M: MatrixTarget + ?Sized,
+    >(
         &self,
         x: Option<&X>,
         part: Option<usize>,
@@ -429,14 +483,15 @@ impl Problem {
     ) -> Result<(), FemError> {
         self.check_state(x)?;
         match &self.cache {
-            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => {
-                self.assemble_vector::<{ mini::NC }, X, V>(Some(x), part, out, |c, ue, re| {
+            Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self
+                .assemble_vector::<{ mini::NC }, X, V>(Some(x), part, out, |c, ue, re| {
                     mini::condensed_residual(&self.geometry[c], &m[c], ue, re)
+                }),
+            Cache::Mini(m) => {
+                self.assemble_vector::<{ mini::N }, X, V>(Some(x), part, out, |c, ue, re| {
+                    mini::residual(&self.geometry[c], &m[c], ue, re)
                 })
             }
-            Cache::Mini(m) => self.assemble_vector::<{ mini::N }, X, V>(Some(x), part, out, |c, ue, re| {
-                mini::residual(&self.geometry[c], &m[c], ue, re)
-            }),
             Cache::TaylorHood(m) => {
                 self.assemble_vector::<{ taylor_hood::N }, X, V>(Some(x), part, out, |c, ue, re| {
                     taylor_hood::residual(&self.geometry[c], &m[c], self.penalty, ue, re)
@@ -456,21 +511,29 @@ impl Problem {
         let d = self.dirichlet_diagonal;
         match &self.cache {
             Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => self
-                .assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, X, M>(Some(x), part, out, d, |c, ue, ke| {
-                    mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke)
-                }),
-            Cache::Mini(m) => {
-                self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(Some(x), part, out, d, |c, ue, ke| {
-                    mini::tangent(&self.geometry[c], &m[c], ue, ke)
-                })
-            }
+                .assemble_matrix::<{ mini::NC }, { mini::NC * mini::NC }, X, M>(
+                    Some(x),
+                    part,
+                    out,
+                    d,
+                    |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke),
+                ),
+            Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(
+                Some(x),
+                part,
+                out,
+                d,
+                |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke),
+            ),
             Cache::TaylorHood(m) => self
                 .assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, X, M>(
                     Some(x),
                     part,
                     out,
                     d,
-                    |c, ue, ke| taylor_hood::tangent(&self.geometry[c], &m[c], self.penalty, ue, ke),
+                    |c, ue, ke| {
+                        taylor_hood::tangent(&self.geometry[c], &m[c], self.penalty, ue, ke)
+                    },
                 ),
         }
     }
@@ -539,14 +602,21 @@ impl Problem {
         };
         match self.kind() {
             ElementKind::Mini => {
-                self.assemble_vector::<{ mini::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
+                self.assemble_vector::<{ mini::N }, [f64], V>(None, part, out, |c, ue, re| {
+                    flip(c, ue, re)
+                })
             }
             ElementKind::MiniCondensed => {
-                self.assemble_vector::<{ mini::NC }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
+                self.assemble_vector::<{ mini::NC }, [f64], V>(None, part, out, |c, ue, re| {
+                    flip(c, ue, re)
+                })
             }
-            ElementKind::TaylorHood => {
-                self.assemble_vector::<{ taylor_hood::N }, [f64], V>(None, part, out, |c, ue, re| flip(c, ue, re))
-            }
+            ElementKind::TaylorHood => self.assemble_vector::<{ taylor_hood::N }, [f64], V>(
+                None,
+                part,
+                out,
+                |c, ue, re| flip(c, ue, re),
+            ),
         }
     }
 
@@ -579,15 +649,32 @@ impl Problem {
     }
 
     /// The energies of the cells of `part` (all cells for `None`); they add up over parts.
-    pub fn energy_of_part<X: DofValues + ?Sized>(&self, x: &X, part: Option<usize>) -> Result<Energy, FemError> {
+    pub fn energy_of_part<X: DofValues + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+    ) -> Result<Energy, FemError> {
         self.check_state(x)?;
-        let mut e = Energy { strain: 0.0, lagrangian: 0.0 };
+        let mut e = Energy {
+            strain: 0.0,
+            lagrangian: 0.0,
+        };
         for c in self.cells(part)? {
             let (w, pi) = match &self.cache {
                 Cache::Mini(m) if self.kind() == ElementKind::MiniCondensed => {
-                    mini::condensed_energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::NC }, X>(c, x))
+                    mini::condensed_energy(
+                        &self.geometry[c],
+                        &m[c],
+                        self.mu,
+                        &self.gather::<{ mini::NC }, X>(c, x),
+                    )
                 }
-                Cache::Mini(m) => mini::energy(&self.geometry[c], &m[c], self.mu, &self.gather::<{ mini::N }, X>(c, x)),
+                Cache::Mini(m) => mini::energy(
+                    &self.geometry[c],
+                    &m[c],
+                    self.mu,
+                    &self.gather::<{ mini::N }, X>(c, x),
+                ),
                 Cache::TaylorHood(m) => {
                     let ue = self.gather::<{ taylor_hood::N }, X>(c, x);
                     taylor_hood::energy(&self.geometry[c], &m[c], self.mu, self.penalty, &ue)
@@ -601,29 +688,37 @@ impl Problem {
 
     /// det F at the degree-6 points and the volume error of the cells of `part` (all cells for
     /// `None`) at state `x`.
-    pub fn deformation<X: DofValues + ?Sized>(&self, x: &X, part: Option<usize>) -> Result<Deformation, FemError> {
+    pub fn deformation<X: DofValues + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+    ) -> Result<Deformation, FemError> {
         self.check_state(x)?;
         let det = |f: [f64; 4]| f[0] * f[3] - f[1] * f[2];
         let mut d = Deformation::NONE;
         for c in self.cells(part)? {
             let geo = &self.geometry[c];
             // The displacement slots of the cell (Mini: 3 vertices + bubble; Taylor–Hood: 6).
-            let (ue, grads): ([f64; 15], fn(&CellGeometry, &[f64; 3]) -> [[f64; 2]; 6]) = match &self.cache {
-                Cache::Mini(m) => {
-                    let full = if self.kind() == ElementKind::MiniCondensed {
-                        mini::expand(geo, &m[c], &self.gather::<{ mini::NC }, X>(c, x))
-                    } else {
-                        self.gather::<{ mini::N }, X>(c, x)
-                    };
-                    let mut v = [0.0; 15];
-                    v[..8].copy_from_slice(&full[..8]);
-                    (v, |g, l| {
-                        let s = mini::shape_grad(g, l);
-                        [s[0], s[1], s[2], s[3], [0.0; 2], [0.0; 2]]
-                    })
-                }
-                Cache::TaylorHood(_) => (self.gather::<{ taylor_hood::N }, X>(c, x), taylor_hood::shape_grad),
-            };
+            let (ue, grads): ([f64; 15], fn(&CellGeometry, &[f64; 3]) -> [[f64; 2]; 6]) =
+                match &self.cache {
+                    Cache::Mini(m) => {
+                        let full = if self.kind() == ElementKind::MiniCondensed {
+                            mini::expand(geo, &m[c], &self.gather::<{ mini::NC }, X>(c, x))
+                        } else {
+                            self.gather::<{ mini::N }, X>(c, x)
+                        };
+                        let mut v = [0.0; 15];
+                        v[..8].copy_from_slice(&full[..8]);
+                        (v, |g, l| {
+                            let s = mini::shape_grad(g, l);
+                            [s[0], s[1], s[2], s[3], [0.0; 2], [0.0; 2]]
+                        })
+                    }
+                    Cache::TaylorHood(_) => (
+                        self.gather::<{ taylor_hood::N }, X>(c, x),
+                        taylor_hood::shape_grad,
+                    ),
+                };
             let mut average = 0.0;
             for (l, w) in DEGREE6.iter() {
                 let g = grads(geo, l);
@@ -645,7 +740,9 @@ impl Problem {
 
     /// E_theo = ∫ W(I) dX on this mesh (the ground state's energy, physics.md §5).
     pub fn e_theo(&self) -> f64 {
-        self.energy(&vec![0.0; self.num_dofs()]).map(|e| e.strain).unwrap_or(f64::NAN)
+        self.energy(&vec![0.0; self.num_dofs()])
+            .map(|e| e.strain)
+            .unwrap_or(f64::NAN)
     }
 
     /// The reference positions of cell `c`'s displacement slots (vertices, then edge midpoints;
@@ -654,18 +751,31 @@ impl Problem {
         let p = self.mesh.cell_points(c);
         let mid = |a: usize, b: usize| [(p[a][0] + p[b][0]) / 2.0, (p[a][1] + p[b][1]) / 2.0];
         match self.kind() {
-            ElementKind::Mini | ElementKind::MiniCondensed => {
-                [p[0], p[1], p[2], point(&p, &[1.0 / 3.0; 3]), [0.0; 2], [0.0; 2]]
-            }
+            ElementKind::Mini | ElementKind::MiniCondensed => [
+                p[0],
+                p[1],
+                p[2],
+                point(&p, &[1.0 / 3.0; 3]),
+                [0.0; 2],
+                [0.0; 2],
+            ],
             ElementKind::TaylorHood => [p[0], p[1], p[2], mid(1, 2), mid(0, 2), mid(0, 1)],
         }
     }
 
     /// The nodal interpolant of (u, q) (bubble coefficients zero), in node frames.
-    pub fn interpolate(&self, u: impl Fn([f64; 2]) -> [f64; 2], q: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
+    pub fn interpolate(
+        &self,
+        u: impl Fn([f64; 2]) -> [f64; 2],
+        q: impl Fn([f64; 2]) -> f64,
+    ) -> Vec<f64> {
         let mut x = vec![0.0; self.num_dofs()];
         let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
-        let nodal = if self.kind() == ElementKind::TaylorHood { 6 } else { 3 };
+        let nodal = if self.kind() == ElementKind::TaylorHood {
+            6
+        } else {
+            3
+        };
         for c in 0..self.mesh.num_cells() {
             let pts = self.slot_points(c);
             let dofs = self.dofs.cell(c);
@@ -702,12 +812,16 @@ impl Problem {
             let ue: [f64; 15] = {
                 let mut v = [0.0; 15];
                 match (&self.cache, self.kind()) {
-                    (Cache::Mini(m), ElementKind::MiniCondensed) => v[..11].copy_from_slice(&mini::expand(
-                        &self.geometry[c],
-                        &m[c],
-                        &self.gather::<{ mini::NC }, [f64]>(c, x),
-                    )),
-                    (_, ElementKind::Mini) => v[..11].copy_from_slice(&self.gather::<{ mini::N }, [f64]>(c, x)),
+                    (Cache::Mini(m), ElementKind::MiniCondensed) => {
+                        v[..11].copy_from_slice(&mini::expand(
+                            &self.geometry[c],
+                            &m[c],
+                            &self.gather::<{ mini::NC }, [f64]>(c, x),
+                        ))
+                    }
+                    (_, ElementKind::Mini) => {
+                        v[..11].copy_from_slice(&self.gather::<{ mini::N }, [f64]>(c, x))
+                    }
                     _ => v.copy_from_slice(&self.gather::<{ taylor_hood::N }, [f64]>(c, x)),
                 }
                 v
@@ -729,10 +843,17 @@ impl Problem {
                 let (ux, gx) = (u(xq), grad_u(xq));
                 let w = w * area;
                 eu += w * ((uh[0] - ux[0]).powi(2) + (uh[1] - ux[1]).powi(2));
-                eg += w * (0..2).map(|i| (gh[i][0] - gx[i][0]).powi(2) + (gh[i][1] - gx[i][1]).powi(2)).sum::<f64>();
+                eg += w
+                    * (0..2)
+                        .map(|i| (gh[i][0] - gx[i][0]).powi(2) + (gh[i][1] - gx[i][1]).powi(2))
+                        .sum::<f64>();
                 eq += w * (qh - q(xq)).powi(2);
             }
         }
-        Ok(ErrorNorms { u_l2: eu.sqrt(), u_h1: eg.sqrt(), q_l2: eq.sqrt() })
+        Ok(ErrorNorms {
+            u_l2: eu.sqrt(),
+            u_h1: eg.sqrt(),
+            q_l2: eq.sqrt(),
+        })
     }
 }

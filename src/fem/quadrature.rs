@@ -38,7 +38,10 @@ pub const DEGREE6: [([f64; 3], f64); 12] = {
 /// The physical point of barycentric `l` in the triangle `p`.
 #[inline]
 pub fn point(p: &[[f64; 2]; 3], l: &[f64; 3]) -> [f64; 2] {
-    [l[0] * p[0][0] + l[1] * p[1][0] + l[2] * p[2][0], l[0] * p[0][1] + l[1] * p[1][1] + l[2] * p[2][1]]
+    [
+        l[0] * p[0][0] + l[1] * p[1][0] + l[2] * p[2][0],
+        l[0] * p[0][1] + l[1] * p[1][1] + l[2] * p[2][1],
+    ]
 }
 
 #[cfg(test)]
@@ -54,7 +57,9 @@ mod tests {
                 for c in 0..=(6 - a - b) {
                     let q: f64 = DEGREE6
                         .iter()
-                        .map(|(l, w)| w * l[0].powi(a as i32) * l[1].powi(b as i32) * l[2].powi(c as i32))
+                        .map(|(l, w)| {
+                            w * l[0].powi(a as i32) * l[1].powi(b as i32) * l[2].powi(c as i32)
+                        })
                         .sum();
                     let exact = 2.0 * fact(a) * fact(b) * fact(c) / fact(a + b + c + 2);
                     assert!((q - exact).abs() < 1e-14, "λ^({a},{b},{c}): {q} vs {exact}");

@@ -11,14 +11,18 @@ pub struct CellGeometry {
 impl CellGeometry {
     #[inline]
     pub fn new(p: &[[f64; 2]; 3]) -> Self {
-        let two_area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        let two_area =
+            (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
         let inv = 1.0 / two_area;
         let mut grad = [[0.0; 2]; 3];
         for (a, g) in grad.iter_mut().enumerate() {
             let (j, k) = ((a + 1) % 3, (a + 2) % 3);
             *g = [(p[j][1] - p[k][1]) * inv, (p[k][0] - p[j][0]) * inv];
         }
-        CellGeometry { area: 0.5 * two_area, grad }
+        CellGeometry {
+            area: 0.5 * two_area,
+            grad,
+        }
     }
 }
 

@@ -96,7 +96,9 @@ impl DofValues for GhostedValues<'_> {
         if self.owned.contains(&d) {
             self.owned_values[d - self.owned.start]
         } else {
-            self.ghosts.binary_search(&d).map_or(f64::NAN, |k| self.ghost_values[k])
+            self.ghosts
+                .binary_search(&d)
+                .map_or(f64::NAN, |k| self.ghost_values[k])
         }
     }
 }
@@ -146,13 +148,17 @@ impl CsrMatrix {
     /// The zero matrix with `pattern`.
     pub fn zeros(pattern: CsrPattern) -> Self {
         let nnz = pattern.nnz();
-        CsrMatrix { pattern, values: vec![0.0; nnz] }
+        CsrMatrix {
+            pattern,
+            values: vec![0.0; nnz],
+        }
     }
 
     /// Entry (r, c), zero outside the pattern.
     pub fn get(&self, r: usize, c: usize) -> f64 {
         let row = self.pattern.row(r);
-        row.binary_search(&c).map_or(0.0, |k| self.values[self.pattern.row_ptr[r] + k])
+        row.binary_search(&c)
+            .map_or(0.0, |k| self.values[self.pattern.row_ptr[r] + k])
     }
 
     pub fn to_dense(&self) -> DMatrix<f64> {
@@ -190,7 +196,9 @@ impl MatrixTarget for CsrMatrix {
             for (i, &r) in rows.iter().enumerate() {
                 for (j, &c) in cols.iter().enumerate() {
                     let row = self.pattern.row(r);
-                    let k = row.binary_search(&c).expect("entry outside the CSR pattern");
+                    let k = row
+                        .binary_search(&c)
+                        .expect("entry outside the CSR pattern");
                     self.values[self.pattern.row_ptr[r] + k] += values[i * n + j];
                 }
             }

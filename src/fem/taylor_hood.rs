@@ -51,13 +51,23 @@ pub fn shape(l: &[f64; 3]) -> [f64; 6] {
 pub fn shape_grad(geo: &CellGeometry, l: &[f64; 3]) -> [[f64; 2]; 6] {
     let g = geo.grad;
     let lin = |a: usize| [(4.0 * l[a] - 1.0) * g[a][0], (4.0 * l[a] - 1.0) * g[a][1]];
-    let edge = |j: usize, k: usize| [4.0 * (l[j] * g[k][0] + l[k] * g[j][0]), 4.0 * (l[j] * g[k][1] + l[k] * g[j][1])];
+    let edge = |j: usize, k: usize| {
+        [
+            4.0 * (l[j] * g[k][0] + l[k] * g[j][0]),
+            4.0 * (l[j] * g[k][1] + l[k] * g[j][1]),
+        ]
+    };
     [lin(0), lin(1), lin(2), edge(1, 2), edge(0, 2), edge(0, 1)]
 }
 
 /// F = I + grad u, p, and the shape gradients at quadrature point `q`.
 #[inline(always)]
-fn at_point(geo: &CellGeometry, mat: &PointMaterial, q: usize, ue: &[f64; N]) -> ([[f64; 2]; 6], [f64; 4], f64) {
+fn at_point(
+    geo: &CellGeometry,
+    mat: &PointMaterial,
+    q: usize,
+    ue: &[f64; N],
+) -> ([[f64; 2]; 6], [f64; 4], f64) {
     let l = &DEGREE6[q].0;
     let dg = shape_grad(geo, l);
     let mut f = [1.0, 0.0, 0.0, 1.0];
@@ -73,7 +83,13 @@ fn at_point(geo: &CellGeometry, mat: &PointMaterial, q: usize, ue: &[f64; N]) ->
 }
 
 /// The local residual (`kappa`: the divergence penalty, 0 for none).
-pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &[f64; N], re: &mut [f64; N]) {
+pub fn residual(
+    geo: &CellGeometry,
+    mat: &[PointMaterial; NQ],
+    kappa: f64,
+    ue: &[f64; N],
+    re: &mut [f64; N],
+) {
     re.iter_mut().for_each(|v| *v = 0.0);
     for q in 0..NQ {
         let (l, w) = (&DEGREE6[q].0, DEGREE6[q].1 * geo.area);
@@ -85,7 +101,12 @@ pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &
         // P = F A - p cof F
         let r1 = sym_mul(a, [f[0], f[1]]);
         let r2 = sym_mul(a, [f[2], f[3]]);
-        let pk = [r1[0] - p * cof[0], r1[1] - p * cof[1], r2[0] - p * cof[2], r2[1] - p * cof[3]];
+        let pk = [
+            r1[0] - p * cof[0],
+            r1[1] - p * cof[1],
+            r2[0] - p * cof[2],
+            r2[1] - p * cof[3],
+        ];
         for (s, d) in dg.iter().enumerate() {
             let v = mat_mul(pk, *d);
             re[2 * s] += w * v[0];
@@ -98,7 +119,13 @@ pub fn residual(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &
 }
 
 /// The local tangent, row-major N x N, symmetric (`kappa`: the divergence penalty).
-pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &[f64; N], ke: &mut [f64; N * N]) {
+pub fn tangent(
+    geo: &CellGeometry,
+    mat: &[PointMaterial; NQ],
+    kappa: f64,
+    ue: &[f64; N],
+    ke: &mut [f64; N * N],
+) {
     ke.iter_mut().for_each(|v| *v = 0.0);
     for q in 0..NQ {
         let (l, w) = (&DEGREE6[q].0, DEGREE6[q].1 * geo.area);
@@ -141,7 +168,13 @@ pub fn tangent(geo: &CellGeometry, mat: &[PointMaterial; NQ], kappa: f64, ue: &[
 }
 
 /// `(∫_T W(F), Pi_T)` (Pi_T with the divergence penalty `kappa/2 ∫ (det F - 1)^2`).
-pub fn energy(geo: &CellGeometry, mat: &[PointMaterial; NQ], mu: f64, kappa: f64, ue: &[f64; N]) -> (f64, f64) {
+pub fn energy(
+    geo: &CellGeometry,
+    mat: &[PointMaterial; NQ],
+    mu: f64,
+    kappa: f64,
+    ue: &[f64; N],
+) -> (f64, f64) {
     let (mut w_sum, mut pi) = (0.0, 0.0);
     for q in 0..NQ {
         let w = DEGREE6[q].1 * geo.area;

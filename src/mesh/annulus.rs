@@ -94,10 +94,18 @@ impl AnnulusMesh {
         let nr = self.nr;
         let (ri, ro) = (self.r_inner, self.r_outer);
         if !(ri.is_finite() && ro.is_finite() && ri > 0.0 && ro > ri) {
-            return Err(MeshError::Parameter { name: "r_inner", value: ri, why: "need 0 < r_inner < r_outer" });
+            return Err(MeshError::Parameter {
+                name: "r_inner",
+                value: ri,
+                why: "need 0 < r_inner < r_outer",
+            });
         }
         if nr == 0 {
-            return Err(MeshError::Parameter { name: "nr", value: 0.0, why: "need at least one radial layer" });
+            return Err(MeshError::Parameter {
+                name: "nr",
+                value: 0.0,
+                why: "need at least one radial layer",
+            });
         }
         // Layer thicknesses t_l (l = 0 at the inner face), normalised to sum 1.
         let mut t: Vec<f64> = vec![1.0; nr];
@@ -109,10 +117,20 @@ impl AnnulusMesh {
                     why: "need a finite ratio >= 1",
                 });
             }
-            let q = if nr > 1 { g.ratio.powf(1.0 / (nr - 1) as f64) } else { 1.0 };
+            let q = if nr > 1 {
+                g.ratio.powf(1.0 / (nr - 1) as f64)
+            } else {
+                1.0
+            };
             match g.toward {
-                BoundaryTag::Inner => t.iter_mut().enumerate().for_each(|(l, x)| *x = q.powi(l as i32)),
-                BoundaryTag::Outer => t.iter_mut().enumerate().for_each(|(l, x)| *x = q.powi((nr - 1 - l) as i32)),
+                BoundaryTag::Inner => t
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(l, x)| *x = q.powi(l as i32)),
+                BoundaryTag::Outer => t
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(l, x)| *x = q.powi((nr - 1 - l) as i32)),
                 _ => {
                     return Err(MeshError::Parameter {
                         name: "grading",
@@ -141,10 +159,14 @@ impl AnnulusMesh {
             Some(n) => n,
             None => {
                 let h = (self.r_outer - self.r_inner) / self.nr.max(1) as f64;
-                let n = (span * 0.5 * (self.r_inner + self.r_outer) / h).round().max(1.0) as usize;
+                let n = (span * 0.5 * (self.r_inner + self.r_outer) / h)
+                    .round()
+                    .max(1.0) as usize;
                 // Even on the ring (the checkerboard closes) and on mirror sectors (the mesh is
                 // then symmetric about the sector's midline, as the modes are).
-                let mirror = self.sector.is_some_and(|s| s.cut == super::CutCondition::Mirror);
+                let mirror = self
+                    .sector
+                    .is_some_and(|s| s.cut == super::CutCondition::Mirror);
                 if (self.sector.is_none() || mirror) && self.diagonals == Diagonals::Alternating {
                     n + n % 2
                 } else {
@@ -182,7 +204,14 @@ impl AnnulusMesh {
             }
         }
         let v = |i: usize, j: usize| i * nj + (j % nj);
-        let mut cells = Vec::with_capacity(nr * nt * if self.diagonals == Diagonals::Crossed { 4 } else { 2 });
+        let mut cells = Vec::with_capacity(
+            nr * nt
+                * if self.diagonals == Diagonals::Crossed {
+                    4
+                } else {
+                    2
+                },
+        );
         let mut push = |points: &Vec<[f64; 2]>, mut t: [usize; 3]| {
             if signed_area(&[points[t[0]], points[t[1]], points[t[2]]]) < 0.0 {
                 t.swap(1, 2);
@@ -214,15 +243,32 @@ impl AnnulusMesh {
         }
         let mut facets = Vec::with_capacity(2 * nt + 2 * nr);
         for j in 0..nt {
-            facets.push(Facet { vertices: [v(0, j), v(0, j + 1)], tag: BoundaryTag::Inner });
-            facets.push(Facet { vertices: [v(nr, j), v(nr, j + 1)], tag: BoundaryTag::Outer });
+            facets.push(Facet {
+                vertices: [v(0, j), v(0, j + 1)],
+                tag: BoundaryTag::Inner,
+            });
+            facets.push(Facet {
+                vertices: [v(nr, j), v(nr, j + 1)],
+                tag: BoundaryTag::Outer,
+            });
         }
         if !full {
             for i in 0..nr {
-                facets.push(Facet { vertices: [v(i, 0), v(i + 1, 0)], tag: BoundaryTag::CutStart });
-                facets.push(Facet { vertices: [v(i, nt), v(i + 1, nt)], tag: BoundaryTag::CutEnd });
+                facets.push(Facet {
+                    vertices: [v(i, 0), v(i + 1, 0)],
+                    tag: BoundaryTag::CutStart,
+                });
+                facets.push(Facet {
+                    vertices: [v(i, nt), v(i + 1, nt)],
+                    tag: BoundaryTag::CutEnd,
+                });
             }
         }
-        Ok(Mesh { points, cells, facets, sector: self.sector })
+        Ok(Mesh {
+            points,
+            cells,
+            facets,
+            sector: self.sector,
+        })
     }
 }

@@ -20,10 +20,15 @@ use std::path::Path;
 
 /// Reads a mesh from an MSH 4.1 file (ASCII or binary).
 pub fn read_msh(path: &Path) -> Result<Mesh, MeshError> {
-    let bytes =
-        std::fs::read(path).map_err(|e| MeshError::Read { path: path.display().to_string(), reason: e.to_string() })?;
+    let bytes = std::fs::read(path).map_err(|e| MeshError::Read {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
     parse_msh(&bytes).map_err(|e| match e {
-        MeshError::Msh(reason) => MeshError::Read { path: path.display().to_string(), reason },
+        MeshError::Msh(reason) => MeshError::Read {
+            path: path.display().to_string(),
+            reason,
+        },
         other => other,
     })
 }
@@ -31,16 +36,32 @@ pub fn read_msh(path: &Path) -> Result<Mesh, MeshError> {
 /// Parses the bytes of an MSH 4.1 file.
 pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
     let names = physical_names(bytes)?;
-    let msh = mshio::parse_msh_bytes(bytes).map_err(|e| MeshError::Msh(format!("not a valid MSH 4.1 file: {e}")))?;
-    let entities = msh.data.entities.as_ref().ok_or_else(|| MeshError::Msh("no $Entities section".into()))?;
-    let nodes = msh.data.nodes.as_ref().ok_or_else(|| MeshError::Msh("no $Nodes section".into()))?;
-    let elements = msh.data.elements.as_ref().ok_or_else(|| MeshError::Msh("no $Elements section".into()))?;
+    let msh = mshio::parse_msh_bytes(bytes)
+        .map_err(|e| MeshError::Msh(format!("not a valid MSH 4.1 file: {e}")))?;
+    let entities = msh
+        .data
+        .entities
+        .as_ref()
+        .ok_or_else(|| MeshError::Msh("no $Entities section".into()))?;
+    let nodes = msh
+        .data
+        .nodes
+        .as_ref()
+        .ok_or_else(|| MeshError::Msh("no $Nodes section".into()))?;
+    let elements = msh
+        .data
+        .elements
+        .as_ref()
+        .ok_or_else(|| MeshError::Msh("no $Elements section".into()))?;
 
     // Curve entity tag -> boundary tag, through the physical groups' names.
     let mut curve_face: HashMap<i32, BoundaryTag> = HashMap::new();
     for c in &entities.curves {
         for ptag in &c.physical_tags {
-            if let Some(t) = names.get(&(1, *ptag)).and_then(|n| BoundaryTag::from_name(n)) {
+            if let Some(t) = names
+                .get(&(1, *ptag))
+                .and_then(|n| BoundaryTag::from_name(n))
+            {
                 curve_face.insert(c.tag, t);
             }
         }
@@ -54,7 +75,9 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
         let base = points.len();
         let mut tags: Vec<(u64, usize)> = match &block.node_tags {
             Some(map) => map.iter().map(|(&t, &i)| (t, i)).collect(),
-            None => (0..block.nodes.len()).map(|i| (next_tag + i as u64, i)).collect(),
+            None => (0..block.nodes.len())
+                .map(|i| (next_tag + i as u64, i))
+                .collect(),
         };
         tags.sort_unstable();
         next_tag += block.nodes.len() as u64;
@@ -63,13 +86,19 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
         }
         for n in &block.nodes {
             if n.z.abs() > 1e-12 * (1.0 + n.x.abs() + n.y.abs()) {
-                return Err(MeshError::Msh(format!("node at ({}, {}, {}) is not in the plane z = 0", n.x, n.y, n.z)));
+                return Err(MeshError::Msh(format!(
+                    "node at ({}, {}, {}) is not in the plane z = 0",
+                    n.x, n.y, n.z
+                )));
             }
             points.push([n.x, n.y]);
         }
     }
     let lookup = |t: &u64| {
-        index_of_tag.get(t).copied().ok_or_else(|| MeshError::Msh(format!("element refers to unknown node tag {t}")))
+        index_of_tag
+            .get(t)
+            .copied()
+            .ok_or_else(|| MeshError::Msh(format!("element refers to unknown node tag {t}")))
     };
 
     let mut cells = Vec::new();
@@ -78,7 +107,11 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
         match (block.entity_dim, block.element_type) {
             (2, ElementType::Tri3) => {
                 for e in &block.elements {
-                    cells.push([lookup(&e.nodes[0])?, lookup(&e.nodes[1])?, lookup(&e.nodes[2])?]);
+                    cells.push([
+                        lookup(&e.nodes[0])?,
+                        lookup(&e.nodes[1])?,
+                        lookup(&e.nodes[2])?,
+                    ]);
                 }
             }
             (2, other) => {
@@ -89,7 +122,10 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
             (1, ElementType::Lin2) => {
                 if let Some(&tag) = curve_face.get(&block.entity_tag) {
                     for e in &block.elements {
-                        facets.push(Facet { vertices: [lookup(&e.nodes[0])?, lookup(&e.nodes[1])?], tag });
+                        facets.push(Facet {
+                            vertices: [lookup(&e.nodes[0])?, lookup(&e.nodes[1])?],
+                            tag,
+                        });
                     }
                 }
             }
@@ -97,7 +133,9 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
         }
     }
     if cells.is_empty() {
-        return Err(MeshError::Msh("no 3-node triangles: is the wall in a physical surface group?".into()));
+        return Err(MeshError::Msh(
+            "no 3-node triangles: is the wall in a physical surface group?".into(),
+        ));
     }
 
     // Drop vertices no cell uses, keeping the order of the others.
@@ -120,28 +158,43 @@ pub fn parse_msh(bytes: &[u8]) -> Result<Mesh, MeshError> {
     for f in facets.iter_mut() {
         for v in f.vertices.iter_mut() {
             if new_index[*v] == usize::MAX {
-                return Err(MeshError::Msh(format!("facet on '{}' uses a node of no triangle", f.tag.name())));
+                return Err(MeshError::Msh(format!(
+                    "facet on '{}' uses a node of no triangle",
+                    f.tag.name()
+                )));
             }
             *v = new_index[*v];
         }
     }
-    let clockwise = cells.iter().filter(|t| signed_area(&[kept[t[0]], kept[t[1]], kept[t[2]]]) < 0.0).count();
+    let clockwise = cells
+        .iter()
+        .filter(|t| signed_area(&[kept[t[0]], kept[t[1]], kept[t[2]]]) < 0.0)
+        .count();
     if clockwise == cells.len() {
         cells.iter_mut().for_each(|t| t.swap(1, 2));
     }
-    Ok(Mesh { points: kept, cells, facets, sector: None })
+    Ok(Mesh {
+        points: kept,
+        cells,
+        facets,
+        sector: None,
+    })
 }
 
 /// `(dim, tag) -> name` from the `$PhysicalNames` section (ASCII in both MSH encodings).
 fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, MeshError> {
     let mut names = HashMap::new();
-    let Some(start) = find(bytes, b"$PhysicalNames") else { return Ok(names) };
+    let Some(start) = find(bytes, b"$PhysicalNames") else {
+        return Ok(names);
+    };
     let end = find(&bytes[start..], b"$EndPhysicalNames")
         .ok_or_else(|| MeshError::Msh("$PhysicalNames has no $EndPhysicalNames".into()))?;
     let text = String::from_utf8_lossy(&bytes[start..start + end]);
     for line in text.lines().skip(2) {
         let mut it = line.trim().splitn(3, char::is_whitespace);
-        let (Some(d), Some(t), Some(n)) = (it.next(), it.next(), it.next()) else { continue };
+        let (Some(d), Some(t), Some(n)) = (it.next(), it.next(), it.next()) else {
+            continue;
+        };
         let (Ok(d), Ok(t)) = (d.parse::<i32>(), t.parse::<i32>()) else {
             return Err(MeshError::Msh(format!("bad $PhysicalNames line '{line}'")));
         };
@@ -156,8 +209,15 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
 
 /// The faces a mesh has facets on, in a fixed order, with their curve / physical tags (1, 2, ...).
 fn faces_present(mesh: &Mesh) -> Vec<BoundaryTag> {
-    let all = [BoundaryTag::Inner, BoundaryTag::Outer, BoundaryTag::CutStart, BoundaryTag::CutEnd];
-    all.into_iter().filter(|t| mesh.facets.iter().any(|f| f.tag == *t)).collect()
+    let all = [
+        BoundaryTag::Inner,
+        BoundaryTag::Outer,
+        BoundaryTag::CutStart,
+        BoundaryTag::CutEnd,
+    ];
+    all.into_iter()
+        .filter(|t| mesh.facets.iter().any(|f| f.tag == *t))
+        .collect()
 }
 
 /// The mesh as ASCII MSH 4.1 text.
@@ -178,12 +238,34 @@ pub fn to_msh_string(mesh: &Mesh) -> String {
     for (i, f) in faces.iter().enumerate() {
         let _ = writeln!(s, "1 {} \"{}\"", i + 1, f.name());
     }
-    let _ = writeln!(s, "2 {WALL} \"wall\"\n$EndPhysicalNames\n$Entities\n0 {} 1 0", faces.len());
+    let _ = writeln!(
+        s,
+        "2 {WALL} \"wall\"\n$EndPhysicalNames\n$Entities\n0 {} 1 0",
+        faces.len()
+    );
     for i in 0..faces.len() {
-        let _ = writeln!(s, "{} {} {} 0 {} {} 0 1 {} 0", i + 1, lo[0], lo[1], hi[0], hi[1], i + 1);
+        let _ = writeln!(
+            s,
+            "{} {} {} 0 {} {} 0 1 {} 0",
+            i + 1,
+            lo[0],
+            lo[1],
+            hi[0],
+            hi[1],
+            i + 1
+        );
     }
     let curves: Vec<String> = (1..=faces.len()).map(|i| i.to_string()).collect();
-    let _ = writeln!(s, "1 {} {} 0 {} {} 0 1 {WALL} {} {}", lo[0], lo[1], hi[0], hi[1], faces.len(), curves.join(" "));
+    let _ = writeln!(
+        s,
+        "1 {} {} 0 {} {} 0 1 {WALL} {} {}",
+        lo[0],
+        lo[1],
+        hi[0],
+        hi[1],
+        faces.len(),
+        curves.join(" ")
+    );
     let _ = writeln!(s, "$EndEntities\n$Nodes\n1 {n} 1 {n}\n2 1 0 {n}");
     for v in 0..n {
         let _ = writeln!(s, "{}", v + 1);
@@ -192,7 +274,11 @@ pub fn to_msh_string(mesh: &Mesh) -> String {
         let _ = writeln!(s, "{} {} 0", p[0], p[1]);
     }
     let total = mesh.facets.len() + mesh.num_cells();
-    let _ = writeln!(s, "$EndNodes\n$Elements\n{} {total} 1 {total}", faces.len() + 1);
+    let _ = writeln!(
+        s,
+        "$EndNodes\n$Elements\n{} {total} 1 {total}",
+        faces.len() + 1
+    );
     let mut tag = 1;
     for (i, face) in faces.iter().enumerate() {
         let on: Vec<&Facet> = mesh.facets.iter().filter(|f| f.tag == *face).collect();
@@ -213,6 +299,8 @@ pub fn to_msh_string(mesh: &Mesh) -> String {
 
 /// Writes the mesh as ASCII MSH 4.1.
 pub fn write_msh(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
-    std::fs::write(path, to_msh_string(mesh))
-        .map_err(|e| MeshError::Write { path: path.display().to_string(), reason: e.to_string() })
+    std::fs::write(path, to_msh_string(mesh)).map_err(|e| MeshError::Write {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
 }

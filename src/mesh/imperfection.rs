@@ -20,7 +20,11 @@ pub fn radial_imperfection(
     r_free: f64,
     r_clamped: f64,
 ) -> Result<Mesh, MeshError> {
-    if !(amplitude.is_finite() && r_free.is_finite() && r_clamped.is_finite() && r_free != r_clamped) {
+    if !(amplitude.is_finite()
+        && r_free.is_finite()
+        && r_clamped.is_finite()
+        && r_free != r_clamped)
+    {
         return Err(MeshError::Parameter {
             name: "imperfection",
             value: amplitude,
@@ -40,7 +44,8 @@ pub fn radial_imperfection(
         return Err(MeshError::Parameter {
             name: "imperfection",
             value: amplitude,
-            why: "the imperfection inverts a cell: use a smaller amplitude or a coarser radial mesh",
+            why:
+                "the imperfection inverts a cell: use a smaller amplitude or a coarser radial mesh",
         });
     }
     Ok(moved)

@@ -46,8 +46,14 @@ impl BoundaryTag {
 
     /// The tag named `name` in an MSH file (case-insensitive), if it is one of ours.
     pub fn from_name(name: &str) -> Option<Self> {
-        let all = [BoundaryTag::Inner, BoundaryTag::Outer, BoundaryTag::CutStart, BoundaryTag::CutEnd];
-        all.into_iter().find(|t| t.name().eq_ignore_ascii_case(name.trim()))
+        let all = [
+            BoundaryTag::Inner,
+            BoundaryTag::Outer,
+            BoundaryTag::CutStart,
+            BoundaryTag::CutEnd,
+        ];
+        all.into_iter()
+            .find(|t| t.name().eq_ignore_ascii_case(name.trim()))
     }
 }
 
@@ -94,7 +100,12 @@ impl Mesh {
 
     /// The sorted, deduplicated vertices of the facets tagged `tag`.
     pub fn face_vertices(&self, tag: BoundaryTag) -> Vec<usize> {
-        let mut v: Vec<usize> = self.facets.iter().filter(|f| f.tag == tag).flat_map(|f| f.vertices).collect();
+        let mut v: Vec<usize> = self
+            .facets
+            .iter()
+            .filter(|f| f.tag == tag)
+            .flat_map(|f| f.vertices)
+            .collect();
         v.sort_unstable();
         v.dedup();
         v

@@ -20,7 +20,10 @@ pub struct Partition {
 impl Partition {
     /// One part holding every cell.
     pub fn serial(mesh: &Mesh) -> Self {
-        Partition { parts: 1, part_of_cell: vec![0; mesh.num_cells()] }
+        Partition {
+            parts: 1,
+            part_of_cell: vec![0; mesh.num_cells()],
+        }
     }
 
     /// K angular blocks of (nearly) equal cell counts.
@@ -36,7 +39,10 @@ impl Partition {
         let idx: Vec<usize> = order.into_iter().map(|(_, c)| c).collect();
         let mut part_of_cell = vec![0; mesh.num_cells()];
         split_evenly(&idx, parts, 0, &mut part_of_cell);
-        Ok(Partition { parts, part_of_cell })
+        Ok(Partition {
+            parts,
+            part_of_cell,
+        })
     }
 
     /// K parts by recursive coordinate bisection of the cell centroids.
@@ -46,18 +52,27 @@ impl Partition {
         let mut part_of_cell = vec![0; mesh.num_cells()];
         let mut idx: Vec<usize> = (0..mesh.num_cells()).collect();
         bisect(&centroids, &mut idx, parts, 0, &mut part_of_cell);
-        Ok(Partition { parts, part_of_cell })
+        Ok(Partition {
+            parts,
+            part_of_cell,
+        })
     }
 
     /// The cells of part `p`, in increasing order.
     pub fn cells_of(&self, p: usize) -> Vec<usize> {
-        (0..self.part_of_cell.len()).filter(|&c| self.part_of_cell[c] == p).collect()
+        (0..self.part_of_cell.len())
+            .filter(|&c| self.part_of_cell[c] == p)
+            .collect()
     }
 }
 
 fn check(mesh: &Mesh, parts: usize) -> Result<(), MeshError> {
     if parts == 0 || parts > mesh.num_cells() {
-        return Err(MeshError::Partition { cells: mesh.num_cells(), parts, why: "need 1 <= parts <= number of cells" });
+        return Err(MeshError::Partition {
+            cells: mesh.num_cells(),
+            parts,
+            why: "need 1 <= parts <= number of cells",
+        });
     }
     Ok(())
 }
@@ -66,7 +81,10 @@ fn centroids(mesh: &Mesh) -> Vec<[f64; 2]> {
     (0..mesh.num_cells())
         .map(|c| {
             let p = mesh.cell_points(c);
-            [(p[0][0] + p[1][0] + p[2][0]) / 3.0, (p[0][1] + p[1][1] + p[2][1]) / 3.0]
+            [
+                (p[0][0] + p[1][0] + p[2][0]) / 3.0,
+                (p[0][1] + p[1][1] + p[2][1]) / 3.0,
+            ]
         })
         .collect()
 }
@@ -85,8 +103,11 @@ fn bisect(x: &[[f64; 2]], idx: &mut [usize], parts: usize, first: usize, out: &m
         return;
     }
     let extent = |d: usize| {
-        let (lo, hi) =
-            idx.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(x[c][d]), h.max(x[c][d])));
+        let (lo, hi) = idx
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| {
+                (l.min(x[c][d]), h.max(x[c][d]))
+            });
         hi - lo
     };
     let d = if extent(0) >= extent(1) { 0 } else { 1 };

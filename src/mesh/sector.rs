@@ -74,10 +74,19 @@ impl NodeFrames {
             num_nodes: n,
             normal_constrained: Vec::new(),
         };
-        let Some(sector) = mesh.sector else { return Ok(identity) };
-        let (start, end) = (mesh.face_vertices(BoundaryTag::CutStart), mesh.face_vertices(BoundaryTag::CutEnd));
+        let Some(sector) = mesh.sector else {
+            return Ok(identity);
+        };
+        let (start, end) = (
+            mesh.face_vertices(BoundaryTag::CutStart),
+            mesh.face_vertices(BoundaryTag::CutEnd),
+        );
         if start.is_empty() || end.is_empty() {
-            return Err(MeshError::MissingFace(if start.is_empty() { "cut_start" } else { "cut_end" }));
+            return Err(MeshError::MissingFace(if start.is_empty() {
+                "cut_start"
+            } else {
+                "cut_end"
+            }));
         }
         let phi = sector.angle();
         match sector.cut {
@@ -124,11 +133,9 @@ impl NodeFrames {
                     start.iter().for_each(|&v| f[v] = true);
                     f
                 };
-                if let Some(c) = mesh
-                    .cells
-                    .iter()
-                    .position(|t| t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX))
-                {
+                if let Some(c) = mesh.cells.iter().position(|t| {
+                    t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX)
+                }) {
                     return Err(MeshError::Cut(format!(
                         "cell {c} touches both cut edges: use at least two cells across the sector"
                     )));
@@ -148,7 +155,12 @@ impl NodeFrames {
                         angle_of_vertex[v] = phi;
                     }
                 }
-                Ok(NodeFrames { node_of_vertex, angle_of_vertex, num_nodes: count, normal_constrained: Vec::new() })
+                Ok(NodeFrames {
+                    node_of_vertex,
+                    angle_of_vertex,
+                    num_nodes: count,
+                    normal_constrained: Vec::new(),
+                })
             }
         }
     }

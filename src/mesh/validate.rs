@@ -17,10 +17,16 @@ pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
     let n = mesh.num_vertices();
     for (c, t) in mesh.cells.iter().enumerate() {
         if let Some(&v) = t.iter().find(|&&v| v >= n) {
-            return Err(MeshError::VertexIndex { cell: c, vertex: v, count: n });
+            return Err(MeshError::VertexIndex {
+                cell: c,
+                vertex: v,
+                count: n,
+            });
         }
         let p = mesh.cell_points(c);
-        let h = (0..3).map(|i| (p[(i + 1) % 3][0] - p[i][0]).hypot(p[(i + 1) % 3][1] - p[i][1])).fold(0.0, f64::max);
+        let h = (0..3)
+            .map(|i| (p[(i + 1) % 3][0] - p[i][0]).hypot(p[(i + 1) % 3][1] - p[i][1]))
+            .fold(0.0, f64::max);
         let area = mesh.signed_area(c);
         if area.is_nan() || area.abs() <= 1e-10 * h * h {
             return Err(MeshError::Degenerate { cell: c, area, h });
@@ -46,7 +52,11 @@ pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
         }
         tagged.insert(key, f.tag);
     }
-    let mut boundary: Vec<[usize; 2]> = count.iter().filter(|(_, &c)| c == 1).map(|(&e, _)| e).collect();
+    let mut boundary: Vec<[usize; 2]> = count
+        .iter()
+        .filter(|(_, &c)| c == 1)
+        .map(|(&e, _)| e)
+        .collect();
     boundary.sort_unstable();
     if let Some(e) = boundary.iter().find(|e| !tagged.contains_key(*e)) {
         return Err(MeshError::UntaggedBoundary(e[0], e[1]));
@@ -72,11 +82,20 @@ pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
 /// The inner and outer face vertices lie at `tube.r_inner` and `tube.r_outer`.
 pub fn check_radii(mesh: &Mesh, tube: &Tube) -> Result<(), MeshError> {
     let tol = RADIUS_TOL;
-    for (tag, expected) in [(BoundaryTag::Inner, tube.r_inner), (BoundaryTag::Outer, tube.r_outer)] {
+    for (tag, expected) in [
+        (BoundaryTag::Inner, tube.r_inner),
+        (BoundaryTag::Outer, tube.r_outer),
+    ] {
         for v in mesh.face_vertices(tag) {
             let radius = mesh.points[v][0].hypot(mesh.points[v][1]);
             if (radius - expected).abs() > tol * tube.r_outer {
-                return Err(MeshError::Radius { face: tag.name(), vertex: v, radius, expected, tol });
+                return Err(MeshError::Radius {
+                    face: tag.name(),
+                    vertex: v,
+                    radius,
+                    expected,
+                    tol,
+                });
             }
         }
     }

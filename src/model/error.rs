@@ -17,7 +17,11 @@ pub enum ModelError {
     #[error("invalid radii: need 0 < r_inner < r_outer, both finite (got r_inner = {}, r_outer = {})", fmt_num(*ri), fmt_num(*ro))]
     Radii { ri: f64, ro: f64 },
     #[error("invalid {name}: {} (must be finite{extra})", fmt_num(*value))]
-    Parameter { name: &'static str, value: f64, extra: &'static str },
+    Parameter {
+        name: &'static str,
+        value: f64,
+        extra: &'static str,
+    },
     #[error("{0} = [] lists nothing to compute: give at least one (or leave the key out for the default)")]
     Empty(&'static str),
     #[error("unknown potential '{0}': use parabolic, logarithmic, exponential, or an expression in R, Ri, Ro, alpha, mu such as 'alpha*mu*R*(R-Ri)*(R-Ro)'")]

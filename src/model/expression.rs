@@ -32,8 +32,8 @@ use std::str::FromStr;
 pub const VARIABLES: [&str; 5] = ["R", "Ri", "Ro", "alpha", "mu"];
 /// The functions a potential expression may call.
 pub const FUNCTIONS: [&str; 17] = [
-    "sqrt", "exp", "ln", "log", "log10", "log2", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh",
-    "abs", "cbrt",
+    "sqrt", "exp", "ln", "log", "log10", "log2", "sin", "cos", "tan", "asin", "acos", "atan",
+    "sinh", "cosh", "tanh", "abs", "cbrt",
 ];
 /// The named constants.
 pub const CONSTANTS: [&str; 4] = ["pi", "PI", "π", "e"];
@@ -234,7 +234,11 @@ impl Node {
 
     fn unary(op: fn(Box<Node>) -> Op, a: Node) -> Node {
         let r = a.r;
-        Node { op: op(Box::new(a)), r }.folded()
+        Node {
+            op: op(Box::new(a)),
+            r,
+        }
+        .folded()
     }
 
     /// `make(self, other)`, folded when both are constants; x^n for integer constants n.
@@ -491,7 +495,8 @@ fn emit(n: &Node, code: &mut Vec<Ins>) {
         emit_plain(n, code);
         return;
     }
-    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, dd: Ins, dp: Ins, pd: Ins| match (a.r, b.r) {
+    let bin = |a: &Node, b: &Node, code: &mut Vec<Ins>, dd: Ins, dp: Ins, pd: Ins| match (a.r, b.r)
+    {
         (true, true) => {
             emit(a, code);
             emit(b, code);
@@ -522,7 +527,11 @@ fn emit(n: &Node, code: &mut Vec<Ins>) {
         Op::Pow(a, b) => bin(a, b, code, Ins::DPow, Ins::DPowP, Ins::PPowD),
         Op::PowI(a, k) => {
             emit(a, code);
-            code.push(if *k == 2 { Ins::DSquare } else { Ins::DPowI(*k) });
+            code.push(if *k == 2 {
+                Ins::DSquare
+            } else {
+                Ins::DPowI(*k)
+            });
         }
         Op::Fun(f, _, a) => {
             emit(a, code);
@@ -679,7 +688,10 @@ fn compile_tree(text: &str) -> Option<Node> {
 }
 
 // Decimal numbers with an optional exponent: 2, 0.5, .5, 2., 1e-3, 2E+1.
-literal_matcher_from_pattern!(NumberMatcher, r"^(([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+literal_matcher_from_pattern!(
+    NumberMatcher,
+    r"^(([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?)"
+);
 
 type JetExpr = FlatEx<Jet, JetOps, NumberMatcher>;
 
@@ -711,19 +723,18 @@ fn compile(text: &str, whole: &str) -> Result<(JetExpr, Vec<usize>), ModelError>
             "{e} (please report this expression: restube's own check let it through)"
         ))
     })?;
-    let slots = expr
-        .var_names()
-        .iter()
-        .map(|v| {
-            VARIABLES
-                .iter()
-                .position(|k| k == v)
-                .ok_or_else(|| ModelError::ExpressionVariable {
-                    expr: whole.to_string(),
-                    var: v.clone(),
+    let slots =
+        expr.var_names()
+            .iter()
+            .map(|v| {
+                VARIABLES.iter().position(|k| k == v).ok_or_else(|| {
+                    ModelError::ExpressionVariable {
+                        expr: whole.to_string(),
+                        var: v.clone(),
+                    }
                 })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+            })
+            .collect::<Result<Vec<_>, _>>()?;
     Ok((expr, slots))
 }
 
@@ -742,8 +753,14 @@ fn eval_jet(expr: &JetExpr, slots: &[usize], vals: &[f64; 5]) -> Dual2_64 {
 /// The compiled tree gives exmex's f, f', f'' (to rounding: the two associate sums and products
 /// differently) at sample points of a few tubes and amplitudes; NaN where exmex has NaN.
 fn agrees_with_exmex(tree: &Tape, expr: &JetExpr, slots: &[usize]) -> bool {
-    let close = |a: f64, b: f64| (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-9 * (a.abs() + b.abs());
-    for (ri, ro, alpha, mu) in [(1.0, 2.0, 1.3, 1.0), (0.5, 3.2, -0.7, 2.5), (2.0, 2.5, 10.0, 0.3)] {
+    let close = |a: f64, b: f64| {
+        (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-9 * (a.abs() + b.abs())
+    };
+    for (ri, ro, alpha, mu) in [
+        (1.0, 2.0, 1.3, 1.0),
+        (0.5, 3.2, -0.7, 2.5),
+        (2.0, 2.5, 10.0, 0.3),
+    ] {
         for k in 0..=6 {
             let r: f64 = ri + (ro - ri) * f64::from(k) / 6.0;
             let vals = [r, ri, ro, alpha, mu];
@@ -812,7 +829,14 @@ impl UserPotential {
         let n = 512;
         let at = |i: usize| tube.r_inner + tube.thickness() * i as f64 / n as f64;
         for (text, expr, slots) in &self.abs_args {
-            let g = |r: f64| eval_jet(expr, slots, &[r, tube.r_inner, tube.r_outer, alpha, tube.mu]).re;
+            let g = |r: f64| {
+                eval_jet(
+                    expr,
+                    slots,
+                    &[r, tube.r_inner, tube.r_outer, alpha, tube.mu],
+                )
+                .re
+            };
             for i in 0..n {
                 let (mut lo, mut hi) = (at(i), at(i + 1));
                 if (g(lo) < 0.0) == (g(hi) < 0.0) {
@@ -923,7 +947,8 @@ fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, String> {
                 }
             }
             let s: String = chars[start..i].iter().map(|c| c.1).collect();
-            if s.parse::<f64>().is_err() || s.chars().filter(|&c| c == '.').count() > 1 || s == "." {
+            if s.parse::<f64>().is_err() || s.chars().filter(|&c| c == '.').count() > 1 || s == "."
+            {
                 return Err(format!(
                     "malformed number '{s}' at position {col} (numbers look like 2, 0.5, 1e-3)"
                 ));
@@ -934,7 +959,10 @@ fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, String> {
             while i < chars.len() && (chars[i].1.is_alphanumeric() || chars[i].1 == '_') {
                 i += 1;
             }
-            out.push((col, Tok::Name(chars[start..i].iter().map(|c| c.1).collect())));
+            out.push((
+                col,
+                Tok::Name(chars[start..i].iter().map(|c| c.1).collect()),
+            ));
         } else if "+-*/^".contains(c) {
             out.push((col, Tok::Op(c)));
             i += 1;
@@ -951,7 +979,9 @@ fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, String> {
                 '|' => " (write abs(x) for |x|)",
                 _ => "",
             };
-            return Err(format!("unexpected character '{c}' at position {col}{hint}"));
+            return Err(format!(
+                "unexpected character '{c}' at position {col}{hint}"
+            ));
         }
     }
     Ok(out)
@@ -978,7 +1008,11 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
         return Err("the expression is empty".into());
     }
     let functions = FUNCTIONS.join(", ");
-    let byte_of = |col: usize| text.char_indices().nth(col - 1).map_or(text.len(), |(b, _)| b);
+    let byte_of = |col: usize| {
+        text.char_indices()
+            .nth(col - 1)
+            .map_or(text.len(), |(b, _)| b)
+    };
     let mut levels = vec![Level {
         open: 0,
         abs_start: None,
@@ -1051,7 +1085,9 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
         } else {
             match t {
                 Tok::Op(o) => {
-                    let level = levels.last_mut().expect("the outermost level is never popped");
+                    let level = levels
+                        .last_mut()
+                        .expect("the outermost level is never popped");
                     if *o == '^' {
                         if let Some(p) = level.power_at {
                             return Err(format!(
@@ -1070,7 +1106,9 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
                     }
                     let level = levels.pop().expect("checked above");
                     if let Some(b) = level.abs_start {
-                        spans.abs_arguments.push(text[b..byte_of(col)].trim().to_string());
+                        spans
+                            .abs_arguments
+                            .push(text[b..byte_of(col)].trim().to_string());
                     }
                     if level.unary_before && next == Some(&Tok::Op('^')) {
                         return Err(format!(
@@ -1091,7 +1129,10 @@ pub fn diagnose(text: &str) -> Result<Spans, String> {
         return Err("the expression ends with an operator: an operand is missing".into());
     }
     if levels.len() > 1 {
-        return Err(format!("unclosed '(' at position {}", levels[levels.len() - 1].open));
+        return Err(format!(
+            "unclosed '(' at position {}",
+            levels[levels.len() - 1].open
+        ));
     }
     Ok(spans)
 }
@@ -1110,7 +1151,8 @@ mod tests {
 
     #[test]
     fn derivatives_are_exact() {
-        let p = UserPotential::parse("alpha*mu*R*(R-Ri)*(R-Ro)^2/Ri^3 + 1e-3*sin(pi*R)^2*0").unwrap();
+        let p =
+            UserPotential::parse("alpha*mu*R*(R-Ri)*(R-Ro)^2/Ri^3 + 1e-3*sin(pi*R)^2*0").unwrap();
         let r = 1.3;
         let v = p.eval(&tube(), 2.0, r);
         let f = |r: f64| 2.0 * r * (r - 1.0) * (r - 2.0) * (r - 2.0);

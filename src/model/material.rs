@@ -31,7 +31,12 @@ impl MaterialPoint {
         let et = Matrix2::new(sn * sn, -c * sn, -c * sn, c * c);
         let tau = er * s.tau_rr + et * s.tau_tt;
         let a = er * s.d_rr + et * s.d_tt;
-        MaterialPoint { tau, a, psi1: s.psi1, mu }
+        MaterialPoint {
+            tau,
+            a,
+            psi1: s.psi1,
+            mu,
+        }
     }
 
     /// W(F) = 1/2 tr(A F^T F) - mu.

@@ -12,7 +12,7 @@ mod tube;
 
 pub use error::{fmt_num, ModelError};
 pub use expression::UserPotential;
-pub use material::{MaterialPoint, neo_hookean_energy};
+pub use material::{neo_hookean_energy, MaterialPoint};
 pub use potential::{Potential, PotentialValues};
 pub use residual_stress::LocalStress;
 pub use tube::Tube;

@@ -52,7 +52,11 @@ impl Potential {
 
     /// The three built-in potentials, in the paper's order.
     pub fn builtins() -> [Potential; 3] {
-        [Potential::Parabolic, Potential::Logarithmic, Potential::Exponential]
+        [
+            Potential::Parabolic,
+            Potential::Logarithmic,
+            Potential::Exponential,
+        ]
     }
 
     /// Checks that this potential can describe `tube`: a user expression must be finite in the wall
@@ -60,7 +64,11 @@ impl Potential {
     pub fn validate(&self, tube: &Tube, alpha: f64) -> Result<(), ModelError> {
         tube.validate()?;
         if !alpha.is_finite() {
-            return Err(ModelError::Parameter { name: "alpha", value: alpha, extra: "" });
+            return Err(ModelError::Parameter {
+                name: "alpha",
+                value: alpha,
+                extra: "",
+            });
         }
         match self {
             Potential::User(u) => u.check_traction_free(tube, alpha),
@@ -103,7 +111,8 @@ impl Potential {
                 PotentialValues {
                     f: s * r * e1 * e2,
                     df: s * (e1 * e2 + r * (d1 * e2 + e1 * d2)),
-                    ddf: s * (2.0 * (d1 * e2 + e1 * d2) + r * (dd1 * e2 + 2.0 * d1 * d2 + e1 * dd2)),
+                    ddf: s
+                        * (2.0 * (d1 * e2 + e1 * d2) + r * (dd1 * e2 + 2.0 * d1 * d2 + e1 * dd2)),
                 }
             }
             Potential::User(u) => u.eval(tube, alpha, r),

@@ -32,7 +32,11 @@ impl LocalStress {
         let x = a - b;
         let root = x.hypot(2.0 * mu);
         let sum = a + b;
-        let psi1 = if sum > 0.0 { (mu * mu - a * b) / (root + sum) } else { 0.25 * (root - sum) };
+        let psi1 = if sum > 0.0 {
+            (mu * mu - a * b) / (root + sum)
+        } else {
+            0.25 * (root - sum)
+        };
         // d_rr = (x + root)/2 and d_tt = (root - x)/2, each in its cancellation-free form.
         let (d_rr, d_tt) = if x >= 0.0 {
             let d = 0.5 * (x + root);
@@ -41,6 +45,12 @@ impl LocalStress {
             let d = 0.5 * (root - x);
             (mu * mu / d, d)
         };
-        LocalStress { tau_rr, tau_tt, psi1, d_rr, d_tt }
+        LocalStress {
+            tau_rr,
+            tau_tt,
+            psi1,
+            d_rr,
+            d_tt,
+        }
     }
 }

@@ -18,7 +18,11 @@ fn default_mu() -> f64 {
 impl Tube {
     /// A validated tube: `0 < r_inner < r_outer < inf`, `mu > 0`.
     pub fn new(r_inner: f64, r_outer: f64, mu: f64) -> Result<Self, ModelError> {
-        let t = Tube { r_inner, r_outer, mu };
+        let t = Tube {
+            r_inner,
+            r_outer,
+            mu,
+        };
         t.validate()?;
         Ok(t)
     }

@@ -41,7 +41,9 @@ struct Diagram<'a> {
 fn extent(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -65,7 +67,10 @@ impl Figure for Diagram<'_> {
         let (x0, x1) = extent(xs);
         let (y0, y1) = extent(ys);
         let mut chart = ChartBuilder::on(root)
-            .caption(format!("{} (solid: stable, dashed: unstable)", self.title), ("sans-serif", 18))
+            .caption(
+                format!("{} (solid: stable, dashed: unstable)", self.title),
+                ("sans-serif", 18),
+            )
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(70)
@@ -80,28 +85,45 @@ impl Figure for Diagram<'_> {
             .map_err(e)?;
         for (i, c) in self.curves.iter().enumerate() {
             let color = PALETTE[i % PALETTE.len()];
-            let pts: Vec<(f64, f64)> = c.alpha.iter().copied().zip(c.value.iter().copied()).collect();
+            let pts: Vec<(f64, f64)> = c
+                .alpha
+                .iter()
+                .copied()
+                .zip(c.value.iter().copied())
+                .collect();
             // Consecutive points of equal stability as one run; unstable runs dashed.
             let mut start = 0;
             while start + 1 < pts.len() {
                 let mut end = start + 1;
-                while end + 1 < pts.len() && c.stable[end] == c.stable[start] && c.stable[end + 1] == c.stable[start] {
+                while end + 1 < pts.len()
+                    && c.stable[end] == c.stable[start]
+                    && c.stable[end + 1] == c.stable[start]
+                {
                     end += 1;
                 }
                 let seg = pts[start..=end].to_vec();
                 if c.stable[start] && c.stable[end] {
-                    chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(e)?;
+                    chart
+                        .draw_series(LineSeries::new(seg, color.stroke_width(2)))
+                        .map_err(e)?;
                 } else {
-                    chart.draw_series(DashedLineSeries::new(seg, 6, 4, color.stroke_width(2))).map_err(e)?;
+                    chart
+                        .draw_series(DashedLineSeries::new(seg, 6, 4, color.stroke_width(2)))
+                        .map_err(e)?;
                 }
                 start = end;
             }
             // The legend entry (a point off the chart is not drawn).
             chart
-                .draw_series(std::iter::once(PathElement::new(Vec::<(f64, f64)>::new(), color.stroke_width(2))))
+                .draw_series(std::iter::once(PathElement::new(
+                    Vec::<(f64, f64)>::new(),
+                    color.stroke_width(2),
+                )))
                 .map_err(e)?
                 .label(c.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
             if pts.len() == 1 {
                 chart
                     .draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
@@ -175,10 +197,18 @@ fn colour(t: f64) -> RGBColor {
     let lerp = |a: f64, b: f64, s: f64| (a + (b - a) * s).round() as u8;
     if t < 0.5 {
         let s = t / 0.5;
-        RGBColor(lerp(40.0, 245.0, s), lerp(80.0, 245.0, s), lerp(200.0, 245.0, s))
+        RGBColor(
+            lerp(40.0, 245.0, s),
+            lerp(80.0, 245.0, s),
+            lerp(200.0, 245.0, s),
+        )
     } else {
         let s = (t - 0.5) / 0.5;
-        RGBColor(lerp(245.0, 200.0, s), lerp(245.0, 40.0, s), lerp(245.0, 30.0, s))
+        RGBColor(
+            lerp(245.0, 200.0, s),
+            lerp(245.0, 40.0, s),
+            lerp(245.0, 30.0, s),
+        )
     }
 }
 
@@ -200,7 +230,10 @@ impl Figure for Tube<'_> {
             .build_cartesian_2d(-r..r, -r..r)
             .map_err(e)?;
         let v = &self.mesh.values;
-        let vmax = v.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(f64::MIN_POSITIVE);
+        let vmax = v
+            .iter()
+            .fold(0.0f64, |a, b| a.max(b.abs()))
+            .max(f64::MIN_POSITIVE);
         let at = |i: usize| (self.mesh.points[i][0], self.mesh.points[i][1]);
         chart
             .draw_series(self.mesh.triangles.iter().map(|t| {
@@ -234,7 +267,10 @@ impl Figure for Tube<'_> {
                 -vmax + 2.0 * vmax * i as f64 / n as f64,
                 -vmax + 2.0 * vmax * (i + 1) as f64 / n as f64,
             );
-            Rectangle::new([(0.0, a), (1.0, b)], colour((i as f64 + 0.5) / n as f64).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                colour((i as f64 + 0.5) / n as f64).filled(),
+            )
         }))
         .map_err(e)?;
         Ok(())
@@ -242,8 +278,16 @@ impl Figure for Tube<'_> {
 }
 
 /// The deformed tube coloured by `mesh.values` with a colour bar: `<stem>.png` and `.svg`.
-pub fn deformed_tube(stem: &Path, title: &str, legend: &str, mesh: &ColouredMesh) -> Result<Vec<PathBuf>, OutputError> {
-    if mesh.triangles.iter().any(|t| t.iter().any(|&i| i >= mesh.points.len()))
+pub fn deformed_tube(
+    stem: &Path,
+    title: &str,
+    legend: &str,
+    mesh: &ColouredMesh,
+) -> Result<Vec<PathBuf>, OutputError> {
+    if mesh
+        .triangles
+        .iter()
+        .any(|t| t.iter().any(|&i| i >= mesh.points.len()))
         || mesh.values.len() != mesh.points.len()
     {
         return Err(OutputError::Figure {
@@ -251,5 +295,13 @@ pub fn deformed_tube(stem: &Path, title: &str, legend: &str, mesh: &ColouredMesh
             message: "triangles or values do not match the points".into(),
         });
     }
-    both(stem, (760, 660), &Tube { title, legend, mesh })
+    both(
+        stem,
+        (760, 660),
+        &Tube {
+            title,
+            legend,
+            mesh,
+        },
+    )
 }

@@ -41,10 +41,16 @@ pub struct Column {
 
 impl Column {
     pub const fn real(name: &'static str) -> Self {
-        Column { name, integer: false }
+        Column {
+            name,
+            integer: false,
+        }
     }
     pub const fn integer(name: &'static str) -> Self {
-        Column { name, integer: true }
+        Column {
+            name,
+            integer: true,
+        }
     }
 }
 
@@ -142,14 +148,26 @@ impl BranchFile {
         let [h5, xdmf, csv] = Self::paths(stem);
         let n = mesh.nodes.len();
         let k = mesh.cells.first().map_or(3, |c| c.len());
-        if mesh.cells.iter().any(|c| c.len() != k || c.iter().any(|&v| v >= n)) || !(k == 3 || k == 6) {
-            return Err(h5err(&h5, "cells must all have 3 (or all 6) nodes that exist"));
+        if mesh
+            .cells
+            .iter()
+            .any(|c| c.len() != k || c.iter().any(|&v| v >= n))
+            || !(k == 3 || k == 6)
+        {
+            return Err(h5err(
+                &h5,
+                "cells must all have 3 (or all 6) nodes that exist",
+            ));
         }
         let e = |e| h5err(&h5, e);
         let file = hdf5::File::create(&h5).map_err(e)?;
         let g = file.create_group("mesh").map_err(e)?;
         let geometry: Vec<f64> = mesh.nodes.iter().flat_map(|p| *p).collect();
-        let topology: Vec<i64> = mesh.cells.iter().flat_map(|c| c.iter().map(|&v| v as i64)).collect();
+        let topology: Vec<i64> = mesh
+            .cells
+            .iter()
+            .flat_map(|c| c.iter().map(|&v| v as i64))
+            .collect();
         g.new_dataset::<f64>()
             .shape([n, 2])
             .create("geometry")
@@ -187,7 +205,10 @@ impl BranchFile {
         steps
             .new_dataset::<f64>()
             .chunk([16, layout.spectrum.max(1)])
-            .shape((hdf5::Extent::resizable(0), hdf5::Extent::fixed(layout.spectrum.max(1))))
+            .shape((
+                hdf5::Extent::resizable(0),
+                hdf5::Extent::fixed(layout.spectrum.max(1)),
+            ))
             .create("spectrum")
             .map_err(e)?;
         file.create_group("fields").map_err(e)?;
@@ -224,26 +245,37 @@ impl BranchFile {
         for name in file.attr_names().map_err(e)? {
             attributes.push((name.clone(), read_attribute(&file, &name).map_err(e)?));
         }
-        let read_columns = |group: &str, columns: &[Column], count: usize| -> Result<Vec<Vec<f64>>, OutputError> {
-            let mut cols = Vec::new();
-            for c in columns {
-                let d = file.dataset(&format!("{group}/{}", c.name)).map_err(e)?;
-                if d.shape()[0] < count {
-                    return Err(h5err(
-                        &h5,
-                        format!("{group}/{} has {} values for {count} completed", c.name, d.shape()[0]),
-                    ));
+        let read_columns =
+            |group: &str, columns: &[Column], count: usize| -> Result<Vec<Vec<f64>>, OutputError> {
+                let mut cols = Vec::new();
+                for c in columns {
+                    let d = file.dataset(&format!("{group}/{}", c.name)).map_err(e)?;
+                    if d.shape()[0] < count {
+                        return Err(h5err(
+                            &h5,
+                            format!(
+                                "{group}/{} has {} values for {count} completed",
+                                c.name,
+                                d.shape()[0]
+                            ),
+                        ));
+                    }
+                    d.resize(count).map_err(e)?;
+                    let v: Vec<f64> = if c.integer {
+                        d.read_raw::<i64>()
+                            .map_err(e)?
+                            .into_iter()
+                            .map(|x| x as f64)
+                            .collect()
+                    } else {
+                        d.read_raw::<f64>().map_err(e)?
+                    };
+                    cols.push(v);
                 }
-                d.resize(count).map_err(e)?;
-                let v: Vec<f64> = if c.integer {
-                    d.read_raw::<i64>().map_err(e)?.into_iter().map(|x| x as f64).collect()
-                } else {
-                    d.read_raw::<f64>().map_err(e)?
-                };
-                cols.push(v);
-            }
-            Ok((0..count).map(|i| cols.iter().map(|c| c[i]).collect()).collect())
-        };
+                Ok((0..count)
+                    .map(|i| cols.iter().map(|c| c[i]).collect())
+                    .collect())
+            };
         let steps = read_columns("steps", &layout.steps, completed)?;
         let events = read_columns("events", &layout.events, completed_events)?;
         let spec = file.dataset("steps/spectrum").map_err(e)?;
@@ -307,11 +339,20 @@ impl BranchFile {
     }
 
     /// Appends one completed step: its columns (in the layout's order), spectrum and fields.
-    pub fn append(&mut self, row: &[f64], spectrum: &[f64], fields: &StepFields) -> Result<(), OutputError> {
+    pub fn append(
+        &mut self,
+        row: &[f64],
+        spectrum: &[f64],
+        fields: &StepFields,
+    ) -> Result<(), OutputError> {
         if row.len() != self.layout.steps.len() {
             return Err(h5err(
                 &self.h5,
-                format!("{} values for {} columns", row.len(), self.layout.steps.len()),
+                format!(
+                    "{} values for {} columns",
+                    row.len(),
+                    self.layout.steps.len()
+                ),
             ));
         }
         if fields.displacement.len() != self.nodes || fields.pressure.len() != self.nodes {
@@ -328,7 +369,11 @@ impl BranchFile {
         let e = |e| h5err(&self.h5, e);
         let file = hdf5::File::open_rw(&self.h5).map_err(e)?;
         let g = file.create_group(&field_group(step)).map_err(e)?;
-        let u: Vec<f64> = fields.displacement.iter().flat_map(|d| [d[0], d[1], 0.0]).collect();
+        let u: Vec<f64> = fields
+            .displacement
+            .iter()
+            .flat_map(|d| [d[0], d[1], 0.0])
+            .collect();
         g.new_dataset::<f64>()
             .shape([self.nodes, 3])
             .create("displacement")
@@ -365,7 +410,12 @@ impl BranchFile {
         let e = |e| h5err(&self.h5, e);
         let file = hdf5::File::open_rw(&self.h5).map_err(e)?;
         append_row(&file, "events", &self.layout.events, row, self.events).map_err(e)?;
-        write_attribute(&file, "completed_events", &Value::Integer(self.events as i64 + 1)).map_err(e)?;
+        write_attribute(
+            &file,
+            "completed_events",
+            &Value::Integer(self.events as i64 + 1),
+        )
+        .map_err(e)?;
         file.flush().map_err(e)?;
         self.events += 1;
         Ok(())
@@ -389,7 +439,13 @@ impl BranchFile {
     }
 
     fn csv_text(&self) -> String {
-        let mut t = self.layout.steps.iter().map(|c| c.name).collect::<Vec<_>>().join(",");
+        let mut t = self
+            .layout
+            .steps
+            .iter()
+            .map(|c| c.name)
+            .collect::<Vec<_>>()
+            .join(",");
         t.push('\n');
         for row in &self.rows {
             let cells: Vec<String> = row
@@ -432,7 +488,13 @@ impl BranchFile {
     }
 }
 
-fn append_row(file: &hdf5::File, group: &str, columns: &[Column], row: &[f64], at: usize) -> hdf5::Result<()> {
+fn append_row(
+    file: &hdf5::File,
+    group: &str,
+    columns: &[Column],
+    row: &[f64],
+    at: usize,
+) -> hdf5::Result<()> {
     for (c, v) in columns.iter().zip(row) {
         let d = file.dataset(&format!("{group}/{}", c.name))?;
         d.resize(at + 1)?;
@@ -453,8 +515,11 @@ fn write_attribute(file: &hdf5::File, name: &str, value: &Value) -> hdf5::Result
         Value::Real(v) => file.new_attr::<f64>().create(name)?.write_scalar(v),
         Value::Integer(v) => file.new_attr::<i64>().create(name)?.write_scalar(v),
         Value::Text(t) => {
-            let s = VarLenUnicode::from_str(t).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
-            file.new_attr::<VarLenUnicode>().create(name)?.write_scalar(&s)
+            let s = VarLenUnicode::from_str(t)
+                .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+            file.new_attr::<VarLenUnicode>()
+                .create(name)?
+                .write_scalar(&s)
         }
     }
 }
@@ -478,7 +543,10 @@ fn read_attribute(file: &hdf5::File, name: &str) -> hdf5::Result<Value> {
 impl Stored {
     /// The attribute `name`, if stored.
     pub fn attribute(&self, name: &str) -> Option<&Value> {
-        self.attributes.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+        self.attributes
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
     }
 }
 
@@ -532,10 +600,17 @@ mod tests {
             .unwrap();
         }
         f.add_event(&[2.25]).unwrap();
-        f.set_attribute("stop", &Value::Text("alpha_max".into())).unwrap();
+        f.set_attribute("stop", &Value::Text("alpha_max".into()))
+            .unwrap();
         let x = std::fs::read_to_string(f.xdmf_path()).unwrap();
-        assert!(x.contains("CollectionType=\"Temporal\"") && x.contains("run.h5:/fields/000002/displacement"));
-        assert!(x.contains("2.29999999999999982e0"), "alpha at full precision: {x}");
+        assert!(
+            x.contains("CollectionType=\"Temporal\"")
+                && x.contains("run.h5:/fields/000002/displacement")
+        );
+        assert!(
+            x.contains("2.29999999999999982e0"),
+            "alpha at full precision: {x}"
+        );
         let csv = std::fs::read_to_string(f.csv_path()).unwrap();
         assert_eq!(csv.lines().next(), Some("step,alpha"));
         assert!(csv.lines().nth(1).unwrap().starts_with("0,2.5e0"), "{csv}");
@@ -547,12 +622,21 @@ mod tests {
         }
         let (g, stored) = BranchFile::open(&stem, layout()).unwrap();
         assert_eq!(g.steps(), 3);
-        assert_eq!(stored.steps, vec![vec![0.0, 2.5], vec![1.0, 2.4], vec![2.0, 2.3]]);
+        assert_eq!(
+            stored.steps,
+            vec![vec![0.0, 2.5], vec![1.0, 2.4], vec![2.0, 2.3]]
+        );
         assert_eq!(stored.spectra[2], vec![0.0, 1.0, 2.3, 0.0]);
         assert_eq!(stored.events, vec![vec![2.25]]);
         assert_eq!(stored.attribute("m"), Some(&Value::Integer(8)));
-        assert_eq!(stored.attribute("potential"), Some(&Value::Text("parabolic".into())));
-        assert_eq!(stored.attribute("stop"), Some(&Value::Text("alpha_max".into())));
+        assert_eq!(
+            stored.attribute("potential"),
+            Some(&Value::Text("parabolic".into()))
+        );
+        assert_eq!(
+            stored.attribute("stop"),
+            Some(&Value::Text("alpha_max".into()))
+        );
         assert_eq!(g.read_raw(1, "state").unwrap(), vec![2.4; 5]);
         let h = hdf5::File::open(g.h5_path()).unwrap();
         assert!(!h.link_exists("fields/000003"));

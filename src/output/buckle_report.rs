@@ -148,7 +148,13 @@ impl BuckleReport {
             );
         }
         match &self.fold {
-            Some(f) => t += &format!("fold: alpha = {}, amplitude A = {}\n", num(f.alpha), num(f.amplitude)),
+            Some(f) => {
+                t += &format!(
+                    "fold: alpha = {}, amplitude A = {}\n",
+                    num(f.alpha),
+                    num(f.amplitude)
+                )
+            }
             None => t += "fold: none on this path\n",
         }
         for e in &self.events {
@@ -160,7 +166,8 @@ impl BuckleReport {
                 e.step,
                 e.unstable_before,
                 e.unstable_after,
-                e.theta.map_or(String::new(), |th| format!("  at theta = {th:.4}"))
+                e.theta
+                    .map_or(String::new(), |th| format!("  at theta = {th:.4}"))
             );
         }
         t += &format!(
@@ -184,7 +191,10 @@ impl BuckleReport {
                 num(l.max_volume_error)
             );
         }
-        t += &format!("wrote {}\n      {}\n      {}\n", self.h5, self.xdmf, self.csv);
+        t += &format!(
+            "wrote {}\n      {}\n      {}\n",
+            self.h5, self.xdmf, self.csv
+        );
         for f in &self.figures {
             t += &format!("      {f}\n");
         }

@@ -101,9 +101,17 @@ impl EigenReport {
         t += &format!("FE threshold:       alpha = {}, m = {}{pair}, {:.0} elements per wavelength on the free face\n", fmt_alpha(self.alpha), self.m, self.elements_per_wavelength);
         match (self.riccati_alpha, self.relative_difference) {
             (Some(a), Some(d)) => {
-                t += &format!("Riccati (clamped):  alpha = {}, m = {}\n", fmt_alpha(a), self.m);
+                t += &format!(
+                    "Riccati (clamped):  alpha = {}, m = {}\n",
+                    fmt_alpha(a),
+                    self.m
+                );
                 t += &format!("relative difference {:+.3e}: ", d);
-                let order = if self.element.starts_with("taylor") { "O(h^4)" } else { "O(h^2)" };
+                let order = if self.element.starts_with("taylor") {
+                    "O(h^4)"
+                } else {
+                    "O(h^2)"
+                };
                 t += &if self.agrees() == Some(true) {
                     format!("agrees within the expected discretisation error (FE converges from above as {order})\n")
                 } else if d < -AGREE_BELOW {

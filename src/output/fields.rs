@@ -36,7 +36,10 @@ pub struct FieldFile<'a> {
 }
 
 fn h5err(path: &Path, e: impl std::fmt::Display) -> OutputError {
-    OutputError::Io { path: path.into(), source: std::io::Error::other(e.to_string()) }
+    OutputError::Io {
+        path: path.into(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }
 
 impl FieldFile<'_> {
@@ -46,39 +49,73 @@ impl FieldFile<'_> {
         let xdmf = stem.with_extension("xdmf");
         let n = self.nodes.len();
         let k = self.cells.first().map(|c| c.len()).unwrap_or(3);
-        if self.cells.iter().any(|c| c.len() != k || c.iter().any(|&v| v >= n)) {
-            return Err(h5err(&h5, "cells must all have the same node count and index existing nodes"));
+        if self
+            .cells
+            .iter()
+            .any(|c| c.len() != k || c.iter().any(|&v| v >= n))
+        {
+            return Err(h5err(
+                &h5,
+                "cells must all have the same node count and index existing nodes",
+            ));
         }
         let file = hdf5::File::create(&h5).map_err(|e| h5err(&h5, e))?;
         let geometry: Vec<f64> = self.nodes.iter().flat_map(|p| [p[0], p[1]]).collect();
-        let topology: Vec<i64> = self.cells.iter().flat_map(|c| c.iter().map(|&v| v as i64)).collect();
+        let topology: Vec<i64> = self
+            .cells
+            .iter()
+            .flat_map(|c| c.iter().map(|&v| v as i64))
+            .collect();
         let mesh = file.create_group("mesh").map_err(|e| h5err(&h5, e))?;
-        mesh.new_dataset::<f64>().shape([n, 2]).create("geometry").and_then(|d| d.write_raw(&geometry)).map_err(|e| h5err(&h5, e))?;
+        mesh.new_dataset::<f64>()
+            .shape([n, 2])
+            .create("geometry")
+            .and_then(|d| d.write_raw(&geometry))
+            .map_err(|e| h5err(&h5, e))?;
         mesh.new_dataset::<i64>()
             .shape([self.cells.len(), k])
             .create("topology")
             .and_then(|d| d.write_raw(&topology))
             .map_err(|e| h5err(&h5, e))?;
         let fields = file.create_group("fields").map_err(|e| h5err(&h5, e))?;
-        let file_name = h5.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let file_name = h5
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let mut attrs_xml = String::new();
         for (name, field) in &self.fields {
             match field {
                 NodalField::Vector(v) => {
                     if v.len() != n {
-                        return Err(h5err(&h5, format!("field {name} has {} values for {n} nodes", v.len())));
+                        return Err(h5err(
+                            &h5,
+                            format!("field {name} has {} values for {n} nodes", v.len()),
+                        ));
                     }
                     let data: Vec<f64> = v.iter().flat_map(|x| [x[0], x[1], 0.0]).collect();
-                    fields.new_dataset::<f64>().shape([n, 3]).create(*name).and_then(|d| d.write_raw(&data)).map_err(|e| h5err(&h5, e))?;
+                    fields
+                        .new_dataset::<f64>()
+                        .shape([n, 3])
+                        .create(*name)
+                        .and_then(|d| d.write_raw(&data))
+                        .map_err(|e| h5err(&h5, e))?;
                     attrs_xml += &format!(
                         "      <Attribute Name=\"{name}\" AttributeType=\"Vector\" Center=\"Node\">\n        <DataItem Dimensions=\"{n} 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">{file_name}:/fields/{name}</DataItem>\n      </Attribute>\n"
                     );
                 }
                 NodalField::Scalar(v) => {
                     if v.len() != n {
-                        return Err(h5err(&h5, format!("field {name} has {} values for {n} nodes", v.len())));
+                        return Err(h5err(
+                            &h5,
+                            format!("field {name} has {} values for {n} nodes", v.len()),
+                        ));
                     }
-                    fields.new_dataset::<f64>().shape([n]).create(*name).and_then(|d| d.write_raw(v)).map_err(|e| h5err(&h5, e))?;
+                    fields
+                        .new_dataset::<f64>()
+                        .shape([n])
+                        .create(*name)
+                        .and_then(|d| d.write_raw(v))
+                        .map_err(|e| h5err(&h5, e))?;
                     attrs_xml += &format!(
                         "      <Attribute Name=\"{name}\" AttributeType=\"Scalar\" Center=\"Node\">\n        <DataItem Dimensions=\"{n}\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">{file_name}:/fields/{name}</DataItem>\n      </Attribute>\n"
                     );
@@ -87,11 +124,21 @@ impl FieldFile<'_> {
         }
         for (name, value) in &self.attributes {
             match value {
-                Attr::Real(v) => file.new_attr::<f64>().create(*name).and_then(|a| a.write_scalar(v)),
-                Attr::Int(v) => file.new_attr::<i64>().create(*name).and_then(|a| a.write_scalar(v)),
+                Attr::Real(v) => file
+                    .new_attr::<f64>()
+                    .create(*name)
+                    .and_then(|a| a.write_scalar(v)),
+                Attr::Int(v) => file
+                    .new_attr::<i64>()
+                    .create(*name)
+                    .and_then(|a| a.write_scalar(v)),
                 Attr::Text(t) => {
-                    let t: hdf5::types::VarLenUnicode = t.parse().map_err(|e| h5err(&h5, format!("attribute {name}: {e}")))?;
-                    file.new_attr::<hdf5::types::VarLenUnicode>().create(*name).and_then(|a| a.write_scalar(&t))
+                    let t: hdf5::types::VarLenUnicode = t
+                        .parse()
+                        .map_err(|e| h5err(&h5, format!("attribute {name}: {e}")))?;
+                    file.new_attr::<hdf5::types::VarLenUnicode>()
+                        .create(*name)
+                        .and_then(|a| a.write_scalar(&t))
                 }
             }
             .map_err(|e| h5err(&h5, e))?;
@@ -119,7 +166,16 @@ mod tests {
         let cells = vec![vec![0, 1, 2], vec![1, 3, 2]];
         let u = [[0.1, 0.0], [0.2, 0.1], [0.0, -0.3], [0.5, 0.5]];
         let p = [1.0, 2.0, 3.0, 4.0];
-        let f = FieldFile { nodes: &nodes, cells: &cells, fields: vec![("u", NodalField::Vector(&u)), ("p", NodalField::Scalar(&p))], attributes: vec![("alpha", Attr::Real(2.5)), ("m", Attr::Int(8)), ("potential", Attr::Text("parabolic".into()))] };
+        let f = FieldFile {
+            nodes: &nodes,
+            cells: &cells,
+            fields: vec![("u", NodalField::Vector(&u)), ("p", NodalField::Scalar(&p))],
+            attributes: vec![
+                ("alpha", Attr::Real(2.5)),
+                ("m", Attr::Int(8)),
+                ("potential", Attr::Text("parabolic".into())),
+            ],
+        };
         let files = f.write(&dir.join("t")).unwrap();
         let h = hdf5::File::open(&files[0]).unwrap();
         let g: Vec<f64> = h.dataset("mesh/geometry").unwrap().read_raw().unwrap();
@@ -131,14 +187,26 @@ mod tests {
         let a: f64 = h.attr("alpha").unwrap().read_scalar().unwrap();
         assert_eq!(a, 2.5);
         let m = h.attr("m").unwrap();
-        assert_eq!(m.dtype().unwrap().to_descriptor().unwrap(), hdf5::types::TypeDescriptor::Integer(hdf5::types::IntSize::U8));
+        assert_eq!(
+            m.dtype().unwrap().to_descriptor().unwrap(),
+            hdf5::types::TypeDescriptor::Integer(hdf5::types::IntSize::U8)
+        );
         assert_eq!(m.read_scalar::<i64>().unwrap(), 8);
         let t: hdf5::types::VarLenUnicode = h.attr("potential").unwrap().read_scalar().unwrap();
         assert_eq!(t.as_str(), "parabolic");
         let x = std::fs::read_to_string(&files[1]).unwrap();
-        assert!(x.contains("TopologyType=\"Triangle\"") && x.contains("t.h5:/fields/u") && x.contains("Dimensions=\"4 3\""));
+        assert!(
+            x.contains("TopologyType=\"Triangle\"")
+                && x.contains("t.h5:/fields/u")
+                && x.contains("Dimensions=\"4 3\"")
+        );
         // Bad input is an error, not a corrupt file.
-        let bad = FieldFile { nodes: &nodes, cells: &[vec![0, 1, 9]], fields: vec![], attributes: vec![] };
+        let bad = FieldFile {
+            nodes: &nodes,
+            cells: &[vec![0, 1, 9]],
+            fields: vec![],
+            attributes: vec![],
+        };
         assert!(bad.write(&dir.join("bad")).is_err());
     }
 }

@@ -31,7 +31,10 @@ pub(super) fn ensure_font() -> Result<(), String> {
 }
 
 pub(super) fn fig_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
-    OutputError::Figure { path: path.into(), message: e.to_string() }
+    OutputError::Figure {
+        path: path.into(),
+        message: e.to_string(),
+    }
 }
 
 /// Something drawable on any plotters backend.
@@ -53,7 +56,11 @@ fn png<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<PathBuf, Out
 }
 
 /// Draws `fig` into `<stem>.png` and `<stem>.svg`; returns both paths.
-pub(super) fn both<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<Vec<PathBuf>, OutputError> {
+pub(super) fn both<F: Figure>(
+    stem: &Path,
+    size: (u32, u32),
+    fig: &F,
+) -> Result<Vec<PathBuf>, OutputError> {
     let png = png(stem, size, fig)?;
     let svg = stem.with_extension("svg");
     {
@@ -85,7 +92,13 @@ impl Figure for ChartDraw<'_> {
 
 /// Viridis-like colour map, t in [0, 1].
 fn colour_map(t: f64) -> RGBColor {
-    const STOPS: [(u8, u8, u8); 5] = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)];
+    const STOPS: [(u8, u8, u8); 5] = [
+        (68, 1, 84),
+        (59, 82, 139),
+        (33, 145, 140),
+        (94, 201, 98),
+        (253, 231, 37),
+    ];
     let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
     let i = (t.floor() as usize).min(STOPS.len() - 2);
     let f = t - i as f64;
@@ -95,7 +108,13 @@ fn colour_map(t: f64) -> RGBColor {
 }
 
 /// A vertical colour bar in `area` for values lo..hi, labelled with `label`.
-fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, lo: f64, hi: f64, label: &str, integer: bool) -> Result<(), String> {
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+    integer: bool,
+) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let mut chart = ChartBuilder::on(area)
         .margin_top(60)
@@ -105,20 +124,43 @@ fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, lo: f64, hi: f6
         .caption(label, ("sans-serif", 15))
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(e)?;
-    let fmt = move |v: &f64| if integer { format!("{}", v.round() as i64) } else { super::report::fmt_sig(*v, 2, false) };
-    chart.configure_mesh().disable_x_mesh().disable_y_mesh().disable_x_axis().y_labels(8).y_label_formatter(&fmt).label_style(("sans-serif", 13)).draw().map_err(e)?;
+    let fmt = move |v: &f64| {
+        if integer {
+            format!("{}", v.round() as i64)
+        } else {
+            super::report::fmt_sig(*v, 2, false)
+        }
+    };
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .disable_y_mesh()
+        .disable_x_axis()
+        .y_labels(8)
+        .y_label_formatter(&fmt)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
     let n = 100;
     chart
         .draw_series((0..n).map(|k| {
-            let (a, b) = (lo + (hi - lo) * k as f64 / n as f64, lo + (hi - lo) * (k + 1) as f64 / n as f64);
-            Rectangle::new([(0.0, a), (1.0, b)], colour_map((k as f64 + 0.5) / n as f64).filled())
+            let (a, b) = (
+                lo + (hi - lo) * k as f64 / n as f64,
+                lo + (hi - lo) * (k + 1) as f64 / n as f64,
+            );
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                colour_map((k as f64 + 0.5) / n as f64).filled(),
+            )
         }))
         .map_err(e)?;
     Ok(())
 }
 
 /// The series labels of `chart`, upper left, in the house style.
-fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(chart: &mut ChartContext<'a, DB, CT>) -> Result<(), String> {
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), String> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
@@ -133,12 +175,21 @@ fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(char
 /// and at least the two ends' round neighbours.
 fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-    let mantissas: &[f64] = if k1 - k0 > 3 { &[1.0] } else { &[1.0, 2.0, 5.0] };
-    let mut t: Vec<f64> =
-        (k0..=k1).flat_map(|k| mantissas.iter().map(move |m| m * 10f64.powi(k))).filter(|v| (lo..=hi).contains(v)).collect();
+    let mantissas: &[f64] = if k1 - k0 > 3 {
+        &[1.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    let mut t: Vec<f64> = (k0..=k1)
+        .flat_map(|k| mantissas.iter().map(move |m| m * 10f64.powi(k)))
+        .filter(|v| (lo..=hi).contains(v))
+        .collect();
     if t.len() < 3 {
         let m = [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0];
-        t = (k0..=k1).flat_map(|k| m.iter().map(move |x| x * 10f64.powi(k))).filter(|v| (lo..=hi).contains(v)).collect();
+        t = (k0..=k1)
+            .flat_map(|k| m.iter().map(move |x| x * 10f64.powi(k)))
+            .filter(|v| (lo..=hi).contains(v))
+            .collect();
     }
     t
 }
@@ -147,7 +198,11 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
 /// so that curves run to the top edge instead of stopping at their last point inside.
 fn clip_above(pts: &[(f64, f64)], ymax: f64) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-    for w in pts.windows(2).map(|w| (w[0], w[1])).chain(pts.first().filter(|_| pts.len() == 1).map(|&p| (p, p))) {
+    for w in pts
+        .windows(2)
+        .map(|w| (w[0], w[1]))
+        .chain(pts.first().filter(|_| pts.len() == 1).map(|&p| (p, p)))
+    {
         let ((x0, y0), (x1, y1)) = w;
         let cross = |ya: f64, yb: f64, xa: f64, xb: f64| {
             let t = (ymax.ln() - ya.ln()) / (yb.ln() - ya.ln());
@@ -182,22 +237,40 @@ impl ChartDraw<'_> {
     fn curves<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 90);
-        let (x0, x1) = (self.points.first().map(|p| p.ratio).unwrap_or(1.0), self.points.last().map(|p| p.ratio).unwrap_or(2.0));
+        let (x0, x1) = (
+            self.points.first().map(|p| p.ratio).unwrap_or(1.0),
+            self.points.last().map(|p| p.ratio).unwrap_or(2.0),
+        );
         let crit: Vec<(f64, f64)> = self
             .points
             .iter()
-            .filter_map(|p| p.scan.critical.and_then(|c| c.alpha).map(|a| (p.ratio, a.abs())))
+            .filter_map(|p| {
+                p.scan
+                    .critical
+                    .and_then(|c| c.alpha)
+                    .map(|a| (p.ratio, a.abs()))
+            })
             .collect();
         // Log scale from just under the envelope to a few times its top (the paper's range).
         let ymax = crit.iter().map(|c| c.1).fold(0.0f64, f64::max) * 3.0;
         let ymax = if ymax > 0.0 { ymax } else { 1.0 };
-        let ymin = crit.iter().map(|c| c.1).fold(f64::INFINITY, f64::min).min(ymax) * 0.8;
+        let ymin = crit
+            .iter()
+            .map(|c| c.1)
+            .fold(f64::INFINITY, f64::min)
+            .min(ymax)
+            * 0.8;
         let mut chart = ChartBuilder::on(&main)
             .caption(self.title, ("sans-serif", 22))
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, (ymin..ymax).log_scale().with_key_points(log_ticks(ymin, ymax)))
+            .build_cartesian_2d(
+                x0..x1,
+                (ymin..ymax)
+                    .log_scale()
+                    .with_key_points(log_ticks(ymin, ymax)),
+            )
             .map_err(e)?;
         chart
             .configure_mesh()
@@ -208,14 +281,38 @@ impl ChartDraw<'_> {
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(e)?;
-        let ms: Vec<u32> = self.points.first().map(|p| p.scan.modes.iter().map(|t| t.m).collect()).unwrap_or_default();
-        let (m_lo, m_hi) = (ms.first().copied().unwrap_or(2), ms.last().copied().unwrap_or(2));
-        let t_of = |m: u32| if m_hi > m_lo { f64::from(m - m_lo) / f64::from(m_hi - m_lo) } else { 0.5 };
+        let ms: Vec<u32> = self
+            .points
+            .first()
+            .map(|p| p.scan.modes.iter().map(|t| t.m).collect())
+            .unwrap_or_default();
+        let (m_lo, m_hi) = (
+            ms.first().copied().unwrap_or(2),
+            ms.last().copied().unwrap_or(2),
+        );
+        let t_of = |m: u32| {
+            if m_hi > m_lo {
+                f64::from(m - m_lo) / f64::from(m_hi - m_lo)
+            } else {
+                0.5
+            }
+        };
         for (k, &m) in ms.iter().enumerate() {
-            let line: Vec<(f64, f64)> =
-                self.points.iter().filter_map(|p| p.scan.modes.get(k).and_then(|t| t.alpha).map(|a| (p.ratio, a.abs()))).collect();
+            let line: Vec<(f64, f64)> = self
+                .points
+                .iter()
+                .filter_map(|p| {
+                    p.scan
+                        .modes
+                        .get(k)
+                        .and_then(|t| t.alpha)
+                        .map(|a| (p.ratio, a.abs()))
+                })
+                .collect();
             for piece in clip_above(&line, ymax) {
-                chart.draw_series(LineSeries::new(piece, colour_map(t_of(m)).stroke_width(1))).map_err(e)?;
+                chart
+                    .draw_series(LineSeries::new(piece, colour_map(t_of(m)).stroke_width(1)))
+                    .map_err(e)?;
             }
         }
         chart
@@ -224,13 +321,26 @@ impl ChartDraw<'_> {
             .label("critical envelope (smallest |alpha| over m)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
         legend(&mut chart)?;
-        colour_bar(&bar, f64::from(m_lo), f64::from(m_hi.max(m_lo + 1)), "m", true)
+        colour_bar(
+            &bar,
+            f64::from(m_lo),
+            f64::from(m_hi.max(m_lo + 1)),
+            "m",
+            true,
+        )
     }
 
     fn critical_m<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let pts: Vec<(f64, u32)> = self.points.iter().filter_map(|p| p.scan.critical.map(|c| (p.ratio, c.m))).collect();
-        let (x0, x1) = (self.points.first().map(|p| p.ratio).unwrap_or(1.0), self.points.last().map(|p| p.ratio).unwrap_or(2.0));
+        let pts: Vec<(f64, u32)> = self
+            .points
+            .iter()
+            .filter_map(|p| p.scan.critical.map(|c| (p.ratio, c.m)))
+            .collect();
+        let (x0, x1) = (
+            self.points.first().map(|p| p.ratio).unwrap_or(1.0),
+            self.points.last().map(|p| p.ratio).unwrap_or(2.0),
+        );
         let mmax = pts.iter().map(|p| p.1).max().unwrap_or(2);
         let top = (f64::from(mmax) * 1.1).ceil() as i32 + 1;
         let mut chart = ChartBuilder::on(root)
@@ -241,30 +351,53 @@ impl ChartDraw<'_> {
             .build_cartesian_2d(x0..x1, 0..top)
             .map_err(e)?;
         // Integer ticks: every m up to 12 of them, else a round step.
-        let step = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000].into_iter().find(|s| top / s <= 12).unwrap_or(1000);
+        let step = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000]
+            .into_iter()
+            .find(|s| top / s <= 12)
+            .unwrap_or(1000);
         chart
             .configure_mesh()
             .x_desc("Ro/Ri")
             .y_desc("critical m")
             .y_labels((top / step + 1) as usize)
-            .y_label_formatter(&|v| if v % step == 0 { v.to_string() } else { String::new() })
+            .y_label_formatter(&|v| {
+                if v % step == 0 {
+                    v.to_string()
+                } else {
+                    String::new()
+                }
+            })
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(e)?;
         let line: Vec<(f64, i32)> = pts.iter().map(|&(x, m)| (x, m as i32)).collect();
-        chart.draw_series(LineSeries::new(line, BLUE.stroke_width(2))).map_err(e)?;
-        let (inside, edge): (Vec<_>, Vec<_>) = pts.iter().partition(|p| p.1 < self.m_max || self.m_max == 0);
         chart
-            .draw_series(inside.iter().map(|&&(x, m)| Circle::new((x, m as i32), 3, BLUE.filled())))
+            .draw_series(LineSeries::new(line, BLUE.stroke_width(2)))
+            .map_err(e)?;
+        let (inside, edge): (Vec<_>, Vec<_>) = pts
+            .iter()
+            .partition(|p| p.1 < self.m_max || self.m_max == 0);
+        chart
+            .draw_series(
+                inside
+                    .iter()
+                    .map(|&&(x, m)| Circle::new((x, m as i32), 3, BLUE.filled())),
+            )
             .map_err(e)?
             .label("critical m")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, BLUE.filled()));
         if !edge.is_empty() {
             let red = RGBColor(200, 30, 30);
             chart
-                .draw_series(edge.iter().map(|&&(x, m)| Circle::new((x, m as i32), 5, red.stroke_width(2))))
+                .draw_series(
+                    edge.iter()
+                        .map(|&&(x, m)| Circle::new((x, m as i32), 5, red.stroke_width(2))),
+                )
                 .map_err(e)?
-                .label(format!("m = {} = the largest scanned: the critical m may be larger", self.m_max))
+                .label(format!(
+                    "m = {} = the largest scanned: the critical m may be larger",
+                    self.m_max
+                ))
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, red.stroke_width(2)));
         }
         legend(&mut chart)?;
@@ -273,14 +406,44 @@ impl ChartDraw<'_> {
 }
 
 /// The instability curves |alpha_c|(Ro/Ri) of every m (grey) and the critical envelope (blue).
-pub fn instability_curves(stem: &Path, title: &str, points: &[SweepPoint]) -> Result<Vec<PathBuf>, OutputError> {
-    let m_max = points.first().and_then(|p| p.scan.modes.last()).map_or(0, |t| t.m);
-    both(stem, (900, 640), &ChartDraw { title, points, critical_m: false, m_max })
+pub fn instability_curves(
+    stem: &Path,
+    title: &str,
+    points: &[SweepPoint],
+) -> Result<Vec<PathBuf>, OutputError> {
+    let m_max = points
+        .first()
+        .and_then(|p| p.scan.modes.last())
+        .map_or(0, |t| t.m);
+    both(
+        stem,
+        (900, 640),
+        &ChartDraw {
+            title,
+            points,
+            critical_m: false,
+            m_max,
+        },
+    )
 }
 
 /// The critical wavenumber against Ro/Ri.
-pub fn critical_wavenumber(stem: &Path, title: &str, points: &[SweepPoint], m_max: u32) -> Result<Vec<PathBuf>, OutputError> {
-    both(stem, (900, 640), &ChartDraw { title, points, critical_m: true, m_max })
+pub fn critical_wavenumber(
+    stem: &Path,
+    title: &str,
+    points: &[SweepPoint],
+    m_max: u32,
+) -> Result<Vec<PathBuf>, OutputError> {
+    both(
+        stem,
+        (900, 640),
+        &ChartDraw {
+            title,
+            points,
+            critical_m: true,
+            m_max,
+        },
+    )
 }
 
 struct TubeDraw<'a> {
@@ -296,13 +459,25 @@ struct TubeDraw<'a> {
 /// keeps the displacement gradient below 1/2 (so the drawn map X + eps u stays one-to-one):
 /// `|Grad u| <= sqrt(U'^2 + V'^2 + ((m|U| + |V|)^2 + (m|V| + |U|)^2) / R^2)` (polar components).
 pub fn mode_scale(tube: &Tube, mode: &ModeShape, amplitude: f64) -> f64 {
-    let umax = mode.u.iter().chain(&mode.v).fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+    let umax = mode
+        .u
+        .iter()
+        .chain(&mode.v)
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        .max(1e-300);
     let m = mode.m as f64;
     let mut gmax = 0.0f64;
     for i in 0..mode.r.len() {
         let (j0, j1) = (i.saturating_sub(1), (i + 1).min(mode.r.len() - 1));
         let dr = mode.r[j1] - mode.r[j0];
-        let (du, dv) = if dr > 0.0 { ((mode.u[j1] - mode.u[j0]) / dr, (mode.v[j1] - mode.v[j0]) / dr) } else { (0.0, 0.0) };
+        let (du, dv) = if dr > 0.0 {
+            (
+                (mode.u[j1] - mode.u[j0]) / dr,
+                (mode.v[j1] - mode.v[j0]) / dr,
+            )
+        } else {
+            (0.0, 0.0)
+        };
         let (u, v, r) = (mode.u[i].abs(), mode.v[i].abs(), mode.r[i]);
         let g = (du * du + dv * dv + ((m * u + v).powi(2) + (m * v + u).powi(2)) / (r * r)).sqrt();
         gmax = gmax.max(g);
@@ -329,7 +504,13 @@ impl TubeDraw<'_> {
 impl Figure for TubeDraw<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let umax = self.mode.u.iter().chain(&self.mode.v).fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+        let umax = self
+            .mode
+            .u
+            .iter()
+            .chain(&self.mode.v)
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+            .max(1e-300);
         let eps = mode_scale(self.tube, self.mode, self.amplitude);
         let lim = self.tube.r_outer * 1.08;
         let mut chart = ChartBuilder::on(root)
@@ -339,39 +520,69 @@ impl Figure for TubeDraw<'_> {
             .build_cartesian_2d(-lim..lim, -lim..lim)
             .map_err(e)?;
         let n_theta = (24 * self.mode.m as usize).clamp(360, 4000);
-        let thetas: Vec<f64> = (0..=n_theta).map(|k| std::f64::consts::TAU * k as f64 / n_theta as f64).collect();
+        let thetas: Vec<f64> = (0..=n_theta)
+            .map(|k| std::f64::consts::TAU * k as f64 / n_theta as f64)
+            .collect();
         let last = self.mode.r.len() - 1;
         // The wall, filled: outer boundary, then the inner one backwards (a keyhole polygon).
         let mut poly: Vec<(f64, f64)> = thetas.iter().map(|&t| self.at(last, t, eps)).collect();
         poly.extend(thetas.iter().rev().map(|&t| self.at(0, t, eps)));
-        chart.draw_series(std::iter::once(Polygon::new(poly, RGBColor(246, 196, 160).filled()))).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                poly,
+                RGBColor(246, 196, 160).filled(),
+            )))
+            .map_err(e)?;
         // Material circles at a few radii and radial lines.
         let n_circles = 6;
         for k in 0..=n_circles {
             let i = (k * last) / n_circles;
             let pts: Vec<(f64, f64)> = thetas.iter().map(|&t| self.at(i, t, eps)).collect();
             let w = if k == 0 || k == n_circles { 2 } else { 1 };
-            chart.draw_series(LineSeries::new(pts, RGBColor(120, 40, 20).stroke_width(w))).map_err(e)?;
+            chart
+                .draw_series(LineSeries::new(pts, RGBColor(120, 40, 20).stroke_width(w)))
+                .map_err(e)?;
         }
         let n_rad = (4 * self.mode.m as usize).clamp(24, 400);
         for j in 0..n_rad {
             let t = std::f64::consts::TAU * j as f64 / n_rad as f64;
             let pts: Vec<(f64, f64)> = (0..=last).map(|i| self.at(i, t, eps)).collect();
-            chart.draw_series(LineSeries::new(pts, RGBColor(120, 40, 20).mix(0.5))).map_err(e)?;
+            chart
+                .draw_series(LineSeries::new(pts, RGBColor(120, 40, 20).mix(0.5)))
+                .map_err(e)?;
         }
         let note = format!(
             "largest displacement drawn = {} x wall thickness (a linear mode: amplitude arbitrary, scaled so the map stays one-to-one)",
             super::report::fmt_sig(eps * umax / self.tube.thickness(), 2, false)
         );
-        root.draw(&Text::new(note, (10, root.dim_in_pixel().1 as i32 - 22), ("sans-serif", 12))).map_err(e)?;
+        root.draw(&Text::new(
+            note,
+            (10, root.dim_in_pixel().1 as i32 - 22),
+            ("sans-serif", 12),
+        ))
+        .map_err(e)?;
         Ok(())
     }
 }
 
 /// The reference annulus displaced by the scaled mode u = U cos mΘ, v = V sin mΘ (the scale is
 /// [`mode_scale`] and is stated on the figure).
-pub fn wrinkled_tube(stem: &Path, title: &str, tube: &Tube, mode: &ModeShape) -> Result<Vec<PathBuf>, OutputError> {
-    both(stem, (720, 760), &TubeDraw { title, tube, mode, amplitude: 0.12 })
+pub fn wrinkled_tube(
+    stem: &Path,
+    title: &str,
+    tube: &Tube,
+    mode: &ModeShape,
+) -> Result<Vec<PathBuf>, OutputError> {
+    both(
+        stem,
+        (720, 760),
+        &TubeDraw {
+            title,
+            tube,
+            mode,
+            amplitude: 0.12,
+        },
+    )
 }
 
 /// A triangle mesh displaced by a nodal field: `X + eps u`, eps making the largest displacement
@@ -392,16 +603,29 @@ impl Figure for MeshDraw<'_> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 90);
         let norm = |w: &[f64; 2]| w[0].hypot(w[1]);
-        let umax = self.u.iter().map(norm).fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
+        let umax = self
+            .u
+            .iter()
+            .map(norm)
+            .fold(0.0f64, f64::max)
+            .max(f64::MIN_POSITIVE);
         let extent = self.points.iter().map(norm).fold(0.0f64, f64::max);
         let eps = self.amplitude * extent / umax;
         let copies = self.sector.unwrap_or(1).max(1);
         let at = |v: usize, j: usize| {
             let (sn, cs) = (std::f64::consts::TAU * j as f64 / copies as f64).sin_cos();
-            let (x, y) = (self.points[v][0] + eps * self.u[v][0], self.points[v][1] + eps * self.u[v][1]);
+            let (x, y) = (
+                self.points[v][0] + eps * self.u[v][0],
+                self.points[v][1] + eps * self.u[v][1],
+            );
             (cs * x - sn * y, sn * x + cs * y)
         };
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for j in 0..copies {
             for v in 0..self.points.len() {
                 let (x, y) = at(v, j);
@@ -410,15 +634,35 @@ impl Figure for MeshDraw<'_> {
         }
         let half = 0.54 * (x1 - x0).max(y1 - y0);
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let mut chart = ChartBuilder::on(&main).caption(self.title, ("sans-serif", 18)).margin(10).build_cartesian_2d(cx - half..cx + half, cy - half..cy + half).map_err(e)?;
-        let shade = |c: &[usize; 3]| colour_map(c.iter().map(|&v| norm(&self.u[v])).sum::<f64>() / (3.0 * umax));
+        let mut chart = ChartBuilder::on(&main)
+            .caption(self.title, ("sans-serif", 18))
+            .margin(10)
+            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
+            .map_err(e)?;
+        let shade = |c: &[usize; 3]| {
+            colour_map(c.iter().map(|&v| norm(&self.u[v])).sum::<f64>() / (3.0 * umax))
+        };
         for j in 0..copies {
-            chart.draw_series(self.cells.iter().map(|c| Polygon::new(c.iter().map(|&v| at(v, j)).collect::<Vec<_>>(), shade(c).filled()))).map_err(e)?;
+            chart
+                .draw_series(self.cells.iter().map(|c| {
+                    Polygon::new(
+                        c.iter().map(|&v| at(v, j)).collect::<Vec<_>>(),
+                        shade(c).filled(),
+                    )
+                }))
+                .map_err(e)?;
         }
         if self.cells.len() * copies <= 6_000 {
             let edge = BLACK.mix(0.25);
             for j in 0..copies {
-                chart.draw_series(self.cells.iter().map(|c| PathElement::new(vec![at(c[0], j), at(c[1], j), at(c[2], j), at(c[0], j)], edge))).map_err(e)?;
+                chart
+                    .draw_series(self.cells.iter().map(|c| {
+                        PathElement::new(
+                            vec![at(c[0], j), at(c[1], j), at(c[2], j), at(c[0], j)],
+                            edge,
+                        )
+                    }))
+                    .map_err(e)?;
             }
         }
         if copies > 1 {
@@ -427,7 +671,12 @@ impl Figure for MeshDraw<'_> {
             for t in [0.0, std::f64::consts::TAU / copies as f64] {
                 let (sn, cs) = f64::sin_cos(t);
                 let r = extent * 1.02;
-                chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (r * cs, r * sn)], red.stroke_width(1)))).map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(0.0, 0.0), (r * cs, r * sn)],
+                        red.stroke_width(1),
+                    )))
+                    .map_err(e)?;
             }
         }
         colour_bar(&bar, 0.0, 1.0, "|u| / max |u|", false)
@@ -446,7 +695,21 @@ pub fn deformed_mesh(
     sector: Option<usize>,
 ) -> Result<PathBuf, OutputError> {
     if u.len() != points.len() || cells.iter().any(|c| c.iter().any(|&v| v >= points.len())) {
-        return Err(fig_err(stem, "the displacement field and cells must match the mesh's vertices"));
+        return Err(fig_err(
+            stem,
+            "the displacement field and cells must match the mesh's vertices",
+        ));
     }
-    png(stem, (880, 820), &MeshDraw { title, points, cells, u, amplitude, sector })
+    png(
+        stem,
+        (880, 820),
+        &MeshDraw {
+            title,
+            points,
+            cells,
+            u,
+            amplitude,
+            sector,
+        },
+    )
 }

@@ -5,8 +5,8 @@ pub mod branch_file;
 pub mod buckle_report;
 pub mod eigen_report;
 pub mod fields;
-pub mod progress;
 pub mod figures;
+pub mod progress;
 pub mod report;
 pub mod table;
 
@@ -14,17 +14,29 @@ pub mod table;
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("cannot write {path}: {source}")]
-    Io { path: std::path::PathBuf, source: std::io::Error },
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
     /// The output directory cannot be created or written (checked before the work starts).
     #[error("cannot write to the output directory {path}: {source} (choose another --out)")]
-    Unusable { path: std::path::PathBuf, source: std::io::Error },
+    Unusable {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
     #[error("cannot draw figure {path}: {message}")]
-    Figure { path: std::path::PathBuf, message: String },
+    Figure {
+        path: std::path::PathBuf,
+        message: String,
+    },
 }
 
 /// Creates `dir` (and parents).
 pub fn ensure_dir(dir: &std::path::Path) -> Result<(), OutputError> {
-    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io { path: dir.into(), source })
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.into(),
+        source,
+    })
 }
 
 /// Checks, before any work, that `dir` can take the outputs: creates it (and its parents) and
@@ -32,9 +44,14 @@ pub fn ensure_dir(dir: &std::path::Path) -> Result<(), OutputError> {
 /// file, `/proc/...`) fails in a second instead of after the computation. Serial commands call it
 /// directly; MPI commands through [`crate::cli::prepare_output`], which agrees on it over the ranks.
 pub fn check_output_dir(dir: &std::path::Path) -> Result<(), OutputError> {
-    let unusable = |source: std::io::Error| OutputError::Unusable { path: dir.into(), source };
+    let unusable = |source: std::io::Error| OutputError::Unusable {
+        path: dir.into(),
+        source,
+    };
     if dir.exists() && !dir.is_dir() {
-        return Err(unusable(std::io::Error::other("it exists and is not a directory")));
+        return Err(unusable(std::io::Error::other(
+            "it exists and is not a directory",
+        )));
     }
     std::fs::create_dir_all(dir).map_err(unusable)?;
     let probe = dir.join(format!(".restube-write-test-{}", std::process::id()));
@@ -44,5 +61,8 @@ pub fn check_output_dir(dir: &std::path::Path) -> Result<(), OutputError> {
 
 /// Writes `text` to `path`.
 pub fn write_text(path: &std::path::Path, text: &str) -> Result<(), OutputError> {
-    std::fs::write(path, text).map_err(|source| OutputError::Io { path: path.into(), source })
+    std::fs::write(path, text).map_err(|source| OutputError::Io {
+        path: path.into(),
+        source,
+    })
 }

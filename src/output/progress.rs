@@ -39,7 +39,10 @@ impl Progress {
     pub fn with(total: u64, unit: &str, terminal: bool) -> Progress {
         let shown = if terminal {
             // Hidden until the command has run QUIET_SECONDS: a quick command does not flash a bar.
-            let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(total),
+                indicatif::ProgressDrawTarget::hidden(),
+            );
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
                     "{msg:28} [{bar:40}] {pos}/{len} {prefix}, {elapsed} (eta {eta})",

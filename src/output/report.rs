@@ -31,7 +31,17 @@ pub struct ThresholdReport {
 
 impl ThresholdReport {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(potential: String, tube: &Tube, sign: Sign, faces: Faces, face: &str, method: &str, alpha_max: f64, accuracy: f64, scan: &ThresholdScan) -> Self {
+    pub fn new(
+        potential: String,
+        tube: &Tube,
+        sign: Sign,
+        faces: Faces,
+        face: &str,
+        method: &str,
+        alpha_max: f64,
+        accuracy: f64,
+        scan: &ThresholdScan,
+    ) -> Self {
         ThresholdReport {
             potential,
             ratio: tube.ratio(),
@@ -66,11 +76,21 @@ impl ThresholdReport {
         );
         s += "     m   alpha_c\n";
         for t in &self.modes {
-            let mark = if Some(*t) == self.critical { "  <- critical" } else { "" };
+            let mark = if Some(*t) == self.critical {
+                "  <- critical"
+            } else {
+                ""
+            };
             match (t.alpha, self.errors.iter().find(|e| e.m == t.m)) {
                 (Some(a), _) => s += &format!("  {:4}   {}{}\n", t.m, fmt_alpha(a), mark),
                 (None, Some(_)) => s += &format!("  {:4}   failed (the reason is below)\n", t.m),
-                (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
+                (None, None) => {
+                    s += &format!(
+                        "  {:4}   none below |alpha| = {}\n",
+                        t.m,
+                        fmt_num(self.alpha_max)
+                    )
+                }
             }
         }
         s += &self.critical_line();
@@ -85,7 +105,11 @@ impl ThresholdReport {
     /// `critical: m = .., alpha = ..`, or why there is none (failed / none below alpha_max).
     pub fn critical_line(&self) -> String {
         match self.critical {
-            Some(c) => format!("critical: m = {}, alpha = {}", c.m, fmt_alpha(c.alpha.unwrap_or_default())),
+            Some(c) => format!(
+                "critical: m = {}, alpha = {}",
+                c.m,
+                fmt_alpha(c.alpha.unwrap_or_default())
+            ),
             None if !self.errors.is_empty() => {
                 let stable = self.modes.len() - self.errors.len();
                 if stable == 0 {
@@ -94,7 +118,10 @@ impl ThresholdReport {
                     format!("critical: unknown (the computed wavenumbers have no threshold below |alpha| = {}, the others failed)", fmt_num(self.alpha_max))
                 }
             }
-            None => format!("critical: no threshold below |alpha| = {}", fmt_num(self.alpha_max)),
+            None => format!(
+                "critical: no threshold below |alpha| = {}",
+                fmt_num(self.alpha_max)
+            ),
         }
     }
 
@@ -104,8 +131,16 @@ impl ThresholdReport {
         let mut notes = Vec::new();
         if !self.errors.is_empty() {
             let ms: Vec<String> = self.errors.iter().map(|e| e.m.to_string()).collect();
-            let rest = if self.critical.is_some() { "; the critical m is the smallest threshold among the others" } else { "" };
-            notes.push(format!("note: {} wavenumber(s) failed (m = {}){rest}", self.errors.len(), ms.join(", ")));
+            let rest = if self.critical.is_some() {
+                "; the critical m is the smallest threshold among the others"
+            } else {
+                ""
+            };
+            notes.push(format!(
+                "note: {} wavenumber(s) failed (m = {}){rest}",
+                self.errors.len(),
+                ms.join(", ")
+            ));
         }
         if let Some(c) = self.critical {
             if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
@@ -117,7 +152,10 @@ impl ThresholdReport {
 
     /// The failed wavenumbers, one line each: `m = 2: failed: <reason>`.
     pub fn failure_lines(&self) -> Vec<String> {
-        self.errors.iter().map(|e| format!("m = {}: failed: {}", e.m, e.error)).collect()
+        self.errors
+            .iter()
+            .map(|e| format!("m = {}: failed: {}", e.m, e.error))
+            .collect()
     }
 }
 
@@ -132,7 +170,11 @@ pub fn fmt_alpha(x: f64) -> String {
 pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
     let digits = digits.max(1);
     if !x.is_finite() || x == 0.0 {
-        return if sign && x == 0.0 { "+0".into() } else { format!("{x}") };
+        return if sign && x == 0.0 {
+            "+0".into()
+        } else {
+            format!("{x}")
+        };
     }
     let e = x.abs().log10().floor() as i32;
     let body = if (-4..7).contains(&e) {
@@ -148,7 +190,13 @@ pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
     } else {
         format!("{:.*e}", digits - 1, x.abs())
     };
-    let s = if x < 0.0 { "-" } else if sign { "+" } else { "" };
+    let s = if x < 0.0 {
+        "-"
+    } else if sign {
+        "+"
+    } else {
+        ""
+    };
     format!("{s}{body}")
 }
 

@@ -54,7 +54,8 @@ impl Petsc {
     /// (e.g. `["-ksp_view", "-malloc_dump"]`). Objects are created on `MPI_COMM_WORLD`.
     /// Fails if MPI was already initialised in this process.
     pub fn initialize(options: &[String]) -> Result<Petsc> {
-        let universe = mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
+        let universe =
+            mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
         Petsc::with_universe(universe, options)
     }
 
@@ -64,14 +65,18 @@ impl Petsc {
         let program = std::env::args().next().unwrap_or_else(|| "restube".into());
         let args = std::iter::once(program.as_str())
             .chain(options.iter().map(String::as_str))
-            .map(|a| CString::new(a).map_err(|_| Error::Usage(format!("option {a:?} contains NUL"))))
+            .map(|a| {
+                CString::new(a).map_err(|_| Error::Usage(format!("option {a:?} contains NUL")))
+            })
             .collect::<Result<Vec<_>>>()?;
         let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
         argv.push(std::ptr::null_mut());
         let mut argc = args.len() as i32;
         let mut argv_ptr = argv.as_mut_ptr();
         // SAFETY: argc/argv describe `args`, kept alive in the Session until SlepcFinalize.
-        check(unsafe { ffi::SlepcInitialize(&mut argc, &mut argv_ptr, std::ptr::null(), std::ptr::null()) })?;
+        check(unsafe {
+            ffi::SlepcInitialize(&mut argc, &mut argv_ptr, std::ptr::null(), std::ptr::null())
+        })?;
         // SAFETY: PETSc is initialised; the handler never panics and passes the code on.
         check(unsafe { ffi::PetscPushErrorHandler(Some(record_error), std::ptr::null_mut()) })?;
         let comm = universe.world();
@@ -119,14 +124,16 @@ impl Petsc {
     /// The sum of `x` over all ranks (rsmpi `all_reduce_into`). Collective.
     pub fn sum(&self, x: f64) -> f64 {
         let mut total = 0.0;
-        self.comm.all_reduce_into(&x, &mut total, SystemOperation::sum());
+        self.comm
+            .all_reduce_into(&x, &mut total, SystemOperation::sum());
         total
     }
 
     /// The maximum of `x` over all ranks. Collective.
     pub fn max(&self, x: f64) -> f64 {
         let mut m = 0.0;
-        self.comm.all_reduce_into(&x, &mut m, SystemOperation::max());
+        self.comm
+            .all_reduce_into(&x, &mut m, SystemOperation::max());
         m
     }
 
@@ -158,7 +165,11 @@ impl Petsc {
     /// failing rank and its message, the same on every rank. Collective.
     pub fn agree(&self, local: std::result::Result<(), String>) -> Option<(i32, String)> {
         let comm = &*self.comm;
-        let mine = if local.is_err() { comm.rank() } else { comm.size() };
+        let mine = if local.is_err() {
+            comm.rank()
+        } else {
+            comm.size()
+        };
         let mut first = 0;
         comm.all_reduce_into(&mine, &mut first, SystemOperation::min());
         if first == comm.size() {
@@ -178,7 +189,9 @@ impl Petsc {
     pub(crate) fn agree_pending(&self, pending: Option<Error>) -> Result<()> {
         match self.agree(pending.as_ref().map_or(Ok(()), |e| Err(e.to_string()))) {
             None => Ok(()),
-            Some((rank, message)) => Err(pending.unwrap_or(Error::Usage(format!("rank {rank} failed: {message}")))),
+            Some((rank, message)) => {
+                Err(pending.unwrap_or(Error::Usage(format!("rank {rank} failed: {message}"))))
+            }
         }
     }
 
@@ -202,7 +215,9 @@ impl Petsc {
         let c = CString::new(name).map_err(|_| Error::Usage("option contains NUL".into()))?;
         let mut set = ffi::PETSC_FALSE;
         // SAFETY: PETSc is initialised; `set` is a valid out-pointer.
-        check(unsafe { ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), c.as_ptr(), &mut set) })?;
+        check(unsafe {
+            ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), c.as_ptr(), &mut set)
+        })?;
         Ok(set == ffi::PETSC_TRUE)
     }
 
@@ -214,16 +229,29 @@ impl Petsc {
         let mut names: *mut *mut c_char = std::ptr::null_mut();
         let mut values: *mut *mut c_char = std::ptr::null_mut();
         // SAFETY: PETSc is initialised; it allocates the arrays, which are restored below.
-        check(unsafe { ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values) })?;
+        check(unsafe {
+            ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values)
+        })?;
         let mut out = Vec::with_capacity(n.max(0) as usize);
         for i in 0..n.max(0) as usize {
             // SAFETY: PETSc returned `n` entries in each array (a value may be null).
-            let (name, value) = unsafe { (super::error::c_text(*names.add(i)), super::error::c_text(*values.add(i))) };
+            let (name, value) = unsafe {
+                (
+                    super::error::c_text(*names.add(i)),
+                    super::error::c_text(*values.add(i)),
+                )
+            };
             let name = format!("-{}", name.trim_start_matches('-'));
-            out.push(if value.is_empty() { name } else { format!("{name} {value}") });
+            out.push(if value.is_empty() {
+                name
+            } else {
+                format!("{name} {value}")
+            });
         }
         // SAFETY: the arrays PetscOptionsLeftGet allocated, handed back once.
-        check(unsafe { ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values) })?;
+        check(unsafe {
+            ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values)
+        })?;
         Ok(out)
     }
 

@@ -85,7 +85,9 @@ impl Eigensolver {
     /// How many eigenpairs to compute (`EPSSetDimensions`, nev; ncv/mpd by SLEPc).
     pub fn set_dimensions(&mut self, nev: usize) -> Result<()> {
         // SAFETY: live EPS.
-        check(unsafe { ffi::EPSSetDimensions(self.raw, nev as Int, ffi::PETSC_DEFAULT, ffi::PETSC_DEFAULT) })
+        check(unsafe {
+            ffi::EPSSetDimensions(self.raw, nev as Int, ffi::PETSC_DEFAULT, ffi::PETSC_DEFAULT)
+        })
     }
 
     /// How many eigenpairs to compute and the largest subspace to build them in (`EPSSetDimensions`,
@@ -96,7 +98,9 @@ impl Eigensolver {
             return Err(Error::Usage(format!("ncv = {ncv} must exceed nev = {nev}")));
         }
         // SAFETY: live EPS.
-        check(unsafe { ffi::EPSSetDimensions(self.raw, nev as Int, ncv as Int, ffi::PETSC_DEFAULT) })
+        check(unsafe {
+            ffi::EPSSetDimensions(self.raw, nev as Int, ncv as Int, ffi::PETSC_DEFAULT)
+        })
     }
 
     /// Convergence tolerance and iteration cap (`EPSSetTolerances`).

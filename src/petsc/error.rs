@@ -46,13 +46,18 @@ impl fmt::Display for Error {
                 }
                 Ok(())
             }
-            Error::Callback { rank, message } => write!(f, "callback failed on rank {rank}: {message}"),
+            Error::Callback { rank, message } => {
+                write!(f, "callback failed on rank {rank}: {message}")
+            }
             Error::NotConverged {
                 solver,
                 reason,
                 iterations,
             } => {
-                write!(f, "{solver} did not converge: {reason} after {iterations} iterations")
+                write!(
+                    f,
+                    "{solver} did not converge: {reason} after {iterations} iterations"
+                )
             }
             Error::Usage(m) => write!(f, "PETSc bridge: {m}"),
         }
@@ -72,7 +77,10 @@ pub(crate) fn c_text(p: *const c_char) -> String {
         String::new()
     } else {
         // SAFETY: PETSc hands out NUL-terminated strings that live at least for this call.
-        unsafe { CStr::from_ptr(p) }.to_string_lossy().trim().to_string()
+        unsafe { CStr::from_ptr(p) }
+            .to_string_lossy()
+            .trim()
+            .to_string()
     }
 }
 
@@ -131,7 +139,12 @@ pub(crate) const CALLBACK_FAILED: ffi::PetscErrorCode = ffi::PETSC_ERR_USER as f
 
 /// A solver's outcome: `reason < 0` (PETSc's diverged reasons) is [`Error::NotConverged`];
 /// otherwise the reason's name (`text`, from `*GetConvergedReasonString`).
-pub(crate) fn converged(solver: &'static str, reason: i32, iterations: usize, text: *const c_char) -> Result<String> {
+pub(crate) fn converged(
+    solver: &'static str,
+    reason: i32,
+    iterations: usize,
+    text: *const c_char,
+) -> Result<String> {
     let reason_text = c_text(text);
     if reason < 0 {
         return Err(Error::NotConverged {

@@ -125,7 +125,15 @@ impl LinearSolver {
     /// Relative and absolute residual tolerances and the iteration cap (`KSPSetTolerances`).
     pub fn set_tolerances(&mut self, rtol: f64, atol: f64, max_iterations: usize) -> Result<()> {
         // SAFETY: live KSP.
-        check(unsafe { ffi::KSPSetTolerances(self.raw, rtol, atol, ffi::PETSC_DEFAULT as f64, max_iterations as Int) })
+        check(unsafe {
+            ffi::KSPSetTolerances(
+                self.raw,
+                rtol,
+                atol,
+                ffi::PETSC_DEFAULT as f64,
+                max_iterations as Int,
+            )
+        })
     }
 
     /// A prefix for this solver's options, e.g. "stiff_" reads `-stiff_ksp_type`.

@@ -32,7 +32,9 @@ impl Matrix {
         off_diagonal_nnz: &[usize],
     ) -> Result<Matrix> {
         if diagonal_nnz.len() != local_rows || off_diagonal_nnz.len() != local_rows {
-            return Err(Error::Usage(format!("nonzero counts for {local_rows} rows expected")));
+            return Err(Error::Usage(format!(
+                "nonzero counts for {local_rows} rows expected"
+            )));
         }
         let diagonal_nnz = to_int(diagonal_nnz)?;
         let off_diagonal_nnz = to_int(off_diagonal_nnz)?;
@@ -60,7 +62,9 @@ impl Matrix {
             scratch: Vec::new(),
         };
         // An entry outside the pattern is a bug in the caller: make it an error, not a slow malloc.
-        check(unsafe { ffi::MatSetOption(m.raw, ffi::MAT_NEW_NONZERO_ALLOCATION_ERR, ffi::PETSC_TRUE) })?;
+        check(unsafe {
+            ffi::MatSetOption(m.raw, ffi::MAT_NEW_NONZERO_ALLOCATION_ERR, ffi::PETSC_TRUE)
+        })?;
         Ok(m)
     }
 
@@ -79,7 +83,10 @@ impl Matrix {
             )));
         }
         let cols = local_range(petsc, local_cols);
-        let (mut d, mut o) = (Vec::with_capacity(local_rows), Vec::with_capacity(local_rows));
+        let (mut d, mut o) = (
+            Vec::with_capacity(local_rows),
+            Vec::with_capacity(local_rows),
+        );
         for row in pattern {
             let mut c = row.as_ref().to_vec();
             c.retain(|&j| j >= 0); // PETSc ignores negative indices
@@ -143,7 +150,13 @@ impl Matrix {
         self.values(rows, cols, values, ffi::INSERT_VALUES)
     }
 
-    fn values(&mut self, rows: &[Int], cols: &[Int], values: &[f64], mode: ffi::InsertMode) -> Result<()> {
+    fn values(
+        &mut self,
+        rows: &[Int],
+        cols: &[Int],
+        values: &[f64],
+        mode: ffi::InsertMode,
+    ) -> Result<()> {
         if values.len() != rows.len() * cols.len() {
             return Err(Error::Usage(format!(
                 "{}x{} block but {} values",
@@ -196,8 +209,13 @@ impl Matrix {
     /// adding values, or [`Matrix::assemble`].
     pub fn set_rows(&mut self, first: usize, offsets: &[usize], values: &[f64]) -> Result<()> {
         let rows = offsets.len().saturating_sub(1);
-        let row = |i: usize| Int::try_from(first + i).map_err(|_| Error::Usage(format!("{} exceeds PetscInt", first + i)));
-        if offsets.last().is_some_and(|&e| e > values.len()) || offsets.windows(2).any(|w| w[0] > w[1]) {
+        let row = |i: usize| {
+            Int::try_from(first + i)
+                .map_err(|_| Error::Usage(format!("{} exceeds PetscInt", first + i)))
+        };
+        if offsets.last().is_some_and(|&e| e > values.len())
+            || offsets.windows(2).any(|w| w[0] > w[1])
+        {
             return Err(Error::Usage("row offsets beyond the values".into()));
         }
         // The stored lengths, while the matrix is assembled (MatSetValuesRow marks it not).
@@ -207,14 +225,22 @@ impl Matrix {
             // unless asked for columns or values).
             check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
             let stored = n as usize; // MatRestoreRow sets the count to zero
-            check(unsafe { ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut()) })?;
+            check(unsafe {
+                ffi::MatRestoreRow(self.raw, r, &mut n, &mut cols, std::ptr::null_mut())
+            })?;
             if stored != offsets[i + 1] - offsets[i] {
-                return Err(Error::Usage(format!("row {} stores {stored} values, {} given", first + i, offsets[i + 1] - offsets[i])));
+                return Err(Error::Usage(format!(
+                    "row {} stores {stored} values, {} given",
+                    first + i,
+                    offsets[i + 1] - offsets[i]
+                )));
             }
         }
         for i in 0..rows {
             // SAFETY: PETSc reads exactly the row's stored count of values, checked above.
-            check(unsafe { ffi::MatSetValuesRow(self.raw, row(i)?, values[offsets[i]..].as_ptr()) })?;
+            check(unsafe {
+                ffi::MatSetValuesRow(self.raw, row(i)?, values[offsets[i]..].as_ptr())
+            })?;
         }
         Ok(())
     }
@@ -233,7 +259,9 @@ impl Matrix {
     pub fn assemble(&mut self) -> Result<()> {
         // SAFETY: live Mat.
         let assembled = check(unsafe { ffi::MatAssemblyBegin(self.raw, ffi::MAT_FINAL_ASSEMBLY) })
-            .and_then(|()| check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FINAL_ASSEMBLY) }));
+            .and_then(|()| {
+                check(unsafe { ffi::MatAssemblyEnd(self.raw, ffi::MAT_FINAL_ASSEMBLY) })
+            });
         self.petsc.agree_pending(self.pending.take())?;
         assembled
     }
@@ -260,19 +288,30 @@ impl Matrix {
     /// Symmetric Dirichlet conditions (`MatZeroRowsColumns`): zeroes the given global rows and
     /// columns, puts `diag` on their diagonal; with `x` (the prescribed values) and `b`, moves the
     /// known columns to `b` and sets `b[rows] = diag * x[rows]`. Collective; assembled matrix.
-    pub fn zero_rows_columns(&mut self, rows: &[Int], diag: f64, x_b: Option<(&Vector, &mut Vector)>) -> Result<()> {
+    pub fn zero_rows_columns(
+        &mut self,
+        rows: &[Int],
+        diag: f64,
+        x_b: Option<(&Vector, &mut Vector)>,
+    ) -> Result<()> {
         let (x, b) = match x_b {
             Some((x, b)) => (x.raw, b.raw),
             None => (std::ptr::null_mut(), std::ptr::null_mut()),
         };
         // SAFETY: live Mat and Vecs (or null, which PETSc accepts).
-        check(unsafe { ffi::MatZeroRowsColumns(self.raw, rows.len() as Int, rows.as_ptr(), diag, x, b) })
+        check(unsafe {
+            ffi::MatZeroRowsColumns(self.raw, rows.len() as Int, rows.as_ptr(), diag, x, b)
+        })
     }
 
     /// Declares the matrix symmetric (`MAT_SYMMETRIC`, kept through value changes), which Cholesky
     /// and SLEPc's symmetric solvers rely on.
     pub fn set_symmetric(&mut self, symmetric: bool) -> Result<()> {
-        let flag = if symmetric { ffi::PETSC_TRUE } else { ffi::PETSC_FALSE };
+        let flag = if symmetric {
+            ffi::PETSC_TRUE
+        } else {
+            ffi::PETSC_FALSE
+        };
         // SAFETY: live Mat.
         check(unsafe { ffi::MatSetOption(self.raw, ffi::MAT_SYMMETRIC, flag) })?;
         check(unsafe { ffi::MatSetOption(self.raw, ffi::MAT_SYMMETRY_ETERNAL, flag) })
@@ -282,11 +321,21 @@ impl Matrix {
     /// `constant`, plus `vectors` (orthonormal). Krylov solvers then project it out.
     pub fn set_nullspace(&mut self, constant: bool, vectors: &[&Vector]) -> Result<()> {
         let raws: Vec<ffi::Vec> = vectors.iter().map(|v| v.raw).collect();
-        let flag = if constant { ffi::PETSC_TRUE } else { ffi::PETSC_FALSE };
+        let flag = if constant {
+            ffi::PETSC_TRUE
+        } else {
+            ffi::PETSC_FALSE
+        };
         let mut sp = std::ptr::null_mut();
         // SAFETY: `raws` holds live Vecs; the Mat keeps its own reference to the null space.
         check(unsafe {
-            ffi::MatNullSpaceCreate(self.petsc.raw_comm(), flag, raws.len() as Int, raws.as_ptr(), &mut sp)
+            ffi::MatNullSpaceCreate(
+                self.petsc.raw_comm(),
+                flag,
+                raws.len() as Int,
+                raws.as_ptr(),
+                &mut sp,
+            )
         })?;
         let set = check(unsafe { ffi::MatSetNullSpace(self.raw, sp) });
         check(unsafe { ffi::MatNullSpaceDestroy(&mut sp) })?;
@@ -298,18 +347,27 @@ impl Matrix {
         let (mut r, mut l) = (std::ptr::null_mut(), std::ptr::null_mut());
         // SAFETY: live Mat, valid out-pointers; both Vecs are owned below.
         check(unsafe { ffi::MatCreateVecs(self.raw, &mut r, &mut l) })?;
-        Ok((Vector::from_raw(&self.petsc, r), Vector::from_raw(&self.petsc, l)))
+        Ok((
+            Vector::from_raw(&self.petsc, r),
+            Vector::from_raw(&self.petsc, l),
+        ))
     }
 
     /// The stored columns and values of global row `row`, which this rank must own
     /// (`MatGetRow`/`MatRestoreRow`; assembled matrix).
     pub fn row(&self, row: usize) -> Result<(Vec<usize>, Vec<f64>)> {
         let r = Int::try_from(row).map_err(|_| Error::Usage(format!("{row} exceeds PetscInt")))?;
-        let (mut n, mut cols, mut vals): (Int, *const Int, *const f64) = (0, std::ptr::null(), std::ptr::null());
+        let (mut n, mut cols, mut vals): (Int, *const Int, *const f64) =
+            (0, std::ptr::null(), std::ptr::null());
         // SAFETY: live, assembled Mat; PETSc lends `n` columns and values until MatRestoreRow.
         check(unsafe { ffi::MatGetRow(self.raw, r, &mut n, &mut cols, &mut vals) })?;
         let copied = if n > 0 {
-            let (c, v) = unsafe { (std::slice::from_raw_parts(cols, n as usize), std::slice::from_raw_parts(vals, n as usize)) };
+            let (c, v) = unsafe {
+                (
+                    std::slice::from_raw_parts(cols, n as usize),
+                    std::slice::from_raw_parts(vals, n as usize),
+                )
+            };
             (c.iter().map(|&j| j as usize).collect(), v.to_vec())
         } else {
             (Vec::new(), Vec::new())
@@ -364,7 +422,11 @@ pub fn local_range(petsc: &Petsc, local: usize) -> Range<usize> {
         .comm()
         .exclusive_scan_into(&mine, &mut before, mpi::collective::SystemOperation::sum());
     // MPI leaves the result on rank 0 undefined.
-    let start = if petsc.rank() == 0 { 0 } else { before as usize };
+    let start = if petsc.rank() == 0 {
+        0
+    } else {
+        before as usize
+    };
     start..start + local
 }
 

@@ -34,7 +34,9 @@ impl Scatter {
             )
         })?;
         let mut raw = std::ptr::null_mut();
-        let made = check(unsafe { ffi::VecScatterCreate(template.raw, is, local.raw, std::ptr::null_mut(), &mut raw) });
+        let made = check(unsafe {
+            ffi::VecScatterCreate(template.raw, is, local.raw, std::ptr::null_mut(), &mut raw)
+        });
         // SAFETY: the scatter keeps what it needs of `is`.
         check(unsafe { ffi::ISDestroy(&mut is) })?;
         made?;
@@ -56,8 +58,24 @@ impl Scatter {
 /// `to = from` through `ctx` (`VecScatterBegin/End`, `INSERT_VALUES`, forward). Collective.
 pub(crate) fn scatter_forward(ctx: ffi::VecScatter, from: &Vector, to: &Vector) -> Result<()> {
     // SAFETY: a live scatter and Vecs of the layouts it was made for.
-    check(unsafe { ffi::VecScatterBegin(ctx, from.raw, to.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })?;
-    check(unsafe { ffi::VecScatterEnd(ctx, from.raw, to.raw, ffi::INSERT_VALUES, ffi::SCATTER_FORWARD) })
+    check(unsafe {
+        ffi::VecScatterBegin(
+            ctx,
+            from.raw,
+            to.raw,
+            ffi::INSERT_VALUES,
+            ffi::SCATTER_FORWARD,
+        )
+    })?;
+    check(unsafe {
+        ffi::VecScatterEnd(
+            ctx,
+            from.raw,
+            to.raw,
+            ffi::INSERT_VALUES,
+            ffi::SCATTER_FORWARD,
+        )
+    })
 }
 
 impl Drop for Scatter {

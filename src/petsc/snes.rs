@@ -88,8 +88,18 @@ impl<'a> Snes<'a> {
         let ctx = &mut *s.callbacks as *mut Callbacks as *mut c_void;
         // SAFETY: `ctx` points into a Box that lives as long as the SNES; the trampolines match
         // PETSc's callback signatures; the history buffers outlive the SNES too.
-        check(unsafe { ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx) })?;
-        check(unsafe { ffi::SNESSetJacobian(s.raw, s.jacobian.raw, s.jacobian.raw, Some(jacobian_trampoline), ctx) })?;
+        check(unsafe {
+            ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx)
+        })?;
+        check(unsafe {
+            ffi::SNESSetJacobian(
+                s.raw,
+                s.jacobian.raw,
+                s.jacobian.raw,
+                Some(jacobian_trampoline),
+                ctx,
+            )
+        })?;
         check(unsafe {
             ffi::SNESSetConvergenceHistory(
                 s.raw,
@@ -148,9 +158,24 @@ impl<'a> Snes<'a> {
     }
 
     /// Relative/absolute residual tolerances, step tolerance and the iteration cap.
-    pub fn set_tolerances(&mut self, rtol: f64, atol: f64, stol: f64, max_iterations: usize) -> Result<()> {
+    pub fn set_tolerances(
+        &mut self,
+        rtol: f64,
+        atol: f64,
+        stol: f64,
+        max_iterations: usize,
+    ) -> Result<()> {
         // SAFETY: live SNES.
-        check(unsafe { ffi::SNESSetTolerances(self.raw, atol, rtol, stol, max_iterations as Int, ffi::PETSC_DEFAULT) })
+        check(unsafe {
+            ffi::SNESSetTolerances(
+                self.raw,
+                atol,
+                rtol,
+                stol,
+                max_iterations as Int,
+                ffi::PETSC_DEFAULT,
+            )
+        })
     }
 
     /// Newton steps by a MUMPS direct solve (`-ksp_type preonly -pc_type lu|cholesky`).
@@ -192,7 +217,9 @@ impl<'a> Snes<'a> {
         check(unsafe { ffi::SNESGetConvergedReason(self.raw, &mut reason) })?;
         check(unsafe { ffi::SNESGetIterationNumber(self.raw, &mut its) })?;
         check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
-        check(unsafe { ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n) })?;
+        check(unsafe {
+            ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n)
+        })?;
         let n = (n.max(0) as usize).min(HISTORY);
         let reason = converged("SNES", reason, its as usize, text)?;
         let report = SnesReport {
@@ -214,7 +241,10 @@ impl Drop for Snes<'_> {
 /// Runs `body` (no collective calls besides the closure's) with panics caught, then agrees over
 /// the communicator whether any rank failed. Returns 0, or the error code every rank hands back
 /// to PETSc (the error is kept in `cb`).
-fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackResult) -> ffi::PetscErrorCode {
+fn run_agreed(
+    cb: &mut Callbacks,
+    body: impl FnOnce(&mut Callbacks) -> CallbackResult,
+) -> ffi::PetscErrorCode {
     let local: std::result::Result<(), String> = match catch_unwind(AssertUnwindSafe(|| body(cb))) {
         Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(e.to_string()),
@@ -222,7 +252,10 @@ fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackR
             .downcast_ref::<&str>()
             .map(|s| s.to_string())
             .or_else(|| panic.downcast_ref::<String>().cloned())
-            .map_or_else(|| "panic in callback".to_string(), |s| format!("panic: {s}"))),
+            .map_or_else(
+                || "panic in callback".to_string(),
+                |s| format!("panic: {s}"),
+            )),
     };
     match cb.petsc.agree(local) {
         None => 0,

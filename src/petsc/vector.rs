@@ -41,7 +41,14 @@ impl Vector {
     pub fn new(petsc: &Petsc, local: usize) -> Result<Vector> {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer.
-        check(unsafe { ffi::VecCreateMPI(petsc.raw_comm(), local as Int, ffi::PETSC_DETERMINE, &mut raw) })?;
+        check(unsafe {
+            ffi::VecCreateMPI(
+                petsc.raw_comm(),
+                local as Int,
+                ffi::PETSC_DETERMINE,
+                &mut raw,
+            )
+        })?;
         Ok(Vector::from_raw(petsc, raw))
     }
 
@@ -49,7 +56,9 @@ impl Vector {
     pub fn with_global_size(petsc: &Petsc, global: usize) -> Result<Vector> {
         let mut raw = std::ptr::null_mut();
         // SAFETY: valid communicator and out-pointer.
-        check(unsafe { ffi::VecCreateMPI(petsc.raw_comm(), ffi::PETSC_DECIDE, global as Int, &mut raw) })?;
+        check(unsafe {
+            ffi::VecCreateMPI(petsc.raw_comm(), ffi::PETSC_DECIDE, global as Int, &mut raw)
+        })?;
         Ok(Vector::from_raw(petsc, raw))
     }
 
@@ -129,7 +138,15 @@ impl Vector {
             )));
         }
         // SAFETY: both slices have `indices.len()` entries.
-        check(unsafe { ffi::VecSetValues(self.raw, indices.len() as Int, indices.as_ptr(), values.as_ptr(), mode) })
+        check(unsafe {
+            ffi::VecSetValues(
+                self.raw,
+                indices.len() as Int,
+                indices.as_ptr(),
+                values.as_ptr(),
+                mode,
+            )
+        })
     }
 
     /// [`Vector::add_values`] with `usize` indices that never fails on the spot: the first error
@@ -218,7 +235,8 @@ impl Vector {
         // SAFETY: live Vec; `ctx` and `all` are destroyed below on every path.
         check(unsafe { ffi::VecScatterCreateToAll(self.raw, &mut ctx, &mut all) })?;
         let all = Vector::from_raw(&self.petsc, all);
-        let result = super::scatter::scatter_forward(ctx, self, &all).and_then(|()| all.local_values());
+        let result =
+            super::scatter::scatter_forward(ctx, self, &all).and_then(|()| all.local_values());
         // SAFETY: ctx was created above and is not used after.
         check(unsafe { ffi::VecScatterDestroy(&mut ctx) })?;
         result

@@ -69,7 +69,11 @@ fn default_m_max() -> u32 {
 
 impl Default for ModeRange {
     fn default() -> Self {
-        ModeRange { m: None, m_min: default_m_min(), m_max: default_m_max() }
+        ModeRange {
+            m: None,
+            m_min: default_m_min(),
+            m_max: default_m_max(),
+        }
     }
 }
 
@@ -88,10 +92,18 @@ impl ModeRange {
             });
         }
         if hi < lo {
-            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and >= m_min" });
+            return Err(ModelError::Parameter {
+                name: "m_max",
+                value: hi as f64,
+                extra: " and >= m_min",
+            });
         }
         if hi > 100_000 {
-            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and <= 100000" });
+            return Err(ModelError::Parameter {
+                name: "m_max",
+                value: hi as f64,
+                extra: " and <= 100000",
+            });
         }
         Ok((lo, hi))
     }
@@ -233,10 +245,18 @@ impl BuckleSpec {
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |name, value: f64, extra| Err(ModelError::Parameter { name, value, extra });
         if !(self.imperfection.is_finite() && self.imperfection.abs() < 0.5) {
-            return bad("imperfection", self.imperfection, " and |A| < 0.5 (in units of Ri)");
+            return bad(
+                "imperfection",
+                self.imperfection,
+                " and |A| < 0.5 (in units of Ri)",
+            );
         }
         if self.start == Start::Imperfection && self.imperfection == 0.0 {
-            return bad("imperfection", 0.0, " and non-zero for start = imperfection (use start = switch for the perfect tube)");
+            return bad(
+                "imperfection",
+                0.0,
+                " and non-zero for start = imperfection (use start = switch for the perfect tube)",
+            );
         }
         if let Some(a) = self.alpha_max {
             if !(a.is_finite() && a > 0.0) {
@@ -244,9 +264,18 @@ impl BuckleSpec {
             }
         }
         if !(1..=100_000).contains(&self.max_steps) {
-            return bad("max_steps", self.max_steps as f64, " and between 1 and 100000");
+            return bad(
+                "max_steps",
+                self.max_steps as f64,
+                " and between 1 and 100000",
+            );
         }
-        for (name, v) in [("ds", self.ds), ("ds_max", self.ds_max), ("ds_min", self.ds_min), ("alpha_step", self.alpha_step)] {
+        for (name, v) in [
+            ("ds", self.ds),
+            ("ds_max", self.ds_max),
+            ("ds_min", self.ds_min),
+            ("alpha_step", self.alpha_step),
+        ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0 && v <= 10.0) {
                     return bad(name, v, " and in (0, 10]");
@@ -343,7 +372,18 @@ fn default_fe_rtol() -> f64 {
 
 impl Default for FeSpec {
     fn default() -> Self {
-        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, mirror: false, alpha_rtol: default_fe_rtol(), penalty: None, verify: None }
+        FeSpec {
+            element: Element::default(),
+            mesh_n: default_mesh_n(),
+            ntheta: None,
+            mesh: None,
+            grading: None,
+            sector: None,
+            mirror: false,
+            alpha_rtol: default_fe_rtol(),
+            penalty: None,
+            verify: None,
+        }
     }
 }
 
@@ -365,10 +405,18 @@ impl FeSpec {
         }
         if let Some(k) = self.sector {
             if k < 2 {
-                return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
+                return bad(
+                    "sector",
+                    k as f64,
+                    " and >= 2 (leave it out for the full annulus)",
+                );
             }
             if self.mirror && k % 2 == 1 {
-                return bad("sector", k as f64, " and even with mirror cuts (a mirror sector of angle pi / m is sector = 2 m)");
+                return bad(
+                    "sector",
+                    k as f64,
+                    " and even with mirror cuts (a mirror sector of angle pi / m is sector = 2 m)",
+                );
             }
         }
         if let Some(k) = self.penalty {
@@ -376,7 +424,11 @@ impl FeSpec {
                 return bad("penalty", k, " and between 0 and 1e8");
             }
             if k > 0.0 && self.element == Element::Mini {
-                return bad("penalty", k, " and 0 for the Mini element (the divergence penalty is for Taylor-Hood)");
+                return bad(
+                    "penalty",
+                    k,
+                    " and 0 for the Mini element (the divergence penalty is for Taylor-Hood)",
+                );
             }
         }
         if let Some(v) = self.verify {
@@ -405,7 +457,10 @@ fn default_accuracy() -> f64 {
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("cannot read scene file {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("malformed scene file {path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{0}")]
@@ -417,14 +472,20 @@ impl Scene {
     pub fn paper_default() -> Scene {
         Scene {
             name: Some("paper tube Ro/Ri = 2 (Ciarletta et al.)".into()),
-            tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+            tube: Tube {
+                r_inner: 1.0,
+                r_outer: 2.0,
+                mu: 1.0,
+            },
             potential: OneOrMany::Many(Potential::builtins().to_vec()),
             sign: OneOrMany::Many(Sign::both().to_vec()),
             faces: Faces::Free,
             modes: ModeRange::default(),
             alpha_max: default_alpha_max(),
             accuracy: default_accuracy(),
-            sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
+            sweep: Some(SweepSpec {
+                ratios: "1.1:4:40".into(),
+            }),
             out: Some(PathBuf::from("out")),
             fe: FeSpec::default(),
             buckle: BuckleSpec::default(),
@@ -433,22 +494,35 @@ impl Scene {
 
     /// Reads and validates a TOML scene file.
     pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.into(),
+            source,
+        })?;
         Scene::from_toml(&text).map_err(|e| match e {
-            SceneError::Parse { message, .. } => SceneError::Parse { path: path.into(), message },
+            SceneError::Parse { message, .. } => SceneError::Parse {
+                path: path.into(),
+                message,
+            },
             other => other,
         })
     }
 
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        let parse = |message: String| SceneError::Parse { path: PathBuf::new(), message };
+        let parse = |message: String| SceneError::Parse {
+            path: PathBuf::new(),
+            message,
+        };
         let raw: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
         if let Some(modes) = raw.get("modes").and_then(|m| m.as_table()) {
-            if modes.contains_key("m") && (modes.contains_key("m_min") || modes.contains_key("m_max")) {
+            if modes.contains_key("m")
+                && (modes.contains_key("m_min") || modes.contains_key("m_max"))
+            {
                 return Err(parse("[modes] gives m and m_min/m_max: give one wavenumber (m) or a range (m_min, m_max), not both".into()));
             }
         }
-        let scene: Scene = raw.try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        let scene: Scene = raw
+            .try_into()
+            .map_err(|e: toml::de::Error| parse(e.to_string()))?;
         scene.validate()?;
         Ok(scene)
     }
@@ -465,10 +539,18 @@ impl Scene {
         self.fe.validate()?;
         self.buckle.validate()?;
         if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
-            return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
+            return Err(ModelError::Parameter {
+                name: "accuracy",
+                value: self.accuracy,
+                extra: " and between 1e-13 and 1e-3",
+            });
         }
         if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
-            return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });
+            return Err(ModelError::Parameter {
+                name: "alpha_max",
+                value: self.alpha_max,
+                extra: " and > 0",
+            });
         }
         for p in self.potential.to_vec() {
             for s in self.sign.to_vec() {
@@ -483,7 +565,13 @@ impl Scene {
         let mut out = Vec::new();
         for p in self.potential.to_vec() {
             for s in self.sign.to_vec() {
-                out.push(StabilityProblem::new(p.clone(), self.tube, s, self.faces, m)?);
+                out.push(StabilityProblem::new(
+                    p.clone(),
+                    self.tube,
+                    s,
+                    self.faces,
+                    m,
+                )?);
             }
         }
         Ok(out)

@@ -3,7 +3,15 @@
 
 /// A root of `f` in [a, b] where f(a) and f(b) have opposite signs (fa, fb given), to an
 /// absolute tolerance `xtol` in x. Returns the end of the final bracket nearest the root.
-pub fn brent<F: FnMut(f64) -> f64>(mut f: F, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, xtol: f64, max_iter: u32) -> f64 {
+pub fn brent<F: FnMut(f64) -> f64>(
+    mut f: F,
+    mut a: f64,
+    mut b: f64,
+    mut fa: f64,
+    mut fb: f64,
+    xtol: f64,
+    max_iter: u32,
+) -> f64 {
     if fa == 0.0 {
         return a;
     }
@@ -77,7 +85,15 @@ mod tests {
     fn finds_roots_of_smooth_and_kinked_functions() {
         let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, 1e-14, 100);
         assert!((r - 2f64.sqrt()).abs() < 1e-13);
-        let r = brent(|x| (x - 0.3).abs().sqrt().copysign(x - 0.3), 0.0, 1.0, -(0.3f64.sqrt()), 0.7f64.sqrt(), 1e-12, 200);
+        let r = brent(
+            |x| (x - 0.3).abs().sqrt().copysign(x - 0.3),
+            0.0,
+            1.0,
+            -(0.3f64.sqrt()),
+            0.7f64.sqrt(),
+            1e-12,
+            200,
+        );
         assert!((r - 0.3).abs() < 1e-11);
     }
 }

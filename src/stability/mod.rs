@@ -24,6 +24,6 @@ pub use problem::{Face, Faces, Sign, StabilityProblem};
 pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};
 pub use stroh::StrohBlocks;
 pub use threshold::{
-    critical_amplitude, critical_amplitude_from, scan_modes, DEFAULT_ACCURACY, Method, ModeFailure, ModeThreshold, ThresholdError, ThresholdScan,
-    ThresholdSettings,
+    critical_amplitude, critical_amplitude_from, scan_modes, Method, ModeFailure, ModeThreshold,
+    ThresholdError, ThresholdScan, ThresholdSettings, DEFAULT_ACCURACY,
 };

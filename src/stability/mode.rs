@@ -9,7 +9,9 @@
 //! RK4 sub-steps). Backwards, the mode grows towards the wrinkling face, so the projection through
 //! Z keeps it free of the spurious exponentially growing solutions of the 4x4 Stroh system.
 
-use super::riccati::{integrate_impedance, riccati_rhs, sym_eigenvalues, sym_inverse, Chart, Node, RiccatiSettings};
+use super::riccati::{
+    integrate_impedance, riccati_rhs, sym_eigenvalues, sym_inverse, Chart, Node, RiccatiSettings,
+};
 use super::{StabilityProblem, StrohBlocks};
 use serde::Serialize;
 
@@ -39,7 +41,10 @@ fn apply(g: &StrohBlocks, chart: Chart, x: &[f64; 3], w: [f64; 2]) -> [f64; 2] {
         // U' = G1 U + G2 Z U.
         Chart::Impedance => {
             let zu1 = x[1] * w[0] + x[2] * w[1];
-            [g1[0][0] * w[0] + g1[0][1] * w[1], g1[1][0] * w[0] + g1[1][1] * w[1] + g.g2 * zu1]
+            [
+                g1[0][0] * w[0] + g1[0][1] * w[1],
+                g1[1][0] * w[0] + g1[1][1] * w[1] + g.g2 * zu1,
+            ]
         }
         // (RS)' = G3 U - G1^T RS, U = Y RS.
         Chart::Compliance => {
@@ -57,7 +62,11 @@ fn mat_vec(x: &[f64; 3], w: [f64; 2]) -> [f64; 2] {
 }
 
 /// The mode shape of `problem` at amplitude `alpha` (signed, normally its threshold).
-pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSettings) -> Result<ModeShape, ModeError> {
+pub fn mode_shape(
+    problem: &StabilityProblem,
+    alpha: f64,
+    settings: &RiccatiSettings,
+) -> Result<ModeShape, ModeError> {
     let mut nodes: Vec<Node> = Vec::new();
     let end = integrate_impedance(problem, alpha, settings, Some(&mut nodes));
     let d = end.stiffness;
@@ -68,9 +77,17 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
     // Null vector of D - lmin I (the eigenvector of the smallest eigenvalue).
     let n = {
         let (a, b, c) = (d[0] - lmin, d[1], d[2] - lmin);
-        let v = if a.abs() + b.abs() >= b.abs() + c.abs() { [-b, a] } else { [c, -b] };
+        let v = if a.abs() + b.abs() >= b.abs() + c.abs() {
+            [-b, a]
+        } else {
+            [c, -b]
+        };
         let norm = v[0].hypot(v[1]);
-        if norm > 0.0 { [v[0] / norm, v[1] / norm] } else { [1.0, 0.0] }
+        if norm > 0.0 {
+            [v[0] / norm, v[1] / norm]
+        } else {
+            [1.0, 0.0]
+        }
     };
     let last = nodes.len() - 1;
     // The mode state in the chart of the last interval.
@@ -95,20 +112,29 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
         if c != chart {
             // Change the mode's representation at node k, where both charts are valid.
             let xb = b.x; // in chart `chart`
-            // Z chart -> Y chart: R S = Z U; Y chart -> Z chart: U = Y R S.
+                          // Z chart -> Y chart: R S = Z U; Y chart -> Z chart: U = Y R S.
             w = mat_vec(&xb, w);
             chart = c;
         }
         // Endpoint values of the chart-c matrix on this interval, and their derivatives.
         let xa = a.x;
-        let xb = if b.chart == c { b.x } else { sym_inverse(&b.x).ok_or(ModeError::SingularEnd(alpha))? };
+        let xb = if b.chart == c {
+            b.x
+        } else {
+            sym_inverse(&b.x).ok_or(ModeError::SingularEnd(alpha))?
+        };
         let fa = riccati_rhs(problem, alpha, c, a.s, &xa);
         let fb = riccati_rhs(problem, alpha, c, b.s, &xb);
         let hs = b.s - a.s;
         let interp = |s: f64| -> [f64; 3] {
             let t = (s - a.s) / hs;
             let (t2, t3) = (t * t, t * t * t);
-            let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
+            let (h00, h10, h01, h11) = (
+                2.0 * t3 - 3.0 * t2 + 1.0,
+                t3 - 2.0 * t2 + t,
+                -2.0 * t3 + 3.0 * t2,
+                t3 - t2,
+            );
             let mut x = [0.0; 3];
             for i in 0..3 {
                 x[i] = h00 * xa[i] + h10 * hs * fa[i] + h01 * xb[i] + h11 * hs * fb[i];
@@ -123,8 +149,14 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
         let mut s = b.s;
         for _ in 0..SUBSTEPS {
             let k1 = f(s, w);
-            let k2 = f(s + 0.5 * h, [w[0] + 0.5 * h * k1[0], w[1] + 0.5 * h * k1[1]]);
-            let k3 = f(s + 0.5 * h, [w[0] + 0.5 * h * k2[0], w[1] + 0.5 * h * k2[1]]);
+            let k2 = f(
+                s + 0.5 * h,
+                [w[0] + 0.5 * h * k1[0], w[1] + 0.5 * h * k1[1]],
+            );
+            let k3 = f(
+                s + 0.5 * h,
+                [w[0] + 0.5 * h * k2[0], w[1] + 0.5 * h * k2[1]],
+            );
             let k4 = f(s + h, [w[0] + h * k3[0], w[1] + h * k3[1]]);
             for i in 0..2 {
                 w[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -135,12 +167,20 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
         }
     }
     // Ascending R, normalised.
-    let mut rows: Vec<(f64, [f64; 2])> = s_out.iter().zip(&u_out).map(|(s, u)| (s.exp(), *u)).collect();
+    let mut rows: Vec<(f64, [f64; 2])> = s_out
+        .iter()
+        .zip(&u_out)
+        .map(|(s, u)| (s.exp(), *u))
+        .collect();
     rows.sort_by(|x, y| x.0.total_cmp(&y.0));
     rows.dedup_by(|x, y| (x.0 - y.0).abs() <= 1e-14 * y.0);
     let umax = rows.iter().map(|r| r.1[0].abs()).fold(0.0, f64::max);
     let face_u = u_out[0][0];
-    let scale = if umax > 0.0 { face_u.signum() / umax } else { 1.0 };
+    let scale = if umax > 0.0 {
+        face_u.signum() / umax
+    } else {
+        1.0
+    };
     Ok(ModeShape {
         m: problem.m,
         alpha,

@@ -140,27 +140,72 @@ pub fn dop853_step<const N: usize, F: System<N>>(
     let k2 = f.rhs(s + C2 * h, &comb(y, h, &[(A21, k1)]));
     let k3 = f.rhs(s + C3 * h, &comb(y, h, &[(A31, k1), (A32, &k2)]));
     let k4 = f.rhs(s + C4 * h, &comb(y, h, &[(A41, k1), (A43, &k3)]));
-    let k5 = f.rhs(s + C5 * h, &comb(y, h, &[(A51, k1), (A53, &k3), (A54, &k4)]));
-    let k6 = f.rhs(s + C6 * h, &comb(y, h, &[(A61, k1), (A64, &k4), (A65, &k5)]));
-    let k7 = f.rhs(s + C7 * h, &comb(y, h, &[(A71, k1), (A74, &k4), (A75, &k5), (A76, &k6)]));
+    let k5 = f.rhs(
+        s + C5 * h,
+        &comb(y, h, &[(A51, k1), (A53, &k3), (A54, &k4)]),
+    );
+    let k6 = f.rhs(
+        s + C6 * h,
+        &comb(y, h, &[(A61, k1), (A64, &k4), (A65, &k5)]),
+    );
+    let k7 = f.rhs(
+        s + C7 * h,
+        &comb(y, h, &[(A71, k1), (A74, &k4), (A75, &k5), (A76, &k6)]),
+    );
     let k8 = f.rhs(
         s + C8 * h,
-        &comb(y, h, &[(A81, k1), (A84, &k4), (A85, &k5), (A86, &k6), (A87, &k7)]),
+        &comb(
+            y,
+            h,
+            &[(A81, k1), (A84, &k4), (A85, &k5), (A86, &k6), (A87, &k7)],
+        ),
     );
     let k9 = f.rhs(
         s + C9 * h,
-        &comb(y, h, &[(A91, k1), (A94, &k4), (A95, &k5), (A96, &k6), (A97, &k7), (A98, &k8)]),
+        &comb(
+            y,
+            h,
+            &[
+                (A91, k1),
+                (A94, &k4),
+                (A95, &k5),
+                (A96, &k6),
+                (A97, &k7),
+                (A98, &k8),
+            ],
+        ),
     );
     let k10 = f.rhs(
         s + C10 * h,
-        &comb(y, h, &[(A101, k1), (A104, &k4), (A105, &k5), (A106, &k6), (A107, &k7), (A108, &k8), (A109, &k9)]),
+        &comb(
+            y,
+            h,
+            &[
+                (A101, k1),
+                (A104, &k4),
+                (A105, &k5),
+                (A106, &k6),
+                (A107, &k7),
+                (A108, &k8),
+                (A109, &k9),
+            ],
+        ),
     );
     let k11 = f.rhs(
         s + C11 * h,
         &comb(
             y,
             h,
-            &[(A111, k1), (A114, &k4), (A115, &k5), (A116, &k6), (A117, &k7), (A118, &k8), (A119, &k9), (A1110, &k10)],
+            &[
+                (A111, k1),
+                (A114, &k4),
+                (A115, &k5),
+                (A116, &k6),
+                (A117, &k7),
+                (A118, &k8),
+                (A119, &k9),
+                (A1110, &k10),
+            ],
         ),
     );
     let k12 = f.rhs(
@@ -184,10 +229,24 @@ pub fn dop853_step<const N: usize, F: System<N>>(
     let mut ynew = *y;
     let (mut err5, mut err3) = (0.0, 0.0);
     for i in 0..N {
-        let incr = B1 * k1[i] + B6 * k6[i] + B7 * k7[i] + B8 * k8[i] + B9 * k9[i] + B10 * k10[i] + B11 * k11[i] + B12 * k12[i];
+        let incr = B1 * k1[i]
+            + B6 * k6[i]
+            + B7 * k7[i]
+            + B8 * k8[i]
+            + B9 * k9[i]
+            + B10 * k10[i]
+            + B11 * k11[i]
+            + B12 * k12[i];
         ynew[i] = y[i] + h * incr;
         let e3 = incr - BHH1 * k1[i] - BHH2 * k9[i] - BHH3 * k12[i];
-        let e5 = ER1 * k1[i] + ER6 * k6[i] + ER7 * k7[i] + ER8 * k8[i] + ER9 * k9[i] + ER10 * k10[i] + ER11 * k11[i] + ER12 * k12[i];
+        let e5 = ER1 * k1[i]
+            + ER6 * k6[i]
+            + ER7 * k7[i]
+            + ER8 * k8[i]
+            + ER9 * k9[i]
+            + ER10 * k10[i]
+            + ER11 * k11[i]
+            + ER12 * k12[i];
         let sk = tol.atol + tol.rtol * y[i].abs().max(ynew[i].abs());
         err3 += (e3 / sk).powi(2);
         err5 += (e5 / sk).powi(2);
@@ -199,13 +258,21 @@ pub fn dop853_step<const N: usize, F: System<N>>(
     }
     let err = h.abs() * err5 * (1.0 / (N as f64 * deno)).sqrt();
     let dynew = f.rhs(s + h, &ynew);
-    Step { y: ynew, dy: dynew, err: if err.is_finite() { err } else { f64::INFINITY } }
+    Step {
+        y: ynew,
+        dy: dynew,
+        err: if err.is_finite() { err } else { f64::INFINITY },
+    }
 }
 
 /// The next step size after an error estimate `err` (order-8 controller with safety factor).
 #[inline]
 pub fn next_step(h: f64, err: f64) -> f64 {
-    let fac = if err == 0.0 { 6.0 } else { (0.9 * err.powf(-1.0 / 8.0)).clamp(0.2, 6.0) };
+    let fac = if err == 0.0 {
+        6.0
+    } else {
+        (0.9 * err.powf(-1.0 / 8.0)).clamp(0.2, 6.0)
+    };
     h * fac
 }
 
@@ -217,7 +284,11 @@ pub fn initial_step<const N: usize>(y: &[f64; N], dy: &[f64; N], tol: Tolerance,
         d0 += (y[i] / sk).powi(2);
         d1 += (dy[i] / sk).powi(2);
     }
-    let h = if d0 < 1e-10 || d1 < 1e-10 { 1e-6 } else { 0.01 * (d0 / d1).sqrt() };
+    let h = if d0 < 1e-10 || d1 < 1e-10 {
+        1e-6
+    } else {
+        0.01 * (d0 / d1).sqrt()
+    };
     h.clamp(1e-8 * span.abs(), 0.1 * span.abs()).max(1e-12)
 }
 
@@ -233,7 +304,10 @@ mod tests {
     }
 
     fn integrate(tol: f64) -> ([f64; 2], usize) {
-        let tol = Tolerance { atol: tol, rtol: tol };
+        let tol = Tolerance {
+            atol: tol,
+            rtol: tol,
+        };
         let (mut s, mut y) = (0.0, [1.0, 0.0]);
         let mut dy = Oscillator.rhs(s, &y);
         let end = 10.0;
@@ -280,15 +354,29 @@ pub mod radau {
     fn tableau() -> ([f64; 3], [[f64; 3]; 3]) {
         let c = [(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0];
         let a = [
-            [(88.0 - 7.0 * S6) / 360.0, (296.0 - 169.0 * S6) / 1800.0, (-2.0 + 3.0 * S6) / 225.0],
-            [(296.0 + 169.0 * S6) / 1800.0, (88.0 + 7.0 * S6) / 360.0, (-2.0 - 3.0 * S6) / 225.0],
+            [
+                (88.0 - 7.0 * S6) / 360.0,
+                (296.0 - 169.0 * S6) / 1800.0,
+                (-2.0 + 3.0 * S6) / 225.0,
+            ],
+            [
+                (296.0 + 169.0 * S6) / 1800.0,
+                (88.0 + 7.0 * S6) / 360.0,
+                (-2.0 - 3.0 * S6) / 225.0,
+            ],
             [(16.0 - S6) / 36.0, (16.0 + S6) / 36.0, 1.0 / 9.0],
         ];
         (c, a)
     }
 
     /// One Radau IIA step by simplified Newton iteration; None if Newton does not converge.
-    fn single<F: System<3>>(f: &F, s: f64, y: &[f64; 3], h: f64, tol: Tolerance) -> Option<[f64; 3]> {
+    fn single<F: System<3>>(
+        f: &F,
+        s: f64,
+        y: &[f64; 3],
+        h: f64,
+        tol: Tolerance,
+    ) -> Option<[f64; 3]> {
         let (c, a) = tableau();
         // Jacobian at (s, y) by forward differences (it only steers Newton's iteration).
         let f0 = f.rhs(s, y);
@@ -355,23 +443,45 @@ pub mod radau {
     /// A step of size h with a step-doubling error estimate (two half steps against one full);
     /// the two half steps are kept. Same contract as `dop853_step`.
     pub fn step<F: System<3>>(f: &F, s: f64, y: &[f64; 3], h: f64, tol: Tolerance) -> Step<3> {
-        let fail = Step { y: *y, dy: [0.0; 3], err: f64::INFINITY };
-        let Some(big) = single(f, s, y, h, tol) else { return fail };
-        let Some(mid) = single(f, s, y, 0.5 * h, tol) else { return fail };
-        let Some(two) = single(f, s + 0.5 * h, &mid, 0.5 * h, tol) else { return fail };
+        let fail = Step {
+            y: *y,
+            dy: [0.0; 3],
+            err: f64::INFINITY,
+        };
+        let Some(big) = single(f, s, y, h, tol) else {
+            return fail;
+        };
+        let Some(mid) = single(f, s, y, 0.5 * h, tol) else {
+            return fail;
+        };
+        let Some(two) = single(f, s + 0.5 * h, &mid, 0.5 * h, tol) else {
+            return fail;
+        };
         let mut err: f64 = 0.0;
         for i in 0..3 {
             let sk = tol.atol + tol.rtol * y[i].abs().max(two[i].abs());
             let e = ((two[i] - big[i]) / 31.0 / sk).abs();
             // f64::max would drop a NaN: test it explicitly.
-            err = if e.is_nan() { f64::INFINITY } else { err.max(e) };
+            err = if e.is_nan() {
+                f64::INFINITY
+            } else {
+                err.max(e)
+            };
         }
-        Step { y: two, dy: f.rhs(s + h, &two), err: if err.is_finite() { err } else { f64::INFINITY } }
+        Step {
+            y: two,
+            dy: f.rhs(s + h, &two),
+            err: if err.is_finite() { err } else { f64::INFINITY },
+        }
     }
 
     /// Step-size update for the order-5 method.
     pub fn next_step(h: f64, err: f64) -> f64 {
-        let fac = if err == 0.0 { 4.0 } else { (0.9 * err.powf(-1.0 / 6.0)).clamp(0.2, 4.0) };
+        let fac = if err == 0.0 {
+            4.0
+        } else {
+            (0.9 * err.powf(-1.0 / 6.0)).clamp(0.2, 4.0)
+        };
         h * fac
     }
 }

@@ -88,7 +88,13 @@ pub struct StabilityProblem {
 
 impl StabilityProblem {
     /// Validates the inputs (radii, potential traction-free, m >= 2).
-    pub fn new(potential: Potential, tube: Tube, sign: Sign, faces: Faces, m: u32) -> Result<Self, ModelError> {
+    pub fn new(
+        potential: Potential,
+        tube: Tube,
+        sign: Sign,
+        faces: Faces,
+        m: u32,
+    ) -> Result<Self, ModelError> {
         potential.validate(&tube, sign.factor())?;
         if m < 2 {
             return Err(ModelError::Parameter {
@@ -97,7 +103,13 @@ impl StabilityProblem {
                 extra: " and >= 2 (m = 0, 1 are rigid motions of the tube, not wrinkles)",
             });
         }
-        Ok(StabilityProblem { potential, tube, sign, faces, m })
+        Ok(StabilityProblem {
+            potential,
+            tube,
+            sign,
+            faces,
+            m,
+        })
     }
 
     pub fn with_m(&self, m: u32) -> Self {
@@ -128,7 +140,11 @@ impl StabilityProblem {
     pub fn integration_span(&self) -> (f64, f64, bool) {
         let end = self.wrinkling_face();
         let start = end.other();
-        (self.radius(start).ln(), self.radius(end).ln(), self.faces == Faces::Clamped)
+        (
+            self.radius(start).ln(),
+            self.radius(end).ln(),
+            self.faces == Faces::Clamped,
+        )
     }
 
     /// The Stroh blocks at s = ln R for amplitude alpha (signed).

@@ -85,7 +85,13 @@ pub struct RiccatiSettings {
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
-        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000, integrator: Integrator::Auto, explicit_budget: 5_000 }
+        RiccatiSettings {
+            rtol: 1e-12,
+            chart_limit: 1e2,
+            max_steps: 200_000,
+            integrator: Integrator::Auto,
+            explicit_budget: 5_000,
+        }
     }
 }
 
@@ -144,8 +150,19 @@ impl System<3> for RiccatiRhs<'_> {
 }
 
 /// The right-hand side of the Riccati equation in a chart (for interpolation in `mode`).
-pub fn riccati_rhs(problem: &StabilityProblem, alpha: f64, chart: Chart, s: f64, x: &[f64; 3]) -> [f64; 3] {
-    RiccatiRhs { problem, alpha, chart }.rhs(s, x)
+pub fn riccati_rhs(
+    problem: &StabilityProblem,
+    alpha: f64,
+    chart: Chart,
+    s: f64,
+    x: &[f64; 3],
+) -> [f64; 3] {
+    RiccatiRhs {
+        problem,
+        alpha,
+        chart,
+    }
+    .rhs(s, x)
 }
 
 /// Inverse of a symmetric 2x2 (x11, x12, x22); None when singular to rounding.
@@ -188,8 +205,22 @@ pub fn integrate_impedance(
     mut trajectory: Option<&mut Vec<Node>>,
 ) -> ImpedanceEnd {
     match settings.integrator {
-        Integrator::Explicit => integrate_with(problem, alpha, settings, trajectory, false, settings.max_steps),
-        Integrator::Implicit => integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps),
+        Integrator::Explicit => integrate_with(
+            problem,
+            alpha,
+            settings,
+            trajectory,
+            false,
+            settings.max_steps,
+        ),
+        Integrator::Implicit => integrate_with(
+            problem,
+            alpha,
+            settings,
+            trajectory,
+            true,
+            settings.max_steps,
+        ),
         Integrator::Auto => {
             // A smooth wall needs at most ~25 DOP853 steps per unit of (1 + m) ln(Ro/Ri) (measured
             // over potentials, signs, Ro/Ri in 1.01..20 and m in 2..200 at rtol 1e-10); far more
@@ -198,12 +229,29 @@ pub fn integrate_impedance(
             let (s0, s1, _) = problem.integration_span();
             let smooth = 60.0 * (1.0 + problem.m as f64) * (s1 - s0).abs() + 200.0;
             let smooth = smooth * (1e-10 / settings.rtol).powf(0.125).max(1.0);
-            let budget = settings.explicit_budget.min(settings.max_steps).min(smooth as u32);
-            let end = integrate_with(problem, alpha, settings, trajectory.as_deref_mut(), false, budget);
+            let budget = settings
+                .explicit_budget
+                .min(settings.max_steps)
+                .min(smooth as u32);
+            let end = integrate_with(
+                problem,
+                alpha,
+                settings,
+                trajectory.as_deref_mut(),
+                false,
+                budget,
+            );
             if end.steps < budget {
                 end
             } else {
-                let mut stiff = integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps);
+                let mut stiff = integrate_with(
+                    problem,
+                    alpha,
+                    settings,
+                    trajectory,
+                    true,
+                    settings.max_steps,
+                );
                 stiff.steps += end.steps;
                 stiff
             }
@@ -223,14 +271,28 @@ fn integrate_with(
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();
-    let mut chart = if clamped_start { Chart::Compliance } else { Chart::Impedance };
+    let mut chart = if clamped_start {
+        Chart::Compliance
+    } else {
+        Chart::Impedance
+    };
     let mut x = [0.0; 3];
     let mut s = s0;
     let tol_of = |c: Chart| match c {
-        Chart::Impedance => Tolerance { atol: settings.rtol * zs, rtol: settings.rtol },
-        Chart::Compliance => Tolerance { atol: settings.rtol / zs, rtol: settings.rtol },
+        Chart::Impedance => Tolerance {
+            atol: settings.rtol * zs,
+            rtol: settings.rtol,
+        },
+        Chart::Compliance => Tolerance {
+            atol: settings.rtol / zs,
+            rtol: settings.rtol,
+        },
     };
-    let mut sys = RiccatiRhs { problem, alpha, chart };
+    let mut sys = RiccatiRhs {
+        problem,
+        alpha,
+        chart,
+    };
     let mut dx = sys.rhs(s, &x);
     let mut h = dir * initial_step(&x, &dx, tol_of(chart), span).min(0.05 * span.abs());
     // Steps must resolve the mode's decay length, of order 1/m in s.
@@ -251,7 +313,16 @@ fn integrate_with(
         // it gets a hundredth of the tolerance (measured: then alpha_c meets the accuracy asked).
         let st = if implicit {
             let t = tol_of(chart);
-            radau::step(&sys, s, &x, h, Tolerance { atol: 0.01 * t.atol, rtol: 0.01 * t.rtol })
+            radau::step(
+                &sys,
+                s,
+                &x,
+                h,
+                Tolerance {
+                    atol: 0.01 * t.atol,
+                    rtol: 0.01 * t.rtol,
+                },
+            )
         } else {
             dop853_step(&sys, s, &x, &dx, h, tol_of(chart))
         };
@@ -289,7 +360,11 @@ fn integrate_with(
                         x = inv;
                         sys.chart = chart;
                         dx = sys.rhs(s, &x);
-                        prev_det = if chart == Chart::Compliance { Some(x[0] * x[2] - x[1] * x[1]) } else { None };
+                        prev_det = if chart == Chart::Compliance {
+                            Some(x[0] * x[2] - x[1] * x[1])
+                        } else {
+                            None
+                        };
                     }
                 }
             }
@@ -297,13 +372,22 @@ fn integrate_with(
                 t.push(Node { s, chart, x });
             }
         }
-        h = if implicit { radau::next_step(h, st.err) } else { next_step(h, st.err) };
+        h = if implicit {
+            radau::next_step(h, st.err)
+        } else {
+            next_step(h, st.err)
+        };
         if h.abs() > hmax {
             h = dir * hmax;
         }
     }
     if steps >= max_steps {
-        return ImpedanceEnd { margin: f64::NAN, poles, stiffness: [f64::NAN; 3], steps };
+        return ImpedanceEnd {
+            margin: f64::NAN,
+            poles,
+            stiffness: [f64::NAN; 3],
+            steps,
+        };
     }
     // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward).
     let z_end = match chart {
@@ -314,7 +398,12 @@ fn integrate_with(
         Some(z) => {
             let d = [dir * z[0], dir * z[1], dir * z[2]];
             let (lmin, _) = sym_eigenvalues(&d);
-            ImpedanceEnd { margin: lmin / zs, poles, stiffness: d, steps }
+            ImpedanceEnd {
+                margin: lmin / zs,
+                poles,
+                stiffness: d,
+                steps,
+            }
         }
         // A pole exactly at the end face: the stiffness is infinite in one direction; report the
         // margin of the other eigenvalue through Y (1/eigenvalue), which is finite.
@@ -322,7 +411,12 @@ fn integrate_with(
             let y = [dir * x[0], dir * x[1], dir * x[2]];
             let (ymin, ymax) = sym_eigenvalues(&y);
             let big = if ymax.abs() >= ymin.abs() { ymax } else { ymin };
-            ImpedanceEnd { margin: 1.0 / (big * zs), poles, stiffness: [f64::INFINITY; 3], steps }
+            ImpedanceEnd {
+                margin: 1.0 / (big * zs),
+                poles,
+                stiffness: [f64::INFINITY; 3],
+                steps,
+            }
         }
     }
 }

@@ -15,7 +15,11 @@ pub struct SweepPoint {
 
 /// `count` ratios evenly spaced from `first` to `last` (inclusive); parses "1.1:4:60".
 pub fn parse_ratios(text: &str) -> Result<Vec<f64>, ModelError> {
-    let bad = || ModelError::Parameter { name: "ratios", value: f64::NAN, extra: ", given as FIRST:LAST:COUNT with 1 < FIRST < LAST and COUNT >= 2, e.g. 1.1:4:60" };
+    let bad = || ModelError::Parameter {
+        name: "ratios",
+        value: f64::NAN,
+        extra: ", given as FIRST:LAST:COUNT with 1 < FIRST < LAST and COUNT >= 2, e.g. 1.1:4:60",
+    };
     let parts: Vec<&str> = text.split(':').collect();
     if parts.len() != 3 {
         return Err(bad());
@@ -26,7 +30,9 @@ pub fn parse_ratios(text: &str) -> Result<Vec<f64>, ModelError> {
     if !(first.is_finite() && last.is_finite() && first > 1.0 && last > first && count >= 2) {
         return Err(bad());
     }
-    Ok((0..count).map(|i| first + (last - first) * i as f64 / (count - 1) as f64).collect())
+    Ok((0..count)
+        .map(|i| first + (last - first) * i as f64 / (count - 1) as f64)
+        .collect())
 }
 
 /// Thresholds for m in m_min..=m_max at every ratio (Ri = 1), computed in parallel with rayon;
@@ -42,8 +48,15 @@ pub fn sweep_ratios(
     ratios
         .par_iter()
         .map(|&ratio| {
-            let tube = Tube { r_inner: 1.0, r_outer: ratio, mu: base.tube.mu };
-            let p = StabilityProblem { tube, ..base.clone() };
+            let tube = Tube {
+                r_inner: 1.0,
+                r_outer: ratio,
+                mu: base.tube.mu,
+            };
+            let p = StabilityProblem {
+                tube,
+                ..base.clone()
+            };
             let scan = scan_modes(&p, m_min, m_max, settings)?;
             tick();
             Ok(SweepPoint { ratio, scan })

@@ -55,7 +55,10 @@ impl ThresholdSettings {
             alpha_max: 1e4,
             alpha_rtol: 0.1 * accuracy,
             method: Method::Riccati,
-            riccati: RiccatiSettings { rtol: accuracy.max(1e-13), ..RiccatiSettings::default() },
+            riccati: RiccatiSettings {
+                rtol: accuracy.max(1e-13),
+                ..RiccatiSettings::default()
+            },
         }
     }
 }
@@ -86,12 +89,25 @@ struct Evaluator<'a> {
 }
 
 impl<'a> Evaluator<'a> {
-    fn new(problem: &'a StabilityProblem, settings: &'a ThresholdSettings) -> Result<Self, ThresholdError> {
-        let mut ev = Evaluator { problem, settings, compound_reference: 1.0, evaluations: 0 };
+    fn new(
+        problem: &'a StabilityProblem,
+        settings: &'a ThresholdSettings,
+    ) -> Result<Self, ThresholdError> {
+        let mut ev = Evaluator {
+            problem,
+            settings,
+            compound_reference: 1.0,
+            evaluations: 0,
+        };
         if settings.method == Method::Compound {
             let tiny = problem.sign.factor() * 1e-9;
-            let r = compound_end(problem, tiny, settings.riccati.rtol)
-                .ok_or(ThresholdError::Integration { method: Method::Compound, alpha: tiny, m: problem.m })?;
+            let r = compound_end(problem, tiny, settings.riccati.rtol).ok_or(
+                ThresholdError::Integration {
+                    method: Method::Compound,
+                    alpha: tiny,
+                    m: problem.m,
+                },
+            )?;
             ev.compound_reference = if r >= 0.0 { 1.0 } else { -1.0 };
         }
         Ok(ev)
@@ -105,15 +121,32 @@ impl<'a> Evaluator<'a> {
             Method::Riccati => {
                 let end = integrate_impedance(self.problem, alpha, &self.settings.riccati, None);
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
-                    return Err(ThresholdError::Integration { method: Method::Riccati, alpha, m: self.problem.m });
+                    return Err(ThresholdError::Integration {
+                        method: Method::Riccati,
+                        alpha,
+                        m: self.problem.m,
+                    });
                 }
-                Ok(Evaluation { margin: end.margin, unstable: end.is_unstable(), smooth: end.poles == 0 && end.margin.is_finite() })
+                Ok(Evaluation {
+                    margin: end.margin,
+                    unstable: end.is_unstable(),
+                    smooth: end.poles == 0 && end.margin.is_finite(),
+                })
             }
             Method::Compound => {
-                let v = compound_end(self.problem, alpha, self.settings.riccati.rtol)
-                    .ok_or(ThresholdError::Integration { method: Method::Compound, alpha, m: self.problem.m })?;
+                let v = compound_end(self.problem, alpha, self.settings.riccati.rtol).ok_or(
+                    ThresholdError::Integration {
+                        method: Method::Compound,
+                        alpha,
+                        m: self.problem.m,
+                    },
+                )?;
                 let margin = v * self.compound_reference;
-                Ok(Evaluation { margin, unstable: margin < 0.0, smooth: true })
+                Ok(Evaluation {
+                    margin,
+                    unstable: margin < 0.0,
+                    smooth: true,
+                })
             }
         }
     }
@@ -216,9 +249,16 @@ pub fn critical_amplitude_from(
 }
 
 /// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
-pub fn critical_amplitude(problem: &StabilityProblem, settings: &ThresholdSettings) -> Result<Option<f64>, ThresholdError> {
+pub fn critical_amplitude(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+) -> Result<Option<f64>, ThresholdError> {
     let guess = problem.initial_guess().unwrap_or(1.0);
-    let factor = if settings.method == Method::Compound { 1.25 } else { 1.6 };
+    let factor = if settings.method == Method::Compound {
+        1.25
+    } else {
+        1.6
+    };
     critical_amplitude_from(problem, settings, guess, factor)
 }
 
@@ -276,7 +316,10 @@ pub fn scan_modes(
         let (a, failed) = match result {
             Ok(a) => (a, false),
             Err(e) => {
-                errors.push(ModeFailure { m, error: e.to_string() });
+                errors.push(ModeFailure {
+                    m,
+                    error: e.to_string(),
+                });
                 (None, true)
             }
         };
@@ -284,12 +327,25 @@ pub fn scan_modes(
             before = last;
             last = Some((m, v));
         }
-        modes.push(ModeThreshold { m, alpha: a.map(|v| v * problem.sign.factor()), failed });
+        modes.push(ModeThreshold {
+            m,
+            alpha: a.map(|v| v * problem.sign.factor()),
+            failed,
+        });
     }
     let critical = modes
         .iter()
         .filter(|t| t.alpha.is_some())
-        .min_by(|x, y| x.alpha.unwrap_or(0.0).abs().total_cmp(&y.alpha.unwrap_or(0.0).abs()))
+        .min_by(|x, y| {
+            x.alpha
+                .unwrap_or(0.0)
+                .abs()
+                .total_cmp(&y.alpha.unwrap_or(0.0).abs())
+        })
         .copied();
-    Ok(ThresholdScan { modes, critical, errors })
+    Ok(ThresholdScan {
+        modes,
+        critical,
+        errors,
+    })
 }
