@@ -582,3 +582,98 @@ fn no_petsc_memory_is_leaked() {
     });
     assert!(leak.is_none(), "PETSc memory leaked:\n{all}");
 }
+
+/// Block inverse iteration from the known vectors (the default) and SLEPc's Krylov–Schur
+/// (`-eigen_block_sweeps 0`) give the same threshold, pair and inertia on 1 and 2 ranks; near
+/// the root an evaluation settles in a few sweeps of one solve per block vector; an `-eps_*`
+/// option hands the search to SLEPc.
+#[test]
+fn block_inverse_iteration_gives_krylov_schurs_threshold() {
+    for (ranks, mesh) in [(1, "20"), (2, "12")] {
+        let args = ["--potential", "parabolic", "--mesh-n", mesh];
+        let block = eigen(ranks, &args);
+        let slepc = eigen(
+            ranks,
+            &[
+                &args[..],
+                &["--format", "json", "--", "-eigen_block_sweeps", "0"],
+            ]
+            .concat(),
+        );
+        let (a, b) = (num(&block, "alpha"), num(&slepc, "alpha"));
+        assert!(
+            ((a - b) / b).abs() < 1e-9,
+            "{ranks} ranks: block {a} vs Krylov-Schur {b}"
+        );
+        assert_eq!(block["multiplicity"], slepc["multiplicity"]);
+        assert_eq!(block["inertia_agrees"], true, "{block}");
+        let evals = |r: &Value| r["evaluations"].as_array().expect("evaluations").clone();
+        assert!(
+            evals(&slepc).iter().all(|e| e["method"] == "krylov-schur"),
+            "{slepc}"
+        );
+        let settled: Vec<Value> = evals(&block)
+            .into_iter()
+            .filter(|e| e["method"] == "block-inverse" && e["converged"] == true)
+            .collect();
+        assert!(
+            !settled.is_empty(),
+            "no evaluation by the block iteration: {block}"
+        );
+        // The last evaluation (at the root) starts from the previous one's vectors.
+        let last = evals(&block).last().cloned().expect("an evaluation");
+        assert_eq!(last["method"], "block-inverse", "{block}");
+        assert!(last["solves"].as_u64().expect("solves") <= 9, "{last}");
+        // Near the root (lambda_min within 10 |sigma|) each settled lambda_min agrees with the
+        // Krylov–Schur value at the same alpha where that one is trusted (the inertia counts
+        // as many eigenvalues below the target as SLEPc found; far from the root the block's
+        // values are indicative).
+        let below = |k: &Value| {
+            k["lambdas"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|l| l.as_f64().unwrap() < -1e-2)
+                .count() as i64
+        };
+        for e in &settled {
+            if let Some(k) = evals(&slepc).iter().find(|k| {
+                k["alpha"] == e["alpha"]
+                    && k["lambdas"][0].as_f64().unwrap() < 0.1
+                    && k["below_target"].as_i64() == Some(below(k))
+            }) {
+                let (l, m) = (
+                    e["lambdas"][0].as_f64().unwrap(),
+                    k["lambdas"][0].as_f64().unwrap(),
+                );
+                assert!(
+                    (l - m).abs() < 1e-8 * (1.0 + m.abs()),
+                    "lambda_min {l} vs {m} at {}",
+                    e["alpha"]
+                );
+            }
+        }
+    }
+    let eps = eigen(
+        1,
+        &[
+            "--potential",
+            "parabolic",
+            "--mesh-n",
+            "8",
+            "--format",
+            "json",
+            "--",
+            "-eps_tol",
+            "1e-10",
+        ],
+    );
+    assert!(
+        eps["evaluations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|e| e["method"] == "krylov-schur"),
+        "{eps}"
+    );
+}

@@ -34,9 +34,12 @@ pub mod operators;
 pub mod run;
 pub mod search;
 pub mod setup;
+pub mod subspace;
 
 pub use error::EigenError;
 pub use mode::{identify_mode, ModeId};
 pub use operators::Operators;
-pub use search::{evaluate_at, find_threshold, EigenSettings, Evaluation, FeThreshold};
+pub use search::{
+    evaluate_at, find_threshold, EigenMethod, EigenSettings, Evaluation, FeThreshold,
+};
 pub use setup::FeModel;

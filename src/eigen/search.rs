@@ -1,9 +1,13 @@
 //! lambda_min(alpha) by SLEPc and the threshold search on it.
 //!
 //! One evaluation at amplitude a = |alpha| assembles K(alpha) and computes the `nev` finite
-//! eigenvalues of `K x = lambda M x` nearest a target sigma < 0 (`EPS_GHEP`, shift-and-invert,
-//! `K - sigma M` factored by MUMPS LDL^T); lambda_min is the smallest. The factor's inertia gives
+//! eigenvalues of `K x = lambda M x` nearest a target sigma < 0, with `K - sigma M` factored
+//! once by MUMPS LDL^T; lambda_min is the smallest. The factor's inertia gives
 //! `#{lambda < sigma} = negative(K - sigma M) - n_p` (n_p pressure dofs), an independent count.
+//! When a block of nearly right vectors is known (the previous evaluation's eigenvectors, or the
+//! Riccati cos/sin pair plus a random guard vector), block inverse iteration does it in a few
+//! solves ([`super::subspace`]); otherwise, or when that does not settle or the inertia shows an
+//! eigenvalue below sigma it did not find, SLEPc's Krylov–Schur (`EPS_GHEP`, shift-and-invert).
 //!
 //! The root of lambda_min(a) is found by Newton's method, safeguarded:
 //!
@@ -16,6 +20,7 @@
 //! so the first steps go up; the bracket [0.98 a_R, 1.2 a_R] of a plain root finder is found
 //! in passing.
 
+use super::subspace::{guard_vector, BlockInverse};
 use super::{EigenError, Operators};
 use crate::petsc::{Eigensolver, Factor, Petsc, ProblemType, Vector};
 
@@ -37,6 +42,8 @@ pub struct EigenSettings {
     pub max_iterations: usize,
     /// Also count eigenvalues below the target from the factor's inertia (MUMPS only).
     pub inertia: bool,
+    /// Sweeps of block inverse iteration before SLEPc takes over (0: SLEPc always).
+    pub block_sweeps: usize,
 }
 
 impl Default for EigenSettings {
@@ -49,8 +56,19 @@ impl Default for EigenSettings {
             rtol: 1e-8,
             max_iterations: 40,
             inertia: true,
+            block_sweeps: 10,
         }
     }
+}
+
+/// How an evaluation's eigenvalues were computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EigenMethod {
+    /// Block inverse iteration from the known vectors ([`super::subspace`]).
+    BlockInverse,
+    /// SLEPc's Krylov–Schur with shift-and-invert.
+    KrylovSchur,
 }
 
 /// One evaluation of the spectrum at alpha.
@@ -62,6 +80,12 @@ pub struct Evaluation {
     pub lambdas: Vec<f64>,
     /// Eigenvalues below the target by the inertia of the factor (None: not available).
     pub below_target: Option<i64>,
+    pub method: EigenMethod,
+    /// Linear solves of the block iteration (None: SLEPc's, not counted here).
+    pub solves: Option<usize>,
+    /// False when the values are rough upper bounds: more eigenvalues lie below the target
+    /// than the block holds (the count, not the values, then decides).
+    pub converged: bool,
 }
 
 impl Evaluation {
@@ -84,12 +108,16 @@ pub struct FeThreshold {
     pub inertia_agrees: Option<bool>,
 }
 
-/// SLEPc on the operators, with the previous eigenvectors kept as the next initial space.
+/// The eigensolvers on the operators, with the previous eigenvectors kept as the next start.
 struct Spectrum {
-    eps: Eigensolver,
+    /// SLEPc, created at its first use.
+    eps: Option<Eigensolver>,
+    block: Option<BlockInverse>,
     previous: Vec<Vector>,
     settings: EigenSettings,
     scale: f64,
+    /// The mesh is rotation-symmetric (ring or periodic sector): eigenvalues come in pairs.
+    expect_pairs: bool,
 }
 
 impl Spectrum {
@@ -98,13 +126,8 @@ impl Spectrum {
         ops: &Operators,
         settings: EigenSettings,
     ) -> Result<Spectrum, EigenError> {
-        let mut eps = Eigensolver::new(&ops.k, Some(&ops.m))?;
-        eps.set_problem_type(ProblemType::GeneralizedHermitian)?;
-        eps.set_subspace(settings.nev, settings.ncv)?;
-        eps.set_tolerances(settings.eps_tol, 1000)?;
         let ri = ops.model.material.tube.r_inner;
         let scale = ops.model.material.tube.mu / (ri * ri);
-        eps.shift_and_invert(settings.target * scale, Factor::Cholesky)?;
         if settings.inertia {
             // MUMPS null pivots and no ScaLAPACK root (platform.md), unless the user chose otherwise.
             for (name, value) in [
@@ -116,12 +139,111 @@ impl Spectrum {
                 }
             }
         }
+        // The options database decides: `-eigen_block_sweeps N` (0: SLEPc always), and any
+        // `-eps_*` option asks for SLEPc's solver, which they configure.
+        let mut settings = settings;
+        if let Some(n) = petsc.option_int("-eigen_block_sweeps")? {
+            settings.block_sweeps = n.max(0) as usize;
+        }
+        if petsc.option_names()?.iter().any(|o| o.starts_with("-eps_")) {
+            settings.block_sweeps = 0;
+        }
+        let block = if settings.block_sweeps > 0 && settings.inertia {
+            Some(BlockInverse::new(ops, settings.target * scale)?)
+        } else {
+            None
+        };
+        let expect_pairs = ops.model.rotation_symmetric;
         Ok(Spectrum {
-            eps,
+            eps: None,
+            block,
             previous: Vec::new(),
             settings,
             scale,
+            expect_pairs,
         })
+    }
+
+    /// SLEPc's solver for the operators, created the first time.
+    fn krylov_schur(&mut self, ops: &Operators) -> Result<&mut Eigensolver, EigenError> {
+        if self.eps.is_none() {
+            let mut eps = Eigensolver::new(&ops.k, Some(&ops.m))?;
+            eps.set_problem_type(ProblemType::GeneralizedHermitian)?;
+            eps.set_subspace(self.settings.nev, self.settings.ncv)?;
+            eps.set_tolerances(self.settings.eps_tol, 1000)?;
+            eps.shift_and_invert(self.settings.target * self.scale, Factor::Cholesky)?;
+            self.eps = Some(eps);
+        }
+        Ok(self.eps.as_mut().expect("created above"))
+    }
+
+    /// The block iteration from the previous vectors (completed to `nev` by guard vectors), or
+    /// None when it is off, has no start, does not settle, or missed an eigenvalue below the
+    /// target that the inertia counts. Collective.
+    fn by_block(
+        &mut self,
+        ops: &mut Operators,
+        alpha: f64,
+        pressure_dofs: usize,
+    ) -> Result<Option<(Evaluation, Vec<Vector>, usize)>, EigenError> {
+        let Some(block) = self.block.as_mut() else {
+            return Ok(None);
+        };
+        if self.previous.is_empty() {
+            return Ok(None);
+        }
+        let mut start: Vec<Vector> = Vec::with_capacity(self.settings.nev);
+        // The nev lowest previous vectors and one guard: its components grow fastest along
+        // whatever eigenvector nearest sigma the block lacks (e.g. the partner of a cos/sin
+        // pair, which the others are orthogonal to by symmetry).
+        for v in self.previous.iter().take(self.settings.nev) {
+            let mut c = v.duplicate()?;
+            c.copy_from(v)?;
+            start.push(c);
+        }
+        let wanted = start.len();
+        let mut seed = 1;
+        while start.len() < self.settings.nev + 1 {
+            start.push(guard_vector(&self.previous[0], seed)?);
+            seed += 1;
+        }
+        let Some(pairs) = block.solve(
+            ops,
+            &start,
+            pressure_dofs,
+            self.settings.eps_tol,
+            self.scale,
+            self.settings.block_sweeps,
+            wanted,
+        )?
+        else {
+            return Ok(None);
+        };
+        // On the ring (or a periodic sector) rotation makes every wavy eigenvalue a cos/sin
+        // pair: a lowest Ritz value without its partner means the block lacks the partner,
+        // which the guard brings in only slowly when the next eigenvalue is close.
+        if pairs.settled && self.expect_pairs {
+            let v = &pairs.values;
+            let tol = 1e-6 * self.scale.max(v[0].abs());
+            if v.len() < 2 || (v[1] - v[0]).abs() > tol {
+                return Ok(None);
+            }
+        }
+        let sigma = self.settings.target * self.scale;
+        let found_below = pairs.values.iter().filter(|&&l| l < sigma).count() as i64;
+        // Settled but blind to an eigenvalue below sigma that the count sees: SLEPc looks.
+        if pairs.settled && pairs.below_sigma > found_below {
+            return Ok(None);
+        }
+        let eval = Evaluation {
+            alpha,
+            lambdas: pairs.values.iter().map(|l| l / self.scale).collect(),
+            below_target: Some(pairs.below_sigma),
+            method: EigenMethod::BlockInverse,
+            solves: Some(pairs.solves),
+            converged: pairs.settled,
+        };
+        Ok(Some((eval, pairs.vectors, wanted)))
     }
 
     /// The spectrum at signed `alpha` (K is reassembled). Collective.
@@ -132,20 +254,32 @@ impl Spectrum {
         pressure_dofs: usize,
     ) -> Result<(Evaluation, Vec<Vector>), EigenError> {
         ops.assemble_tangent(alpha)?;
-        // SLEPc refuses operators modified after EPSSetOperators: hand them over again.
-        self.eps.set_operators(&ops.k, Some(&ops.m))?;
-        if !self.previous.is_empty() {
-            let refs: Vec<&Vector> = self.previous.iter().collect();
-            self.eps.set_initial_space(&refs)?;
+        if let Some((eval, vectors, wanted)) = self.by_block(ops, alpha, pressure_dofs)? {
+            // The settled vectors start the next evaluation (the guards' are rough). Rough
+            // vectors (a single sweep far above the threshold) belong to other modes: then the
+            // last settled ones stay.
+            if eval.converged {
+                self.keep(&vectors[..wanted])?;
+            }
+            return Ok((eval, vectors));
         }
-        let n = self.eps.solve()?;
+        let previous = std::mem::take(&mut self.previous);
+        let (inertia, scale) = (self.settings.inertia, self.scale);
+        let eps = self.krylov_schur(ops)?;
+        // SLEPc refuses operators modified after EPSSetOperators: hand them over again.
+        eps.set_operators(&ops.k, Some(&ops.m))?;
+        if !previous.is_empty() {
+            let refs: Vec<&Vector> = previous.iter().collect();
+            eps.set_initial_space(&refs)?;
+        }
+        let n = eps.solve()?;
         if n == 0 {
             return Err(EigenError::Search(format!("SLEPc converged no eigenpair at alpha = {alpha} (try -eps_ncv, -eps_max_it, or another -eps_target)")));
         }
         let mut pairs = Vec::with_capacity(n);
         for i in 0..n {
             let (mut x, _) = ops.k.create_vectors()?;
-            let ev = self.eps.eigenpair(i, &mut x)?;
+            let ev = eps.eigenpair(i, &mut x)?;
             if ev.re.is_finite() {
                 pairs.push((ev.re, x));
             }
@@ -156,9 +290,8 @@ impl Spectrum {
             )));
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let below_target = if self.settings.inertia {
-            self.eps
-                .shift_inertia()
+        let below_target = if inertia {
+            eps.shift_inertia()
                 .ok()
                 .map(|i| i.negative as i64 - pressure_dofs as i64)
         } else {
@@ -167,9 +300,18 @@ impl Spectrum {
         let (lambdas, vectors): (Vec<f64>, Vec<Vector>) = pairs.into_iter().unzip();
         let eval = Evaluation {
             alpha,
-            lambdas: lambdas.iter().map(|l| l / self.scale).collect(),
+            lambdas: lambdas.iter().map(|l| l / scale).collect(),
             below_target,
+            method: EigenMethod::KrylovSchur,
+            solves: None,
+            converged: true,
         };
+        self.keep(&vectors)?;
+        Ok((eval, vectors))
+    }
+
+    /// Copies `vectors` as the next start.
+    fn keep(&mut self, vectors: &[Vector]) -> Result<(), EigenError> {
         self.previous = vectors
             .iter()
             .map(|v| -> Result<Vector, EigenError> {
@@ -178,7 +320,7 @@ impl Spectrum {
                 Ok(c)
             })
             .collect::<Result<_, _>>()?;
-        Ok((eval, vectors))
+        Ok(())
     }
 }
 
@@ -231,7 +373,7 @@ pub fn find_threshold(
             .count() as i64;
         // Trusted: SLEPc saw every eigenvalue below the target, so lambda_min is the smallest
         // one (without inertia, trust the eigenvalues).
-        let trusted = eval.below_target.map_or(true, |c| c == found_below);
+        let trusted = eval.converged && eval.below_target.map_or(true, |c| c == found_below);
         let unstable = lam < 0.0 || eval.below_target.is_some_and(|c| c > 0);
         history.push(eval.clone());
         if unstable {

@@ -25,6 +25,9 @@ pub struct FeModel {
     pub mirror: bool,
     /// kappa of the divergence penalty kappa ∫ div u div v added to K (Taylor–Hood), absolute.
     pub penalty: f64,
+    /// The generated ring or periodic sector (not a mirror sector, not a mesh file): its
+    /// rotations make every wavy eigenvalue a cos/sin pair.
+    pub rotation_symmetric: bool,
 }
 
 /// The default Taylor–Hood penalty, in units of mu: enough to remove the spurious modes on the
@@ -82,6 +85,7 @@ impl FeModel {
             sector: fe.sector,
             mirror: fe.mirror,
             penalty,
+            rotation_symmetric: fe.mesh.is_none() && !(fe.mirror && fe.sector.is_some()),
         })
     }
 

@@ -221,6 +221,52 @@ impl Petsc {
         Ok(set == ffi::PETSC_TRUE)
     }
 
+    /// An integer option of PETSc's database (`PetscOptionsGetInt`), None if not set. The query
+    /// marks it used.
+    pub fn option_int(&self, name: &str) -> Result<Option<i64>> {
+        let c = CString::new(name).map_err(|_| Error::Usage("option contains NUL".into()))?;
+        let (mut value, mut set): (ffi::PetscInt, _) = (0, ffi::PETSC_FALSE);
+        // SAFETY: PETSc is initialised; `value` and `set` are valid out-pointers.
+        check(unsafe {
+            ffi::PetscOptionsGetInt(
+                std::ptr::null_mut(),
+                std::ptr::null(),
+                c.as_ptr(),
+                &mut value,
+                &mut set,
+            )
+        })?;
+        Ok((set == ffi::PETSC_TRUE).then_some(value as i64))
+    }
+
+    /// The names of every option in PETSc's database (`PetscOptionsGetAll`), each `-name`.
+    pub fn option_names(&self) -> Result<Vec<String>> {
+        let mut all: *mut c_char = std::ptr::null_mut();
+        // SAFETY: PETSc is initialised; it allocates the string, freed below.
+        check(unsafe { ffi::PetscOptionsGetAll(std::ptr::null_mut(), &mut all) })?;
+        let text = super::error::c_text(all);
+        // SAFETY: allocated by PetscMalloc inside PetscOptionsGetAll; PetscFree(all) is
+        // PetscFreeA(1, line, function, file, &all).
+        check(unsafe {
+            ffi::PetscFreeA(
+                1,
+                line!() as i32,
+                c"option_names".as_ptr(),
+                c"src/petsc/context.rs".as_ptr(),
+                (&mut all as *mut *mut c_char).cast::<std::ffi::c_void>(),
+            )
+        })?;
+        Ok(text
+            .split_whitespace()
+            .filter(|w| {
+                w.starts_with('-')
+                    && w.len() > 1
+                    && !w[1..].starts_with(|c: char| c.is_ascii_digit() || c == '.')
+            })
+            .map(str::to_string)
+            .collect())
+    }
+
     /// The options in PETSc's database that no object has queried so far (PETSc's
     /// `-options_left` logic, `PetscOptionsLeftGet`), as `-name` or `-name value`: called after
     /// the solvers are configured, these are typos or options of solvers that were never built.
