@@ -33,7 +33,7 @@ fn chart(c: &mut Criterion) {
             for pot in Potential::builtins() {
                 for sign in Sign::both() {
                     let p = StabilityProblem::new(pot.clone(), Tube::with_ratio(2.0).unwrap(), sign, Faces::Free, 2).unwrap();
-                    black_box(sweep_ratios(&p, &ratios, 2, 40, &ThresholdSettings::default(), &|| {}).unwrap());
+                    black_box(sweep_ratios(&p, &ratios, 2, 40, false, &ThresholdSettings::default(), &|| {}).unwrap());
                 }
             }
         })

@@ -9,7 +9,7 @@ use crate::output::{ensure_dir, write_text, OutputError};
 use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
-use crate::stability::{scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings};
+use crate::stability::{critical_mode, Bracket, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings};
 use std::path::{Path, PathBuf};
 
 /// Any failure of a command, with the exit code it maps to.
@@ -152,7 +152,7 @@ impl Overrides {
                 sign: OneOrMany::One(Sign::Tensile),
                 faces: Faces::Free,
                 modes: ModeRange::default(),
-                alpha_max: 1e4,
+                alpha_max: None,
                 accuracy: crate::stability::DEFAULT_ACCURACY,
                 sweep: None,
                 out: None,
@@ -202,14 +202,14 @@ impl Overrides {
         if self.m_min.is_some() || self.m_max.is_some() {
             scene.modes.m = self.m;
             if let Some(v) = self.m_min {
-                scene.modes.m_min = v;
+                scene.modes.m_min = Some(v);
             }
             if let Some(v) = self.m_max {
-                scene.modes.m_max = v;
+                scene.modes.m_max = Some(v);
             }
         }
         if let Some(a) = self.alpha_max {
-            scene.alpha_max = a;
+            scene.alpha_max = Some(a);
         }
         if let Some(a) = self.accuracy {
             scene.accuracy = a;
@@ -231,7 +231,7 @@ impl Overrides {
 }
 
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
-    ThresholdSettings { alpha_max: scene.alpha_max, method, ..ThresholdSettings::for_accuracy(scene.accuracy) }
+    ThresholdSettings { method, ..ThresholdSettings::for_scene_bound(scene.alpha_max, scene.accuracy) }
 }
 
 fn method_name(method: Method) -> &'static str {
@@ -241,24 +241,34 @@ fn method_name(method: Method) -> &'static str {
     }
 }
 
+/// The scene's scan of one problem: m_min..=m_max, extended until the critical m is bracketed
+/// unless the scene fixes the range.
+fn scan(scene: &Scene, p: &StabilityProblem, s: &ThresholdSettings) -> Result<ThresholdScan, AppError> {
+    let (m_min, m_max) = scene.modes.bounds()?;
+    Ok(critical_mode(p, m_min, m_max, scene.modes.extends(), s)?)
+}
+
 /// Thresholds of every (potential, sign) of the scene.
 pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>, AppError> {
-    let (m_min, m_max) = scene.modes.bounds()?;
+    let (m_min, _) = scene.modes.bounds()?;
     let s = settings(scene, method);
     let mut out = Vec::new();
     for p in scene.problems(m_min)? {
-        let scan = scan_modes(&p, m_min, m_max, &s)?;
-        out.push(ThresholdReport::new(
+        let scan = scan(scene, &p, &s)?;
+        let mut report = ThresholdReport::new(
             p.potential.name(),
             &p.tube,
             p.sign,
             p.faces,
             p.wrinkling_face().name(),
             method_name(method),
-            scene.alpha_max,
+            s.bound(&p),
             scene.accuracy,
             &scan,
-        ));
+        );
+        report.alpha_max_automatic = s.auto_alpha_max;
+        report.biot_alpha = p.biot_amplitude().map(|b| b * p.sign.factor());
+        out.push(report);
     }
     Ok(out)
 }
@@ -320,13 +330,17 @@ pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let scene = o.scene()?;
     let dir = out_dir(&scene, "out/mode");
     ensure_dir(&dir)?;
-    let (m_min, m_max) = scene.modes.bounds()?;
+    let (m_min, _) = scene.modes.bounds()?;
     let s = settings(&scene, Method::Riccati);
     let mut text = String::new();
     for p in scene.problems(m_min)? {
-        let scan = scan_modes(&p, m_min, m_max, &s)?;
+        let scan = scan(&scene, &p, &s)?;
+        if let Some(Bracket::Infinite { alpha, largest_m }) = scan.bracket {
+            text += &format!("{} {}: the critical mode is m -> infinity (Biot's surface instability, alpha -> {alpha:+.10}; computed to m = {largest_m}): no mode to draw\n", p.potential, p.sign.name());
+            continue;
+        }
         let Some(c) = scan.critical else {
-            text += &format!("{} {}: no threshold below |alpha| = {}: no mode to draw\n", p.potential, p.sign.name(), scene.alpha_max);
+            text += &format!("{} {}: no threshold below |alpha| = {}: no mode to draw\n", p.potential, p.sign.name(), s.bound(&p));
             continue;
         };
         let q = p.with_m(c.m);
@@ -364,7 +378,7 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
     let mut failures = 0;
     for p in &problems {
         bar.set_message(format!("{} {}", p.potential, p.sign.name()));
-        let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.inc(1))?;
+        let points = sweep_ratios(p, &ratios, m_min, m_max, scene.modes.extends(), &s, &|| bar.inc(1))?;
         let failed: usize = points.iter().map(|pt| pt.scan.errors.len()).sum();
         if failed > 0 {
             failures += failed;
@@ -372,38 +386,48 @@ fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec
         }
         let stem = dir.join(format!("sweep_{}", slug(p)));
         files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
-        let crit: Vec<(f64, u32, f64)> = points
-            .iter()
-            .filter_map(|pt| pt.scan.critical.and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a))))
-            .collect();
+        let crit: Vec<(f64, Option<u32>, f64)> = points.iter().filter_map(|pt| pt.scan.envelope().map(|(m, a)| (pt.ratio, m, a))).collect();
+        let m_text = |m: Option<u32>| m.map_or("infinity (Biot)".to_string(), |m| m.to_string());
         text += &match (crit.first(), crit.last()) {
             (Some(a), Some(b)) => format!(
                 "{} {}: {} ratios; critical m = {} (alpha {:+.5}) at Ro/Ri = {:.3} ... m = {} (alpha {:+.5}) at Ro/Ri = {:.3}\n",
                 p.potential,
                 p.sign.name(),
                 points.len(),
-                a.1,
+                m_text(a.1),
                 a.2,
                 a.0,
-                b.1,
+                m_text(b.1),
                 b.2,
                 b.0
             ),
-            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio\n", p.potential, p.sign.name(), scene.alpha_max),
+            _ => format!("{} {}: no threshold below the search bound at any ratio\n", p.potential, p.sign.name()),
         };
+        let unbracketed: Vec<String> = points
+            .iter()
+            .filter(|pt| matches!(pt.scan.bracket, Some(Bracket::Open { .. }) | Some(Bracket::RangeEdge { .. })))
+            .map(|pt| format!("{:.3}", pt.ratio))
+            .collect();
+        if !unbracketed.is_empty() {
+            text += &format!("  note: the critical m is not bracketed at Ro/Ri = {} (see the JSON's bracket)\n", unbracketed.join(", "));
+        }
     }
     bar.finish_and_clear();
     Ok((text, files, failures))
 }
 
 fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32) -> Result<Vec<PathBuf>, AppError> {
-    let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
+    // critical_m is inf where the critical mode is m -> infinity (critical_alpha is then Biot's
+    // value); m_checked is the largest m computed; the alpha_m columns are the range asked.
+    let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into(), "m_checked".into()];
     header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
     let rows: Vec<Vec<Option<f64>>> = points
         .iter()
         .map(|pt| {
-            let mut row = vec![Some(pt.ratio), pt.scan.critical.map(|c| c.m as f64), pt.scan.critical.and_then(|c| c.alpha)];
-            row.extend(pt.scan.modes.iter().map(|t| t.alpha));
+            let env = pt.scan.envelope();
+            let m_checked = pt.scan.modes.iter().map(|t| t.m).max().map(|m| m as f64);
+            let mut row = vec![Some(pt.ratio), env.map(|(m, _)| m.map_or(f64::INFINITY, |m| m as f64)), env.map(|e| e.1), m_checked];
+            row.extend(pt.scan.modes.iter().filter(|t| (m_min..=m_max).contains(&t.m)).map(|t| t.alpha));
             row
         })
         .collect();
@@ -465,14 +489,21 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     let mut files = Vec::new();
     let (m_min, _) = scene.modes.bounds()?;
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
-        match r.critical {
-            Some(c) => {
+        match (r.critical, &r.bracket) {
+            (_, Some(Bracket::Infinite { alpha, .. })) => {
+                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}  (m -> infinity: Biot's surface instability)\n", r.potential, r.sign.name(), r.wrinkling_face, "inf", alpha);
+            }
+            (Some(c), bracket) => {
                 let alpha = c.alpha.unwrap_or_default();
-                let edge = if r.modes.last().map(|t| t.m) == Some(c.m) { "  (largest m scanned)" } else { "" };
-                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, edge);
+                let note = match bracket {
+                    Some(Bracket::RangeEdge { .. }) => "  (edge of the range asked: a wider range may go lower)",
+                    Some(Bracket::Open { .. }) => "  (not bracketed: see thresholds.json)",
+                    _ => "",
+                };
+                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, note);
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
-            None => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
+            (None, _) => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
         }
     }
     let json = dir.join("thresholds.json");

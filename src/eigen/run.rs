@@ -31,17 +31,14 @@ pub fn threshold_report(
     out: Option<&Path>,
 ) -> Result<EigenReport, EigenError> {
     let fe = &scene.fe;
-    let settings = ThresholdSettings {
-        alpha_max: scene.alpha_max,
-        ..ThresholdSettings::default()
-    };
+    let settings = ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
     let (lo, hi) = match fe.sector {
         Some(k) => (k as u32, k as u32),
         None => (m_min, m_max),
     };
     let scan = scan_modes(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), &settings)?;
     let critical = scan.critical.and_then(|c| c.alpha.map(|a| CriticalMode { m: c.m, alpha: a })).ok_or_else(|| {
-        EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", scene.alpha_max))
+        EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", settings.bound(p)))
     })?;
     let start = Instant::now();
     let model = FeModel::new(

@@ -88,7 +88,7 @@ impl ChartDraw<'_> {
         let crit: Vec<(f64, f64)> = self
             .points
             .iter()
-            .filter_map(|p| p.scan.critical.and_then(|c| c.alpha).map(|a| (p.ratio, a.abs())))
+            .filter_map(|p| p.scan.envelope().map(|(_, a)| (p.ratio, a.abs())))
             .collect();
         // Log scale from just under the envelope to a few times its top (the paper's range).
         let ymax = crit.iter().map(|c| c.1).fold(0.0f64, f64::max) * 3.0;
@@ -102,12 +102,17 @@ impl ChartDraw<'_> {
             .build_cartesian_2d(x0..x1, (ymin..ymax).log_scale())
             .map_err(e)?;
         chart.configure_mesh().x_desc("Ro/Ri").y_desc("|alpha| (log scale)").label_style(("sans-serif", 15)).draw().map_err(e)?;
-        let n_modes = self.points.first().map(|p| p.scan.modes.len()).unwrap_or(0);
-        for k in 0..n_modes {
+        // The wavenumbers computed at every ratio (the range asked; the scans past it differ).
+        let ms: Vec<u32> = match self.points.first() {
+            Some(first) => first.scan.modes.iter().map(|t| t.m).filter(|m| self.points.iter().all(|q| q.scan.modes.iter().any(|t| t.m == *m))).collect(),
+            None => Vec::new(),
+        };
+        let n_modes = ms.len();
+        for (k, &m) in ms.iter().enumerate() {
             let line: Vec<(f64, f64)> = self
                 .points
                 .iter()
-                .filter_map(|p| p.scan.modes.get(k).and_then(|t| t.alpha).map(|a| (p.ratio, a.abs())))
+                .filter_map(|p| p.scan.modes.iter().find(|t| t.m == m).and_then(|t| t.alpha).map(|a| (p.ratio, a.abs())))
                 .filter(|q| q.1 <= ymax)
                 .collect();
             let shade = 90 + (120 * k / n_modes.max(1)) as u8;

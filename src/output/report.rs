@@ -1,7 +1,7 @@
 //! JSON reports of threshold computations (the shapes scripts rely on, see README).
 
 use crate::model::Tube;
-use crate::stability::{Faces, ModeFailure, ModeThreshold, Sign, ThresholdScan};
+use crate::stability::{Bracket, Faces, ModeFailure, ModeThreshold, Sign, ThresholdScan};
 use serde::Serialize;
 
 /// `restube threshold --format json`: one object per (potential, sign).
@@ -17,7 +17,11 @@ pub struct ThresholdReport {
     /// The face that wrinkles ("inner" / "outer").
     pub wrinkling_face: String,
     pub method: String,
+    /// The bound |alpha| was searched to.
     pub alpha_max: f64,
+    /// The bound was automatic (no alpha_max given): see the README, "Extremes".
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub alpha_max_automatic: bool,
     /// The relative accuracy asked of every alpha.
     pub accuracy: f64,
     /// The critical (m, alpha): smallest |alpha| over `modes`; null if none below alpha_max.
@@ -27,6 +31,12 @@ pub struct ThresholdReport {
     /// Wavenumbers that could not be computed, with the reason.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub errors: Vec<ModeFailure>,
+    /// How the critical m is established (`status`: interior, infinite, range_edge, fixed, open).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bracket: Option<Bracket>,
+    /// The m -> infinity limit of the thresholds (Biot's surface instability on the wrinkling
+    /// face), signed; null if that face's hoop stress is not compressive.
+    pub biot_alpha: Option<f64>,
 }
 
 impl ThresholdReport {
@@ -43,10 +53,13 @@ impl ThresholdReport {
             wrinkling_face: face.to_string(),
             method: method.to_string(),
             alpha_max,
+            alpha_max_automatic: false,
             accuracy,
             critical: scan.critical,
             modes: scan.modes.clone(),
             errors: scan.errors.clone(),
+            bracket: scan.bracket.clone(),
+            biot_alpha: None,
         }
     }
 
@@ -73,18 +86,34 @@ impl ThresholdReport {
                 (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
             }
         }
-        match self.critical {
-            Some(c) => {
+        match (self.critical, &self.bracket) {
+            (_, Some(Bracket::Infinite { alpha, largest_m })) => {
+                s += &format!("critical: m -> infinity (Biot's surface instability), alpha -> {alpha:+.10} (thresholds computed to m = {largest_m})\n");
+            }
+            (Some(c), _) => {
                 s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or_default());
                 if !self.errors.is_empty() {
                     s += &format!("note: {} wavenumber(s) failed; the critical m is the smallest threshold among the others\n", self.errors.len());
                 }
-                if self.modes.len() > 1 && self.modes.last().map(|t| t.m) == Some(c.m) {
-                    s += "note: the critical m is the largest scanned; a larger --m-max may find a lower threshold\n";
-                }
             }
-            None if !self.errors.is_empty() => s += "critical: unknown (no wavenumber could be computed)\n",
-            None => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
+            (None, _) if !self.errors.is_empty() => s += "critical: unknown (no wavenumber could be computed)\n",
+            (None, _) => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
+        }
+        if let Some(b) = &self.bracket {
+            if !matches!(b, Bracket::Fixed | Bracket::Infinite { .. }) {
+                s += &format!("note: {}\n", b.describe());
+            }
+        }
+        if self.modes.iter().any(|t| t.alpha.is_none() && !t.failed) {
+            s += &format!(
+                "note: \"none\" means stable up to |alpha| = {}{}\n",
+                fmt_num(self.alpha_max),
+                if self.alpha_max_automatic {
+                    " (the automatic bound: 1000 x Biot's amplitude at the most compressed radius, at least 1e4, at most 1e8); low modes of thin walls have thresholds that grow like 1/(Ro/Ri - 1)^2, clamped ones may have none: give --alpha-max to search further"
+                } else {
+                    ": give a larger --alpha-max to search further"
+                }
+            );
         }
         s
     }

@@ -47,17 +47,18 @@ impl<T: Clone> OneOrMany<T> {
     }
 }
 
-/// Which wavenumbers to look at.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Which wavenumbers to look at. The scan runs over m_min..=m_max (2..=40 unless given) and,
+/// unless `m` or both bounds are given, goes on past m_max until the critical m is bracketed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ModeRange {
     /// A single wavenumber (overrides the range).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m: Option<u32>,
-    #[serde(default = "default_m_min")]
-    pub m_min: u32,
-    #[serde(default = "default_m_max")]
-    pub m_max: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m_min: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m_max: Option<u32>,
 }
 
 fn default_m_min() -> u32 {
@@ -67,18 +68,12 @@ fn default_m_max() -> u32 {
     40
 }
 
-impl Default for ModeRange {
-    fn default() -> Self {
-        ModeRange { m: None, m_min: default_m_min(), m_max: default_m_max() }
-    }
-}
-
 impl ModeRange {
-    /// (m_min, m_max) after applying `m`, validated.
+    /// (m_min, m_max) after applying `m` and the defaults, validated.
     pub fn bounds(&self) -> Result<(u32, u32), ModelError> {
         let (lo, hi) = match self.m {
             Some(m) => (m, m),
-            None => (self.m_min, self.m_max),
+            None => (self.m_min.unwrap_or(default_m_min()), self.m_max.unwrap_or(default_m_max())),
         };
         if lo < 2 {
             return Err(ModelError::Parameter {
@@ -94,6 +89,12 @@ impl ModeRange {
             return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and <= 100000" });
         }
         Ok((lo, hi))
+    }
+
+    /// Whether the scan may go past m_max to bracket the critical m: unless m, or both bounds,
+    /// were given.
+    pub fn extends(&self) -> bool {
+        self.m.is_none() && !(self.m_min.is_some() && self.m_max.is_some())
     }
 }
 
@@ -119,9 +120,10 @@ pub struct Scene {
     pub faces: Faces,
     #[serde(default)]
     pub modes: ModeRange,
-    /// Search thresholds up to this |alpha|.
-    #[serde(default = "default_alpha_max")]
-    pub alpha_max: f64,
+    /// Search thresholds up to this |alpha|; without it the bound is automatic (see
+    /// `StabilityProblem::auto_alpha_max`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_max: Option<f64>,
     /// Relative accuracy asked of alpha_c (the Riccati tolerances follow from it).
     #[serde(default = "default_accuracy")]
     pub accuracy: f64,
@@ -247,9 +249,6 @@ impl FeSpec {
 fn default_signs() -> OneOrMany<Sign> {
     OneOrMany::One(Sign::Tensile)
 }
-fn default_alpha_max() -> f64 {
-    1e4
-}
 fn default_accuracy() -> f64 {
     crate::stability::DEFAULT_ACCURACY
 }
@@ -275,7 +274,7 @@ impl Scene {
             sign: OneOrMany::Many(Sign::both().to_vec()),
             faces: Faces::Free,
             modes: ModeRange::default(),
-            alpha_max: default_alpha_max(),
+            alpha_max: None,
             accuracy: default_accuracy(),
             sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
             out: Some(PathBuf::from("out")),
@@ -306,8 +305,10 @@ impl Scene {
         if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
             return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
         }
-        if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
-            return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });
+        if let Some(a) = self.alpha_max {
+            if !(a.is_finite() && a > 0.0) {
+                return Err(ModelError::Parameter { name: "alpha_max", value: a, extra: " and > 0" });
+            }
         }
         for p in self.potential.to_vec() {
             for s in self.sign.to_vec() {

@@ -9,10 +9,19 @@
 //! phi_ij' = sum_k N_ik phi_kj + N_jk phi_ik,      phi_ji = -phi_ij,
 //! ```
 //! which has no poles and, renormalised after each step, no overflow or loss of independence.
-//! The traction-free end face needs a solution with R S = 0 there: `det(R S) = phi_34 = 0`.
-//! So the threshold is the first alpha where `phi_34 / |phi|` changes sign.
+//! The traction-free end face needs a solution with R S = 0 there: `det(R S) = 0`, so the
+//! threshold is the first alpha where `det(R S) / |phi|` changes sign; a sign change of
+//! `phi_12 = det U` inside the wall is a clamped sub-annulus losing stability (a pole of the
+//! impedance), after which the tube is unstable whatever the end face does.
+//!
+//! N is taken in the variables (U, R S + S U) of [`super::StrohBlocks::shifted`] (an exact symplectic
+//! change of variables that keeps the right-hand side free of cancellation at large stresses;
+//! `det(R S)` is recovered from the minors exactly). Where the wall is stiff, the system is
+//! integrated relative to its dominant local exponent (`phi = e^{int c} psi`, c the sum of the
+//! two growing Stroh exponents), which makes every other mode decay, with the L-stable RODAS.
 
 use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
+use super::rosenbrock::{next_step as rodas_next, rodas_step, Jacobian};
 use super::StabilityProblem;
 
 /// Index pairs (i, j), i < j, in the order of the state vector.
@@ -25,62 +34,220 @@ fn slot(i: usize, j: usize) -> (usize, f64) {
     (k, sgn)
 }
 
+/// The 6x6 matrix of the compound system for the Stroh matrix `n`.
+fn compound_matrix(n: &[[f64; 4]; 4]) -> [[f64; 6]; 6] {
+    let mut out = [[0.0; 6]; 6];
+    for (idx, &(i, j)) in PAIRS.iter().enumerate() {
+        for k in 0..4 {
+            // N_ik phi_kj + N_jk phi_ik
+            if k != j {
+                let (c, sg) = slot(k, j);
+                out[idx][c] += sg * n[i][k];
+            }
+            if k != i {
+                let (c, sg) = slot(i, k);
+                out[idx][c] += sg * n[j][k];
+            }
+        }
+    }
+    out
+}
+
+/// The sum of the real parts of the two Stroh exponents with non-negative real part (the
+/// dominant growth rate of the compound system), and the largest exponent modulus. With
+/// `det(lambda - N) = lambda^4 + p lambda^2 + q` (N is Hamiltonian) both real and complex
+/// exponents give the sum `sqrt(2 sqrt(q) - p)`, smooth in the stress (the growth rate itself
+/// has kinks where the exponents turn complex, which would cost steps).
+fn dominant_exponents(n: &[[f64; 4]; 4]) -> (f64, f64) {
+    let mut p = 0.0;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            p += n[i][i] * n[j][j] - n[i][j] * n[j][i];
+        }
+    }
+    let q = det4(n);
+    let sum = (2.0 * q.abs().sqrt() - p).max(0.0).sqrt();
+    // |lambda|^2 <= |p| + sqrt(|q|) for the roots of lambda^4 + p lambda^2 + q.
+    (sum, (p.abs() + q.abs().sqrt()).sqrt())
+}
+
+fn det4(a: &[[f64; 4]; 4]) -> f64 {
+    let m = |r: [usize; 3], c: [usize; 3]| -> f64 {
+        a[r[0]][c[0]] * (a[r[1]][c[1]] * a[r[2]][c[2]] - a[r[1]][c[2]] * a[r[2]][c[1]])
+            - a[r[0]][c[1]] * (a[r[1]][c[0]] * a[r[2]][c[2]] - a[r[1]][c[2]] * a[r[2]][c[0]])
+            + a[r[0]][c[2]] * (a[r[1]][c[0]] * a[r[2]][c[1]] - a[r[1]][c[1]] * a[r[2]][c[0]])
+    };
+    a[0][0] * m([1, 2, 3], [1, 2, 3]) - a[0][1] * m([1, 2, 3], [0, 2, 3]) + a[0][2] * m([1, 2, 3], [0, 1, 3])
+        - a[0][3] * m([1, 2, 3], [0, 1, 2])
+}
+
 struct CompoundRhs<'a> {
     problem: &'a StabilityProblem,
     alpha: f64,
+    /// The shifted variables are used (see `StabilityProblem::needs_shift`).
+    shifted: bool,
+    /// Integration direction (+1 outward, -1 inward).
+    dir: f64,
+}
+
+impl CompoundRhs<'_> {
+    /// The compound matrix less `dir c I` (c the dominant growth rate), and its stiffness.
+    #[inline]
+    fn matrix(&self, s: f64) -> ([[f64; 6]; 6], f64) {
+        let n = self.stroh(s);
+        let (c, modulus) = dominant_exponents(&n);
+        let mut m = compound_matrix(&n);
+        for (i, row) in m.iter_mut().enumerate() {
+            row[i] -= self.dir * c;
+        }
+        (m, 4.0 * modulus)
+    }
+}
+
+/// The balancing scale sigma = sqrt(1 + (|S_12| / (mu (1 + m)))^2) of the variables
+/// (sqrt(sigma) U, T / sqrt(sigma)), and d sigma/ds / (2 sigma).
+fn balance(problem: &StabilityProblem, shift: &[f64; 3], rate: &[f64; 3]) -> (f64, f64) {
+    let zs = problem.impedance_scale();
+    let zeta = shift[1].abs().max(shift[2].abs()) / zs;
+    let dzeta = if shift[1].abs() >= shift[2].abs() { rate[1] * shift[1].signum() } else { rate[2] * shift[2].signum() } / zs;
+    let sigma2 = 1.0 + zeta * zeta;
+    (sigma2.sqrt(), 0.5 * zeta * dzeta / sigma2)
+}
+
+impl CompoundRhs<'_> {
+    /// The Stroh matrix in the balanced shifted variables (sqrt(sigma) U, (R S + S U)/sqrt(sigma)):
+    /// [[G1~ + k I, sigma G2~], [G3~ / sigma, -G1~^T - k I]], k = sigma'/(2 sigma). In the shifted
+    /// variables alone the traction part is of the size of S, far larger than the impedance
+    /// where the stress is large, and the minors that carry det U and det(R S) would sit at the
+    /// noise level of the large ones.
+    fn stroh(&self, s: f64) -> [[f64; 4]; 4] {
+        let (g, shift) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let (_, rate) = self.problem.shift_and_rate(self.alpha, s, self.shifted);
+        let (sigma, k) = balance(self.problem, &shift, &rate);
+        let mut n = g.full();
+        for i in 0..2 {
+            n[i][i] += k;
+            n[i + 2][i + 2] -= k;
+            for j in 0..2 {
+                n[i][j + 2] *= sigma;
+                n[i + 2][j] /= sigma;
+            }
+        }
+        n
+    }
 }
 
 impl System<6> for CompoundRhs<'_> {
     #[inline]
     fn rhs(&self, s: f64, phi: &[f64; 6]) -> [f64; 6] {
-        let n = self.problem.stroh(self.alpha, s).full();
-        let get = |i: usize, j: usize| -> f64 {
-            if i == j {
-                0.0
-            } else {
-                let (k, sg) = slot(i, j);
-                sg * phi[k]
-            }
-        };
+        let (m, _) = self.matrix(s);
         let mut out = [0.0; 6];
-        for (idx, &(i, j)) in PAIRS.iter().enumerate() {
-            let mut acc = 0.0;
-            for k in 0..4 {
-                acc += n[i][k] * get(k, j) + n[j][k] * get(i, k);
-            }
-            out[idx] = acc;
+        for i in 0..6 {
+            out[i] = (0..6).map(|k| m[i][k] * phi[k]).sum();
         }
         out
     }
 }
 
-/// `phi_34 / |phi|` at the end face (unsigned convention).
+impl Jacobian<6> for CompoundRhs<'_> {
+    fn jacobian(&self, s: f64, phi: &[f64; 6]) -> ([[f64; 6]; 6], [f64; 6]) {
+        let (m, _) = self.matrix(s);
+        let e = 1e-6 * s.abs().max(1.0);
+        let (fp, fm) = (self.rhs(s + e, phi), self.rhs(s - e, phi));
+        let mut ds = [0.0; 6];
+        for i in 0..6 {
+            ds[i] = (fp[i] - fm[i]) / (2.0 * e);
+        }
+        (m, ds)
+    }
+}
+
+/// What one compound integration through the wall gives.
+#[derive(Debug, Clone, Copy)]
+pub struct CompoundEnd {
+    /// `det(R S) / |phi|` at the end face (unsigned convention: its sign on the stable side is
+    /// whatever it is at alpha -> 0).
+    pub value: f64,
+    /// Sign changes of `det U` inside the wall (poles of the impedance); with `stop_at_pole`,
+    /// the integration ends at the first.
+    pub poles: u32,
+    pub steps: u32,
+}
+
+/// det(R S) of the plane with Plücker coordinates `phi` in the variables (U, T = R S + S U).
+///
+/// Where det U = phi_12 is resolved, through `phi_12 (Z~ - S)` (Z~ = T U^{-1}, entries from the
+/// minors): each entry loses only the digits of |S| over |Z|, as in the Riccati method. The
+/// expansion linear in phi, exact but with terms of size |S|^2 that cancel near a threshold,
+/// is used only close to a pole at the end face.
+fn traction_determinant(phi: &[f64; 6], sh: &[f64; 3]) -> f64 {
+    let (s11, s12, s22) = (sh[0], sh[1], sh[2]);
+    let [p01, p02, p03, p12, p13, p23] = *phi;
+    let scale = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if p01.abs() > 1e-3 * scale {
+        // phi_12 Z~ = [[-phi_14... ]]: with U = I the minors are Z~_12 = phi_13, Z~_22 = phi_14,
+        // Z~_11 = -phi_23, Z~_21 = -phi_24 (0-based: p02, p03, -p12, -p13), all over phi_12.
+        let a = -p12 - s11 * p01;
+        let b = p03 - s22 * p01;
+        let c = p02 - s12 * p01;
+        let e = -p13 - s12 * p01;
+        (a * b - c * e) / p01
+    } else {
+        p23 + s12 * p02 + s22 * p12 - s11 * p03 + (s11 * s22 - s12 * s12) * p01 - s12 * p13
+    }
+}
+
+/// `det(R S) / |phi|` at the end face (unsigned convention), or None if the integration failed.
 pub fn compound_end(problem: &StabilityProblem, alpha: f64, rtol: f64) -> Option<f64> {
+    compound_integrate(problem, alpha, rtol, false).map(|e| e.value)
+}
+
+/// The compound integration through the wall at `alpha` (signed); None if it did not finish.
+pub fn compound_integrate(problem: &StabilityProblem, alpha: f64, rtol: f64, stop_at_pole: bool) -> Option<CompoundEnd> {
     let (s0, s1, clamped_start) = problem.integration_span();
     let span = s1 - s0;
     let dir = span.signum();
+    let shifted = problem.needs_shift(alpha);
     let mut phi = [0.0; 6];
     if clamped_start {
-        phi[5] = 1.0; // U = 0, R S = I: only phi_34 = det(R S) is non-zero.
+        phi[5] = 1.0; // U = 0, T = I: only phi_34 = det T is non-zero.
     } else {
-        phi[0] = 1.0; // U = I, R S = 0: only phi_12 = det U is non-zero.
+        // U = I, R S = 0, so T = S; balanced: [I; S / sigma].
+        let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
+        let (sigma, _) = balance(problem, &shift, &rate);
+        let sh = shift.map(|v| v / sigma);
+        phi = [1.0, sh[1], sh[2], -sh[0], -sh[1], sh[0] * sh[2] - sh[1] * sh[1]];
+        let norm = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        phi.iter_mut().for_each(|v| *v /= norm);
     }
-    let sys = CompoundRhs { problem, alpha };
+    let sys = CompoundRhs { problem, alpha, shifted, dir };
     let tol = Tolerance { atol: rtol, rtol };
     let mut s = s0;
     let mut dphi = sys.rhs(s, &phi);
     let mut h = dir * initial_step(&phi, &dphi, tol, span).min(0.05 * span.abs());
-    let hmax = 0.5 / (1.0 + problem.m as f64).sqrt();
+    let hmax_explicit = 0.5 / (1.0 + problem.m as f64).sqrt();
+    let hmax_implicit = 0.05 * span.abs();
     let mut steps = 0u32;
+    let mut poles = 0u32;
+    let mut implicit = false;
+    // Sign of det U at the last accepted point where it was resolved (it starts at 0 from a
+    // clamped face).
+    let mut det_u_sign = if clamped_start { 0.0 } else { 1.0 };
     while (s1 - s) * dir > 1e-14 * span.abs() {
         steps += 1;
         if steps > 400_000 {
             return None;
         }
+        let (_, rho) = sys.matrix(s);
+        implicit = if implicit { rho * h.abs() > 2.0 } else { rho * h.abs() > 4.0 };
+        let hmax = if implicit { hmax_implicit } else { hmax_explicit };
+        if h.abs() > hmax {
+            h = dir * hmax;
+        }
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        let st = dop853_step(&sys, s, &phi, &dphi, h, tol);
+        let st = if implicit { rodas_step(&sys, s, &phi, &dphi, h, super::rosenbrock::implicit_tol(tol)) } else { dop853_step(&sys, s, &phi, &dphi, h, tol) };
         if st.err <= 1.0 {
             s += h;
             // The system is linear and homogeneous: rescaling the state is exact.
@@ -92,12 +259,68 @@ pub fn compound_end(problem: &StabilityProblem, alpha: f64, rtol: f64) -> Option
                 phi[i] = st.y[i] / norm;
                 dphi[i] = st.dy[i] / norm;
             }
+            // det U resolved above the integration's noise: count its sign changes.
+            if phi[0].abs() > 1e3 * rtol {
+                let sign = phi[0].signum();
+                if det_u_sign != 0.0 && sign != det_u_sign {
+                    poles += 1;
+                    if stop_at_pole {
+                        return Some(CompoundEnd { value: f64::NAN, poles, steps });
+                    }
+                }
+                det_u_sign = sign;
+            }
         }
-        h = next_step(h, st.err);
-        if h.abs() > hmax {
-            h = dir * hmax;
+        h = if implicit { rodas_next(h, st.err) } else { next_step(h, st.err) };
+    }
+    let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
+    let (sigma, _) = balance(problem, &shift, &rate);
+    // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
+    let det = sigma * traction_determinant(&phi, &shift.map(|v| v / sigma));
+    let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
+    Some(CompoundEnd { value: det / norm, poles, steps })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compound_matrix_matches_the_definition() {
+        let n = [[0.3, -1.2, 0.0, 0.5], [2.0, 0.1, 0.7, -0.4], [1.1, 0.9, -0.3, -2.0], [0.2, -0.6, 1.2, -0.1]];
+        let m = compound_matrix(&n);
+        // Two columns x, y; phi = x ^ y; phi' for x' = N x, y' = N y.
+        let x = [0.4, -1.0, 0.3, 2.0];
+        let y = [1.5, 0.2, -0.7, 0.1];
+        let nx: Vec<f64> = (0..4).map(|i| (0..4).map(|k| n[i][k] * x[k]).sum()).collect();
+        let ny: Vec<f64> = (0..4).map(|i| (0..4).map(|k| n[i][k] * y[k]).sum()).collect();
+        let phi: Vec<f64> = PAIRS.iter().map(|&(i, j)| x[i] * y[j] - x[j] * y[i]).collect();
+        for (idx, &(i, j)) in PAIRS.iter().enumerate() {
+            let exact = nx[i] * y[j] - nx[j] * y[i] + x[i] * ny[j] - x[j] * ny[i];
+            let got: f64 = (0..6).map(|k| m[idx][k] * phi[k]).sum();
+            assert!((exact - got).abs() < 1e-12, "{i}{j}: {exact} vs {got}");
         }
     }
-    let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
-    Some(phi[5] / norm)
+
+    #[test]
+    fn dominant_exponents_of_a_known_hamiltonian() {
+        // N = diag(G, -G^T) with G = diag(3, 0.5): exponents +-3, +-0.5.
+        let n = [[3.0, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, -3.0, 0.0], [0.0, 0.0, 0.0, -0.5]];
+        let (c, modulus) = dominant_exponents(&n);
+        assert!((c - 3.5).abs() < 1e-12 && modulus >= 3.0 && modulus < 3.5, "{c} {modulus}");
+        // Exponents +-(1 +- 2i): lambda^2 = -3 +- 4i, p = 6, q = 25; the growing pair sums to 2.
+        let n = [[1.0, 2.0, 0.0, 0.0], [-2.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 2.0], [0.0, 0.0, -2.0, -1.0]];
+        let (c, modulus) = dominant_exponents(&n);
+        assert!((c - 2.0).abs() < 1e-12 && modulus >= 5f64.sqrt() - 1e-12, "{c} {modulus}");
+    }
+
+    #[test]
+    fn traction_determinant_vanishes_on_a_traction_free_plane() {
+        // The plane U = I, R S = 0 has T = S: det(R S) = 0 for any S.
+        let sh = [0.7, -1.3, 2.2];
+        let phi = [1.0, sh[1], sh[2], -sh[0], -sh[1], sh[0] * sh[2] - sh[1] * sh[1]];
+        assert!(traction_determinant(&phi, &sh).abs() < 1e-14);
+        // U = 0, T = I: det(R S) = det(T - S U) = 1.
+        assert!((traction_determinant(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], &sh) - 1.0).abs() < 1e-14);
+    }
 }

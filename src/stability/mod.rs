@@ -3,7 +3,9 @@
 //! - `stroh`: the Stroh blocks G1, G2, G3;
 //! - `riccati`: the surface-impedance Riccati equation integrated through the wall;
 //! - `compound`: the compound-matrix form of the same Stroh system (an independent check);
+//! - `rosenbrock`: the L-stable RODAS steps that take over from DOP853 in stiff walls;
 //! - `threshold`: critical alpha for each m, critical (alpha, m) over a range;
+//! - `envelope`: the critical m, bracketed beyond the range scanned (Biot's large-m limit);
 //! - `sweep`: thresholds over Ro/Ri in parallel (the paper's instability curves);
 //! - `mode`: the incremental mode shape U(R), V(R).
 //!
@@ -11,19 +13,23 @@
 
 mod brent;
 mod compound;
+mod envelope;
 pub mod mode;
 pub mod ode;
 mod problem;
 pub mod riccati;
-mod stroh;
+pub mod rosenbrock;
+pub(crate) mod stroh;
 pub mod sweep;
 mod threshold;
 
-pub use compound::compound_end;
+pub use compound::{compound_end, compound_integrate, CompoundEnd};
+pub use envelope::{critical_mode, Bracket, M_LIMIT};
 pub use problem::{Face, Faces, Sign, StabilityProblem};
 pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};
 pub use stroh::StrohBlocks;
 pub use threshold::{
-    critical_amplitude, critical_amplitude_from, scan_modes, DEFAULT_ACCURACY, Method, ModeFailure, ModeThreshold, ThresholdError, ThresholdScan,
+    critical_amplitude, critical_amplitude_from, scan_modes, AUTO_ALPHA_CAP, DEFAULT_ACCURACY, DEFAULT_ALPHA_MAX, Method, ModeFailure, ModeThreshold, ThresholdError, ThresholdScan,
     ThresholdSettings,
 };
+

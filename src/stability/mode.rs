@@ -72,6 +72,9 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
         let norm = v[0].hypot(v[1]);
         if norm > 0.0 { [v[0] / norm, v[1] / norm] } else { [1.0, 0.0] }
     };
+    // The trajectory is of the shifted impedance (Z~ = Z + S, Y~ = Z~^{-1}) when the wall needs it;
+    // U' = (G1~ + G2~ Z~) U and (R S + S U)' = (G3~ Y~ - G1~^T)(R S + S U) with its blocks.
+    let shifted = problem.needs_shift(alpha);
     let last = nodes.len() - 1;
     // The mode state in the chart of the last interval.
     let mut chart = nodes[last.saturating_sub(1)].chart;
@@ -117,7 +120,7 @@ pub fn mode_shape(problem: &StabilityProblem, alpha: f64, settings: &RiccatiSett
         };
         let f = |s: f64, w: [f64; 2]| -> [f64; 2] {
             let x = interp(s);
-            apply(&problem.stroh(alpha, s), c, &x, w)
+            apply(&problem.stroh_shifted(alpha, s, shifted).0, c, &x, w)
         };
         let h = -hs / SUBSTEPS as f64;
         let mut s = b.s;

@@ -1,6 +1,7 @@
 //! One linear-stability problem: a tube, a potential, a sign of alpha, a wavenumber m and the face
 //! conditions; everything the solvers need to evaluate the Stroh matrices at s = ln R.
 
+use super::stroh::{cancellation_ratio, Shift, SHIFT_RATIO};
 use super::StrohBlocks;
 use crate::model::{biot_hoop_stress, LocalStress, ModelError, Potential, Tube};
 use serde::{Deserialize, Serialize};
@@ -140,6 +141,58 @@ impl StabilityProblem {
         StrohBlocks::new(&st, self.m as f64)
     }
 
+    /// The Stroh blocks at s = ln R and their derivative d/ds.
+    #[inline]
+    pub fn stroh_and_derivative(&self, alpha: f64, s: f64) -> (StrohBlocks, StrohBlocks) {
+        let r = s.exp();
+        let pv = self.potential.eval(&self.tube, alpha, r);
+        let st = LocalStress::from_potential(pv, r, self.tube.mu);
+        let m = self.m as f64;
+        (StrohBlocks::new(&st, m), StrohBlocks::derivative(&st, st.tau_tt - st.tau_rr, r * pv.ddf, m))
+    }
+
+    /// The local stress at s = ln R and its rates (d tau_RR/ds, d tau_TT/ds).
+    #[inline]
+    fn local(&self, alpha: f64, s: f64) -> (LocalStress, f64, f64) {
+        let r = s.exp();
+        let pv = self.potential.eval(&self.tube, alpha, r);
+        let st = LocalStress::from_potential(pv, r, self.tube.mu);
+        (st, st.tau_tt - st.tau_rr, r * pv.ddf)
+    }
+
+    /// Whether the wall at amplitude `alpha` needs the shifted blocks: the plain ones would lose
+    /// digits to cancellation somewhere (see [`super::stroh::cancellation_ratio`]; sampled at
+    /// 257 radii).
+    pub fn needs_shift(&self, alpha: f64) -> bool {
+        let (ri, ro) = (self.tube.r_inner, self.tube.r_outer);
+        (0..=256).any(|k| {
+            let r = ri * (ro / ri).powf(k as f64 / 256.0);
+            let st = LocalStress::from_potential(self.potential.eval(&self.tube, alpha, r), r, self.tube.mu);
+            !(cancellation_ratio(&st, self.tube.mu) <= SHIFT_RATIO)
+        })
+    }
+
+    /// The blocks of the impedance shifted by S (`Z~ = Z + S`, see [`StrohBlocks::shifted`]; no
+    /// shift unless `shifted`) at s = ln R, and S.
+    #[inline]
+    pub fn stroh_shifted(&self, alpha: f64, s: f64, shifted: bool) -> (StrohBlocks, [f64; 3]) {
+        let (st, da, db) = self.local(alpha, s);
+        let m = self.m as f64;
+        let shift = if shifted { Shift::new(&st, da, db, self.tube.mu) } else { Shift::none(&st) };
+        (StrohBlocks::shifted(&st, &shift, m), shift.matrix(m))
+    }
+
+    /// The shift S and its rate dS/ds at s = ln R (zero unless `shifted`).
+    pub fn shift_and_rate(&self, alpha: f64, s: f64, shifted: bool) -> ([f64; 3], [f64; 3]) {
+        if !shifted {
+            return ([0.0; 3], [0.0; 3]);
+        }
+        let (st, da, db) = self.local(alpha, s);
+        let m = self.m as f64;
+        let shift = Shift::new(&st, da, db, self.tube.mu);
+        (shift.matrix(m), shift.matrix_rate(m))
+    }
+
     /// The natural size of the impedance, mu (1 + m), used to scale tolerances and margins.
     pub fn impedance_scale(&self) -> f64 {
         self.tube.mu * (1.0 + self.m as f64)
@@ -163,6 +216,14 @@ impl StabilityProblem {
         } else {
             None
         }
+    }
+
+    /// The automatic search bound on |alpha|: 1000 times Biot's amplitude at the most compressed
+    /// radius, at most `AUTO_ALPHA_CAP` (1e8). A threshold well above Biot's amplitude is one of
+    /// a low mode in a thin wall, which grows like 1/(Ro/Ri - 1)^2 (m = 2 at Ro/Ri = 1.001 near
+    /// 5e5, 170 times Biot's amplitude); the cap covers walls down to Ro/Ri ~ 1.0002.
+    pub fn auto_alpha_max(&self) -> f64 {
+        (1e3 * self.initial_guess().unwrap_or(0.0)).min(super::threshold::AUTO_ALPHA_CAP)
     }
 
     /// |alpha| at which the hoop stress on the wrinkling face reaches Biot's surface-instability

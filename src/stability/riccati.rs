@@ -10,19 +10,24 @@
 //! ```text
 //! Y' = G2 + G1 Y + Y G1^T - Y G3 Y.
 //! ```
-//! Both are symmetric (Shuvalov), so three components are integrated. A free face starts at
-//! Z = 0, a clamped face at Y = 0. Z passes through infinity where the sub-annulus between the
-//! start and the current radius, clamped there, has a non-trivial solution (a *pole*); the
-//! integration then switches to the Y chart, and a pole is a sign change of det Y. The end face
-//! is traction-free: the tube is stable while no pole was crossed and the end stiffness
-//! `D = ±Z(end)` (sign: orientation of the end face's outer normal) is positive definite, and loses
-//! stability where the smallest eigenvalue of D crosses zero (the paper's det Z(end) = 0, taken
-//! on the eigenvalue so that two negative eigenvalues are not mistaken for stability).
+//! Both are symmetric (Shuvalov), so three components are integrated. They are integrated for
+//! the *shifted* impedance `Z~ = Z + 2 Psi1 [[0, m], [m, 1]]` (and `Y~ = Z~^{-1}`), whose
+//! equation has the same form with the blocks of [`StrohBlocks::shifted`]: the same solutions,
+//! but right-hand sides free of the cancellation that ruins the plain form where the stresses
+//! reach many mu. A free face starts at Z = 0, a clamped face at Y = 0. Z passes through
+//! infinity where the sub-annulus between the start and the current radius, clamped there, has
+//! a non-trivial solution (a *pole*); the integration then switches to the Y chart, and a pole
+//! is a sign change of det Y. The end face is traction-free: the tube is stable while no pole
+//! was crossed and the end stiffness `D = ±Z(end)` (sign: orientation of the end face's outer
+//! normal) is positive definite, and loses stability where the smallest eigenvalue of D crosses
+//! zero (the paper's det Z(end) = 0, taken on the eigenvalue so that two negative eigenvalues
+//! are not mistaken for stability).
 
-use super::ode::{dop853_step, initial_step, next_step, radau, System, Tolerance};
+use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
+use super::rosenbrock::{implicit_tol, next_step as rodas_next, rodas_step, Jacobian};
 use super::{StabilityProblem, StrohBlocks};
 
-/// Which unknown is integrated: the impedance Z or the compliance Y = Z^{-1}.
+/// Which unknown is integrated: the (shifted) impedance Z~ or the compliance Y~ = Z~^{-1}.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Chart {
     Impedance,
@@ -34,7 +39,7 @@ pub enum Chart {
 pub struct Node {
     pub s: f64,
     pub chart: Chart,
-    /// (x11, x12, x22) of Z or Y.
+    /// (x11, x12, x22) of the shifted Z~ or Y~.
     pub x: [f64; 3],
 }
 
@@ -60,12 +65,13 @@ impl ImpedanceEnd {
 /// Which integrator advances the Riccati equation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integrator {
-    /// Explicit DOP853; if it needs more than `explicit_budget` steps (a stiff wall), start again
-    /// with Radau IIA.
+    /// Step by step: explicit DOP853 where the wall is smooth, the L-stable Rosenbrock method
+    /// RODAS where it is stiff (where an explicit step would be limited by stability, not
+    /// accuracy: the local relaxation rate of the impedance times the step exceeds a few units).
     Auto,
     /// Explicit DOP853 only.
     Explicit,
-    /// Implicit Radau IIA only.
+    /// Implicit (Rosenbrock, RODAS) only.
     Implicit,
 }
 
@@ -79,13 +85,16 @@ pub struct RiccatiSettings {
     /// Safety cap on the number of steps.
     pub max_steps: u32,
     pub integrator: Integrator,
-    /// With `Auto`: the number of explicit steps after which the wall is taken to be stiff.
-    pub explicit_budget: u32,
+    /// Stop at the first pole of Z: the state is then known to be unstable (a clamped
+    /// sub-annulus has lost stability), and the rest of the wall need not be integrated. The
+    /// threshold search uses this: far above a threshold the impedance passes through
+    /// hundreds of poles, each of which an integrator would have to resolve.
+    pub stop_at_pole: bool,
 }
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
-        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000, integrator: Integrator::Auto, explicit_budget: 5_000 }
+        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000, integrator: Integrator::Auto, stop_at_pole: false }
     }
 }
 
@@ -93,6 +102,8 @@ struct RiccatiRhs<'a> {
     problem: &'a StabilityProblem,
     alpha: f64,
     chart: Chart,
+    /// The shifted impedance Z~ = Z + S is integrated (see `StabilityProblem::needs_shift`).
+    shifted: bool,
 }
 
 #[inline]
@@ -135,7 +146,7 @@ fn y_rhs(g: &StrohBlocks, y: &[f64; 3]) -> [f64; 3] {
 impl System<3> for RiccatiRhs<'_> {
     #[inline]
     fn rhs(&self, s: f64, x: &[f64; 3]) -> [f64; 3] {
-        let g = self.problem.stroh(self.alpha, s);
+        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
         match self.chart {
             Chart::Impedance => z_rhs(&g, x),
             Chart::Compliance => y_rhs(&g, x),
@@ -143,9 +154,87 @@ impl System<3> for RiccatiRhs<'_> {
     }
 }
 
-/// The right-hand side of the Riccati equation in a chart (for interpolation in `mode`).
+/// The linear map `E -> A^T E + E A` on symmetric 2x2 matrices (x11, x12, x22), as a 3x3 matrix.
+#[inline]
+fn lyapunov_matrix(a: [[f64; 2]; 2], sign: f64) -> [[f64; 3]; 3] {
+    [
+        [sign * 2.0 * a[0][0], sign * 2.0 * a[1][0], 0.0],
+        [sign * a[0][1], sign * (a[0][0] + a[1][1]), sign * a[1][0]],
+        [0.0, sign * 2.0 * a[0][1], sign * 2.0 * a[1][1]],
+    ]
+}
+
+impl RiccatiRhs<'_> {
+    /// The matrix A of the linearisation `dX' = sign (A^T dX + dX A)` at X:
+    /// Z chart, A = G1 + G2 Z (sign -1); Y chart, A = (G1 - Y G3)^T (sign +1).
+    #[inline]
+    fn linearisation(&self, g: &StrohBlocks, x: &[f64; 3]) -> ([[f64; 2]; 2], f64) {
+        let g1 = g.g1;
+        match self.chart {
+            Chart::Impedance => ([[g1[0][0], g1[0][1]], [g1[1][0] + g.g2 * x[1], g1[1][1] + g.g2 * x[2]]], -1.0),
+            Chart::Compliance => {
+                let (a, b, c) = (g.g3[0], g.g3[1], g.g3[2]);
+                // B = G1 - Y G3; A = B^T.
+                let b11 = g1[0][0] - (x[0] * a + x[1] * b);
+                let b12 = g1[0][1] - (x[0] * b + x[1] * c);
+                let b21 = g1[1][0] - (x[1] * a + x[2] * b);
+                let b22 = g1[1][1] - (x[1] * b + x[2] * c);
+                ([[b11, b21], [b12, b22]], 1.0)
+            }
+        }
+    }
+
+    /// The spectral radius of the Jacobian, 2 max |eig A|: the local relaxation rate of the
+    /// impedance (the stiffness an explicit step must resolve).
+    fn stiffness(&self, s: f64, x: &[f64; 3]) -> f64 {
+        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let (a, _) = self.linearisation(&g, x);
+        let half_trace = 0.5 * (a[0][0] + a[1][1]);
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let disc = half_trace * half_trace - det;
+        let largest = if disc >= 0.0 { half_trace.abs() + disc.sqrt() } else { det.abs().sqrt() };
+        2.0 * largest
+    }
+}
+
+impl Jacobian<3> for RiccatiRhs<'_> {
+    #[inline]
+    fn jacobian(&self, s: f64, x: &[f64; 3]) -> ([[f64; 3]; 3], [f64; 3]) {
+        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let (a, sign) = self.linearisation(&g, x);
+        // d/ds at fixed X by a central difference (the shifted blocks involve Psi1'' through
+        // Psi1', and they vary on the scale of the wall, not of the step).
+        let e = 1e-6 * s.abs().max(1.0);
+        let ds = {
+            let (fp, fm) = (self.rhs(s + e, x), self.rhs(s - e, x));
+            [(fp[0] - fm[0]) / (2.0 * e), (fp[1] - fm[1]) / (2.0 * e), (fp[2] - fm[2]) / (2.0 * e)]
+        };
+        (lyapunov_matrix(a, sign), ds)
+    }
+}
+
+/// The right-hand side of the Riccati equation in a chart (for interpolation in `mode`), for the
+/// impedance shifted or not as in [`integrate_impedance`] at this alpha.
 pub fn riccati_rhs(problem: &StabilityProblem, alpha: f64, chart: Chart, s: f64, x: &[f64; 3]) -> [f64; 3] {
-    RiccatiRhs { problem, alpha, chart }.rhs(s, x)
+    RiccatiRhs { problem, alpha, chart, shifted: problem.needs_shift(alpha) }.rhs(s, x)
+}
+
+/// Y = Y~ (I - S Y~)^{-1} (symmetric), the compliance from the shifted one; None if singular.
+fn unshift_compliance(y: &[f64; 3], shift: &[f64; 3]) -> Option<[f64; 3]> {
+    // M = I - S Y~ (not symmetric); Y = Y~ M^{-1}.
+    let m11 = 1.0 - (shift[0] * y[0] + shift[1] * y[1]);
+    let m12 = -(shift[0] * y[1] + shift[1] * y[2]);
+    let m21 = -(shift[1] * y[0] + shift[2] * y[1]);
+    let m22 = 1.0 - (shift[1] * y[1] + shift[2] * y[2]);
+    let det = m11 * m22 - m12 * m21;
+    if !(det.is_finite() && det != 0.0) {
+        return None;
+    }
+    let (i11, i12, i21, i22) = (m22 / det, -m12 / det, -m21 / det, m11 / det);
+    let y11 = y[0] * i11 + y[1] * i21;
+    let y12 = y[0] * i12 + y[1] * i22;
+    let y22 = y[1] * i12 + y[2] * i22;
+    Some([y11, y12, y22])
 }
 
 /// Inverse of a symmetric 2x2 (x11, x12, x22); None when singular to rounding.
@@ -187,54 +276,27 @@ pub fn integrate_impedance(
     settings: &RiccatiSettings,
     mut trajectory: Option<&mut Vec<Node>>,
 ) -> ImpedanceEnd {
-    match settings.integrator {
-        Integrator::Explicit => integrate_with(problem, alpha, settings, trajectory, false, settings.max_steps),
-        Integrator::Implicit => integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps),
-        Integrator::Auto => {
-            // A smooth wall needs at most ~25 DOP853 steps per unit of (1 + m) ln(Ro/Ri) (measured
-            // over potentials, signs, Ro/Ri in 1.01..20 and m in 2..200 at rtol 1e-10); far more
-            // means the explicit steps are limited by stability, not accuracy — a stiff wall, where
-            // the explicit result also loses accuracy. Hand those to Radau IIA.
-            let (s0, s1, _) = problem.integration_span();
-            let smooth = 60.0 * (1.0 + problem.m as f64) * (s1 - s0).abs() + 200.0;
-            let smooth = smooth * (1e-10 / settings.rtol).powf(0.125).max(1.0);
-            let budget = settings.explicit_budget.min(settings.max_steps).min(smooth as u32);
-            let end = integrate_with(problem, alpha, settings, trajectory.as_deref_mut(), false, budget);
-            if end.steps < budget {
-                end
-            } else {
-                let mut stiff = integrate_with(problem, alpha, settings, trajectory, true, settings.max_steps);
-                stiff.steps += end.steps;
-                stiff
-            }
-        }
-    }
-}
-
-fn integrate_with(
-    problem: &StabilityProblem,
-    alpha: f64,
-    settings: &RiccatiSettings,
-    mut trajectory: Option<&mut Vec<Node>>,
-    implicit: bool,
-    max_steps: u32,
-) -> ImpedanceEnd {
     let (s0, s1, clamped_start) = problem.integration_span();
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();
     let mut chart = if clamped_start { Chart::Compliance } else { Chart::Impedance };
-    let mut x = [0.0; 3];
+    let shifted = problem.needs_shift(alpha);
+    // Free start: Z = 0, so Z~ = S; clamped start: Y = 0, so Y~ = 0.
+    let mut x = if clamped_start { [0.0; 3] } else { problem.stroh_shifted(alpha, s0, shifted).1 };
     let mut s = s0;
     let tol_of = |c: Chart| match c {
         Chart::Impedance => Tolerance { atol: settings.rtol * zs, rtol: settings.rtol },
         Chart::Compliance => Tolerance { atol: settings.rtol / zs, rtol: settings.rtol },
     };
-    let mut sys = RiccatiRhs { problem, alpha, chart };
+    let mut sys = RiccatiRhs { problem, alpha, chart, shifted };
     let mut dx = sys.rhs(s, &x);
     let mut h = dir * initial_step(&x, &dx, tol_of(chart), span).min(0.05 * span.abs());
-    // Steps must resolve the mode's decay length, of order 1/m in s.
-    let hmax = 0.5 / (1.0 + problem.m as f64).sqrt().max(1.0);
+    // Explicit steps must resolve the mode's decay length, of order 1/m in s; implicit ones
+    // follow the coefficients, which vary on the scale of the wall.
+    let hmax_explicit = 0.5 / (1.0 + problem.m as f64).sqrt().max(1.0);
+    let hmax_implicit = 0.05 * span.abs();
+    let mut implicit = settings.integrator == Integrator::Implicit;
     let mut poles = 0u32;
     let mut steps = 0u32;
     if let Some(t) = trajectory.as_deref_mut() {
@@ -243,18 +305,22 @@ fn integrate_with(
     }
     // det Y at the previous accepted point (Y chart only); starts positive at a clamped face.
     let mut prev_det: Option<f64> = None;
-    while (s1 - s) * dir > 1e-14 * span.abs() && steps < max_steps {
+    while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
+        if settings.integrator == Integrator::Auto {
+            // Explicit steps are stability-limited where rho |h| reaches DOP853's stability
+            // boundary (about 6 on the negative real axis); hand over before, and back with
+            // some hysteresis.
+            let rho = sys.stiffness(s, &x);
+            implicit = if implicit { rho * h.abs() > 2.0 } else { rho * h.abs() > 4.0 };
+        }
+        let hmax = if implicit { hmax_implicit } else { hmax_explicit };
+        if h.abs() > hmax {
+            h = dir * hmax;
+        }
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        // Radau IIA's step-doubling estimate undershoots in stiff stretches (order reduction):
-        // it gets a hundredth of the tolerance (measured: then alpha_c meets the accuracy asked).
-        let st = if implicit {
-            let t = tol_of(chart);
-            radau::step(&sys, s, &x, h, Tolerance { atol: 0.01 * t.atol, rtol: 0.01 * t.rtol })
-        } else {
-            dop853_step(&sys, s, &x, &dx, h, tol_of(chart))
-        };
+        let st = if implicit { rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart))) } else { dop853_step(&sys, s, &x, &dx, h, tol_of(chart)) };
         steps += 1;
         if st.err <= 1.0 {
             s += h;
@@ -265,6 +331,9 @@ fn integrate_with(
                 if let Some(p) = prev_det {
                     if p * det < 0.0 {
                         poles += 1;
+                        if settings.stop_at_pole {
+                            return ImpedanceEnd { margin: f64::NEG_INFINITY, poles, stiffness: [f64::NAN; 3], steps };
+                        }
                     }
                 }
                 prev_det = Some(det);
@@ -297,19 +366,22 @@ fn integrate_with(
                 t.push(Node { s, chart, x });
             }
         }
-        h = if implicit { radau::next_step(h, st.err) } else { next_step(h, st.err) };
-        if h.abs() > hmax {
-            h = dir * hmax;
-        }
+        h = if implicit { rodas_next(h, st.err) } else { next_step(h, st.err) };
     }
-    if steps >= max_steps {
+    if steps >= settings.max_steps {
         return ImpedanceEnd { margin: f64::NAN, poles, stiffness: [f64::NAN; 3], steps };
     }
-    // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward).
-    let z_end = match chart {
-        Chart::Impedance => Some(x),
-        Chart::Compliance => sym_inverse(&x),
+    // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward),
+    // Z = Z~ - S; with Y~ given, Y = Y~ (I - S Y~)^{-1}, finite also where Z~ is not.
+    let shift = problem.stroh_shifted(alpha, s1, shifted).1;
+    let (z_end, y_end) = match chart {
+        Chart::Impedance => (Some([x[0] - shift[0], x[1] - shift[1], x[2] - shift[2]]), None),
+        Chart::Compliance => {
+            let y = unshift_compliance(&x, &shift);
+            (y.and_then(|y| sym_inverse(&y)), y)
+        }
     };
+    let x = y_end.unwrap_or(x);
     match z_end {
         Some(z) => {
             let d = [dir * z[0], dir * z[1], dir * z[2]];
@@ -323,6 +395,46 @@ fn integrate_with(
             let (ymin, ymax) = sym_eigenvalues(&y);
             let big = if ymax.abs() >= ymin.abs() { ymax } else { ymin };
             ImpedanceEnd { margin: 1.0 / (big * zs), poles, stiffness: [f64::INFINITY; 3], steps }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Potential, Tube};
+    use crate::stability::{Faces, Sign};
+
+    #[test]
+    fn jacobian_and_s_derivative_match_finite_differences() {
+        for (pot, ratio, m, alpha) in [(Potential::Parabolic, 2.0, 8u32, 2.5), (Potential::Exponential, 10.0, 2, 72.0), (Potential::Logarithmic, 3.0, 40, -3.0)] {
+            let sign = if alpha > 0.0 { Sign::Tensile } else { Sign::Compressive };
+            let p = StabilityProblem::new(pot, Tube::with_ratio(ratio).unwrap(), sign, Faces::Free, m).unwrap();
+            for chart in [Chart::Impedance, Chart::Compliance] {
+                let sys = RiccatiRhs { problem: &p, alpha, chart, shifted: true };
+                for (s, x) in [(0.3 * ratio.ln(), [-1.3, 0.4, -2.1]), (0.9 * ratio.ln(), [0.2, -0.7, 0.5])] {
+                    let (jac, ds) = sys.jacobian(s, &x);
+                    let f0 = sys.rhs(s, &x);
+                    let scale = f0.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+                    for j in 0..3 {
+                        let e = 1e-6 * (1.0 + x[j].abs());
+                        let (mut xp, mut xm) = (x, x);
+                        xp[j] += e;
+                        xm[j] -= e;
+                        let (fp, fm) = (sys.rhs(s, &xp), sys.rhs(s, &xm));
+                        for i in 0..3 {
+                            let fd = (fp[i] - fm[i]) / (2.0 * e);
+                            assert!((fd - jac[i][j]).abs() < 1e-6 * (scale + jac[i][j].abs()), "{chart:?} d f{i}/d x{j}: {} vs {fd}", jac[i][j]);
+                        }
+                    }
+                    let e = 1e-6;
+                    let (fp, fm) = (sys.rhs(s + e, &x), sys.rhs(s - e, &x));
+                    for i in 0..3 {
+                        let fd = (fp[i] - fm[i]) / (2.0 * e);
+                        assert!((fd - ds[i]).abs() < 1e-5 * (scale + ds[i].abs()), "{chart:?} d f{i}/ds: {} vs {fd}", ds[i]);
+                    }
+                }
+            }
         }
     }
 }

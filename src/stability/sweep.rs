@@ -1,6 +1,6 @@
 //! Thresholds over a range of Ro/Ri (the paper's instability curves, Figs. 2–6), in parallel.
 
-use super::{scan_modes, StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings};
+use super::{critical_mode, StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings};
 use crate::model::{ModelError, Tube};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -29,13 +29,15 @@ pub fn parse_ratios(text: &str) -> Result<Vec<f64>, ModelError> {
     Ok((0..count).map(|i| first + (last - first) * i as f64 / (count - 1) as f64).collect())
 }
 
-/// Thresholds for m in m_min..=m_max at every ratio (Ri = 1), computed in parallel with rayon;
-/// `tick` is called once per finished ratio (for progress bars).
+/// Thresholds for m in m_min..=m_max at every ratio (Ri = 1), and beyond m_max until the critical
+/// m is bracketed when `extend` ([`critical_mode`]), computed in parallel with rayon; `tick` is
+/// called once per finished ratio (for progress bars).
 pub fn sweep_ratios(
     base: &StabilityProblem,
     ratios: &[f64],
     m_min: u32,
     m_max: u32,
+    extend: bool,
     settings: &ThresholdSettings,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<SweepPoint>, ThresholdError> {
@@ -44,7 +46,7 @@ pub fn sweep_ratios(
         .map(|&ratio| {
             let tube = Tube { r_inner: 1.0, r_outer: ratio, mu: base.tube.mu };
             let p = StabilityProblem { tube, ..base.clone() };
-            let scan = scan_modes(&p, m_min, m_max, settings)?;
+            let scan = critical_mode(&p, m_min, m_max, extend, settings)?;
             tick();
             Ok(SweepPoint { ratio, scan })
         })

@@ -8,7 +8,7 @@
 //! threshold (as for every potential of the paper); "no threshold below alpha_max" is an answer.
 
 use super::brent::brent;
-use super::compound::compound_end;
+use super::compound::{compound_end, compound_integrate};
 use super::riccati::{integrate_impedance, RiccatiSettings};
 use super::StabilityProblem;
 use serde::{Deserialize, Serialize};
@@ -29,6 +29,9 @@ pub enum Method {
 pub struct ThresholdSettings {
     /// Search |alpha| up to this value; beyond it "no threshold" is reported.
     pub alpha_max: f64,
+    /// Let the bound grow with the problem's natural amplitude ([`StabilityProblem::auto_alpha_max`],
+    /// never below `alpha_max`): what the CLI does unless a scene or flag gives alpha_max.
+    pub auto_alpha_max: bool,
     /// Relative tolerance on alpha_c.
     pub alpha_rtol: f64,
     pub method: Method,
@@ -44,6 +47,12 @@ impl Default for ThresholdSettings {
 /// The relative accuracy on alpha_c restube aims for unless a scene asks otherwise.
 pub const DEFAULT_ACCURACY: f64 = 1e-10;
 
+/// The search bound on |alpha| when none is given (the floor of the automatic bound).
+pub const DEFAULT_ALPHA_MAX: f64 = 1e4;
+
+/// The cap of the automatic search bound.
+pub const AUTO_ALPHA_CAP: f64 = 1e8;
+
 impl ThresholdSettings {
     /// Settings that deliver alpha_c to about `accuracy` (relative). Measured (examples/
     /// accuracy_trade.rs, Ro/Ri = 2): the error in alpha_c is 1e-2 to 3e-2 times the integrator's
@@ -52,10 +61,31 @@ impl ThresholdSettings {
     pub fn for_accuracy(accuracy: f64) -> Self {
         let accuracy = accuracy.clamp(1e-13, 1e-3);
         ThresholdSettings {
-            alpha_max: 1e4,
+            alpha_max: DEFAULT_ALPHA_MAX,
+            auto_alpha_max: false,
             alpha_rtol: 0.1 * accuracy,
             method: Method::Riccati,
             riccati: RiccatiSettings { rtol: accuracy.max(1e-13), ..RiccatiSettings::default() },
+        }
+    }
+}
+
+impl ThresholdSettings {
+    /// The settings of a scene: its `alpha_max` if given, else the automatic bound.
+    pub fn for_scene_bound(alpha_max: Option<f64>, accuracy: f64) -> Self {
+        ThresholdSettings {
+            alpha_max: alpha_max.unwrap_or(DEFAULT_ALPHA_MAX),
+            auto_alpha_max: alpha_max.is_none(),
+            ..ThresholdSettings::for_accuracy(accuracy)
+        }
+    }
+
+    /// The bound on |alpha| searched for `problem`.
+    pub fn bound(&self, problem: &StabilityProblem) -> f64 {
+        if self.auto_alpha_max {
+            problem.auto_alpha_max().max(self.alpha_max)
+        } else {
+            self.alpha_max
         }
     }
 }
@@ -75,6 +105,8 @@ struct Evaluation {
 pub enum ThresholdError {
     #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
     Integration { method: Method, alpha: f64, m: u32 },
+    #[error("the tube came out unstable at every amplitude down to alpha = {alpha} (m = {m}), far below its natural scale: the result cannot be trusted")]
+    UnstableAtZero { alpha: f64, m: u32 },
 }
 
 struct Evaluator<'a> {
@@ -103,16 +135,20 @@ impl<'a> Evaluator<'a> {
         let alpha = self.problem.sign.factor() * a;
         match self.settings.method {
             Method::Riccati => {
-                let end = integrate_impedance(self.problem, alpha, &self.settings.riccati, None);
+                let riccati = RiccatiSettings { stop_at_pole: true, ..self.settings.riccati };
+                let end = integrate_impedance(self.problem, alpha, &riccati, None);
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
                     return Err(ThresholdError::Integration { method: Method::Riccati, alpha, m: self.problem.m });
                 }
                 Ok(Evaluation { margin: end.margin, unstable: end.is_unstable(), smooth: end.poles == 0 && end.margin.is_finite() })
             }
             Method::Compound => {
-                let v = compound_end(self.problem, alpha, self.settings.riccati.rtol)
+                let end = compound_integrate(self.problem, alpha, self.settings.riccati.rtol, true)
                     .ok_or(ThresholdError::Integration { method: Method::Compound, alpha, m: self.problem.m })?;
-                let margin = v * self.compound_reference;
+                if end.poles > 0 {
+                    return Ok(Evaluation { margin: f64::NEG_INFINITY, unstable: true, smooth: false });
+                }
+                let margin = end.value * self.compound_reference;
                 Ok(Evaluation { margin, unstable: margin < 0.0, smooth: true })
             }
         }
@@ -132,8 +168,9 @@ pub fn critical_amplitude_from(
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
-    let a_max = settings.alpha_max;
-    let a_min = 1e-8 * a_max.min(1.0);
+    let a_max = settings.bound(problem);
+    // Far below any threshold: Biot's amplitude at the most compressed radius sets the scale.
+    let a_min = 1e-8 * problem.initial_guess().unwrap_or(1.0).min(a_max);
     let mut a = guess.clamp(a_min, a_max);
     let mut e = ev.eval(a)?;
     let (mut lo, mut hi, mut e_lo, mut e_hi);
@@ -144,8 +181,9 @@ pub fn critical_amplitude_from(
             a /= factor;
             factor = widen(factor);
             if a < a_min {
-                // Unstable at any amplitude we can resolve: report the smallest one tried.
-                return Ok(Some(hi));
+                // The residual stress vanishes as alpha -> 0, and with it any instability: being
+                // unstable this far down means the integration cannot be trusted.
+                return Err(ThresholdError::UnstableAtZero { alpha: problem.sign.factor() * hi, m: problem.m });
             }
             e = ev.eval(a)?;
             if !e.unstable {
@@ -248,6 +286,20 @@ pub struct ThresholdScan {
     pub critical: Option<ModeThreshold>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub errors: Vec<ModeFailure>,
+    /// How the critical m is established (set by [`super::critical_mode`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bracket: Option<super::Bracket>,
+}
+
+impl ThresholdScan {
+    /// The critical (m, alpha) of the envelope: m is None when the critical mode is
+    /// m -> infinity (alpha is then Biot's value).
+    pub fn envelope(&self) -> Option<(Option<u32>, f64)> {
+        match &self.bracket {
+            Some(super::Bracket::Infinite { alpha, .. }) => Some((None, *alpha)),
+            _ => self.critical.and_then(|c| c.alpha.map(|a| (Some(c.m), a))),
+        }
+    }
 }
 
 /// Thresholds over a range of m, each warm-started from its neighbour's.
@@ -291,5 +343,5 @@ pub fn scan_modes(
         .filter(|t| t.alpha.is_some())
         .min_by(|x, y| x.alpha.unwrap_or(0.0).abs().total_cmp(&y.alpha.unwrap_or(0.0).abs()))
         .copied();
-    Ok(ThresholdScan { modes, critical, errors })
+    Ok(ThresholdScan { modes, critical, errors, bracket: None })
 }
