@@ -21,13 +21,16 @@ pub enum EigenError {
     Output(#[from] OutputError),
     #[error("{0}")]
     Search(String),
+    /// The mesh cannot resolve the mode the Riccati reference predicts.
+    #[error("{0}")]
+    Resolution(String),
 }
 
 impl EigenError {
     /// Whether the error is the user's input (exit code 2) rather than a failed computation.
     pub fn is_input(&self) -> bool {
         match self {
-            EigenError::Model(_) => true,
+            EigenError::Model(_) | EigenError::Resolution(_) => true,
             EigenError::Mesh(e) => !matches!(e, MeshError::Write { .. }),
             EigenError::Fem(FemError::Mesh(_) | FemError::Model(_) | FemError::Clamp(_)) => true,
             _ => false,

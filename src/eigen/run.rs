@@ -17,9 +17,18 @@ use crate::output::figures::deformed_mesh;
 use crate::petsc::Petsc;
 use crate::scene::Scene;
 use crate::stability::mode::mode_shape;
-use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
+use crate::scene::Element;
+use crate::stability::{critical_amplitude, critical_mode, StabilityProblem, ThresholdSettings};
 use std::path::Path;
 use std::time::Instant;
+
+/// Fewer free-face elements per wavelength of the critical mode than this and `restube eigen`
+/// refuses: the P1 Mini element at 8 per wavelength is about 4 % above the threshold (README,
+/// convergence table: mesh-n 16, m = 8, 7.8 per wavelength at the inner face... +3.8 %), and
+/// below it the mesh's lowest mode is another m.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 8.0;
+/// The same for the P2 Taylor–Hood element (+0.7 % at mesh-n 8, 4 per wavelength).
+pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 4.0;
 
 /// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
 pub fn threshold_report(
@@ -36,7 +45,10 @@ pub fn threshold_report(
         Some(k) => (k as u32, k as u32),
         None => (m_min, m_max),
     };
-    let scan = scan_modes(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), &settings)?;
+    // The critical m of the Riccati model, bracketed past the range unless it is fixed (or a
+    // sector fixes m).
+    let extend = fe.sector.is_none() && scene.modes.extends();
+    let scan = critical_mode(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), extend, &settings)?;
     let critical = scan.critical.and_then(|c| c.alpha.map(|a| CriticalMode { m: c.m, alpha: a })).ok_or_else(|| {
         EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", settings.bound(p)))
     })?;
@@ -50,6 +62,20 @@ pub fn threshold_report(
         petsc.size() as usize,
         critical.alpha,
     )?;
+    // A mode the mesh cannot resolve would come out as a (much higher) threshold of another m.
+    let per_wavelength = model.elements_per_wavelength(critical.m);
+    let needed = match fe.element {
+        Element::Mini => MIN_ELEMENTS_PER_WAVELENGTH_MINI,
+        Element::TaylorHood => MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD,
+    };
+    if per_wavelength < needed {
+        let sector = if fe.sector.is_some() { String::new() } else { format!("--sector {} (a periodic sector that holds m = {}, {}, ...) or ", critical.m, critical.m, 2 * critical.m) };
+        return Err(EigenError::Resolution(format!(
+            "{per_wavelength:.0} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed:.0}, and about 15 for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
+            critical.m,
+            fe.element.name()
+        )));
+    }
     let mut ops = Operators::new(petsc, model)?;
     let setup_seconds = start.elapsed().as_secs_f64();
     let eigen = EigenSettings {
