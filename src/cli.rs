@@ -3,13 +3,18 @@
 
 use crate::model::{ModelError, Potential, Tube};
 use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_tube};
+use crate::output::progress::Progress;
 use crate::output::report::ThresholdReport;
-use crate::output::table::write_csv;
-use crate::output::{ensure_dir, write_text, OutputError};
+use crate::output::report::{fmt_alpha, fmt_num, fmt_sig};
+use crate::output::table::{write_csv, Cell};
+use crate::output::{write_text, OutputError};
 use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
-use crate::stability::{critical_mode, Bracket, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings};
+use crate::stability::{
+    critical_mode, Bracket, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdScan,
+    ThresholdSettings,
+};
 use std::path::{Path, PathBuf};
 
 /// Any failure of a command, with the exit code it maps to.
@@ -28,9 +33,18 @@ pub enum AppError {
     Incomplete { output: String, failures: usize },
     #[error(transparent)]
     Eigen(crate::eigen::EigenError),
+    #[error(transparent)]
+    Continuation(crate::continuation::ContinuationError),
     /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
     #[error("")]
     Quiet(u8),
+    /// On rank 0: the failure of another rank (its message and exit code), printed once.
+    #[error("rank {rank}: {message}")]
+    OtherRank {
+        rank: i32,
+        message: String,
+        code: u8,
+    },
 }
 
 impl From<crate::eigen::EigenError> for AppError {
@@ -39,6 +53,16 @@ impl From<crate::eigen::EigenError> for AppError {
             AppError::Input(e.to_string())
         } else {
             AppError::Eigen(e)
+        }
+    }
+}
+
+impl From<crate::continuation::ContinuationError> for AppError {
+    fn from(e: crate::continuation::ContinuationError) -> Self {
+        if e.is_input() {
+            AppError::Input(e.to_string())
+        } else {
+            AppError::Continuation(e)
         }
     }
 }
@@ -55,14 +79,103 @@ impl From<SceneError> for AppError {
 }
 
 impl AppError {
-    /// 2 for bad input (as clap does for bad flags), 1 for a failed computation or write.
+    /// 2 for bad input (as clap does for bad flags) or an output directory that cannot be
+    /// written (checked before the work), 1 for a failed computation or write.
     pub fn exit_code(&self) -> u8 {
         match self {
-            AppError::Input(_) => 2,
-            AppError::Quiet(code) => *code,
+            AppError::Input(_) | AppError::Output(OutputError::Unusable { .. }) => 2,
+            AppError::Quiet(code) | AppError::OtherRank { code, .. } => *code,
             _ => 1,
         }
     }
+}
+
+/// The exit codes of every command, for `--help` and the README.
+pub const EXIT_CODES: &str = "Exit codes:
+  0  success
+  1  the computation failed, in part or whole (e.g. a wall too stiff to integrate at some m):
+     everything that was computed is still printed and written, and the failures are named
+  2  bad input (flags, scene file, expression, limits) or an --out that cannot be written;
+     one message on stderr, nothing computed
+Under mpirun every rank exits with the same code, and rank 0 prints the one message.";
+
+/// # Errors under MPI
+///
+/// A command that runs on several MPI ranks must never leave one rank waiting in a collective
+/// call for a rank that has already failed. Every step that can fail on one rank alone (writing a
+/// file on rank 0, a local check) therefore ends with `on_all_ranks(&petsc, result)`: a
+/// collective that returns `Ok` on every rank if no rank failed, and otherwise `Err` on every
+/// rank: on rank 0 its own error or [`AppError::OtherRank`] (the first failing rank's message
+/// and the largest exit code, printed once), on the other ranks [`AppError::Quiet`] (that exit
+/// code, nothing printed). Call it at the same point on every rank (it is collective); a rank
+/// that returns early without it hangs the others. Steps that are deterministic on every rank
+/// (parsing the same flags and scene) need it only to print one message instead of K.
+pub fn on_all_ranks<T>(
+    petsc: &crate::petsc::Petsc,
+    local: Result<T, AppError>,
+) -> Result<T, AppError> {
+    let code = local
+        .as_ref()
+        .err()
+        .map_or(0.0, |e| f64::from(e.exit_code().max(1)));
+    let agreed = petsc.agree(local.as_ref().map(|_| ()).map_err(|e| e.to_string()));
+    let Some((rank, message)) = agreed else {
+        return local;
+    };
+    let code = petsc.max(code) as u8;
+    match local {
+        Err(e) if petsc.rank() == 0 => Err(e),
+        _ if petsc.rank() == 0 => Err(AppError::OtherRank {
+            rank,
+            message,
+            code,
+        }),
+        _ => Err(AppError::Quiet(code)),
+    }
+}
+
+/// Checks on every rank, before the work starts, that the output directory `dir` (if any) can be
+/// written ([`crate::output::check_output_dir`]), and agrees on the outcome
+/// ([`on_all_ranks`]): an unwritable `--out` ends every rank with exit code 2 in a second.
+/// Collective. For serial commands, see [`prepare_out_dir`].
+pub fn prepare_output(petsc: &crate::petsc::Petsc, dir: Option<&Path>) -> Result<(), AppError> {
+    let local = dir.map_or(Ok(()), |d| {
+        crate::output::check_output_dir(d).map_err(AppError::from)
+    });
+    on_all_ranks(petsc, local)
+}
+
+/// The serial form of [`prepare_output`]: the output directory created and checked writable.
+pub fn prepare_out_dir(dir: &Path) -> Result<(), AppError> {
+    Ok(crate::output::check_output_dir(dir)?)
+}
+
+/// The words after `--` that go to PETSc must be options (`-name`), each followed by at most one
+/// value (a word without a leading `-`, or a number): `-- eps_view` or `-- -eps_nev 5 6` is
+/// refused (exit 2) instead of being silently ignored by PETSc.
+pub fn check_petsc_options(words: &[String]) -> Result<(), AppError> {
+    let is_option = |w: &str| w.len() > 1 && w.starts_with('-') && w.parse::<f64>().is_err();
+    let mut value_allowed = false;
+    for w in words {
+        if is_option(w) {
+            if w == "--" {
+                return Err(AppError::Input("PETSc options: '--' may appear only once (restube's flags go before it, PETSc's after)".into()));
+            }
+            value_allowed = true;
+        } else if value_allowed {
+            value_allowed = false;
+        } else {
+            let hint = if w.starts_with('-') {
+                String::new()
+            } else {
+                format!(" (did you mean -{w}?)")
+            };
+            return Err(AppError::Input(format!(
+                "PETSc options after '--' must start with '-', each followed by at most one value: '{w}' is neither{hint}"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Flags that describe the problem; each overrides the scene file's value.
@@ -84,6 +197,8 @@ pub struct Overrides {
     pub ratios: Option<String>,
     pub out: Option<PathBuf>,
     pub fe: FeOverrides,
+    /// Run past the work limits ([`check_work`]).
+    pub force: bool,
 }
 
 /// Flags of the finite-element model (`restube eigen`); each overrides the scene's `[fe]`.
@@ -95,9 +210,61 @@ pub struct FeOverrides {
     pub mesh: Option<PathBuf>,
     pub grading: Option<f64>,
     pub sector: Option<usize>,
+    pub mirror: bool,
     pub alpha_rtol: Option<f64>,
     pub verify: Option<f64>,
     pub penalty: Option<f64>,
+}
+
+/// Flags of `restube buckle`; each overrides the scene's `[buckle]`.
+#[derive(Debug, Clone, Default)]
+pub struct BuckleOverrides {
+    pub start: Option<crate::scene::Start>,
+    pub imperfection: Option<f64>,
+    /// `--arclength` given (it can only switch arclength on).
+    pub arclength: bool,
+    pub alpha_max: Option<f64>,
+    pub max_steps: Option<usize>,
+    pub alpha_step: Option<f64>,
+    pub step_growth: Option<f64>,
+    pub locate_rtol: Option<f64>,
+    pub ds: Option<f64>,
+    pub ds_max: Option<f64>,
+    pub ds_min: Option<f64>,
+    pub count_shift: Option<f64>,
+}
+
+impl BuckleOverrides {
+    fn apply(&self, b: &mut crate::scene::BuckleSpec) {
+        if let Some(s) = self.start {
+            b.start = s;
+        }
+        if let Some(a) = self.imperfection {
+            b.imperfection = a;
+        }
+        if self.arclength {
+            b.arclength = Some(true);
+        }
+        if self.alpha_max.is_some() {
+            b.alpha_max = self.alpha_max;
+        }
+        if let Some(n) = self.max_steps {
+            b.max_steps = n;
+        }
+        for (to, from) in [
+            (&mut b.alpha_step, self.alpha_step),
+            (&mut b.step_growth, self.step_growth),
+            (&mut b.locate_rtol, self.locate_rtol),
+            (&mut b.ds, self.ds),
+            (&mut b.ds_max, self.ds_max),
+            (&mut b.ds_min, self.ds_min),
+            (&mut b.count_shift, self.count_shift),
+        ] {
+            if from.is_some() {
+                *to = from;
+            }
+        }
+    }
 }
 
 impl FeOverrides {
@@ -120,6 +287,9 @@ impl FeOverrides {
         if self.sector.is_some() {
             fe.sector = self.sector;
         }
+        if self.mirror {
+            fe.mirror = true;
+        }
         if let Some(r) = self.alpha_rtol {
             fe.alpha_rtol = r;
         }
@@ -134,7 +304,11 @@ impl FeOverrides {
 
 fn check_finite(name: &'static str, v: Option<f64>) -> Result<(), ModelError> {
     match v {
-        Some(x) if !x.is_finite() => Err(ModelError::Parameter { name, value: x, extra: "" }),
+        Some(x) if !x.is_finite() => Err(ModelError::Parameter {
+            name,
+            value: x,
+            extra: "",
+        }),
         _ => Ok(()),
     }
 }
@@ -147,7 +321,11 @@ impl Overrides {
             Some(path) => Scene::from_file(path)?,
             None => Scene {
                 name: None,
-                tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+                tube: Tube {
+                    r_inner: 1.0,
+                    r_outer: 2.0,
+                    mu: 1.0,
+                },
                 potential: OneOrMany::One(Potential::Parabolic),
                 sign: OneOrMany::One(Sign::Tensile),
                 faces: Faces::Free,
@@ -157,9 +335,17 @@ impl Overrides {
                 sweep: None,
                 out: None,
                 fe: Default::default(),
+                buckle: Default::default(),
             },
         };
-        for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max), ("accuracy", self.accuracy)] {
+        for (name, v) in [
+            ("ratio", self.ratio),
+            ("r-inner", self.r_inner),
+            ("r-outer", self.r_outer),
+            ("mu", self.mu),
+            ("alpha-max", self.alpha_max),
+            ("accuracy", self.accuracy),
+        ] {
             check_finite(name, v)?;
         }
         if let Some(p) = &self.potential {
@@ -167,7 +353,9 @@ impl Overrides {
         }
         match (self.ratio, self.r_inner, self.r_outer) {
             (Some(_), Some(_), Some(_)) => {
-                return Err(AppError::Input("give --ratio or --r-inner/--r-outer, not all three".into()))
+                return Err(AppError::Input(
+                    "give --ratio or --r-inner/--r-outer, not all three".into(),
+                ))
             }
             (Some(k), ri, None) => {
                 let ri = ri.unwrap_or(1.0);
@@ -178,14 +366,21 @@ impl Overrides {
                 scene.tube.r_outer = ro;
                 scene.tube.r_inner = ro / k;
             }
-            (None, ri, ro) => {
-                if let Some(ri) = ri {
-                    scene.tube.r_inner = ri;
-                }
-                if let Some(ro) = ro {
-                    scene.tube.r_outer = ro;
-                }
+            (None, Some(ri), Some(ro)) => {
+                scene.tube.r_inner = ri;
+                scene.tube.r_outer = ro;
             }
+            (None, Some(_), None) | (None, None, Some(_)) => {
+                let (given, other) = if self.r_inner.is_some() {
+                    ("--r-inner", "--r-outer")
+                } else {
+                    ("--r-outer", "--r-inner")
+                };
+                return Err(AppError::Input(format!(
+                    "{given} alone is ambiguous (keep the other radius, or Ro/Ri?): give {other} too, or --ratio (with {given} to set the scale)"
+                )));
+            }
+            (None, None, None) => {}
         }
         if let Some(mu) = self.mu {
             scene.tube.mu = mu;
@@ -195,6 +390,11 @@ impl Overrides {
         }
         if let Some(f) = self.faces {
             scene.faces = f;
+        }
+        if self.m.is_some() && (self.m_min.is_some() || self.m_max.is_some()) {
+            return Err(AppError::Input(
+                "give --m (one wavenumber) or --m-min/--m-max (a range), not both".into(),
+            ));
         }
         if self.m.is_some() {
             scene.modes.m = self.m;
@@ -230,8 +430,160 @@ impl Overrides {
     }
 }
 
+/// # Work limits
+///
+/// A request whose estimated cost exceeds [`MAX_SECONDS`] (or, for `eigen`, [`MAX_FE_DOFS`]
+/// unknowns) is refused with exit code 2 before any work, unless `--force` is given; a sweep of
+/// more than [`MAX_RATIOS`] ratios is refused even then. The estimate of one threshold solve is
+/// the measured 0.025 ms per unit of (1 + m) ln(Ro/Ri) on this project's 2-core machine (README,
+/// "Performance"), twice that for a user expression; stiff walls can take longer.
+pub const MAX_SECONDS: f64 = 600.0;
+/// The largest finite-element model `eigen` builds without `--force` (10x the README's largest
+/// benchmark, which takes a few seconds).
+pub const MAX_FE_DOFS: f64 = 2e6;
+/// The most ratios a sweep takes, with or without `--force`.
+pub const MAX_RATIOS: usize = 100_000;
+
+/// What a command computes, for [`check_work`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Work {
+    /// Thresholds over the scene's m range (threshold, mode).
+    Scan,
+    /// The scan at every ratio of the scene's sweep too (sweep, run with a `[sweep]`).
+    Sweep,
+    /// The Riccati scan and the finite-element model (eigen).
+    Eigen,
+}
+
+/// Estimated seconds of one scan of m_min..=m_max at `ratio` (one core).
+fn scan_seconds(ratio: f64, m_min: u32, m_max: u32, user: bool) -> f64 {
+    let n = f64::from(m_max - m_min + 1);
+    let units = n * (1.0 + 0.5 * f64::from(m_min + m_max)) * ratio.ln().max(0.05);
+    (2e-5 * n + 2.5e-5 * units) * if user { 2.0 } else { 1.0 }
+}
+
+/// The number of ratios of a FIRST:LAST:COUNT spec, refused above [`MAX_RATIOS`] before the list
+/// is built (`1.1:2:100000000` would allocate 800 MB).
+fn ratio_count(spec: &str) -> Result<usize, AppError> {
+    let count = spec
+        .rsplit(':')
+        .next()
+        .and_then(|c| c.trim().parse::<f64>().ok())
+        .unwrap_or(0.0);
+    if count > MAX_RATIOS as f64 {
+        return Err(AppError::Input(format!(
+            "--ratios {spec} asks for {count} ratios: at most {MAX_RATIOS} (the curves are smooth; 60 to 200 ratios draw them)"
+        )));
+    }
+    Ok(ratios_of(spec)?.len())
+}
+
+/// The ratios of a FIRST:LAST:COUNT spec; a malformed one is named in the message.
+fn ratios_of(spec: &str) -> Result<Vec<f64>, AppError> {
+    parse_ratios(spec).map_err(|_| {
+        AppError::Input(format!("invalid --ratios '{spec}': give FIRST:LAST:COUNT with 1 < FIRST < LAST and COUNT >= 2, e.g. 1.1:4:60"))
+    })
+}
+
+/// Refuses, before the work, a request estimated above the work limits, unless `force`.
+pub fn check_work(scene: &Scene, work: Work, force: bool) -> Result<(), AppError> {
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let potentials = scene.potential.to_vec();
+    let signs = scene.sign.to_vec().len() as f64;
+    let user = |p: &Potential| matches!(p, Potential::User(_));
+    let mut seconds: f64 = potentials
+        .iter()
+        .map(|p| signs * scan_seconds(scene.tube.ratio(), m_min, m_max, user(p)))
+        .sum();
+    let mut what = format!(
+        "{} (potential, sign) scan(s) of m = {m_min}..{m_max}",
+        potentials.len() as f64 * signs
+    );
+    if work == Work::Sweep {
+        if let Some(spec) = &scene.sweep {
+            ratio_count(&spec.ratios)?;
+            let ratios = ratios_of(&spec.ratios)?;
+            let cores = rayon::current_num_threads().max(1) as f64;
+            let per: f64 = ratios
+                .iter()
+                .map(|&k| {
+                    potentials
+                        .iter()
+                        .map(|p| scan_seconds(k, m_min, m_max, user(p)))
+                        .sum::<f64>()
+                })
+                .sum();
+            seconds += signs * per / cores;
+            what += &format!(" at {} ratios", ratios.len());
+        }
+    }
+    if work == Work::Eigen && scene.fe.mesh.is_none() {
+        let fe = &scene.fe;
+        let mut spec = crate::mesh::AnnulusMesh::new(&scene.tube, fe.mesh_n);
+        if let Some(n) = fe.ntheta {
+            spec = spec.ntheta(n);
+        }
+        if let Some(k) = fe.sector {
+            spec = spec.sector(
+                crate::mesh::Sector::new(k, crate::mesh::CutCondition::Periodic)
+                    .map_err(|e| AppError::Input(e.to_string()))?,
+            );
+        }
+        let ntheta = spec
+            .resolved_ntheta()
+            .map_err(|e| AppError::Input(e.to_string()))? as f64;
+        let vertices = (fe.mesh_n as f64 + 1.0) * (ntheta + 1.0);
+        let dofs = vertices
+            * if fe.element == Element::TaylorHood {
+                9.0
+            } else {
+                3.0
+            }
+            * potentials.len() as f64
+            * signs;
+        if dofs > MAX_FE_DOFS && !force {
+            return Err(AppError::Input(format!(
+                "the finite-element model would have about {} unknowns (mesh-n {} x ntheta {ntheta}, {} element), above the limit of {} without --force: a coarser mesh, a sector, or --force",
+                fmt_sig(dofs, 2, false), fe.mesh_n, fe.element.name(), fmt_sig(MAX_FE_DOFS, 2, false)
+            )));
+        }
+    }
+    if seconds > MAX_SECONDS && !force {
+        return Err(AppError::Input(format!(
+            "this request ({what}) is estimated at {} s of computing, above the limit of {} s without --force: fewer ratios or a smaller m range, or --force",
+            fmt_sig(seconds, 2, false), MAX_SECONDS
+        )));
+    }
+    Ok(())
+}
+
+/// Warns (stderr) where the argument of an `abs(...)` in a user potential changes sign inside
+/// the wall: |.| is not differentiable there, so tau_TT = f' (or f'') jumps at that radius.
+pub fn warn_non_smooth(scene: &Scene) {
+    let mut seen = Vec::new();
+    for p in scene.potential.to_vec() {
+        let Potential::User(u) = &p else { continue };
+        for sign in scene.sign.to_vec() {
+            for (arg, r) in u.kinks(&scene.tube, sign.factor()) {
+                let line = format!(
+                    "warning: in '{}', abs({arg}) changes sign at R = {} inside the wall: |.| is not differentiable there, so f' or f'' jumps (tau_TT = f' is discontinuous if f' does); restube uses the derivative 0 at that point",
+                    u.text(),
+                    fmt_sig(r, 6, false)
+                );
+                if !seen.contains(&line) {
+                    eprintln!("{line}");
+                    seen.push(line);
+                }
+            }
+        }
+    }
+}
+
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
-    ThresholdSettings { method, ..ThresholdSettings::for_scene_bound(scene.alpha_max, scene.accuracy) }
+    ThresholdSettings {
+        method,
+        ..ThresholdSettings::for_scene_bound(scene.alpha_max, scene.accuracy)
+    }
 }
 
 fn method_name(method: Method) -> &'static str {
@@ -243,18 +595,35 @@ fn method_name(method: Method) -> &'static str {
 
 /// The scene's scan of one problem: m_min..=m_max, extended until the critical m is bracketed
 /// unless the scene fixes the range.
-fn scan(scene: &Scene, p: &StabilityProblem, s: &ThresholdSettings) -> Result<ThresholdScan, AppError> {
+fn scan(
+    scene: &Scene,
+    p: &StabilityProblem,
+    s: &ThresholdSettings,
+) -> Result<ThresholdScan, AppError> {
     let (m_min, m_max) = scene.modes.bounds()?;
     Ok(critical_mode(p, m_min, m_max, scene.modes.extends(), s)?)
 }
 
 /// Thresholds of every (potential, sign) of the scene.
 pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>, AppError> {
-    let (m_min, _) = scene.modes.bounds()?;
+    let (m_min, m_max) = scene.modes.bounds()?;
     let s = settings(scene, method);
     let mut out = Vec::new();
-    for p in scene.problems(m_min)? {
+    let problems = scene.problems(m_min)?;
+    let progress = Progress::new(problems.len() as u64, "problems");
+    for p in problems {
+        progress.set_message(&format!(
+            "{} {}: m = {m_min}..{m_max}{}",
+            p.potential,
+            p.sign.name(),
+            if scene.modes.extends() {
+                " and beyond, to bracket the critical m"
+            } else {
+                ""
+            }
+        ));
         let scan = scan(scene, &p, &s)?;
+        progress.step();
         let mut report = ThresholdReport::new(
             p.potential.name(),
             &p.tube,
@@ -270,12 +639,15 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
         report.biot_alpha = p.biot_amplitude().map(|b| b * p.sign.factor());
         out.push(report);
     }
+    progress.finish();
     Ok(out)
 }
 
 /// `restube threshold`: text table(s) or JSON (one object, or an array for several problems).
 pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
+    check_work(&scene, Work::Scan, o.force)?;
+    warn_non_smooth(&scene);
     let reports = thresholds(&scene, method)?;
     let output = if json {
         let v = if reports.len() == 1 {
@@ -285,7 +657,11 @@ pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<St
         };
         v.map_err(|e| AppError::Input(e.to_string()))? + "\n"
     } else {
-        reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n")
+        reports
+            .iter()
+            .map(|r| r.to_text())
+            .collect::<Vec<_>>()
+            .join("\n")
     };
     complete_or(output, reports.iter().map(|r| r.errors.len()).sum())
 }
@@ -304,8 +680,17 @@ fn out_dir(scene: &Scene, fallback: &str) -> PathBuf {
 }
 
 fn slug(p: &StabilityProblem) -> String {
-    let name: String = p.potential.name().chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-    let name = if name.len() > 40 { format!("user{:x}", name.len()) } else { name };
+    let name: String = p
+        .potential
+        .name()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let name = if name.len() > 40 {
+        format!("user{:x}", name.len())
+    } else {
+        name
+    };
     format!("{}_{}_{}", name, p.sign.name(), p.faces.name())
 }
 
@@ -313,147 +698,265 @@ fn slug(p: &StabilityProblem) -> String {
 fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
     let mode = mode_shape(p, alpha, &Default::default())?;
     let stem = dir.join(format!("mode_{}_m{}", slug(p), p.m));
-    let rows: Vec<Vec<Option<f64>>> =
-        (0..mode.r.len()).map(|i| vec![Some(mode.r[i]), Some(mode.u[i]), Some(mode.v[i])]).collect();
+    let rows: Vec<Vec<Cell>> = (0..mode.r.len())
+        .map(|i| {
+            vec![
+                Cell::Real(mode.r[i]),
+                Cell::Real(mode.u[i]),
+                Cell::Real(mode.v[i]),
+            ]
+        })
+        .collect();
     let csv = stem.with_extension("csv");
     write_csv(&csv, &["R", "U", "V"], &rows)?;
     let json = stem.with_extension("json");
-    write_text(&json, &serde_json::to_string_pretty(&mode).unwrap_or_default())?;
-    let title = format!("{} {}, Ro/Ri = {}, m = {}, alpha = {:.5}", p.potential.name(), p.sign.name(), p.tube.ratio(), p.m, alpha);
+    let doc = serde_json::json!({
+        "potential": p.potential.name(), "ratio": p.tube.ratio(), "r_inner": p.tube.r_inner, "r_outer": p.tube.r_outer,
+        "mu": p.tube.mu, "sign": p.sign, "faces": p.faces, "wrinkling_face": p.wrinkling_face().name(),
+        "m": mode.m, "alpha": mode.alpha, "r": mode.r, "u": mode.u, "v": mode.v,
+    });
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+    )?;
+    let title = format!(
+        "{} {}, Ro/Ri = {}, m = {}, alpha = {}",
+        p.potential.name(),
+        p.sign.name(),
+        fmt_num(p.tube.ratio()),
+        p.m,
+        fmt_sig(alpha, 6, true)
+    );
     let mut files = vec![csv, json];
     files.extend(wrinkled_tube(&stem, &title, &p.tube, &mode)?);
     Ok(files)
 }
 
-/// `restube mode`: the mode at --m (or the critical m), written to --out.
+/// `restube mode`: the mode at --m (or the critical m), written to --out, with the same
+/// failures, notes and exit code as `restube threshold` on the same scene.
 pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let scene = o.scene()?;
+    check_work(&scene, Work::Scan, o.force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out/mode");
-    ensure_dir(&dir)?;
+    prepare_out_dir(&dir)?;
     let (m_min, _) = scene.modes.bounds()?;
-    let s = settings(&scene, Method::Riccati);
+    let reports = thresholds(&scene, Method::Riccati)?;
     let mut text = String::new();
-    for p in scene.problems(m_min)? {
-        let scan = scan(&scene, &p, &s)?;
-        if let Some(Bracket::Infinite { alpha, largest_m }) = scan.bracket {
-            text += &format!("{} {}: the critical mode is m -> infinity (Biot's surface instability, alpha -> {alpha:+.10}; computed to m = {largest_m}): no mode to draw\n", p.potential, p.sign.name());
-            continue;
+    for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
+        text += &format!(
+            "{} {} {} faces: {}\n",
+            p.potential,
+            p.sign.name(),
+            p.faces.name(),
+            r.critical_line()
+        );
+        for line in r.failure_lines().iter().chain(&r.notes()) {
+            text += &format!("  {line}\n");
         }
-        let Some(c) = scan.critical else {
-            text += &format!("{} {}: no threshold below |alpha| = {}: no mode to draw\n", p.potential, p.sign.name(), s.bound(&p));
+        let Some(c) = r.critical else {
+            text += "  no mode to draw\n";
             continue;
         };
-        let q = p.with_m(c.m);
         let alpha = c.alpha.unwrap_or_default();
-        let files = write_mode(&q, alpha, &dir)?;
-        text += &format!("{} {} {} faces: m = {}, alpha = {:+.10}\n", p.potential, p.sign.name(), p.faces.name(), c.m, alpha);
-        for f in files {
+        for f in write_mode(&p.with_m(c.m), alpha, &dir)? {
             text += &format!("  wrote {}\n", f.display());
         }
     }
-    Ok(text)
+    complete_or(text, reports.iter().map(|r| r.errors.len()).sum())
 }
 
 /// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
-fn sweep_scene(scene: &Scene, dir: &Path, progress: bool) -> Result<(String, Vec<PathBuf>, usize), AppError> {
-    let spec = scene
-        .sweep
-        .as_ref()
-        .ok_or_else(|| AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into()))?;
-    let ratios = parse_ratios(&spec.ratios)?;
+fn sweep_scene(
+    scene: &Scene,
+    dir: &Path,
+    progress: bool,
+) -> Result<(String, Vec<PathBuf>, usize), AppError> {
+    let spec = scene.sweep.as_ref().ok_or_else(|| {
+        AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into())
+    })?;
+    let ratios = ratios_of(&spec.ratios)?;
     let (m_min, m_max) = scene.modes.bounds()?;
     let s = settings(scene, Method::Riccati);
     let problems = scene.problems(m_min)?;
     let bar = if progress {
-        indicatif::ProgressBar::new((ratios.len() * problems.len()) as u64)
+        Progress::new((ratios.len() * problems.len()) as u64, "ratios")
     } else {
-        indicatif::ProgressBar::hidden()
+        Progress::with((ratios.len() * problems.len()) as u64, "ratios", false)
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} ratios, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
     let mut files = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
     for p in &problems {
-        bar.set_message(format!("{} {}", p.potential, p.sign.name()));
-        let points = sweep_ratios(p, &ratios, m_min, m_max, scene.modes.extends(), &s, &|| bar.inc(1))?;
-        let failed: usize = points.iter().map(|pt| pt.scan.errors.len()).sum();
-        if failed > 0 {
-            failures += failed;
-            text += &format!("{} {}: {} (ratio, m) cases failed (see the JSON's errors)\n", p.potential, p.sign.name(), failed);
+        let name = format!("sweep {} {}", p.potential, p.sign.name());
+        bar.set_message(&name);
+        let points = sweep_ratios(p, &ratios, m_min, m_max, scene.modes.extends(), &s, &|| {
+            bar.step()
+        })?;
+        let failed: Vec<String> = points
+            .iter()
+            .flat_map(|pt| {
+                pt.scan.errors.iter().map(move |e| {
+                    format!(
+                        "Ro/Ri = {}, m = {}: failed: {}",
+                        fmt_num(pt.ratio),
+                        e.m,
+                        e.error
+                    )
+                })
+            })
+            .collect();
+        if !failed.is_empty() {
+            failures += failed.len();
+            text += &format!(
+                "{} {}: {} (ratio, m) case(s) failed:\n",
+                p.potential,
+                p.sign.name(),
+                failed.len()
+            );
+            for line in failed.iter().take(10) {
+                text += &format!("  {line}\n");
+            }
+            if failed.len() > 10 {
+                text += &format!(
+                    "  ... and {} more (all in the JSON's errors)\n",
+                    failed.len() - 10
+                );
+            }
         }
         let stem = dir.join(format!("sweep_{}", slug(p)));
-        files.extend(write_sweep(&stem, p, &points, m_min, m_max)?);
-        let crit: Vec<(f64, Option<u32>, f64)> = points.iter().filter_map(|pt| pt.scan.envelope().map(|(m, a)| (pt.ratio, m, a))).collect();
+        files.extend(write_sweep(&stem, p, &points, m_min, m_max, &spec.ratios)?);
+        // The envelope: m is None where the critical mode is m -> infinity (Biot's limit).
+        let crit: Vec<(f64, Option<u32>, f64)> = points
+            .iter()
+            .filter_map(|pt| pt.scan.envelope().map(|(m, a)| (pt.ratio, m, a)))
+            .collect();
         let m_text = |m: Option<u32>| m.map_or("infinity (Biot)".to_string(), |m| m.to_string());
         text += &match (crit.first(), crit.last()) {
             (Some(a), Some(b)) => format!(
-                "{} {}: {} ratios; critical m = {} (alpha {:+.5}) at Ro/Ri = {:.3} ... m = {} (alpha {:+.5}) at Ro/Ri = {:.3}\n",
+                "{} {}: {} ratios; critical m = {} (alpha {}) at Ro/Ri = {} ... m = {} (alpha {}) at Ro/Ri = {}\n",
                 p.potential,
                 p.sign.name(),
                 points.len(),
                 m_text(a.1),
-                a.2,
-                a.0,
+                fmt_sig(a.2, 6, true),
+                fmt_num(a.0),
                 m_text(b.1),
-                b.2,
-                b.0
+                fmt_sig(b.2, 6, true),
+                fmt_num(b.0)
             ),
-            _ => format!("{} {}: no threshold below the search bound at any ratio\n", p.potential, p.sign.name()),
+            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(s.bound(p))),
         };
         let unbracketed: Vec<String> = points
             .iter()
-            .filter(|pt| matches!(pt.scan.bracket, Some(Bracket::Open { .. }) | Some(Bracket::RangeEdge { .. })))
-            .map(|pt| format!("{:.3}", pt.ratio))
+            .filter(|pt| {
+                matches!(
+                    pt.scan.bracket,
+                    Some(Bracket::Open { .. }) | Some(Bracket::RangeEdge { .. })
+                )
+            })
+            .map(|pt| fmt_num(pt.ratio))
             .collect();
         if !unbracketed.is_empty() {
-            text += &format!("  note: the critical m is not bracketed at Ro/Ri = {} (see the JSON's bracket)\n", unbracketed.join(", "));
+            text += &format!("  note: the critical m is not bracketed at Ro/Ri = {} (at the edge of the range asked, or see the JSON's bracket)\n", unbracketed.join(", "));
         }
     }
-    bar.finish_and_clear();
+    bar.finish();
     Ok((text, files, failures))
 }
 
-fn write_sweep(stem: &Path, p: &StabilityProblem, points: &[SweepPoint], m_min: u32, m_max: u32) -> Result<Vec<PathBuf>, AppError> {
+fn write_sweep(
+    stem: &Path,
+    p: &StabilityProblem,
+    points: &[SweepPoint],
+    m_min: u32,
+    m_max: u32,
+    ratios: &str,
+) -> Result<Vec<PathBuf>, AppError> {
     // critical_m is inf where the critical mode is m -> infinity (critical_alpha is then Biot's
-    // value); m_checked is the largest m computed; the alpha_m columns are the range asked.
-    let mut header: Vec<String> = vec!["ratio".into(), "critical_m".into(), "critical_alpha".into(), "m_checked".into()];
+    // value); the alpha_m columns are the range asked (the m computed past it are in the JSON).
+    let mut header: Vec<String> =
+        vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
     header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
-    let rows: Vec<Vec<Option<f64>>> = points
+    let rows: Vec<Vec<Cell>> = points
         .iter()
         .map(|pt| {
+            let failed = !pt.scan.errors.is_empty();
             let env = pt.scan.envelope();
-            let m_checked = pt.scan.modes.iter().map(|t| t.m).max().map(|m| m as f64);
-            let mut row = vec![Some(pt.ratio), env.map(|(m, _)| m.map_or(f64::INFINITY, |m| m as f64)), env.map(|e| e.1), m_checked];
-            row.extend(pt.scan.modes.iter().filter(|t| (m_min..=m_max).contains(&t.m)).map(|t| t.alpha));
+            let mut row = vec![
+                Cell::Real(pt.ratio),
+                match env {
+                    Some((Some(m), _)) => Cell::Int(i64::from(m)),
+                    Some((None, _)) => Cell::Inf,
+                    None if failed => Cell::Failed,
+                    None => Cell::None,
+                },
+                Cell::threshold(env.map(|e| e.1), failed),
+            ];
+            row.extend(
+                pt.scan
+                    .modes
+                    .iter()
+                    .filter(|t| (m_min..=m_max).contains(&t.m))
+                    .map(|t| Cell::threshold(t.alpha, t.failed)),
+            );
             row
         })
         .collect();
     let csv = stem.with_extension("csv");
-    write_csv(&csv, &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &rows)?;
+    write_csv(
+        &csv,
+        &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        &rows,
+    )?;
     let json = stem.with_extension("json");
     let doc = serde_json::json!({
-        "potential": p.potential.name(), "sign": p.sign, "faces": p.faces, "mu": p.tube.mu, "points": points,
+        "potential": p.potential.name(), "ratios": ratios, "r_inner": 1.0, "mu": p.tube.mu, "sign": p.sign, "faces": p.faces,
+        "wrinkling_face": p.wrinkling_face().name(), "m_min": m_min, "m_max": m_max, "points": points,
     });
-    write_text(&json, &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+    )?;
     let mut files = vec![csv, json];
-    let title = format!("{} potential, {} (alpha {}), {} faces", p.potential, p.sign.name(), if p.sign == Sign::Tensile { "> 0" } else { "< 0" }, p.faces.name());
+    if points.iter().all(|pt| pt.scan.critical.is_none()) {
+        return Ok(files); // nothing to draw: no empty chart
+    }
+    let title = format!(
+        "{} potential, {} (alpha {}), {} faces",
+        p.potential,
+        p.sign.name(),
+        if p.sign == Sign::Tensile {
+            "> 0"
+        } else {
+            "< 0"
+        },
+        p.faces.name()
+    );
     let mut curves = stem.as_os_str().to_owned();
     curves.push("_curves");
     files.extend(instability_curves(Path::new(&curves), &title, points)?);
     let mut crit = stem.as_os_str().to_owned();
     crit.push("_critical_m");
-    files.extend(critical_wavenumber(Path::new(&crit), &title, points)?);
+    files.extend(critical_wavenumber(
+        Path::new(&crit),
+        &title,
+        points,
+        m_max,
+    )?);
     Ok(files)
 }
 
 /// `restube sweep`.
 pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> {
+    if o.ratio.is_some() || o.r_inner.is_some() || o.r_outer.is_some() {
+        return Err(AppError::Input("sweep takes its ratios Ro/Ri from --ratios FIRST:LAST:COUNT (with Ri = 1): --ratio, --r-inner and --r-outer do not apply".into()));
+    }
     let scene = o.scene()?;
+    check_work(&scene, Work::Sweep, o.force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out/sweep");
-    ensure_dir(&dir)?;
+    prepare_out_dir(&dir)?;
     let (mut text, files, failures) = sweep_scene(&scene, &dir, progress)?;
     for f in files {
         text += &format!("  wrote {}\n", f.display());
@@ -463,7 +966,12 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
 
 /// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
 /// sweep if the scene has one.
-pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bool) -> Result<String, AppError> {
+pub fn run_command(
+    scene_path: Option<&Path>,
+    out: Option<PathBuf>,
+    progress: bool,
+    force: bool,
+) -> Result<String, AppError> {
     let mut scene = match scene_path {
         Some(p) => Scene::from_file(p)?,
         None => Scene::paper_default(),
@@ -471,43 +979,108 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     if out.is_some() {
         scene.out = out;
     }
+    check_work(&scene, Work::Sweep, force)?;
+    warn_non_smooth(&scene);
     let dir = out_dir(&scene, "out");
-    ensure_dir(&dir)?;
+    prepare_out_dir(&dir)?;
     let reports = thresholds(&scene, Method::Riccati)?;
     let mut text = format!(
         "restube run: {}\nRo/Ri = {} (Ri = {}, Ro = {}), {} faces, m = {}..{}\n\n",
         scene.name.clone().unwrap_or_else(|| "scene".into()),
-        scene.tube.ratio(),
-        scene.tube.r_inner,
-        scene.tube.r_outer,
+        fmt_num(scene.tube.ratio()),
+        fmt_num(scene.tube.r_inner),
+        fmt_num(scene.tube.r_outer),
         scene.faces.name(),
         scene.modes.bounds()?.0,
         scene.modes.bounds()?.1
     );
-    let w = reports.iter().map(|r| r.potential.len()).max().unwrap_or(9).max(14);
-    text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", "potential", "sign", "face", "m_c", "alpha_c");
+    let w = reports
+        .iter()
+        .map(|r| r.potential.len())
+        .max()
+        .unwrap_or(9)
+        .max(14);
+    text += &format!(
+        "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
+        "potential", "sign", "face", "m_c", "alpha_c"
+    );
     let mut files = Vec::new();
     let (m_min, _) = scene.modes.bounds()?;
+    let mut notes = String::new();
     for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
+        let failed = if r.errors.is_empty() {
+            String::new()
+        } else {
+            format!("  ({} m failed)", r.errors.len())
+        };
         match (r.critical, &r.bracket) {
             (_, Some(Bracket::Infinite { alpha, .. })) => {
-                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}  (m -> infinity: Biot's surface instability)\n", r.potential, r.sign.name(), r.wrinkling_face, "inf", alpha);
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}  (m -> infinity: Biot's surface instability){}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "inf",
+                    fmt_alpha(*alpha),
+                    failed
+                );
             }
             (Some(c), bracket) => {
                 let alpha = c.alpha.unwrap_or_default();
-                let note = match bracket {
-                    Some(Bracket::RangeEdge { .. }) => "  (edge of the range asked: a wider range may go lower)",
+                let edge = match bracket {
+                    Some(Bracket::RangeEdge { .. }) => {
+                        "  (edge of the range asked: a wider range may go lower)"
+                    }
                     Some(Bracket::Open { .. }) => "  (not bracketed: see thresholds.json)",
                     _ => "",
                 };
-                text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>+16.10}{}\n", r.potential, r.sign.name(), r.wrinkling_face, c.m, alpha, note);
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    c.m,
+                    fmt_alpha(alpha),
+                    edge,
+                    failed
+                );
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
-            (None, _) => text += &format!("{:<w$} {:<12} {:<7} {:>4} {:>16}\n", r.potential, r.sign.name(), r.wrinkling_face, "-", "none"),
+            (None, _) if !r.errors.is_empty() => {
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "-",
+                    "failed",
+                    failed
+                )
+            }
+            (None, _) => {
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "-",
+                    "none"
+                )
+            }
+        }
+        for line in r.failure_lines() {
+            notes += &format!("{} {}: {line}\n", r.potential, r.sign.name());
         }
     }
+    if !notes.is_empty() {
+        text += "\n";
+        text += &notes;
+    }
     let json = dir.join("thresholds.json");
-    write_text(&json, &serde_json::to_string_pretty(&reports).unwrap_or_default())?;
+    write_text(
+        &json,
+        &serde_json::to_string_pretty(&reports).unwrap_or_default(),
+    )?;
     files.push(json);
     let mut failures: usize = reports.iter().map(|r| r.errors.len()).sum();
     if scene.sweep.is_some() {
@@ -526,39 +1099,232 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
 /// ...`); rank 0 prints and writes (the eigenvector as HDF5 + XDMF and a PNG of the deformed
 /// mesh, with `--out`), the other ranks return an empty text, or [`AppError::Quiet`] on failure.
 /// `petsc_options` (the words after `--`) go to PETSc and override restube's solver defaults.
-pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Result<String, AppError> {
-    let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
+pub fn eigen_command(
+    o: &Overrides,
+    json: bool,
+    petsc_options: &[String],
+) -> Result<String, AppError> {
+    mpi_command(
+        petsc_options,
+        json,
+        |r: &crate::output::eigen_report::EigenReport| r.to_text(),
+        |petsc| eigen_reports(petsc, o),
+    )
+}
+
+/// An MPI command's frame: PETSc (and MPI) initialised with `petsc_options` (checked first),
+/// `body` on every rank, its reports as JSON (one object, or an array) or text, the PETSc options
+/// PETSc never read warned about, and the failure protocol ([`on_all_ranks`],
+/// [`finish_on_all_ranks`]): rank 0 prints, the other ranks return an empty text.
+fn mpi_command<R: serde::Serialize>(
+    petsc_options: &[String],
+    json: bool,
+    text: impl Fn(&R) -> String,
+    body: impl FnOnce(&crate::petsc::Petsc) -> Result<Vec<R>, AppError>,
+) -> Result<String, AppError> {
+    let petsc =
+        crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
     let root = petsc.rank() == 0;
-    let result = eigen_reports(&petsc, o).and_then(|reports| {
-        if json {
-            let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
-            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
-        } else {
-            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
+    let result = check_petsc_options(petsc_options)
+        .and_then(|()| body(&petsc))
+        .and_then(|reports| {
+            if json {
+                let v = if reports.len() == 1 {
+                    serde_json::to_string_pretty(&reports[0])
+                } else {
+                    serde_json::to_string_pretty(&reports)
+                };
+                Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+            } else {
+                Ok(reports.iter().map(&text).collect::<Vec<_>>().join("\n"))
+            }
+        });
+    let result = on_all_ranks(&petsc, result);
+    if result.is_ok() && root {
+        warn_unused_petsc_options(&petsc, petsc_options);
+    }
+    finish_on_all_ranks(&petsc, result)
+}
+
+/// Prints a command's failure as `main` does: the output kept (stdout) and a warning for
+/// [`AppError::Incomplete`], else `error: ...` on stderr ([`AppError::Quiet`] prints nothing).
+pub fn report_error(e: &AppError) {
+    use std::io::Write;
+    match e {
+        AppError::Incomplete { output, failures } => {
+            print!("{output}");
+            let _ = std::io::stdout().flush();
+            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
         }
-    });
-    match result {
-        Ok(text) if root => Ok(text),
-        Ok(_) => Ok(String::new()),
-        Err(e) if root => Err(e),
-        Err(e) => Err(AppError::Quiet(e.exit_code())),
+        AppError::Quiet(_) => {}
+        e => eprintln!("error: {e}"),
     }
 }
 
-fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate::output::eigen_report::EigenReport>, AppError> {
+/// The end of an MPI command, after [`on_all_ranks`]: on success rank 0's text (empty on the
+/// others); on failure rank 0 prints its message *now*, before the ranks part, and every rank
+/// returns [`AppError::Quiet`] with the agreed exit code. (mpirun aborts the job as soon as one
+/// rank exits non-zero, which could kill rank 0 before `main` has printed.) Collective.
+pub fn finish_on_all_ranks(
+    petsc: &crate::petsc::Petsc,
+    result: Result<String, AppError>,
+) -> Result<String, AppError> {
+    use mpi::collective::CommunicatorCollectives;
+    let root = petsc.rank() == 0;
+    match result {
+        Ok(text) => Ok(if root { text } else { String::new() }),
+        Err(e) => {
+            if root {
+                report_error(&e);
+            }
+            petsc.comm().barrier();
+            Err(AppError::Quiet(e.exit_code()))
+        }
+    }
+}
+
+/// After a successful MPI command, on rank 0: a warning for each option the user gave after `--`
+/// that PETSc never read (a typo such as `-eps_nevv`, or an option of a solver not in use).
+pub fn warn_unused_petsc_options(petsc: &crate::petsc::Petsc, given: &[String]) {
+    let Ok(unused) = petsc.unused_options() else {
+        return;
+    };
+    for u in unused {
+        let name = u.split_whitespace().next().unwrap_or_default();
+        if given.iter().any(|g| g == name) {
+            eprintln!("warning: PETSc option {u} was given but never used: a typo, or an option of a solver restube does not run (`-- -help` lists the options PETSc reads)");
+        }
+    }
+}
+
+fn eigen_reports(
+    petsc: &crate::petsc::Petsc,
+    o: &Overrides,
+) -> Result<Vec<crate::output::eigen_report::EigenReport>, AppError> {
     if o.faces == Some(Faces::Free) {
         return Err(AppError::Input("restube eigen clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
     }
     let scene = o.scene()?;
+    let mut scene = scene;
+    if let Some(m) = scene.modes.m {
+        // One wavenumber: the FE model is the periodic sector 2 pi / m, which holds only
+        // m, 2m, 3m, ... (the search finds m's threshold, the lowest of them in practice).
+        match (scene.fe.sector, &scene.fe.mesh) {
+            (_, Some(_)) => return Err(AppError::Input("--m restricts the FE model to the sector 2 pi / m, which a mesh file cannot be: leave out --m or --mesh".into())),
+            (Some(k), None) if k as u32 != m => {
+                return Err(AppError::Input(format!("--m {m} and --sector {k} disagree: --m meshes the sector 2 pi / m (give one of them)")))
+            }
+            // With mirror cuts and no sector: the half wavelength pi / m (eigen::run::mesh_spec).
+            (None, None) if scene.fe.mirror => {}
+            _ => scene.fe.sector = Some(m as usize),
+        }
+    }
+    check_work(&scene, Work::Eigen, o.force)?;
+    if petsc.rank() == 0 {
+        warn_non_smooth(&scene);
+    }
     let (m_min, m_max) = scene.modes.bounds()?;
     let dir = scene.out.clone();
-    if let (Some(d), 0) = (&dir, petsc.rank()) {
-        ensure_dir(d)?;
-    }
+    prepare_output(petsc, dir.as_deref())?;
     let mut reports = Vec::new();
-    for p in scene.problems(m_min)? {
-        let p = StabilityProblem { faces: Faces::Clamped, ..p };
-        reports.push(crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref())?);
+    let problems = scene.problems(m_min)?;
+    let progress = if petsc.rank() == 0 {
+        Progress::new(problems.len() as u64, "problems")
+    } else {
+        Progress::hidden()
+    };
+    for p in problems {
+        progress.set_message(&format!("eigen {} {}", p.potential, p.sign.name()));
+        let p = StabilityProblem {
+            faces: Faces::Clamped,
+            ..p
+        };
+        // Rank 0 writes the files: agree before the next (collective) problem.
+        let report =
+            crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
+        reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
+        progress.step();
+    }
+    progress.finish();
+    Ok(reports)
+}
+
+/// `restube buckle`: the post-buckling path of every (potential, sign) of the scene (one output
+/// directory each when there are several). Runs on every MPI rank with the MPI commands'
+/// failure protocol ([`prepare_output`] before the work, [`on_all_ranks`] after each problem,
+/// [`finish_on_all_ranks`] at the end); rank 0 prints. `petsc_options` go to PETSc.
+pub fn buckle_command(
+    o: &Overrides,
+    b: &BuckleOverrides,
+    resume: bool,
+    json: bool,
+    petsc_options: &[String],
+    progress: bool,
+) -> Result<String, AppError> {
+    mpi_command(
+        petsc_options,
+        json,
+        |r: &crate::output::buckle_report::BuckleReport| r.to_text(),
+        |petsc| buckle_reports(petsc, o, b, resume, progress),
+    )
+}
+
+fn buckle_reports(
+    petsc: &crate::petsc::Petsc,
+    o: &Overrides,
+    b: &BuckleOverrides,
+    resume: bool,
+    progress: bool,
+) -> Result<Vec<crate::output::buckle_report::BuckleReport>, AppError> {
+    if o.faces == Some(Faces::Free) {
+        return Err(AppError::Input("restube buckle clamps the face that does not wrinkle: leave out --faces or use --faces clamped".into()));
+    }
+    for (name, v) in [
+        ("imperfection", b.imperfection),
+        ("alpha-max", b.alpha_max),
+        ("alpha-step", b.alpha_step),
+        ("step-growth", b.step_growth),
+        ("locate-rtol", b.locate_rtol),
+        ("ds", b.ds),
+        ("ds-max", b.ds_max),
+        ("ds-min", b.ds_min),
+        ("count-shift", b.count_shift),
+    ] {
+        check_finite(name, v)?;
+    }
+    let mut scene = o.scene()?;
+    b.apply(&mut scene.buckle);
+    scene.validate()?;
+    check_work(&scene, Work::Eigen, o.force)?;
+    if petsc.rank() == 0 {
+        warn_non_smooth(&scene);
+    }
+    let (m_min, m_max) = scene.modes.bounds()?;
+    let dir = out_dir(&scene, "out/buckle");
+    prepare_output(petsc, Some(&dir))?;
+    let problems = scene.problems(m_min)?;
+    let mut reports = Vec::new();
+    for p in &problems {
+        let p = StabilityProblem {
+            faces: Faces::Clamped,
+            ..p.clone()
+        };
+        let out = if problems.len() > 1 {
+            dir.join(format!("buckle_{}", slug(&p)))
+        } else {
+            dir.clone()
+        };
+        let request = crate::continuation::run::Request {
+            problem: &p,
+            scene: &scene,
+            m_min,
+            m_max,
+            out: &out,
+            resume,
+            progress,
+        };
+        let report = crate::continuation::run::run(petsc, &request).map_err(AppError::from);
+        reports.push(on_all_ranks(petsc, report)?);
     }
     Ok(reports)
 }

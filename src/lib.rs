@@ -4,15 +4,18 @@
 //! of residually-stressed tubular tissues"): the plane-strain initially-stressed neo-Hookean model
 //! (`model`), the in-crate linear stability solvers (`stability`), the meshes and mixed finite
 //! elements (`mesh`, `fem`), the description of one problem
-//! (`scene`) and the formats results are written in (`output`).
+//! (`scene`), the formats results are written in (`output`), and the drivers that compose them on
+//! MPI ranks through PETSc/SLEPc: the eigenvalue threshold (`eigen`) and the post-buckling
+//! continuation (`continuation`).
 
-pub mod mesh;
-pub mod fem;
-pub mod model;
-pub mod stability;
-pub mod scene;
-pub mod output;
 pub mod cli;
-pub mod eigen;
-pub mod petsc;
+pub mod continuation;
 pub mod distributed;
+pub mod eigen;
+pub mod fem;
+pub mod mesh;
+pub mod model;
+pub mod output;
+pub mod petsc;
+pub mod scene;
+pub mod stability;

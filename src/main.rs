@@ -24,8 +24,9 @@ use std::process::ExitCode;
 ///   restube mode --potential parabolic --ratio 2 --out out/mode
 ///   restube run                      # the paper's tube, all potentials, both signs
 ///   mpirun -n 2 restube eigen --potential parabolic --ratio 2 --mesh-n 16 -- -eps_view
+///   mpirun -n 2 restube buckle --potential parabolic --ratio 2 --mirror --mesh-n 16 --out out/buckle
 #[derive(Parser, Debug)]
-#[command(name = "restube", version, verbatim_doc_comment)]
+#[command(name = "restube", version, verbatim_doc_comment, after_help = cli::EXIT_CODES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -82,6 +83,33 @@ enum Command {
         #[arg(last = true, allow_hyphen_values = true)]
         petsc: Vec<String>,
     },
+    /// Post-buckling: follow the wrinkled branch from the threshold through its fold to creases
+    /// (finite elements, Newton by PETSc SNES, pseudo-arclength with the full bordered matrix),
+    /// writing every completed step to <out>/buckle.h5 (+ .xdmf for ParaView, + .csv) and figures.
+    /// Run under `mpirun -n K`; the face that does not wrinkle is clamped. `--start switch` leaves
+    /// the bifurcation located as `restube eigen` does, along the reflection-symmetric critical
+    /// mode; `--start imperfection` follows the paper's imperfect tube from small alpha.
+    /// `--resume` goes on from the last completed step. PETSc options go after `--`
+    /// (e.g. `-- -snes_monitor -snes_linesearch_type bt`).
+    ///
+    /// Example: mpirun -n 2 restube buckle --potential parabolic --ratio 2 --sign tensile --mirror --mesh-n 16 --out out/buckle
+    Buckle {
+        #[command(flatten)]
+        problem: ProblemArgs,
+        #[command(flatten)]
+        fe: FeArgs,
+        #[command(flatten)]
+        buckle: BuckleArgs,
+        /// Output format of the final report.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Output directory [default: out/buckle].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// PETSc/SLEPc options (after `--`).
+        #[arg(last = true, allow_hyphen_values = true)]
+        petsc: Vec<String>,
+    },
     /// Run a scene file (TOML; examples in scenes/, format in the README); with none, the default
     /// scene: the paper's tube Ro/Ri = 2, all three potentials, both signs — a summary table, mode
     /// figures and instability charts.
@@ -91,6 +119,9 @@ enum Command {
         /// Output directory [default: the scene's `out`, else out/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run past the work limits (see `restube threshold --help`).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -100,17 +131,22 @@ struct ProblemArgs {
     /// Read the inputs from a scene file (TOML); flags given too override it.
     #[arg(long, value_name = "FILE.toml")]
     scene: Option<PathBuf>,
-    /// parabolic | logarithmic | exponential | an expression f(R) in R, Ri, Ro, alpha, mu
-    /// (must vanish at R = Ri and R = Ro), e.g. 'alpha*mu*R*(R-Ri)*(R-Ro)/Ri^2'.
-    #[arg(long, allow_hyphen_values = true)]
+    /// parabolic | logarithmic | exponential | an expression f(R), which must vanish at R = Ri
+    /// and R = Ro, e.g. 'alpha*mu*R*(R-Ri)*(R-Ro)/Ri^2'. Grammar: numbers 2, 0.5, 1e-3;
+    /// variables R, Ri, Ro, alpha, mu; constants pi, e; operators + - * / ^ and parentheses
+    /// (^ before * and / before + and -; write -(R^2), not -R^2, and (a^b)^c, not a^b^c);
+    /// functions sqrt exp ln log(=ln) log10 log2 sin cos tan asin acos atan sinh cosh tanh cbrt
+    /// abs. f' and f'' are exact (forward-mode derivatives); abs(x) is not differentiable where
+    /// x = 0, and restube warns if that happens inside the wall.
+    #[arg(long, allow_hyphen_values = true, verbatim_doc_comment)]
     potential: Option<String>,
-    /// Ro/Ri (with Ri = 1 unless --r-inner or --r-outer is given) [default: 2].
+    /// Ro/Ri, with Ri = 1 (or the --r-inner/--r-outer given with it) [default: 2].
     #[arg(long, allow_negative_numbers = true)]
     ratio: Option<f64>,
-    /// Inner radius Ri.
+    /// Inner radius Ri: with --r-outer, or with --ratio (alone it is refused as ambiguous).
     #[arg(long, allow_negative_numbers = true)]
     r_inner: Option<f64>,
-    /// Outer radius Ro.
+    /// Outer radius Ro: with --r-inner, or with --ratio (alone it is refused as ambiguous).
     #[arg(long, allow_negative_numbers = true)]
     r_outer: Option<f64>,
     /// Shear modulus mu [default: 1].
@@ -123,7 +159,8 @@ struct ProblemArgs {
     /// fixed (what an FE model with a clamped face computes) [default: free].
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
-    /// One wavenumber (>= 2).
+    /// One wavenumber (>= 2), instead of --m-min/--m-max. For `eigen`: the FE model is then the
+    /// periodic sector 2 pi / m (which holds only m, 2m, ...).
     #[arg(long)]
     m: Option<u32>,
     /// Smallest wavenumber of the scan [default: 2].
@@ -139,6 +176,10 @@ struct ProblemArgs {
     /// [default: 1e-10].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     accuracy: Option<f64>,
+    /// Run a request estimated above the work limits (10 minutes of computing, or 2e6 FE
+    /// unknowns), which is otherwise refused before it starts.
+    #[arg(long)]
+    force: bool,
 }
 
 /// The finite-element model (flags override the scene's `[fe]`).
@@ -162,6 +203,10 @@ struct FeArgs {
     /// Mesh only the periodic sector 2 pi / K (modes m = K, 2K, ...; the search starts at m = K).
     #[arg(long, value_name = "K")]
     sector: Option<usize>,
+    /// Mirror cuts (u . e_Theta = 0) instead of periodic ones; without --sector, the mirror
+    /// sector of half a wavelength, pi / m, of the critical m (or --m): the cos mode alone.
+    #[arg(long)]
+    mirror: bool,
     /// Relative tolerance on the FE threshold [default: 1e-8].
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     alpha_rtol: Option<f64>,
@@ -185,11 +230,62 @@ impl FeArgs {
             mesh: self.mesh.clone(),
             grading: self.grading,
             sector: self.sector,
+            mirror: self.mirror,
             alpha_rtol: self.alpha_rtol,
             verify: self.verify,
             penalty: self.penalty,
         }
     }
+}
+
+/// The continuation (flags override the scene's `[buckle]`). `--alpha-max` stops the path once
+/// |alpha| reaches it [default: 2 |alpha_c|].
+#[derive(Args, Debug, Clone)]
+struct BuckleArgs {
+    /// How to reach the buckled branch: switch (from the bifurcation, along the critical mode) or
+    /// imperfection (the paper's imperfect tube, from small alpha) [default: switch].
+    #[arg(long, value_enum)]
+    start: Option<StartArg>,
+    /// The imperfection amplitude on the free face, in units of Ri [default: 0.0025].
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    imperfection: Option<f64>,
+    /// Follow the path by pseudo-arclength, which passes folds (always so for --start switch;
+    /// without it --start imperfection takes Newton steps in alpha and stops at a fold).
+    #[arg(long)]
+    arclength: bool,
+    /// The most steps along the path [default: 200].
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
+    /// Go on from the last completed step of the run in --out.
+    #[arg(long)]
+    resume: bool,
+    /// Newton in alpha (--start imperfection): the first alpha and the step [default: 0.1 |alpha_c|].
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    alpha_step: Option<f64>,
+    /// The factor a step grows by after an easy Newton solve (1: constant steps) [default: 1.5].
+    #[arg(long, value_name = "G")]
+    step_growth: Option<f64>,
+    /// Relative tolerance (in alpha) of located folds and bifurcations [default: 1e-8].
+    #[arg(long, value_name = "TOL")]
+    locate_rtol: Option<f64>,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 5e-4].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds: Option<f64>,
+    /// The largest arclength step [default: 5e-2].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds_max: Option<f64>,
+    /// The smallest arclength step before the run stops [default: 1e-6].
+    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    ds_min: Option<f64>,
+    /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0].
+    #[arg(long, value_name = "SHIFT", allow_negative_numbers = true)]
+    count_shift: Option<f64>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum StartArg {
+    Switch,
+    Imperfection,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -244,6 +340,7 @@ impl ProblemArgs {
             ratios,
             out,
             fe: Default::default(),
+            force: self.force,
         }
     }
 }
@@ -251,20 +348,81 @@ impl ProblemArgs {
 fn run(cli: Cli) -> Result<String, AppError> {
     let progress = std::io::stderr().is_terminal();
     match cli.command {
-        Command::Threshold { problem, format, method } => {
+        Command::Threshold {
+            problem,
+            format,
+            method,
+        } => {
             let method = match method {
                 MethodArg::Riccati => Method::Riccati,
                 MethodArg::Compound => Method::Compound,
             };
-            cli::threshold_command(&problem.overrides(None, None), method, matches!(format, Format::Json))
+            cli::threshold_command(
+                &problem.overrides(None, None),
+                method,
+                matches!(format, Format::Json),
+            )
         }
-        Command::Sweep { problem, ratios, out } => cli::sweep_command(&problem.overrides(ratios, out), progress),
+        Command::Sweep {
+            problem,
+            ratios,
+            out,
+        } => cli::sweep_command(&problem.overrides(ratios, out), progress),
         Command::Mode { problem, out } => cli::mode_command(&problem.overrides(None, out)),
-        Command::Eigen { problem, fe, format, out, petsc } => {
-            let o = Overrides { fe: fe.overrides(), ..problem.overrides(None, out) };
+        Command::Eigen {
+            problem,
+            fe,
+            format,
+            out,
+            petsc,
+        } => {
+            let o = Overrides {
+                fe: fe.overrides(),
+                ..problem.overrides(None, out)
+            };
             cli::eigen_command(&o, matches!(format, Format::Json), &petsc)
         }
-        Command::Run { scene, out } => cli::run_command(scene.as_deref(), out, progress),
+        Command::Buckle {
+            problem,
+            fe,
+            buckle,
+            format,
+            out,
+            petsc,
+        } => {
+            let mut o = Overrides {
+                fe: fe.overrides(),
+                ..problem.overrides(None, out)
+            };
+            let b = cli::BuckleOverrides {
+                start: buckle.start.map(|s| match s {
+                    StartArg::Switch => restube::scene::Start::Switch,
+                    StartArg::Imperfection => restube::scene::Start::Imperfection,
+                }),
+                imperfection: buckle.imperfection,
+                arclength: buckle.arclength,
+                alpha_max: o.alpha_max.take(),
+                max_steps: buckle.max_steps,
+                alpha_step: buckle.alpha_step,
+                step_growth: buckle.step_growth,
+                locate_rtol: buckle.locate_rtol,
+                ds: buckle.ds,
+                ds_max: buckle.ds_max,
+                ds_min: buckle.ds_min,
+                count_shift: buckle.count_shift,
+            };
+            cli::buckle_command(
+                &o,
+                &b,
+                buckle.resume,
+                matches!(format, Format::Json),
+                &petsc,
+                true,
+            )
+        }
+        Command::Run { scene, out, force } => {
+            cli::run_command(scene.as_deref(), out, progress, force)
+        }
     }
 }
 
@@ -275,14 +433,8 @@ fn main() -> ExitCode {
             print!("{text}");
             ExitCode::SUCCESS
         }
-        Err(AppError::Incomplete { output, failures }) => {
-            print!("{output}");
-            eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output");
-            ExitCode::from(1)
-        }
-        Err(AppError::Quiet(code)) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {e}");
+            cli::report_error(&e);
             ExitCode::from(e.exit_code())
         }
     }

@@ -9,15 +9,16 @@
 //! 4. on rank 0, with an output directory: the eigenvector as HDF5 + XDMF and a PNG of the
 //!    deformed mesh.
 
-use super::mode::vertex_fields;
-use super::{evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators};
+use super::mode::{p2_fields, vertex_fields};
+use super::{
+    evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators,
+};
 use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
 use crate::petsc::Petsc;
-use crate::scene::Scene;
+use crate::scene::{Element, FeSpec, Scene};
 use crate::stability::mode::mode_shape;
-use crate::scene::Element;
 use crate::stability::{critical_amplitude, critical_mode, StabilityProblem, ThresholdSettings};
 use std::path::Path;
 use std::time::Instant;
@@ -30,25 +31,89 @@ pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 8.0;
 /// The same for the P2 Taylor–Hood element (+0.7 % at mesh-n 8, 4 per wavelength).
 pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 4.0;
 
-/// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
-pub fn threshold_report(
+/// The FE threshold located on the scene's FE model of `p`, with what it was found with.
+pub struct Located {
+    /// The model and its K, M (at the last alpha evaluated).
+    pub ops: Operators,
+    pub found: super::FeThreshold,
+    /// The eigenvectors of `found`, gathered on every rank.
+    pub vectors: Vec<Vec<f64>>,
+    /// The Riccati clamped-face critical mode the search started from.
+    pub critical: CriticalMode,
+    pub setup_seconds: f64,
+    /// Seconds from the model's set-up to the threshold.
+    pub seconds: f64,
+    /// The FE mesh the model was built with (see [`mesh_spec`]).
+    pub fe: FeSpec,
+}
+
+/// The scene's FE mesh with a mirror sector of half a wavelength made explicit: `mirror` without
+/// `sector` is the sector pi / m of the critical m (`modes.m`, else the Riccati clamped-face scan
+/// over m_min..=m_max).
+pub fn mesh_spec(
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+) -> Result<FeSpec, EigenError> {
+    let mut fe = scene.fe.clone();
+    if fe.mirror && fe.sector.is_none() {
+        if fe.mesh.is_some() {
+            return Err(EigenError::Search("a mirror sector of half a wavelength is a generated mesh: leave out --mesh (or give --sector)".into()));
+        }
+        let m = match scene.modes.m {
+            Some(m) => m,
+            None => {
+                let settings = ThresholdSettings::for_scene_bound(
+                    scene.alpha_max,
+                    crate::stability::DEFAULT_ACCURACY,
+                );
+                let scan = critical_mode(
+                    &p.with_m(m_min),
+                    m_min,
+                    m_max,
+                    scene.modes.extends(),
+                    &settings,
+                )?;
+                scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
+                    EigenError::Search(format!("no Riccati clamped-face threshold for m = {m_min}..{m_max} below |alpha| = {}: no wavelength to mesh half of", settings.bound(p)))
+                })?
+            }
+        };
+        fe.sector = Some(2 * m as usize);
+    }
+    fe.validate()?;
+    Ok(fe)
+}
+
+/// Steps 1 and 2 of the module docs: the Riccati clamped-face scan over m_min..=m_max (or the
+/// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
+/// Collective.
+pub fn locate(
     petsc: &Petsc,
     p: &StabilityProblem,
     scene: &Scene,
     m_min: u32,
     m_max: u32,
-    out: Option<&Path>,
-) -> Result<EigenReport, EigenError> {
-    let fe = &scene.fe;
-    let settings = ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
+) -> Result<Located, EigenError> {
+    let fe = &mesh_spec(p, scene, m_min, m_max)?;
+    let settings =
+        ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
     let (lo, hi) = match fe.sector {
+        Some(k) if fe.mirror => ((k as u32 / 2).max(2), (k as u32 / 2).max(2)),
         Some(k) => (k as u32, k as u32),
         None => (m_min, m_max),
     };
     // The critical m of the Riccati model, bracketed past the range unless it is fixed (or a
     // sector fixes m).
     let extend = fe.sector.is_none() && scene.modes.extends();
-    let scan = critical_mode(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), extend, &settings)?;
+    let scan = critical_mode(
+        &p.with_m(lo.max(2)),
+        lo.max(2),
+        hi.max(2),
+        extend,
+        &settings,
+    )?;
     let critical = scan.critical.and_then(|c| c.alpha.map(|a| CriticalMode { m: c.m, alpha: a })).ok_or_else(|| {
         EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", settings.bound(p)))
     })?;
@@ -69,7 +134,16 @@ pub fn threshold_report(
         Element::TaylorHood => MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD,
     };
     if per_wavelength < needed {
-        let sector = if fe.sector.is_some() { String::new() } else { format!("--sector {} (a periodic sector that holds m = {}, {}, ...) or ", critical.m, critical.m, 2 * critical.m) };
+        let sector = if fe.sector.is_some() {
+            String::new()
+        } else {
+            format!(
+                "--sector {} (a periodic sector that holds m = {}, {}, ...) or ",
+                critical.m,
+                critical.m,
+                2 * critical.m
+            )
+        };
         return Err(EigenError::Resolution(format!(
             "{per_wavelength:.0} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed:.0}, and about 15 for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
             critical.m,
@@ -90,24 +164,47 @@ pub fn threshold_report(
         .iter()
         .map(|v| v.to_vec_all())
         .collect::<Result<_, _>>()?;
+    Ok(Located {
+        ops,
+        found,
+        vectors,
+        critical,
+        setup_seconds,
+        seconds,
+        fe: fe.clone(),
+    })
+}
+
+/// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
+pub fn threshold_report(
+    petsc: &Petsc,
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+    out: Option<&Path>,
+) -> Result<EigenReport, EigenError> {
+    let Located {
+        mut ops,
+        found,
+        vectors,
+        critical,
+        setup_seconds,
+        seconds,
+        fe,
+    } = locate(petsc, p, scene, m_min, m_max)?;
+    let fe = &fe;
+    let settings =
+        ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
+    let eigen = EigenSettings {
+        rtol: fe.alpha_rtol,
+        ..EigenSettings::default()
+    };
     let model = &ops.model;
     let id = identify_mode(model, &found.last.lambdas, &vectors)?;
     let riccati =
         critical_amplitude(&p.with_m(id.m.max(2)), &settings)?.map(|a| a * p.sign.factor());
-    let mesh = match &fe.mesh {
-        Some(f) => f.display().to_string(),
-        None => {
-            let nt = model.free_face_edges();
-            let mut d = format!("structured {} x {}", fe.mesh_n, nt);
-            if let Some(g) = fe.grading {
-                d += &format!(", graded {g} toward the {} face", model.free_face.name());
-            }
-            if let Some(k) = fe.sector {
-                d += &format!(", periodic sector 2pi/{k}");
-            }
-            d
-        }
-    };
+    let mesh = model.describe_mesh(fe);
     let mut report = EigenReport {
         potential: p.potential.name(),
         ratio: p.tube.ratio(),
@@ -115,6 +212,7 @@ pub fn threshold_report(
         r_outer: p.tube.r_outer,
         mu: p.tube.mu,
         sign: p.sign.name(),
+        faces: "clamped",
         wrinkling_face: model.free_face.name(),
         clamped_face: model.clamped_face.name(),
         element: fe.element.name(),
@@ -140,11 +238,16 @@ pub fn threshold_report(
         files: Vec::new(),
     };
     if let Some(eps) = fe.verify {
-        report.checks = evaluate_at(petsc, &mut ops, &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)], &eigen)?;
+        report.checks = evaluate_at(
+            petsc,
+            &mut ops,
+            &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)],
+            &eigen,
+        )?;
     }
     let model = &ops.model;
     if let (Some(dir), true) = (out, petsc.rank() == 0) {
-        report.files = write_mode(model, &report, &vectors[0], dir)?
+        report.files = write_mode(model, &report, &vectors, dir)?
             .iter()
             .map(|f| f.display().to_string())
             .collect();
@@ -155,14 +258,24 @@ pub fn threshold_report(
 /// The Riccati clamped-face mode of the critical m, `u = U(R) cos m Theta e_R + V(R) sin m Theta
 /// e_Theta` (U, V interpolated linearly in R; q = 0), and its copy turned by pi / (2m): the
 /// cos/sin pair as the first initial space of SLEPc. None if the mode cannot be computed.
-fn riccati_guess(ops: &Operators, p: &StabilityProblem, c: CriticalMode) -> Result<Vec<crate::petsc::Vector>, EigenError> {
+fn riccati_guess(
+    ops: &Operators,
+    p: &StabilityProblem,
+    c: CriticalMode,
+) -> Result<Vec<crate::petsc::Vector>, EigenError> {
     let Ok(mode) = mode_shape(&p.with_m(c.m), c.alpha, &Default::default()) else {
         return Ok(Vec::new());
     };
     let at = |r: f64| {
-        let i = mode.r.partition_point(|&x| x < r).clamp(1, mode.r.len() - 1);
+        let i = mode
+            .r
+            .partition_point(|&x| x < r)
+            .clamp(1, mode.r.len() - 1);
         let t = ((r - mode.r[i - 1]) / (mode.r[i] - mode.r[i - 1])).clamp(0.0, 1.0);
-        (mode.u[i - 1] + t * (mode.u[i] - mode.u[i - 1]), mode.v[i - 1] + t * (mode.v[i] - mode.v[i - 1]))
+        (
+            mode.u[i - 1] + t * (mode.u[i] - mode.u[i - 1]),
+            mode.v[i - 1] + t * (mode.v[i] - mode.v[i - 1]),
+        )
     };
     let m = c.m as f64;
     let field = |shift: f64| {
@@ -191,14 +304,17 @@ fn riccati_guess(ops: &Operators, p: &StabilityProblem, c: CriticalMode) -> Resu
     Ok(out)
 }
 
-/// The critical eigenvector (vertex displacements, scaled to max |u| = 1, and pressures) as
-/// HDF5 + XDMF, and the deformed mesh as PNG.
+/// The critical eigenvector (and, for a cos/sin pair, its partner) as HDF5 + XDMF: the P1
+/// vertex field for Mini, the P2 field on 6-node triangles for Taylor–Hood (displacements scaled
+/// to max |u| = 1, pressures by the same factor), with the problem's parameters as attributes;
+/// and the deformed mesh as PNG.
 fn write_mode(
     model: &FeModel,
     r: &EigenReport,
-    x: &[f64],
+    vectors: &[Vec<f64>],
     dir: &Path,
 ) -> Result<Vec<std::path::PathBuf>, EigenError> {
+    use crate::output::fields::Attr;
     let name: String = r
         .potential
         .chars()
@@ -206,35 +322,77 @@ fn write_mode(
         .take(40)
         .collect();
     let stem = dir.join(format!("eigen_{name}_{}_{}_m{}", r.sign, r.element, r.m));
-    let (u, q) = vertex_fields(model, x);
+    let x = &vectors[0];
+    let pair = (r.multiplicity >= 2 && vectors.len() >= 2).then(|| &vectors[1]);
     let mesh = &model.problem.mesh;
-    let cells: Vec<Vec<usize>> = mesh.cells.iter().map(|c| c.to_vec()).collect();
+    let fields_of = |x: &[f64]| match p2_fields(model, x) {
+        Some((points, cells, u, q)) => (points, cells, u, q),
+        None => {
+            let (u, q) = vertex_fields(model, x);
+            (
+                mesh.points.clone(),
+                mesh.cells.iter().map(|c| c.to_vec()).collect(),
+                u,
+                q,
+            )
+        }
+    };
+    let (points, cells, u, q) = fields_of(x);
+    let partner = pair.map(|y| fields_of(y));
+    let mut fields = vec![
+        ("displacement", NodalField::Vector(&u)),
+        ("pressure", NodalField::Scalar(&q)),
+    ];
+    if let Some((_, _, u2, q2)) = &partner {
+        fields.push(("displacement_pair", NodalField::Vector(u2)));
+        fields.push(("pressure_pair", NodalField::Scalar(q2)));
+    }
     let file = FieldFile {
-        nodes: &mesh.points,
+        nodes: &points,
         cells: &cells,
-        fields: vec![
-            ("displacement", NodalField::Vector(&u)),
-            ("pressure", NodalField::Scalar(&q)),
-        ],
+        fields,
         attributes: vec![
-            ("alpha", r.alpha),
-            ("m", r.m as f64),
-            ("lambda_min", r.lambdas[0]),
-            ("dofs", r.dofs as f64),
+            ("potential", Attr::Text(r.potential.clone())),
+            ("ratio", Attr::Real(r.ratio)),
+            ("r_inner", Attr::Real(r.r_inner)),
+            ("r_outer", Attr::Real(r.r_outer)),
+            ("mu", Attr::Real(r.mu)),
+            ("sign", Attr::Text(r.sign.into())),
+            (
+                "faces",
+                Attr::Text(format!("{} face clamped", r.clamped_face)),
+            ),
+            ("wrinkling_face", Attr::Text(r.wrinkling_face.into())),
+            ("element", Attr::Text(r.element.into())),
+            ("penalty", Attr::Real(r.penalty)),
+            ("mesh", Attr::Text(r.mesh.clone())),
+            ("alpha", Attr::Real(r.alpha)),
+            ("m", Attr::Int(i64::from(r.m))),
+            ("multiplicity", Attr::Int(r.multiplicity as i64)),
+            ("lambda_min", Attr::Real(r.lambdas[0])),
+            ("dofs", Attr::Int(r.dofs as i64)),
+            ("cells", Attr::Int(r.cells as i64)),
+            ("ranks", Attr::Int(r.ranks as i64)),
         ],
     };
     let mut files = file.write(&stem)?;
     let title = format!(
-        "{} {}, Ro/Ri = {}, FE m = {}, alpha = {:+.6}",
-        r.potential, r.sign, r.ratio, r.m, r.alpha
+        "{} {}, Ro/Ri = {}, FE m = {}, alpha = {}",
+        r.potential,
+        r.sign,
+        crate::output::report::fmt_num(r.ratio),
+        r.m,
+        crate::output::report::fmt_sig(r.alpha, 7, true)
     );
+    let (uv, _) = vertex_fields(model, x);
     files.push(deformed_mesh(
         &stem,
         &title,
         &mesh.points,
         &mesh.cells,
-        &u,
+        &uv,
         0.04,
+        model.sector,
     )?);
     Ok(files)
 }

@@ -10,9 +10,9 @@ mod potential;
 mod residual_stress;
 mod tube;
 
-pub use error::ModelError;
+pub use error::{fmt_num, ModelError};
 pub use expression::UserPotential;
-pub use material::{MaterialPoint, neo_hookean_energy};
+pub use material::{neo_hookean_energy, MaterialPoint};
 pub use potential::{Potential, PotentialValues};
 pub use residual_stress::LocalStress;
 pub use tube::Tube;

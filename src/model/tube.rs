@@ -3,6 +3,7 @@ use serde::{Deserialize, Serialize};
 
 /// The reference annulus `r_inner <= R <= r_outer` with shear modulus `mu`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Tube {
     pub r_inner: f64,
     pub r_outer: f64,
@@ -17,7 +18,11 @@ fn default_mu() -> f64 {
 impl Tube {
     /// A validated tube: `0 < r_inner < r_outer < inf`, `mu > 0`.
     pub fn new(r_inner: f64, r_outer: f64, mu: f64) -> Result<Self, ModelError> {
-        let t = Tube { r_inner, r_outer, mu };
+        let t = Tube {
+            r_inner,
+            r_outer,
+            mu,
+        };
         t.validate()?;
         Ok(t)
     }
@@ -32,8 +37,14 @@ impl Tube {
         if !(ri.is_finite() && ro.is_finite() && ri > 0.0 && ro > ri) {
             return Err(ModelError::Radii { ri, ro });
         }
-        if !(self.mu.is_finite() && self.mu > 0.0) {
-            return Err(ModelError::Parameter { name: "mu", value: self.mu, extra: " and > 0" });
+        // mu scales out of every threshold (alpha is in units of mu); beyond 1e+-100 its square
+        // and the stresses' products overflow or underflow in double precision.
+        if !(self.mu.is_finite() && (1e-100..=1e100).contains(&self.mu)) {
+            return Err(ModelError::Parameter {
+                name: "mu",
+                value: self.mu,
+                extra: " and between 1e-100 and 1e100; thresholds do not depend on mu (alpha is in units of mu), so mu = 1 loses nothing",
+            });
         }
         Ok(())
     }

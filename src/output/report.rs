@@ -41,7 +41,17 @@ pub struct ThresholdReport {
 
 impl ThresholdReport {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(potential: String, tube: &Tube, sign: Sign, faces: Faces, face: &str, method: &str, alpha_max: f64, accuracy: f64, scan: &ThresholdScan) -> Self {
+    pub fn new(
+        potential: String,
+        tube: &Tube,
+        sign: Sign,
+        faces: Faces,
+        face: &str,
+        method: &str,
+        alpha_max: f64,
+        accuracy: f64,
+        scan: &ThresholdScan,
+    ) -> Self {
         ThresholdReport {
             potential,
             ratio: tube.ratio(),
@@ -79,47 +89,170 @@ impl ThresholdReport {
         );
         s += "     m   alpha_c\n";
         for t in &self.modes {
-            let mark = if Some(*t) == self.critical { "  <- critical" } else { "" };
+            let mark = if Some(*t) == self.critical {
+                "  <- critical"
+            } else {
+                ""
+            };
             match (t.alpha, self.errors.iter().find(|e| e.m == t.m)) {
-                (Some(a), _) => s += &format!("  {:4}   {:+.10}{}\n", t.m, a, mark),
-                (None, Some(e)) => s += &format!("  {:4}   failed: {}\n", t.m, e.error),
-                (None, None) => s += &format!("  {:4}   none below |alpha| = {}\n", t.m, fmt_num(self.alpha_max)),
-            }
-        }
-        match (self.critical, &self.bracket) {
-            (_, Some(Bracket::Infinite { alpha, largest_m })) => {
-                s += &format!("critical: m -> infinity (Biot's surface instability), alpha -> {alpha:+.10} (thresholds computed to m = {largest_m})\n");
-            }
-            (Some(c), _) => {
-                s += &format!("critical: m = {}, alpha = {:+.10}\n", c.m, c.alpha.unwrap_or_default());
-                if !self.errors.is_empty() {
-                    s += &format!("note: {} wavenumber(s) failed; the critical m is the smallest threshold among the others\n", self.errors.len());
+                (Some(a), _) => s += &format!("  {:4}   {}{}\n", t.m, fmt_alpha(a), mark),
+                (None, Some(_)) => s += &format!("  {:4}   failed (the reason is below)\n", t.m),
+                (None, None) => {
+                    s += &format!(
+                        "  {:4}   none below |alpha| = {}\n",
+                        t.m,
+                        fmt_num(self.alpha_max)
+                    )
                 }
             }
-            (None, _) if !self.errors.is_empty() => s += "critical: unknown (no wavenumber could be computed)\n",
-            (None, _) => s += &format!("critical: no threshold below |alpha| = {}\n", fmt_num(self.alpha_max)),
+        }
+        s += &self.critical_line();
+        s.push('\n');
+        for n in self.failure_lines().into_iter().chain(self.notes()) {
+            s += &n;
+            s.push('\n');
+        }
+        s
+    }
+
+    /// `critical: m = .., alpha = ..`, or why there is none (failed / none below alpha_max).
+    pub fn critical_line(&self) -> String {
+        if let Some(Bracket::Infinite { alpha, largest_m }) = &self.bracket {
+            return format!(
+                "critical: m -> infinity (Biot's surface instability), alpha -> {} (thresholds computed to m = {largest_m})",
+                fmt_alpha(*alpha)
+            );
+        }
+        match self.critical {
+            Some(c) => format!(
+                "critical: m = {}, alpha = {}",
+                c.m,
+                fmt_alpha(c.alpha.unwrap_or_default())
+            ),
+            None if !self.errors.is_empty() => {
+                let stable = self.modes.len() - self.errors.len();
+                if stable == 0 {
+                    "critical: unknown (no wavenumber could be computed)".to_string()
+                } else {
+                    format!("critical: unknown (the computed wavenumbers have no threshold below |alpha| = {}, the others failed)", fmt_num(self.alpha_max))
+                }
+            }
+            None => format!(
+                "critical: no threshold below |alpha| = {}",
+                fmt_num(self.alpha_max)
+            ),
+        }
+    }
+
+    /// What a reader of the critical (m, alpha) must know: failed wavenumbers (each with its
+    /// reason, in every command's output), how the critical m is bracketed (e.g. at the edge of an
+    /// explicit range) and what "none" means.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if !self.errors.is_empty() {
+            let ms: Vec<String> = self.errors.iter().map(|e| e.m.to_string()).collect();
+            let rest = if self.critical.is_some() {
+                "; the critical m is the smallest threshold among the others"
+            } else {
+                ""
+            };
+            notes.push(format!(
+                "note: {} wavenumber(s) failed (m = {}){rest}",
+                self.errors.len(),
+                ms.join(", ")
+            ));
         }
         if let Some(b) = &self.bracket {
             if !matches!(b, Bracket::Fixed | Bracket::Infinite { .. }) {
-                s += &format!("note: {}\n", b.describe());
+                notes.push(format!("note: {}", b.describe()));
             }
         }
         if self.modes.iter().any(|t| t.alpha.is_none() && !t.failed) {
-            s += &format!(
-                "note: \"none\" means stable up to |alpha| = {}{}\n",
+            notes.push(format!(
+                "note: \"none\" means stable up to |alpha| = {}{}",
                 fmt_num(self.alpha_max),
                 if self.alpha_max_automatic {
                     " (the automatic bound: 1000 x Biot's amplitude at the most compressed radius, at least 1e4, at most 1e8); low modes of thin walls have thresholds that grow like 1/(Ro/Ri - 1)^2, clamped ones may have none: give --alpha-max to search further"
                 } else {
                     ": give a larger --alpha-max to search further"
                 }
-            );
+            ));
         }
-        s
+        notes
+    }
+
+    /// The failed wavenumbers, one line each: `m = 2: failed: <reason>`.
+    pub fn failure_lines(&self) -> Vec<String> {
+        self.errors
+            .iter()
+            .map(|e| format!("m = {}: failed: {}", e.m, e.error))
+            .collect()
     }
 }
 
-/// Shortest round-trip form of a number for text output.
-pub fn fmt_num(x: f64) -> String {
-    format!("{x}")
+/// alpha (or any result) to 11 significant digits, signed: fixed notation for 1e-4 <= |x| < 1e7,
+/// scientific outside, so that small thresholds keep their digits (`+2.8273812345e-5`).
+pub fn fmt_alpha(x: f64) -> String {
+    fmt_sig(x, 11, true)
+}
+
+/// `x` to `digits` significant digits (`sign`: always print + or -): fixed notation for
+/// 1e-4 <= |x| < 1e7, scientific outside; `0` for zero; `nan`/`inf` as Rust prints them.
+pub fn fmt_sig(x: f64, digits: usize, sign: bool) -> String {
+    let digits = digits.max(1);
+    if !x.is_finite() || x == 0.0 {
+        return if sign && x == 0.0 {
+            "+0".into()
+        } else {
+            format!("{x}")
+        };
+    }
+    let e = x.abs().log10().floor() as i32;
+    let body = if (-4..7).contains(&e) {
+        // Rounding can carry into the next power of ten (9.99999 -> 10.0000): one digit fewer.
+        let decimals = (digits as i32 - 1 - e).max(0) as usize;
+        let t = format!("{:.*}", decimals, x.abs());
+        let carried = t.parse::<f64>().is_ok_and(|v| v >= 10f64.powi(e + 1));
+        if carried && decimals > 0 {
+            format!("{:.*}", decimals - 1, x.abs())
+        } else {
+            t
+        }
+    } else {
+        format!("{:.*e}", digits - 1, x.abs())
+    };
+    let s = if x < 0.0 {
+        "-"
+    } else if sign {
+        "+"
+    } else {
+        ""
+    };
+    format!("{s}{body}")
+}
+
+/// Shortest round-trip form of an input number for text output (`2`, `0.5`, `1e300`).
+pub use crate::model::fmt_num;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits_keep_small_and_large_numbers_readable() {
+        assert_eq!(fmt_alpha(2.5133628987123), "+2.5133628987");
+        assert_eq!(fmt_alpha(-4.0214480534), "-4.0214480534");
+        assert_eq!(fmt_alpha(2.82738123456e-5), "+2.8273812346e-5");
+        assert_eq!(fmt_alpha(0.000123456789012), "+0.00012345678901");
+        assert_eq!(fmt_alpha(1234.5678901234), "+1234.5678901");
+        assert_eq!(fmt_alpha(3.0e12), "+3.0000000000e12");
+        assert_eq!(fmt_sig(9.9999999, 3, false), "10.0");
+        assert_eq!(fmt_sig(-1.5e-9, 3, false), "-1.50e-9");
+        assert_eq!(fmt_sig(0.0026149999, 6, true), "+0.00261500");
+        assert_eq!(fmt_sig(0.00999999999, 3, false), "0.0100");
+        assert_eq!(fmt_num(1e300), "1e300");
+        assert_eq!(fmt_num(2.0), "2");
+        assert_eq!(fmt_num(0.5), "0.5");
+        assert_eq!(fmt_num(3e-7), "3e-7");
+    }
 }

@@ -54,7 +54,8 @@ impl Petsc {
     /// (e.g. `["-ksp_view", "-malloc_dump"]`). Objects are created on `MPI_COMM_WORLD`.
     /// Fails if MPI was already initialised in this process.
     pub fn initialize(options: &[String]) -> Result<Petsc> {
-        let universe = mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
+        let universe =
+            mpi::initialize().ok_or_else(|| Error::Usage("MPI was already initialised".into()))?;
         Petsc::with_universe(universe, options)
     }
 
@@ -64,14 +65,18 @@ impl Petsc {
         let program = std::env::args().next().unwrap_or_else(|| "restube".into());
         let args = std::iter::once(program.as_str())
             .chain(options.iter().map(String::as_str))
-            .map(|a| CString::new(a).map_err(|_| Error::Usage(format!("option {a:?} contains NUL"))))
+            .map(|a| {
+                CString::new(a).map_err(|_| Error::Usage(format!("option {a:?} contains NUL")))
+            })
             .collect::<Result<Vec<_>>>()?;
         let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
         argv.push(std::ptr::null_mut());
         let mut argc = args.len() as i32;
         let mut argv_ptr = argv.as_mut_ptr();
         // SAFETY: argc/argv describe `args`, kept alive in the Session until SlepcFinalize.
-        check(unsafe { ffi::SlepcInitialize(&mut argc, &mut argv_ptr, std::ptr::null(), std::ptr::null()) })?;
+        check(unsafe {
+            ffi::SlepcInitialize(&mut argc, &mut argv_ptr, std::ptr::null(), std::ptr::null())
+        })?;
         // SAFETY: PETSc is initialised; the handler never panics and passes the code on.
         check(unsafe { ffi::PetscPushErrorHandler(Some(record_error), std::ptr::null_mut()) })?;
         let comm = universe.world();
@@ -119,22 +124,52 @@ impl Petsc {
     /// The sum of `x` over all ranks (rsmpi `all_reduce_into`). Collective.
     pub fn sum(&self, x: f64) -> f64 {
         let mut total = 0.0;
-        self.comm.all_reduce_into(&x, &mut total, SystemOperation::sum());
+        self.comm
+            .all_reduce_into(&x, &mut total, SystemOperation::sum());
         total
     }
 
     /// The maximum of `x` over all ranks. Collective.
     pub fn max(&self, x: f64) -> f64 {
         let mut m = 0.0;
-        self.comm.all_reduce_into(&x, &mut m, SystemOperation::max());
+        self.comm
+            .all_reduce_into(&x, &mut m, SystemOperation::max());
         m
+    }
+
+    /// Rank 0's `values` on every rank (the length too). Collective.
+    pub fn broadcast(&self, values: &mut Vec<f64>) {
+        let root = self.comm.process_at_rank(0);
+        let mut len = values.len() as u64;
+        root.broadcast_into(&mut len);
+        values.resize(len as usize, 0.0);
+        if len > 0 {
+            root.broadcast_into(&mut values[..]);
+        }
+    }
+
+    /// Rank 0's `text` on every rank. Collective.
+    pub fn broadcast_text(&self, text: &mut String) {
+        let root = self.comm.process_at_rank(0);
+        let mut bytes = std::mem::take(text).into_bytes();
+        let mut len = bytes.len() as u64;
+        root.broadcast_into(&mut len);
+        bytes.resize(len as usize, 0);
+        if len > 0 {
+            root.broadcast_into(&mut bytes[..]);
+        }
+        *text = String::from_utf8_lossy(&bytes).into_owned();
     }
 
     /// Agrees over the communicator whether any rank failed: `None` if none did, else the first
     /// failing rank and its message, the same on every rank. Collective.
     pub fn agree(&self, local: std::result::Result<(), String>) -> Option<(i32, String)> {
         let comm = &*self.comm;
-        let mine = if local.is_err() { comm.rank() } else { comm.size() };
+        let mine = if local.is_err() {
+            comm.rank()
+        } else {
+            comm.size()
+        };
         let mut first = 0;
         comm.all_reduce_into(&mine, &mut first, SystemOperation::min());
         if first == comm.size() {
@@ -154,7 +189,9 @@ impl Petsc {
     pub(crate) fn agree_pending(&self, pending: Option<Error>) -> Result<()> {
         match self.agree(pending.as_ref().map_or(Ok(()), |e| Err(e.to_string()))) {
             None => Ok(()),
-            Some((rank, message)) => Err(pending.unwrap_or(Error::Usage(format!("rank {rank} failed: {message}")))),
+            Some((rank, message)) => {
+                Err(pending.unwrap_or(Error::Usage(format!("rank {rank} failed: {message}"))))
+            }
         }
     }
 
@@ -178,8 +215,44 @@ impl Petsc {
         let c = CString::new(name).map_err(|_| Error::Usage("option contains NUL".into()))?;
         let mut set = ffi::PETSC_FALSE;
         // SAFETY: PETSc is initialised; `set` is a valid out-pointer.
-        check(unsafe { ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), c.as_ptr(), &mut set) })?;
+        check(unsafe {
+            ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), c.as_ptr(), &mut set)
+        })?;
         Ok(set == ffi::PETSC_TRUE)
+    }
+
+    /// The options in PETSc's database that no object has queried so far (PETSc's
+    /// `-options_left` logic, `PetscOptionsLeftGet`), as `-name` or `-name value`: called after
+    /// the solvers are configured, these are typos or options of solvers that were never built.
+    pub fn unused_options(&self) -> Result<Vec<String>> {
+        let mut n: ffi::PetscInt = 0;
+        let mut names: *mut *mut c_char = std::ptr::null_mut();
+        let mut values: *mut *mut c_char = std::ptr::null_mut();
+        // SAFETY: PETSc is initialised; it allocates the arrays, which are restored below.
+        check(unsafe {
+            ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values)
+        })?;
+        let mut out = Vec::with_capacity(n.max(0) as usize);
+        for i in 0..n.max(0) as usize {
+            // SAFETY: PETSc returned `n` entries in each array (a value may be null).
+            let (name, value) = unsafe {
+                (
+                    super::error::c_text(*names.add(i)),
+                    super::error::c_text(*values.add(i)),
+                )
+            };
+            let name = format!("-{}", name.trim_start_matches('-'));
+            out.push(if value.is_empty() {
+                name
+            } else {
+                format!("{name} {value}")
+            });
+        }
+        // SAFETY: the arrays PetscOptionsLeftGet allocated, handed back once.
+        check(unsafe {
+            ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values)
+        })?;
+        Ok(out)
     }
 
     /// The communicator as PETSc's `MPI_Comm` (OpenMPI: the pointer inside rsmpi's newtype, retyped).

@@ -88,8 +88,18 @@ impl<'a> Snes<'a> {
         let ctx = &mut *s.callbacks as *mut Callbacks as *mut c_void;
         // SAFETY: `ctx` points into a Box that lives as long as the SNES; the trampolines match
         // PETSc's callback signatures; the history buffers outlive the SNES too.
-        check(unsafe { ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx) })?;
-        check(unsafe { ffi::SNESSetJacobian(s.raw, s.jacobian.raw, s.jacobian.raw, Some(jacobian_trampoline), ctx) })?;
+        check(unsafe {
+            ffi::SNESSetFunction(s.raw, s.residual_vec.raw, Some(residual_trampoline), ctx)
+        })?;
+        check(unsafe {
+            ffi::SNESSetJacobian(
+                s.raw,
+                s.jacobian.raw,
+                s.jacobian.raw,
+                Some(jacobian_trampoline),
+                ctx,
+            )
+        })?;
         check(unsafe {
             ffi::SNESSetConvergenceHistory(
                 s.raw,
@@ -107,10 +117,65 @@ impl<'a> Snes<'a> {
         &self.jacobian
     }
 
+    /// The Jacobian matrix, to assemble into it outside a solve (e.g. at the converged state,
+    /// before [`Snes::linear_solve`]).
+    pub fn jacobian_mut(&mut self) -> &mut Matrix {
+        &mut self.jacobian
+    }
+
+    /// Solves `J x = b` with the solver's own linear solver (KSP/PC, e.g. its MUMPS factor) and
+    /// the Jacobian matrix as it now holds (refactored if its values changed since the last
+    /// factorisation). PETSc's options are applied first if no solve has run yet. Collective.
+    pub fn linear_solve(&mut self, b: &Vector, x: &mut Vector) -> Result<()> {
+        self.configure()?;
+        let mut ksp = std::ptr::null_mut();
+        let (mut reason, mut its) = (0, 0);
+        // SAFETY: live SNES; its KSP belongs to it; the Jacobian and the Vecs are live.
+        check(unsafe { ffi::SNESGetKSP(self.raw, &mut ksp) })?;
+        check(unsafe { ffi::KSPSetOperators(ksp, self.jacobian.raw, self.jacobian.raw) })?;
+        check(unsafe { ffi::KSPSolve(ksp, b.raw, x.raw) })?;
+        check(unsafe { ffi::KSPGetConvergedReason(ksp, &mut reason) })?;
+        check(unsafe { ffi::KSPGetIterationNumber(ksp, &mut its) })?;
+        converged("KSP", reason, its as usize, std::ptr::null()).map(|_| ())
+    }
+
+    /// The line search by PETSc name (`SNESLineSearchSetType`: "bt", "basic", "l2", "cp").
+    pub fn set_line_search(&mut self, name: &str) -> Result<()> {
+        let c = cstring(name)?;
+        let mut ls = std::ptr::null_mut();
+        // SAFETY: live SNES; the line search belongs to it; valid C string.
+        check(unsafe { ffi::SNESGetLineSearch(self.raw, &mut ls) })?;
+        check(unsafe { ffi::SNESLineSearchSetType(ls, c.as_ptr()) })
+    }
+
+    fn configure(&mut self) -> Result<()> {
+        if !self.configured {
+            // SAFETY: live SNES.
+            check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
+            self.configured = true;
+        }
+        Ok(())
+    }
+
     /// Relative/absolute residual tolerances, step tolerance and the iteration cap.
-    pub fn set_tolerances(&mut self, rtol: f64, atol: f64, stol: f64, max_iterations: usize) -> Result<()> {
+    pub fn set_tolerances(
+        &mut self,
+        rtol: f64,
+        atol: f64,
+        stol: f64,
+        max_iterations: usize,
+    ) -> Result<()> {
         // SAFETY: live SNES.
-        check(unsafe { ffi::SNESSetTolerances(self.raw, atol, rtol, stol, max_iterations as Int, ffi::PETSC_DEFAULT) })
+        check(unsafe {
+            ffi::SNESSetTolerances(
+                self.raw,
+                atol,
+                rtol,
+                stol,
+                max_iterations as Int,
+                ffi::PETSC_DEFAULT,
+            )
+        })
     }
 
     /// Newton steps by a MUMPS direct solve (`-ksp_type preonly -pc_type lu|cholesky`).
@@ -138,11 +203,7 @@ impl<'a> Snes<'a> {
     /// Solves `F(x) = 0` from the initial guess `x` (`SNESSolve`). A closure error comes back as
     /// [`Error::Callback`] on every rank; divergence as [`Error::NotConverged`]. Collective.
     pub fn solve(&mut self, x: &mut Vector) -> Result<SnesReport> {
-        if !self.configured {
-            // SAFETY: live SNES.
-            check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
-            self.configured = true;
-        }
+        self.configure()?;
         self.callbacks.error = None;
         // SAFETY: live SNES and a Vec of the residual's layout.
         let code = unsafe { ffi::SNESSolve(self.raw, std::ptr::null_mut(), x.raw) };
@@ -156,7 +217,9 @@ impl<'a> Snes<'a> {
         check(unsafe { ffi::SNESGetConvergedReason(self.raw, &mut reason) })?;
         check(unsafe { ffi::SNESGetIterationNumber(self.raw, &mut its) })?;
         check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
-        check(unsafe { ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n) })?;
+        check(unsafe {
+            ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n)
+        })?;
         let n = (n.max(0) as usize).min(HISTORY);
         let reason = converged("SNES", reason, its as usize, text)?;
         let report = SnesReport {
@@ -178,7 +241,10 @@ impl Drop for Snes<'_> {
 /// Runs `body` (no collective calls besides the closure's) with panics caught, then agrees over
 /// the communicator whether any rank failed. Returns 0, or the error code every rank hands back
 /// to PETSc (the error is kept in `cb`).
-fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackResult) -> ffi::PetscErrorCode {
+fn run_agreed(
+    cb: &mut Callbacks,
+    body: impl FnOnce(&mut Callbacks) -> CallbackResult,
+) -> ffi::PetscErrorCode {
     let local: std::result::Result<(), String> = match catch_unwind(AssertUnwindSafe(|| body(cb))) {
         Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(e.to_string()),
@@ -186,7 +252,10 @@ fn run_agreed(cb: &mut Callbacks, body: impl FnOnce(&mut Callbacks) -> CallbackR
             .downcast_ref::<&str>()
             .map(|s| s.to_string())
             .or_else(|| panic.downcast_ref::<String>().cloned())
-            .map_or_else(|| "panic in callback".to_string(), |s| format!("panic: {s}"))),
+            .map_or_else(
+                || "panic in callback".to_string(),
+                |s| format!("panic: {s}"),
+            )),
     };
     match cb.petsc.agree(local) {
         None => 0,

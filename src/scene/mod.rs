@@ -73,7 +73,10 @@ impl ModeRange {
     pub fn bounds(&self) -> Result<(u32, u32), ModelError> {
         let (lo, hi) = match self.m {
             Some(m) => (m, m),
-            None => (self.m_min.unwrap_or(default_m_min()), self.m_max.unwrap_or(default_m_max())),
+            None => (
+                self.m_min.unwrap_or(default_m_min()),
+                self.m_max.unwrap_or(default_m_max()),
+            ),
         };
         if lo < 2 {
             return Err(ModelError::Parameter {
@@ -83,10 +86,18 @@ impl ModeRange {
             });
         }
         if hi < lo {
-            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and >= m_min" });
+            return Err(ModelError::Parameter {
+                name: "m_max",
+                value: hi as f64,
+                extra: " and >= m_min",
+            });
         }
         if hi > 100_000 {
-            return Err(ModelError::Parameter { name: "m_max", value: hi as f64, extra: " and <= 100000" });
+            return Err(ModelError::Parameter {
+                name: "m_max",
+                value: hi as f64,
+                extra: " and <= 100000",
+            });
         }
         Ok((lo, hi))
     }
@@ -132,9 +143,163 @@ pub struct Scene {
     /// Where figures and tables go.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub out: Option<PathBuf>,
-    /// The finite-element model (`restube eigen`).
+    /// The finite-element model (`restube eigen`, `restube buckle`).
     #[serde(default)]
     pub fe: FeSpec,
+    /// The post-buckling continuation (`restube buckle`).
+    #[serde(default)]
+    pub buckle: BuckleSpec,
+}
+
+/// How `restube buckle` reaches the buckled branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    /// Locate the bifurcation on the trivial branch (the eigen threshold of the same mesh) and
+    /// leave it along the critical eigenvector (its reflection-symmetric member).
+    #[default]
+    Switch,
+    /// The paper's imperfection: the mesh's free face moved by A cos(m Theta), Newton from small
+    /// alpha.
+    Imperfection,
+}
+
+impl Start {
+    pub fn name(self) -> &'static str {
+        match self {
+            Start::Switch => "switch",
+            Start::Imperfection => "imperfection",
+        }
+    }
+}
+
+/// The post-buckling continuation (`restube buckle`, the scene's `[buckle]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuckleSpec {
+    #[serde(default)]
+    pub start: Start,
+    /// The imperfection amplitude on the free face, in units of Ri (the paper: 0.0025).
+    #[serde(default = "default_imperfection")]
+    pub imperfection: f64,
+    /// Follow the path by pseudo-arclength (passes folds). Default: yes for `switch`; for
+    /// `imperfection` no (Newton in alpha, the paper's procedure, which stops at a fold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arclength: Option<bool>,
+    /// Stop once |alpha| reaches this [default: 2 |alpha_c|].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_max: Option<f64>,
+    /// The most steps along the path.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: usize,
+    /// Newton in alpha (the imperfect path): the first alpha and the step [default: 0.1 |alpha_c|].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_step: Option<f64>,
+    /// Relative tolerance (in alpha) of located folds and bifurcations [default: 1e-8].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub locate_rtol: Option<f64>,
+    /// The factor a step grows by after an easy Newton solve (>= 1; 1: constant steps)
+    /// [default: 1.5].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_growth: Option<f64>,
+    /// The first arclength step (RMS displacement / Ri and alpha) [default: 5e-4].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds: Option<f64>,
+    /// The largest arclength step [default: 5e-2].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds_max: Option<f64>,
+    /// The smallest arclength step before the run stops [default: 1e-6].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ds_min: Option<f64>,
+    /// Count as unstable only eigenvalues of K x = lambda M x below -shift mu / Ri^2 [default: 0].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count_shift: Option<f64>,
+}
+
+fn default_imperfection() -> f64 {
+    0.0025
+}
+fn default_max_steps() -> usize {
+    200
+}
+
+impl Default for BuckleSpec {
+    fn default() -> Self {
+        BuckleSpec {
+            start: Start::default(),
+            imperfection: default_imperfection(),
+            arclength: None,
+            alpha_max: None,
+            max_steps: default_max_steps(),
+            alpha_step: None,
+            locate_rtol: None,
+            step_growth: None,
+            ds: None,
+            ds_max: None,
+            ds_min: None,
+            count_shift: None,
+        }
+    }
+}
+
+impl BuckleSpec {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |name, value: f64, extra| Err(ModelError::Parameter { name, value, extra });
+        if !(self.imperfection.is_finite() && self.imperfection.abs() < 0.5) {
+            return bad(
+                "imperfection",
+                self.imperfection,
+                " and |A| < 0.5 (in units of Ri)",
+            );
+        }
+        if self.start == Start::Imperfection && self.imperfection == 0.0 {
+            return bad(
+                "imperfection",
+                0.0,
+                " and non-zero for start = imperfection (use start = switch for the perfect tube)",
+            );
+        }
+        if let Some(a) = self.alpha_max {
+            if !(a.is_finite() && a > 0.0) {
+                return bad("alpha_max", a, " and > 0");
+            }
+        }
+        if !(1..=100_000).contains(&self.max_steps) {
+            return bad(
+                "max_steps",
+                self.max_steps as f64,
+                " and between 1 and 100000",
+            );
+        }
+        for (name, v) in [
+            ("ds", self.ds),
+            ("ds_max", self.ds_max),
+            ("ds_min", self.ds_min),
+            ("alpha_step", self.alpha_step),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0 && v <= 10.0) {
+                    return bad(name, v, " and in (0, 10]");
+                }
+            }
+        }
+        if let Some(r) = self.locate_rtol {
+            if !(r.is_finite() && r >= 1e-14 && r <= 1e-1) {
+                return bad("locate_rtol", r, " and between 1e-14 and 1e-1");
+            }
+        }
+        if let Some(g) = self.step_growth {
+            if !(g.is_finite() && (1.0..=4.0).contains(&g)) {
+                return bad("step_growth", g, " and between 1 and 4");
+            }
+        }
+        if let Some(c) = self.count_shift {
+            if !(c.is_finite() && c >= 0.0) {
+                return bad("count_shift", c, " and >= 0");
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The mixed element of the finite-element model.
@@ -177,9 +342,16 @@ pub struct FeSpec {
     /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grading: Option<f64>,
-    /// Mesh only the periodic sector 0 <= Theta <= 2 pi / k (modes m = k, 2k, ...).
+    /// Mesh only the sector 0 <= Theta <= 2 pi / k (periodic cuts: modes m = k, 2k, ...).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sector: Option<usize>,
+    /// The sector's cuts are mirror planes (u . e_Theta = 0) instead of periodic: the sector
+    /// holds the reflection-symmetric modes `u_R ~ cos m Theta` with m a multiple of k / 2.
+    /// Without `sector`: the mirror sector of half a wavelength, pi / m, of the critical m (the
+    /// Riccati clamped-face one, or `modes.m`), where the critical eigenvalue is simple and the
+    /// problem 2m times smaller than the ring.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mirror: bool,
     /// Relative tolerance on the FE threshold.
     #[serde(default = "default_fe_rtol")]
     pub alpha_rtol: f64,
@@ -201,7 +373,18 @@ fn default_fe_rtol() -> f64 {
 
 impl Default for FeSpec {
     fn default() -> Self {
-        FeSpec { element: Element::default(), mesh_n: default_mesh_n(), ntheta: None, mesh: None, grading: None, sector: None, alpha_rtol: default_fe_rtol(), penalty: None, verify: None }
+        FeSpec {
+            element: Element::default(),
+            mesh_n: default_mesh_n(),
+            ntheta: None,
+            mesh: None,
+            grading: None,
+            sector: None,
+            mirror: false,
+            alpha_rtol: default_fe_rtol(),
+            penalty: None,
+            verify: None,
+        }
     }
 }
 
@@ -223,7 +406,18 @@ impl FeSpec {
         }
         if let Some(k) = self.sector {
             if k < 2 {
-                return bad("sector", k as f64, " and >= 2 (leave it out for the full annulus)");
+                return bad(
+                    "sector",
+                    k as f64,
+                    " and >= 2 (leave it out for the full annulus)",
+                );
+            }
+            if self.mirror && k % 2 == 1 {
+                return bad(
+                    "sector",
+                    k as f64,
+                    " and even with mirror cuts (a mirror sector of angle pi / m is sector = 2 m)",
+                );
             }
         }
         if let Some(k) = self.penalty {
@@ -231,7 +425,11 @@ impl FeSpec {
                 return bad("penalty", k, " and between 0 and 1e8");
             }
             if k > 0.0 && self.element == Element::Mini {
-                return bad("penalty", k, " and 0 for the Mini element (the divergence penalty is for Taylor-Hood)");
+                return bad(
+                    "penalty",
+                    k,
+                    " and 0 for the Mini element (the divergence penalty is for Taylor-Hood)",
+                );
             }
         }
         if let Some(v) = self.verify {
@@ -257,7 +455,10 @@ fn default_accuracy() -> f64 {
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("cannot read scene file {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("malformed scene file {path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{0}")]
@@ -269,45 +470,86 @@ impl Scene {
     pub fn paper_default() -> Scene {
         Scene {
             name: Some("paper tube Ro/Ri = 2 (Ciarletta et al.)".into()),
-            tube: Tube { r_inner: 1.0, r_outer: 2.0, mu: 1.0 },
+            tube: Tube {
+                r_inner: 1.0,
+                r_outer: 2.0,
+                mu: 1.0,
+            },
             potential: OneOrMany::Many(Potential::builtins().to_vec()),
             sign: OneOrMany::Many(Sign::both().to_vec()),
             faces: Faces::Free,
             modes: ModeRange::default(),
             alpha_max: None,
             accuracy: default_accuracy(),
-            sweep: Some(SweepSpec { ratios: "1.1:4:40".into() }),
+            sweep: Some(SweepSpec {
+                ratios: "1.1:4:40".into(),
+            }),
             out: Some(PathBuf::from("out")),
             fe: FeSpec::default(),
+            buckle: BuckleSpec::default(),
         }
     }
 
     /// Reads and validates a TOML scene file.
     pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.into(),
+            source,
+        })?;
         Scene::from_toml(&text).map_err(|e| match e {
-            SceneError::Parse { message, .. } => SceneError::Parse { path: path.into(), message },
+            SceneError::Parse { message, .. } => SceneError::Parse {
+                path: path.into(),
+                message,
+            },
             other => other,
         })
     }
 
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        let scene: Scene =
-            toml::from_str(text).map_err(|e| SceneError::Parse { path: PathBuf::new(), message: e.to_string() })?;
+        let parse = |message: String| SceneError::Parse {
+            path: PathBuf::new(),
+            message,
+        };
+        let raw: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+        if let Some(modes) = raw.get("modes").and_then(|m| m.as_table()) {
+            if modes.contains_key("m")
+                && (modes.contains_key("m_min") || modes.contains_key("m_max"))
+            {
+                return Err(parse("[modes] gives m and m_min/m_max: give one wavenumber (m) or a range (m_min, m_max), not both".into()));
+            }
+        }
+        let scene: Scene = raw
+            .try_into()
+            .map_err(|e: toml::de::Error| parse(e.to_string()))?;
         scene.validate()?;
         Ok(scene)
     }
 
     pub fn validate(&self) -> Result<(), ModelError> {
         self.tube.validate()?;
+        if self.potential.to_vec().is_empty() {
+            return Err(ModelError::Empty("potential"));
+        }
+        if self.sign.to_vec().is_empty() {
+            return Err(ModelError::Empty("sign"));
+        }
         self.modes.bounds()?;
         self.fe.validate()?;
+        self.buckle.validate()?;
         if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
-            return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
+            return Err(ModelError::Parameter {
+                name: "accuracy",
+                value: self.accuracy,
+                extra: " and between 1e-13 and 1e-3",
+            });
         }
         if let Some(a) = self.alpha_max {
             if !(a.is_finite() && a > 0.0) {
-                return Err(ModelError::Parameter { name: "alpha_max", value: a, extra: " and > 0" });
+                return Err(ModelError::Parameter {
+                    name: "alpha_max",
+                    value: a,
+                    extra: " and > 0",
+                });
             }
         }
         for p in self.potential.to_vec() {
@@ -323,7 +565,13 @@ impl Scene {
         let mut out = Vec::new();
         for p in self.potential.to_vec() {
             for s in self.sign.to_vec() {
-                out.push(StabilityProblem::new(p.clone(), self.tube, s, self.faces, m)?);
+                out.push(StabilityProblem::new(
+                    p.clone(),
+                    self.tube,
+                    s,
+                    self.faces,
+                    m,
+                )?);
             }
         }
         Ok(out)

@@ -77,7 +77,8 @@ fn det4(a: &[[f64; 4]; 4]) -> f64 {
             - a[r[0]][c[1]] * (a[r[1]][c[0]] * a[r[2]][c[2]] - a[r[1]][c[2]] * a[r[2]][c[0]])
             + a[r[0]][c[2]] * (a[r[1]][c[0]] * a[r[2]][c[1]] - a[r[1]][c[1]] * a[r[2]][c[0]])
     };
-    a[0][0] * m([1, 2, 3], [1, 2, 3]) - a[0][1] * m([1, 2, 3], [0, 2, 3]) + a[0][2] * m([1, 2, 3], [0, 1, 3])
+    a[0][0] * m([1, 2, 3], [1, 2, 3]) - a[0][1] * m([1, 2, 3], [0, 2, 3])
+        + a[0][2] * m([1, 2, 3], [0, 1, 3])
         - a[0][3] * m([1, 2, 3], [0, 1, 2])
 }
 
@@ -109,7 +110,11 @@ impl CompoundRhs<'_> {
 fn balance(problem: &StabilityProblem, shift: &[f64; 3], rate: &[f64; 3]) -> (f64, f64) {
     let zs = problem.impedance_scale();
     let zeta = shift[1].abs().max(shift[2].abs()) / zs;
-    let dzeta = if shift[1].abs() >= shift[2].abs() { rate[1] * shift[1].signum() } else { rate[2] * shift[2].signum() } / zs;
+    let dzeta = if shift[1].abs() >= shift[2].abs() {
+        rate[1] * shift[1].signum()
+    } else {
+        rate[2] * shift[2].signum()
+    } / zs;
     let sigma2 = 1.0 + zeta * zeta;
     (sigma2.sqrt(), 0.5 * zeta * dzeta / sigma2)
 }
@@ -203,7 +208,12 @@ pub fn compound_end(problem: &StabilityProblem, alpha: f64, rtol: f64) -> Option
 }
 
 /// The compound integration through the wall at `alpha` (signed); None if it did not finish.
-pub fn compound_integrate(problem: &StabilityProblem, alpha: f64, rtol: f64, stop_at_pole: bool) -> Option<CompoundEnd> {
+pub fn compound_integrate(
+    problem: &StabilityProblem,
+    alpha: f64,
+    rtol: f64,
+    stop_at_pole: bool,
+) -> Option<CompoundEnd> {
     let (s0, s1, clamped_start) = problem.integration_span();
     let span = s1 - s0;
     let dir = span.signum();
@@ -216,11 +226,23 @@ pub fn compound_integrate(problem: &StabilityProblem, alpha: f64, rtol: f64, sto
         let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
         let (sigma, _) = balance(problem, &shift, &rate);
         let sh = shift.map(|v| v / sigma);
-        phi = [1.0, sh[1], sh[2], -sh[0], -sh[1], sh[0] * sh[2] - sh[1] * sh[1]];
+        phi = [
+            1.0,
+            sh[1],
+            sh[2],
+            -sh[0],
+            -sh[1],
+            sh[0] * sh[2] - sh[1] * sh[1],
+        ];
         let norm = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         phi.iter_mut().for_each(|v| *v /= norm);
     }
-    let sys = CompoundRhs { problem, alpha, shifted, dir };
+    let sys = CompoundRhs {
+        problem,
+        alpha,
+        shifted,
+        dir,
+    };
     let tol = Tolerance { atol: rtol, rtol };
     let mut s = s0;
     let mut dphi = sys.rhs(s, &phi);
@@ -239,15 +261,34 @@ pub fn compound_integrate(problem: &StabilityProblem, alpha: f64, rtol: f64, sto
             return None;
         }
         let (_, rho) = sys.matrix(s);
-        implicit = if implicit { rho * h.abs() > 2.0 } else { rho * h.abs() > 4.0 };
-        let hmax = if implicit { hmax_implicit } else { hmax_explicit };
+        implicit = if implicit {
+            rho * h.abs() > 2.0
+        } else {
+            rho * h.abs() > 4.0
+        };
+        let hmax = if implicit {
+            hmax_implicit
+        } else {
+            hmax_explicit
+        };
         if h.abs() > hmax {
             h = dir * hmax;
         }
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        let st = if implicit { rodas_step(&sys, s, &phi, &dphi, h, super::rosenbrock::implicit_tol(tol)) } else { dop853_step(&sys, s, &phi, &dphi, h, tol) };
+        let st = if implicit {
+            rodas_step(
+                &sys,
+                s,
+                &phi,
+                &dphi,
+                h,
+                super::rosenbrock::implicit_tol(tol),
+            )
+        } else {
+            dop853_step(&sys, s, &phi, &dphi, h, tol)
+        };
         if st.err <= 1.0 {
             s += h;
             // The system is linear and homogeneous: rescaling the state is exact.
@@ -265,20 +306,32 @@ pub fn compound_integrate(problem: &StabilityProblem, alpha: f64, rtol: f64, sto
                 if det_u_sign != 0.0 && sign != det_u_sign {
                     poles += 1;
                     if stop_at_pole {
-                        return Some(CompoundEnd { value: f64::NAN, poles, steps });
+                        return Some(CompoundEnd {
+                            value: f64::NAN,
+                            poles,
+                            steps,
+                        });
                     }
                 }
                 det_u_sign = sign;
             }
         }
-        h = if implicit { rodas_next(h, st.err) } else { next_step(h, st.err) };
+        h = if implicit {
+            rodas_next(h, st.err)
+        } else {
+            next_step(h, st.err)
+        };
     }
     let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
     let (sigma, _) = balance(problem, &shift, &rate);
     // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
     let det = sigma * traction_determinant(&phi, &shift.map(|v| v / sigma));
     let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
-    Some(CompoundEnd { value: det / norm, poles, steps })
+    Some(CompoundEnd {
+        value: det / norm,
+        poles,
+        steps,
+    })
 }
 
 #[cfg(test)]
@@ -287,14 +340,26 @@ mod tests {
 
     #[test]
     fn compound_matrix_matches_the_definition() {
-        let n = [[0.3, -1.2, 0.0, 0.5], [2.0, 0.1, 0.7, -0.4], [1.1, 0.9, -0.3, -2.0], [0.2, -0.6, 1.2, -0.1]];
+        let n = [
+            [0.3, -1.2, 0.0, 0.5],
+            [2.0, 0.1, 0.7, -0.4],
+            [1.1, 0.9, -0.3, -2.0],
+            [0.2, -0.6, 1.2, -0.1],
+        ];
         let m = compound_matrix(&n);
         // Two columns x, y; phi = x ^ y; phi' for x' = N x, y' = N y.
         let x = [0.4, -1.0, 0.3, 2.0];
         let y = [1.5, 0.2, -0.7, 0.1];
-        let nx: Vec<f64> = (0..4).map(|i| (0..4).map(|k| n[i][k] * x[k]).sum()).collect();
-        let ny: Vec<f64> = (0..4).map(|i| (0..4).map(|k| n[i][k] * y[k]).sum()).collect();
-        let phi: Vec<f64> = PAIRS.iter().map(|&(i, j)| x[i] * y[j] - x[j] * y[i]).collect();
+        let nx: Vec<f64> = (0..4)
+            .map(|i| (0..4).map(|k| n[i][k] * x[k]).sum())
+            .collect();
+        let ny: Vec<f64> = (0..4)
+            .map(|i| (0..4).map(|k| n[i][k] * y[k]).sum())
+            .collect();
+        let phi: Vec<f64> = PAIRS
+            .iter()
+            .map(|&(i, j)| x[i] * y[j] - x[j] * y[i])
+            .collect();
         for (idx, &(i, j)) in PAIRS.iter().enumerate() {
             let exact = nx[i] * y[j] - nx[j] * y[i] + x[i] * ny[j] - x[j] * ny[i];
             let got: f64 = (0..6).map(|k| m[idx][k] * phi[k]).sum();
@@ -305,20 +370,43 @@ mod tests {
     #[test]
     fn dominant_exponents_of_a_known_hamiltonian() {
         // N = diag(G, -G^T) with G = diag(3, 0.5): exponents +-3, +-0.5.
-        let n = [[3.0, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, -3.0, 0.0], [0.0, 0.0, 0.0, -0.5]];
+        let n = [
+            [3.0, 0.0, 0.0, 0.0],
+            [0.0, 0.5, 0.0, 0.0],
+            [0.0, 0.0, -3.0, 0.0],
+            [0.0, 0.0, 0.0, -0.5],
+        ];
         let (c, modulus) = dominant_exponents(&n);
-        assert!((c - 3.5).abs() < 1e-12 && modulus >= 3.0 && modulus < 3.5, "{c} {modulus}");
+        assert!(
+            (c - 3.5).abs() < 1e-12 && modulus >= 3.0 && modulus < 3.5,
+            "{c} {modulus}"
+        );
         // Exponents +-(1 +- 2i): lambda^2 = -3 +- 4i, p = 6, q = 25; the growing pair sums to 2.
-        let n = [[1.0, 2.0, 0.0, 0.0], [-2.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 2.0], [0.0, 0.0, -2.0, -1.0]];
+        let n = [
+            [1.0, 2.0, 0.0, 0.0],
+            [-2.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 2.0],
+            [0.0, 0.0, -2.0, -1.0],
+        ];
         let (c, modulus) = dominant_exponents(&n);
-        assert!((c - 2.0).abs() < 1e-12 && modulus >= 5f64.sqrt() - 1e-12, "{c} {modulus}");
+        assert!(
+            (c - 2.0).abs() < 1e-12 && modulus >= 5f64.sqrt() - 1e-12,
+            "{c} {modulus}"
+        );
     }
 
     #[test]
     fn traction_determinant_vanishes_on_a_traction_free_plane() {
         // The plane U = I, R S = 0 has T = S: det(R S) = 0 for any S.
         let sh = [0.7, -1.3, 2.2];
-        let phi = [1.0, sh[1], sh[2], -sh[0], -sh[1], sh[0] * sh[2] - sh[1] * sh[1]];
+        let phi = [
+            1.0,
+            sh[1],
+            sh[2],
+            -sh[0],
+            -sh[1],
+            sh[0] * sh[2] - sh[1] * sh[1],
+        ];
         assert!(traction_determinant(&phi, &sh).abs() < 1e-14);
         // U = 0, T = I: det(R S) = det(T - S U) = 1.
         assert!((traction_determinant(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], &sh) - 1.0).abs() < 1e-14);

@@ -21,7 +21,10 @@
 //! samples the envelope is taken to be smooth: a second, deeper minimum narrower than a factor 2
 //! in m between two higher samples is not looked for.
 
-use super::{critical_amplitude, critical_amplitude_from, scan_modes, ModeFailure, ModeThreshold, StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings};
+use super::{
+    critical_amplitude, critical_amplitude_from, scan_modes, ModeFailure, ModeThreshold,
+    StabilityProblem, ThresholdError, ThresholdScan, ThresholdSettings,
+};
 use serde::Serialize;
 
 /// The largest wavenumber restube computes.
@@ -95,16 +98,26 @@ impl Samples<'_> {
         let (a, failed) = match result {
             Ok(a) => (a, false),
             Err(e) => {
-                self.errors.push(ModeFailure { m, error: e.to_string() });
+                self.errors.push(ModeFailure {
+                    m,
+                    error: e.to_string(),
+                });
                 (None, true)
             }
         };
-        self.modes.push(ModeThreshold { m, alpha: a.map(|v| v * self.problem.sign.factor()), failed });
+        self.modes.push(ModeThreshold {
+            m,
+            alpha: a.map(|v| v * self.problem.sign.factor()),
+            failed,
+        });
         a
     }
 
     fn best(&self) -> Option<(u32, f64)> {
-        self.modes.iter().filter_map(|t| t.alpha.map(|a| (t.m, a.abs()))).min_by(|x, y| x.1.total_cmp(&y.1))
+        self.modes
+            .iter()
+            .filter_map(|t| t.alpha.map(|a| (t.m, a.abs())))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
     }
 }
 
@@ -118,10 +131,17 @@ pub fn critical_mode(
     settings: &ThresholdSettings,
 ) -> Result<ThresholdScan, ThresholdError> {
     let dense = scan_modes(problem, m_min, m_max, settings)?;
-    let mut samples = Samples { problem, settings, modes: dense.modes.clone(), errors: dense.errors.clone() };
+    let mut samples = Samples {
+        problem,
+        settings,
+        modes: dense.modes.clone(),
+        errors: dense.errors.clone(),
+    };
     let bracket = if !extend {
         match dense.critical {
-            Some(c) if m_max > m_min && (c.m == m_max || (c.m == m_min && m_min > 2)) => Bracket::RangeEdge { edge: c.m },
+            Some(c) if m_max > m_min && (c.m == m_max || (c.m == m_min && m_min > 2)) => {
+                Bracket::RangeEdge { edge: c.m }
+            }
             _ => Bracket::Fixed,
         }
     } else {
@@ -133,22 +153,42 @@ pub fn critical_mode(
     errors.sort_by_key(|e| e.m);
     let critical = match bracket {
         Bracket::Infinite { .. } => None,
-        _ => modes.iter().filter(|t| t.alpha.is_some()).min_by(|x, y| x.alpha.unwrap_or(0.0).abs().total_cmp(&y.alpha.unwrap_or(0.0).abs())).copied(),
+        _ => modes
+            .iter()
+            .filter(|t| t.alpha.is_some())
+            .min_by(|x, y| {
+                x.alpha
+                    .unwrap_or(0.0)
+                    .abs()
+                    .total_cmp(&y.alpha.unwrap_or(0.0).abs())
+            })
+            .copied(),
     };
-    Ok(ThresholdScan { modes, critical, errors, bracket: Some(bracket) })
+    Ok(ThresholdScan {
+        modes,
+        critical,
+        errors,
+        bracket: Some(bracket),
+    })
 }
 
 /// Follows the minimum past `m_max`, refines it, and checks the tail.
 fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
     let biot = samples.problem.biot_amplitude();
     let Some((mut m_c, mut a_c)) = samples.best() else {
-        return Bracket::Open { reason: "no threshold in the range scanned".into() };
+        return Bracket::Open {
+            reason: "no threshold in the range scanned".into(),
+        };
     };
     let mut hi = m_max;
     // 1. Follow a minimum that sits at the upper end of what has been computed.
     while m_c == hi {
         if hi >= M_LIMIT {
-            return Bracket::Open { reason: format!("the thresholds still fall at m = {M_LIMIT}, the largest m restube computes") };
+            return Bracket::Open {
+                reason: format!(
+                    "the thresholds still fall at m = {M_LIMIT}, the largest m restube computes"
+                ),
+            };
         }
         let next = ((hi as f64 * 1.5).ceil() as u32).min(M_LIMIT);
         let a = samples.at(next, Some(a_c));
@@ -158,12 +198,22 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
             }
             Some(_) => {
                 // The minimum lies in (previous sample, next): golden-section search on the integers.
-                let lo = samples.modes.iter().filter(|t| t.m < m_c).map(|t| t.m).max().unwrap_or(m_c);
+                let lo = samples
+                    .modes
+                    .iter()
+                    .filter(|t| t.m < m_c)
+                    .map(|t| t.m)
+                    .max()
+                    .unwrap_or(m_c);
                 if let Some((m, a)) = golden_integer(samples, lo, m_c, next) {
                     (m_c, a_c) = (m, a);
                 }
             }
-            None => return Bracket::Open { reason: format!("no threshold could be computed at m = {next}") },
+            None => {
+                return Bracket::Open {
+                    reason: format!("no threshold could be computed at m = {next}"),
+                }
+            }
         }
         hi = next;
         if m_c != hi {
@@ -181,7 +231,9 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
         }
         let next = (2 * m).min(M_LIMIT);
         let Some(a) = samples.at(next, prev.map(|p| p.1).or(biot)) else {
-            return Bracket::Open { reason: format!("no threshold could be computed at m = {next}") };
+            return Bracket::Open {
+                reason: format!("no threshold could be computed at m = {next}"),
+            };
         };
         if a < a_c {
             // A lower threshold beyond: follow it as a new minimum.
@@ -203,19 +255,29 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
                 let (g0, g1, g2) = (gaps[n - 3], gaps[n - 2], gaps[n - 1]);
                 let r1 = g1 / g0;
                 let r2 = g2 / g1;
-                let asymptotic = g2.abs() < 0.1 && (0.35..=0.65).contains(&r1) && (0.35..=0.65).contains(&r2);
+                let asymptotic =
+                    g2.abs() < 0.1 && (0.35..=0.65).contains(&r1) && (0.35..=0.65).contains(&r2);
                 if asymptotic {
                     if g2 > 0.0 && a_c >= b * (1.0 - 1e-12) {
-                        return Bracket::Infinite { alpha: b * samples.problem.sign.factor(), largest_m: next };
+                        return Bracket::Infinite {
+                            alpha: b * samples.problem.sign.factor(),
+                            largest_m: next,
+                        };
                     }
-                    return Bracket::Interior { tail: "asymptotic", checked_to: next };
+                    return Bracket::Interior {
+                        tail: "asymptotic",
+                        checked_to: next,
+                    };
                 }
             }
         }
         // Rising over three doublings, and either far above the minimum or still below Biot's
         // limit, which it must approach (thin walls reach the 1/m regime only at m ~ 100/(Ro/Ri - 1)).
         if rises >= 3 && (a >= 2.0 * a_c || biot.is_some_and(|b| a < b)) {
-            return Bracket::Interior { tail: "rising", checked_to: next };
+            return Bracket::Interior {
+                tail: "rising",
+                checked_to: next,
+            };
         }
         prev = Some((next, a));
         m = next;

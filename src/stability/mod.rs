@@ -29,7 +29,7 @@ pub use problem::{Face, Faces, Sign, StabilityProblem};
 pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};
 pub use stroh::StrohBlocks;
 pub use threshold::{
-    critical_amplitude, critical_amplitude_from, scan_modes, AUTO_ALPHA_CAP, DEFAULT_ACCURACY, DEFAULT_ALPHA_MAX, Method, ModeFailure, ModeThreshold, ThresholdError, ThresholdScan,
-    ThresholdSettings,
+    critical_amplitude, critical_amplitude_from, scan_modes, Method, ModeFailure, ModeThreshold,
+    ThresholdError, ThresholdScan, ThresholdSettings, AUTO_ALPHA_CAP, DEFAULT_ACCURACY,
+    DEFAULT_ALPHA_MAX,
 };
-

@@ -89,7 +89,13 @@ pub struct StabilityProblem {
 
 impl StabilityProblem {
     /// Validates the inputs (radii, potential traction-free, m >= 2).
-    pub fn new(potential: Potential, tube: Tube, sign: Sign, faces: Faces, m: u32) -> Result<Self, ModelError> {
+    pub fn new(
+        potential: Potential,
+        tube: Tube,
+        sign: Sign,
+        faces: Faces,
+        m: u32,
+    ) -> Result<Self, ModelError> {
         potential.validate(&tube, sign.factor())?;
         if m < 2 {
             return Err(ModelError::Parameter {
@@ -98,7 +104,13 @@ impl StabilityProblem {
                 extra: " and >= 2 (m = 0, 1 are rigid motions of the tube, not wrinkles)",
             });
         }
-        Ok(StabilityProblem { potential, tube, sign, faces, m })
+        Ok(StabilityProblem {
+            potential,
+            tube,
+            sign,
+            faces,
+            m,
+        })
     }
 
     pub fn with_m(&self, m: u32) -> Self {
@@ -129,7 +141,11 @@ impl StabilityProblem {
     pub fn integration_span(&self) -> (f64, f64, bool) {
         let end = self.wrinkling_face();
         let start = end.other();
-        (self.radius(start).ln(), self.radius(end).ln(), self.faces == Faces::Clamped)
+        (
+            self.radius(start).ln(),
+            self.radius(end).ln(),
+            self.faces == Faces::Clamped,
+        )
     }
 
     /// The Stroh blocks at s = ln R for amplitude alpha (signed).
@@ -148,7 +164,10 @@ impl StabilityProblem {
         let pv = self.potential.eval(&self.tube, alpha, r);
         let st = LocalStress::from_potential(pv, r, self.tube.mu);
         let m = self.m as f64;
-        (StrohBlocks::new(&st, m), StrohBlocks::derivative(&st, st.tau_tt - st.tau_rr, r * pv.ddf, m))
+        (
+            StrohBlocks::new(&st, m),
+            StrohBlocks::derivative(&st, st.tau_tt - st.tau_rr, r * pv.ddf, m),
+        )
     }
 
     /// The local stress at s = ln R and its rates (d tau_RR/ds, d tau_TT/ds).
@@ -167,7 +186,11 @@ impl StabilityProblem {
         let (ri, ro) = (self.tube.r_inner, self.tube.r_outer);
         (0..=256).any(|k| {
             let r = ri * (ro / ri).powf(k as f64 / 256.0);
-            let st = LocalStress::from_potential(self.potential.eval(&self.tube, alpha, r), r, self.tube.mu);
+            let st = LocalStress::from_potential(
+                self.potential.eval(&self.tube, alpha, r),
+                r,
+                self.tube.mu,
+            );
             !(cancellation_ratio(&st, self.tube.mu) <= SHIFT_RATIO)
         })
     }
@@ -178,7 +201,11 @@ impl StabilityProblem {
     pub fn stroh_shifted(&self, alpha: f64, s: f64, shifted: bool) -> (StrohBlocks, [f64; 3]) {
         let (st, da, db) = self.local(alpha, s);
         let m = self.m as f64;
-        let shift = if shifted { Shift::new(&st, da, db, self.tube.mu) } else { Shift::none(&st) };
+        let shift = if shifted {
+            Shift::new(&st, da, db, self.tube.mu)
+        } else {
+            Shift::none(&st)
+        };
         (StrohBlocks::shifted(&st, &shift, m), shift.matrix(m))
     }
 

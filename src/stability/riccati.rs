@@ -94,7 +94,13 @@ pub struct RiccatiSettings {
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
-        RiccatiSettings { rtol: 1e-12, chart_limit: 1e2, max_steps: 200_000, integrator: Integrator::Auto, stop_at_pole: false }
+        RiccatiSettings {
+            rtol: 1e-12,
+            chart_limit: 1e2,
+            max_steps: 200_000,
+            integrator: Integrator::Auto,
+            stop_at_pole: false,
+        }
     }
 }
 
@@ -171,7 +177,13 @@ impl RiccatiRhs<'_> {
     fn linearisation(&self, g: &StrohBlocks, x: &[f64; 3]) -> ([[f64; 2]; 2], f64) {
         let g1 = g.g1;
         match self.chart {
-            Chart::Impedance => ([[g1[0][0], g1[0][1]], [g1[1][0] + g.g2 * x[1], g1[1][1] + g.g2 * x[2]]], -1.0),
+            Chart::Impedance => (
+                [
+                    [g1[0][0], g1[0][1]],
+                    [g1[1][0] + g.g2 * x[1], g1[1][1] + g.g2 * x[2]],
+                ],
+                -1.0,
+            ),
             Chart::Compliance => {
                 let (a, b, c) = (g.g3[0], g.g3[1], g.g3[2]);
                 // B = G1 - Y G3; A = B^T.
@@ -192,7 +204,11 @@ impl RiccatiRhs<'_> {
         let half_trace = 0.5 * (a[0][0] + a[1][1]);
         let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
         let disc = half_trace * half_trace - det;
-        let largest = if disc >= 0.0 { half_trace.abs() + disc.sqrt() } else { det.abs().sqrt() };
+        let largest = if disc >= 0.0 {
+            half_trace.abs() + disc.sqrt()
+        } else {
+            det.abs().sqrt()
+        };
         2.0 * largest
     }
 }
@@ -207,7 +223,11 @@ impl Jacobian<3> for RiccatiRhs<'_> {
         let e = 1e-6 * s.abs().max(1.0);
         let ds = {
             let (fp, fm) = (self.rhs(s + e, x), self.rhs(s - e, x));
-            [(fp[0] - fm[0]) / (2.0 * e), (fp[1] - fm[1]) / (2.0 * e), (fp[2] - fm[2]) / (2.0 * e)]
+            [
+                (fp[0] - fm[0]) / (2.0 * e),
+                (fp[1] - fm[1]) / (2.0 * e),
+                (fp[2] - fm[2]) / (2.0 * e),
+            ]
         };
         (lyapunov_matrix(a, sign), ds)
     }
@@ -215,8 +235,20 @@ impl Jacobian<3> for RiccatiRhs<'_> {
 
 /// The right-hand side of the Riccati equation in a chart (for interpolation in `mode`), for the
 /// impedance shifted or not as in [`integrate_impedance`] at this alpha.
-pub fn riccati_rhs(problem: &StabilityProblem, alpha: f64, chart: Chart, s: f64, x: &[f64; 3]) -> [f64; 3] {
-    RiccatiRhs { problem, alpha, chart, shifted: problem.needs_shift(alpha) }.rhs(s, x)
+pub fn riccati_rhs(
+    problem: &StabilityProblem,
+    alpha: f64,
+    chart: Chart,
+    s: f64,
+    x: &[f64; 3],
+) -> [f64; 3] {
+    RiccatiRhs {
+        problem,
+        alpha,
+        chart,
+        shifted: problem.needs_shift(alpha),
+    }
+    .rhs(s, x)
 }
 
 /// Y = Y~ (I - S Y~)^{-1} (symmetric), the compliance from the shifted one; None if singular.
@@ -280,16 +312,35 @@ pub fn integrate_impedance(
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();
-    let mut chart = if clamped_start { Chart::Compliance } else { Chart::Impedance };
+    let mut chart = if clamped_start {
+        Chart::Compliance
+    } else {
+        Chart::Impedance
+    };
     let shifted = problem.needs_shift(alpha);
     // Free start: Z = 0, so Z~ = S; clamped start: Y = 0, so Y~ = 0.
-    let mut x = if clamped_start { [0.0; 3] } else { problem.stroh_shifted(alpha, s0, shifted).1 };
+    let mut x = if clamped_start {
+        [0.0; 3]
+    } else {
+        problem.stroh_shifted(alpha, s0, shifted).1
+    };
     let mut s = s0;
     let tol_of = |c: Chart| match c {
-        Chart::Impedance => Tolerance { atol: settings.rtol * zs, rtol: settings.rtol },
-        Chart::Compliance => Tolerance { atol: settings.rtol / zs, rtol: settings.rtol },
+        Chart::Impedance => Tolerance {
+            atol: settings.rtol * zs,
+            rtol: settings.rtol,
+        },
+        Chart::Compliance => Tolerance {
+            atol: settings.rtol / zs,
+            rtol: settings.rtol,
+        },
     };
-    let mut sys = RiccatiRhs { problem, alpha, chart, shifted };
+    let mut sys = RiccatiRhs {
+        problem,
+        alpha,
+        chart,
+        shifted,
+    };
     let mut dx = sys.rhs(s, &x);
     let mut h = dir * initial_step(&x, &dx, tol_of(chart), span).min(0.05 * span.abs());
     // Explicit steps must resolve the mode's decay length, of order 1/m in s; implicit ones
@@ -311,16 +362,28 @@ pub fn integrate_impedance(
             // boundary (about 6 on the negative real axis); hand over before, and back with
             // some hysteresis.
             let rho = sys.stiffness(s, &x);
-            implicit = if implicit { rho * h.abs() > 2.0 } else { rho * h.abs() > 4.0 };
+            implicit = if implicit {
+                rho * h.abs() > 2.0
+            } else {
+                rho * h.abs() > 4.0
+            };
         }
-        let hmax = if implicit { hmax_implicit } else { hmax_explicit };
+        let hmax = if implicit {
+            hmax_implicit
+        } else {
+            hmax_explicit
+        };
         if h.abs() > hmax {
             h = dir * hmax;
         }
         if (s + h - s1) * dir > 0.0 {
             h = s1 - s;
         }
-        let st = if implicit { rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart))) } else { dop853_step(&sys, s, &x, &dx, h, tol_of(chart)) };
+        let st = if implicit {
+            rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart)))
+        } else {
+            dop853_step(&sys, s, &x, &dx, h, tol_of(chart))
+        };
         steps += 1;
         if st.err <= 1.0 {
             s += h;
@@ -332,7 +395,12 @@ pub fn integrate_impedance(
                     if p * det < 0.0 {
                         poles += 1;
                         if settings.stop_at_pole {
-                            return ImpedanceEnd { margin: f64::NEG_INFINITY, poles, stiffness: [f64::NAN; 3], steps };
+                            return ImpedanceEnd {
+                                margin: f64::NEG_INFINITY,
+                                poles,
+                                stiffness: [f64::NAN; 3],
+                                steps,
+                            };
                         }
                     }
                 }
@@ -358,7 +426,11 @@ pub fn integrate_impedance(
                         x = inv;
                         sys.chart = chart;
                         dx = sys.rhs(s, &x);
-                        prev_det = if chart == Chart::Compliance { Some(x[0] * x[2] - x[1] * x[1]) } else { None };
+                        prev_det = if chart == Chart::Compliance {
+                            Some(x[0] * x[2] - x[1] * x[1])
+                        } else {
+                            None
+                        };
                     }
                 }
             }
@@ -366,16 +438,28 @@ pub fn integrate_impedance(
                 t.push(Node { s, chart, x });
             }
         }
-        h = if implicit { rodas_next(h, st.err) } else { next_step(h, st.err) };
+        h = if implicit {
+            rodas_next(h, st.err)
+        } else {
+            next_step(h, st.err)
+        };
     }
     if steps >= settings.max_steps {
-        return ImpedanceEnd { margin: f64::NAN, poles, stiffness: [f64::NAN; 3], steps };
+        return ImpedanceEnd {
+            margin: f64::NAN,
+            poles,
+            stiffness: [f64::NAN; 3],
+            steps,
+        };
     }
     // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward),
     // Z = Z~ - S; with Y~ given, Y = Y~ (I - S Y~)^{-1}, finite also where Z~ is not.
     let shift = problem.stroh_shifted(alpha, s1, shifted).1;
     let (z_end, y_end) = match chart {
-        Chart::Impedance => (Some([x[0] - shift[0], x[1] - shift[1], x[2] - shift[2]]), None),
+        Chart::Impedance => (
+            Some([x[0] - shift[0], x[1] - shift[1], x[2] - shift[2]]),
+            None,
+        ),
         Chart::Compliance => {
             let y = unshift_compliance(&x, &shift);
             (y.and_then(|y| sym_inverse(&y)), y)
@@ -386,7 +470,12 @@ pub fn integrate_impedance(
         Some(z) => {
             let d = [dir * z[0], dir * z[1], dir * z[2]];
             let (lmin, _) = sym_eigenvalues(&d);
-            ImpedanceEnd { margin: lmin / zs, poles, stiffness: d, steps }
+            ImpedanceEnd {
+                margin: lmin / zs,
+                poles,
+                stiffness: d,
+                steps,
+            }
         }
         // A pole exactly at the end face: the stiffness is infinite in one direction; report the
         // margin of the other eigenvalue through Y (1/eigenvalue), which is finite.
@@ -394,7 +483,12 @@ pub fn integrate_impedance(
             let y = [dir * x[0], dir * x[1], dir * x[2]];
             let (ymin, ymax) = sym_eigenvalues(&y);
             let big = if ymax.abs() >= ymin.abs() { ymax } else { ymin };
-            ImpedanceEnd { margin: 1.0 / (big * zs), poles, stiffness: [f64::INFINITY; 3], steps }
+            ImpedanceEnd {
+                margin: 1.0 / (big * zs),
+                poles,
+                stiffness: [f64::INFINITY; 3],
+                steps,
+            }
         }
     }
 }
@@ -407,12 +501,30 @@ mod tests {
 
     #[test]
     fn jacobian_and_s_derivative_match_finite_differences() {
-        for (pot, ratio, m, alpha) in [(Potential::Parabolic, 2.0, 8u32, 2.5), (Potential::Exponential, 10.0, 2, 72.0), (Potential::Logarithmic, 3.0, 40, -3.0)] {
-            let sign = if alpha > 0.0 { Sign::Tensile } else { Sign::Compressive };
-            let p = StabilityProblem::new(pot, Tube::with_ratio(ratio).unwrap(), sign, Faces::Free, m).unwrap();
+        for (pot, ratio, m, alpha) in [
+            (Potential::Parabolic, 2.0, 8u32, 2.5),
+            (Potential::Exponential, 10.0, 2, 72.0),
+            (Potential::Logarithmic, 3.0, 40, -3.0),
+        ] {
+            let sign = if alpha > 0.0 {
+                Sign::Tensile
+            } else {
+                Sign::Compressive
+            };
+            let p =
+                StabilityProblem::new(pot, Tube::with_ratio(ratio).unwrap(), sign, Faces::Free, m)
+                    .unwrap();
             for chart in [Chart::Impedance, Chart::Compliance] {
-                let sys = RiccatiRhs { problem: &p, alpha, chart, shifted: true };
-                for (s, x) in [(0.3 * ratio.ln(), [-1.3, 0.4, -2.1]), (0.9 * ratio.ln(), [0.2, -0.7, 0.5])] {
+                let sys = RiccatiRhs {
+                    problem: &p,
+                    alpha,
+                    chart,
+                    shifted: true,
+                };
+                for (s, x) in [
+                    (0.3 * ratio.ln(), [-1.3, 0.4, -2.1]),
+                    (0.9 * ratio.ln(), [0.2, -0.7, 0.5]),
+                ] {
                     let (jac, ds) = sys.jacobian(s, &x);
                     let f0 = sys.rhs(s, &x);
                     let scale = f0.iter().fold(1.0f64, |a, v| a.max(v.abs()));
@@ -424,14 +536,22 @@ mod tests {
                         let (fp, fm) = (sys.rhs(s, &xp), sys.rhs(s, &xm));
                         for i in 0..3 {
                             let fd = (fp[i] - fm[i]) / (2.0 * e);
-                            assert!((fd - jac[i][j]).abs() < 1e-6 * (scale + jac[i][j].abs()), "{chart:?} d f{i}/d x{j}: {} vs {fd}", jac[i][j]);
+                            assert!(
+                                (fd - jac[i][j]).abs() < 1e-6 * (scale + jac[i][j].abs()),
+                                "{chart:?} d f{i}/d x{j}: {} vs {fd}",
+                                jac[i][j]
+                            );
                         }
                     }
                     let e = 1e-6;
                     let (fp, fm) = (sys.rhs(s + e, &x), sys.rhs(s - e, &x));
                     for i in 0..3 {
                         let fd = (fp[i] - fm[i]) / (2.0 * e);
-                        assert!((fd - ds[i]).abs() < 1e-5 * (scale + ds[i].abs()), "{chart:?} d f{i}/ds: {} vs {fd}", ds[i]);
+                        assert!(
+                            (fd - ds[i]).abs() < 1e-5 * (scale + ds[i].abs()),
+                            "{chart:?} d f{i}/ds: {} vs {fd}",
+                            ds[i]
+                        );
                     }
                 }
             }

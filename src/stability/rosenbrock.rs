@@ -114,8 +114,19 @@ impl<const N: usize> Lu<N> {
 
 /// One RODAS step of size `h` from (s, y) with `dy = f(s, y)`; `err` is the scaled RMS norm of
 /// the embedded order-3 estimate (the last stage). A singular iteration matrix rejects the step.
-pub fn rodas_step<const N: usize, F: Jacobian<N>>(f: &F, s: f64, y: &[f64; N], dy: &[f64; N], h: f64, tol: Tolerance) -> Step<N> {
-    let fail = Step { y: *y, dy: *dy, err: f64::INFINITY };
+pub fn rodas_step<const N: usize, F: Jacobian<N>>(
+    f: &F,
+    s: f64,
+    y: &[f64; N],
+    dy: &[f64; N],
+    h: f64,
+    tol: Tolerance,
+) -> Step<N> {
+    let fail = Step {
+        y: *y,
+        dy: *dy,
+        err: f64::INFINITY,
+    };
     let (jac, fx) = f.jacobian(s, y);
     let fac = 1.0 / (h * GAMMA);
     let mut e = [[0.0; N]; N];
@@ -140,19 +151,35 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(f: &F, s: f64, y: &[f64; N], d
         }
         solve(rhs)
     };
-    let Some(k1) = stage(*dy, D1, &[]) else { return fail };
+    let Some(k1) = stage(*dy, D1, &[]) else {
+        return fail;
+    };
     let f2 = f.rhs(s + C2 * h, &lin(y, &[(A21, &k1)]));
-    let Some(k2) = stage(f2, D2, &[(C21, &k1)]) else { return fail };
+    let Some(k2) = stage(f2, D2, &[(C21, &k1)]) else {
+        return fail;
+    };
     let f3 = f.rhs(s + C3 * h, &lin(y, &[(A31, &k1), (A32, &k2)]));
-    let Some(k3) = stage(f3, D3, &[(C31, &k1), (C32, &k2)]) else { return fail };
+    let Some(k3) = stage(f3, D3, &[(C31, &k1), (C32, &k2)]) else {
+        return fail;
+    };
     let f4 = f.rhs(s + C4 * h, &lin(y, &[(A41, &k1), (A42, &k2), (A43, &k3)]));
-    let Some(k4) = stage(f4, D4, &[(C41, &k1), (C42, &k2), (C43, &k3)]) else { return fail };
+    let Some(k4) = stage(f4, D4, &[(C41, &k1), (C42, &k2), (C43, &k3)]) else {
+        return fail;
+    };
     let y5 = lin(y, &[(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]);
     let f5 = f.rhs(s + h, &y5);
-    let Some(k5) = stage(f5, 0.0, &[(C51, &k1), (C52, &k2), (C53, &k3), (C54, &k4)]) else { return fail };
+    let Some(k5) = stage(f5, 0.0, &[(C51, &k1), (C52, &k2), (C53, &k3), (C54, &k4)]) else {
+        return fail;
+    };
     let y6 = lin(&y5, &[(1.0, &k5)]);
     let f6 = f.rhs(s + h, &y6);
-    let Some(k6) = stage(f6, 0.0, &[(C61, &k1), (C62, &k2), (C63, &k3), (C64, &k4), (C65, &k5)]) else { return fail };
+    let Some(k6) = stage(
+        f6,
+        0.0,
+        &[(C61, &k1), (C62, &k2), (C63, &k3), (C64, &k4), (C65, &k5)],
+    ) else {
+        return fail;
+    };
     let ynew = lin(&y6, &[(1.0, &k6)]);
     let mut err = 0.0;
     for i in 0..N {
@@ -162,7 +189,11 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(f: &F, s: f64, y: &[f64; N], d
     let err = (err / N as f64).sqrt();
     let dynew = f.rhs(s + h, &ynew);
     let ok = err.is_finite() && dynew.iter().all(|v| v.is_finite());
-    Step { y: ynew, dy: dynew, err: if ok { err } else { f64::INFINITY } }
+    Step {
+        y: ynew,
+        dy: dynew,
+        err: if ok { err } else { f64::INFINITY },
+    }
 }
 
 /// The tolerance RODAS gets for a given accuracy: its embedded order-3 estimate undershoots the
@@ -170,13 +201,20 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(f: &F, s: f64, y: &[f64; N], d
 /// tolerance gives the compound method's thresholds to the accuracy asked), so it is asked for
 /// a fraction of it.
 pub fn implicit_tol(t: Tolerance) -> Tolerance {
-    Tolerance { atol: 0.1 * t.atol, rtol: 0.1 * t.rtol }
+    Tolerance {
+        atol: 0.1 * t.atol,
+        rtol: 0.1 * t.rtol,
+    }
 }
 
 /// The next step size after an error estimate `err` (order-4 controller, safety factor 0.9).
 #[inline]
 pub fn next_step(h: f64, err: f64) -> f64 {
-    let fac = if err == 0.0 { 6.0 } else { (0.9 * err.powf(-0.25)).clamp(0.2, 6.0) };
+    let fac = if err == 0.0 {
+        6.0
+    } else {
+        (0.9 * err.powf(-0.25)).clamp(0.2, 6.0)
+    };
     h * fac
 }
 
@@ -200,7 +238,10 @@ mod tests {
 
     fn integrate(lambda: f64, tol: f64) -> (f64, u32) {
         let f = Prothero(lambda);
-        let tol = Tolerance { atol: tol, rtol: tol };
+        let tol = Tolerance {
+            atol: tol,
+            rtol: tol,
+        };
         let (mut s, mut y) = (0.0, [0.0]);
         let mut dy = f.rhs(s, &y);
         let mut h: f64 = 1e-3;
@@ -225,7 +266,10 @@ mod tests {
         let (e2, n2) = integrate(-1e9, 1e-8);
         assert!(e1 < 1e-6 && e2 < 1e-6, "errors {e1} {e2}");
         // The step count does not grow with the stiffness (an explicit method would need ~1e9).
-        assert!(n2 < 3 * n1 + 50, "steps {n1} (lambda = -1) vs {n2} (lambda = -1e9)");
+        assert!(
+            n2 < 3 * n1 + 50,
+            "steps {n1} (lambda = -1) vs {n2} (lambda = -1e9)"
+        );
         // Order 4: 1e4 times the accuracy costs about 1e4^(1/4) = 10 times the steps.
         let (_, a) = integrate(-1.0, 1e-6);
         let (_, b) = integrate(-1.0, 1e-10);

@@ -60,8 +60,14 @@ impl StrohBlocks {
         let g1 = [[0.0, 0.0], [2.0 * m * dq, 2.0 * dq]];
         let k = 1.0 + m2;
         let g3 = [
-            8.0 * dpsi + k * db + (da * (a + 2.0 * k * psi) + a * (da + 2.0 * k * dpsi)) * inv_d + a * (a + 2.0 * k * psi) * dinv,
-            m * (8.0 * dpsi + 2.0 * db + (da * (a + 4.0 * psi) + a * (da + 4.0 * dpsi)) * inv_d + a * (a + 4.0 * psi) * dinv),
+            8.0 * dpsi
+                + k * db
+                + (da * (a + 2.0 * k * psi) + a * (da + 2.0 * k * dpsi)) * inv_d
+                + a * (a + 2.0 * k * psi) * dinv,
+            m * (8.0 * dpsi
+                + 2.0 * db
+                + (da * (a + 4.0 * psi) + a * (da + 4.0 * dpsi)) * inv_d
+                + a * (a + 4.0 * psi) * dinv),
             8.0 * m2 * dpsi + k * (da + db) - 2.0 * a * da * inv_d - a * a * dinv,
         ];
         StrohBlocks { g1, g2: dinv, g3 }
@@ -96,10 +102,15 @@ impl StrohBlocks {
         let g1 = [[-1.0, -m], [2.0 * m * dq, 2.0 * dq]];
         let g3 = [
             (1.0 + m2) * dtt + drr + 4.0 * psi - 4.0 * m2 * delta * dq,
-            m * (2.0 * dtt + 2.0 * psi + 2.0 * delta + drr) - 4.0 * m * delta * dq + 2.0 * m * shift.rate,
+            m * (2.0 * dtt + 2.0 * psi + 2.0 * delta + drr) - 4.0 * m * delta * dq
+                + 2.0 * m * shift.rate,
             m2 * drr + (1.0 + m2) * dtt + 4.0 * m2 * delta - 4.0 * delta * dq + 2.0 * shift.rate,
         ];
-        StrohBlocks { g1, g2: 1.0 / drr, g3 }
+        StrohBlocks {
+            g1,
+            g2: 1.0 / drr,
+            g3,
+        }
     }
 
     /// The full 4x4 Stroh matrix N = [[G1, G2], [G3, -G1^T]].
@@ -146,7 +157,11 @@ pub fn cancellation_ratio(st: &LocalStress, mu: f64) -> f64 {
 impl Shift {
     /// No shift (the plain blocks).
     pub fn none(st: &LocalStress) -> Self {
-        Shift { sigma: 0.0, delta: st.psi1, rate: 0.0 }
+        Shift {
+            sigma: 0.0,
+            delta: st.psi1,
+            rate: 0.0,
+        }
     }
 
     /// At a point with stress `st` and stress rates `da = d tau_RR/ds`, `db = d tau_TT/ds`.
@@ -167,7 +182,11 @@ impl Shift {
         let sigma = -(a + b) / 4.0 + w * root / 4.0;
         let rate = -(da + db) / 4.0 + (dw * root + w * droot) / 4.0;
         // delta = Psi1 - sigma = (1 - w) root/4.
-        Shift { sigma, delta: v * root / 4.0, rate }
+        Shift {
+            sigma,
+            delta: v * root / 4.0,
+            rate,
+        }
     }
 
     /// S = 2 sigma [[0, m], [m, 1]] as (s11, s12, s22).
@@ -189,7 +208,15 @@ mod tests {
     /// G3~ = G3 + S G1 + G1^T S - S G2 S + S' (checked here at fixed rates, with S' from them).
     #[test]
     fn shifted_blocks_are_the_plain_ones_transformed() {
-        for &(a, b, da, db) in &[(0.3, -2.0, 0.7, 1.1), (-3.0e2, 5.0e2, -40.0, 90.0), (-2.0e4, 1.0e3, 3e3, -7e3), (1.0, 4.2, 0.1, -0.3), (5.0, 1.0, 2.0, 3.0), (-60.0, 5e3, 30.0, 900.0), (-1e4, -1.0001e4, 50.0, -20.0)] {
+        for &(a, b, da, db) in &[
+            (0.3, -2.0, 0.7, 1.1),
+            (-3.0e2, 5.0e2, -40.0, 90.0),
+            (-2.0e4, 1.0e3, 3e3, -7e3),
+            (1.0, 4.2, 0.1, -0.3),
+            (5.0, 1.0, 2.0, 3.0),
+            (-60.0, 5e3, 30.0, 900.0),
+            (-1e4, -1.0001e4, 50.0, -20.0),
+        ] {
             for m in [2.0, 13.0] {
                 let st = LocalStress::from_stress(a, b, 1.0);
                 let g = StrohBlocks::new(&st, m);
@@ -199,12 +226,25 @@ mod tests {
                 assert!((sh.delta - (st.psi1 - sh.sigma)).abs() < 1e-9 * (1.0 + st.psi1.abs()));
                 // S' by a central difference along the stress path, against the rate.
                 let e = 1e-6;
-                let at = |t: f64| Shift::new(&LocalStress::from_stress(a + t * da, b + t * db, 1.0), 0.0, 0.0, 1.0).matrix(m);
+                let at = |t: f64| {
+                    Shift::new(
+                        &LocalStress::from_stress(a + t * da, b + t * db, 1.0),
+                        0.0,
+                        0.0,
+                        1.0,
+                    )
+                    .matrix(m)
+                };
                 let (sp, sm) = (at(e), at(-e));
                 let ds: Vec<f64> = (0..3).map(|k| (sp[k] - sm[k]) / (2.0 * e)).collect();
                 let rate = sh.matrix_rate(m);
                 for k in 0..3 {
-                    assert!((rate[k] - ds[k]).abs() < 1e-6 * (1.0 + ds[k].abs()), "S' {k}: {} vs {}", rate[k], ds[k]);
+                    assert!(
+                        (rate[k] - ds[k]).abs() < 1e-6 * (1.0 + ds[k].abs()),
+                        "S' {k}: {} vs {}",
+                        rate[k],
+                        ds[k]
+                    );
                 }
                 let sm2 = [[s[0], s[1]], [s[1], s[2]]];
                 let g1 = g.g1;
@@ -215,10 +255,18 @@ mod tests {
                         g1s[i][j] = g1[i][j] - (0..2).map(|k| g2[i][k] * sm2[k][j]).sum::<f64>();
                     }
                 }
-                let scale = g.g3.iter().chain(g1.iter().flatten()).fold(1.0f64, |x, v| x.max(v.abs()));
+                let scale =
+                    g.g3.iter()
+                        .chain(g1.iter().flatten())
+                        .fold(1.0f64, |x, v| x.max(v.abs()));
                 for i in 0..2 {
                     for j in 0..2 {
-                        assert!((g1s[i][j] - gs.g1[i][j]).abs() < 1e-9 * scale, "G1 {i}{j}: {} vs {}", g1s[i][j], gs.g1[i][j]);
+                        assert!(
+                            (g1s[i][j] - gs.g1[i][j]).abs() < 1e-9 * scale,
+                            "G1 {i}{j}: {} vs {}",
+                            g1s[i][j],
+                            gs.g1[i][j]
+                        );
                     }
                 }
                 let g3 = [[g.g3[0], g.g3[1]], [g.g3[1], g.g3[2]]];
@@ -230,7 +278,11 @@ mod tests {
                             v -= sm2[i][l] * g2[l][n] * sm2[n][j];
                         }
                     }
-                    assert!((v - gs.g3[k]).abs() < 1e-7 * scale, "a={a} b={b} m={m} G3 {i}{j}: {v} vs {}", gs.g3[k]);
+                    assert!(
+                        (v - gs.g3[k]).abs() < 1e-7 * scale,
+                        "a={a} b={b} m={m} G3 {i}{j}: {v} vs {}",
+                        gs.g3[k]
+                    );
                 }
             }
         }
