@@ -845,6 +845,7 @@ fn sweep_scene(
                 fmt_sig(b.2, 6, true),
                 fmt_num(b.0)
             ),
+            _ if !failed.is_empty() => format!("{} {}: no critical mode at any ratio (the failed cases are above; no figures drawn)\n", p.potential, p.sign.name()),
             _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(s.bound(p))),
         };
         let unbracketed: Vec<String> = points

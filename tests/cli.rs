@@ -351,14 +351,15 @@ fn the_shipped_scene_files_are_valid_and_run() {
 
 #[test]
 fn a_failing_wavenumber_is_reported_and_the_rest_kept() {
-    // Exponential, Ro/Ri = 20: the m = 2..4 tensile modes are too stiff to integrate; the scan
-    // keeps going, prints everything it found, names the failures, and exits 1.
+    // Exponential, Ro/Ri = 100 (far past the stiff-wall method's documented reach of 20): the
+    // m = 2..4 tensile modes are too stiff to integrate; the scan keeps going, prints everything
+    // it found, names the failures, and exits 1.
     let out = restube(&[
         "threshold",
         "--potential",
         "exponential",
         "--ratio",
-        "20",
+        "100",
         "--m-min",
         "2",
         "--m-max",

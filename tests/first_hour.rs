@@ -93,13 +93,14 @@ fn an_unwritable_output_ends_every_rank_within_seconds() {
 
 #[test]
 fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
-    // Exponential, Ro/Ri = 10, m = 2: too stiff to integrate (issue 9, item 2).
+    // Exponential, Ro/Ri = 100, m = 2: too stiff to integrate (issue 9, item 2; since issue 10
+    // Ro/Ri = 10 and 20 are answered, 100 is far past the documented reach).
     let dir = tmpdir("failures");
     let d = dir.to_str().unwrap().to_string();
     let scene = dir.join("stiff.toml");
     std::fs::write(
         &scene,
-        "name = \"stiff\"\npotential = \"exponential\"\n[tube]\nr_inner = 1.0\nr_outer = 10.0\n[modes]\nm = 2\n",
+        "name = \"stiff\"\npotential = \"exponential\"\n[tube]\nr_inner = 1.0\nr_outer = 100.0\n[modes]\nm = 2\n",
     )
     .unwrap();
     let json = restube(&[
@@ -107,7 +108,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
         "--potential",
         "exponential",
         "--ratio",
-        "10",
+        "100",
         "--m",
         "2",
         "--format",
@@ -127,7 +128,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
                 "--potential".into(),
                 "exponential".into(),
                 "--ratio".into(),
-                "10".into(),
+                "100".into(),
                 "--m".into(),
                 "2".into(),
             ],
@@ -136,7 +137,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
                 "--potential".into(),
                 "exponential".into(),
                 "--ratio".into(),
-                "10".into(),
+                "100".into(),
                 "--m".into(),
                 "2".into(),
                 "--out".into(),
@@ -147,7 +148,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
                 "--potential".into(),
                 "exponential".into(),
                 "--ratios".into(),
-                "5:10:2".into(),
+                "99:100:2".into(),
                 "--m".into(),
                 "2".into(),
                 "--out".into(),
@@ -180,7 +181,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
             "{args:?}: the same exit code as threshold:\n{out}\n{err}"
         );
         assert!(
-            out.contains(&format!("{line}")) || out.contains(&format!("Ro/Ri = 10, {line}")),
+            out.contains(&format!("{line}")) || out.contains(&format!("Ro/Ri = 100, {line}")),
             "{args:?}: the same failure line:\n{out}"
         );
         assert!(err.contains("could not be computed"), "{args:?}: {err}");
@@ -538,7 +539,7 @@ fn csv_and_json_outputs_are_complete() {
         "--potential",
         "exponential",
         "--ratios",
-        "5:10:2",
+        "99:100:2",
         "--m",
         "2",
         "--out",
@@ -707,7 +708,7 @@ fn bad_inputs() -> Vec<Vec<&'static str>> {
             "--potential",
             "exponential",
             "--ratio",
-            "10",
+            "100",
             "--m",
             "2",
         ],

@@ -21,6 +21,12 @@ fn check_grid(pot: Potential, ratios: &[f64], stiff_ok: usize) {
         for faces in [Faces::Free, Faces::Clamped] {
             for &ratio in ratios {
                 for m in [2, 8, 40, 100] {
+                    if matches!(pot, Potential::Exponential) && ratio >= 10.0 && m == 2 {
+                        // Answered since issue 10, but through the compound method (the Riccati
+                        // margin is noise there) at about a minute per solve at 1e-12: in
+                        // examples/extremes_grid.rs and the README's extremes table, not in CI.
+                        continue;
+                    }
                     let p = problem(pot.clone(), ratio, sign, faces, m);
                     let tight = ThresholdSettings::for_accuracy(1e-12);
                     let r = critical_amplitude(&p, &tight);
@@ -80,13 +86,8 @@ fn methods_agree_logarithmic() {
 
 #[test]
 fn methods_agree_exponential() {
-    // Thick walls carry stresses ~ e^(Ro/Ri) alpha: the tensile m = 2 cases at Ro/Ri = 10, 20
-    // (and the compound method in some clamped ones) are too stiff and must say so.
-    check_grid(
-        Potential::Exponential,
-        &[1.05, 1.25, 2.0, 5.0, 10.0, 20.0],
-        8,
-    );
+    // Thick walls carry stresses ~ e^(Ro/Ri) alpha; Ro/Ri = 20 is in tests/extremes.rs.
+    check_grid(Potential::Exponential, &[1.05, 1.25, 2.0, 5.0, 10.0], 0);
 }
 
 #[test]
@@ -286,10 +287,10 @@ fn explicit_and_implicit_integrators_agree_where_the_wall_stiffens() {
 
 #[test]
 fn exponential_thick_walls_fail_cleanly() {
-    // At Ro/Ri = 20 the exponential potential's stress varies by ~1e8 through the wall; for
-    // m = 2 the impedance equation is then too stiff for both integrators. restube must say so
-    // (an error) rather than return a number or NaN.
-    let p = problem(Potential::Exponential, 20.0, Sign::Tensile, Faces::Free, 2);
+    // At Ro/Ri = 100 (far past the documented reach, Ro/Ri = 20) the exponential potential's
+    // stress varies by ~1e40 through the wall; for m = 2 the impedance equation is then too stiff
+    // for the step budget. restube must say so (an error) rather than return a number or NaN.
+    let p = problem(Potential::Exponential, 100.0, Sign::Tensile, Faces::Free, 2);
     let r = critical_amplitude(
         &p,
         &ThresholdSettings {
@@ -301,9 +302,8 @@ fn exponential_thick_walls_fail_cleanly() {
         },
     );
     match r {
-        Err(e) => assert!(e.to_string().contains("did not finish")),
-        Ok(Some(a)) => assert!(a.is_finite() && a > 0.0),
-        Ok(None) => {}
+        Err(e) => assert!(e.to_string().contains("did not finish"), "{e}"),
+        other => panic!("expected a clean failure, got {other:?}"),
     }
 }
 

@@ -24,12 +24,13 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Fewer free-face elements per wavelength of the critical mode than this and `restube eigen`
-/// refuses: the P1 Mini element at 8 per wavelength is about 4 % above the threshold (README,
-/// convergence table: mesh-n 16, m = 8, 7.8 per wavelength at the inner face... +3.8 %), and
-/// below it the mesh's lowest mode is another m.
-pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 8.0;
-/// The same for the P2 Taylor–Hood element (+0.7 % at mesh-n 8, 4 per wavelength).
-pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 4.0;
+/// refuses: the mesh cannot represent the mode. The README's convergence table (parabolic, Ro/Ri
+/// = 2, m = 8) has the P1 Mini element 11.8 % high at 9.5 per wavelength (mesh-n 8, and already
+/// on m = 7); at O(h^2) that is about 30 % at 6.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 6.0;
+/// The same for the P2 Taylor–Hood element: +0.66 % at 4.75 per wavelength (mesh-n 8); at
+/// O(h^4) about 4 % at 3.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 3.0;
 
 /// The FE threshold located on the scene's FE model of `p`, with what it was found with.
 pub struct Located {
@@ -129,9 +130,10 @@ pub fn locate(
     )?;
     // A mode the mesh cannot resolve would come out as a (much higher) threshold of another m.
     let per_wavelength = model.elements_per_wavelength(critical.m);
-    let needed = match fe.element {
-        Element::Mini => MIN_ELEMENTS_PER_WAVELENGTH_MINI,
-        Element::TaylorHood => MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD,
+    // (floor, elements per wavelength for about 1 %: the convergence table's mesh-n 32 / 8).
+    let (needed, one_percent) = match fe.element {
+        Element::Mini => (MIN_ELEMENTS_PER_WAVELENGTH_MINI, 40),
+        Element::TaylorHood => (MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD, 5),
     };
     if per_wavelength < needed {
         let sector = if fe.sector.is_some() {
@@ -145,7 +147,7 @@ pub fn locate(
             )
         };
         return Err(EigenError::Resolution(format!(
-            "{per_wavelength:.0} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed:.0}, and about 15 for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
+            "{per_wavelength:.0} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed:.0}, and about {one_percent} for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
             critical.m,
             fe.element.name()
         )));

@@ -106,9 +106,9 @@ struct Evaluation {
 /// Why a threshold could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ThresholdError {
-    #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
+    #[error("the {method:?} integration did not finish at alpha = {alpha:.6e} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
     Integration { method: Method, alpha: f64, m: u32 },
-    #[error("the tube came out unstable at every amplitude down to alpha = {alpha} (m = {m}), far below its natural scale: the result cannot be trusted")]
+    #[error("the tube came out unstable at every amplitude down to alpha = {alpha:.6e} (m = {m}), far below its natural scale: the result cannot be trusted")]
     UnstableAtZero { alpha: f64, m: u32 },
 }
 
@@ -292,7 +292,34 @@ pub fn critical_amplitude_from(
     if let Some(err) = failure {
         return Err(err);
     }
+    if settings.method == Method::Riccati && !riccati_margin_is_clean(&mut ev, root)? {
+        // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
+        // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
+        // alpha): the compound-matrix determinant stays smooth there.
+        let compound = ThresholdSettings {
+            method: Method::Compound,
+            ..*settings
+        };
+        return critical_amplitude_from(problem, &compound, root, 1.0 + 1e-3);
+    }
     Ok(Some(root))
+}
+
+/// Whether the Riccati margin changes sign cleanly at `root`: stable at root (1 - eps) and
+/// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance. A margin that is
+/// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
+/// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
+fn riccati_margin_is_clean(ev: &mut Evaluator, root: f64) -> Result<bool, ThresholdError> {
+    if !ev.problem.needs_shift(ev.problem.sign.factor() * root) {
+        return Ok(true);
+    }
+    for k in [3.0, 30.0, 300.0] {
+        let eps = k * ev.settings.alpha_rtol;
+        if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.

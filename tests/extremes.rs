@@ -1,0 +1,276 @@
+//! Numerical stability at the extremes (issue 10): the critical m bracketed past the default
+//! range, thin walls to Ro/Ri = 1.001, thick walls to Ro/Ri = 20 (50), m up to 1e5 against Biot's
+//! closed form, |alpha| up to 1e8. Every answer is checked against an independent fact: a dense
+//! scan over m, the compound-matrix method, Biot's limit, or the thin-wall trend.
+
+use restube::model::{Potential, Tube};
+use restube::stability::{
+    compound_integrate, critical_amplitude, critical_mode, integrate_impedance, scan_modes,
+    Bracket, Faces, Method, RiccatiSettings, Sign, StabilityProblem, ThresholdSettings,
+};
+
+fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
+    StabilityProblem::new(p, Tube::with_ratio(ratio).unwrap(), sign, faces, m).unwrap()
+}
+
+/// The CLI's settings: default accuracy, automatic alpha_max.
+fn auto() -> ThresholdSettings {
+    ThresholdSettings::for_scene_bound(None, restube::stability::DEFAULT_ACCURACY)
+}
+
+/// |alpha_c| by the compound-matrix method.
+fn compound(p: &StabilityProblem, s: &ThresholdSettings) -> Option<f64> {
+    critical_amplitude(
+        p,
+        &ThresholdSettings {
+            method: Method::Compound,
+            ..*s
+        },
+    )
+    .unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+/// The bracketed critical mode from the default range m = 2..40 against a dense scan around it
+/// (an independent minimum over the integers), and the compound method at the minimum.
+fn check_bracketed(p: &StabilityProblem, dense: (u32, u32)) -> (u32, f64) {
+    let s = auto();
+    let scan = critical_mode(p, 2, 40, true, &s).unwrap();
+    assert!(
+        matches!(scan.bracket, Some(Bracket::Interior { .. })),
+        "{:?}",
+        scan.bracket
+    );
+    let c = scan.critical.unwrap();
+    let (m_c, a_c) = (c.m, c.alpha.unwrap().abs());
+    assert!(
+        m_c > 40,
+        "the minimum lies past the default range: m = {m_c}"
+    );
+    let d = scan_modes(&p.with_m(dense.0), dense.0, dense.1, &s).unwrap();
+    let best = d.critical.unwrap();
+    assert_eq!(best.m, m_c, "dense scan {dense:?}");
+    assert!(rel(best.alpha.unwrap().abs(), a_c) < 1e-9);
+    let b = compound(&p.with_m(m_c), &s).unwrap();
+    assert!(rel(a_c, b) < 1e-8, "compound {b} vs {a_c}");
+    (m_c, a_c)
+}
+
+#[test]
+fn thin_wall_critical_m_is_90_not_40() {
+    // Issue 10: parabolic tensile at Ro/Ri = 1.1 is m = 90, alpha = 27.89, not m = 40 (31.04).
+    let p = problem(Potential::Parabolic, 1.1, Sign::Tensile, Faces::Free, 2);
+    let (m, a) = check_bracketed(&p, (70, 115));
+    assert_eq!(m, 90);
+    assert!((a - 27.89).abs() < 0.005, "{a}");
+    // Thin walls approach Biot's limit from below.
+    assert!(a < p.biot_amplitude().unwrap());
+}
+
+#[test]
+fn exponential_compressive_critical_m_is_51() {
+    let p = problem(
+        Potential::Exponential,
+        2.0,
+        Sign::Compressive,
+        Faces::Free,
+        2,
+    );
+    let (m, _) = check_bracketed(&p, (41, 65));
+    assert_eq!(m, 51);
+}
+
+#[test]
+fn very_thin_wall_critical_m_lies_past_600() {
+    // Ro/Ri = 1.01: the minimum lies beyond m = 600 (issue 10). Its neighbours are higher (a
+    // local minimum on the integers), and it lies below Biot's limit, which it approaches.
+    let p = problem(Potential::Parabolic, 1.01, Sign::Tensile, Faces::Free, 2);
+    let s = auto();
+    let scan = critical_mode(&p, 2, 40, true, &s).unwrap();
+    assert!(matches!(scan.bracket, Some(Bracket::Interior { .. })));
+    let c = scan.critical.unwrap();
+    let a_c = c.alpha.unwrap();
+    assert!(c.m > 600, "m = {}", c.m);
+    for m in [c.m - 1, c.m + 1, c.m / 2, 2 * c.m] {
+        let a = critical_amplitude(&p.with_m(m), &s).unwrap().unwrap();
+        assert!(a > a_c, "m = {m}: {a} <= {a_c}");
+    }
+    assert!(a_c < p.biot_amplitude().unwrap());
+    let b = compound(&p.with_m(c.m), &s).unwrap();
+    assert!(rel(a_c, b) < 1e-8, "compound {b} vs {a_c}");
+}
+
+#[test]
+fn an_explicit_range_whose_edge_is_the_minimum_says_so() {
+    let p = problem(Potential::Parabolic, 1.1, Sign::Tensile, Faces::Free, 2);
+    let scan = critical_mode(&p, 2, 40, false, &auto()).unwrap();
+    assert_eq!(scan.critical.unwrap().m, 40);
+    assert_eq!(scan.bracket, Some(Bracket::RangeEdge { edge: 40 }));
+}
+
+#[test]
+fn large_m_thresholds_converge_to_biots_closed_form() {
+    // |alpha_c|(m) = alpha_B (1 + c/m + O(1/m^2)): Richardson's extrapolation of m = 5e4 and 1e5
+    // removes the 1/m term; what is left must be Biot's amplitude on the wrinkling face (the
+    // closed form (lambda^2 - lambda^-2) mu over the face's hoop stress per unit alpha).
+    let s = ThresholdSettings::for_accuracy(1e-12);
+    for pot in Potential::builtins() {
+        for sign in Sign::both() {
+            let p = problem(pot.clone(), 2.0, sign, Faces::Free, 2);
+            let b = p.biot_amplitude().unwrap();
+            let a1 = critical_amplitude(&p.with_m(50_000), &s).unwrap().unwrap();
+            let a2 = critical_amplitude(&p.with_m(100_000), &s).unwrap().unwrap();
+            let limit = 2.0 * a2 - a1;
+            assert!(
+                rel(limit, b) < 1e-6,
+                "{pot} {sign:?}: extrapolated {limit} vs Biot {b} (m = 1e5: {a2})"
+            );
+            assert!(rel(a2, b) < 1e-3, "{pot} {sign:?}: m = 1e5 {a2} vs {b}");
+        }
+    }
+}
+
+/// Riccati against compound at one case: both find the same threshold (to `tol`) or both none.
+fn agree(p: &StabilityProblem, s: &ThresholdSettings, tol: f64) -> Option<f64> {
+    let r = critical_amplitude(p, s).unwrap_or_else(|e| panic!("{p:?}: {e}"));
+    let c = critical_amplitude(
+        p,
+        &ThresholdSettings {
+            method: Method::Compound,
+            ..*s
+        },
+    )
+    .unwrap_or_else(|e| panic!("compound {p:?}: {e}"));
+    match (r, c) {
+        (Some(a), Some(b)) => {
+            assert!(
+                a.is_finite() && rel(a, b) < tol,
+                "{} {:?} {:?} Ro/Ri = {} m = {}: {a} vs {b}",
+                p.potential,
+                p.sign,
+                p.faces,
+                p.tube.ratio(),
+                p.m
+            );
+        }
+        (None, None) => {}
+        other => panic!(
+            "{} {:?} {:?} Ro/Ri = {} m = {}: the methods disagree on existence: {other:?}",
+            p.potential,
+            p.sign,
+            p.faces,
+            p.tube.ratio(),
+            p.m
+        ),
+    }
+    r
+}
+
+fn user() -> Potential {
+    Potential::parse("alpha*mu*R*(R-Ri)*(R-Ro)^2/Ri^3").unwrap()
+}
+
+#[test]
+fn thin_walls_to_ratio_1_001_are_answered_and_follow_the_thin_wall_trend() {
+    // At Ro/Ri = 1.001 the low modes' thresholds lie far above the old fixed bound 1e4; the
+    // automatic bound finds them, and the compound method agrees. Low modes of a thin wall buckle
+    // like a thin shell: alpha_c grows like 1/(Ro/Ri - 1)^2 (the stress per unit alpha falls like
+    // the thickness, the bending stiffness like its square), so halving the thickness multiplies
+    // alpha_c by about 4.
+    // Precision: here the threshold is set by stresses ~ 1e3 mu whose net effect on the thin
+    // wall is a small difference; both methods then wander by a few 1e-6 as their tolerances
+    // change (measured: m = 2 at 1.001, Riccati 1565724.4 / 1565727.3 / 1565724.6 and compound
+    // 1565972 / 1565735 / 1565728 at accuracy 1e-8 / 1e-10 / 1e-12), so they are held together
+    // to 1e-4, not 1e-8 (README, "Extremes").
+    let s = auto();
+    for pot in [Potential::Parabolic, Potential::Logarithmic, user()] {
+        for sign in Sign::both() {
+            let thin = problem(pot.clone(), 1.001, sign, Faces::Free, 2);
+            let Some(a) = agree(&thin, &s, 1e-4) else {
+                // Both methods agree there is none (the user cubic's tensile m = 2); the
+                // built-in potentials must have one.
+                assert!(
+                    matches!(pot, Potential::User(_)),
+                    "{pot} {sign:?}: no threshold"
+                );
+                continue;
+            };
+            assert!(a > 1e4, "{pot} {sign:?}: {a}");
+            let thicker = problem(pot.clone(), 1.002, sign, Faces::Free, 2);
+            let b = critical_amplitude(&thicker, &s).unwrap().unwrap();
+            let slope = (a / b).ln() / 2f64.ln();
+            assert!(
+                (1.8..2.2).contains(&slope),
+                "{pot} {sign:?}: alpha_c ~ (Ro/Ri - 1)^-{slope}"
+            );
+        }
+    }
+}
+
+#[test]
+fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
+    // With alpha_max = 1e8 the search at Ro/Ri = 1.001 ends in a threshold the compound method
+    // confirms (to 1e-4: see the thin-wall test), never NaN; and at |alpha| = 1e8 itself, where
+    // every mode of the paper's tube is unstable, both methods say so with finite numbers.
+    let s = ThresholdSettings {
+        alpha_max: 1e8,
+        ..ThresholdSettings::default()
+    };
+    let mut found = 0;
+    for pot in Potential::builtins().into_iter().chain([user()]) {
+        for sign in Sign::both() {
+            for m in [2, 40] {
+                let p = problem(pot.clone(), 1.001, sign, Faces::Free, m);
+                if let Some(a) = agree(&p, &s, 1e-4) {
+                    assert!(a <= 1e8);
+                    found += 1;
+                }
+            }
+            for m in [2, 8, 1000] {
+                let p = problem(pot.clone(), 2.0, sign, Faces::Free, m);
+                let alpha = 1e8 * sign.factor();
+                let r = integrate_impedance(&p, alpha, &RiccatiSettings::default(), None);
+                assert!(
+                    !r.margin.is_nan() && r.is_unstable(),
+                    "{pot} {sign:?} m = {m}: {r:?}"
+                );
+                let c = compound_integrate(&p, alpha, 1e-10, false)
+                    .unwrap_or_else(|| panic!("{pot} {sign:?} m = {m}: compound did not finish"));
+                assert!(c.value.is_finite() || c.poles > 0, "{pot} {sign:?} m = {m}");
+            }
+        }
+    }
+    assert!(found >= 12, "{found}");
+}
+
+#[test]
+fn thick_walls_every_potential_answered_and_methods_agree() {
+    // A representative subset of the thick-wall grid (the full grid, every m = 2..40, is
+    // examples/extremes_grid.rs; it takes minutes): Ro/Ri = 20 for every potential and 50 for
+    // the parabolic and logarithmic ones, both signs and face conditions, low, middle and high m,
+    // at the default accuracy. Left out: exponential Ro/Ri = 20, m = 2: 20 s (Riccati) and 30 s
+    // (compound) at the default accuracy, where they differ by 1.3e-8 (at 1e-12 by 1e-11, a
+    // minute each; README, "Extremes").
+    let s = auto();
+    for pot in Potential::builtins() {
+        let ratios: &[f64] = match pot {
+            Potential::Exponential => &[20.0],
+            _ => &[20.0, 50.0],
+        };
+        for sign in Sign::both() {
+            for faces in [Faces::Free, Faces::Clamped] {
+                for &ratio in ratios {
+                    for m in [2, 5, 20, 40] {
+                        if matches!(pot, Potential::Exponential) && m == 2 {
+                            continue;
+                        }
+                        agree(&problem(pot.clone(), ratio, sign, faces, m), &s, 1e-8);
+                    }
+                }
+            }
+        }
+    }
+}
