@@ -582,3 +582,81 @@ fn no_petsc_memory_is_leaked() {
     });
     assert!(leak.is_none(), "PETSc memory leaked:\n{all}");
 }
+
+/// Two Taylor–Hood meshes of one case, the second twice as fine: both FE thresholds above the
+/// Riccati clamped value (FE converges from above), the error falling faster than O(h^2) (the
+/// element is O(h^4); measured factors 10 and 7), the finer within the report's agreement band.
+fn converges_to_riccati(coarse: &[&str], fine: &[&str], m: u64) {
+    let a = eigen(1, coarse);
+    let b = eigen(1, fine);
+    for r in [&a, &b] {
+        assert_eq!(r["m"], m, "{r}");
+        assert!(num(r, "relative_difference") > 0.0, "FE below Riccati: {r}");
+    }
+    let (da, db) = (
+        num(&a, "relative_difference"),
+        num(&b, "relative_difference"),
+    );
+    assert!(
+        da / db > 4.0,
+        "error {da:.3e} -> {db:.3e}: not converging faster than O(h^2)"
+    );
+    assert!(db < 0.02, "finer mesh still {db:+.3e} from Riccati");
+}
+
+#[test]
+fn thin_wall_m90_sector_converges_or_is_refused() {
+    // Ro/Ri = 1.1, the true critical m = 90 (issue 10), on the sector 2 pi / 90.
+    let base = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "1.1",
+        "--sign",
+        "tensile",
+        "--m",
+        "90",
+        "--element",
+        "taylor-hood",
+    ];
+    converges_to_riccati(
+        &[&base[..], &["--mesh-n", "4", "--ntheta", "8"]].concat(),
+        &[&base[..], &["--mesh-n", "8", "--ntheta", "16"]].concat(),
+        90,
+    );
+    // The default square cells give 3 Mini elements per wavelength: refused, naming the count.
+    let out = run(
+        1,
+        &base[..8]
+            .iter()
+            .copied()
+            .chain(["--mesh-n", "4"])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("3 elements per wavelength") && err.contains("cannot resolve m = 90"),
+        "{err}"
+    );
+}
+
+#[test]
+fn thick_wall_ratio_6_converges() {
+    // Ro/Ri = 6, parabolic tensile: the FE finds its own m (3) on the full annulus.
+    let base = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "6",
+        "--sign",
+        "tensile",
+        "--element",
+        "taylor-hood",
+    ];
+    converges_to_riccati(
+        &[&base[..], &["--mesh-n", "8"]].concat(),
+        &[&base[..], &["--mesh-n", "16"]].concat(),
+        3,
+    );
+}

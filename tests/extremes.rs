@@ -232,7 +232,12 @@ fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
             for m in [2, 8, 1000] {
                 let p = problem(pot.clone(), 2.0, sign, Faces::Free, m);
                 let alpha = 1e8 * sign.factor();
-                let r = integrate_impedance(&p, alpha, &RiccatiSettings::default(), None);
+                // As the threshold search integrates: to the first pole.
+                let riccati = RiccatiSettings {
+                    stop_at_pole: true,
+                    ..Default::default()
+                };
+                let r = integrate_impedance(&p, alpha, &riccati, None);
                 assert!(
                     !r.margin.is_nan() && r.is_unstable(),
                     "{pot} {sign:?} m = {m}: {r:?}"

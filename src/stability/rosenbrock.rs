@@ -197,13 +197,13 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(
 }
 
 /// The tolerance RODAS gets for a given accuracy: its embedded order-3 estimate undershoots the
-/// error of stiff stretches (measured on the exponential potential at Ro/Ri = 10: a tenth of the
-/// tolerance gives the compound method's thresholds to the accuracy asked), so it is asked for
-/// a fraction of it.
+/// error of stiff stretches, so it is asked for a hundredth of it. Measured on the exponential
+/// potential at Ro/Ri = 20, tensile, m = 5, accuracy 1e-10, against a 1e-12 reference: a tenth
+/// left alpha_c 3.6e-7 off, a hundredth 2.5e-9 (at about 6x the time).
 pub fn implicit_tol(t: Tolerance) -> Tolerance {
     Tolerance {
-        atol: 0.1 * t.atol,
-        rtol: 0.1 * t.rtol,
+        atol: 0.01 * t.atol,
+        rtol: 0.01 * t.rtol,
     }
 }
 
