@@ -21,7 +21,7 @@
 //! two growing Stroh exponents), which makes every other mode decay, with the L-stable RODAS.
 
 use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
-use super::rosenbrock::{next_step as rodas_next, rodas_step, Jacobian};
+use super::rosenbrock::{clamp_step, next_step as rodas_next, rodas_step, use_implicit, Jacobian};
 use super::StabilityProblem;
 
 /// Index pairs (i, j), i < j, in the order of the state vector.
@@ -207,6 +207,19 @@ pub fn compound_end(problem: &StabilityProblem, alpha: f64, rtol: f64) -> Option
     compound_integrate(problem, alpha, rtol, false).map(|e| e.value)
 }
 
+/// The Plücker coordinates of the plane U = I, R S = 0 in the shifted variables (T = S, `sh` the
+/// balanced shift): the free-face start.
+fn traction_free_plane(sh: &[f64; 3]) -> [f64; 6] {
+    [
+        1.0,
+        sh[1],
+        sh[2],
+        -sh[0],
+        -sh[1],
+        sh[0] * sh[2] - sh[1] * sh[1],
+    ]
+}
+
 /// The compound integration through the wall at `alpha` (signed); None if it did not finish.
 pub fn compound_integrate(
     problem: &StabilityProblem,
@@ -225,15 +238,7 @@ pub fn compound_integrate(
         // U = I, R S = 0, so T = S; balanced: [I; S / sigma].
         let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
         let (sigma, _) = balance(problem, &shift, &rate);
-        let sh = shift.map(|v| v / sigma);
-        phi = [
-            1.0,
-            sh[1],
-            sh[2],
-            -sh[0],
-            -sh[1],
-            sh[0] * sh[2] - sh[1] * sh[1],
-        ];
+        phi = traction_free_plane(&shift.map(|v| v / sigma));
         let norm = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         phi.iter_mut().for_each(|v| *v /= norm);
     }
@@ -261,22 +266,13 @@ pub fn compound_integrate(
             return None;
         }
         let (_, rho) = sys.matrix(s);
-        implicit = if implicit {
-            rho * h.abs() > 2.0
-        } else {
-            rho * h.abs() > 4.0
-        };
+        implicit = use_implicit(implicit, rho, h);
         let hmax = if implicit {
             hmax_implicit
         } else {
             hmax_explicit
         };
-        if h.abs() > hmax {
-            h = dir * hmax;
-        }
-        if (s + h - s1) * dir > 0.0 {
-            h = s1 - s;
-        }
+        h = clamp_step(h, hmax, s, s1, dir);
         let st = if implicit {
             rodas_step(
                 &sys,
@@ -399,14 +395,7 @@ mod tests {
     fn traction_determinant_vanishes_on_a_traction_free_plane() {
         // The plane U = I, R S = 0 has T = S: det(R S) = 0 for any S.
         let sh = [0.7, -1.3, 2.2];
-        let phi = [
-            1.0,
-            sh[1],
-            sh[2],
-            -sh[0],
-            -sh[1],
-            sh[0] * sh[2] - sh[1] * sh[1],
-        ];
+        let phi = traction_free_plane(&sh);
         assert!(traction_determinant(&phi, &sh).abs() < 1e-14);
         // U = 0, T = I: det(R S) = det(T - S U) = 1.
         assert!((traction_determinant(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], &sh) - 1.0).abs() < 1e-14);

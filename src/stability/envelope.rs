@@ -153,16 +153,7 @@ pub fn critical_mode(
     errors.sort_by_key(|e| e.m);
     let critical = match bracket {
         Bracket::Infinite { .. } => None,
-        _ => modes
-            .iter()
-            .filter(|t| t.alpha.is_some())
-            .min_by(|x, y| {
-                x.alpha
-                    .unwrap_or(0.0)
-                    .abs()
-                    .total_cmp(&y.alpha.unwrap_or(0.0).abs())
-            })
-            .copied(),
+        _ => super::threshold::lowest(&modes),
     };
     Ok(ThresholdScan {
         modes,

@@ -24,7 +24,9 @@
 //! are not mistaken for stability).
 
 use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
-use super::rosenbrock::{implicit_tol, next_step as rodas_next, rodas_step, Jacobian};
+use super::rosenbrock::{
+    clamp_step, implicit_tol, next_step as rodas_next, rodas_step, use_implicit, Jacobian,
+};
 use super::{StabilityProblem, StrohBlocks};
 
 /// Which unknown is integrated: the (shifted) impedance Z~ or the compliance Y~ = Z~^{-1}.
@@ -358,27 +360,14 @@ pub fn integrate_impedance(
     let mut prev_det: Option<f64> = None;
     while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
         if settings.integrator == Integrator::Auto {
-            // Explicit steps are stability-limited where rho |h| reaches DOP853's stability
-            // boundary (about 6 on the negative real axis); hand over before, and back with
-            // some hysteresis.
-            let rho = sys.stiffness(s, &x);
-            implicit = if implicit {
-                rho * h.abs() > 2.0
-            } else {
-                rho * h.abs() > 4.0
-            };
+            implicit = use_implicit(implicit, sys.stiffness(s, &x), h);
         }
         let hmax = if implicit {
             hmax_implicit
         } else {
             hmax_explicit
         };
-        if h.abs() > hmax {
-            h = dir * hmax;
-        }
-        if (s + h - s1) * dir > 0.0 {
-            h = s1 - s;
-        }
+        h = clamp_step(h, hmax, s, s1, dir);
         let st = if implicit {
             rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart)))
         } else {

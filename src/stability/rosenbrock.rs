@@ -207,6 +207,27 @@ pub fn implicit_tol(t: Tolerance) -> Tolerance {
     }
 }
 
+/// Whether the next step is implicit: explicit steps are stability-limited where rho |h| reaches
+/// DOP853's stability boundary (about 6 on the negative real axis), so hand over at 4 and back,
+/// with some hysteresis, at 2 (rho: the local relaxation rate).
+pub fn use_implicit(implicit: bool, rho: f64, h: f64) -> bool {
+    if implicit {
+        rho * h.abs() > 2.0
+    } else {
+        rho * h.abs() > 4.0
+    }
+}
+
+/// The step `h` (direction `dir`) at most `hmax` long and not past the end `s1`.
+pub fn clamp_step(h: f64, hmax: f64, s: f64, s1: f64, dir: f64) -> f64 {
+    let h = if h.abs() > hmax { dir * hmax } else { h };
+    if (s + h - s1) * dir > 0.0 {
+        s1 - s
+    } else {
+        h
+    }
+}
+
 /// The next step size after an error estimate `err` (order-4 controller, safety factor 0.9).
 #[inline]
 pub fn next_step(h: f64, err: f64) -> f64 {

@@ -378,6 +378,20 @@ impl ThresholdScan {
     }
 }
 
+/// The mode of smallest |alpha_c| (None if no m has a threshold).
+pub fn lowest(modes: &[ModeThreshold]) -> Option<ModeThreshold> {
+    modes
+        .iter()
+        .filter(|t| t.alpha.is_some())
+        .min_by(|x, y| {
+            x.alpha
+                .unwrap_or(0.0)
+                .abs()
+                .total_cmp(&y.alpha.unwrap_or(0.0).abs())
+        })
+        .copied()
+}
+
 /// Thresholds over a range of m, each warm-started from its neighbour's.
 pub fn scan_modes(
     problem: &StabilityProblem,
@@ -421,16 +435,7 @@ pub fn scan_modes(
             failed,
         });
     }
-    let critical = modes
-        .iter()
-        .filter(|t| t.alpha.is_some())
-        .min_by(|x, y| {
-            x.alpha
-                .unwrap_or(0.0)
-                .abs()
-                .total_cmp(&y.alpha.unwrap_or(0.0).abs())
-        })
-        .copied();
+    let critical = lowest(&modes);
     Ok(ThresholdScan {
         modes,
         critical,
