@@ -333,8 +333,16 @@ fn exponential_thick_wall_behaves() {
             assert!(num(&r, "relative_difference").abs() < 0.2, "{r}");
             assert_eq!(r["inertia_agrees"], true);
         } else {
+            // A failed computation (exit 1), or a mesh refused for the critical mode (exit 2:
+            // compressive, the bracketed m = 69 has 2 elements per wavelength here).
             let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+            let refused = err.contains("elements per wavelength on the free face");
+            assert_eq!(
+                out.status.code(),
+                Some(if refused { 2 } else { 1 }),
+                "{}",
+                text(&out)
+            );
             assert!(
                 err.starts_with("error: ") && !err.contains("panicked"),
                 "{err}"
