@@ -644,7 +644,7 @@ fn thin_wall_m90_sector_converges_or_is_refused() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("3 elements per wavelength") && err.contains("cannot resolve m = 90"),
+        err.contains("3.0 elements per wavelength") && err.contains("cannot resolve m = 90"),
         "{err}"
     );
 }

@@ -24,13 +24,14 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Fewer free-face elements per wavelength of the critical mode than this and `restube eigen`
-/// refuses: the mesh cannot represent the mode. The README's convergence table (parabolic, Ro/Ri
-/// = 2, m = 8) has the P1 Mini element 11.8 % high at 9.5 per wavelength (mesh-n 8, and already
-/// on m = 7); at O(h^2) that is about 30 % at 6.
-pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 6.0;
-/// The same for the P2 Taylor–Hood element: +0.66 % at 4.75 per wavelength (mesh-n 8); at
-/// O(h^4) about 4 % at 3.
-pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 3.0;
+/// refuses: with under about four nodes per wavelength on the free face (Nyquist is two) the mesh
+/// cannot represent the mode, and its lowest mode may be another m. Above the floor the report
+/// says how far FE is from Riccati: the README's convergence table (parabolic, Ro/Ri = 2, m = 8)
+/// has the P1 Mini element 11.8 % high at 9.5 per wavelength and 3.8 % at 19.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 3.5;
+/// The same for the P2 Taylor–Hood element (two nodes per element edge): +0.66 % at 4.75 per
+/// wavelength in that table.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 2.0;
 
 /// The FE threshold located on the scene's FE model of `p`, with what it was found with.
 pub struct Located {
@@ -147,7 +148,7 @@ pub fn locate(
             )
         };
         return Err(EigenError::Resolution(format!(
-            "{per_wavelength:.0} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed:.0}, and about {one_percent} for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
+            "{per_wavelength:.1} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed}, and about {one_percent} for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
             critical.m,
             fe.element.name()
         )));
