@@ -58,8 +58,16 @@ fn chart(c: &mut Criterion) {
                     )
                     .unwrap();
                     black_box(
-                        sweep_ratios(&p, &ratios, 2, 40, &ThresholdSettings::default(), &|| {})
-                            .unwrap(),
+                        sweep_ratios(
+                            &p,
+                            &ratios,
+                            2,
+                            40,
+                            false,
+                            &ThresholdSettings::default(),
+                            &|| {},
+                        )
+                        .unwrap(),
                     );
                 }
             }

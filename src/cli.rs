@@ -12,7 +12,8 @@ use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, Swe
 use crate::stability::mode::{mode_shape, ModeError};
 use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
 use crate::stability::{
-    scan_modes, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdSettings,
+    critical_mode, Bracket, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdScan,
+    ThresholdSettings,
 };
 use std::path::{Path, PathBuf};
 
@@ -329,7 +330,7 @@ impl Overrides {
                 sign: OneOrMany::One(Sign::Tensile),
                 faces: Faces::Free,
                 modes: ModeRange::default(),
-                alpha_max: 1e4,
+                alpha_max: None,
                 accuracy: crate::stability::DEFAULT_ACCURACY,
                 sweep: None,
                 out: None,
@@ -401,14 +402,14 @@ impl Overrides {
         if self.m_min.is_some() || self.m_max.is_some() {
             scene.modes.m = self.m;
             if let Some(v) = self.m_min {
-                scene.modes.m_min = v;
+                scene.modes.m_min = Some(v);
             }
             if let Some(v) = self.m_max {
-                scene.modes.m_max = v;
+                scene.modes.m_max = Some(v);
             }
         }
         if let Some(a) = self.alpha_max {
-            scene.alpha_max = a;
+            scene.alpha_max = Some(a);
         }
         if let Some(a) = self.accuracy {
             scene.accuracy = a;
@@ -580,9 +581,8 @@ pub fn warn_non_smooth(scene: &Scene) {
 
 fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
     ThresholdSettings {
-        alpha_max: scene.alpha_max,
         method,
-        ..ThresholdSettings::for_accuracy(scene.accuracy)
+        ..ThresholdSettings::for_scene_bound(scene.alpha_max, scene.accuracy)
     }
 }
 
@@ -591,6 +591,17 @@ fn method_name(method: Method) -> &'static str {
         Method::Riccati => "riccati",
         Method::Compound => "compound",
     }
+}
+
+/// The scene's scan of one problem: m_min..=m_max, extended until the critical m is bracketed
+/// unless the scene fixes the range.
+fn scan(
+    scene: &Scene,
+    p: &StabilityProblem,
+    s: &ThresholdSettings,
+) -> Result<ThresholdScan, AppError> {
+    let (m_min, m_max) = scene.modes.bounds()?;
+    Ok(critical_mode(p, m_min, m_max, scene.modes.extends(), s)?)
 }
 
 /// Thresholds of every (potential, sign) of the scene.
@@ -602,23 +613,31 @@ pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>,
     let progress = Progress::new(problems.len() as u64, "problems");
     for p in problems {
         progress.set_message(&format!(
-            "{} {}: m = {m_min}..{m_max}",
+            "{} {}: m = {m_min}..{m_max}{}",
             p.potential,
-            p.sign.name()
+            p.sign.name(),
+            if scene.modes.extends() {
+                " and beyond, to bracket the critical m"
+            } else {
+                ""
+            }
         ));
-        let scan = scan_modes(&p, m_min, m_max, &s)?;
+        let scan = scan(scene, &p, &s)?;
         progress.step();
-        out.push(ThresholdReport::new(
+        let mut report = ThresholdReport::new(
             p.potential.name(),
             &p.tube,
             p.sign,
             p.faces,
             p.wrinkling_face().name(),
             method_name(method),
-            scene.alpha_max,
+            s.bound(&p),
             scene.accuracy,
             &scan,
-        ));
+        );
+        report.alpha_max_automatic = s.auto_alpha_max;
+        report.biot_alpha = p.biot_amplitude().map(|b| b * p.sign.factor());
+        out.push(report);
     }
     progress.finish();
     Ok(out)
@@ -771,7 +790,9 @@ fn sweep_scene(
     for p in &problems {
         let name = format!("sweep {} {}", p.potential, p.sign.name());
         bar.set_message(&name);
-        let points = sweep_ratios(p, &ratios, m_min, m_max, &s, &|| bar.step())?;
+        let points = sweep_ratios(p, &ratios, m_min, m_max, scene.modes.extends(), &s, &|| {
+            bar.step()
+        })?;
         let failed: Vec<String> = points
             .iter()
             .flat_map(|pt| {
@@ -805,35 +826,40 @@ fn sweep_scene(
         }
         let stem = dir.join(format!("sweep_{}", slug(p)));
         files.extend(write_sweep(&stem, p, &points, m_min, m_max, &spec.ratios)?);
-        let crit: Vec<(f64, u32, f64)> = points
+        // The envelope: m is None where the critical mode is m -> infinity (Biot's limit).
+        let crit: Vec<(f64, Option<u32>, f64)> = points
             .iter()
-            .filter_map(|pt| {
-                pt.scan
-                    .critical
-                    .and_then(|c| c.alpha.map(|a| (pt.ratio, c.m, a)))
-            })
+            .filter_map(|pt| pt.scan.envelope().map(|(m, a)| (pt.ratio, m, a)))
             .collect();
+        let m_text = |m: Option<u32>| m.map_or("infinity (Biot)".to_string(), |m| m.to_string());
         text += &match (crit.first(), crit.last()) {
             (Some(a), Some(b)) => format!(
                 "{} {}: {} ratios; critical m = {} (alpha {}) at Ro/Ri = {} ... m = {} (alpha {}) at Ro/Ri = {}\n",
                 p.potential,
                 p.sign.name(),
                 points.len(),
-                a.1,
+                m_text(a.1),
                 fmt_sig(a.2, 6, true),
                 fmt_num(a.0),
-                b.1,
+                m_text(b.1),
                 fmt_sig(b.2, 6, true),
                 fmt_num(b.0)
             ),
-            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(scene.alpha_max)),
+            _ if !failed.is_empty() => format!("{} {}: no critical mode at any ratio (the failed cases are above; no figures drawn)\n", p.potential, p.sign.name()),
+            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(s.bound(p))),
         };
-        let at_edge = points
+        let unbracketed: Vec<String> = points
             .iter()
-            .filter(|pt| m_max > m_min && pt.scan.critical.is_some_and(|c| c.m == m_max))
-            .count();
-        if at_edge > 0 {
-            text += &format!("  note: at {at_edge} ratio(s) the critical m is the largest scanned (m = {m_max}); a larger --m-max may find a lower threshold\n");
+            .filter(|pt| {
+                matches!(
+                    pt.scan.bracket,
+                    Some(Bracket::Open { .. }) | Some(Bracket::RangeEdge { .. })
+                )
+            })
+            .map(|pt| fmt_num(pt.ratio))
+            .collect();
+        if !unbracketed.is_empty() {
+            text += &format!("  note: the critical m is not bracketed at Ro/Ri = {} (at the edge of the range asked, or see the JSON's bracket)\n", unbracketed.join(", "));
         }
     }
     bar.finish();
@@ -848,6 +874,8 @@ fn write_sweep(
     m_max: u32,
     ratios: &str,
 ) -> Result<Vec<PathBuf>, AppError> {
+    // critical_m is inf where the critical mode is m -> infinity (critical_alpha is then Biot's
+    // value); the alpha_m columns are the range asked (the m computed past it are in the JSON).
     let mut header: Vec<String> =
         vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
     header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
@@ -855,19 +883,22 @@ fn write_sweep(
         .iter()
         .map(|pt| {
             let failed = !pt.scan.errors.is_empty();
+            let env = pt.scan.envelope();
             let mut row = vec![
                 Cell::Real(pt.ratio),
-                pt.scan
-                    .critical
-                    .map_or(if failed { Cell::Failed } else { Cell::None }, |c| {
-                        Cell::Int(i64::from(c.m))
-                    }),
-                Cell::threshold(pt.scan.critical.and_then(|c| c.alpha), failed),
+                match env {
+                    Some((Some(m), _)) => Cell::Int(i64::from(m)),
+                    Some((None, _)) => Cell::Inf,
+                    None if failed => Cell::Failed,
+                    None => Cell::None,
+                },
+                Cell::threshold(env.map(|e| e.1), failed),
             ];
             row.extend(
                 pt.scan
                     .modes
                     .iter()
+                    .filter(|t| (m_min..=m_max).contains(&t.m))
                     .map(|t| Cell::threshold(t.alpha, t.failed)),
             );
             row
@@ -983,13 +1014,26 @@ pub fn run_command(
         } else {
             format!("  ({} m failed)", r.errors.len())
         };
-        match r.critical {
-            Some(c) => {
+        match (r.critical, &r.bracket) {
+            (_, Some(Bracket::Infinite { alpha, .. })) => {
+                text += &format!(
+                    "{:<w$} {:<12} {:<7} {:>4} {:>16}  (m -> infinity: Biot's surface instability){}\n",
+                    r.potential,
+                    r.sign.name(),
+                    r.wrinkling_face,
+                    "inf",
+                    fmt_alpha(*alpha),
+                    failed
+                );
+            }
+            (Some(c), bracket) => {
                 let alpha = c.alpha.unwrap_or_default();
-                let edge = if r.modes.len() > 1 && r.modes.last().map(|t| t.m) == Some(c.m) {
-                    "  (largest m scanned)"
-                } else {
-                    ""
+                let edge = match bracket {
+                    Some(Bracket::RangeEdge { .. }) => {
+                        "  (edge of the range asked: a wider range may go lower)"
+                    }
+                    Some(Bracket::Open { .. }) => "  (not bracketed: see thresholds.json)",
+                    _ => "",
                 };
                 text += &format!(
                     "{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n",
@@ -1003,7 +1047,7 @@ pub fn run_command(
                 );
                 files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
             }
-            None if !r.errors.is_empty() => {
+            (None, _) if !r.errors.is_empty() => {
                 text += &format!(
                     "{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n",
                     r.potential,
@@ -1014,7 +1058,7 @@ pub fn run_command(
                     failed
                 )
             }
-            None => {
+            (None, _) => {
                 text += &format!(
                     "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
                     r.potential,

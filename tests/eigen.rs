@@ -333,8 +333,16 @@ fn exponential_thick_wall_behaves() {
             assert!(num(&r, "relative_difference").abs() < 0.2, "{r}");
             assert_eq!(r["inertia_agrees"], true);
         } else {
+            // A failed computation (exit 1), or a mesh refused for the critical mode (exit 2:
+            // compressive, the bracketed m = 69 has 2 elements per wavelength here).
             let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+            let refused = err.contains("elements per wavelength on the free face");
+            assert_eq!(
+                out.status.code(),
+                Some(if refused { 2 } else { 1 }),
+                "{}",
+                text(&out)
+            );
             assert!(
                 err.starts_with("error: ") && !err.contains("panicked"),
                 "{err}"
@@ -675,5 +683,83 @@ fn block_inverse_iteration_gives_krylov_schurs_threshold() {
             .iter()
             .all(|e| e["method"] == "krylov-schur"),
         "{eps}"
+    );
+}
+
+/// Two Taylor–Hood meshes of one case, the second twice as fine: both FE thresholds above the
+/// Riccati clamped value (FE converges from above), the error falling faster than O(h^2) (the
+/// element is O(h^4); measured factors 10 and 7), the finer within the report's agreement band.
+fn converges_to_riccati(coarse: &[&str], fine: &[&str], m: u64) {
+    let a = eigen(1, coarse);
+    let b = eigen(1, fine);
+    for r in [&a, &b] {
+        assert_eq!(r["m"], m, "{r}");
+        assert!(num(r, "relative_difference") > 0.0, "FE below Riccati: {r}");
+    }
+    let (da, db) = (
+        num(&a, "relative_difference"),
+        num(&b, "relative_difference"),
+    );
+    assert!(
+        da / db > 4.0,
+        "error {da:.3e} -> {db:.3e}: not converging faster than O(h^2)"
+    );
+    assert!(db < 0.02, "finer mesh still {db:+.3e} from Riccati");
+}
+
+#[test]
+fn thin_wall_m90_sector_converges_or_is_refused() {
+    // Ro/Ri = 1.1, the true critical m = 90 (issue 10), on the sector 2 pi / 90.
+    let base = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "1.1",
+        "--sign",
+        "tensile",
+        "--m",
+        "90",
+        "--element",
+        "taylor-hood",
+    ];
+    converges_to_riccati(
+        &[&base[..], &["--mesh-n", "4", "--ntheta", "8"]].concat(),
+        &[&base[..], &["--mesh-n", "8", "--ntheta", "16"]].concat(),
+        90,
+    );
+    // The default square cells give 3 Mini elements per wavelength: refused, naming the count.
+    let out = run(
+        1,
+        &base[..8]
+            .iter()
+            .copied()
+            .chain(["--mesh-n", "4"])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("3.0 elements per wavelength") && err.contains("cannot resolve m = 90"),
+        "{err}"
+    );
+}
+
+#[test]
+fn thick_wall_ratio_6_converges() {
+    // Ro/Ri = 6, parabolic tensile: the FE finds its own m (3) on the full annulus.
+    let base = [
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "6",
+        "--sign",
+        "tensile",
+        "--element",
+        "taylor-hood",
+    ];
+    converges_to_riccati(
+        &[&base[..], &["--mesh-n", "8"]].concat(),
+        &[&base[..], &["--mesh-n", "16"]].concat(),
+        3,
     );
 }

@@ -626,10 +626,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     let m = scene.modes.m.unwrap_or(id.m);
     let riccati = critical_amplitude(
         &req.problem.with_m(id.m.max(2)),
-        &ThresholdSettings {
-            alpha_max: scene.alpha_max,
-            ..ThresholdSettings::default()
-        },
+        &ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY),
     )
     .ok()
     .flatten()

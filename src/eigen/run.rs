@@ -17,11 +17,21 @@ use crate::output::eigen_report::{CriticalMode, EigenReport};
 use crate::output::fields::{FieldFile, NodalField};
 use crate::output::figures::deformed_mesh;
 use crate::petsc::Petsc;
-use crate::scene::{FeSpec, Scene};
+use crate::scene::{Element, FeSpec, Scene};
 use crate::stability::mode::mode_shape;
-use crate::stability::{critical_amplitude, scan_modes, StabilityProblem, ThresholdSettings};
+use crate::stability::{critical_amplitude, critical_mode, StabilityProblem, ThresholdSettings};
 use std::path::Path;
 use std::time::Instant;
+
+/// Fewer free-face elements per wavelength of the critical mode than this and `restube eigen`
+/// refuses: with under about four nodes per wavelength on the free face (Nyquist is two) the mesh
+/// cannot represent the mode, and its lowest mode may be another m. Above the floor the report
+/// says how far FE is from Riccati: the README's convergence table (parabolic, Ro/Ri = 2, m = 8)
+/// has the P1 Mini element 11.8 % high at 9.5 per wavelength and 3.8 % at 19.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_MINI: f64 = 3.5;
+/// The same for the P2 Taylor–Hood element (two nodes per element edge): +0.66 % at 4.75 per
+/// wavelength in that table.
+pub const MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD: f64 = 2.0;
 
 /// The FE threshold located on the scene's FE model of `p`, with what it was found with.
 pub struct Located {
@@ -56,13 +66,19 @@ pub fn mesh_spec(
         let m = match scene.modes.m {
             Some(m) => m,
             None => {
-                let settings = ThresholdSettings {
-                    alpha_max: scene.alpha_max,
-                    ..ThresholdSettings::default()
-                };
-                let scan = scan_modes(&p.with_m(m_min), m_min, m_max, &settings)?;
+                let settings = ThresholdSettings::for_scene_bound(
+                    scene.alpha_max,
+                    crate::stability::DEFAULT_ACCURACY,
+                );
+                let scan = critical_mode(
+                    &p.with_m(m_min),
+                    m_min,
+                    m_max,
+                    scene.modes.extends(),
+                    &settings,
+                )?;
                 scan.critical.filter(|c| c.alpha.is_some()).map(|c| c.m).ok_or_else(|| {
-                    EigenError::Search(format!("no Riccati clamped-face threshold for m = {m_min}..{m_max} below |alpha| = {}: no wavelength to mesh half of", scene.alpha_max))
+                    EigenError::Search(format!("no Riccati clamped-face threshold for m = {m_min}..{m_max} below |alpha| = {}: no wavelength to mesh half of", settings.bound(p)))
                 })?
             }
         };
@@ -83,18 +99,25 @@ pub fn locate(
     m_max: u32,
 ) -> Result<Located, EigenError> {
     let fe = &mesh_spec(p, scene, m_min, m_max)?;
-    let settings = ThresholdSettings {
-        alpha_max: scene.alpha_max,
-        ..ThresholdSettings::default()
-    };
+    let settings =
+        ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
     let (lo, hi) = match fe.sector {
         Some(k) if fe.mirror => ((k as u32 / 2).max(2), (k as u32 / 2).max(2)),
         Some(k) => (k as u32, k as u32),
         None => (m_min, m_max),
     };
-    let scan = scan_modes(&p.with_m(lo.max(2)), lo.max(2), hi.max(2), &settings)?;
+    // The critical m of the Riccati model, bracketed past the range unless it is fixed (or a
+    // sector fixes m).
+    let extend = fe.sector.is_none() && scene.modes.extends();
+    let scan = critical_mode(
+        &p.with_m(lo.max(2)),
+        lo.max(2),
+        hi.max(2),
+        extend,
+        &settings,
+    )?;
     let critical = scan.critical.and_then(|c| c.alpha.map(|a| CriticalMode { m: c.m, alpha: a })).ok_or_else(|| {
-        EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", scene.alpha_max))
+        EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", settings.bound(p)))
     })?;
     let start = Instant::now();
     let model = FeModel::new(
@@ -106,6 +129,30 @@ pub fn locate(
         petsc.size() as usize,
         critical.alpha,
     )?;
+    // A mode the mesh cannot resolve would come out as a (much higher) threshold of another m.
+    let per_wavelength = model.elements_per_wavelength(critical.m);
+    // (floor, elements per wavelength for about 1 %: the convergence table's mesh-n 32 / 8).
+    let (needed, one_percent) = match fe.element {
+        Element::Mini => (MIN_ELEMENTS_PER_WAVELENGTH_MINI, 40),
+        Element::TaylorHood => (MIN_ELEMENTS_PER_WAVELENGTH_TAYLOR_HOOD, 5),
+    };
+    if per_wavelength < needed {
+        let sector = if fe.sector.is_some() {
+            String::new()
+        } else {
+            format!(
+                "--sector {} (a periodic sector that holds m = {}, {}, ...) or ",
+                critical.m,
+                critical.m,
+                2 * critical.m
+            )
+        };
+        return Err(EigenError::Resolution(format!(
+            "{per_wavelength:.1} elements per wavelength on the free face: the mesh cannot resolve m = {} (the Riccati critical mode; the {} element needs at least {needed}, and about {one_percent} for a 1 % threshold); use {sector}a finer mesh (--mesh-n, --ntheta, --grading)",
+            critical.m,
+            fe.element.name()
+        )));
+    }
     let mut ops = Operators::new(petsc, model)?;
     let setup_seconds = start.elapsed().as_secs_f64();
     let eigen = EigenSettings {
@@ -150,10 +197,8 @@ pub fn threshold_report(
         fe,
     } = locate(petsc, p, scene, m_min, m_max)?;
     let fe = &fe;
-    let settings = ThresholdSettings {
-        alpha_max: scene.alpha_max,
-        ..ThresholdSettings::default()
-    };
+    let settings =
+        ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
     let eigen = EigenSettings {
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()

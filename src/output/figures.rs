@@ -5,6 +5,7 @@ use super::OutputError;
 use crate::model::Tube;
 use crate::stability::mode::ModeShape;
 use crate::stability::sweep::SweepPoint;
+use crate::stability::Bracket;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -244,12 +245,7 @@ impl ChartDraw<'_> {
         let crit: Vec<(f64, f64)> = self
             .points
             .iter()
-            .filter_map(|p| {
-                p.scan
-                    .critical
-                    .and_then(|c| c.alpha)
-                    .map(|a| (p.ratio, a.abs()))
-            })
+            .filter_map(|p| p.scan.envelope().map(|(_, a)| (p.ratio, a.abs())))
             .collect();
         // Log scale from just under the envelope to a few times its top (the paper's range).
         let ymax = crit.iter().map(|c| c.1).fold(0.0f64, f64::max) * 3.0;
@@ -281,11 +277,21 @@ impl ChartDraw<'_> {
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(e)?;
-        let ms: Vec<u32> = self
-            .points
-            .first()
-            .map(|p| p.scan.modes.iter().map(|t| t.m).collect())
-            .unwrap_or_default();
+        // The wavenumbers computed at every ratio (the range asked; the scans past it differ).
+        let ms: Vec<u32> = match self.points.first() {
+            Some(first) => first
+                .scan
+                .modes
+                .iter()
+                .map(|t| t.m)
+                .filter(|m| {
+                    self.points
+                        .iter()
+                        .all(|q| q.scan.modes.iter().any(|t| t.m == *m))
+                })
+                .collect(),
+            None => Vec::new(),
+        };
         let (m_lo, m_hi) = (
             ms.first().copied().unwrap_or(2),
             ms.last().copied().unwrap_or(2),
@@ -297,14 +303,15 @@ impl ChartDraw<'_> {
                 0.5
             }
         };
-        for (k, &m) in ms.iter().enumerate() {
+        for &m in &ms {
             let line: Vec<(f64, f64)> = self
                 .points
                 .iter()
                 .filter_map(|p| {
                     p.scan
                         .modes
-                        .get(k)
+                        .iter()
+                        .find(|t| t.m == m)
                         .and_then(|t| t.alpha)
                         .map(|a| (p.ratio, a.abs()))
                 })
@@ -337,6 +344,20 @@ impl ChartDraw<'_> {
             .iter()
             .filter_map(|p| p.scan.critical.map(|c| (p.ratio, c.m)))
             .collect();
+        // Not bracketed: at the edge of a range the user fixed, or (an older scan, no bracket)
+        // at the largest m scanned.
+        let unbracketed = |x: f64| {
+            self.points.iter().any(|p| {
+                p.ratio == x
+                    && match &p.scan.bracket {
+                        Some(b) => matches!(b, Bracket::RangeEdge { .. } | Bracket::Open { .. }),
+                        None => p
+                            .scan
+                            .critical
+                            .is_some_and(|c| c.m >= self.m_max && self.m_max > 0),
+                    }
+            })
+        };
         let (x0, x1) = (
             self.points.first().map(|p| p.ratio).unwrap_or(1.0),
             self.points.last().map(|p| p.ratio).unwrap_or(2.0),
@@ -374,9 +395,7 @@ impl ChartDraw<'_> {
         chart
             .draw_series(LineSeries::new(line, BLUE.stroke_width(2)))
             .map_err(e)?;
-        let (inside, edge): (Vec<_>, Vec<_>) = pts
-            .iter()
-            .partition(|p| p.1 < self.m_max || self.m_max == 0);
+        let (inside, edge): (Vec<_>, Vec<_>) = pts.iter().partition(|p| !unbracketed(p.0));
         chart
             .draw_series(
                 inside
@@ -394,10 +413,7 @@ impl ChartDraw<'_> {
                         .map(|&&(x, m)| Circle::new((x, m as i32), 5, red.stroke_width(2))),
                 )
                 .map_err(e)?
-                .label(format!(
-                    "m = {} = the largest scanned: the critical m may be larger",
-                    self.m_max
-                ))
+                .label("at the edge of the range asked (or not bracketed): the critical m may lie beyond")
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, red.stroke_width(2)));
         }
         legend(&mut chart)?;

@@ -17,6 +17,8 @@ pub enum Cell {
     None,
     /// The computation failed.
     Failed,
+    /// An infinite integer (the critical m of a scan whose critical mode is m -> infinity).
+    Inf,
 }
 
 impl Cell {
@@ -37,6 +39,7 @@ impl Cell {
             Cell::Int(i) => i.to_string(),
             Cell::None => "none".into(),
             Cell::Failed => "failed".into(),
+            Cell::Inf => "inf".into(),
         }
     }
 }

@@ -8,7 +8,7 @@
 //! threshold (as for every potential of the paper); "no threshold below alpha_max" is an answer.
 
 use super::brent::brent;
-use super::compound::compound_end;
+use super::compound::{compound_end, compound_integrate};
 use super::riccati::{integrate_impedance, RiccatiSettings};
 use super::StabilityProblem;
 use serde::{Deserialize, Serialize};
@@ -29,6 +29,9 @@ pub enum Method {
 pub struct ThresholdSettings {
     /// Search |alpha| up to this value; beyond it "no threshold" is reported.
     pub alpha_max: f64,
+    /// Let the bound grow with the problem's natural amplitude ([`StabilityProblem::auto_alpha_max`],
+    /// never below `alpha_max`): what the CLI does unless a scene or flag gives alpha_max.
+    pub auto_alpha_max: bool,
     /// Relative tolerance on alpha_c.
     pub alpha_rtol: f64,
     pub method: Method,
@@ -44,6 +47,12 @@ impl Default for ThresholdSettings {
 /// The relative accuracy on alpha_c restube aims for unless a scene asks otherwise.
 pub const DEFAULT_ACCURACY: f64 = 1e-10;
 
+/// The search bound on |alpha| when none is given (the floor of the automatic bound).
+pub const DEFAULT_ALPHA_MAX: f64 = 1e4;
+
+/// The cap of the automatic search bound.
+pub const AUTO_ALPHA_CAP: f64 = 1e8;
+
 impl ThresholdSettings {
     /// Settings that deliver alpha_c to about `accuracy` (relative). Measured (examples/
     /// accuracy_trade.rs, Ro/Ri = 2): the error in alpha_c is 1e-2 to 3e-2 times the integrator's
@@ -52,13 +61,34 @@ impl ThresholdSettings {
     pub fn for_accuracy(accuracy: f64) -> Self {
         let accuracy = accuracy.clamp(1e-13, 1e-3);
         ThresholdSettings {
-            alpha_max: 1e4,
+            alpha_max: DEFAULT_ALPHA_MAX,
+            auto_alpha_max: false,
             alpha_rtol: 0.1 * accuracy,
             method: Method::Riccati,
             riccati: RiccatiSettings {
                 rtol: accuracy.max(1e-13),
                 ..RiccatiSettings::default()
             },
+        }
+    }
+}
+
+impl ThresholdSettings {
+    /// The settings of a scene: its `alpha_max` if given, else the automatic bound.
+    pub fn for_scene_bound(alpha_max: Option<f64>, accuracy: f64) -> Self {
+        ThresholdSettings {
+            alpha_max: alpha_max.unwrap_or(DEFAULT_ALPHA_MAX),
+            auto_alpha_max: alpha_max.is_none(),
+            ..ThresholdSettings::for_accuracy(accuracy)
+        }
+    }
+
+    /// The bound on |alpha| searched for `problem`.
+    pub fn bound(&self, problem: &StabilityProblem) -> f64 {
+        if self.auto_alpha_max {
+            problem.auto_alpha_max().max(self.alpha_max)
+        } else {
+            self.alpha_max
         }
     }
 }
@@ -76,8 +106,10 @@ struct Evaluation {
 /// Why a threshold could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ThresholdError {
-    #[error("the {method:?} integration did not finish at alpha = {alpha} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
+    #[error("the {method:?} integration did not finish at alpha = {alpha:.6e} (m = {m}): too many steps; the wall is too stiff (its residual stress varies by many orders of magnitude, as with the exponential potential at large Ro/Ri)")]
     Integration { method: Method, alpha: f64, m: u32 },
+    #[error("the tube came out unstable at every amplitude down to alpha = {alpha:.6e} (m = {m}), far below its natural scale: the result cannot be trusted")]
+    UnstableAtZero { alpha: f64, m: u32 },
 }
 
 struct Evaluator<'a> {
@@ -119,7 +151,11 @@ impl<'a> Evaluator<'a> {
         let alpha = self.problem.sign.factor() * a;
         match self.settings.method {
             Method::Riccati => {
-                let end = integrate_impedance(self.problem, alpha, &self.settings.riccati, None);
+                let riccati = RiccatiSettings {
+                    stop_at_pole: true,
+                    ..self.settings.riccati
+                };
+                let end = integrate_impedance(self.problem, alpha, &riccati, None);
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
                     return Err(ThresholdError::Integration {
                         method: Method::Riccati,
@@ -134,14 +170,20 @@ impl<'a> Evaluator<'a> {
                 })
             }
             Method::Compound => {
-                let v = compound_end(self.problem, alpha, self.settings.riccati.rtol).ok_or(
-                    ThresholdError::Integration {
+                let end = compound_integrate(self.problem, alpha, self.settings.riccati.rtol, true)
+                    .ok_or(ThresholdError::Integration {
                         method: Method::Compound,
                         alpha,
                         m: self.problem.m,
-                    },
-                )?;
-                let margin = v * self.compound_reference;
+                    })?;
+                if end.poles > 0 {
+                    return Ok(Evaluation {
+                        margin: f64::NEG_INFINITY,
+                        unstable: true,
+                        smooth: false,
+                    });
+                }
+                let margin = end.value * self.compound_reference;
                 Ok(Evaluation {
                     margin,
                     unstable: margin < 0.0,
@@ -165,8 +207,9 @@ pub fn critical_amplitude_from(
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
-    let a_max = settings.alpha_max;
-    let a_min = 1e-8 * a_max.min(1.0);
+    let a_max = settings.bound(problem);
+    // Far below any threshold: Biot's amplitude at the most compressed radius sets the scale.
+    let a_min = 1e-8 * problem.initial_guess().unwrap_or(1.0).min(a_max);
     let mut a = guess.clamp(a_min, a_max);
     let mut e = ev.eval(a)?;
     let (mut lo, mut hi, mut e_lo, mut e_hi);
@@ -177,8 +220,12 @@ pub fn critical_amplitude_from(
             a /= factor;
             factor = widen(factor);
             if a < a_min {
-                // Unstable at any amplitude we can resolve: report the smallest one tried.
-                return Ok(Some(hi));
+                // The residual stress vanishes as alpha -> 0, and with it any instability: being
+                // unstable this far down means the integration cannot be trusted.
+                return Err(ThresholdError::UnstableAtZero {
+                    alpha: problem.sign.factor() * hi,
+                    m: problem.m,
+                });
             }
             e = ev.eval(a)?;
             if !e.unstable {
@@ -245,7 +292,34 @@ pub fn critical_amplitude_from(
     if let Some(err) = failure {
         return Err(err);
     }
+    if settings.method == Method::Riccati && !riccati_margin_is_clean(&mut ev, root)? {
+        // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
+        // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
+        // alpha): the compound-matrix determinant stays smooth there.
+        let compound = ThresholdSettings {
+            method: Method::Compound,
+            ..*settings
+        };
+        return critical_amplitude_from(problem, &compound, root, 1.0 + 1e-3);
+    }
     Ok(Some(root))
+}
+
+/// Whether the Riccati margin changes sign cleanly at `root`: stable at root (1 - eps) and
+/// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance. A margin that is
+/// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
+/// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
+fn riccati_margin_is_clean(ev: &mut Evaluator, root: f64) -> Result<bool, ThresholdError> {
+    if !ev.problem.needs_shift(ev.problem.sign.factor() * root) {
+        return Ok(true);
+    }
+    for k in [3.0, 30.0, 300.0] {
+        let eps = k * ev.settings.alpha_rtol;
+        if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
@@ -288,6 +362,34 @@ pub struct ThresholdScan {
     pub critical: Option<ModeThreshold>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub errors: Vec<ModeFailure>,
+    /// How the critical m is established (set by [`super::critical_mode`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bracket: Option<super::Bracket>,
+}
+
+impl ThresholdScan {
+    /// The critical (m, alpha) of the envelope: m is None when the critical mode is
+    /// m -> infinity (alpha is then Biot's value).
+    pub fn envelope(&self) -> Option<(Option<u32>, f64)> {
+        match &self.bracket {
+            Some(super::Bracket::Infinite { alpha, .. }) => Some((None, *alpha)),
+            _ => self.critical.and_then(|c| c.alpha.map(|a| (Some(c.m), a))),
+        }
+    }
+}
+
+/// The mode of smallest |alpha_c| (None if no m has a threshold).
+pub fn lowest(modes: &[ModeThreshold]) -> Option<ModeThreshold> {
+    modes
+        .iter()
+        .filter(|t| t.alpha.is_some())
+        .min_by(|x, y| {
+            x.alpha
+                .unwrap_or(0.0)
+                .abs()
+                .total_cmp(&y.alpha.unwrap_or(0.0).abs())
+        })
+        .copied()
 }
 
 /// Thresholds over a range of m, each warm-started from its neighbour's.
@@ -333,19 +435,11 @@ pub fn scan_modes(
             failed,
         });
     }
-    let critical = modes
-        .iter()
-        .filter(|t| t.alpha.is_some())
-        .min_by(|x, y| {
-            x.alpha
-                .unwrap_or(0.0)
-                .abs()
-                .total_cmp(&y.alpha.unwrap_or(0.0).abs())
-        })
-        .copied();
+    let critical = lowest(&modes);
     Ok(ThresholdScan {
         modes,
         critical,
         errors,
+        bracket: None,
     })
 }
