@@ -32,6 +32,11 @@ pub enum AppError {
     Eigen(crate::eigen::EigenError),
     #[error(transparent)]
     Continuation(crate::continuation::ContinuationError),
+    /// The command ran but missed the accuracy asked: `output` is still printed (exit code 1).
+    #[error("{message}")]
+    Missed { output: String, message: String },
+    #[error(transparent)]
+    Plan(crate::plan::PlanError),
     /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
     #[error("")]
     Quiet(u8),
@@ -56,6 +61,16 @@ impl From<crate::continuation::ContinuationError> for AppError {
             AppError::Input(e.to_string())
         } else {
             AppError::Continuation(e)
+        }
+    }
+}
+
+impl From<crate::plan::PlanError> for AppError {
+    fn from(e: crate::plan::PlanError) -> Self {
+        match e {
+            crate::plan::PlanError::Eigen(e) => e.into(),
+            e if e.is_input() => AppError::Input(e.to_string()),
+            e => AppError::Plan(e),
         }
     }
 }
@@ -235,6 +250,25 @@ impl BuckleOverrides {
 }
 
 impl FeOverrides {
+    /// Records the FE flags given as explicit `[fe]` keys (the planner leaves them alone).
+    fn record(&self, given: &mut crate::scene::Given) {
+        let keys = [
+            ("element", self.element.is_some()),
+            ("mesh_n", self.mesh_n.is_some()),
+            ("ntheta", self.ntheta.is_some()),
+            ("mesh", self.mesh.is_some()),
+            ("grading", self.grading.is_some()),
+            ("sector", self.sector.is_some()),
+            ("mirror", self.mirror),
+            ("alpha_rtol", self.alpha_rtol.is_some()),
+            ("verify", self.verify.is_some()),
+            ("penalty", self.penalty.is_some()),
+        ];
+        for (key, _) in keys.iter().filter(|k| k.1) {
+            given.give_fe(key);
+        }
+    }
+
     fn apply(&self, fe: &mut FeSpec) {
         if let Some(e) = self.element {
             fe.element = e;
@@ -295,6 +329,8 @@ impl Overrides {
                 out: None,
                 fe: Default::default(),
                 buckle: Default::default(),
+                profiles: None,
+                given: Default::default(),
             },
         };
         for (name, v) in [("ratio", self.ratio), ("r-inner", self.r_inner), ("r-outer", self.r_outer), ("mu", self.mu), ("alpha-max", self.alpha_max), ("accuracy", self.accuracy)] {
@@ -357,6 +393,7 @@ impl Overrides {
         }
         if let Some(a) = self.accuracy {
             scene.accuracy = a;
+            scene.given.accuracy = true;
         }
         if let Some(r) = &self.ratios {
             scene.sweep = Some(SweepSpec { ratios: r.clone() });
@@ -369,6 +406,7 @@ impl Overrides {
         check_finite("penalty", self.fe.penalty)?;
         check_finite("alpha-rtol", self.fe.alpha_rtol)?;
         self.fe.apply(&mut scene.fe);
+        self.fe.record(&mut scene.given);
         scene.validate()?;
         Ok(scene)
     }
@@ -804,6 +842,18 @@ pub fn run_command(scene_path: Option<&Path>, out: Option<PathBuf>, progress: bo
     complete_or(text, failures)
 }
 
+/// `restube plan SCENE`: the model of each computation of the scene, why, and its estimated
+/// error, time and memory (`crate::plan::scene`). Serial; `ranks` is what the FE estimates are for.
+pub fn plan_command(scene_path: &Path, ranks: usize, accuracy: Option<f64>, json: bool) -> Result<String, AppError> {
+    let o = Overrides { scene: Some(scene_path.to_path_buf()), accuracy, ..Overrides::default() };
+    let scene = o.scene()?;
+    if ranks == 0 {
+        return Err(AppError::Input("--ranks must be at least 1".into()));
+    }
+    let report = crate::plan::scene::plan_scene(&scene, Some(scene_path), ranks, MAX_FE_DOFS)?;
+    Ok(if json { serde_json::to_string_pretty(&report).map_err(|e| AppError::Input(e.to_string()))? + "\n" } else { report.to_text() })
+}
+
 /// `restube eigen`: the FE threshold of every (potential, sign) of the scene by SLEPc, beside the
 /// Riccati clamped-face value of the same m. Runs on every MPI rank (`mpirun -n K restube eigen
 /// ...`); rank 0 prints and writes (the eigenvector as HDF5 + XDMF and a PNG of the deformed
@@ -813,12 +863,13 @@ pub fn eigen_command(o: &Overrides, json: bool, petsc_options: &[String]) -> Res
     let petsc = crate::petsc::Petsc::initialize(petsc_options).map_err(|e| AppError::Eigen(e.into()))?;
     let root = petsc.rank() == 0;
     let result = check_petsc_options(petsc_options).and_then(|()| eigen_reports(&petsc, o)).and_then(|reports| {
-        if json {
+        let output = if json {
             let v = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0]) } else { serde_json::to_string_pretty(&reports) };
-            Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+            v.map_err(|e| AppError::Input(e.to_string()))? + "\n"
         } else {
-            Ok(reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n"))
-        }
+            reports.iter().map(|r| r.to_text()).collect::<Vec<_>>().join("\n")
+        };
+        crate::plan::check::missed_or(output, &reports)
     });
     let result = on_all_ranks(&petsc, result);
     if result.is_ok() && root {
@@ -836,6 +887,11 @@ pub fn report_error(e: &AppError) {
             print!("{output}");
             let _ = std::io::stdout().flush();
             eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
+        }
+        AppError::Missed { output, message } => {
+            print!("{output}");
+            let _ = std::io::stdout().flush();
+            eprintln!("warning: {message} (exit code 1)");
         }
         AppError::Quiet(_) => {}
         e => eprintln!("error: {e}"),
@@ -906,8 +962,12 @@ fn eigen_reports(petsc: &crate::petsc::Petsc, o: &Overrides) -> Result<Vec<crate
         progress.set_message(&format!("eigen {} {}", p.potential, p.sign.name()));
         let p = StabilityProblem { faces: Faces::Clamped, ..p };
         // Rank 0 writes the files: agree before the next (collective) problem.
-        let report = crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
-        reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
+        let report = if scene.given.accuracy {
+            crate::plan::run::planned_report(petsc, &p, &scene, m_min, m_max, dir.as_deref(), MAX_FE_DOFS).map_err(AppError::from)
+        } else {
+            crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref()).map_err(AppError::from)
+        };
+        reports.push(on_all_ranks(petsc, report)?);
         progress.step();
     }
     progress.finish();

@@ -17,5 +17,6 @@ pub mod output;
 pub mod cli;
 pub mod eigen;
 pub mod continuation;
+pub mod plan;
 pub mod petsc;
 pub mod distributed;

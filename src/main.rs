@@ -110,6 +110,26 @@ enum Command {
         #[arg(last = true, allow_hyphen_values = true)]
         petsc: Vec<String>,
     },
+    /// The model restube would use for each computation of a scene, and why: the Riccati solver
+    /// where the question is linear, and for the FE parts ([fe], [buckle]) the element, mesh,
+    /// domain and solver settings, with the estimated error, wall time and memory (from the
+    /// measured convergence rates and costs in data/convergence.toml). With `accuracy` in the
+    /// scene (or --accuracy), the FE model is the cheapest one estimated to reach it; explicit
+    /// mesh/element settings win. Nothing is solved except the Riccati scans that locate the
+    /// critical modes.
+    Plan {
+        /// The scene file.
+        scene: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// MPI ranks the FE estimates are for.
+        #[arg(long, default_value_t = 1)]
+        ranks: usize,
+        /// Plan for this accuracy (overrides the scene's).
+        #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+        accuracy: Option<f64>,
+    },
     /// Run a scene file (TOML; examples in scenes/, format in the README); with none, the default
     /// scene: the paper's tube Ro/Ri = 2, all three potentials, both signs — a summary table, mode
     /// figures and instability charts.
@@ -173,7 +193,8 @@ struct ProblemArgs {
     #[arg(long, value_name = "A", allow_negative_numbers = true)]
     alpha_max: Option<f64>,
     /// Relative accuracy of alpha_c: trade speed for digits (1e-6 is ~3x faster than 1e-12)
-    /// [default: 1e-10].
+    /// [default: 1e-10]. On `eigen`, without mesh flags, restube chooses the FE model (element,
+    /// mesh, grading, sector) estimated to reach it, reports the plan and checks it.
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     accuracy: Option<f64>,
     /// Run a request estimated above the work limits (10 minutes of computing, or 2e6 FE
@@ -382,6 +403,7 @@ fn run(cli: Cli) -> Result<String, AppError> {
             };
             cli::buckle_command(&o, &b, buckle.resume, matches!(format, Format::Json), &petsc, true)
         }
+        Command::Plan { scene, format, ranks, accuracy } => cli::plan_command(&scene, ranks, accuracy, matches!(format, Format::Json)),
         Command::Run { scene, out, force } => cli::run_command(scene.as_deref(), out, progress, force),
     }
 }

@@ -9,10 +9,36 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// CPU seconds (user + system, all threads) this process has used, from `/proc/self/stat`
+/// (USER_HZ = 100 ticks a second on Linux), or `None` elsewhere. Unlike wall time it does not
+/// grow when other jobs share the cores.
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may contain spaces) in parentheses: state is the 3rd
+    // field, utime the 14th, stime the 15th.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
     fn peak_rss_is_positive_on_linux() {
         assert!(super::peak_rss_bytes().is_some_and(|b| b > 0));
+    }
+
+    #[test]
+    fn cpu_seconds_grow_with_work() {
+        let a = super::cpu_seconds().expect("/proc/self/stat on Linux");
+        let mut x = 0.0f64;
+        let t = std::time::Instant::now();
+        while t.elapsed().as_secs_f64() < 0.3 {
+            x += x.sin() + 1.0;
+        }
+        let b = super::cpu_seconds().unwrap();
+        assert!(x > 0.0 && b > a, "{a} -> {b}");
     }
 }

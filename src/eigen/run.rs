@@ -33,6 +33,8 @@ pub struct Located {
     pub setup_seconds: f64,
     /// Seconds from the model's set-up to the threshold.
     pub seconds: f64,
+    /// CPU seconds of the same work on this rank (None where unavailable).
+    pub cpu_seconds: Option<f64>,
     /// The FE mesh the model was built with (see [`mesh_spec`]).
     pub fe: FeSpec,
 }
@@ -81,6 +83,7 @@ pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_
         EigenError::Search(format!("the Riccati clamped-face model has no threshold for m = {lo}..{hi} below |alpha| = {}: nothing to start the FE search from", scene.alpha_max))
     })?;
     let start = Instant::now();
+    let cpu_start = crate::distributed::memory::cpu_seconds();
     let model = FeModel::new(
         &p.potential,
         &p.tube,
@@ -99,12 +102,16 @@ pub fn locate(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, m_min: u32, m_
     let guess = riccati_guess(&ops, p, critical)?;
     let found = find_threshold(petsc, &mut ops, critical.alpha.abs(), guess, &eigen)?;
     let seconds = start.elapsed().as_secs_f64();
+    let cpu_seconds = match (cpu_start, crate::distributed::memory::cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
     let vectors: Vec<Vec<f64>> = found
         .vectors
         .iter()
         .map(|v| v.to_vec_all())
         .collect::<Result<_, _>>()?;
-    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds, fe: fe.clone() })
+    Ok(Located { ops, found, vectors, critical, setup_seconds, seconds, cpu_seconds, fe: fe.clone() })
 }
 
 /// The FE threshold of `p` (faces clamped) with the scene's FE model. Collective.
@@ -116,7 +123,7 @@ pub fn threshold_report(
     m_max: u32,
     out: Option<&Path>,
 ) -> Result<EigenReport, EigenError> {
-    let Located { mut ops, found, vectors, critical, setup_seconds, seconds, fe } = locate(petsc, p, scene, m_min, m_max)?;
+    let Located { mut ops, found, vectors, critical, setup_seconds, seconds, cpu_seconds, fe } = locate(petsc, p, scene, m_min, m_max)?;
     let fe = &fe;
     let settings = ThresholdSettings {
         alpha_max: scene.alpha_max,
@@ -174,11 +181,24 @@ pub fn threshold_report(
         inertia_agrees: found.inertia_agrees,
         seconds,
         setup_seconds,
+        cpu_seconds: {
+            // The slowest rank's CPU seconds (collective).
+            let missing = petsc.sum(if cpu_seconds.is_some() { 0.0 } else { 1.0 });
+            let worst = petsc.max(cpu_seconds.unwrap_or(0.0));
+            (missing == 0.0).then_some(worst)
+        },
+        peak_memory_mib: None,
+        plan: None,
         files: Vec::new(),
     };
     if let Some(eps) = fe.verify {
         report.checks = evaluate_at(petsc, &mut ops, &[found.alpha * (1.0 - eps), found.alpha * (1.0 + eps)], &eigen)?;
     }
+    // Every rank's peak resident memory, summed (collective).
+    let rss = crate::distributed::memory::peak_rss_bytes();
+    let unknown = petsc.sum(if rss.is_some() { 0.0 } else { 1.0 });
+    let total = petsc.sum(rss.unwrap_or(0) as f64);
+    report.peak_memory_mib = (unknown == 0.0).then_some(total / (1024.0 * 1024.0));
     let model = &ops.model;
     if let (Some(dir), true) = (out, petsc.rank() == 0) {
         report.files = write_mode(model, &report, &vectors, dir)?

@@ -65,7 +65,91 @@ pub struct EigenReport {
     pub seconds: f64,
     /// Of which: mesh, dof numbering, material cache, matrix preallocation and first assembly.
     pub setup_seconds: f64,
+    /// CPU seconds of the same FE work on the busiest rank (what `seconds` would be on an idle
+    /// machine; null where unavailable).
+    pub cpu_seconds: Option<f64>,
+    /// Peak resident memory of the ranks (VmHWM), summed, MiB (null where unavailable).
+    pub peak_memory_mib: Option<f64>,
+    /// The plan the FE model came from (`accuracy` given): estimates, measured error, checks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plan: Option<PlanSummary>,
     pub files: Vec<String>,
+}
+
+/// The plan an FE threshold was computed with, and how it checked out.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanSummary {
+    /// Chosen by the planner for `target` (false: the scene's settings, estimated).
+    pub planned: bool,
+    pub element: &'static str,
+    pub mesh_n: usize,
+    /// Angular cells of the meshed domain.
+    pub ntheta: usize,
+    pub grading: Option<f64>,
+    /// "ring", "periodic 2pi/k" or "mirror pi/m".
+    pub sector: String,
+    pub alpha_rtol: f64,
+    pub target: Option<f64>,
+    pub estimated_error: Option<f64>,
+    pub estimated_seconds: Option<f64>,
+    pub estimated_memory_mib: Option<f64>,
+    pub estimated_dofs: Option<usize>,
+    /// alpha_FE / alpha_ref - 1 (the reference: `error_reference`).
+    pub measured_error: Option<f64>,
+    pub error_reference: String,
+    /// Whether |measured_error| <= target (null without a target).
+    pub met: Option<bool>,
+    pub checks: Vec<PlanCheck>,
+    pub why: Vec<String>,
+    pub warnings: Vec<String>,
+    /// Solves run: 1, or 2 when the first missed the target and a refined plan was run (the
+    /// report is the last; `first_error` the first one's measured error).
+    pub attempts: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_error: Option<f64>,
+}
+
+/// One self-check of a planned run.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanCheck {
+    pub check: String,
+    pub passed: bool,
+    pub detail: String,
+}
+
+impl PlanSummary {
+    pub fn to_text(&self) -> String {
+        let mut t = format!(
+            "plan: {} {}, {} layers{}, {} angular cells, alpha_rtol {:.0e}",
+            if self.planned { "chosen" } else { "given" },
+            self.element,
+            self.mesh_n,
+            self.grading.map_or(String::new(), |g| format!(" graded {g}")),
+            self.ntheta,
+            self.alpha_rtol
+        );
+        t += &format!(", {}", self.sector);
+        if let (Some(e), Some(s)) = (self.estimated_error, self.estimated_seconds) {
+            t += &format!("; estimated error {e:.1e}, {s:.2} s");
+        }
+        if let Some(a) = self.target {
+            t += &format!("; accuracy asked {a:.0e}");
+        }
+        t += "
+";
+        for c in &self.checks {
+            t += &format!("  check {}: {} ({})
+", c.check, if c.passed { "ok" } else { "FAILED" }, c.detail);
+        }
+        if self.attempts > 1 {
+            t += &format!("  the first solve missed the target (error {:+.2e}); the plan was refined with the measured error and solved again
+", self.first_error.unwrap_or(f64::NAN));
+        }
+        for w in &self.warnings {
+            t += &format!("  warning: {w}\n");
+        }
+        t
+    }
 }
 
 impl EigenReport {
@@ -135,6 +219,9 @@ impl EigenReport {
                 t += "warning: MUMPS inertia counts disagree with the eigenvalue signs\n"
             }
             None => {}
+        }
+        if let Some(p) = &self.plan {
+            t += &p.to_text();
         }
         for f in &self.files {
             t += &format!("  wrote {f}\n");

@@ -7,7 +7,8 @@
 //! potential = ["parabolic", "logarithmic", "exponential"]   # or one name / expression
 //! sign = ["tensile", "compressive"]
 //! faces = "free"                 # or "clamped" (the face that does not wrinkle)
-//! accuracy = 1e-10               # relative accuracy of alpha_c (speed for digits)
+//! accuracy = 1e-10               # relative accuracy of alpha_c (speed for digits); given
+//!                                # explicitly, `restube eigen` plans its FE model for it
 //! [tube]
 //! r_inner = 1.0
 //! r_outer = 2.0
@@ -136,6 +137,79 @@ pub struct Scene {
     /// The post-buckling continuation (`restube buckle`).
     #[serde(default)]
     pub buckle: BuckleSpec,
+    /// The residual-stress profiles tau_RR, tau_TT through the wall (`restube run` writes them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<ProfilesSpec>,
+    /// What the scene file or the flags gave explicitly (not part of the TOML): the planner
+    /// (`restube plan`, `accuracy` on `eigen`) chooses only what was not given.
+    #[serde(skip)]
+    pub given: Given,
+}
+
+/// The residual-stress profiles of `restube run` (the paper's fig. 1): tau_RR = f/R and
+/// tau_TT = f' at `points` radii through the wall, at amplitude `alpha` (signed by each sign).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfilesSpec {
+    #[serde(default = "default_profile_points")]
+    pub points: usize,
+    /// |alpha| of the profiles (the stresses are linear in alpha).
+    #[serde(default = "default_profile_alpha")]
+    pub alpha: f64,
+}
+
+fn default_profile_points() -> usize {
+    201
+}
+fn default_profile_alpha() -> f64 {
+    1.0
+}
+
+impl ProfilesSpec {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(2..=100_000).contains(&self.points) {
+            return Err(ModelError::Parameter { name: "profiles.points", value: self.points as f64, extra: " and between 2 and 100000" });
+        }
+        if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha <= 1e4) {
+            return Err(ModelError::Parameter { name: "profiles.alpha", value: self.alpha, extra: " and in (0, 1e4] (the sign comes from `sign`)" });
+        }
+        Ok(())
+    }
+}
+
+/// The settings a scene gave explicitly rather than by default.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Given {
+    /// `accuracy` (or `--accuracy`).
+    pub accuracy: bool,
+    /// An `[fe]` table (or an FE flag): the scene asks for the FE eigen check.
+    pub fe: bool,
+    /// A `[buckle]` table: the scene asks for the post-buckling path.
+    pub buckle: bool,
+    /// The keys of `[fe]` given (`element`, `mesh_n`, ...), as in the TOML.
+    pub fe_keys: Vec<String>,
+}
+
+impl Given {
+    /// Keys of `[fe]` that fix the mesh (the planner then estimates it but does not choose it).
+    pub const MESH_KEYS: [&'static str; 6] = ["mesh_n", "ntheta", "mesh", "grading", "sector", "mirror"];
+
+    pub fn fe_key(&self, key: &str) -> bool {
+        self.fe_keys.iter().any(|k| k == key)
+    }
+
+    /// Whether any key that fixes the mesh was given.
+    pub fn mesh_fixed(&self) -> bool {
+        Self::MESH_KEYS.iter().any(|k| self.fe_key(k))
+    }
+
+    /// Records an `[fe]` key as given.
+    pub fn give_fe(&mut self, key: &str) {
+        self.fe = true;
+        if !self.fe_key(key) {
+            self.fe_keys.push(key.to_string());
+        }
+    }
 }
 
 /// How `restube buckle` reaches the buckled branch.
@@ -397,6 +471,10 @@ fn default_signs() -> OneOrMany<Sign> {
 fn default_alpha_max() -> f64 {
     1e4
 }
+/// The loosest accuracy a scene may ask for: 1e-2 (a finite-element target; the Riccati solver
+/// never runs looser than 1e-3, where it costs 0.1 ms a solve).
+pub const MAX_ACCURACY: f64 = 1e-2;
+
 fn default_accuracy() -> f64 {
     crate::stability::DEFAULT_ACCURACY
 }
@@ -428,6 +506,8 @@ impl Scene {
             out: Some(PathBuf::from("out")),
             fe: FeSpec::default(),
             buckle: BuckleSpec::default(),
+            profiles: None,
+            given: Given::default(),
         }
     }
 
@@ -448,7 +528,13 @@ impl Scene {
                 return Err(parse("[modes] gives m and m_min/m_max: give one wavenumber (m) or a range (m_min, m_max), not both".into()));
             }
         }
-        let scene: Scene = raw.try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        let mut given = Given { accuracy: raw.contains_key("accuracy"), buckle: raw.contains_key("buckle"), ..Given::default() };
+        if let Some(fe) = raw.get("fe").and_then(|t| t.as_table()) {
+            given.fe = true;
+            given.fe_keys = fe.keys().cloned().collect();
+        }
+        let mut scene: Scene = raw.try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        scene.given = given;
         scene.validate()?;
         Ok(scene)
     }
@@ -464,8 +550,11 @@ impl Scene {
         self.modes.bounds()?;
         self.fe.validate()?;
         self.buckle.validate()?;
-        if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= 1e-3) {
-            return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-3" });
+        if let Some(p) = &self.profiles {
+            p.validate()?;
+        }
+        if !(self.accuracy.is_finite() && self.accuracy >= 1e-13 && self.accuracy <= MAX_ACCURACY) {
+            return Err(ModelError::Parameter { name: "accuracy", value: self.accuracy, extra: " and between 1e-13 and 1e-2" });
         }
         if !(self.alpha_max.is_finite() && self.alpha_max > 0.0) {
             return Err(ModelError::Parameter { name: "alpha_max", value: self.alpha_max, extra: " and > 0" });

@@ -1,0 +1,131 @@
+//! The result of `restube plan`: for each computation of a scene, the model, why, and its
+//! estimated error, time and memory (JSON with stable keys, and a text form).
+
+use serde::Serialize;
+
+/// The FE model of a computation, plain.
+#[derive(Debug, Clone, Serialize)]
+pub struct FeSettings {
+    pub element: &'static str,
+    pub mesh_n: usize,
+    pub ntheta: usize,
+    pub grading: Option<f64>,
+    /// "ring", "periodic 2pi/k" or "mirror pi/m".
+    pub sector: String,
+    pub alpha_rtol: f64,
+    /// Taylor–Hood's divergence penalty kappa / mu (0 for Mini).
+    pub penalty: f64,
+    pub dofs: usize,
+    pub cells: usize,
+    /// Elements per wavelength of the mode on the wrinkling face.
+    pub per_wavelength: f64,
+    /// Newton evaluations (factorisations) expected.
+    pub evaluations: usize,
+}
+
+/// An alternative the planner weighed.
+#[derive(Debug, Clone, Serialize)]
+pub struct AlternativeRow {
+    pub model: String,
+    pub dofs: usize,
+    pub estimated_error: f64,
+    pub estimated_seconds: f64,
+    pub estimated_memory_mib: f64,
+}
+
+/// One computation of the scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComputationPlan {
+    /// "thresholds", "modes", "sweep", "stress profiles", "fe-eigen" or "buckle".
+    pub computation: &'static str,
+    /// "parabolic tensile", or "all" for a computation over the scene's problems.
+    pub problem: String,
+    /// "riccati", "riccati mode shape", "finite elements", "finite-element continuation", "direct".
+    pub model: String,
+    /// The model's settings in words (faces, m range, accuracy, ...).
+    pub settings: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fe: Option<FeSettings>,
+    /// Relative error of the answer (alpha_c; for buckle the fold alpha), estimated.
+    pub estimated_error: Option<f64>,
+    pub estimated_seconds: f64,
+    pub estimated_memory_mib: f64,
+    /// Ranks the estimate is for.
+    pub ranks: usize,
+    pub why: Vec<String>,
+    pub warnings: Vec<String>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<AlternativeRow>,
+    /// How to run it.
+    pub command: String,
+}
+
+/// `restube plan SCENE`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanReport {
+    pub scene: String,
+    pub accuracy: f64,
+    /// Whether the scene gave `accuracy` (then the FE models are chosen for it).
+    pub accuracy_given: bool,
+    pub computations: Vec<ComputationPlan>,
+    pub estimated_seconds: f64,
+    /// Where the estimates come from.
+    pub data: String,
+}
+
+fn secs(s: f64) -> String {
+    if s < 1e-2 {
+        format!("{:.2} ms", s * 1e3)
+    } else if s < 100.0 {
+        format!("{s:.2} s")
+    } else {
+        format!("{:.1} min", s / 60.0)
+    }
+}
+
+impl PlanReport {
+    pub fn to_text(&self) -> String {
+        let mut t = format!("plan for {}{}\n", self.scene, if self.accuracy_given { format!(" (accuracy {:.0e})", self.accuracy) } else { String::new() });
+        for c in &self.computations {
+            t += &format!("\n{} — {}: {}\n", c.computation, c.problem, c.model);
+            t += &format!("  settings: {}\n", c.settings);
+            if let Some(fe) = &c.fe {
+                t += &format!(
+                    "  mesh: {} element, {} radial layers{}, {} angular cells, {}; {} unknowns, {} cells, {:.0} elements per wavelength; alpha_rtol {:.0e}{}\n",
+                    fe.element,
+                    fe.mesh_n,
+                    fe.grading.map_or(String::new(), |g| format!(" graded {g}")),
+                    fe.ntheta,
+                    fe.sector,
+                    fe.dofs,
+                    fe.cells,
+                    fe.per_wavelength,
+                    fe.alpha_rtol,
+                    if fe.penalty > 0.0 { format!(", penalty {} mu", fe.penalty) } else { String::new() }
+                );
+            }
+            t += &format!(
+                "  estimated: error {}, {} on {} rank(s), {:.0} MiB\n",
+                c.estimated_error.map_or("-".to_string(), |e| format!("{e:.1e}")),
+                secs(c.estimated_seconds),
+                c.ranks,
+                c.estimated_memory_mib
+            );
+            for w in &c.why {
+                t += &format!("  why: {w}\n");
+            }
+            if !c.alternatives.is_empty() {
+                t += "  alternatives (estimated):\n";
+                for a in &c.alternatives {
+                    t += &format!("    {:<62} {:>8} unknowns  error {:.1e}  {:>9}\n", a.model, a.dofs, a.estimated_error, secs(a.estimated_seconds));
+                }
+            }
+            for w in &c.warnings {
+                t += &format!("  warning: {w}\n");
+            }
+            t += &format!("  run: {}\n", c.command);
+        }
+        t += &format!("\nestimated total: {}\nestimates from {}\n", secs(self.estimated_seconds), self.data);
+        t
+    }
+}

@@ -1,0 +1,171 @@
+//! The measured convergence rates and costs the planner's estimates come from: the committed
+//! `data/convergence.toml`, written by `scripts/calibrate-convergence` (never by hand) and
+//! compiled into the binary, so that a build always plans with the data it was shipped with.
+
+use super::PlanError;
+use crate::scene::Element;
+use serde::{Deserialize, Serialize};
+use std::sync::OnceLock;
+
+/// The committed file, as compiled in.
+pub const CONVERGENCE_TOML: &str = include_str!("../../data/convergence.toml");
+
+/// Everything the planner knows from measurement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Convergence {
+    /// Where, when and under what load the data were measured.
+    pub measured: String,
+    pub mini: ElementData,
+    pub taylor_hood: ElementData,
+    pub riccati: RiccatiData,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buckle: Option<BuckleData>,
+}
+
+/// The error model and costs of one element.
+///
+/// Error of alpha_c (relative, against the Riccati clamped value):
+/// `e = constant * (sum_layers W_l (m h_l / R_l)^order + angular * (m dTheta)^order)`, with
+/// `W_l` the share of the critical mode's energy in radial layer l (of thickness h_l at mean
+/// radius R_l) and dTheta the angular cell ([`super::fe::ModeProfile`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementData {
+    pub order: f64,
+    pub constant: f64,
+    pub angular: f64,
+    /// The largest factor between a calibration run's measured error and its estimate (either
+    /// way): the estimate's spread on the calibration set.
+    pub scatter: f64,
+    /// The geometric mean of measured / estimated over the held-out runs (not fitted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_bias: Option<f64>,
+    /// The largest factor between a held-out run's measured error and its estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_scatter: Option<f64>,
+    /// How many runs the fit used.
+    pub samples: usize,
+    /// The problems the fit used (potential sign Ro/Ri).
+    pub calibrated_on: Vec<String>,
+    /// The range of the calibration meshes: elements per wavelength on the wrinkling face and
+    /// radial layers. Outside it the estimate extrapolates, and the plan says so.
+    pub per_wavelength: [f64; 2],
+    pub layers: [usize; 2],
+    /// The cost on 1, 2, ... ranks.
+    pub cost: Vec<CostData>,
+}
+
+/// The measured cost of the FE threshold on a number of ranks, against the number of unknowns
+/// N (in units of 1e4): setup `a + b N` seconds, each evaluation (assembly, factorisation,
+/// Krylov–Schur) `a + b N^c` seconds, peak memory (resident, summed over ranks) `a + b N^c` MiB.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CostData {
+    pub ranks: usize,
+    pub setup: [f64; 2],
+    pub evaluation: [f64; 3],
+    pub memory: [f64; 3],
+    /// The largest factor between a calibration run's measured FE seconds and the estimate.
+    pub scatter: f64,
+}
+
+/// The Riccati solver: seconds per unit of (1 + m) ln(Ro/Ri) and per wavenumber (one core), and
+/// the measured error relative to the accuracy asked (examples/accuracy_trade.rs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RiccatiData {
+    pub seconds_per_unit: f64,
+    pub seconds_per_mode: f64,
+    pub error_over_accuracy: f64,
+    pub memory_mib: f64,
+}
+
+/// The post-buckling path (`restube buckle --mirror`): its fold and amplitude errors as multiples
+/// of the threshold error estimate of the same mesh, and its cost per path step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuckleData {
+    /// |fold alpha error| / estimated threshold error, measured against a finer run.
+    pub fold_over_threshold: f64,
+    /// |amplitude error| (at a fixed alpha on the branch, relative) / estimated threshold error.
+    pub amplitude_over_threshold: f64,
+    /// Steps from the bifurcation to the fold, measured on the paper's tube.
+    pub steps_to_fold: f64,
+    /// Seconds per path step on 1 rank: `a + b N^c` (N unknowns in units of 1e4).
+    pub step_seconds: [f64; 3],
+    /// Peak memory, MiB: `a + b N^c`.
+    pub memory: [f64; 3],
+    pub calibrated_on: Vec<String>,
+}
+
+impl Convergence {
+    /// The committed data, parsed once.
+    pub fn committed() -> Result<&'static Convergence, PlanError> {
+        static DATA: OnceLock<Result<Convergence, String>> = OnceLock::new();
+        DATA.get_or_init(|| Convergence::parse(CONVERGENCE_TOML).map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(|e| PlanError::Data(e.clone()))
+    }
+
+    pub fn parse(text: &str) -> Result<Convergence, PlanError> {
+        let c: Convergence = toml::from_str(text).map_err(|e| PlanError::Data(e.to_string()))?;
+        for (name, e) in [("mini", &c.mini), ("taylor_hood", &c.taylor_hood)] {
+            let ok = e.order > 0.0 && e.constant > 0.0 && e.angular >= 0.0 && e.scatter >= 1.0 && !e.cost.is_empty();
+            if !ok || e.cost.iter().any(|c| c.ranks == 0) {
+                return Err(PlanError::Data(format!("[{name}]: order, constant > 0, angular >= 0, scatter >= 1 and a [[{name}.cost]] per rank count")));
+            }
+        }
+        Ok(c)
+    }
+
+    pub fn element(&self, e: Element) -> &ElementData {
+        match e {
+            Element::Mini => &self.mini,
+            Element::TaylorHood => &self.taylor_hood,
+        }
+    }
+}
+
+impl ElementData {
+    /// The cost data for `ranks` ranks: the measured count, else the largest one measured below
+    /// it (and whether it is an extrapolation).
+    pub fn cost(&self, ranks: usize) -> (&CostData, bool) {
+        let exact = self.cost.iter().find(|c| c.ranks == ranks);
+        match exact {
+            Some(c) => (c, false),
+            None => {
+                let below = self.cost.iter().filter(|c| c.ranks < ranks).max_by_key(|c| c.ranks);
+                (below.unwrap_or(&self.cost[0]), true)
+            }
+        }
+    }
+}
+
+/// `a + b x^c`.
+pub fn power_law(p: &[f64; 3], x: f64) -> f64 {
+    p[0] + p[1] * x.max(0.0).powf(p[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_committed_data_parses_and_is_complete() {
+        let c = Convergence::committed().expect("data/convergence.toml parses");
+        assert!(c.mini.order > 1.5 && c.mini.order < 2.6, "Mini converges as O(h^2): {}", c.mini.order);
+        assert!(c.taylor_hood.order > 3.0 && c.taylor_hood.order < 5.0, "Taylor-Hood about O(h^4): {}", c.taylor_hood.order);
+        for e in [&c.mini, &c.taylor_hood] {
+            assert!(e.cost.iter().any(|c| c.ranks == 1));
+            assert!(e.samples >= 10 && !e.calibrated_on.is_empty());
+        }
+    }
+
+    #[test]
+    fn malformed_data_is_an_error_not_a_panic() {
+        assert!(matches!(Convergence::parse("measured = 1"), Err(PlanError::Data(_))));
+        let bad = CONVERGENCE_TOML.replacen("order = ", "order = -", 1);
+        assert!(Convergence::parse(&bad).is_err());
+    }
+}
