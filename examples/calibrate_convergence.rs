@@ -3,18 +3,18 @@
 //!
 //! ```text
 //! cargo run --release --example calibrate_convergence -- measure   # run the solves, then fit
+//! cargo run --release --example calibrate_convergence -- remeasure cost,taylor-hood   # only those
 //! cargo run --release --example calibrate_convergence -- fit       # fit data/convergence_runs.csv
 //! ```
 //!
 //! The runs (`data/convergence_runs.csv`, committed beside the fit):
-//! - **train**: parabolic tensile (m = 8), logarithmic compressive (m = 13), exponential tensile
-//!   (Ro/Ri = 2), parabolic tensile Ro/Ri = 3 and logarithmic tensile Ro/Ri = 1.5: Mini and
-//!   Taylor–Hood on mirror sectors pi / m over radial layers x cells per wavelength x grading, plus
-//!   a few whole rings and periodic sectors (the error model must not depend on the domain);
-//! - **holdout**: parabolic compressive (m = 27), exponential compressive and logarithmic tensile
-//!   at Ro/Ri = 2, not fitted: their measured / estimated ratios are reported as the model's
-//!   out-of-sample check;
-//! - **cost**: whole rings from 2e3 to 2e5 unknowns on 1 and 2 ranks for the time and memory laws.
+//! - **train**: parabolic tensile (m = 8), logarithmic compressive, exponential tensile (Ro/Ri =
+//!   2) and parabolic tensile Ro/Ri = 3: Mini and Taylor–Hood on mirror sectors pi / m, 7 meshes
+//!   (radial layers, cells per wavelength) x grading 1 and 6, plus a few whole rings and periodic
+//!   sectors (the error model must not depend on the domain);
+//! - **holdout**: parabolic compressive (m = 27) and exponential compressive at Ro/Ri = 2, not
+//!   fitted: their measured / estimated ratios are reported as the model's out-of-sample check;
+//! - **cost**: whole rings from 1e4 to 2e5 unknowns on 1 and 2 ranks for the time and memory laws.
 //!
 //! The fit: `log e = log C + log(R_p + c A_p)` by least squares over a grid of (p, c) with C in
 //! closed form ([`restube::plan::fe`]); costs by relative least squares for each exponent on a grid.
@@ -29,7 +29,7 @@ use std::process::Command;
 
 const RUNS: &str = "data/convergence_runs.csv";
 const OUT: &str = "data/convergence.toml";
-const HEADER: &str = "set,potential,sign,ratio,element,ranks,mesh_n,ntheta,grading,sector,mirror,m,dofs,alpha,riccati_alpha,error,evaluations,seconds,setup_seconds,memory_mib,wall_seconds";
+const HEADER: &str = "set,potential,sign,ratio,element,ranks,mesh_n,ntheta,grading,sector,mirror,m,dofs,alpha,riccati_alpha,error,evaluations,seconds,setup_seconds,memory_mib,wall_seconds,cpu_seconds";
 
 #[derive(Debug, Clone)]
 struct Run {
@@ -54,6 +54,8 @@ struct Run {
     setup_seconds: f64,
     memory_mib: f64,
     wall_seconds: f64,
+    /// CPU seconds of the FE work on the busiest rank (NaN in runs measured before it was recorded).
+    cpu_seconds: f64,
 }
 
 fn element_name(e: Element) -> &'static str {
@@ -67,7 +69,7 @@ fn parse_element(s: &str) -> Element {
 impl Run {
     fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{:.12},{:.12},{:.6e},{},{:.4},{:.4},{:.1},{:.3}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{:.12},{:.12},{:.6e},{},{:.4},{:.4},{:.1},{:.3},{:.4}",
             self.set,
             self.potential,
             self.sign,
@@ -88,13 +90,14 @@ impl Run {
             self.seconds,
             self.setup_seconds,
             self.memory_mib,
-            self.wall_seconds
+            self.wall_seconds,
+            self.cpu_seconds
         )
     }
 
     fn parse(line: &str) -> Option<Run> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 21 {
+        if f.len() != 21 && f.len() != 22 {
             return None;
         }
         Some(Run {
@@ -119,6 +122,7 @@ impl Run {
             setup_seconds: f[18].parse().ok()?,
             memory_mib: f[19].parse().ok()?,
             wall_seconds: f[20].parse().ok()?,
+            cpu_seconds: f.get(21).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN),
         })
     }
 
@@ -164,55 +168,65 @@ fn riccati_critical(potential: &str, sign: &str, ratio: f64, m_max: u32) -> (u32
     (c.m, c.alpha.unwrap())
 }
 
+/// Mesh pairs (radial layers, cells per wavelength): a refinement diagonal (both halved), and
+/// off-diagonal points that separate the radial from the angular term of the error model.
+const MINI_MESHES: [(usize, usize); 7] = [(12, 32), (24, 64), (48, 128), (24, 32), (48, 64), (12, 64), (24, 128)];
+const TH_MESHES: [(usize, usize); 7] = [(4, 12), (8, 24), (16, 48), (8, 12), (16, 24), (32, 48), (16, 12)];
+
 fn jobs() -> Vec<Job> {
     let mut out = Vec::new();
-    let cases: [(&str, &str, &str, f64, u32); 8] = [
+    // Kept affordable (about 200 runs of 1 to 5 s on the shared 2-core VM): coarse meshes and
+    // rates, not converged answers.
+    let cases: [(&str, &str, &str, f64, u32); 6] = [
         ("train", "parabolic", "tensile", 2.0, 40),
         ("train", "logarithmic", "compressive", 2.0, 40),
         ("train", "exponential", "tensile", 2.0, 40),
         ("train", "parabolic", "tensile", 3.0, 40),
-        ("train", "logarithmic", "tensile", 1.5, 60),
         ("holdout", "parabolic", "compressive", 2.0, 40),
         ("holdout", "exponential", "compressive", 2.0, 80),
-        ("holdout", "logarithmic", "tensile", 2.0, 40),
     ];
     for (set, potential, sign, ratio, m_max) in cases {
-        for (element, layers, per) in [(Element::Mini, [3usize, 6, 12, 24], [8usize, 16, 32, 64]), (Element::TaylorHood, [2, 4, 8, 16], [6, 12, 24, 48])] {
+        for (element, meshes) in [(Element::Mini, MINI_MESHES), (Element::TaylorHood, TH_MESHES)] {
             for g in [1.0, 6.0] {
-                for &n in &layers {
-                    for &w in &per {
-                        out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: g, domain: "mirror", m_max });
-                    }
+                for &(n, w) in &meshes {
+                    out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: g, domain: "mirror", m_max });
                 }
             }
             // The same meshes on the other domains (a few): the model must not depend on them.
-            for domain in ["periodic", "ring"] {
-                if set != "train" || potential != "parabolic" || ratio != 2.0 {
-                    continue;
-                }
-                for &(n, w) in &[(layers[1], per[1]), (layers[2], per[2])] {
-                    out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: 1.0, domain, m_max });
+            if set == "train" && potential == "parabolic" && ratio == 2.0 {
+                for domain in ["periodic", "ring"] {
+                    for &(n, w) in &meshes[..2] {
+                        out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: 1.0, domain, m_max });
+                    }
                 }
             }
         }
     }
     for ranks in [1, 2] {
-        for (element, sizes) in [(Element::Mini, [8usize, 16, 32, 54, 82]), (Element::TaylorHood, [4, 8, 16, 32, 48])] {
-            for n in sizes {
+        let sizes: [(Element, &[usize]); 2] = if ranks == 1 {
+            [(Element::Mini, &[8, 16, 32, 54, 82]), (Element::TaylorHood, &[4, 8, 16, 32, 48])]
+        } else {
+            [(Element::Mini, &[16, 54, 82]), (Element::TaylorHood, &[8, 32, 48])]
+        };
+        for (element, sizes) in sizes {
+            for &n in sizes {
                 out.push(Job { set: "cost", potential: "parabolic", sign: "tensile", ratio: 2.0, element, ranks, mesh_n: n, per_wavelength: None, grading: 1.0, domain: "ring", m_max: 40 });
-            }
-            for n in [4usize, 16] {
-                out.push(Job { set: "cost", potential: "parabolic", sign: "tensile", ratio: 2.0, element, ranks, mesh_n: n, per_wavelength: Some(16), grading: 1.0, domain: "mirror", m_max: 40 });
             }
         }
     }
     out
 }
 
-fn measure(exe: &str) -> Vec<Run> {
+/// Whether a run (set, element) is in `only`: comma-separated sets and element names
+/// ("cost,taylor-hood"); None selects everything.
+fn selected(only: Option<&str>, set: &str, element: Element) -> bool {
+    only.is_none_or(|o| o.split(',').any(|w| w == set || w == element_name(element)))
+}
+
+fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
     let mut crit: BTreeMap<String, (u32, f64)> = BTreeMap::new();
     let mut runs = Vec::new();
-    let all = jobs();
+    let all: Vec<Job> = jobs().into_iter().filter(|j| selected(only, j.set, j.element)).collect();
     for (i, j) in all.iter().enumerate() {
         let key = format!("{} {} {}", j.potential, j.sign, j.ratio);
         let (m, _) = *crit.entry(key).or_insert_with(|| riccati_critical(j.potential, j.sign, j.ratio, j.m_max));
@@ -308,6 +322,7 @@ fn measure(exe: &str) -> Vec<Run> {
             setup_seconds: num("setup_seconds"),
             memory_mib: num("peak_memory_mib"),
             wall_seconds: wall,
+            cpu_seconds: num("cpu_seconds"),
         };
         if run.dofs != shape.dofs(j.element) {
             eprintln!("note: dofs {} != predicted {} for {:?}", run.dofs, shape.dofs(j.element), args);
@@ -435,7 +450,17 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
         // Costs: from every run of the element (train, holdout, cost) per rank count.
         let mut cost = Vec::new();
         for ranks in [1usize, 2] {
-            let rs: Vec<&Run> = runs.iter().filter(|r| r.element == element && r.ranks == ranks && r.seconds.is_finite() && r.evaluations > 0).collect();
+            // CPU seconds where recorded (the VM's cores are shared: wall time grows with the
+            // neighbours' load, CPU time does not), split into setup and evaluations as the wall
+            // time was.
+            let rs: Vec<Run> = runs
+                .iter()
+                .filter(|r| r.element == element && r.ranks == ranks && r.cpu_seconds.is_finite() && r.seconds > 0.0 && r.evaluations > 0)
+                .map(|r| {
+                    let f = r.cpu_seconds / r.seconds;
+                    Run { seconds: r.cpu_seconds, setup_seconds: r.setup_seconds * f, ..r.clone() }
+                })
+                .collect();
             if rs.len() < 4 {
                 continue;
             }
@@ -503,10 +528,24 @@ fn main() {
         let date = Command::new("date").arg("-u").arg("+%Y-%m-%d").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
         format!("{what} {date} on this project's 2-core Debian 12 VM (shared; {up})")
     };
-    let runs = if mode == "measure" {
+    let runs = if mode == "measure" || mode == "remeasure" {
         let start = load("runs started");
-        let runs = measure(&exe);
-        let mut text = format!("# {start}\n# {}\n{HEADER}\n", load("runs ended"));
+        // remeasure SELECTION: only the selected runs again (e.g. "cost,taylor-hood"), the others
+        // kept from the file.
+        let only = (mode == "remeasure").then(|| std::env::args().nth(2).expect("remeasure SETS_OR_ELEMENTS"));
+        let (kept, note) = match &only {
+            Some(o) => {
+                let text = std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
+                let note: Vec<String> = text.lines().filter(|l| l.starts_with("# ")).map(String::from).collect();
+                let kept = text.lines().filter_map(Run::parse).filter(|r| !selected(Some(o), &r.set, r.element)).collect::<Vec<_>>();
+                (kept, note.join("\n") + "\n")
+            }
+            None => (Vec::new(), String::new()),
+        };
+        let mut runs = kept;
+        runs.extend(measure(&exe, only.as_deref()));
+        let what = only.as_ref().map_or("runs".to_string(), |o| format!("runs of {o}"));
+        let mut text = format!("{note}# {what} {}\n# {}\n{HEADER}\n", start.trim_start_matches("runs "), load(&format!("{what} ended")));
         for r in &runs {
             text += &r.csv();
             text.push('\n');
@@ -517,7 +556,9 @@ fn main() {
         let text = std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
         text.lines().filter_map(Run::parse).collect()
     };
-    let note = std::fs::read_to_string(RUNS).ok().and_then(|t| t.lines().next().map(|l| l.trim_start_matches("# ").to_string())).unwrap_or_default();
+    let note = std::fs::read_to_string(RUNS)
+        .map(|t| t.lines().filter(|l| l.starts_with("# ")).map(|l| l.trim_start_matches("# ")).collect::<Vec<_>>().join("; "))
+        .unwrap_or_default();
     let conv = fit(&runs, &format!("fitted by examples/calibrate_convergence.rs to data/convergence_runs.csv ({} runs; {note})", runs.len()));
     let text = format!(
         "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv: do not edit by hand.\n{}",

@@ -10,6 +10,7 @@ pub mod plan_report;
 pub mod progress;
 pub mod report;
 pub mod table;
+pub mod trade;
 
 /// Failure to write an output.
 #[derive(Debug, thiserror::Error)]

@@ -27,6 +27,7 @@ pub struct Measured {
     pub riccati: bool,
     /// A measured error given directly (Richardson), overriding `alpha / reference - 1`.
     pub error: Option<f64>,
+    /// The FE work's CPU seconds on the busiest rank (its wall seconds where unknown).
     pub seconds: f64,
     pub memory_mib: Option<f64>,
 }
@@ -106,7 +107,7 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
         checks.push(PlanCheck {
             check: "time estimate".into(),
             passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-            detail: format!("measured {:.3} s / estimated {:.3} s = {ratio:.2}", r.seconds, est.seconds),
+            detail: format!("measured {:.3} CPU s / estimated {:.3} s = {ratio:.2}", r.seconds, est.seconds),
         });
         if let Some(mem) = r.memory_mib {
             let ratio = mem / est.memory_mib.max(1e-9);

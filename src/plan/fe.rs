@@ -178,7 +178,8 @@ impl Domain {
 pub struct Estimate {
     /// Relative error of alpha_c against the continuum (Riccati clamped) value.
     pub error: f64,
-    /// Seconds of the FE work (setup, assembly, eigensolves) on `ranks` ranks.
+    /// Seconds of the FE work (setup, assembly, eigensolves) on `ranks` ranks, on cores nobody
+    /// else uses (calibrated on CPU seconds: on shared cores the wall time is longer).
     pub seconds: f64,
     /// Peak resident memory summed over the ranks, MiB.
     pub memory_mib: f64,

@@ -115,7 +115,8 @@ fn measure(
         reference: report.riccati_alpha,
         riccati: report.riccati_alpha.is_some(),
         error: None,
-        seconds: report.seconds,
+        // CPU seconds where known: the estimates are for cores nobody else is using.
+        seconds: report.cpu_seconds.unwrap_or(report.seconds),
         memory_mib: report.peak_memory_mib,
     };
     if report.riccati_alpha.is_none() && plan.fe.mesh.is_none() {

@@ -1,0 +1,206 @@
+//! The speed–accuracy trade of the FE threshold, measured (`scripts/bench-accuracy`): the same
+//! questions (alpha_c of Ro/Ri = 2, outer or inner face clamped) answered by the planner at
+//! several targets (`restube eigen --accuracy`), by uniform whole-ring meshes of both elements,
+//! by Taylor–Hood on a graded mirror sector, and by the Riccati solver (`--accuracy`). Each run:
+//! error against the Riccati clamped value at 1e-12, wall time of the process, peak memory.
+//!
+//! ```text
+//! cargo run --release --example bench_accuracy -- [quick|full] [OUT_DIR]   # default: full docs/figures
+//! ```
+//!
+//! Writes `OUT_DIR/accuracy_trade.csv`, `accuracy_trade.md` (the README's table) and
+//! `accuracy_trade_<potential>_<sign>.png|svg` (Pareto plots), and prints whether each planner
+//! choice is on the Pareto front and its estimates within 3x of the measurement.
+
+use restube::output::trade::{csv, markdown, on_front, pareto, TradeRow};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+struct Question {
+    potential: &'static str,
+    sign: &'static str,
+}
+
+impl Question {
+    fn name(&self) -> String {
+        format!("{} {} Ro/Ri = 2", self.potential, self.sign)
+    }
+
+    fn base(&self) -> Vec<String> {
+        ["--potential", self.potential, "--sign", self.sign, "--ratio", "2", "--m-max", "40", "--format", "json"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+}
+
+fn exe() -> String {
+    std::env::var("RESTUBE").unwrap_or_else(|_| "target/release/restube".into())
+}
+
+/// Runs restube (through mpirun for `eigen`); the JSON and the wall seconds, or None on failure.
+fn run(args: &[String], mpi: bool) -> Option<(Value, f64)> {
+    let t = Instant::now();
+    let out = if mpi {
+        Command::new("mpirun").args(["-n", "1", "--oversubscribe", &exe()]).args(args).env("OMPI_ALLOW_RUN_AS_ROOT", "1").env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1").output()
+    } else {
+        Command::new(exe()).args(args).output()
+    }
+    .ok()?;
+    let wall = t.elapsed().as_secs_f64();
+    // Exit 1 with a JSON report is a missed target: still a measurement.
+    match serde_json::from_slice::<Value>(&out.stdout) {
+        Ok(v) => Some((v, wall)),
+        Err(_) => {
+            eprintln!("failed: {args:?}: {}", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or_default());
+            None
+        }
+    }
+}
+
+/// The Riccati clamped value at 1e-12: the reference of every error here.
+fn reference(q: &Question) -> f64 {
+    let mut a = vec!["threshold".to_string(), "--faces".into(), "clamped".into(), "--accuracy".into(), "1e-12".into()];
+    a.extend(q.base());
+    let (v, _) = run(&a, false).expect("the Riccati reference");
+    v["critical"]["alpha"].as_f64().expect("a threshold")
+}
+
+fn fe_row(q: &Question, strategy: &str, setting: &str, flags: &[&str], alpha_ref: f64) -> Option<TradeRow> {
+    let mut a = vec!["eigen".to_string()];
+    a.extend(q.base());
+    a.extend(flags.iter().map(|s| s.to_string()));
+    let (v, wall) = run(&a, true)?;
+    let alpha = v["alpha"].as_f64()?;
+    let row = TradeRow {
+        problem: q.name(),
+        strategy: strategy.into(),
+        setting: setting.into(),
+        dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
+        error: (alpha / alpha_ref - 1.0).abs(),
+        wall_seconds: wall,
+        peak_memory_mib: v["peak_memory_mib"].as_f64(),
+        estimated_error: v["plan"]["estimated_error"].as_f64(),
+        estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
+        solver_seconds: v["seconds"].as_f64(),
+    };
+    let plan = if strategy == "planner" {
+        format!(" [{} {} layers{} {} cells, {}]", v["plan"]["element"].as_str().unwrap_or("?"), v["plan"]["mesh_n"], v["plan"]["grading"].as_f64().map_or(String::new(), |g| format!(" graded {g}")), v["plan"]["ntheta"], v["plan"]["sector"].as_str().unwrap_or("?"))
+    } else {
+        String::new()
+    };
+    eprintln!("{:<36} {:<28} {:<16} {:>7} unknowns  error {:.2e}  {:.2} s{plan}", row.problem, row.strategy, row.setting, row.dofs, row.error, row.wall_seconds);
+    Some(row)
+}
+
+fn riccati_row(q: &Question, accuracy: &str, alpha_ref: f64) -> Option<TradeRow> {
+    let mut a = vec!["threshold".to_string(), "--faces".into(), "clamped".into(), "--accuracy".into(), accuracy.into()];
+    a.extend(q.base());
+    let (v, wall) = run(&a, false)?;
+    let alpha = v["critical"]["alpha"].as_f64()?;
+    Some(TradeRow {
+        problem: q.name(),
+        strategy: "Riccati (m = 2..40)".into(),
+        setting: format!("accuracy {accuracy}"),
+        dofs: 0,
+        error: (alpha / alpha_ref - 1.0).abs(),
+        wall_seconds: wall,
+        peak_memory_mib: None,
+        estimated_error: None,
+        estimated_seconds: None,
+        solver_seconds: None,
+    })
+}
+
+fn main() {
+    let mode = std::env::args().nth(1).unwrap_or_else(|| "full".into());
+    let dir = PathBuf::from(std::env::args().nth(2).unwrap_or_else(|| "docs/figures".into()));
+    std::fs::create_dir_all(&dir).expect("the output directory");
+    let full = mode == "full";
+    let questions = [
+        Question { potential: "parabolic", sign: "tensile" },
+        Question { potential: "parabolic", sign: "compressive" },
+        Question { potential: "logarithmic", sign: "compressive" },
+        Question { potential: "exponential", sign: "tensile" },
+    ];
+    let targets: &[&str] = if full { &["1e-2", "1e-3", "1e-4"] } else { &["1e-2", "1e-3"] };
+    let mut rows = Vec::new();
+    for (k, q) in questions.iter().enumerate() {
+        if !full && k > 1 {
+            break;
+        }
+        let alpha_ref = reference(q);
+        for t in targets {
+            rows.extend(fe_row(q, "planner", &format!("accuracy {t}"), &["--accuracy", t], alpha_ref));
+        }
+        // Uniform whole rings: what the FE command does without a plan. The finest Mini ring
+        // (mesh-n 82, 2e5 unknowns) only for the first question: the side-by-side at 1e-3.
+        let mini: &[&str] = if k == 0 && full { &["8", "16", "32", "54", "82"] } else { &["8", "16", "32"] };
+        for n in mini {
+            rows.extend(fe_row(q, "uniform Mini ring", &format!("mesh-n {n}"), &["--element", "mini", "--mesh-n", n, "--alpha-rtol", "1e-8"], alpha_ref));
+        }
+        for n in ["4", "8", "16"] {
+            rows.extend(fe_row(q, "uniform Taylor-Hood ring", &format!("mesh-n {n}"), &["--element", "taylor-hood", "--mesh-n", n, "--alpha-rtol", "1e-8"], alpha_ref));
+        }
+        // Taylor–Hood on the mirror sector pi/m, graded 4, at 12 cells per wavelength: layers only.
+        for n in ["4", "8", "16"] {
+            rows.extend(fe_row(q, "Taylor-Hood mirror graded 4", &format!("mesh-n {n}"), &["--element", "taylor-hood", "--mesh-n", n, "--grading", "4", "--mirror", "--alpha-rtol", "1e-8"], alpha_ref));
+        }
+        for a in ["1e-4", "1e-6", "1e-8"] {
+            rows.extend(riccati_row(q, a, alpha_ref));
+        }
+    }
+    let up = Command::new("uptime").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    std::fs::write(dir.join("accuracy_trade.csv"), format!("# scripts/bench-accuracy {mode}, 1 rank; {up}\n{}", csv(&rows))).expect("write the CSV");
+    std::fs::write(dir.join("accuracy_trade.md"), markdown(&rows)).expect("write the table");
+    for q in &questions {
+        let rs: Vec<&TradeRow> = rows.iter().filter(|r| r.problem == q.name()).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let stem = dir.join(format!("accuracy_trade_{}_{}", q.potential, q.sign));
+        match pareto(&stem, &format!("alpha_c of {}: error against wall time", q.name()), &rs) {
+            Ok(files) => eprintln!("wrote {}", files[0].display()),
+            Err(e) => eprintln!("{e}"),
+        }
+    }
+    println!("planner choices (on the Pareto front of FE runs? estimates within 3x?):");
+    for r in rows.iter().filter(|r| r.is_planner()) {
+        let fe: Vec<TradeRow> = rows.iter().filter(|o| !o.strategy.starts_with("Riccati")).cloned().collect();
+        let (ee, es) = (r.estimated_error.unwrap_or(f64::NAN), r.estimated_seconds.unwrap_or(f64::NAN));
+        let se = r.solver_seconds.unwrap_or(f64::NAN);
+        println!(
+            "  {:<36} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), solver {:.2} s (est. {:.2} s, ratio {:.2}), front: {}",
+            r.problem,
+            r.setting,
+            r.error,
+            ee,
+            r.error / ee,
+            se,
+            es,
+            se / es,
+            on_front(&fe, r)
+        );
+    }
+    // The side-by-side: the planner at 1e-3 against the cheapest uniform Mini ring as accurate.
+    for q in &questions {
+        let p = rows.iter().find(|r| r.problem == q.name() && r.setting == "accuracy 1e-3" && r.is_planner());
+        let u = rows.iter().filter(|r| r.problem == q.name() && r.strategy == "uniform Mini ring" && p.is_some_and(|p| r.error <= p.error.max(1e-3))).min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
+        if let (Some(p), Some(u)) = (p, u) {
+            println!(
+                "side by side, {}: planner {:.2e} in {:.2} s ({} unknowns) vs uniform Mini ring {} {:.2e} in {:.2} s ({} unknowns): {:.1}x faster",
+                q.name(),
+                p.error,
+                p.wall_seconds,
+                p.dofs,
+                u.setting,
+                u.error,
+                u.wall_seconds,
+                u.dofs,
+                u.wall_seconds / p.wall_seconds
+            );
+        }
+    }
+}
