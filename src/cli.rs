@@ -1085,8 +1085,42 @@ pub fn run_command(
         files.extend(f);
         failures += n;
     }
+    if let Some(pr) = &scene.profiles {
+        let (t, f) = profiles_scene(&scene, pr, &dir)?;
+        text += &t;
+        files.extend(f);
+    }
     text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
     complete_or(text, failures)
+}
+
+/// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.
+fn profiles_scene(
+    scene: &Scene,
+    pr: &crate::scene::ProfilesSpec,
+    dir: &Path,
+) -> Result<(String, Vec<PathBuf>), AppError> {
+    let profiles: Vec<_> = scene
+        .potential
+        .to_vec()
+        .iter()
+        .map(|p| {
+            let pts = crate::model::stress_profile(p, &scene.tube, pr.alpha, pr.points);
+            crate::output::profiles::StressProfile {
+                potential: p.name(),
+                r: pts.iter().map(|x| x.0).collect(),
+                tau_rr: pts.iter().map(|x| x.1).collect(),
+                tau_tt: pts.iter().map(|x| x.2).collect(),
+            }
+        })
+        .collect();
+    let title = format!(
+        "residual stresses through the wall, Ri = {}, Ro = {}",
+        fmt_num(scene.tube.r_inner),
+        fmt_num(scene.tube.r_outer)
+    );
+    let files = crate::output::profiles::write(&dir.join("stress_profiles"), &title, &profiles)?;
+    Ok((format!("\nstress profiles tau_RR, tau_TT / (alpha mu) of {} potential(s), {} radii\n", profiles.len(), pr.points), files))
 }
 
 /// `restube plan SCENE`: the model of each computation of the scene, why, and its estimated

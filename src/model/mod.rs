@@ -14,7 +14,7 @@ pub use error::{fmt_num, ModelError};
 pub use expression::UserPotential;
 pub use material::{neo_hookean_energy, MaterialPoint};
 pub use potential::{Potential, PotentialValues};
-pub use residual_stress::LocalStress;
+pub use residual_stress::{stress_profile, LocalStress};
 pub use tube::Tube;
 
 /// Biot's surface instability of the plane-strain incompressible neo-Hookean half-space: wrinkles

@@ -16,6 +16,21 @@ pub struct LocalStress {
     pub d_tt: f64,
 }
 
+/// The residual stresses through the wall at `points` equally spaced radii, normalised by
+/// alpha mu: `(R, tau_RR / (alpha mu), tau_TT / (alpha mu))` with tau_RR = f/R, tau_TT = f'
+/// (linear in alpha, so the normalised profile is alpha's for any alpha != 0).
+pub fn stress_profile(potential: &super::Potential, tube: &super::Tube, alpha: f64, points: usize) -> Vec<(f64, f64, f64)> {
+    let n = points.max(2);
+    let scale = alpha * tube.mu;
+    (0..n)
+        .map(|i| {
+            let r = tube.r_inner + (tube.r_outer - tube.r_inner) * i as f64 / (n - 1) as f64;
+            let v = potential.eval(tube, alpha, r);
+            (r, v.f / r / scale, v.df / scale)
+        })
+        .collect()
+}
+
 impl LocalStress {
     /// From the potential at radius `r` (tau_RR = f/R, tau_TT = f').
     #[inline]

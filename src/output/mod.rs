@@ -7,6 +7,7 @@ pub mod eigen_report;
 pub mod fields;
 pub mod figures;
 pub mod plan_report;
+pub mod profiles;
 pub mod progress;
 pub mod report;
 pub mod table;

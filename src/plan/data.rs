@@ -26,15 +26,22 @@ pub struct Convergence {
 /// The error model and costs of one element.
 ///
 /// Error of alpha_c (relative, against the Riccati clamped value):
-/// `e = constant * (sum_layers W_l (m h_l / R_l)^order + angular * (m dTheta)^order)`, with
+/// `e = constant m^m_exponent (sum_layers W_l (m h_l / R_l)^order + angular (m dTheta)^angular_order)`, with
 /// `W_l` the share of the critical mode's energy in radial layer l (of thickness h_l at mean
 /// radius R_l) and dTheta the angular cell ([`super::fe::ModeProfile`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ElementData {
+    /// The radial order (Mini ~ 2, Taylor–Hood ~ 4).
     pub order: f64,
     pub constant: f64,
     pub angular: f64,
+    /// The angular order (the cells along Theta are fitted apart from the layers).
+    pub angular_order: f64,
+    /// The error's own dependence on m beyond the cell sizes in units of R/m (fitted over
+    /// m = 5..51; 0 = none).
+    #[serde(default)]
+    pub m_exponent: f64,
     /// The largest factor between a calibration run's measured error and its estimate (either
     /// way): the estimate's spread on the calibration set.
     pub scatter: f64,
@@ -111,7 +118,7 @@ impl Convergence {
     pub fn parse(text: &str) -> Result<Convergence, PlanError> {
         let c: Convergence = toml::from_str(text).map_err(|e| PlanError::Data(e.to_string()))?;
         for (name, e) in [("mini", &c.mini), ("taylor_hood", &c.taylor_hood)] {
-            let ok = e.order > 0.0 && e.constant > 0.0 && e.angular >= 0.0 && e.scatter >= 1.0 && !e.cost.is_empty();
+            let ok = e.order > 0.0 && e.angular_order > 0.0 && e.constant > 0.0 && e.angular >= 0.0 && e.scatter >= 1.0 && !e.cost.is_empty();
             if !ok || e.cost.iter().any(|c| c.ranks == 0) {
                 return Err(PlanError::Data(format!("[{name}]: order, constant > 0, angular >= 0, scatter >= 1 and a [[{name}.cost]] per rank count")));
             }
@@ -128,6 +135,11 @@ impl Convergence {
 }
 
 impl ElementData {
+    /// `constant m^m_exponent`: the error model's factor for mode m.
+    pub fn scale(&self, m: u32) -> f64 {
+        self.constant * f64::from(m.max(1)).powf(self.m_exponent)
+    }
+
     /// The cost data for `ranks` ranks: the measured count, else the largest one measured below
     /// it (and whether it is an extrapolation).
     pub fn cost(&self, ranks: usize) -> (&CostData, bool) {

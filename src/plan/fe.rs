@@ -5,7 +5,7 @@
 //! **Error.** The FE threshold of mode m converges from above; its relative error is estimated as
 //!
 //! ```text
-//! e = C ( sum_l W_l (m h_l / R_l)^p  +  c_theta (m dTheta)^p )
+//! e = C ( sum_l W_l (m h_l / R_l)^p  +  c_theta (m dTheta)^q )
 //! ```
 //!
 //! with W_l the share of the Riccati mode's energy density `(U'^2 + V'^2 + m^2 (U^2 + V^2)/R^2) R`
@@ -13,7 +13,7 @@
 //! varies on the length R/m in both directions, so `m h / R` and `m dTheta` are the cell sizes in
 //! units of the mode's own scale, and the energy weights say where in the wall resolution matters
 //! (a high-m mode lives in a boundary layer on the wrinkling face: grading pays there). p, C and
-//! c_theta are per element (Mini p ~ 2, Taylor–Hood p ~ 4), fitted to FE runs against the Riccati
+//! q, c_theta are per element (Mini p ~ 2, Taylor–Hood p ~ 4), fitted to FE runs against the Riccati
 //! clamped value (`scripts/calibrate-convergence`).
 //!
 //! **Cost.** The unknowns N follow from the mesh exactly; seconds = setup(N) + n_eval x
@@ -271,7 +271,7 @@ pub fn evaluations(error: f64, rtol: f64) -> usize {
 pub fn error_of(profile: &ModeProfile, shape: &MeshShape, data: &ElementData) -> f64 {
     let m = f64::from(profile.m);
     let dtheta = shape.domain.span() / shape.ntheta as f64;
-    data.constant * (profile.radial_term(&shape.radii, data.order) + data.angular * (m * dtheta).powf(data.order))
+    data.scale(profile.m) * (profile.radial_term(&shape.radii, data.order) + data.angular * (m * dtheta).powf(data.angular_order))
 }
 
 /// The estimate of `fe` (generated mesh) for `profile`, on `ranks` ranks.
@@ -358,14 +358,14 @@ pub fn candidates(profile: &ModeProfile, accuracy: f64, c: &Constraints, conv: &
             for nr in 2..=400usize {
                 let base = FeSpec { element, mesh_n: nr, grading: (g > 1.0).then_some(g), alpha_rtol: rtol, ..FeSpec::default() };
                 let Ok(ring) = MeshShape::of(&base, profile.r_inner, profile.r_outer, profile.wrinkling_face) else { continue };
-                let radial = data.constant * profile.radial_term(&ring.radii, data.order);
+                let radial = data.scale(m) * profile.radial_term(&ring.radii, data.order);
                 if radial >= goal {
                     continue;
                 }
                 for (slot, &domain) in best.iter_mut().zip(&doms) {
                     // The fewest angular cells for the rest of the budget: c C (m dTheta)^p <= goal - radial.
-                    let left = (goal - radial) / (data.constant * data.angular.max(1e-300));
-                    let dtheta = left.powf(1.0 / data.order) / f64::from(m);
+                    let left = (goal - radial) / (data.scale(m) * data.angular.max(1e-300));
+                    let dtheta = left.powf(1.0 / data.angular_order) / f64::from(m);
                     let span = domain.span();
                     // At least 4 cells per wavelength (the calibrated range starts above), even on
                     // the ring and the mirror sector (a symmetric mesh, as the modes are).
