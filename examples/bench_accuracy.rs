@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! cargo run --release --example bench_accuracy -- [quick|full] [OUT_DIR]   # default: full docs/figures
+//! cargo run --release --example bench_accuracy -- replot [OUT_DIR]          # from its CSV again
 //! ```
 //!
 //! Writes `OUT_DIR/accuracy_trade.csv`, `accuracy_trade.md` (the README's table) and
@@ -127,8 +128,15 @@ fn main() {
     ];
     let targets: &[&str] = if full { &["1e-2", "1e-3", "1e-4"] } else { &["1e-2", "1e-3"] };
     let mut rows = Vec::new();
+    let csv_path = dir.join("accuracy_trade.csv");
+    let mut header = String::new();
+    if mode == "replot" {
+        let text = std::fs::read_to_string(&csv_path).expect("accuracy_trade.csv (run the bench first)");
+        header = text.lines().next().unwrap_or_default().to_string() + "\n";
+        rows = text.lines().filter_map(TradeRow::parse).collect();
+    }
     for (k, q) in questions.iter().enumerate() {
-        if !full && k > 1 {
+        if mode == "replot" || (!full && k > 1) {
             break;
         }
         let alpha_ref = reference(q);
@@ -153,7 +161,10 @@ fn main() {
         }
     }
     let up = Command::new("uptime").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
-    std::fs::write(dir.join("accuracy_trade.csv"), format!("# scripts/bench-accuracy {mode}, 1 rank; {up}\n{}", csv(&rows))).expect("write the CSV");
+    if mode != "replot" {
+        header = format!("# scripts/bench-accuracy {mode}, 1 rank; {up}\n");
+    }
+    std::fs::write(&csv_path, format!("{header}{}", csv(&rows))).expect("write the CSV");
     std::fs::write(dir.join("accuracy_trade.md"), markdown(&rows)).expect("write the table");
     for q in &questions {
         let rs: Vec<&TradeRow> = rows.iter().filter(|r| r.problem == q.name()).collect();
@@ -161,7 +172,7 @@ fn main() {
             continue;
         }
         let stem = dir.join(format!("accuracy_trade_{}_{}", q.potential, q.sign));
-        match pareto(&stem, &format!("alpha_c of {}: error against wall time", q.name()), &rs) {
+        match pareto(&stem, &format!("alpha_c of {}: error against time", q.name()), &rs) {
             Ok(files) => eprintln!("wrote {}", files[0].display()),
             Err(e) => eprintln!("{e}"),
         }
@@ -172,7 +183,7 @@ fn main() {
         let (ee, es) = (r.estimated_error.unwrap_or(f64::NAN), r.estimated_seconds.unwrap_or(f64::NAN));
         let se = r.solver_seconds.unwrap_or(f64::NAN);
         println!(
-            "  {:<36} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), solver {:.2} s (est. {:.2} s, ratio {:.2}), front: {}",
+            "  {:<36} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), FE {:.2} s wall (est. {:.2} s on idle cores, ratio {:.2}), front: {}",
             r.problem,
             r.setting,
             r.error,
@@ -184,21 +195,26 @@ fn main() {
             on_front(&fe, r)
         );
     }
-    // The side-by-side: the planner at 1e-3 against the cheapest uniform Mini ring as accurate.
+    // The side-by-side: the most accurate uniform Mini ring against the cheapest planner choice
+    // at least as accurate, in one run.
     for q in &questions {
-        let p = rows.iter().find(|r| r.problem == q.name() && r.setting == "accuracy 1e-3" && r.is_planner());
-        let u = rows.iter().filter(|r| r.problem == q.name() && r.strategy == "uniform Mini ring" && p.is_some_and(|p| r.error <= p.error.max(1e-3))).min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
+        let u = rows.iter().filter(|r| r.problem == q.name() && r.strategy == "uniform Mini ring").min_by(|a, b| a.error.total_cmp(&b.error));
+        let p = u.and_then(|u| rows.iter().filter(|r| r.problem == q.name() && r.is_planner() && r.error <= u.error).min_by(|a, b| a.seconds().total_cmp(&b.seconds())));
         if let (Some(p), Some(u)) = (p, u) {
             println!(
-                "side by side, {}: planner {:.2e} in {:.2} s ({} unknowns) vs uniform Mini ring {} {:.2e} in {:.2} s ({} unknowns): {:.1}x faster",
+                "side by side, {}: uniform Mini ring {} {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns) vs planner ({}) {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns): {:.0}x less FE time, {:.1}x less wall time",
                 q.name(),
-                p.error,
-                p.wall_seconds,
-                p.dofs,
                 u.setting,
                 u.error,
+                u.seconds(),
                 u.wall_seconds,
                 u.dofs,
+                p.setting,
+                p.error,
+                p.seconds(),
+                p.wall_seconds,
+                p.dofs,
+                u.seconds() / p.seconds(),
                 u.wall_seconds / p.wall_seconds
             );
         }

@@ -35,6 +35,33 @@ impl TradeRow {
     pub fn is_planner(&self) -> bool {
         self.strategy == "planner"
     }
+
+    /// The time the trade is drawn against: the solver's own seconds (the FE work), else the
+    /// process's wall time (Riccati: milliseconds, the process start included).
+    pub fn seconds(&self) -> f64 {
+        self.solver_seconds.unwrap_or(self.wall_seconds)
+    }
+
+    /// A row of [`csv`] (None for a header, a comment or a malformed line).
+    pub fn parse(line: &str) -> Option<TradeRow> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 10 || line.starts_with('#') || f[0] == "problem" {
+            return None;
+        }
+        let opt = |x: &str| x.parse::<f64>().ok();
+        Some(TradeRow {
+            problem: f[0].into(),
+            strategy: f[1].into(),
+            setting: f[2].into(),
+            dofs: f[3].parse().ok()?,
+            error: f[4].parse().ok()?,
+            wall_seconds: f[5].parse().ok()?,
+            peak_memory_mib: opt(f[6]),
+            estimated_error: opt(f[7]),
+            estimated_seconds: opt(f[8]),
+            solver_seconds: opt(f[9]),
+        })
+    }
 }
 
 fn opt(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
@@ -64,16 +91,17 @@ pub fn csv(rows: &[TradeRow]) -> String {
 
 /// A Markdown table of `rows` (planner rows in bold).
 pub fn markdown(rows: &[TradeRow]) -> String {
-    let mut t = "| problem | strategy | setting | unknowns | error | wall s | peak MiB | est. error | est. s |\n|---|---|---|---:|---:|---:|---:|---:|---:|\n".to_string();
+    let mut t = "| problem | strategy | setting | unknowns | error | FE s | wall s | peak MiB | est. error | est. s |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n".to_string();
     for r in rows {
         let b = if r.is_planner() { "**" } else { "" };
         t += &format!(
-            "| {} | {b}{}{b} | {} | {} | {:.1e} | {:.2} | {} | {} | {} |\n",
+            "| {} | {b}{}{b} | {} | {} | {:.1e} | {} | {:.2} | {} | {} | {} |\n",
             r.problem,
             r.strategy,
             r.setting,
             r.dofs,
             r.error,
+            opt(r.solver_seconds, |v| format!("{v:.2}")),
             r.wall_seconds,
             opt(r.peak_memory_mib, |v| format!("{v:.0}")),
             opt(r.estimated_error, |v| format!("{v:.1e}")),
@@ -100,7 +128,7 @@ const COLOURS: [RGBColor; 6] = [
 impl Figure for ParetoDraw<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let pts: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.wall_seconds.max(1e-3), r.error.max(1e-12))).collect();
+        let pts: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.seconds().max(1e-3), r.error.max(1e-12))).collect();
         let (t0, t1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
         let (e0, e1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
         let (t0, t1, e0, e1) = (t0 / 1.5, t1 * 1.5, e0 / 3.0, e1 * 3.0);
@@ -113,7 +141,7 @@ impl Figure for ParetoDraw<'_> {
             .map_err(e)?;
         chart
             .configure_mesh()
-            .x_desc("wall time, s (log)")
+            .x_desc("seconds of the FE work (Riccati: the whole process), log")
             .y_desc("relative error of alpha_c (log)")
             .x_label_formatter(&|v| super::report::fmt_sig(*v, 2, false))
             .y_label_formatter(&|v| format!("{v:.0e}"))
@@ -132,13 +160,13 @@ impl Figure for ParetoDraw<'_> {
                 .rows
                 .iter()
                 .filter(|r| r.strategy == *s)
-                .map(|r| (r.wall_seconds.max(1e-3), r.error.max(1e-12)))
+                .map(|r| (r.seconds().max(1e-3), r.error.max(1e-12)))
                 .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
             chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2))).map_err(e)?.label(*s).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
             chart.draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(e)?;
         }
-        let planner: Vec<(f64, f64)> = self.rows.iter().filter(|r| r.is_planner()).map(|r| (r.wall_seconds.max(1e-3), r.error.max(1e-12))).collect();
+        let planner: Vec<(f64, f64)> = self.rows.iter().filter(|r| r.is_planner()).map(|r| (r.seconds().max(1e-3), r.error.max(1e-12))).collect();
         if !planner.is_empty() {
             let red = RGBColor(200, 30, 30);
             chart
@@ -167,11 +195,12 @@ pub fn pareto(stem: &Path, title: &str, rows: &[&TradeRow]) -> Result<Vec<PathBu
     both(stem, (900, 640), &ParetoDraw { title, rows })
 }
 
-/// The rows on the Pareto front of their problem: no other row is both faster and more accurate.
+/// The rows on the Pareto front of their problem: no other row is both faster
+/// ([`TradeRow::seconds`]) and more accurate.
 pub fn on_front(rows: &[TradeRow], r: &TradeRow) -> bool {
     !rows
         .iter()
-        .any(|o| o.problem == r.problem && o.wall_seconds < r.wall_seconds && o.error < r.error)
+        .any(|o| o.problem == r.problem && o.seconds() < r.seconds() && o.error < r.error)
 }
 
 #[cfg(test)]
@@ -200,5 +229,8 @@ mod tests {
         assert_eq!(front, [true, false, false, true]);
         assert_eq!(csv(&rows).lines().count(), 5);
         assert!(markdown(&rows).contains("**planner**"));
+        let back: Vec<TradeRow> = csv(&rows).lines().filter_map(TradeRow::parse).collect();
+        assert_eq!(back.len(), rows.len());
+        assert_eq!(back[3].strategy, "planner");
     }
 }
