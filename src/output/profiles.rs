@@ -2,7 +2,7 @@
 //! purple) and tau_TT = f' (dashed blue), normalised by alpha mu, one panel per potential; and
 //! their CSV.
 
-use super::figures::{both, Figure};
+use super::figures::{both, legend_at, Figure};
 use super::OutputError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -71,14 +71,7 @@ impl Figure for ProfilesDraw<'_> {
                 .map_err(e)?
                 .label("tau_TT (hoop)")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.8))
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(|x| x.to_string())?;
+            legend_at(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
         Ok(())
     }

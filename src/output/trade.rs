@@ -3,7 +3,7 @@
 //! Markdown table, and a Pareto plot (error against time, log–log, one curve per strategy, the
 //! planner's choices marked).
 
-use super::figures::{both, fig_err, Figure};
+use super::figures::{both, fig_err, legend_at, Figure};
 use super::OutputError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -175,14 +175,7 @@ impl Figure for ParetoDraw<'_> {
                 .label("planner (restube eigen --accuracy)")
                 .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(3)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(|x| x.to_string())?;
+        legend_at(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     }
 }
