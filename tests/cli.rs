@@ -330,12 +330,14 @@ fn the_shipped_scene_files_are_valid_and_run() {
         let scene =
             restube::scene::Scene::from_file(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
         assert!(scene.name.is_some(), "{path:?} has no name");
+        // A few wavenumbers from the scene's first (fig. 2b starts at m = 20).
+        let m_max = (scene.modes.bounds().unwrap().0 + 4).to_string();
         let out = restube(&[
             "threshold",
             "--scene",
             path.to_str().unwrap(),
             "--m-max",
-            "6",
+            &m_max,
             "--format",
             "json",
         ]);

@@ -80,9 +80,11 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
         passed: mode_ok,
         detail: if sector {
             format!(
-                "the sector's FE mode m = {} {} the ring's critical mode by the Riccati scan over all m (m = {}{})",
+                "the sector's FE mode m = {} {} the ring's critical mode by the Riccati scan over m = {}..{} (m = {}{})",
                 r.m,
                 if r.m == plan.critical_m { "is" } else { "is NOT" },
+                plan.scanned.0,
+                plan.scanned.1,
                 plan.critical_m,
                 if plan.critical_at_edge { ", the largest scanned" } else { "" }
             )

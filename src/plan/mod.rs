@@ -79,6 +79,8 @@ pub struct FePlan {
     pub critical_alpha: f64,
     /// The critical m is the largest scanned (a larger m_max may find a lower threshold).
     pub critical_at_edge: bool,
+    /// The m range of the Riccati scan (the scene's).
+    pub scanned: (u32, u32),
     /// The next-lowest Riccati mode and |alpha_next / alpha_c - 1|.
     pub runner_up: Option<(u32, f64)>,
     /// The best model of each (element, domain) considered, and the uniform Mini ring.
@@ -200,7 +202,7 @@ pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, rank
         if let Some(u) = uniform {
             alternatives.push(Alternative { label: "uniform Mini, whole ring (the unplanned default)".into(), fe: u.fe, estimate: u.estimate });
         }
-        why.extend(explain(&best, &alternatives, target, m, &profile));
+        why.extend(explain(&best, &alternatives, target, (m, m_min, m_max), &profile));
         (best.fe, Some(best.estimate))
     } else {
         let estimate = match fe::estimate(&profile, &fe, conv, ranks) {
@@ -250,6 +252,7 @@ pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, rank
         critical_m: critical.0,
         critical_alpha: critical.1,
         critical_at_edge: at_edge,
+        scanned: (m_min, m_max),
         runner_up,
         alternatives,
         why,
@@ -311,7 +314,9 @@ pub fn element_label(e: Element) -> &'static str {
     }
 }
 
-fn explain(best: &Candidate, alts: &[Alternative], target: f64, m: u32, profile: &ModeProfile) -> Vec<String> {
+/// The plan's reasons; `scan` is (m, the scanned m range).
+fn explain(best: &Candidate, alts: &[Alternative], target: f64, scan: (u32, u32, u32), profile: &ModeProfile) -> Vec<String> {
+    let (m, m_min, m_max) = scan;
     let mut why = Vec::new();
     let e = &best.estimate;
     why.push(format!(
@@ -325,10 +330,10 @@ fn explain(best: &Candidate, alts: &[Alternative], target: f64, m: u32, profile:
     ));
     match Domain::of(&best.fe) {
         Domain::Mirror(_) => why.push(format!(
-            "domain: the mirror sector pi/{m} holds the reflection-symmetric mode cos {m} Theta and its multiples only (a simple eigenvalue, 1/{} of the ring): allowed because the Riccati scan over all m makes m = {m} the critical mode",
+            "domain: the mirror sector pi/{m} holds the reflection-symmetric mode cos {m} Theta and its multiples only (a simple eigenvalue, 1/{} of the ring): allowed because the Riccati scan over m = {m_min}..{m_max} makes m = {m} the critical mode",
             2 * m
         )),
-        Domain::Periodic(k) => why.push(format!("domain: the periodic sector 2pi/{k} holds m = {k}, {}, ... only: allowed because the Riccati scan over all m makes m = {m} the critical mode", 2 * k)),
+        Domain::Periodic(k) => why.push(format!("domain: the periodic sector 2pi/{k} holds m = {k}, {}, ... only: allowed because the Riccati scan over m = {m_min}..{m_max} makes m = {m} the critical mode", 2 * k)),
         Domain::Ring => why.push("domain: the whole ring (the FE model finds its own critical m)".into()),
     }
     if let Some(g) = best.fe.grading {
