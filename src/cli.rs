@@ -35,6 +35,11 @@ pub enum AppError {
     Eigen(crate::eigen::EigenError),
     #[error(transparent)]
     Continuation(crate::continuation::ContinuationError),
+    /// The command ran but missed the accuracy asked: `output` is still printed (exit code 1).
+    #[error("{message}")]
+    Missed { output: String, message: String },
+    #[error(transparent)]
+    Plan(crate::plan::PlanError),
     /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
     #[error("")]
     Quiet(u8),
@@ -63,6 +68,16 @@ impl From<crate::continuation::ContinuationError> for AppError {
             AppError::Input(e.to_string())
         } else {
             AppError::Continuation(e)
+        }
+    }
+}
+
+impl From<crate::plan::PlanError> for AppError {
+    fn from(e: crate::plan::PlanError) -> Self {
+        match e {
+            crate::plan::PlanError::Eigen(e) => e.into(),
+            e if e.is_input() => AppError::Input(e.to_string()),
+            e => AppError::Plan(e),
         }
     }
 }
@@ -268,6 +283,25 @@ impl BuckleOverrides {
 }
 
 impl FeOverrides {
+    /// Records the FE flags given as explicit `[fe]` keys (the planner leaves them alone).
+    fn record(&self, given: &mut crate::scene::Given) {
+        let keys = [
+            ("element", self.element.is_some()),
+            ("mesh_n", self.mesh_n.is_some()),
+            ("ntheta", self.ntheta.is_some()),
+            ("mesh", self.mesh.is_some()),
+            ("grading", self.grading.is_some()),
+            ("sector", self.sector.is_some()),
+            ("mirror", self.mirror),
+            ("alpha_rtol", self.alpha_rtol.is_some()),
+            ("verify", self.verify.is_some()),
+            ("penalty", self.penalty.is_some()),
+        ];
+        for (key, _) in keys.iter().filter(|k| k.1) {
+            given.give_fe(key);
+        }
+    }
+
     fn apply(&self, fe: &mut FeSpec) {
         if let Some(e) = self.element {
             fe.element = e;
@@ -336,6 +370,8 @@ impl Overrides {
                 out: None,
                 fe: Default::default(),
                 buckle: Default::default(),
+                profiles: None,
+                given: Default::default(),
             },
         };
         for (name, v) in [
@@ -413,6 +449,7 @@ impl Overrides {
         }
         if let Some(a) = self.accuracy {
             scene.accuracy = a;
+            scene.given.accuracy = true;
         }
         if let Some(r) = &self.ratios {
             scene.sweep = Some(SweepSpec { ratios: r.clone() });
@@ -425,6 +462,7 @@ impl Overrides {
         check_finite("penalty", self.fe.penalty)?;
         check_finite("alpha-rtol", self.fe.alpha_rtol)?;
         self.fe.apply(&mut scene.fe);
+        self.fe.record(&mut scene.given);
         scene.validate()?;
         Ok(scene)
     }
@@ -1091,8 +1129,54 @@ pub fn run_command(
         files.extend(f);
         failures += n;
     }
+    if let Some(pr) = &scene.profiles {
+        let (t, f) = profiles_scene(&scene, pr, &dir)?;
+        text += &t;
+        files.extend(f);
+    }
     text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
     complete_or(text, failures)
+}
+
+/// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.
+fn profiles_scene(
+    scene: &Scene,
+    pr: &crate::scene::ProfilesSpec,
+    dir: &Path,
+) -> Result<(String, Vec<PathBuf>), AppError> {
+    let profiles: Vec<_> = scene
+        .potential
+        .to_vec()
+        .iter()
+        .map(|p| {
+            let pts = crate::model::stress_profile(p, &scene.tube, pr.alpha, pr.points);
+            crate::output::profiles::StressProfile {
+                potential: p.name(),
+                r: pts.iter().map(|x| x.0).collect(),
+                tau_rr: pts.iter().map(|x| x.1).collect(),
+                tau_tt: pts.iter().map(|x| x.2).collect(),
+            }
+        })
+        .collect();
+    let title = format!(
+        "residual stresses through the wall, Ri = {}, Ro = {}",
+        fmt_num(scene.tube.r_inner),
+        fmt_num(scene.tube.r_outer)
+    );
+    let files = crate::output::profiles::write(&dir.join("stress_profiles"), &title, &profiles)?;
+    Ok((format!("\nstress profiles tau_RR, tau_TT / (alpha mu) of {} potential(s), {} radii\n", profiles.len(), pr.points), files))
+}
+
+/// `restube plan SCENE`: the model of each computation of the scene, why, and its estimated
+/// error, time and memory (`crate::plan::scene`). Serial; `ranks` is what the FE estimates are for.
+pub fn plan_command(scene_path: &Path, ranks: usize, accuracy: Option<f64>, json: bool) -> Result<String, AppError> {
+    let o = Overrides { scene: Some(scene_path.to_path_buf()), accuracy, ..Overrides::default() };
+    let scene = o.scene()?;
+    if ranks == 0 {
+        return Err(AppError::Input("--ranks must be at least 1".into()));
+    }
+    let report = crate::plan::scene::plan_scene(&scene, Some(scene_path), ranks, MAX_FE_DOFS)?;
+    Ok(if json { serde_json::to_string_pretty(&report).map_err(|e| AppError::Input(e.to_string()))? + "\n" } else { report.to_text() })
 }
 
 /// `restube eigen`: the FE threshold of every (potential, sign) of the scene by SLEPc, beside the
@@ -1109,6 +1193,7 @@ pub fn eigen_command(
         petsc_options,
         json,
         |r: &crate::output::eigen_report::EigenReport| r.to_text(),
+        crate::plan::check::missed_or,
         |petsc| eigen_reports(petsc, o),
     )
 }
@@ -1116,11 +1201,13 @@ pub fn eigen_command(
 /// An MPI command's frame: PETSc (and MPI) initialised with `petsc_options` (checked first),
 /// `body` on every rank, its reports as JSON (one object, or an array) or text, the PETSc options
 /// PETSc never read warned about, and the failure protocol ([`on_all_ranks`],
-/// [`finish_on_all_ranks`]): rank 0 prints, the other ranks return an empty text.
+/// [`finish_on_all_ranks`]): rank 0 prints, the other ranks return an empty text. `verdict`
+/// turns the printed output and the reports into the command's result (e.g. a missed accuracy).
 fn mpi_command<R: serde::Serialize>(
     petsc_options: &[String],
     json: bool,
     text: impl Fn(&R) -> String,
+    verdict: impl Fn(String, &[R]) -> Result<String, AppError>,
     body: impl FnOnce(&crate::petsc::Petsc) -> Result<Vec<R>, AppError>,
 ) -> Result<String, AppError> {
     let petsc =
@@ -1129,16 +1216,17 @@ fn mpi_command<R: serde::Serialize>(
     let result = check_petsc_options(petsc_options)
         .and_then(|()| body(&petsc))
         .and_then(|reports| {
-            if json {
+            let output = if json {
                 let v = if reports.len() == 1 {
                     serde_json::to_string_pretty(&reports[0])
                 } else {
                     serde_json::to_string_pretty(&reports)
                 };
-                Ok(v.map_err(|e| AppError::Input(e.to_string()))? + "\n")
+                v.map_err(|e| AppError::Input(e.to_string()))? + "\n"
             } else {
-                Ok(reports.iter().map(&text).collect::<Vec<_>>().join("\n"))
-            }
+                reports.iter().map(&text).collect::<Vec<_>>().join("\n")
+            };
+            verdict(output, &reports)
         });
     let result = on_all_ranks(&petsc, result);
     if result.is_ok() && root {
@@ -1156,6 +1244,11 @@ pub fn report_error(e: &AppError) {
             print!("{output}");
             let _ = std::io::stdout().flush();
             eprintln!("warning: {failures} wavenumber(s) could not be computed; their reasons are in the output (exit code 1)");
+        }
+        AppError::Missed { output, message } => {
+            print!("{output}");
+            let _ = std::io::stdout().flush();
+            eprintln!("warning: {message} (exit code 1)");
         }
         AppError::Quiet(_) => {}
         e => eprintln!("error: {e}"),
@@ -1241,9 +1334,22 @@ fn eigen_reports(
             ..p
         };
         // Rank 0 writes the files: agree before the next (collective) problem.
-        let report =
-            crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref());
-        reports.push(on_all_ranks(petsc, report.map_err(AppError::from))?);
+        let report = if scene.given.accuracy {
+            crate::plan::run::planned_report(
+                petsc,
+                &p,
+                &scene,
+                m_min,
+                m_max,
+                dir.as_deref(),
+                MAX_FE_DOFS,
+            )
+            .map_err(AppError::from)
+        } else {
+            crate::eigen::run::threshold_report(petsc, &p, &scene, m_min, m_max, dir.as_deref())
+                .map_err(AppError::from)
+        };
+        reports.push(on_all_ranks(petsc, report)?);
         progress.step();
     }
     progress.finish();
@@ -1266,6 +1372,7 @@ pub fn buckle_command(
         petsc_options,
         json,
         |r: &crate::output::buckle_report::BuckleReport| r.to_text(),
+        |output, _| Ok(output),
         |petsc| buckle_reports(petsc, o, b, resume, progress),
     )
 }

@@ -17,5 +17,6 @@ pub mod mesh;
 pub mod model;
 pub mod output;
 pub mod petsc;
+pub mod plan;
 pub mod scene;
 pub mod stability;

@@ -6,9 +6,12 @@ pub mod buckle_report;
 pub mod eigen_report;
 pub mod fields;
 pub mod figures;
+pub mod plan_report;
+pub mod profiles;
 pub mod progress;
 pub mod report;
 pub mod table;
+pub mod trade;
 
 /// Failure to write an output.
 #[derive(Debug, thiserror::Error)]
