@@ -30,10 +30,21 @@ impl Question {
     }
 
     fn base(&self) -> Vec<String> {
-        ["--potential", self.potential, "--sign", self.sign, "--ratio", "2", "--m-max", "40", "--format", "json"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+        [
+            "--potential",
+            self.potential,
+            "--sign",
+            self.sign,
+            "--ratio",
+            "2",
+            "--m-max",
+            "40",
+            "--format",
+            "json",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     }
 }
 
@@ -45,7 +56,12 @@ fn exe() -> String {
 fn run(args: &[String], mpi: bool) -> Option<(Value, f64)> {
     let t = Instant::now();
     let out = if mpi {
-        Command::new("mpirun").args(["-n", "1", "--oversubscribe", &exe()]).args(args).env("OMPI_ALLOW_RUN_AS_ROOT", "1").env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1").output()
+        Command::new("mpirun")
+            .args(["-n", "1", "--oversubscribe", &exe()])
+            .args(args)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .output()
     } else {
         Command::new(exe()).args(args).output()
     }
@@ -55,7 +71,13 @@ fn run(args: &[String], mpi: bool) -> Option<(Value, f64)> {
     match serde_json::from_slice::<Value>(&out.stdout) {
         Ok(v) => Some((v, wall)),
         Err(_) => {
-            eprintln!("failed: {args:?}: {}", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or_default());
+            eprintln!(
+                "failed: {args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or_default()
+            );
             None
         }
     }
@@ -63,13 +85,25 @@ fn run(args: &[String], mpi: bool) -> Option<(Value, f64)> {
 
 /// The Riccati clamped value at 1e-12: the reference of every error here.
 fn reference(q: &Question) -> f64 {
-    let mut a = vec!["threshold".to_string(), "--faces".into(), "clamped".into(), "--accuracy".into(), "1e-12".into()];
+    let mut a = vec![
+        "threshold".to_string(),
+        "--faces".into(),
+        "clamped".into(),
+        "--accuracy".into(),
+        "1e-12".into(),
+    ];
     a.extend(q.base());
     let (v, _) = run(&a, false).expect("the Riccati reference");
     v["critical"]["alpha"].as_f64().expect("a threshold")
 }
 
-fn fe_row(q: &Question, strategy: &str, setting: &str, flags: &[&str], alpha_ref: f64) -> Option<TradeRow> {
+fn fe_row(
+    q: &Question,
+    strategy: &str,
+    setting: &str,
+    flags: &[&str],
+    alpha_ref: f64,
+) -> Option<TradeRow> {
     let mut a = vec!["eigen".to_string()];
     a.extend(q.base());
     a.extend(flags.iter().map(|s| s.to_string()));
@@ -88,16 +122,34 @@ fn fe_row(q: &Question, strategy: &str, setting: &str, flags: &[&str], alpha_ref
         solver_seconds: v["seconds"].as_f64(),
     };
     let plan = if strategy == "planner" {
-        format!(" [{} {} layers{} {} cells, {}]", v["plan"]["element"].as_str().unwrap_or("?"), v["plan"]["mesh_n"], v["plan"]["grading"].as_f64().map_or(String::new(), |g| format!(" graded {g}")), v["plan"]["ntheta"], v["plan"]["sector"].as_str().unwrap_or("?"))
+        format!(
+            " [{} {} layers{} {} cells, {}]",
+            v["plan"]["element"].as_str().unwrap_or("?"),
+            v["plan"]["mesh_n"],
+            v["plan"]["grading"]
+                .as_f64()
+                .map_or(String::new(), |g| format!(" graded {g}")),
+            v["plan"]["ntheta"],
+            v["plan"]["sector"].as_str().unwrap_or("?")
+        )
     } else {
         String::new()
     };
-    eprintln!("{:<36} {:<28} {:<16} {:>7} unknowns  error {:.2e}  {:.2} s{plan}", row.problem, row.strategy, row.setting, row.dofs, row.error, row.wall_seconds);
+    eprintln!(
+        "{:<36} {:<28} {:<16} {:>7} unknowns  error {:.2e}  {:.2} s{plan}",
+        row.problem, row.strategy, row.setting, row.dofs, row.error, row.wall_seconds
+    );
     Some(row)
 }
 
 fn riccati_row(q: &Question, accuracy: &str, alpha_ref: f64) -> Option<TradeRow> {
-    let mut a = vec!["threshold".to_string(), "--faces".into(), "clamped".into(), "--accuracy".into(), accuracy.into()];
+    let mut a = vec![
+        "threshold".to_string(),
+        "--faces".into(),
+        "clamped".into(),
+        "--accuracy".into(),
+        accuracy.into(),
+    ];
     a.extend(q.base());
     let (v, wall) = run(&a, false)?;
     let alpha = v["critical"]["alpha"].as_f64()?;
@@ -117,21 +169,42 @@ fn riccati_row(q: &Question, accuracy: &str, alpha_ref: f64) -> Option<TradeRow>
 
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "full".into());
-    let dir = PathBuf::from(std::env::args().nth(2).unwrap_or_else(|| "docs/figures".into()));
+    let dir = PathBuf::from(
+        std::env::args()
+            .nth(2)
+            .unwrap_or_else(|| "docs/figures".into()),
+    );
     std::fs::create_dir_all(&dir).expect("the output directory");
     let full = mode == "full";
     let questions = [
-        Question { potential: "parabolic", sign: "tensile" },
-        Question { potential: "parabolic", sign: "compressive" },
-        Question { potential: "logarithmic", sign: "compressive" },
-        Question { potential: "exponential", sign: "tensile" },
+        Question {
+            potential: "parabolic",
+            sign: "tensile",
+        },
+        Question {
+            potential: "parabolic",
+            sign: "compressive",
+        },
+        Question {
+            potential: "logarithmic",
+            sign: "compressive",
+        },
+        Question {
+            potential: "exponential",
+            sign: "tensile",
+        },
     ];
-    let targets: &[&str] = if full { &["1e-2", "1e-3", "1e-4"] } else { &["1e-2", "1e-3"] };
+    let targets: &[&str] = if full {
+        &["1e-2", "1e-3", "1e-4"]
+    } else {
+        &["1e-2", "1e-3"]
+    };
     let mut rows = Vec::new();
     let csv_path = dir.join("accuracy_trade.csv");
     let mut header = String::new();
     if mode == "replot" {
-        let text = std::fs::read_to_string(&csv_path).expect("accuracy_trade.csv (run the bench first)");
+        let text =
+            std::fs::read_to_string(&csv_path).expect("accuracy_trade.csv (run the bench first)");
         header = text.lines().next().unwrap_or_default().to_string() + "\n";
         rows = text.lines().filter_map(TradeRow::parse).collect();
     }
@@ -141,26 +214,74 @@ fn main() {
         }
         let alpha_ref = reference(q);
         for t in targets {
-            rows.extend(fe_row(q, "planner", &format!("accuracy {t}"), &["--accuracy", t], alpha_ref));
+            rows.extend(fe_row(
+                q,
+                "planner",
+                &format!("accuracy {t}"),
+                &["--accuracy", t],
+                alpha_ref,
+            ));
         }
         // Uniform whole rings: what the FE command does without a plan. The finest Mini ring
         // (mesh-n 82, 2e5 unknowns) only for the first question: the side-by-side at 1e-3.
-        let mini: &[&str] = if k == 0 && full { &["8", "16", "32", "54", "82"] } else { &["8", "16", "32"] };
+        let mini: &[&str] = if k == 0 && full {
+            &["8", "16", "32", "54", "82"]
+        } else {
+            &["8", "16", "32"]
+        };
         for n in mini {
-            rows.extend(fe_row(q, "uniform Mini ring", &format!("mesh-n {n}"), &["--element", "mini", "--mesh-n", n, "--alpha-rtol", "1e-8"], alpha_ref));
+            rows.extend(fe_row(
+                q,
+                "uniform Mini ring",
+                &format!("mesh-n {n}"),
+                &["--element", "mini", "--mesh-n", n, "--alpha-rtol", "1e-8"],
+                alpha_ref,
+            ));
         }
         for n in ["4", "8", "16"] {
-            rows.extend(fe_row(q, "uniform Taylor-Hood ring", &format!("mesh-n {n}"), &["--element", "taylor-hood", "--mesh-n", n, "--alpha-rtol", "1e-8"], alpha_ref));
+            rows.extend(fe_row(
+                q,
+                "uniform Taylor-Hood ring",
+                &format!("mesh-n {n}"),
+                &[
+                    "--element",
+                    "taylor-hood",
+                    "--mesh-n",
+                    n,
+                    "--alpha-rtol",
+                    "1e-8",
+                ],
+                alpha_ref,
+            ));
         }
         // Taylor–Hood on the mirror sector pi/m, graded 4, at 12 cells per wavelength: layers only.
         for n in ["4", "8", "16"] {
-            rows.extend(fe_row(q, "Taylor-Hood mirror graded 4", &format!("mesh-n {n}"), &["--element", "taylor-hood", "--mesh-n", n, "--grading", "4", "--mirror", "--alpha-rtol", "1e-8"], alpha_ref));
+            rows.extend(fe_row(
+                q,
+                "Taylor-Hood mirror graded 4",
+                &format!("mesh-n {n}"),
+                &[
+                    "--element",
+                    "taylor-hood",
+                    "--mesh-n",
+                    n,
+                    "--grading",
+                    "4",
+                    "--mirror",
+                    "--alpha-rtol",
+                    "1e-8",
+                ],
+                alpha_ref,
+            ));
         }
         for a in ["1e-4", "1e-6", "1e-8"] {
             rows.extend(riccati_row(q, a, alpha_ref));
         }
     }
-    let up = Command::new("uptime").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    let up = Command::new("uptime")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
     if mode != "replot" {
         header = format!("# scripts/bench-accuracy {mode}, 1 rank; {up}\n");
     }
@@ -172,15 +293,26 @@ fn main() {
             continue;
         }
         let stem = dir.join(format!("accuracy_trade_{}_{}", q.potential, q.sign));
-        match pareto(&stem, &format!("alpha_c of {}: error against time", q.name()), &rs) {
+        match pareto(
+            &stem,
+            &format!("alpha_c of {}: error against time", q.name()),
+            &rs,
+        ) {
             Ok(files) => eprintln!("wrote {}", files[0].display()),
             Err(e) => eprintln!("{e}"),
         }
     }
     println!("planner choices (on the Pareto front of FE runs? estimates within 3x?):");
     for r in rows.iter().filter(|r| r.is_planner()) {
-        let fe: Vec<TradeRow> = rows.iter().filter(|o| !o.strategy.starts_with("Riccati")).cloned().collect();
-        let (ee, es) = (r.estimated_error.unwrap_or(f64::NAN), r.estimated_seconds.unwrap_or(f64::NAN));
+        let fe: Vec<TradeRow> = rows
+            .iter()
+            .filter(|o| !o.strategy.starts_with("Riccati"))
+            .cloned()
+            .collect();
+        let (ee, es) = (
+            r.estimated_error.unwrap_or(f64::NAN),
+            r.estimated_seconds.unwrap_or(f64::NAN),
+        );
         let se = r.solver_seconds.unwrap_or(f64::NAN);
         println!(
             "  {:<36} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), FE {:.2} s wall (est. {:.2} s on idle cores, ratio {:.2}), front: {}",
@@ -198,8 +330,15 @@ fn main() {
     // The side-by-side: the most accurate uniform Mini ring against the cheapest planner choice
     // at least as accurate, in one run.
     for q in &questions {
-        let u = rows.iter().filter(|r| r.problem == q.name() && r.strategy == "uniform Mini ring").min_by(|a, b| a.error.total_cmp(&b.error));
-        let p = u.and_then(|u| rows.iter().filter(|r| r.problem == q.name() && r.is_planner() && r.error <= u.error).min_by(|a, b| a.seconds().total_cmp(&b.seconds())));
+        let u = rows
+            .iter()
+            .filter(|r| r.problem == q.name() && r.strategy == "uniform Mini ring")
+            .min_by(|a, b| a.error.total_cmp(&b.error));
+        let p = u.and_then(|u| {
+            rows.iter()
+                .filter(|r| r.problem == q.name() && r.is_planner() && r.error <= u.error)
+                .min_by(|a, b| a.seconds().total_cmp(&b.seconds()))
+        });
         if let (Some(p), Some(u)) = (p, u) {
             println!(
                 "side by side, {}: uniform Mini ring {} {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns) vs planner ({}) {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns): {:.0}x less FE time, {:.1}x less wall time",

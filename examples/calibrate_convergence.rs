@@ -66,7 +66,11 @@ fn element_name(e: Element) -> &'static str {
 }
 
 fn parse_element(s: &str) -> Element {
-    if s == "taylor-hood" { Element::TaylorHood } else { Element::Mini }
+    if s == "taylor-hood" {
+        Element::TaylorHood
+    } else {
+        Element::Mini
+    }
 }
 
 impl Run {
@@ -142,8 +146,23 @@ impl Run {
     }
 
     fn problem(&self) -> StabilityProblem {
-        let sign = if self.sign == "tensile" { Sign::Tensile } else { Sign::Compressive };
-        StabilityProblem::new(Potential::parse(&self.potential).expect("built-in"), Tube { r_inner: 1.0, r_outer: self.ratio, mu: 1.0 }, sign, Faces::Clamped, self.m).expect("valid")
+        let sign = if self.sign == "tensile" {
+            Sign::Tensile
+        } else {
+            Sign::Compressive
+        };
+        StabilityProblem::new(
+            Potential::parse(&self.potential).expect("built-in"),
+            Tube {
+                r_inner: 1.0,
+                r_outer: self.ratio,
+                mu: 1.0,
+            },
+            sign,
+            Faces::Clamped,
+            self.m,
+        )
+        .expect("valid")
     }
 }
 
@@ -164,8 +183,23 @@ struct Job {
 }
 
 fn riccati_critical(potential: &str, sign: &str, ratio: f64, m_max: u32) -> (u32, f64) {
-    let sign = if sign == "tensile" { Sign::Tensile } else { Sign::Compressive };
-    let p = StabilityProblem::new(Potential::parse(potential).unwrap(), Tube { r_inner: 1.0, r_outer: ratio, mu: 1.0 }, sign, Faces::Clamped, 2).unwrap();
+    let sign = if sign == "tensile" {
+        Sign::Tensile
+    } else {
+        Sign::Compressive
+    };
+    let p = StabilityProblem::new(
+        Potential::parse(potential).unwrap(),
+        Tube {
+            r_inner: 1.0,
+            r_outer: ratio,
+            mu: 1.0,
+        },
+        sign,
+        Faces::Clamped,
+        2,
+    )
+    .unwrap();
     let scan = restube::stability::scan_modes(&p, 2, m_max, &ThresholdSettings::default()).unwrap();
     let c = scan.critical.unwrap();
     (c.m, c.alpha.unwrap())
@@ -173,8 +207,24 @@ fn riccati_critical(potential: &str, sign: &str, ratio: f64, m_max: u32) -> (u32
 
 /// Mesh pairs (radial layers, cells per wavelength): a refinement diagonal (both halved), and
 /// off-diagonal points that separate the radial from the angular term of the error model.
-const MINI_MESHES: [(usize, usize); 7] = [(12, 32), (24, 64), (48, 128), (24, 32), (48, 64), (12, 64), (24, 128)];
-const TH_MESHES: [(usize, usize); 7] = [(4, 12), (8, 24), (16, 48), (8, 12), (16, 24), (32, 48), (16, 12)];
+const MINI_MESHES: [(usize, usize); 7] = [
+    (12, 32),
+    (24, 64),
+    (48, 128),
+    (24, 32),
+    (48, 64),
+    (12, 64),
+    (24, 128),
+];
+const TH_MESHES: [(usize, usize); 7] = [
+    (4, 12),
+    (8, 24),
+    (16, 48),
+    (8, 12),
+    (16, 24),
+    (32, 48),
+    (16, 12),
+];
 
 fn jobs() -> Vec<Job> {
     let mut out = Vec::new();
@@ -189,17 +239,44 @@ fn jobs() -> Vec<Job> {
         ("train", "exponential", "compressive", 2.0, 80),
     ];
     for (set, potential, sign, ratio, m_max) in cases {
-        for (element, meshes) in [(Element::Mini, MINI_MESHES), (Element::TaylorHood, TH_MESHES)] {
+        for (element, meshes) in [
+            (Element::Mini, MINI_MESHES),
+            (Element::TaylorHood, TH_MESHES),
+        ] {
             for g in [1.0, 6.0] {
                 for &(n, w) in &meshes {
-                    out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: g, domain: "mirror", m_max });
+                    out.push(Job {
+                        set,
+                        potential,
+                        sign,
+                        ratio,
+                        element,
+                        ranks: 1,
+                        mesh_n: n,
+                        per_wavelength: Some(w),
+                        grading: g,
+                        domain: "mirror",
+                        m_max,
+                    });
                 }
             }
             // The same meshes on the other domains (a few): the model must not depend on them.
             if set == "train" && potential == "parabolic" && ratio == 2.0 {
                 for domain in ["periodic", "ring"] {
                     for &(n, w) in &meshes[..2] {
-                        out.push(Job { set, potential, sign, ratio, element, ranks: 1, mesh_n: n, per_wavelength: Some(w), grading: 1.0, domain, m_max });
+                        out.push(Job {
+                            set,
+                            potential,
+                            sign,
+                            ratio,
+                            element,
+                            ranks: 1,
+                            mesh_n: n,
+                            per_wavelength: Some(w),
+                            grading: 1.0,
+                            domain,
+                            m_max,
+                        });
                     }
                 }
             }
@@ -207,13 +284,31 @@ fn jobs() -> Vec<Job> {
     }
     for ranks in [1, 2] {
         let sizes: [(Element, &[usize]); 2] = if ranks == 1 {
-            [(Element::Mini, &[8, 16, 32, 54, 82]), (Element::TaylorHood, &[4, 8, 16, 32, 48])]
+            [
+                (Element::Mini, &[8, 16, 32, 54, 82]),
+                (Element::TaylorHood, &[4, 8, 16, 32, 48]),
+            ]
         } else {
-            [(Element::Mini, &[16, 54, 82]), (Element::TaylorHood, &[8, 32, 48])]
+            [
+                (Element::Mini, &[16, 54, 82]),
+                (Element::TaylorHood, &[8, 32, 48]),
+            ]
         };
         for (element, sizes) in sizes {
             for &n in sizes {
-                out.push(Job { set: "cost", potential: "parabolic", sign: "tensile", ratio: 2.0, element, ranks, mesh_n: n, per_wavelength: None, grading: 1.0, domain: "ring", m_max: 40 });
+                out.push(Job {
+                    set: "cost",
+                    potential: "parabolic",
+                    sign: "tensile",
+                    ratio: 2.0,
+                    element,
+                    ranks,
+                    mesh_n: n,
+                    per_wavelength: None,
+                    grading: 1.0,
+                    domain: "ring",
+                    m_max: 40,
+                });
             }
         }
     }
@@ -229,10 +324,15 @@ fn selected(only: Option<&str>, set: &str, element: Element) -> bool {
 fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
     let mut crit: BTreeMap<String, (u32, f64)> = BTreeMap::new();
     let mut runs = Vec::new();
-    let all: Vec<Job> = jobs().into_iter().filter(|j| selected(only, j.set, j.element)).collect();
+    let all: Vec<Job> = jobs()
+        .into_iter()
+        .filter(|j| selected(only, j.set, j.element))
+        .collect();
     for (i, j) in all.iter().enumerate() {
         let key = format!("{} {} {}", j.potential, j.sign, j.ratio);
-        let (m, _) = *crit.entry(key).or_insert_with(|| riccati_critical(j.potential, j.sign, j.ratio, j.m_max));
+        let (m, _) = *crit
+            .entry(key)
+            .or_insert_with(|| riccati_critical(j.potential, j.sign, j.ratio, j.m_max));
         let mut args: Vec<String> = vec![
             "eigen".into(),
             "--potential".into(),
@@ -270,7 +370,11 @@ fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
                 _ => f64::from(m),
             };
             let n = (w as f64 * span_waves).round().max(1.0) as usize;
-            if j.domain == "periodic" { n } else { n + n % 2 }
+            if j.domain == "periodic" {
+                n
+            } else {
+                n + n % 2
+            }
         });
         if let Some(n) = ntheta {
             args.extend(["--ntheta".into(), n.to_string()]);
@@ -288,7 +392,13 @@ fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
             .expect("mpirun runs");
         let wall = t0.elapsed().as_secs_f64();
         let Ok(v) = serde_json::from_slice::<serde_json::Value>(&out.stdout) else {
-            eprintln!("[{}/{}] {:?} failed: {}", i + 1, all.len(), args, String::from_utf8_lossy(&out.stderr));
+            eprintln!(
+                "[{}/{}] {:?} failed: {}",
+                i + 1,
+                all.len(),
+                args,
+                String::from_utf8_lossy(&out.stderr)
+            );
             continue;
         };
         let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
@@ -301,7 +411,11 @@ fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
             mirror,
             ..FeSpec::default()
         };
-        let face = if j.sign == "tensile" { restube::stability::Face::Inner } else { restube::stability::Face::Outer };
+        let face = if j.sign == "tensile" {
+            restube::stability::Face::Inner
+        } else {
+            restube::stability::Face::Outer
+        };
         let shape = MeshShape::of(&fe, 1.0, j.ratio, face).expect("mesh");
         let run = Run {
             set: j.set.into(),
@@ -328,9 +442,30 @@ fn measure(exe: &str, only: Option<&str>) -> Vec<Run> {
             cpu_seconds: num("cpu_seconds"),
         };
         if run.dofs != shape.dofs(j.element) {
-            eprintln!("note: dofs {} != predicted {} for {:?}", run.dofs, shape.dofs(j.element), args);
+            eprintln!(
+                "note: dofs {} != predicted {} for {:?}",
+                run.dofs,
+                shape.dofs(j.element),
+                args
+            );
         }
-        eprintln!("[{}/{}] {} {} {} {} n={} nt={} g={} {} m={} dofs={} err={:+.3e} {:.2}s", i + 1, all.len(), run.set, run.potential, run.sign, element_name(run.element), run.mesh_n, run.ntheta, run.grading, j.domain, run.m, run.dofs, run.error, run.seconds);
+        eprintln!(
+            "[{}/{}] {} {} {} {} n={} nt={} g={} {} m={} dofs={} err={:+.3e} {:.2}s",
+            i + 1,
+            all.len(),
+            run.set,
+            run.potential,
+            run.sign,
+            element_name(run.element),
+            run.mesh_n,
+            run.ntheta,
+            run.grading,
+            j.domain,
+            run.m,
+            run.dofs,
+            run.error,
+            run.seconds
+        );
         runs.push(run);
     }
     runs
@@ -346,10 +481,17 @@ struct Row {
 fn rows(runs: &[Run], element: Element, sets: &[&str]) -> Vec<Row> {
     let mut cache: BTreeMap<String, ModeProfile> = BTreeMap::new();
     let mut out = Vec::new();
-    for r in runs.iter().filter(|r| r.element == element && sets.contains(&r.set.as_str()) && r.ranks == 1) {
+    for r in runs
+        .iter()
+        .filter(|r| r.element == element && sets.contains(&r.set.as_str()) && r.ranks == 1)
+    {
         // The asymptotic range: above the search's floor, below the coarse-mesh regime (Taylor–
         // Hood's meshes of 4 layers, errors of 2e-2 to 7e-2, are not in it yet).
-        let coarse = if element == Element::TaylorHood { 1e-2 } else { 3e-2 };
+        let coarse = if element == Element::TaylorHood {
+            1e-2
+        } else {
+            3e-2
+        };
         if !(r.error.is_finite() && r.error > 2e-8 && r.error < coarse) {
             continue;
         }
@@ -358,13 +500,20 @@ fn rows(runs: &[Run], element: Element, sets: &[&str]) -> Vec<Row> {
             .entry(key)
             .or_insert_with(|| {
                 let p = r.problem();
-                let a = critical_amplitude(&p, &ThresholdSettings::default()).unwrap().unwrap() * p.sign.factor();
+                let a = critical_amplitude(&p, &ThresholdSettings::default())
+                    .unwrap()
+                    .unwrap()
+                    * p.sign.factor();
                 ModeProfile::new(&p, a).unwrap()
             })
             .clone();
         let face = profile.wrinkling_face;
         let shape = MeshShape::of(&r.fe(), 1.0, r.ratio, face).unwrap();
-        out.push(Row { run: r.clone(), profile, shape });
+        out.push(Row {
+            run: r.clone(),
+            profile,
+            shape,
+        });
     }
     out
 }
@@ -372,18 +521,33 @@ fn rows(runs: &[Run], element: Element, sets: &[&str]) -> Vec<Row> {
 fn terms(row: &Row, p: f64, q: f64) -> (f64, f64) {
     let m = f64::from(row.profile.m);
     let dtheta = row.shape.domain.span() / row.shape.ntheta as f64;
-    (row.profile.radial_term(&row.shape.radii, p), (m * dtheta).powf(q))
+    (
+        row.profile.radial_term(&row.shape.radii, p),
+        (m * dtheta).powf(q),
+    )
 }
 
 /// (p, q, C, c, rms, max |log ratio|) minimising the squared log error: radial order p and
 /// angular order q on grids, c on a log grid, C in closed form.
 fn fit_error(rows: &[Row], beta: f64) -> (f64, f64, f64, f64, f64, f64) {
     let mut best = (0.0, 0.0, 0.0, 0.0, f64::INFINITY, 0.0);
-    let grid = |lo: f64, hi: f64, step: f64| (0..=((hi - lo) / step).round() as usize).map(move |k| lo + step * k as f64);
+    let grid = |lo: f64, hi: f64, step: f64| {
+        (0..=((hi - lo) / step).round() as usize).map(move |k| lo + step * k as f64)
+    };
     for p in grid(1.5, 5.5, 0.05) {
         let radial: Vec<f64> = rows.iter().map(|r| terms(r, p, 1.0).0).collect();
         for q in grid(1.5, 6.0, 0.25) {
-            let t: Vec<(f64, f64, f64)> = rows.iter().zip(&radial).map(|(r, &a)| (a, terms(r, 1.0, q).1, r.run.error.ln() - beta * f64::from(r.profile.m).ln())).collect();
+            let t: Vec<(f64, f64, f64)> = rows
+                .iter()
+                .zip(&radial)
+                .map(|(r, &a)| {
+                    (
+                        a,
+                        terms(r, 1.0, q).1,
+                        r.run.error.ln() - beta * f64::from(r.profile.m).ln(),
+                    )
+                })
+                .collect();
             for k in 0..=120 {
                 let c = 10f64.powf(-3.0 + 6.0 * k as f64 / 120.0);
                 let res: Vec<f64> = t.iter().map(|(a, b, y)| y - (a + c * b).ln()).collect();
@@ -424,12 +588,21 @@ fn fit_power(xy: &[(f64, f64)], cs: &[f64]) -> ([f64; 3], f64) {
             b = 0.0;
             a = sa / saa;
         }
-        let err: f64 = xy.iter().map(|&(x, y)| ((a + b * x.powf(c)) / y - 1.0).powi(2)).sum();
+        let err: f64 = xy
+            .iter()
+            .map(|&(x, y)| ((a + b * x.powf(c)) / y - 1.0).powi(2))
+            .sum();
         if err < best.1 {
             best = ([a, b, c], err);
         }
     }
-    let worst = xy.iter().map(|&(x, y)| { let r = (best.0[0] + best.0[1] * x.powf(best.0[2])) / y; r.max(1.0 / r) }).fold(1.0, f64::max);
+    let worst = xy
+        .iter()
+        .map(|&(x, y)| {
+            let r = (best.0[0] + best.0[1] * x.powf(best.0[2])) / y;
+            r.max(1.0 / r)
+        })
+        .fold(1.0, f64::max);
     (best.0, worst)
 }
 
@@ -449,16 +622,30 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
             let (a, b) = terms(r, p, q);
             c * f64::from(r.profile.m).powf(beta) * (a + ang * b)
         };
-        let logs: Vec<f64> = holdout.iter().map(|r| (r.run.error / est(r)).ln()).collect();
+        let logs: Vec<f64> = holdout
+            .iter()
+            .map(|r| (r.run.error / est(r)).ln())
+            .collect();
         let bias = (logs.iter().sum::<f64>() / logs.len().max(1) as f64).exp();
         let hscatter = logs.iter().map(|x| x.abs()).fold(0.0, f64::max).exp();
         eprintln!("{}: p = {p:.2}, q = {q:.1}, beta = {beta:.1}, C = {c:.4e}, c_theta = {ang:.3e}, rms log = {rms:.3}, scatter {:.2}x on {} train runs; holdout bias {bias:.2}, scatter {hscatter:.2}x on {} runs", element_name(element), worst.exp(), train.len(), holdout.len());
         for r in &holdout {
             eprintln!("  holdout {} {} n={} nt={} g={} m={}: measured {:.3e} estimated {:.3e} ratio {:.2}", r.run.potential, r.run.sign, r.run.mesh_n, r.run.ntheta, r.run.grading, r.run.m, r.run.error, est(r), r.run.error / est(r));
         }
-        let mut calibrated: Vec<String> = train.iter().map(|r| format!("{} {} Ro/Ri = {} (m = {})", r.run.potential, r.run.sign, r.run.ratio, r.run.m)).collect();
+        let mut calibrated: Vec<String> = train
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} {} Ro/Ri = {} (m = {})",
+                    r.run.potential, r.run.sign, r.run.ratio, r.run.m
+                )
+            })
+            .collect();
         calibrated.dedup();
-        let per: Vec<f64> = train.iter().map(|r| r.shape.per_wavelength(r.profile.m)).collect();
+        let per: Vec<f64> = train
+            .iter()
+            .map(|r| r.shape.per_wavelength(r.profile.m))
+            .collect();
         let layers: Vec<usize> = train.iter().map(|r| r.shape.layers()).collect();
         // Costs: from every run of the element (train, holdout, cost) per rank count.
         let mut cost = Vec::new();
@@ -468,19 +655,44 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
             // time was.
             let rs: Vec<Run> = runs
                 .iter()
-                .filter(|r| r.element == element && r.ranks == ranks && r.cpu_seconds.is_finite() && r.seconds > 0.0 && r.evaluations > 0)
+                .filter(|r| {
+                    r.element == element
+                        && r.ranks == ranks
+                        && r.cpu_seconds.is_finite()
+                        && r.seconds > 0.0
+                        && r.evaluations > 0
+                })
                 .map(|r| {
                     let f = r.cpu_seconds / r.seconds;
-                    Run { seconds: r.cpu_seconds, setup_seconds: r.setup_seconds * f, ..r.clone() }
+                    Run {
+                        seconds: r.cpu_seconds,
+                        setup_seconds: r.setup_seconds * f,
+                        ..r.clone()
+                    }
                 })
                 .collect();
             if rs.len() < 3 {
                 continue;
             }
             let n = |r: &Run| r.dofs as f64 / 1e4;
-            let eval: Vec<(f64, f64)> = rs.iter().map(|r| (n(r), ((r.seconds - r.setup_seconds) / r.evaluations as f64).max(1e-4))).collect();
-            let setup: Vec<(f64, f64)> = rs.iter().map(|r| (n(r), r.setup_seconds.max(1e-4))).collect();
-            let mem: Vec<(f64, f64)> = rs.iter().filter(|r| r.memory_mib.is_finite()).map(|r| (n(r), r.memory_mib)).collect();
+            let eval: Vec<(f64, f64)> = rs
+                .iter()
+                .map(|r| {
+                    (
+                        n(r),
+                        ((r.seconds - r.setup_seconds) / r.evaluations as f64).max(1e-4),
+                    )
+                })
+                .collect();
+            let setup: Vec<(f64, f64)> = rs
+                .iter()
+                .map(|r| (n(r), r.setup_seconds.max(1e-4)))
+                .collect();
+            let mem: Vec<(f64, f64)> = rs
+                .iter()
+                .filter(|r| r.memory_mib.is_finite())
+                .map(|r| (n(r), r.memory_mib))
+                .collect();
             let cs: Vec<f64> = (0..=120).map(|k| 0.6 + 0.01 * k as f64).collect();
             let (e, _) = fit_power(&eval, &cs);
             let (s, _) = fit_power(&setup, &[1.0]);
@@ -496,11 +708,20 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
                 })
                 .fold(1.0, f64::max);
             eprintln!("  cost {} ranks {ranks}: setup {:?} eval {:?} memory {:?}, time scatter {worst:.2}x over {} runs", element_name(element), s, e, mfit, rs.len());
-            cost.push(CostData { ranks, setup: [s[0], s[1]], evaluation: e, memory: mfit, scatter: worst });
+            cost.push(CostData {
+                ranks,
+                setup: [s[0], s[1]],
+                evaluation: e,
+                memory: mfit,
+                scatter: worst,
+            });
         }
         let mut eval_ok = 0;
         let mut eval_n = 0;
-        for r in runs.iter().filter(|r| r.element == element && r.error.is_finite() && r.error > 0.0) {
+        for r in runs
+            .iter()
+            .filter(|r| r.element == element && r.error.is_finite() && r.error > 0.0)
+        {
             let predicted = restube::plan::fe::evaluations(r.error, 1e-9);
             eval_n += 1;
             if predicted.abs_diff(r.evaluations) <= 1 {
@@ -519,8 +740,14 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
             holdout_scatter: (!holdout.is_empty()).then_some(hscatter),
             samples: train.len(),
             calibrated_on: calibrated,
-            per_wavelength: [per.iter().copied().fold(f64::INFINITY, f64::min), per.iter().copied().fold(0.0, f64::max)],
-            layers: [layers.iter().copied().min().unwrap_or(2), layers.iter().copied().max().unwrap_or(2)],
+            per_wavelength: [
+                per.iter().copied().fold(f64::INFINITY, f64::min),
+                per.iter().copied().fold(0.0, f64::max),
+            ],
+            layers: [
+                layers.iter().copied().min().unwrap_or(2),
+                layers.iter().copied().max().unwrap_or(2),
+            ],
             cost,
         });
     }
@@ -530,7 +757,15 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
         measured: load.into(),
         mini,
         taylor_hood: th,
-        riccati: previous.as_ref().map(|p| p.riccati.clone()).unwrap_or(RiccatiData { seconds_per_unit: 2.5e-5, seconds_per_mode: 2e-5, error_over_accuracy: 0.05, memory_mib: 10.0 }),
+        riccati: previous
+            .as_ref()
+            .map(|p| p.riccati.clone())
+            .unwrap_or(RiccatiData {
+                seconds_per_unit: 2.5e-5,
+                seconds_per_mode: 2e-5,
+                error_over_accuracy: 0.05,
+                memory_mib: 10.0,
+            }),
         buckle: previous.and_then(|p| p.buckle),
     }
 }
@@ -539,28 +774,52 @@ fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "fit".into());
     let exe = std::env::var("RESTUBE").unwrap_or_else(|_| "target/release/restube".into());
     let load = |what: &str| {
-        let up = Command::new("uptime").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
-        let date = Command::new("date").arg("-u").arg("+%Y-%m-%d").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+        let up = Command::new("uptime")
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_default();
+        let date = Command::new("date")
+            .arg("-u")
+            .arg("+%Y-%m-%d")
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_default();
         format!("{what} {date} on this project's 2-core Debian 12 VM (shared; {up})")
     };
     let runs = if mode == "measure" || mode == "remeasure" {
         let start = load("runs started");
         // remeasure SELECTION: only the selected runs again (e.g. "cost,taylor-hood"), the others
         // kept from the file.
-        let only = (mode == "remeasure").then(|| std::env::args().nth(2).expect("remeasure SETS_OR_ELEMENTS"));
+        let only = (mode == "remeasure")
+            .then(|| std::env::args().nth(2).expect("remeasure SETS_OR_ELEMENTS"));
         let (kept, note) = match &only {
             Some(o) => {
-                let text = std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
-                let note: Vec<String> = text.lines().filter(|l| l.starts_with("# ")).map(String::from).collect();
-                let kept = text.lines().filter_map(Run::parse).filter(|r| !selected(Some(o), &r.set, r.element)).collect::<Vec<_>>();
+                let text = std::fs::read_to_string(RUNS)
+                    .expect("data/convergence_runs.csv (run `measure` first)");
+                let note: Vec<String> = text
+                    .lines()
+                    .filter(|l| l.starts_with("# "))
+                    .map(String::from)
+                    .collect();
+                let kept = text
+                    .lines()
+                    .filter_map(Run::parse)
+                    .filter(|r| !selected(Some(o), &r.set, r.element))
+                    .collect::<Vec<_>>();
                 (kept, note.join("\n") + "\n")
             }
             None => (Vec::new(), String::new()),
         };
         let mut runs = kept;
         runs.extend(measure(&exe, only.as_deref()));
-        let what = only.as_ref().map_or("runs".to_string(), |o| format!("runs of {o}"));
-        let mut text = format!("{note}# {what} {}\n# {}\n{HEADER}\n", start.trim_start_matches("runs "), load(&format!("{what} ended")));
+        let what = only
+            .as_ref()
+            .map_or("runs".to_string(), |o| format!("runs of {o}"));
+        let mut text = format!(
+            "{note}# {what} {}\n# {}\n{HEADER}\n",
+            start.trim_start_matches("runs "),
+            load(&format!("{what} ended"))
+        );
         for r in &runs {
             text += &r.csv();
             text.push('\n');
@@ -568,11 +827,18 @@ fn main() {
         std::fs::write(RUNS, text).expect("write the runs");
         runs
     } else {
-        let text = std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
+        let text =
+            std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
         text.lines().filter_map(Run::parse).collect()
     };
     let note = std::fs::read_to_string(RUNS)
-        .map(|t| t.lines().filter(|l| l.starts_with("# ")).map(|l| l.trim_start_matches("# ")).collect::<Vec<_>>().join("; "))
+        .map(|t| {
+            t.lines()
+                .filter(|l| l.starts_with("# "))
+                .map(|l| l.trim_start_matches("# "))
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
         .unwrap_or_default();
     let conv = fit(&runs, &format!("fitted by examples/calibrate_convergence.rs to data/convergence_runs.csv ({} runs; {note})", runs.len()));
     let text = format!(

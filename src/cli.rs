@@ -1164,19 +1164,39 @@ fn profiles_scene(
         fmt_num(scene.tube.r_outer)
     );
     let files = crate::output::profiles::write(&dir.join("stress_profiles"), &title, &profiles)?;
-    Ok((format!("\nstress profiles tau_RR, tau_TT / (alpha mu) of {} potential(s), {} radii\n", profiles.len(), pr.points), files))
+    Ok((
+        format!(
+            "\nstress profiles tau_RR, tau_TT / (alpha mu) of {} potential(s), {} radii\n",
+            profiles.len(),
+            pr.points
+        ),
+        files,
+    ))
 }
 
 /// `restube plan SCENE`: the model of each computation of the scene, why, and its estimated
 /// error, time and memory (`crate::plan::scene`). Serial; `ranks` is what the FE estimates are for.
-pub fn plan_command(scene_path: &Path, ranks: usize, accuracy: Option<f64>, json: bool) -> Result<String, AppError> {
-    let o = Overrides { scene: Some(scene_path.to_path_buf()), accuracy, ..Overrides::default() };
+pub fn plan_command(
+    scene_path: &Path,
+    ranks: usize,
+    accuracy: Option<f64>,
+    json: bool,
+) -> Result<String, AppError> {
+    let o = Overrides {
+        scene: Some(scene_path.to_path_buf()),
+        accuracy,
+        ..Overrides::default()
+    };
     let scene = o.scene()?;
     if ranks == 0 {
         return Err(AppError::Input("--ranks must be at least 1".into()));
     }
     let report = crate::plan::scene::plan_scene(&scene, Some(scene_path), ranks, MAX_FE_DOFS)?;
-    Ok(if json { serde_json::to_string_pretty(&report).map_err(|e| AppError::Input(e.to_string()))? + "\n" } else { report.to_text() })
+    Ok(if json {
+        serde_json::to_string_pretty(&report).map_err(|e| AppError::Input(e.to_string()))? + "\n"
+    } else {
+        report.to_text()
+    })
 }
 
 /// `restube eigen`: the FE threshold of every (potential, sign) of the scene by SLEPc, beside the

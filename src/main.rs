@@ -444,9 +444,12 @@ fn run(cli: Cli) -> Result<String, AppError> {
         Command::Run { scene, out, force } => {
             cli::run_command(scene.as_deref(), out, progress, force)
         }
-        Command::Plan { scene, format, ranks, accuracy } => {
-            cli::plan_command(&scene, ranks, accuracy, matches!(format, Format::Json))
-        }
+        Command::Plan {
+            scene,
+            format,
+            ranks,
+            accuracy,
+        } => cli::plan_command(&scene, ranks, accuracy, matches!(format, Format::Json)),
     }
 }
 

@@ -38,10 +38,24 @@ fn json(out: &Output) -> Value {
 /// The Riccati clamped-face threshold (m, alpha) over m = 2..m_max, by the Riccati solver.
 fn riccati_clamped(potential: &str, sign: &str, m_max: u32) -> (u64, f64) {
     let v = json(&restube(&[
-        "threshold", "--potential", potential, "--sign", sign, "--ratio", "2", "--faces",
-        "clamped", "--m-max", &m_max.to_string(), "--format", "json",
+        "threshold",
+        "--potential",
+        potential,
+        "--sign",
+        sign,
+        "--ratio",
+        "2",
+        "--faces",
+        "clamped",
+        "--m-max",
+        &m_max.to_string(),
+        "--format",
+        "json",
     ]));
-    (v["critical"]["m"].as_u64().unwrap(), v["critical"]["alpha"].as_f64().unwrap())
+    (
+        v["critical"]["m"].as_u64().unwrap(),
+        v["critical"]["alpha"].as_f64().unwrap(),
+    )
 }
 
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
@@ -63,12 +77,17 @@ fn every_shipped_scene_has_a_plan_with_estimates() {
     for scene in scenes {
         let s = scene.to_str().unwrap();
         let v = json(&restube(&["plan", s, "--format", "json"]));
-        let comps = v["computations"].as_array().unwrap_or_else(|| panic!("{s}: {v}"));
+        let comps = v["computations"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{s}: {v}"));
         assert!(!comps.is_empty(), "{s}");
         for c in comps {
             let secs = c["estimated_seconds"].as_f64().unwrap();
             assert!(secs.is_finite() && secs > 0.0, "{s}: {c}");
-            assert!(c["estimated_memory_mib"].as_f64().unwrap() > 0.0, "{s}: {c}");
+            assert!(
+                c["estimated_memory_mib"].as_f64().unwrap() > 0.0,
+                "{s}: {c}"
+            );
             if c["computation"] == "fe-eigen" {
                 let e = c["estimated_error"].as_f64().unwrap();
                 assert!(e > 0.0 && e < 1.0, "{s}: {c}");
@@ -86,7 +105,10 @@ fn the_buckle_plan_is_the_scenes_mesh_on_a_mirror_sector_of_the_critical_mode() 
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/buckle_paper.toml");
     let v = json(&restube(&["plan", scene, "--format", "json"]));
     let comps = v["computations"].as_array().unwrap();
-    let buckle = comps.iter().find(|c| c["computation"] == "buckle").expect("a buckle plan");
+    let buckle = comps
+        .iter()
+        .find(|c| c["computation"] == "buckle")
+        .expect("a buckle plan");
     let (m, _) = riccati_clamped("parabolic", "tensile", 40);
     assert_eq!(buckle["fe"]["sector"], format!("mirror pi/{m}"), "{buckle}");
     assert!(buckle["fe"]["grading"].as_f64().unwrap() > 1.0, "{buckle}");
@@ -109,9 +131,17 @@ fn bad_scenes_exit_2_with_one_message() {
         let out = restube(&["plan", path.to_str().unwrap()]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-        assert!(err.starts_with("error: ") && !err.contains("panicked"), "{name}: {err}");
+        assert!(
+            err.starts_with("error: ") && !err.contains("panicked"),
+            "{name}: {err}"
+        );
     }
-    let out = restube(&["plan", concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper.toml"), "--ranks", "0"]);
+    let out = restube(&[
+        "plan",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper.toml"),
+        "--ranks",
+        "0",
+    ]);
     assert_eq!(out.status.code(), Some(2));
 }
 
@@ -119,19 +149,44 @@ fn bad_scenes_exit_2_with_one_message() {
 fn planned(potential: &str, sign: &str, accuracy: &str, m_max: u32) -> (Value, f64) {
     let (m, alpha) = riccati_clamped(potential, sign, m_max);
     let v = json(&mpirun(&[
-        "eigen", "--potential", potential, "--sign", sign, "--ratio", "2", "--m-max",
-        &m_max.to_string(), "--accuracy", accuracy, "--format", "json",
+        "eigen",
+        "--potential",
+        potential,
+        "--sign",
+        sign,
+        "--ratio",
+        "2",
+        "--m-max",
+        &m_max.to_string(),
+        "--accuracy",
+        accuracy,
+        "--format",
+        "json",
     ]));
     let plan = &v["plan"];
-    for key in ["element", "mesh_n", "ntheta", "grading", "sector", "estimated_error", "estimated_seconds"] {
+    for key in [
+        "element",
+        "mesh_n",
+        "ntheta",
+        "grading",
+        "sector",
+        "estimated_error",
+        "estimated_seconds",
+    ] {
         assert!(plan.get(key).is_some(), "plan.{key} missing: {plan}");
     }
     assert_eq!(plan["planned"], true);
     assert_eq!(v["m"].as_u64().unwrap(), m, "{v}");
     let error = v["alpha"].as_f64().unwrap() / alpha - 1.0;
     let target: f64 = accuracy.parse().unwrap();
-    assert!(error.abs() <= target, "{potential} {sign} {accuracy}: error {error:+.3e}: {plan}");
-    assert!(error > -1e-6, "FE thresholds converge from above: {error:+.3e}");
+    assert!(
+        error.abs() <= target,
+        "{potential} {sign} {accuracy}: error {error:+.3e}: {plan}"
+    );
+    assert!(
+        error > -1e-6,
+        "FE thresholds converge from above: {error:+.3e}"
+    );
     assert_eq!(plan["met"], true, "{plan}");
     (v, error)
 }
@@ -142,7 +197,11 @@ fn accuracy_1e3_parabolic_tensile_is_within_1e3_of_riccati_clamped() {
     // Cheaper than the uniform full-ring Mini mesh the plan compares itself with.
     let est = v["plan"]["estimated_dofs"].as_u64().unwrap();
     let why = v["plan"]["why"].as_array().unwrap();
-    assert!(why.iter().any(|w| w.as_str().unwrap().contains("uniform Mini")), "{why:?}");
+    assert!(
+        why.iter()
+            .any(|w| w.as_str().unwrap().contains("uniform Mini")),
+        "{why:?}"
+    );
     assert!(est < 30_000, "{est} unknowns for 1e-3");
 }
 
@@ -159,7 +218,10 @@ fn high_m_compressive_modes_are_planned_on_a_sector_and_meet_their_targets() {
         let plan = &v["plan"];
         let m = v["m"].as_u64().unwrap();
         let sector = plan["sector"].as_str().unwrap();
-        assert!(sector == format!("mirror pi/{m}") || sector == format!("periodic 2pi/{m}"), "{plan}");
+        assert!(
+            sector == format!("mirror pi/{m}") || sector == format!("periodic 2pi/{m}"),
+            "{plan}"
+        );
         // The estimate is claimed within 3x of the measured error (the target itself is met above).
         let est = plan["estimated_error"].as_f64().unwrap();
         let ratio = error.abs() / est;
@@ -170,11 +232,29 @@ fn high_m_compressive_modes_are_planned_on_a_sector_and_meet_their_targets() {
 #[test]
 fn explicit_mesh_settings_win_and_a_missed_target_is_reported() {
     let out = mpirun(&[
-        "eigen", "--potential", "parabolic", "--sign", "tensile", "--ratio", "2", "--accuracy",
-        "1e-3", "--element", "mini", "--mesh-n", "6", "--format", "json",
+        "eigen",
+        "--potential",
+        "parabolic",
+        "--sign",
+        "tensile",
+        "--ratio",
+        "2",
+        "--accuracy",
+        "1e-3",
+        "--element",
+        "mini",
+        "--mesh-n",
+        "6",
+        "--format",
+        "json",
     ]);
     // Mini at 6 radial layers is far from 1e-3: exit 1, the output kept, a warning.
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["plan"]["planned"], false);
     assert_eq!(v["plan"]["element"], "mini");

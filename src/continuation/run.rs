@@ -621,7 +621,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         found,
         vectors,
         ..
-    } = locate(petsc, req.problem, &scene, req.m_min, req.m_max)?;
+    } = locate(petsc, req.problem, &scene, req.m_min, req.m_max, true)?;
     let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
     let m = scene.modes.m.unwrap_or(id.m);
     let riccati = critical_amplitude(

@@ -92,13 +92,16 @@ pub fn mesh_spec(
 
 /// Steps 1 and 2 of the module docs: the Riccati clamped-face scan over m_min..=m_max (or the
 /// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
-/// Collective.
+/// With `krylov_schur`, every evaluation by SLEPc: its eigenvectors meet a residual tolerance
+/// (the block iteration's settle by their values), which branch switching needs where two
+/// modes are nearly degenerate at the threshold. Collective.
 pub fn locate(
     petsc: &Petsc,
     p: &StabilityProblem,
     scene: &Scene,
     m_min: u32,
     m_max: u32,
+    krylov_schur: bool,
 ) -> Result<Located, EigenError> {
     let fe = &mesh_spec(p, scene, m_min, m_max)?;
     let settings =
@@ -158,10 +161,13 @@ pub fn locate(
     }
     let mut ops = Operators::new(petsc, model)?;
     let setup_seconds = start.elapsed().as_secs_f64();
-    let eigen = EigenSettings {
+    let mut eigen = EigenSettings {
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()
     };
+    if krylov_schur {
+        eigen.block_sweeps = 0;
+    }
     let guess = riccati_guess(&ops, p, critical)?;
     let found = find_threshold(petsc, &mut ops, critical.alpha.abs(), guess, &eigen)?;
     let seconds = start.elapsed().as_secs_f64();
@@ -204,7 +210,7 @@ pub fn threshold_report(
         seconds,
         cpu_seconds,
         fe,
-    } = locate(petsc, p, scene, m_min, m_max)?;
+    } = locate(petsc, p, scene, m_min, m_max, false)?;
     let fe = &fe;
     let settings =
         ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);

@@ -19,7 +19,12 @@ pub struct LocalStress {
 /// The residual stresses through the wall at `points` equally spaced radii, normalised by
 /// alpha mu: `(R, tau_RR / (alpha mu), tau_TT / (alpha mu))` with tau_RR = f/R, tau_TT = f'
 /// (linear in alpha, so the normalised profile is alpha's for any alpha != 0).
-pub fn stress_profile(potential: &super::Potential, tube: &super::Tube, alpha: f64, points: usize) -> Vec<(f64, f64, f64)> {
+pub fn stress_profile(
+    potential: &super::Potential,
+    tube: &super::Tube,
+    alpha: f64,
+    points: usize,
+) -> Vec<(f64, f64, f64)> {
     let n = points.max(2);
     let scale = alpha * tube.mu;
     (0..n)

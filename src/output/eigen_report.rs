@@ -124,7 +124,8 @@ impl PlanSummary {
             if self.planned { "chosen" } else { "given" },
             self.element,
             self.mesh_n,
-            self.grading.map_or(String::new(), |g| format!(" graded {g}")),
+            self.grading
+                .map_or(String::new(), |g| format!(" graded {g}")),
             self.ntheta,
             self.alpha_rtol
         );
@@ -138,8 +139,13 @@ impl PlanSummary {
         t += "
 ";
         for c in &self.checks {
-            t += &format!("  check {}: {} ({})
-", c.check, if c.passed { "ok" } else { "FAILED" }, c.detail);
+            t += &format!(
+                "  check {}: {} ({})
+",
+                c.check,
+                if c.passed { "ok" } else { "FAILED" },
+                c.detail
+            );
         }
         if self.attempts > 1 {
             t += &format!("  the first solve missed the target (error {:+.2e}); the plan was refined with the measured error and solved again

@@ -85,7 +85,15 @@ fn secs(s: f64) -> String {
 
 impl PlanReport {
     pub fn to_text(&self) -> String {
-        let mut t = format!("plan for {}{}\n", self.scene, if self.accuracy_given { format!(" (accuracy {:.0e})", self.accuracy) } else { String::new() });
+        let mut t = format!(
+            "plan for {}{}\n",
+            self.scene,
+            if self.accuracy_given {
+                format!(" (accuracy {:.0e})", self.accuracy)
+            } else {
+                String::new()
+            }
+        );
         for c in &self.computations {
             t += &format!("\n{} — {}: {}\n", c.computation, c.problem, c.model);
             t += &format!("  settings: {}\n", c.settings);
@@ -106,7 +114,8 @@ impl PlanReport {
             }
             t += &format!(
                 "  estimated: error {}, {} on {} rank(s), {:.0} MiB\n",
-                c.estimated_error.map_or("-".to_string(), |e| format!("{e:.1e}")),
+                c.estimated_error
+                    .map_or("-".to_string(), |e| format!("{e:.1e}")),
                 secs(c.estimated_seconds),
                 c.ranks,
                 c.estimated_memory_mib
@@ -117,7 +126,13 @@ impl PlanReport {
             if !c.alternatives.is_empty() {
                 t += "  alternatives (estimated):\n";
                 for a in &c.alternatives {
-                    t += &format!("    {:<62} {:>8} unknowns  error {:.1e}  {:>9}\n", a.model, a.dofs, a.estimated_error, secs(a.estimated_seconds));
+                    t += &format!(
+                        "    {:<62} {:>8} unknowns  error {:.1e}  {:>9}\n",
+                        a.model,
+                        a.dofs,
+                        a.estimated_error,
+                        secs(a.estimated_seconds)
+                    );
                 }
             }
             for w in &c.warnings {
@@ -125,7 +140,11 @@ impl PlanReport {
             }
             t += &format!("  run: {}\n", c.command);
         }
-        t += &format!("\nestimated total: {}\nestimates from {}\n", secs(self.estimated_seconds), self.data);
+        t += &format!(
+            "\nestimated total: {}\nestimates from {}\n",
+            secs(self.estimated_seconds),
+            self.data
+        );
         t
     }
 }

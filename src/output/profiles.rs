@@ -23,7 +23,10 @@ pub fn csv(profiles: &[StressProfile]) -> String {
     let mut t = "potential,R,tau_RR_over_alpha_mu,tau_TT_over_alpha_mu\n".to_string();
     for p in profiles {
         for i in 0..p.r.len() {
-            t += &format!("{},{:.8},{:.10e},{:.10e}\n", p.potential, p.r[i], p.tau_rr[i], p.tau_tt[i]);
+            t += &format!(
+                "{},{:.8},{:.10e},{:.10e}\n",
+                p.potential, p.r[i], p.tau_rr[i], p.tau_tt[i]
+            );
         }
     }
     t
@@ -42,8 +45,16 @@ impl Figure for ProfilesDraw<'_> {
         let panels = body.split_evenly((1, self.profiles.len().max(1)));
         let purple = RGBColor(128, 0, 160);
         for (area, p) in panels.iter().zip(self.profiles) {
-            let (r0, r1) = (p.r.first().copied().unwrap_or(0.0), p.r.last().copied().unwrap_or(1.0));
-            let all = p.tau_rr.iter().chain(&p.tau_tt).copied().filter(|v| v.is_finite());
+            let (r0, r1) = (
+                p.r.first().copied().unwrap_or(0.0),
+                p.r.last().copied().unwrap_or(1.0),
+            );
+            let all = p
+                .tau_rr
+                .iter()
+                .chain(&p.tau_tt)
+                .copied()
+                .filter(|v| v.is_finite());
             let (lo, hi) = all.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
             let pad = 0.08 * (hi - lo).max(1e-12);
             let mut chart = ChartBuilder::on(area)
@@ -60,14 +71,26 @@ impl Figure for ProfilesDraw<'_> {
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(e)?;
-            let line = |v: &[f64]| p.r.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
+            let line = |v: &[f64]| {
+                p.r.iter()
+                    .copied()
+                    .zip(v.iter().copied())
+                    .collect::<Vec<_>>()
+            };
             chart
                 .draw_series(LineSeries::new(line(&p.tau_rr), purple.stroke_width(2)))
                 .map_err(e)?
                 .label("tau_RR (radial)")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], purple.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], purple.stroke_width(2))
+                });
             chart
-                .draw_series(DashedLineSeries::new(line(&p.tau_tt), 6, 4, BLUE.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(
+                    line(&p.tau_tt),
+                    6,
+                    4,
+                    BLUE.stroke_width(2),
+                ))
                 .map_err(e)?
                 .label("tau_TT (hoop)")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
@@ -78,10 +101,21 @@ impl Figure for ProfilesDraw<'_> {
 }
 
 /// `<stem>.csv`, `<stem>.png` and `<stem>.svg` of `profiles`.
-pub fn write(stem: &Path, title: &str, profiles: &[StressProfile]) -> Result<Vec<PathBuf>, OutputError> {
+pub fn write(
+    stem: &Path,
+    title: &str,
+    profiles: &[StressProfile],
+) -> Result<Vec<PathBuf>, OutputError> {
     let csv_path = stem.with_extension("csv");
-    std::fs::write(&csv_path, csv(profiles)).map_err(|e| OutputError::Io { path: csv_path.clone(), source: e })?;
+    std::fs::write(&csv_path, csv(profiles)).map_err(|e| OutputError::Io {
+        path: csv_path.clone(),
+        source: e,
+    })?;
     let mut files = vec![csv_path];
-    files.extend(both(stem, (300 * profiles.len().max(1) as u32 + 60, 420), &ProfilesDraw { title, profiles })?);
+    files.extend(both(
+        stem,
+        (300 * profiles.len().max(1) as u32 + 60, 420),
+        &ProfilesDraw { title, profiles },
+    )?);
     Ok(files)
 }

@@ -128,9 +128,17 @@ const COLOURS: [RGBColor; 6] = [
 impl Figure for ParetoDraw<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let pts: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.seconds().max(1e-3), r.error.max(1e-12))).collect();
-        let (t0, t1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (e0, e1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let pts: Vec<(f64, f64)> = self
+            .rows
+            .iter()
+            .map(|r| (r.seconds().max(1e-3), r.error.max(1e-12)))
+            .collect();
+        let (t0, t1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+        let (e0, e1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
         let (t0, t1, e0, e1) = (t0 / 1.5, t1 * 1.5, e0 / 3.0, e1 * 3.0);
         let mut chart = ChartBuilder::on(root)
             .caption(self.title, ("sans-serif", 22))
@@ -163,14 +171,31 @@ impl Figure for ParetoDraw<'_> {
                 .map(|r| (r.seconds().max(1e-3), r.error.max(1e-12)))
                 .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
-            chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2))).map_err(e)?.label(*s).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-            chart.draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(e)?;
+            chart
+                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                .map_err(e)?
+                .label(*s)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                .map_err(e)?;
         }
-        let planner: Vec<(f64, f64)> = self.rows.iter().filter(|r| r.is_planner()).map(|r| (r.seconds().max(1e-3), r.error.max(1e-12))).collect();
+        let planner: Vec<(f64, f64)> = self
+            .rows
+            .iter()
+            .filter(|r| r.is_planner())
+            .map(|r| (r.seconds().max(1e-3), r.error.max(1e-12)))
+            .collect();
         if !planner.is_empty() {
             let red = RGBColor(200, 30, 30);
             chart
-                .draw_series(planner.iter().map(|&p| Cross::new(p, 8, red.stroke_width(3))))
+                .draw_series(
+                    planner
+                        .iter()
+                        .map(|&p| Cross::new(p, 8, red.stroke_width(3))),
+                )
                 .map_err(e)?
                 .label("planner (restube eigen --accuracy)")
                 .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(3)));
@@ -217,7 +242,12 @@ mod tests {
 
     #[test]
     fn the_front_is_the_rows_nothing_beats_in_both() {
-        let rows = vec![row("a", 1e-2, 1.0), row("a", 1e-3, 2.0), row("b", 1e-2, 3.0), row("planner", 1e-4, 1.5)];
+        let rows = vec![
+            row("a", 1e-2, 1.0),
+            row("a", 1e-3, 2.0),
+            row("b", 1e-2, 3.0),
+            row("planner", 1e-4, 1.5),
+        ];
         let front: Vec<bool> = rows.iter().map(|r| on_front(&rows, r)).collect();
         assert_eq!(front, [true, false, false, true]);
         assert_eq!(csv(&rows).lines().count(), 5);

@@ -51,16 +51,30 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
     let met = match (measured_error, plan.target) {
         (Some(e), Some(t)) => {
             let ok = e.abs() <= t;
-            let against = if r.riccati { "the Riccati clamped value" } else { "a second solve on a mesh twice as fine" };
+            let against = if r.riccati {
+                "the Riccati clamped value"
+            } else {
+                "a second solve on a mesh twice as fine"
+            };
             checks.push(PlanCheck {
                 check: "error".into(),
                 passed: ok,
-                detail: format!("measured {:+.2e} against {against}, accuracy asked {t:.0e}: {}", e, if ok { "met" } else { "MISSED" }),
+                detail: format!(
+                    "measured {:+.2e} against {against}, accuracy asked {t:.0e}: {}",
+                    e,
+                    if ok { "met" } else { "MISSED" }
+                ),
             });
             Some(ok)
         }
         (None, Some(t)) => {
-            checks.push(PlanCheck { check: "error".into(), passed: false, detail: format!("no reference to measure the error against: accuracy {t:.0e} not verified") });
+            checks.push(PlanCheck {
+                check: "error".into(),
+                passed: false,
+                detail: format!(
+                    "no reference to measure the error against: accuracy {t:.0e} not verified"
+                ),
+            });
             Some(false)
         }
         _ => None,
@@ -70,11 +84,16 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
         checks.push(PlanCheck {
             check: "from above".into(),
             passed: ok,
-            detail: if ok { "FE above the continuum value, as FE thresholds converge".into() } else { format!("FE below the continuum value by {:.1e}: unexpected", -e) },
+            detail: if ok {
+                "FE above the continuum value, as FE thresholds converge".into()
+            } else {
+                format!("FE below the continuum value by {:.1e}: unexpected", -e)
+            },
         });
     }
     let sector = !matches!(super::fe::Domain::of(&plan.fe), super::fe::Domain::Ring);
-    let mode_ok = r.m == plan.m && (!sector || (plan.m == plan.critical_m && !plan.critical_at_edge));
+    let mode_ok =
+        r.m == plan.m && (!sector || (plan.m == plan.critical_m && !plan.critical_at_edge));
     checks.push(PlanCheck {
         check: "mode".into(),
         passed: mode_ok,
@@ -109,36 +128,65 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
         checks.push(PlanCheck {
             check: "time estimate".into(),
             passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-            detail: format!("measured {:.3} CPU s / estimated {:.3} s = {ratio:.2}", r.seconds, est.seconds),
+            detail: format!(
+                "measured {:.3} CPU s / estimated {:.3} s = {ratio:.2}",
+                r.seconds, est.seconds
+            ),
         });
         if let Some(mem) = r.memory_mib {
             let ratio = mem / est.memory_mib.max(1e-9);
             checks.push(PlanCheck {
                 check: "memory estimate".into(),
                 passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-                detail: format!("measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}", est.memory_mib),
+                detail: format!(
+                    "measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}",
+                    est.memory_mib
+                ),
             });
         }
     }
     if met == Some(false) {
         warnings.push(match (measured_error, plan.target) {
-            (Some(e), Some(t)) => format!("the accuracy asked ({t:.0e}) was missed: measured error {e:+.2e}"),
+            (Some(e), Some(t)) => {
+                format!("the accuracy asked ({t:.0e}) was missed: measured error {e:+.2e}")
+            }
             _ => "the accuracy asked could not be verified".into(),
         });
     }
-    Outcome { measured_error, met, checks, warnings }
+    Outcome {
+        measured_error,
+        met,
+        checks,
+        warnings,
+    }
 }
 
 /// `Ok(output)`, or [`crate::cli::AppError::Missed`] (exit code 1, the output still printed)
 /// when a planned report missed its accuracy.
-pub fn missed_or(output: String, reports: &[crate::output::eigen_report::EigenReport]) -> Result<String, crate::cli::AppError> {
+pub fn missed_or(
+    output: String,
+    reports: &[crate::output::eigen_report::EigenReport],
+) -> Result<String, crate::cli::AppError> {
     let missed: Vec<String> = reports
         .iter()
-        .filter_map(|r| r.plan.as_ref().filter(|p| p.met == Some(false)).map(|p| format!("{} {}: {}", r.potential, r.sign, p.measured_error.map_or("not verified".into(), |e| format!("error {e:+.2e}")))))
+        .filter_map(|r| {
+            r.plan.as_ref().filter(|p| p.met == Some(false)).map(|p| {
+                format!(
+                    "{} {}: {}",
+                    r.potential,
+                    r.sign,
+                    p.measured_error
+                        .map_or("not verified".into(), |e| format!("error {e:+.2e}"))
+                )
+            })
+        })
         .collect();
     if missed.is_empty() {
         Ok(output)
     } else {
-        Err(crate::cli::AppError::Missed { output, message: format!("the accuracy asked was missed: {}", missed.join("; ")) })
+        Err(crate::cli::AppError::Missed {
+            output,
+            message: format!("the accuracy asked was missed: {}", missed.join("; ")),
+        })
     }
 }

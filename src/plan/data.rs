@@ -118,7 +118,12 @@ impl Convergence {
     pub fn parse(text: &str) -> Result<Convergence, PlanError> {
         let c: Convergence = toml::from_str(text).map_err(|e| PlanError::Data(e.to_string()))?;
         for (name, e) in [("mini", &c.mini), ("taylor_hood", &c.taylor_hood)] {
-            let ok = e.order > 0.0 && e.angular_order > 0.0 && e.constant > 0.0 && e.angular >= 0.0 && e.scatter >= 1.0 && !e.cost.is_empty();
+            let ok = e.order > 0.0
+                && e.angular_order > 0.0
+                && e.constant > 0.0
+                && e.angular >= 0.0
+                && e.scatter >= 1.0
+                && !e.cost.is_empty();
             if !ok || e.cost.iter().any(|c| c.ranks == 0) {
                 return Err(PlanError::Data(format!("[{name}]: order, constant > 0, angular >= 0, scatter >= 1 and a [[{name}.cost]] per rank count")));
             }
@@ -147,7 +152,11 @@ impl ElementData {
         match exact {
             Some(c) => (c, false),
             None => {
-                let below = self.cost.iter().filter(|c| c.ranks < ranks).max_by_key(|c| c.ranks);
+                let below = self
+                    .cost
+                    .iter()
+                    .filter(|c| c.ranks < ranks)
+                    .max_by_key(|c| c.ranks);
                 (below.unwrap_or(&self.cost[0]), true)
             }
         }
@@ -166,8 +175,16 @@ mod tests {
     #[test]
     fn the_committed_data_parses_and_is_complete() {
         let c = Convergence::committed().expect("data/convergence.toml parses");
-        assert!(c.mini.order > 1.5 && c.mini.order < 2.6, "Mini converges as O(h^2): {}", c.mini.order);
-        assert!(c.taylor_hood.order > 3.0 && c.taylor_hood.order < 5.0, "Taylor-Hood about O(h^4): {}", c.taylor_hood.order);
+        assert!(
+            c.mini.order > 1.5 && c.mini.order < 2.6,
+            "Mini converges as O(h^2): {}",
+            c.mini.order
+        );
+        assert!(
+            c.taylor_hood.order > 3.0 && c.taylor_hood.order < 5.0,
+            "Taylor-Hood about O(h^4): {}",
+            c.taylor_hood.order
+        );
         for e in [&c.mini, &c.taylor_hood] {
             assert!(e.cost.iter().any(|c| c.ranks == 1));
             assert!(e.samples >= 10 && !e.calibrated_on.is_empty());
@@ -176,7 +193,10 @@ mod tests {
 
     #[test]
     fn malformed_data_is_an_error_not_a_panic() {
-        assert!(matches!(Convergence::parse("measured = 1"), Err(PlanError::Data(_))));
+        assert!(matches!(
+            Convergence::parse("measured = 1"),
+            Err(PlanError::Data(_))
+        ));
         let bad = CONVERGENCE_TOML.replacen("order = ", "order = -", 1);
         assert!(Convergence::parse(&bad).is_err());
     }

@@ -51,7 +51,10 @@ impl ModeProfile {
         let m = f64::from(p.m);
         let n = mode.r.len();
         if n < 3 {
-            return Err(PlanError::Input(format!("the Riccati mode of m = {} has too few points to weigh the mesh", p.m)));
+            return Err(PlanError::Input(format!(
+                "the Riccati mode of m = {} has too few points to weigh the mesh",
+                p.m
+            )));
         }
         let d = |f: &[f64], i: usize| {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
@@ -66,11 +69,15 @@ impl ModeProfile {
             .collect();
         let mut cumulative = vec![0.0; n];
         for i in 1..n {
-            cumulative[i] = cumulative[i - 1] + 0.5 * (w[i] + w[i - 1]) * (mode.r[i] - mode.r[i - 1]);
+            cumulative[i] =
+                cumulative[i - 1] + 0.5 * (w[i] + w[i - 1]) * (mode.r[i] - mode.r[i - 1]);
         }
         let total = cumulative[n - 1];
         if !(total.is_finite() && total > 0.0) {
-            return Err(PlanError::Input(format!("the Riccati mode of m = {} has no finite energy to weigh the mesh with", p.m)));
+            return Err(PlanError::Input(format!(
+                "the Riccati mode of m = {} has no finite energy to weigh the mesh with",
+                p.m
+            )));
         }
         cumulative.iter_mut().for_each(|c| *c /= total);
         Ok(ModeProfile {
@@ -206,20 +213,45 @@ impl MeshShape {
     /// `eigen::run::mesh_spec`), graded toward `face`.
     pub fn of(fe: &FeSpec, r_inner: f64, r_outer: f64, face: Face) -> Result<MeshShape, PlanError> {
         if fe.mesh.is_some() {
-            return Err(PlanError::Input("a mesh file cannot be estimated (the planner knows the generated meshes only)".into()));
+            return Err(PlanError::Input(
+                "a mesh file cannot be estimated (the planner knows the generated meshes only)"
+                    .into(),
+            ));
         }
-        let tube = crate::model::Tube { r_inner, r_outer, mu: 1.0 };
+        let tube = crate::model::Tube {
+            r_inner,
+            r_outer,
+            mu: 1.0,
+        };
         let mut spec = AnnulusMesh::new(&tube, fe.mesh_n);
         if let Some(n) = fe.ntheta {
             spec = spec.ntheta(n);
         }
         if let Some(g) = fe.grading {
-            spec = spec.graded(if face == Face::Inner { BoundaryTag::Inner } else { BoundaryTag::Outer }, g);
+            spec = spec.graded(
+                if face == Face::Inner {
+                    BoundaryTag::Inner
+                } else {
+                    BoundaryTag::Outer
+                },
+                g,
+            );
         }
         if let Some(k) = fe.sector {
-            spec = spec.sector(Sector::new(k, if fe.mirror { CutCondition::Mirror } else { CutCondition::Periodic })?);
+            spec = spec.sector(Sector::new(
+                k,
+                if fe.mirror {
+                    CutCondition::Mirror
+                } else {
+                    CutCondition::Periodic
+                },
+            )?);
         }
-        Ok(MeshShape { radii: spec.radii()?, ntheta: spec.resolved_ntheta()?, domain: Domain::of(fe) })
+        Ok(MeshShape {
+            radii: spec.radii()?,
+            ntheta: spec.resolved_ntheta()?,
+            domain: Domain::of(fe),
+        })
     }
 
     pub fn layers(&self) -> usize {
@@ -271,23 +303,45 @@ pub fn evaluations(error: f64, rtol: f64) -> usize {
 pub fn error_of(profile: &ModeProfile, shape: &MeshShape, data: &ElementData) -> f64 {
     let m = f64::from(profile.m);
     let dtheta = shape.domain.span() / shape.ntheta as f64;
-    data.scale(profile.m) * (profile.radial_term(&shape.radii, data.order) + data.angular * (m * dtheta).powf(data.angular_order))
+    data.scale(profile.m)
+        * (profile.radial_term(&shape.radii, data.order)
+            + data.angular * (m * dtheta).powf(data.angular_order))
 }
 
 /// The estimate of `fe` (generated mesh) for `profile`, on `ranks` ranks.
-pub fn estimate(profile: &ModeProfile, fe: &FeSpec, conv: &Convergence, ranks: usize) -> Result<Estimate, PlanError> {
+pub fn estimate(
+    profile: &ModeProfile,
+    fe: &FeSpec,
+    conv: &Convergence,
+    ranks: usize,
+) -> Result<Estimate, PlanError> {
     let shape = MeshShape::of(fe, profile.r_inner, profile.r_outer, profile.wrinkling_face)?;
-    Ok(estimate_shape(profile, &shape, fe.element, fe.alpha_rtol, conv, ranks))
+    Ok(estimate_shape(
+        profile,
+        &shape,
+        fe.element,
+        fe.alpha_rtol,
+        conv,
+        ranks,
+    ))
 }
 
-pub fn estimate_shape(profile: &ModeProfile, shape: &MeshShape, element: Element, rtol: f64, conv: &Convergence, ranks: usize) -> Estimate {
+pub fn estimate_shape(
+    profile: &ModeProfile,
+    shape: &MeshShape,
+    element: Element,
+    rtol: f64,
+    conv: &Convergence,
+    ranks: usize,
+) -> Estimate {
     let data = conv.element(element);
     let error = error_of(profile, shape, data);
     let dofs = shape.dofs(element);
     let n = dofs as f64 / 1e4;
     let (cost, other_ranks) = data.cost(ranks);
     let evaluations = evaluations(error, rtol);
-    let seconds = cost.setup[0] + cost.setup[1] * n + evaluations as f64 * power_law(&cost.evaluation, n);
+    let seconds =
+        cost.setup[0] + cost.setup[1] * n + evaluations as f64 * power_law(&cost.evaluation, n);
     let memory_mib = power_law(&cost.memory, n);
     let per_wavelength = shape.per_wavelength(profile.m);
     let extrapolated = other_ranks
@@ -295,7 +349,16 @@ pub fn estimate_shape(profile: &ModeProfile, shape: &MeshShape, element: Element
         || shape.layers() < data.layers[0]
         || shape.layers() > 2 * data.layers[1]
         || per_wavelength > 2.0 * data.per_wavelength[1];
-    Estimate { error, seconds, memory_mib, dofs, cells: shape.cells(), evaluations, per_wavelength, extrapolated }
+    Estimate {
+        error,
+        seconds,
+        memory_mib,
+        dofs,
+        cells: shape.cells(),
+        evaluations,
+        per_wavelength,
+        extrapolated,
+    }
 }
 
 /// What the planner may choose: each `None` is free.
@@ -335,13 +398,24 @@ pub fn domains(m: u32, fixed: Option<Domain>, sectors_only: bool) -> Vec<Domain>
     match fixed {
         Some(d) => vec![d],
         None if sectors_only => vec![Domain::Periodic(m as usize), Domain::Mirror(2 * m as usize)],
-        None => vec![Domain::Ring, Domain::Periodic(m as usize), Domain::Mirror(2 * m as usize)],
+        None => vec![
+            Domain::Ring,
+            Domain::Periodic(m as usize),
+            Domain::Mirror(2 * m as usize),
+        ],
     }
 }
 
 /// The cheapest (estimated seconds) generated mesh of each (element, domain) allowed that meets
 /// `accuracy / SAFETY` for `profile` on `ranks` ranks, within `max_dofs`; sorted by time.
-pub fn candidates(profile: &ModeProfile, accuracy: f64, c: &Constraints, conv: &Convergence, ranks: usize, max_dofs: f64) -> Vec<Candidate> {
+pub fn candidates(
+    profile: &ModeProfile,
+    accuracy: f64,
+    c: &Constraints,
+    conv: &Convergence,
+    ranks: usize,
+    max_dofs: f64,
+) -> Vec<Candidate> {
     let goal = accuracy / SAFETY;
     let rtol = c.alpha_rtol.unwrap_or_else(|| planned_rtol(accuracy));
     let elements: Vec<Element> = match c.element {
@@ -356,8 +430,21 @@ pub fn candidates(profile: &ModeProfile, accuracy: f64, c: &Constraints, conv: &
         let mut best: Vec<Option<Candidate>> = vec![None; doms.len()];
         for &g in &GRADINGS {
             for nr in 2..=400usize {
-                let base = FeSpec { element, mesh_n: nr, grading: (g > 1.0).then_some(g), alpha_rtol: rtol, ..FeSpec::default() };
-                let Ok(ring) = MeshShape::of(&base, profile.r_inner, profile.r_outer, profile.wrinkling_face) else { continue };
+                let base = FeSpec {
+                    element,
+                    mesh_n: nr,
+                    grading: (g > 1.0).then_some(g),
+                    alpha_rtol: rtol,
+                    ..FeSpec::default()
+                };
+                let Ok(ring) = MeshShape::of(
+                    &base,
+                    profile.r_inner,
+                    profile.r_outer,
+                    profile.wrinkling_face,
+                ) else {
+                    continue;
+                };
                 let radial = data.scale(m) * profile.radial_term(&ring.radii, data.order);
                 if radial >= goal {
                     continue;
@@ -369,12 +456,17 @@ pub fn candidates(profile: &ModeProfile, accuracy: f64, c: &Constraints, conv: &
                     let span = domain.span();
                     // At least 4 cells per wavelength (the calibrated range starts above), even on
                     // the ring and the mirror sector (a symmetric mesh, as the modes are).
-                    let min_nt = ((4.0 * f64::from(m) * span / (2.0 * PI)).ceil() as usize).max(if domain == Domain::Ring { 3 } else { 1 });
+                    let min_nt = ((4.0 * f64::from(m) * span / (2.0 * PI)).ceil() as usize)
+                        .max(if domain == Domain::Ring { 3 } else { 1 });
                     let mut nt = ((span / dtheta).ceil().max(1.0) as usize).max(min_nt);
                     if matches!(domain, Domain::Ring | Domain::Mirror(_)) {
                         nt += nt % 2;
                     }
-                    let shape = MeshShape { radii: ring.radii.clone(), ntheta: nt, domain };
+                    let shape = MeshShape {
+                        radii: ring.radii.clone(),
+                        ntheta: nt,
+                        domain,
+                    };
                     if shape.dofs(element) as f64 > max_dofs {
                         continue;
                     }
@@ -382,7 +474,10 @@ pub fn candidates(profile: &ModeProfile, accuracy: f64, c: &Constraints, conv: &
                     if estimate.error > goal * 1.0001 {
                         continue;
                     }
-                    if slot.as_ref().is_none_or(|b| estimate.seconds < b.estimate.seconds) {
+                    if slot
+                        .as_ref()
+                        .is_none_or(|b| estimate.seconds < b.estimate.seconds)
+                    {
                         let fe = FeSpec {
                             ntheta: Some(nt),
                             sector: match domain {

@@ -123,9 +123,19 @@ fn riccati_settings(scene: &Scene) -> ThresholdSettings {
 /// `scene`: planned for `scene.accuracy` when [`plans_fe`], else the scene's settings estimated.
 /// `m` is the wavenumber `--m` fixed (the FE model is then a sector of it), `ranks` the MPI
 /// ranks the estimate is for, `max_dofs` the work limit.
-pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, ranks: usize, max_dofs: f64) -> Result<FePlan, PlanError> {
+pub fn plan_fe(
+    p: &StabilityProblem,
+    scene: &Scene,
+    m_min: u32,
+    m_max: u32,
+    ranks: usize,
+    max_dofs: f64,
+) -> Result<FePlan, PlanError> {
     let conv = Convergence::committed()?;
-    let p = StabilityProblem { faces: Faces::Clamped, ..p.clone() };
+    let p = StabilityProblem {
+        faces: Faces::Clamped,
+        ..p.clone()
+    };
     let settings = riccati_settings(scene);
     // The critical m as `restube eigen` finds it: bracketed past the range unless fixed.
     let extend = scene.fe.sector.is_none() && scene.modes.extends();
@@ -198,13 +208,27 @@ pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, rank
             )));
         };
         for cand in &list {
-            alternatives.push(Alternative { label: label(&cand.fe), fe: cand.fe.clone(), estimate: cand.estimate });
+            alternatives.push(Alternative {
+                label: label(&cand.fe),
+                fe: cand.fe.clone(),
+                estimate: cand.estimate,
+            });
         }
         let uniform = uniform_mini_ring(&profile, target, conv, ranks, max_dofs);
         if let Some(u) = uniform {
-            alternatives.push(Alternative { label: "uniform Mini, whole ring (the unplanned default)".into(), fe: u.fe, estimate: u.estimate });
+            alternatives.push(Alternative {
+                label: "uniform Mini, whole ring (the unplanned default)".into(),
+                fe: u.fe,
+                estimate: u.estimate,
+            });
         }
-        why.extend(explain(&best, &alternatives, target, (m, m_min, m_max), &profile));
+        why.extend(explain(
+            &best,
+            &alternatives,
+            target,
+            (m, m_min, m_max),
+            &profile,
+        ));
         (best.fe, Some(best.estimate))
     } else {
         let estimate = match fe::estimate(&profile, &fe, conv, ranks) {
@@ -237,7 +261,16 @@ pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, rank
         }
     }
     if let (Some((m2, gap)), Some(e)) = (runner_up, estimate) {
-        if gap < e.error.max(scene.given.accuracy.then_some(scene.accuracy).unwrap_or(0.0)) && matches!(Domain::of(&chosen), Domain::Ring) {
+        if gap
+            < e.error.max(
+                scene
+                    .given
+                    .accuracy
+                    .then_some(scene.accuracy)
+                    .unwrap_or(0.0),
+            )
+            && matches!(Domain::of(&chosen), Domain::Ring)
+        {
             warnings.push(format!(
                 "the next mode, m = {m2}, is within {gap:.1e} of m = {}: at this accuracy the ring's FE model may pick either",
                 critical.0
@@ -264,13 +297,26 @@ pub fn plan_fe(p: &StabilityProblem, scene: &Scene, m_min: u32, m_max: u32, rank
 
 /// The cheapest uniform Mini mesh of the whole ring for the target (the comparison the plan
 /// reports: what the FE model costs without planning).
-fn uniform_mini_ring(profile: &ModeProfile, target: f64, conv: &Convergence, ranks: usize, max_dofs: f64) -> Option<Candidate> {
+fn uniform_mini_ring(
+    profile: &ModeProfile,
+    target: f64,
+    conv: &Convergence,
+    ranks: usize,
+    max_dofs: f64,
+) -> Option<Candidate> {
     let mut best: Option<Candidate> = None;
     let goal = target / fe::SAFETY;
     // Bisection on the layers (the error falls monotonically with them).
     let at = |nr: usize| {
-        let fe = FeSpec { element: Element::Mini, mesh_n: nr, alpha_rtol: fe::planned_rtol(target), ..FeSpec::default() };
-        fe::estimate(profile, &fe, conv, ranks).ok().map(|e| (fe, e))
+        let fe = FeSpec {
+            element: Element::Mini,
+            mesh_n: nr,
+            alpha_rtol: fe::planned_rtol(target),
+            ..FeSpec::default()
+        };
+        fe::estimate(profile, &fe, conv, ranks)
+            .ok()
+            .map(|e| (fe, e))
     };
     let (mut lo, mut hi) = (2usize, 2048usize);
     if at(hi).is_none_or(|(_, e)| e.error > goal) {
@@ -284,8 +330,15 @@ fn uniform_mini_ring(profile: &ModeProfile, target: f64, conv: &Convergence, ran
         }
     }
     for nr in [hi] {
-        let fe = FeSpec { element: Element::Mini, mesh_n: nr, alpha_rtol: fe::planned_rtol(target), ..FeSpec::default() };
-        let Ok(e) = fe::estimate(profile, &fe, conv, ranks) else { continue };
+        let fe = FeSpec {
+            element: Element::Mini,
+            mesh_n: nr,
+            alpha_rtol: fe::planned_rtol(target),
+            ..FeSpec::default()
+        };
+        let Ok(e) = fe::estimate(profile, &fe, conv, ranks) else {
+            continue;
+        };
         if e.dofs as f64 > max_dofs {
             break;
         }
@@ -299,7 +352,12 @@ fn uniform_mini_ring(profile: &ModeProfile, target: f64, conv: &Convergence, ran
 
 /// "taylor-hood, mirror pi/8, 6 layers graded 4, 6 cells"
 pub fn label(fe: &FeSpec) -> String {
-    let mut s = format!("{}, {}, {} layers", element_label(fe.element), Domain::of(fe).describe(), fe.mesh_n);
+    let mut s = format!(
+        "{}, {}, {} layers",
+        element_label(fe.element),
+        Domain::of(fe).describe(),
+        fe.mesh_n
+    );
     if let Some(g) = fe.grading {
         s += &format!(" graded {g}");
     }
@@ -317,7 +375,13 @@ pub fn element_label(e: Element) -> &'static str {
 }
 
 /// The plan's reasons; `scan` is (m, the scanned m range).
-fn explain(best: &Candidate, alts: &[Alternative], target: f64, scan: (u32, u32, u32), profile: &ModeProfile) -> Vec<String> {
+fn explain(
+    best: &Candidate,
+    alts: &[Alternative],
+    target: f64,
+    scan: (u32, u32, u32),
+    profile: &ModeProfile,
+) -> Vec<String> {
     let (m, m_min, m_max) = scan;
     let mut why = Vec::new();
     let e = &best.estimate;
@@ -349,7 +413,10 @@ fn explain(best: &Candidate, alts: &[Alternative], target: f64, scan: (u32, u32,
         if el == best.fe.element {
             continue;
         }
-        if let Some(a) = alts.iter().find(|a| a.fe.element == el && Domain::of(&a.fe) == Domain::of(&best.fe)) {
+        if let Some(a) = alts
+            .iter()
+            .find(|a| a.fe.element == el && Domain::of(&a.fe) == Domain::of(&best.fe))
+        {
             why.push(format!(
                 "element: {} (O(h^{:.0})) beats {} on the same domain ({} unknowns, {:.2} s estimated)",
                 element_label(best.fe.element),

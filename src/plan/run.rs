@@ -46,9 +46,22 @@ pub fn planned_report(
                     crate::scene::Element::TaylorHood => &mut conv.taylor_hood,
                 };
                 data.constant *= ratio;
-                let profile = ModeProfile::new(&StabilityProblem { faces: crate::stability::Faces::Clamped, ..p.with_m(plan.m) }, plan.riccati_alpha)?;
-                let c = fe::Constraints { element: Some(plan.fe.element), domain: Some(Domain::of(&plan.fe)), sectors_only: false, alpha_rtol: Some(plan.fe.alpha_rtol) };
-                if let Some(best) = fe::candidates(&profile, scene.accuracy, &c, &conv, ranks, max_dofs).first() {
+                let profile = ModeProfile::new(
+                    &StabilityProblem {
+                        faces: crate::stability::Faces::Clamped,
+                        ..p.with_m(plan.m)
+                    },
+                    plan.riccati_alpha,
+                )?;
+                let c = fe::Constraints {
+                    element: Some(plan.fe.element),
+                    domain: Some(Domain::of(&plan.fe)),
+                    sectors_only: false,
+                    alpha_rtol: Some(plan.fe.alpha_rtol),
+                };
+                if let Some(best) =
+                    fe::candidates(&profile, scene.accuracy, &c, &conv, ranks, max_dofs).first()
+                {
                     first_error = Some(e);
                     attempts = 2;
                     plan.fe = best.fe.clone();
@@ -64,7 +77,11 @@ pub fn planned_report(
     let shape = MeshShape::of(&plan.fe, p.tube.r_inner, p.tube.r_outer, p.wrinkling_face()).ok();
     let mut warnings = plan.warnings.clone();
     warnings.extend(outcome.warnings.iter().cloned());
-    let reference = if report.riccati_alpha.is_some() { "riccati clamped value of the FE mode's m" } else { "a second solve on a mesh twice as fine (Richardson)" };
+    let reference = if report.riccati_alpha.is_some() {
+        "riccati clamped value of the FE mode's m"
+    } else {
+        "a second solve on a mesh twice as fine (Richardson)"
+    };
     report.plan = Some(PlanSummary {
         planned: plan.planned,
         element: plan.fe.element.name(),
@@ -90,7 +107,15 @@ pub fn planned_report(
     Ok(report)
 }
 
-fn solve(petsc: &Petsc, p: &StabilityProblem, scene: &Scene, plan: &FePlan, m_min: u32, m_max: u32, out: Option<&Path>) -> Result<EigenReport, PlanError> {
+fn solve(
+    petsc: &Petsc,
+    p: &StabilityProblem,
+    scene: &Scene,
+    plan: &FePlan,
+    m_min: u32,
+    m_max: u32,
+    out: Option<&Path>,
+) -> Result<EigenReport, PlanError> {
     let mut s = scene.clone();
     s.fe = plan.fe.clone();
     Ok(threshold_report(petsc, p, &s, m_min, m_max, out)?)
@@ -122,7 +147,10 @@ fn measure(
     if report.riccati_alpha.is_none() && plan.fe.mesh.is_none() {
         let mut finer = plan.clone();
         finer.fe.mesh_n *= 2;
-        finer.fe.ntheta = MeshShape::of(&plan.fe, p.tube.r_inner, p.tube.r_outer, p.wrinkling_face()).ok().map(|s| 2 * s.ntheta);
+        finer.fe.ntheta =
+            MeshShape::of(&plan.fe, p.tube.r_inner, p.tube.r_outer, p.wrinkling_face())
+                .ok()
+                .map(|s| 2 * s.ntheta);
         let fine = solve(petsc, p, scene, &finer, m_min, m_max, None)?;
         let e = (report.alpha - fine.alpha) / fine.alpha / (1.0 - 2f64.powf(-order));
         measured.reference = Some(fine.alpha);

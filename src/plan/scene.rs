@@ -16,12 +16,21 @@ use crate::stability::{Faces, StabilityProblem};
 use std::path::Path;
 
 /// Estimated seconds of one Riccati scan of m_min..=m_max at `ratio` on one core, at `accuracy`.
-pub fn scan_seconds(conv: &Convergence, ratio: f64, m_min: u32, m_max: u32, user: bool, accuracy: f64) -> f64 {
+pub fn scan_seconds(
+    conv: &Convergence,
+    ratio: f64,
+    m_min: u32,
+    m_max: u32,
+    user: bool,
+    accuracy: f64,
+) -> f64 {
     let n = f64::from(m_max - m_min + 1);
     let units = n * (1.0 + 0.5 * f64::from(m_min + m_max)) * ratio.ln().max(0.05);
     // Measured (README, "the speed-accuracy trade"): 1e-6 takes 0.5x and 1e-12 1.8x the default 1e-10.
     let digits = (accuracy.clamp(1e-13, 1e-3) / 1e-10).powf(-0.1);
-    (conv.riccati.seconds_per_mode * n + conv.riccati.seconds_per_unit * units) * digits * if user { 2.0 } else { 1.0 }
+    (conv.riccati.seconds_per_mode * n + conv.riccati.seconds_per_unit * units)
+        * digits
+        * if user { 2.0 } else { 1.0 }
 }
 
 /// The Riccati error at `accuracy` (its tolerance never looser than 1e-3).
@@ -29,7 +38,11 @@ fn riccati_error(conv: &Convergence, accuracy: f64) -> f64 {
     conv.riccati.error_over_accuracy * accuracy.clamp(1e-13, 1e-3)
 }
 
-fn fe_settings(plan: &FePlan, profile_r: (f64, f64), face: crate::stability::Face) -> Option<FeSettings> {
+fn fe_settings(
+    plan: &FePlan,
+    profile_r: (f64, f64),
+    face: crate::stability::Face,
+) -> Option<FeSettings> {
     let shape = super::fe::MeshShape::of(&plan.fe, profile_r.0, profile_r.1, face).ok()?;
     let e = plan.estimate?;
     Some(FeSettings {
@@ -40,7 +53,10 @@ fn fe_settings(plan: &FePlan, profile_r: (f64, f64), face: crate::stability::Fac
         sector: Domain::of(&plan.fe).name(),
         alpha_rtol: plan.fe.alpha_rtol,
         penalty: match plan.fe.element {
-            Element::TaylorHood => plan.fe.penalty.unwrap_or(crate::eigen::setup::DEFAULT_PENALTY),
+            Element::TaylorHood => plan
+                .fe
+                .penalty
+                .unwrap_or(crate::eigen::setup::DEFAULT_PENALTY),
             Element::Mini => 0.0,
         },
         dofs: e.dofs,
@@ -52,18 +68,29 @@ fn fe_settings(plan: &FePlan, profile_r: (f64, f64), face: crate::stability::Fac
 
 /// The plan of `scene` (read from `path`, for the commands shown) on `ranks` MPI ranks for the
 /// FE parts, within `max_dofs` unknowns.
-pub fn plan_scene(scene: &Scene, path: Option<&Path>, ranks: usize, max_dofs: f64) -> Result<PlanReport, PlanError> {
+pub fn plan_scene(
+    scene: &Scene,
+    path: Option<&Path>,
+    ranks: usize,
+    max_dofs: f64,
+) -> Result<PlanReport, PlanError> {
     let conv = Convergence::committed()?;
     let (m_min, m_max) = scene.modes.bounds()?;
     let problems = scene.problems(m_min)?;
     let scene_arg = path.map_or_else(String::new, |p| format!(" {}", p.display()));
     let scene_flag = path.map_or_else(String::new, |p| format!(" --scene {}", p.display()));
-    let name = scene.name.clone().unwrap_or_else(|| path.map_or("scene".into(), |p| p.display().to_string()));
+    let name = scene
+        .name
+        .clone()
+        .unwrap_or_else(|| path.map_or("scene".into(), |p| p.display().to_string()));
     let user = |p: &StabilityProblem| matches!(p.potential, Potential::User(_));
     let ratio = scene.tube.ratio();
     let mut out = Vec::new();
     let all = format!("{} (potential, sign)", problems.len());
-    let threshold_seconds: f64 = problems.iter().map(|p| scan_seconds(conv, ratio, m_min, m_max, user(p), scene.accuracy)).sum();
+    let threshold_seconds: f64 = problems
+        .iter()
+        .map(|p| scan_seconds(conv, ratio, m_min, m_max, user(p), scene.accuracy))
+        .sum();
     let acc = scene.accuracy;
     out.push(ComputationPlan {
         computation: "thresholds",
@@ -110,7 +137,15 @@ pub fn plan_scene(scene: &Scene, path: Option<&Path>, ranks: usize, max_dofs: f6
     if let Some(sweep) = &scene.sweep {
         let ratios = parse_ratios(&sweep.ratios)?;
         let cores = rayon::current_num_threads().max(1) as f64;
-        let per: f64 = ratios.iter().map(|&k| problems.iter().map(|p| scan_seconds(conv, k, m_min, m_max, user(p), acc)).sum::<f64>()).sum();
+        let per: f64 = ratios
+            .iter()
+            .map(|&k| {
+                problems
+                    .iter()
+                    .map(|p| scan_seconds(conv, k, m_min, m_max, user(p), acc))
+                    .sum::<f64>()
+            })
+            .sum();
         out.push(ComputationPlan {
             computation: "sweep",
             problem: all.clone(),
@@ -174,7 +209,13 @@ fn label_of(p: &StabilityProblem) -> String {
     format!("{} {}", p.potential, p.sign.name())
 }
 
-fn fe_row(p: &StabilityProblem, plan: &FePlan, _scene: &Scene, ranks: usize, scene_flag: &str) -> ComputationPlan {
+fn fe_row(
+    p: &StabilityProblem,
+    plan: &FePlan,
+    _scene: &Scene,
+    ranks: usize,
+    scene_flag: &str,
+) -> ComputationPlan {
     let e = plan.estimate;
     let mut settings = format!(
         "the face that does not wrinkle ({}) clamped, critical m = {} (Riccati clamped alpha = {})",
@@ -188,7 +229,11 @@ fn fe_row(p: &StabilityProblem, plan: &FePlan, _scene: &Scene, ranks: usize, sce
     ComputationPlan {
         computation: "fe-eigen",
         problem: label_of(p),
-        model: if plan.planned { "finite elements (chosen for the accuracy)".into() } else { "finite elements (the scene's settings)".into() },
+        model: if plan.planned {
+            "finite elements (chosen for the accuracy)".into()
+        } else {
+            "finite elements (the scene's settings)".into()
+        },
         settings,
         fe: fe_settings(plan, (p.tube.r_inner, p.tube.r_outer), p.wrinkling_face()),
         estimated_error: e.map(|e| e.error),
@@ -200,13 +245,30 @@ fn fe_row(p: &StabilityProblem, plan: &FePlan, _scene: &Scene, ranks: usize, sce
         alternatives: plan
             .alternatives
             .iter()
-            .map(|a| AlternativeRow { model: a.label.clone(), dofs: a.estimate.dofs, estimated_error: a.estimate.error, estimated_seconds: a.estimate.seconds, estimated_memory_mib: a.estimate.memory_mib })
+            .map(|a| AlternativeRow {
+                model: a.label.clone(),
+                dofs: a.estimate.dofs,
+                estimated_error: a.estimate.error,
+                estimated_seconds: a.estimate.seconds,
+                estimated_memory_mib: a.estimate.memory_mib,
+            })
             .collect(),
-        command: format!("mpirun -n {ranks} restube eigen{scene_flag} --potential '{}' --sign {}", p.potential, p.sign.name()),
+        command: format!(
+            "mpirun -n {ranks} restube eigen{scene_flag} --potential '{}' --sign {}",
+            p.potential,
+            p.sign.name()
+        ),
     }
 }
 
-fn buckle_row(p: &StabilityProblem, plan: &FePlan, scene: &Scene, conv: &Convergence, ranks: usize, scene_flag: &str) -> ComputationPlan {
+fn buckle_row(
+    p: &StabilityProblem,
+    plan: &FePlan,
+    scene: &Scene,
+    conv: &Convergence,
+    ranks: usize,
+    scene_flag: &str,
+) -> ComputationPlan {
     let mut warnings = plan.warnings.clone();
     let mut why = vec![
         "past the threshold the question is nonlinear (the wrinkled branch, its fold, contact): only the FE model answers it; the mesh is the scene's [fe] (buckle does not choose it)".into(),
@@ -223,7 +285,11 @@ fn buckle_row(p: &StabilityProblem, plan: &FePlan, scene: &Scene, conv: &Converg
                 power_law(&b.step_seconds, n),
                 b.calibrated_on.join("; ")
             ));
-            (Some(b.fold_over_threshold * e.error), e.seconds + steps * power_law(&b.step_seconds, n), power_law(&b.memory, n))
+            (
+                Some(b.fold_over_threshold * e.error),
+                e.seconds + steps * power_law(&b.step_seconds, n),
+                power_law(&b.memory, n),
+            )
         }
         (None, Some(e)) => {
             warnings.push("no post-buckling calibration in data/convergence.toml: only the threshold part is estimated".into());
@@ -259,5 +325,8 @@ fn buckle_row(p: &StabilityProblem, plan: &FePlan, scene: &Scene, conv: &Converg
 
 /// The faces the FE model uses (the clamped problem) — for callers that build one.
 pub fn clamped(p: &StabilityProblem) -> StabilityProblem {
-    StabilityProblem { faces: Faces::Clamped, ..p.clone() }
+    StabilityProblem {
+        faces: Faces::Clamped,
+        ..p.clone()
+    }
 }

@@ -181,10 +181,18 @@ fn default_profile_alpha() -> f64 {
 impl ProfilesSpec {
     pub fn validate(&self) -> Result<(), ModelError> {
         if !(2..=100_000).contains(&self.points) {
-            return Err(ModelError::Parameter { name: "profiles.points", value: self.points as f64, extra: " and between 2 and 100000" });
+            return Err(ModelError::Parameter {
+                name: "profiles.points",
+                value: self.points as f64,
+                extra: " and between 2 and 100000",
+            });
         }
         if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha <= 1e4) {
-            return Err(ModelError::Parameter { name: "profiles.alpha", value: self.alpha, extra: " and in (0, 1e4] (the sign comes from `sign`)" });
+            return Err(ModelError::Parameter {
+                name: "profiles.alpha",
+                value: self.alpha,
+                extra: " and in (0, 1e4] (the sign comes from `sign`)",
+            });
         }
         Ok(())
     }
@@ -205,7 +213,8 @@ pub struct Given {
 
 impl Given {
     /// Keys of `[fe]` that fix the mesh (the planner then estimates it but does not choose it).
-    pub const MESH_KEYS: [&'static str; 6] = ["mesh_n", "ntheta", "mesh", "grading", "sector", "mirror"];
+    pub const MESH_KEYS: [&'static str; 6] =
+        ["mesh_n", "ntheta", "mesh", "grading", "sector", "mirror"];
 
     pub fn fe_key(&self, key: &str) -> bool {
         self.fe_keys.iter().any(|k| k == key)
