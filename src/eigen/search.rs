@@ -192,21 +192,15 @@ impl Spectrum {
         if self.previous.is_empty() {
             return Ok(None);
         }
-        let mut start: Vec<Vector> = Vec::with_capacity(self.settings.nev);
         // The nev lowest previous vectors and one guard: its components grow fastest along
         // whatever eigenvector nearest sigma the block lacks (e.g. the partner of a cos/sin
         // pair, which the others are orthogonal to by symmetry).
-        for v in self.previous.iter().take(self.settings.nev) {
-            let mut c = v.duplicate()?;
-            c.copy_from(v)?;
-            start.push(c);
-        }
-        let wanted = start.len();
-        let mut seed = 1;
-        while start.len() < self.settings.nev + 1 {
-            start.push(guard_vector(&self.previous[0], seed)?);
-            seed += 1;
-        }
+        let kept = self.previous.len().min(self.settings.nev);
+        let guards = (1..=(self.settings.nev + 1 - kept) as u64)
+            .map(|seed| guard_vector(&self.previous[0], seed))
+            .collect::<Result<Vec<Vector>, EigenError>>()?;
+        let start: Vec<&Vector> = self.previous[..kept].iter().chain(&guards).collect();
+        let wanted = kept;
         let Some(pairs) = block.solve(
             ops,
             &start,

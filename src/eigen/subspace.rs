@@ -68,7 +68,7 @@ impl BlockInverse {
     pub fn solve(
         &mut self,
         ops: &mut Operators,
-        start: &[Vector],
+        start: &[&Vector],
         pressure_dofs: usize,
         tol: f64,
         scale: f64,
@@ -84,7 +84,7 @@ impl BlockInverse {
     fn sweeps(
         &mut self,
         ops: &Operators,
-        start: &[Vector],
+        start: &[&Vector],
         pressure_dofs: usize,
         tol: f64,
         scale: f64,
@@ -161,7 +161,7 @@ impl BlockInverse {
                     })
                     .collect()
             };
-            let x = combine(&y)?;
+            // Only M X starts the next sweep; X itself is formed when the block settles.
             mx = combine(&my)?;
             // The wanted (lowest) values settle; the rest of the block, the guards that keep
             // its span growing toward eigenvalues nearer sigma, converge slowest.
@@ -176,7 +176,7 @@ impl BlockInverse {
                 self.solves += solves;
                 return Ok(Some(RitzPairs {
                     values: theta,
-                    vectors: x,
+                    vectors: combine(&y)?,
                     below_sigma,
                     solves,
                     settled,
@@ -193,8 +193,6 @@ impl BlockInverse {
             }
             last_change = change;
             previous = Some(theta);
-            // The next sweep starts from the Ritz vectors (only M X is needed).
-            drop(x);
         }
         self.solves += solves;
         Ok(None)
