@@ -35,7 +35,8 @@ pub enum AppError {
     Eigen(crate::eigen::EigenError),
     #[error(transparent)]
     Continuation(crate::continuation::ContinuationError),
-    /// The command ran but missed the accuracy asked: `output` is still printed (exit code 1).
+    /// The command ran but missed the accuracy asked, or a part of it run as a child process
+    /// (the post-buckling runs of `restube run`) failed: `output` is still printed (exit code 1).
     #[error("{message}")]
     Missed { output: String, message: String },
     #[error(transparent)]
@@ -1010,7 +1011,11 @@ pub fn run_command(
     out: Option<PathBuf>,
     progress: bool,
     force: bool,
+    ranks: usize,
 ) -> Result<String, AppError> {
+    if ranks == 0 {
+        return Err(AppError::Input("--ranks must be at least 1".into()));
+    }
     let mut scene = match scene_path {
         Some(p) => Scene::from_file(p)?,
         None => Scene::paper_default(),
@@ -1134,8 +1139,89 @@ pub fn run_command(
         text += &t;
         files.extend(f);
     }
+    if scene.given.buckle {
+        // Only a scene file has a [buckle] table (the default scene has none).
+        let path = scene_path.ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
+        match buckle_scene(&scene, path, &dir, ranks, force, &reports) {
+            Ok((t, f)) => {
+                text += &t;
+                files.extend(f);
+            }
+            Err(message) => {
+                text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
+                return Err(AppError::Missed { output: text, message });
+            }
+        }
+    }
     text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
     complete_or(text, failures)
+}
+
+/// The post-buckling part of `restube run` (a scene with a `[buckle]` table): `mpirun -n ranks
+/// restube buckle --scene SCENE --out DIR/buckle` (its progress on stderr as it runs), then the
+/// paper's figs. 7–9 and the FE validation table from its run files into `dir`
+/// ([`crate::continuation::paper_figures`]). The error is the message to print.
+fn buckle_scene(
+    scene: &Scene,
+    scene_path: &Path,
+    dir: &Path,
+    ranks: usize,
+    force: bool,
+    reports: &[ThresholdReport],
+) -> Result<(String, Vec<PathBuf>), String> {
+    use crate::continuation::paper_figures::{paper_figures, SceneRun};
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find restube's own executable: {e}"))?;
+    let out = dir.join("buckle");
+    let mut cmd = std::process::Command::new("mpirun");
+    cmd.arg("-n")
+        .arg(ranks.to_string())
+        .arg(&exe)
+        .arg("buckle")
+        .arg("--scene")
+        .arg(scene_path)
+        .arg("--out")
+        .arg(&out)
+        .stdin(std::process::Stdio::null())
+        // Its progress and messages go straight to the user; its report (stdout) into ours.
+        .stderr(std::process::Stdio::inherit());
+    if force {
+        cmd.arg("--force");
+    }
+    let what = format!("the post-buckling runs (mpirun -n {ranks} restube buckle --scene {} --out {})", scene_path.display(), out.display());
+    let child = cmd.output().map_err(|e| {
+        format!("{what} could not start: {e} (mpirun comes with openmpi-bin: bash scripts/setup)")
+    })?;
+    if !child.status.success() {
+        return Err(format!(
+            "{what} failed ({}); restube buckle's message is above",
+            child.status
+        ));
+    }
+    let (m_min, _) = scene.modes.bounds().map_err(|e| e.to_string())?;
+    let problems = scene.problems(m_min).map_err(|e| e.to_string())?;
+    let runs: Vec<SceneRun> = problems
+        .iter()
+        .zip(reports)
+        .map(|(p, r)| {
+            let clamped = StabilityProblem {
+                faces: Faces::Clamped,
+                ..p.clone()
+            };
+            SceneRun {
+                dir: if problems.len() > 1 {
+                    out.join(format!("buckle_{}", slug(&clamped)))
+                } else {
+                    out.clone()
+                },
+                potential: p.potential.name(),
+                tensile: p.sign == Sign::Tensile,
+                riccati_free: r.critical.and_then(|c| c.alpha),
+            }
+        })
+        .collect();
+    let (mut text, files) = paper_figures(&runs, dir).map_err(|e| e.to_string())?;
+    text = String::from_utf8_lossy(&child.stdout).into_owned().replace('\n', "\n  ").trim_end().to_string() + "\n" + &text;
+    Ok(("\n  ".to_string() + &text, files))
 }
 
 /// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.

@@ -132,7 +132,9 @@ enum Command {
     },
     /// Run a scene file (TOML; examples in scenes/, format in the README); with none, the default
     /// scene: the paper's tube Ro/Ri = 2, all three potentials, both signs — a summary table, mode
-    /// figures and instability charts.
+    /// figures and instability charts. A scene with a `[buckle]` table also runs `restube buckle`
+    /// on `--ranks` MPI ranks and draws the paper's figs. 7-9 (energy ratio, amplitude, the
+    /// morphological phase diagram) and the FE validation table from its runs.
     Run {
         /// The scene file.
         scene: Option<PathBuf>,
@@ -142,6 +144,10 @@ enum Command {
         /// Run past the work limits (see `restube threshold --help`).
         #[arg(long)]
         force: bool,
+        /// MPI ranks of the post-buckling runs of a scene with a `[buckle]` table (`restube run`
+        /// starts `mpirun -n RANKS restube buckle` for them, then draws the paper's figs. 7-9)
+        #[arg(long, default_value_t = 2)]
+        ranks: usize,
     },
 }
 
@@ -441,9 +447,12 @@ fn run(cli: Cli) -> Result<String, AppError> {
                 true,
             )
         }
-        Command::Run { scene, out, force } => {
-            cli::run_command(scene.as_deref(), out, progress, force)
-        }
+        Command::Run {
+            scene,
+            out,
+            force,
+            ranks,
+        } => cli::run_command(scene.as_deref(), out, progress, force, ranks),
         Command::Plan {
             scene,
             format,

@@ -715,3 +715,98 @@ fn imperfect_path_matches_the_fenics_peer_on_its_mesh() {
         "restube's imperfect path should pass the peer's last point (got to {last})"
     );
 }
+
+/// `restube run` on a scene with a `[buckle]` table runs `restube buckle` on 2 ranks for each
+/// (potential, sign) and draws the paper's figs. 7–9 and the FE validation table from the runs:
+/// the table's numbers are the run files' (m, the FE threshold), the FE threshold agrees with the
+/// Riccati clamped value (a second method) within the coarse mesh's error, and the phase diagram's
+/// ring is the mirror sector's 2m images with the same radial displacement (an invariant of the
+/// images: rotations and reflections about radial lines keep u . e_R).
+#[test]
+fn run_with_a_buckle_table_draws_figures_7_to_9_from_the_runs() {
+    use restube::continuation::run::deformed_ring;
+    let out = dir("run-scene");
+    std::fs::create_dir_all(&out).unwrap();
+    let scene = out.join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "potential = [\"parabolic\", \"logarithmic\"]\nsign = \"tensile\"\nout = \"{}\"\n\
+             [tube]\nr_inner = 0.5\nr_outer = 1.0\n\
+             [fe]\nelement = \"taylor-hood\"\nmesh_n = 8\ngrading = 4.0\nmirror = true\n\
+             [buckle]\nstart = \"switch\"\nmax_steps = 10\n",
+            out.join("figs").display()
+        ),
+    )
+    .unwrap();
+    let run = Command::new("timeout")
+        .args(["-k", "10", "600"])
+        .arg(env!("CARGO_BIN_EXE_restube"))
+        .args(["run", "--ranks", "2"])
+        .arg(&scene)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .stdin(Stdio::null())
+        .output()
+        .expect("restube run starts");
+    assert!(run.status.success(), "restube run failed:\n{}", text(&run));
+    let figs = out.join("figs");
+    for f in [
+        "buckle_tensile_bifurcation.png",
+        "buckle_tensile_energy_ratio.svg",
+        "buckle_morphology.png",
+        "buckle_morphology.svg",
+        "fe_validation.md",
+    ] {
+        assert!(figs.join(f).is_file(), "{f} missing:\n{}", text(&run));
+    }
+    assert!(
+        !figs.join("buckle_compressive_bifurcation.png").exists(),
+        "no compressive run, no compressive figure"
+    );
+    let csv = std::fs::read_to_string(figs.join("fe_validation.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    for (row, potential) in rows.iter().zip(["parabolic", "logarithmic"]) {
+        assert_eq!(row[col("potential")], potential);
+        let run_dir = figs
+            .join("buckle")
+            .join(format!("buckle_{potential}_tensile_clamped"));
+        let r = read(&run_dir);
+        let attr = |name: &str| match r.stored.attribute(name) {
+            Some(restube::output::branch_file::Value::Real(v)) => *v,
+            Some(restube::output::branch_file::Value::Integer(v)) => *v as f64,
+            other => panic!("{name}: {other:?}"),
+        };
+        let m = attr("m");
+        assert_eq!(row[col("m")].parse::<f64>().unwrap(), m);
+        let fe: f64 = row[col("fe")].parse().unwrap();
+        assert_eq!(fe, attr("alpha_c"), "the table's FE value is the run's");
+        let clamped: f64 = row[col("riccati_clamped")].parse().unwrap();
+        assert!(
+            (fe - clamped).abs() < 0.02 * clamped.abs(),
+            "{potential}: FE {fe} against Riccati clamped {clamped}"
+        );
+        // The ring of the phase diagram against the sector's own last step.
+        let (ring, last) = deformed_ring(&run_dir, None).unwrap();
+        let alphas = r.column("alpha");
+        let step = alphas.len() - 1;
+        assert_eq!(last.alpha, alphas[step], "the last completed step");
+        let (nodes, _) = r.file.read_mesh().unwrap();
+        let u = r.file.read_displacement(step).unwrap();
+        assert_eq!(ring.points.len(), 2 * m as usize * nodes.len());
+        let radial = nodes
+            .iter()
+            .zip(&u)
+            .map(|(x, u)| ((x[0] * u[0] + x[1] * u[1]) / x[0].hypot(x[1])).abs())
+            .fold(0.0, f64::max);
+        let ring_max = ring.values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(radial > 0.0 && (ring_max - radial).abs() < 1e-12 * radial);
+    }
+}

@@ -21,6 +21,7 @@ pub mod branch;
 pub mod contact;
 pub mod corrector;
 pub mod measures;
+pub mod paper_figures;
 pub mod path;
 pub mod run;
 

@@ -222,32 +222,31 @@ pub struct Summary {
 }
 
 /// A run's steps and events, as its run file keeps them (for figures of one or several runs).
+#[derive(Clone)]
 pub struct Branch {
     pub label: String,
     pub steps: Vec<Summary>,
     pub events: Vec<Event>,
+    /// The run file's attributes (empty for a run not read from a file).
+    pub attributes: Vec<(String, Value)>,
 }
 
 impl Branch {
     /// The branch of the run file in `out` (`<out>/buckle.h5`).
     pub fn read(out: &FsPath, label: &str) -> Result<Branch, ContinuationError> {
         let (_, stored) = BranchFile::open(&out.join("buckle"), layout(0))?;
-        let mut w = Writer {
-            petsc: None,
-            file: None,
-            summaries: Vec::new(),
-            events: Vec::new(),
-            first_ratio: None,
-            started: Instant::now(),
-            bar: None,
-            lines: false,
-        };
-        w.restore(&stored);
+        let w = Writer::read_back(&stored);
         Ok(Branch {
             label: label.into(),
             steps: w.summaries,
             events: w.events,
+            attributes: stored.attributes,
         })
+    }
+
+    /// The run file's attribute `name`.
+    pub fn attribute(&self, name: &str) -> Option<&Value> {
+        crate::output::branch_file::attribute_in(&self.attributes, name)
     }
 
     fn curve(&self, branch: u8, label: &str, value: &dyn Fn(&Summary) -> f64) -> Curve {
@@ -320,6 +319,22 @@ struct Writer {
 }
 
 impl Writer {
+    /// A writer holding the steps and events of a run file read back (it writes nothing).
+    fn read_back(stored: &Stored) -> Writer {
+        let mut w = Writer {
+            petsc: None,
+            file: None,
+            summaries: Vec::new(),
+            events: Vec::new(),
+            first_ratio: None,
+            started: Instant::now(),
+            bar: None,
+            lines: false,
+        };
+        w.restore(stored);
+        w
+    }
+
     fn new(petsc: &Petsc, file: Option<BranchFile>, progress: bool, max_steps: usize) -> Writer {
         let root = petsc.rank() == 0;
         let terminal = std::io::stderr().is_terminal();
@@ -540,6 +555,22 @@ fn attributes(
         ("start", Value::Text(scene.buckle.start.name().into())),
         ("imperfection", Value::Real(scene.buckle.imperfection)),
         ("mirror", Value::Integer(i64::from(scene.fe.mirror))),
+        // The sector the mesh covers (0: the whole ring), to draw the ring back from the file.
+        (
+            "sector_k",
+            Value::Integer(model.problem.mesh.sector.map_or(0, |s| s.k as i64)),
+        ),
+        (
+            "sector_cut",
+            Value::Text(
+                match model.problem.mesh.sector.map(|s| s.cut) {
+                    Some(CutCondition::Mirror) => "mirror",
+                    Some(CutCondition::Periodic) => "periodic",
+                    None => "none",
+                }
+                .into(),
+            ),
+        ),
         ("m", Value::Integer(bif.m as i64)),
         ("alpha_c", Value::Real(bif.alpha)),
         ("eigen_alpha", Value::Real(bif.eigen_alpha)),
@@ -1303,6 +1334,7 @@ fn draw(
         label: label.into(),
         steps: writer.summaries.clone(),
         events: writer.events.clone(),
+        attributes: Vec::new(),
     };
     let out = req.out;
     let mut files = branch_figures(std::slice::from_ref(&branch), out, "buckle", &title)?;
@@ -1326,7 +1358,7 @@ fn draw(
         let x = file.read_raw(step, "state")?;
         let f = problem.nodal_fields(&x)?;
         let s = &writer.summaries[step];
-        let mesh = ring_mesh(&f, sector);
+        let mesh = ring_mesh(&f.nodes, &f.displacement, &f.cells, sector);
         files.extend(deformed_tube(
             &out.join(format!("buckle_tube_step{step:04}")),
             &format!("{title}: alpha = {:+.6}, A = {:.4}", s.alpha, s.amplitude),
@@ -1337,9 +1369,62 @@ fn draw(
     Ok(files)
 }
 
+/// The deformed whole ring of the run file in `out` (`<out>/buckle.h5`) at `step` (the last
+/// completed step when `None`), coloured by the radial displacement, with that step's summary:
+/// what the paper's morphological phase diagram (fig. 9) shows of each run.
+pub fn deformed_ring(
+    out: &FsPath,
+    step: Option<usize>,
+) -> Result<(ColouredMesh, Summary), ContinuationError> {
+    let (file, stored) = BranchFile::open(&out.join("buckle"), layout(0))?;
+    let steps = file.steps();
+    let bad = |what: String| {
+        ContinuationError::from(crate::output::OutputError::Io {
+            path: file.h5_path().into(),
+            source: std::io::Error::other(what),
+        })
+    };
+    let step = match step {
+        Some(s) => s,
+        None => steps
+            .checked_sub(1)
+            .ok_or_else(|| bad("the run file has no completed step".into()))?,
+    };
+    let sector = match (stored.attribute("sector_k"), stored.attribute("sector_cut")) {
+        (Some(Value::Integer(0)), _) => None,
+        (Some(&Value::Integer(k)), Some(Value::Text(cut))) => Some(Sector {
+            k: k as usize,
+            cut: match cut.as_str() {
+                "mirror" => CutCondition::Mirror,
+                "periodic" => CutCondition::Periodic,
+                other => return Err(bad(format!("unknown sector_cut {other:?}"))),
+            },
+        }),
+        _ => {
+            return Err(bad(
+                "no sector_k / sector_cut attributes (a run file of an older restube)".into(),
+            ))
+        }
+    };
+    let (nodes, cells) = file.read_mesh()?;
+    let u = file.read_displacement(step)?;
+    let w = Writer::read_back(&stored);
+    let summary = w
+        .summaries
+        .get(step)
+        .cloned()
+        .ok_or_else(|| bad(format!("no summary of step {step}")))?;
+    Ok((ring_mesh(&nodes, &u, &cells, sector), summary))
+}
+
 /// The deformed whole ring (triangles of the output mesh and their images for a sector), with the
 /// radial displacement as value.
-fn ring_mesh(f: &crate::fem::NodalFields, sector: Option<Sector>) -> ColouredMesh {
+fn ring_mesh(
+    nodes: &[[f64; 2]],
+    displacement: &[[f64; 2]],
+    cells: &[Vec<usize>],
+    sector: Option<Sector>,
+) -> ColouredMesh {
     // Linear maps x -> Q x of the images (rotations, and reflections for mirror sectors).
     let maps: Vec<[f64; 4]> = match sector {
         None => vec![[1.0, 0.0, 0.0, 1.0]],
@@ -1375,13 +1460,13 @@ fn ring_mesh(f: &crate::fem::NodalFields, sector: Option<Sector>) -> ColouredMes
     };
     for q in &maps {
         let base = out.points.len();
-        for (x, u) in f.nodes.iter().zip(&f.displacement) {
+        for (x, u) in nodes.iter().zip(displacement) {
             let (xq, uq) = (apply(q, *x), apply(q, *u));
             let r = xq[0].hypot(xq[1]);
             out.points.push([xq[0] + uq[0], xq[1] + uq[1]]);
             out.values.push((uq[0] * xq[0] + uq[1] * xq[1]) / r);
         }
-        for c in &f.cells {
+        for c in cells {
             let t = |i: usize| base + c[i];
             if c.len() == 6 {
                 // A quadratic triangle as four: (v0, m01, m20), (m01, v1, m12), (m20, m12, v2), (m01, m12, m20).

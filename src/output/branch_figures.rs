@@ -24,11 +24,16 @@ pub struct Mark {
     pub value: f64,
 }
 
-const PALETTE: [RGBColor; 4] = [
+/// Eight distinct colours (a figure of several runs has a trivial branch and a path for each).
+const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 90, 180),
     RGBColor(200, 80, 20),
     RGBColor(40, 140, 60),
     RGBColor(120, 60, 160),
+    RGBColor(140, 140, 140),
+    RGBColor(190, 30, 110),
+    RGBColor(20, 160, 170),
+    RGBColor(150, 110, 30),
 ];
 
 struct Diagram<'a> {
@@ -277,13 +282,40 @@ impl Figure for Tube<'_> {
     }
 }
 
-/// The deformed tube coloured by `mesh.values` with a colour bar: `<stem>.png` and `.svg`.
-pub fn deformed_tube(
-    stem: &Path,
-    title: &str,
-    legend: &str,
-    mesh: &ColouredMesh,
-) -> Result<Vec<PathBuf>, OutputError> {
+/// One panel of a [`tube_grid`]: its title and its coloured tube.
+pub struct Panel<'a> {
+    pub title: String,
+    pub mesh: &'a ColouredMesh,
+}
+
+struct TubeGrid<'a> {
+    title: &'a str,
+    legend: &'a str,
+    panels: &'a [Panel<'a>],
+    columns: usize,
+}
+
+impl Figure for TubeGrid<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        let root = root
+            .titled(self.title, ("sans-serif", 22))
+            .map_err(e)?;
+        let rows = self.panels.len().div_ceil(self.columns);
+        let areas = root.split_evenly((rows, self.columns));
+        for (panel, area) in self.panels.iter().zip(&areas) {
+            Tube {
+                title: &panel.title,
+                legend: self.legend,
+                mesh: panel.mesh,
+            }
+            .draw(area)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_mesh(stem: &Path, mesh: &ColouredMesh) -> Result<(), OutputError> {
     if mesh
         .triangles
         .iter()
@@ -295,6 +327,49 @@ pub fn deformed_tube(
             message: "triangles or values do not match the points".into(),
         });
     }
+    Ok(())
+}
+
+/// Several deformed tubes side by side, `columns` to a row, each with its own colour bar (the
+/// paper's morphological phase diagram, fig. 9): `<stem>.png` and `.svg`.
+pub fn tube_grid(
+    stem: &Path,
+    title: &str,
+    legend: &str,
+    panels: &[Panel],
+    columns: usize,
+) -> Result<Vec<PathBuf>, OutputError> {
+    if panels.is_empty() || columns == 0 {
+        return Err(OutputError::Figure {
+            path: stem.into(),
+            message: "no panels to draw".into(),
+        });
+    }
+    for p in panels {
+        check_mesh(stem, p.mesh)?;
+    }
+    let columns = columns.min(panels.len());
+    let rows = panels.len().div_ceil(columns) as u32;
+    both(
+        stem,
+        (580 * columns as u32, 470 * rows + 40),
+        &TubeGrid {
+            title,
+            legend,
+            panels,
+            columns,
+        },
+    )
+}
+
+/// The deformed tube coloured by `mesh.values` with a colour bar: `<stem>.png` and `.svg`.
+pub fn deformed_tube(
+    stem: &Path,
+    title: &str,
+    legend: &str,
+    mesh: &ColouredMesh,
+) -> Result<Vec<PathBuf>, OutputError> {
+    check_mesh(stem, mesh)?;
     both(
         stem,
         (760, 660),

@@ -338,6 +338,46 @@ impl BranchFile {
             .map_err(e)
     }
 
+    /// The output mesh: nodes and cells (3 or 6 nodes each), as [`BranchFile::create`] wrote it.
+    pub fn read_mesh(&self) -> Result<(Vec<[f64; 2]>, Vec<Vec<usize>>), OutputError> {
+        let e = |e| h5err(&self.h5, e);
+        let file = hdf5::File::open(&self.h5).map_err(e)?;
+        let geometry: Vec<f64> = file
+            .dataset("mesh/geometry")
+            .and_then(|d| d.read_raw())
+            .map_err(e)?;
+        let topology = file.dataset("mesh/topology").map_err(e)?;
+        let k = topology.shape().get(1).copied().unwrap_or(3).max(1);
+        let cells: Vec<i64> = topology.read_raw().map_err(e)?;
+        let nodes: Vec<[f64; 2]> = geometry.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+        let cells: Vec<Vec<usize>> = cells
+            .chunks_exact(k)
+            .map(|c| c.iter().map(|&v| v as usize).collect())
+            .collect();
+        if cells.iter().flatten().any(|&v| v >= nodes.len()) {
+            return Err(h5err(&self.h5, "the topology names nodes the geometry lacks"));
+        }
+        Ok((nodes, cells))
+    }
+
+    /// The displacement (x, y) at each node of the output mesh at completed step `step`.
+    pub fn read_displacement(&self, step: usize) -> Result<Vec<[f64; 2]>, OutputError> {
+        if step >= self.rows.len() {
+            return Err(h5err(
+                &self.h5,
+                format!("step {step} of {} completed", self.rows.len()),
+            ));
+        }
+        let u = self.read_raw(step, "displacement")?;
+        if u.len() != 3 * self.nodes {
+            return Err(h5err(
+                &self.h5,
+                format!("{} displacement values for {} nodes", u.len(), self.nodes),
+            ));
+        }
+        Ok(u.chunks_exact(3).map(|d| [d[0], d[1]]).collect())
+    }
+
     /// Appends one completed step: its columns (in the layout's order), spectrum and fields.
     pub fn append(
         &mut self,
@@ -543,11 +583,13 @@ fn read_attribute(file: &hdf5::File, name: &str) -> hdf5::Result<Value> {
 impl Stored {
     /// The attribute `name`, if stored.
     pub fn attribute(&self, name: &str) -> Option<&Value> {
-        self.attributes
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v)
+        attribute_in(&self.attributes, name)
     }
+}
+
+/// The attribute `name` of a run file's attribute list.
+pub fn attribute_in<'a>(attributes: &'a [(String, Value)], name: &str) -> Option<&'a Value> {
+    attributes.iter().find(|(n, _)| n == name).map(|(_, v)| v)
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@ pub mod branch_figures;
 pub mod branch_file;
 pub mod buckle_report;
 pub mod eigen_report;
+pub mod fe_validation;
 pub mod fields;
 pub mod figures;
 pub mod plan_report;

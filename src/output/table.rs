@@ -31,7 +31,8 @@ impl Cell {
         }
     }
 
-    fn text(&self) -> String {
+    /// The cell as CSV text.
+    pub fn text(&self) -> String {
         match self {
             // Rust's shortest round-trip form; non-finite values are never written.
             Cell::Real(v) if v.is_finite() => format!("{v:?}"),
