@@ -1141,7 +1141,8 @@ pub fn run_command(
     }
     if scene.given.buckle {
         // Only a scene file has a [buckle] table (the default scene has none).
-        let path = scene_path.ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
+        let path = scene_path
+            .ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
         match buckle_scene(&scene, path, &dir, ranks, force, &reports) {
             Ok((t, f)) => {
                 text += &t;
@@ -1149,7 +1150,10 @@ pub fn run_command(
             }
             Err(message) => {
                 text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
-                return Err(AppError::Missed { output: text, message });
+                return Err(AppError::Missed {
+                    output: text,
+                    message,
+                });
             }
         }
     }
@@ -1170,7 +1174,8 @@ fn buckle_scene(
     reports: &[ThresholdReport],
 ) -> Result<(String, Vec<PathBuf>), String> {
     use crate::continuation::paper_figures::{paper_figures, SceneRun};
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find restube's own executable: {e}"))?;
+    let exe = std::env::current_exe()
+        .map_err(|e| format!("cannot find restube's own executable: {e}"))?;
     let out = dir.join("buckle");
     let mut cmd = std::process::Command::new("mpirun");
     cmd.arg("-n")
@@ -1187,7 +1192,11 @@ fn buckle_scene(
     if force {
         cmd.arg("--force");
     }
-    let what = format!("the post-buckling runs (mpirun -n {ranks} restube buckle --scene {} --out {})", scene_path.display(), out.display());
+    let what = format!(
+        "the post-buckling runs (mpirun -n {ranks} restube buckle --scene {} --out {})",
+        scene_path.display(),
+        out.display()
+    );
     let child = cmd.output().map_err(|e| {
         format!("{what} could not start: {e} (mpirun comes with openmpi-bin: bash scripts/setup)")
     })?;
@@ -1220,7 +1229,13 @@ fn buckle_scene(
         })
         .collect();
     let (mut text, files) = paper_figures(&runs, dir).map_err(|e| e.to_string())?;
-    text = String::from_utf8_lossy(&child.stdout).into_owned().replace('\n', "\n  ").trim_end().to_string() + "\n" + &text;
+    text = String::from_utf8_lossy(&child.stdout)
+        .into_owned()
+        .replace('\n', "\n  ")
+        .trim_end()
+        .to_string()
+        + "\n"
+        + &text;
     Ok(("\n  ".to_string() + &text, files))
 }
 

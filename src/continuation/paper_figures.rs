@@ -89,7 +89,11 @@ pub fn paper_figures(
             title: format!(
                 "{} {}: alpha = {:+.4}, A = {:.3}",
                 runs[i].potential,
-                if runs[i].tensile { "tensile" } else { "compressive" },
+                if runs[i].tensile {
+                    "tensile"
+                } else {
+                    "compressive"
+                },
                 s.alpha,
                 s.amplitude
             ),

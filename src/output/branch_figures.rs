@@ -298,9 +298,7 @@ struct TubeGrid<'a> {
 impl Figure for TubeGrid<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let root = root
-            .titled(self.title, ("sans-serif", 22))
-            .map_err(e)?;
+        let root = root.titled(self.title, ("sans-serif", 22)).map_err(e)?;
         let rows = self.panels.len().div_ceil(self.columns);
         let areas = root.split_evenly((rows, self.columns));
         for (panel, area) in self.panels.iter().zip(&areas) {

@@ -355,7 +355,10 @@ impl BranchFile {
             .map(|c| c.iter().map(|&v| v as usize).collect())
             .collect();
         if cells.iter().flatten().any(|&v| v >= nodes.len()) {
-            return Err(h5err(&self.h5, "the topology names nodes the geometry lacks"));
+            return Err(h5err(
+                &self.h5,
+                "the topology names nodes the geometry lacks",
+            ));
         }
         Ok((nodes, cells))
     }

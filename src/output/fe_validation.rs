@@ -41,48 +41,48 @@ pub fn paper_values(potential: &str, tensile: bool) -> Option<(f64, f64)> {
     Some((theo, sim))
 }
 
-fn md(v: Option<f64>) -> String {
-    v.map_or("–".into(), |v| format!("{v:+.5}"))
+impl ValidationRow {
+    /// The row's cells, the numbers written by `number`.
+    fn cells(&self, number: impl Fn(Option<f64>) -> String) -> Vec<String> {
+        let mut c = vec![
+            self.potential.clone(),
+            self.sign.clone(),
+            self.m.to_string(),
+        ];
+        c.extend(
+            [
+                self.riccati_free,
+                self.riccati_clamped,
+                self.fe,
+                self.energy_criterion,
+                self.paper_theo,
+                self.paper_sim,
+            ]
+            .map(&number),
+        );
+        c
+    }
 }
 
 /// Writes `<stem>.csv` and `<stem>.md`; `note` goes under the markdown table.
 pub fn write(stem: &Path, rows: &[ValidationRow], note: &str) -> Result<Vec<PathBuf>, OutputError> {
-    let cell = |v: Option<f64>| v.map_or(Cell::None, Cell::Real).text();
     let csv = stem.with_extension("csv");
     let mut out = String::from(
         "potential,sign,m,riccati_free,riccati_clamped,fe,energy_ratio_0.9999,paper_theo,paper_sim\n",
     );
     for r in rows {
-        out += &format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            r.potential,
-            r.sign,
-            Cell::Int(r.m).text(),
-            cell(r.riccati_free),
-            cell(r.riccati_clamped),
-            cell(r.fe),
-            cell(r.energy_criterion),
-            cell(r.paper_theo),
-            cell(r.paper_sim)
-        );
+        out += &r
+            .cells(|v| v.map_or(Cell::None, Cell::Real).text())
+            .join(",");
+        out.push('\n');
     }
     write_text(&csv, &out)?;
     let mut m = String::from(
         "| potential | sign | m | Riccati, free (theo) | Riccati, clamped | FE | FE, E/E_theo = 0.9999 | paper theo | paper sim |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
-        m += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            r.potential,
-            r.sign,
-            r.m,
-            md(r.riccati_free),
-            md(r.riccati_clamped),
-            md(r.fe),
-            md(r.energy_criterion),
-            md(r.paper_theo),
-            md(r.paper_sim)
-        );
+        let cells = r.cells(|v| v.map_or("–".into(), |v| format!("{v:+.5}")));
+        m += &format!("| {} |\n", cells.join(" | "));
     }
     if !note.is_empty() {
         m += "\n";
