@@ -19,8 +19,10 @@
 //! pattern once (zeros) so that every later assembly takes this path. Element-wise
 //! `MatSetValues` (`targets::MatrixBlocks`, which searches each entry in PETSc's rows) was 2.3x
 //! slower: 0.128 s against 0.056 s for the Mini tangent of 1e5 cells on one rank.
+use super::numbering::{number, Numbering};
 use super::targets::OwnedAndStash;
 use super::DistributedError;
+use crate::mesh::GlobalIds;
 use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
 use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
 use std::ops::Range;
@@ -31,7 +33,12 @@ pub struct Assembler {
     pub(super) problem: Problem,
     pub(super) petsc: Petsc,
     pub(super) part: usize,
+    /// The owned dofs in the problem's numbering.
     pub(super) owned: Range<usize>,
+    /// `None` for a whole problem (its numbering is the global one), else a piece's global numbers.
+    pub(super) numbering: Option<Numbering>,
+    /// The owned dofs in the global numbering (PETSc's rows of this rank).
+    pub(super) owned_global: Range<usize>,
     scatter: Scatter,
     pub(super) diagonal_nnz: Vec<usize>,
     pub(super) off_diagonal_nnz: Vec<usize>,
@@ -75,6 +82,8 @@ impl Assembler {
             problem,
             petsc: petsc.clone(),
             part,
+            owned_global: owned.clone(),
+            numbering: None,
             owned,
             scatter,
             diagonal_nnz,
@@ -84,6 +93,99 @@ impl Assembler {
             local,
             pattern_nnz,
         })
+    }
+
+    /// Prepares rank `petsc.rank()`'s share of a problem on its piece of the mesh
+    /// ([`Problem::on_piece`] on a [`crate::mesh::LocalMesh`] whose ids are `ids`): the global
+    /// numbering is found from the pieces ([`super::numbering`]) and the problem renumbered in
+    /// global order; the pattern, preallocation and ghost rows come from the piece's owned and
+    /// ghost cells alone. Collective.
+    pub fn on_piece(
+        petsc: &Petsc,
+        mut problem: Problem,
+        ids: &GlobalIds,
+    ) -> Result<Self, DistributedError> {
+        let (parts, size) = (problem.partition.parts, petsc.size() as usize);
+        let local = if parts != size || ids.part != petsc.rank() as usize {
+            Err(format!(
+                "a piece of part {} of {parts} parts on rank {} of {size}",
+                ids.part,
+                petsc.rank()
+            ))
+        } else {
+            Ok(())
+        };
+        if let Some((rank, why)) = petsc.agree(local) {
+            return Err(DistributedError::Layout(format!("rank {rank}: {why}")));
+        }
+        let numbering = number(petsc, &mut problem, ids)?;
+        if Int::try_from(numbering.num_global).is_err() {
+            return Err(DistributedError::Layout(format!(
+                "{} dofs exceed PetscInt",
+                numbering.num_global
+            )));
+        }
+        let part = ids.part;
+        let owned = numbering.owned.clone();
+        let g = &numbering.global_of_local;
+        let pattern = problem.pattern();
+        let (mut diagonal_nnz, mut off_diagonal_nnz) = (Vec::new(), Vec::new());
+        let mut mine = 0u64;
+        for r in owned.clone() {
+            let row = pattern.row(r);
+            let inside = row.iter().filter(|&&c| owned.contains(&c)).count();
+            diagonal_nnz.push(inside);
+            off_diagonal_nnz.push(row.len() - inside);
+            mine += row.len() as u64;
+        }
+        let pattern_nnz = petsc.sum(mine as f64) as u64;
+        let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
+        let template = Vector::new(petsc, owned.len())?;
+        let ghosts: Vec<Int> = problem.dofs.ghosts[part]
+            .iter()
+            .map(|&d| g[d] as Int)
+            .collect();
+        let scatter = Scatter::new(&template, &ghosts)?;
+        Ok(Assembler {
+            problem,
+            petsc: petsc.clone(),
+            part,
+            owned,
+            owned_global: numbering.owned_global.clone(),
+            numbering: Some(numbering),
+            scatter,
+            diagonal_nnz,
+            off_diagonal_nnz,
+            off_rows: Vec::new(),
+            off_values: Vec::new(),
+            local,
+            pattern_nnz,
+        })
+    }
+
+    /// The global number of the problem's dof `d`.
+    #[inline]
+    pub fn global(&self, d: usize) -> usize {
+        self.numbering
+            .as_ref()
+            .map_or(d, |n| n.global_of_local[d])
+    }
+
+    /// The global numbers of a piece's dofs (`None` for a whole problem: its own numbering).
+    pub fn numbering(&self) -> Option<&Numbering> {
+        self.numbering.as_ref()
+    }
+
+    /// The number of dofs of the whole problem.
+    pub fn num_global_dofs(&self) -> usize {
+        self.numbering
+            .as_ref()
+            .map_or(self.problem.num_dofs(), |n| n.num_global)
+    }
+
+    /// The owned dofs in the problem's numbering (the global range for a whole problem).
+    pub fn owned_local(&self) -> Range<usize> {
+        self.owned.clone()
     }
 
     pub fn problem(&self) -> &Problem {
@@ -125,9 +227,9 @@ impl Assembler {
         self.part
     }
 
-    /// The global dofs this rank owns.
+    /// The global dofs this rank owns (PETSc's rows).
     pub fn owned(&self) -> Range<usize> {
-        self.owned.clone()
+        self.owned_global.clone()
     }
 
     /// A zero vector laid out like the dofs (this rank's entries are its owned range). Collective.
@@ -141,6 +243,21 @@ impl Assembler {
     /// e.g. an interpolant). Collective.
     pub fn vector_from(&self, x: &[f64]) -> Result<Vector, DistributedError> {
         self.check_global(x.len())?;
+        let mut v = self.vector()?;
+        v.write(|local| local.copy_from_slice(&x[self.owned_global.clone()]))?;
+        Ok(v)
+    }
+
+    /// A vector holding the owned entries of `x`, a state in the problem's numbering (for a
+    /// piece: its local dofs, e.g. [`Problem::interpolate`] on the piece). Collective.
+    pub fn vector_from_local(&self, x: &[f64]) -> Result<Vector, DistributedError> {
+        if x.len() != self.problem.num_dofs() {
+            return Err(DistributedError::Layout(format!(
+                "a local state of {} values for {} local dofs",
+                x.len(),
+                self.problem.num_dofs()
+            )));
+        }
         let mut v = self.vector()?;
         v.write(|local| local.copy_from_slice(&x[self.owned.clone()]))?;
         Ok(v)
@@ -160,9 +277,9 @@ impl Assembler {
         let mut cols: Vec<Int> = Vec::new();
         for r in self.owned.clone() {
             cols.clear();
-            cols.extend(self.local.pattern.row(r).iter().map(|&c| c as Int));
+            cols.extend(self.local.pattern.row(r).iter().map(|&c| self.global(c) as Int));
             let zeros = vec![0.0; cols.len()];
-            k.add_values(&[r as Int], &cols, &zeros)?;
+            k.add_values(&[self.global(r) as Int], &cols, &zeros)?;
         }
         k.assemble()?;
         Ok(k)
@@ -189,6 +306,11 @@ impl Assembler {
                 problem.residual(state, Some(part), &mut target)
             })??)
         });
+        if let Some(n) = &self.numbering {
+            for row in self.off_rows.iter_mut() {
+                *row = n.global_of_local[*row as usize] as Int;
+            }
+        }
         // Every rank reaches the collective assembly, also after a local failure.
         let local = summed.and_then(|()| Ok(r.add_values(&self.off_rows, &self.off_values)?));
         let finished = r.assemble();
@@ -229,7 +351,7 @@ impl Assembler {
     }
 
     pub(super) fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
-        if k.ownership_range()? != self.owned || k.info()?.nonzeros_used != self.pattern_nnz {
+        if k.ownership_range()? != self.owned_global || k.info()?.nonzeros_used != self.pattern_nnz {
             return Err(DistributedError::Layout(
                 "the matrix is not this assembler's (use Assembler::matrix)".into(),
             ));
@@ -263,7 +385,7 @@ impl Assembler {
     fn copy_owned_rows(&self, k: &mut Matrix) -> Result<(), DistributedError> {
         let (pattern, values) = (&self.local.pattern, &self.local.values);
         Ok(k.set_rows(
-            self.owned.start,
+            self.owned_global.start,
             &pattern.row_ptr[self.owned.start..=self.owned.end],
             values,
         )?)
@@ -272,12 +394,13 @@ impl Assembler {
     /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
     pub(super) fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
         let (pattern, values) = (&self.local.pattern, &self.local.values);
+        let numbering = &self.numbering;
+        let global = |d: usize| numbering.as_ref().map_or(d, |n| n.global_of_local[d]) as Int;
         for &r in &self.problem.dofs.ghosts[self.part] {
             self.off_rows.clear();
-            self.off_rows
-                .extend(pattern.row(r).iter().map(|&c| c as Int));
+            self.off_rows.extend(pattern.row(r).iter().map(|&c| global(c)));
             k.add_values(
-                &[r as Int],
+                &[global(r)],
                 &self.off_rows,
                 &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]],
             )?;
@@ -297,17 +420,17 @@ impl Assembler {
     }
 
     fn check_global(&self, n: usize) -> Result<(), DistributedError> {
-        if n != self.problem.num_dofs() {
+        if n != self.num_global_dofs() {
             return Err(DistributedError::Layout(format!(
                 "a state of {n} values for {} dofs",
-                self.problem.num_dofs()
+                self.num_global_dofs()
             )));
         }
         Ok(())
     }
 
     pub(super) fn check_layout(&self, v: &Vector) -> Result<(), DistributedError> {
-        if v.ownership_range()? != self.owned {
+        if v.ownership_range()? != self.owned_global {
             return Err(DistributedError::Layout(
                 "the vector's entries are not this rank's dofs".into(),
             ));

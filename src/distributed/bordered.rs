@@ -61,6 +61,11 @@ impl Assembler {
     /// The bordered matrix, preallocated exactly and assembled once with zeros (so that its
     /// storage order is the pattern's). Collective.
     pub fn bordered_matrix(&self) -> Result<Matrix, DistributedError> {
+        if self.numbering.is_some() {
+            return Err(DistributedError::Layout(
+                "the bordered system is built for whole problems, not pieces".into(),
+            ));
+        }
         let n = self.problem.num_dofs();
         let border = self.owns_border();
         let rows = self.bordered_rows();
@@ -105,6 +110,11 @@ impl Assembler {
         d: f64,
         j: &mut Matrix,
     ) -> Result<(), DistributedError> {
+        if self.numbering.is_some() {
+            return Err(DistributedError::Layout(
+                "the bordered system is built for whole problems, not pieces".into(),
+            ));
+        }
         self.check_layout(c)?;
         self.check_layout(w)?;
         let n = self.problem.num_dofs();

@@ -18,7 +18,9 @@ mod assembler;
 mod bordered;
 mod error;
 pub mod memory;
+pub mod numbering;
 pub mod targets;
 
 pub use assembler::Assembler;
 pub use error::DistributedError;
+pub use numbering::Numbering;

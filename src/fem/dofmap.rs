@@ -221,6 +221,47 @@ impl DofMap {
         })
     }
 
+    /// Renumbers dof `d` as `new_of_old[d]` (a permutation) on one part's piece of a mesh,
+    /// where part `part` now owns `owned` and nothing is known of the other parts' ranges: they
+    /// become empty, and only `part`'s ghosts (recomputed from its cells) are kept.
+    pub fn renumber(
+        &mut self,
+        new_of_old: &[usize],
+        part: usize,
+        owned: Range<usize>,
+        part_of_cell: &[usize],
+    ) {
+        let map = |v: &mut Vec<usize>| {
+            v.iter_mut()
+                .filter(|d| **d != usize::MAX)
+                .for_each(|d| *d = new_of_old[*d])
+        };
+        map(&mut self.cell_dofs);
+        map(&mut self.node_dof);
+        map(&mut self.edge_dof);
+        map(&mut self.bubble_dof);
+        let parts = self.owned.len();
+        self.owned = (0..parts)
+            .map(|q| match q.cmp(&part) {
+                std::cmp::Ordering::Less => owned.start..owned.start,
+                std::cmp::Ordering::Equal => owned.clone(),
+                std::cmp::Ordering::Greater => owned.end..owned.end,
+            })
+            .collect();
+        let nl = self.kind.local_dofs();
+        let mut ghosts: Vec<usize> = part_of_cell
+            .iter()
+            .enumerate()
+            .filter(|(_, &p)| p == part)
+            .flat_map(|(c, _)| self.cell_dofs[nl * c..nl * (c + 1)].iter().copied())
+            .filter(|d| !owned.contains(d))
+            .collect();
+        ghosts.sort_unstable();
+        ghosts.dedup();
+        self.ghosts = vec![Vec::new(); parts];
+        self.ghosts[part] = ghosts;
+    }
+
     /// The global dofs of cell `c`.
     #[inline]
     pub fn cell(&self, c: usize) -> &[usize] {

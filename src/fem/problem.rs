@@ -108,6 +108,46 @@ impl Problem {
                 return Err(FemError::Clamp(t.name()));
             }
         }
+        Problem::build(mesh, kind, material, partition, clamped)
+    }
+
+    /// The problem on one part's piece of a mesh ([`crate::mesh::LocalMesh`]: its `mesh` and
+    /// `partition`), numbered on the piece alone (part p's dofs after those the piece sees of
+    /// parts < p); assemble with `part = Some(p)`. Only the checks a piece can make are made
+    /// (cells, facets on its boundary, and with `tube` the face radii); a piece need not touch
+    /// a clamped face. `distributed::Assembler::on_piece` gives it the global numbering.
+    pub fn on_piece(
+        mesh: Mesh,
+        kind: ElementKind,
+        material: &dyn MaterialField,
+        partition: Partition,
+        clamped: &[BoundaryTag],
+        tube: Option<&crate::model::Tube>,
+    ) -> Result<Self, FemError> {
+        validate::validate_cells(&mesh)?;
+        if let Some(tube) = tube {
+            validate::check_radii(&mesh, tube)?;
+        }
+        if partition.parts > 1
+            && mesh
+                .sector
+                .is_some_and(|s| s.cut == crate::mesh::CutCondition::Periodic)
+        {
+            return Err(FemError::Unsupported(
+                "a periodic sector is not split into pieces (its cuts pair vertices of two parts): use a mirror sector, the whole ring, or one rank",
+            ));
+        }
+        Problem::build(mesh, kind, material, partition, clamped)
+    }
+
+    /// Numbers the dofs, finds the constrained ones and caches geometry and material.
+    fn build(
+        mesh: Mesh,
+        kind: ElementKind,
+        material: &dyn MaterialField,
+        partition: Partition,
+        clamped: &[BoundaryTag],
+    ) -> Result<Self, FemError> {
         let frames = NodeFrames::new(&mesh)?;
         let dofs = DofMap::new(&mesh, &frames, kind, &partition)?;
         let mut constrained = vec![false; dofs.num_dofs];
@@ -170,6 +210,18 @@ impl Problem {
             .validate(&material.tube, material.alpha)?;
         validate::validate(&mesh, Some(&material.tube))?;
         Problem::new(mesh, kind, material, partition, clamped)
+    }
+
+    /// Renumbers dof `d` as `new_of_old[d]` (a permutation; see [`DofMap::renumber`]): part
+    /// `part` then owns `owned`. For a problem on a piece of a mesh given its global order.
+    pub fn renumber(&mut self, new_of_old: &[usize], part: usize, owned: std::ops::Range<usize>) {
+        self.dofs
+            .renumber(new_of_old, part, owned, &self.partition.part_of_cell);
+        let mut constrained = vec![false; self.constrained.len()];
+        for (d, &c) in self.constrained.iter().enumerate() {
+            constrained[new_of_old[d]] = c;
+        }
+        self.constrained = constrained;
     }
 
     /// Recomputes the cached material (e.g. a new alpha).

@@ -11,7 +11,8 @@
 //! checkerboard or cross (four triangles about each quad's centre): a single diagonal direction
 //! everywhere would give the mesh a handedness that biases the wrinkling mode.
 
-use super::{signed_area, BoundaryTag, Facet, Mesh, MeshError, Sector};
+use super::local::{GlobalCell, LocalMesh};
+use super::{signed_area, BoundaryTag, Facet, Mesh, MeshError, Partition, Sector};
 use crate::model::Tube;
 use std::f64::consts::PI;
 
@@ -187,79 +188,38 @@ impl AnnulusMesh {
 
     /// Builds the mesh.
     pub fn build(&self) -> Result<Mesh, MeshError> {
-        if let Some(s) = self.sector {
-            s.validate()?;
-        }
-        let radii = self.radii()?;
-        let nt = self.resolved_ntheta()?;
-        let nr = self.nr;
-        let span = self.span();
-        let full = self.sector.is_none();
-        let nj = if full { nt } else { nt + 1 };
-        let polar = |r: f64, th: f64| [r * th.cos(), r * th.sin()];
-        let mut points = Vec::with_capacity((nr + 1) * nj);
-        for &r in &radii {
-            for j in 0..nj {
-                points.push(polar(r, span * j as f64 / nt as f64));
+        let g = self.layout()?;
+        let mut points = Vec::with_capacity(g.num_vertices());
+        for &r in &g.radii {
+            for j in 0..g.nj {
+                points.push(g.polar(r, j as f64));
             }
         }
-        let v = |i: usize, j: usize| i * nj + (j % nj);
-        let mut cells = Vec::with_capacity(
-            nr * nt
-                * if self.diagonals == Diagonals::Crossed {
-                    4
-                } else {
-                    2
-                },
-        );
-        let mut push = |points: &Vec<[f64; 2]>, mut t: [usize; 3]| {
-            if signed_area(&[points[t[0]], points[t[1]], points[t[2]]]) < 0.0 {
-                t.swap(1, 2);
-            }
-            cells.push(t);
-        };
-        for i in 0..nr {
-            for j in 0..nt {
-                let (a, b, c, d) = (v(i, j), v(i, j + 1), v(i + 1, j + 1), v(i + 1, j));
-                match self.diagonals {
-                    Diagonals::Alternating if (i + j) % 2 == 0 => {
-                        push(&points, [a, b, c]);
-                        push(&points, [a, c, d]);
-                    }
-                    Diagonals::Alternating => {
-                        push(&points, [a, b, d]);
-                        push(&points, [b, c, d]);
-                    }
-                    Diagonals::Crossed => {
-                        let m = points.len();
-                        let th = span * (j as f64 + 0.5) / nt as f64;
-                        points.push(polar(0.5 * (radii[i] + radii[i + 1]), th));
-                        for (p, q) in [(a, b), (b, c), (c, d), (d, a)] {
-                            push(&points, [p, q, m]);
-                        }
-                    }
+        if g.crossed {
+            for i in 0..g.nr {
+                for j in 0..g.nt {
+                    points.push(g.point(g.centre(i, j)));
                 }
             }
         }
-        let mut facets = Vec::with_capacity(2 * nt + 2 * nr);
-        for j in 0..nt {
-            facets.push(Facet {
-                vertices: [v(0, j), v(0, j + 1)],
-                tag: BoundaryTag::Inner,
-            });
-            facets.push(Facet {
-                vertices: [v(nr, j), v(nr, j + 1)],
-                tag: BoundaryTag::Outer,
-            });
+        let mut cells = Vec::with_capacity(g.nr * g.nt * g.per_quad());
+        for i in 0..g.nr {
+            for j in 0..g.nt {
+                g.quad_cells(i, j, &mut |_, t| cells.push(t));
+            }
         }
-        if !full {
-            for i in 0..nr {
+        let mut facets = Vec::with_capacity(2 * g.nt + 2 * g.nr);
+        for j in 0..g.nt {
+            g.column_facets(j, &mut |f| facets.push(f), false);
+        }
+        if !g.full {
+            for i in 0..g.nr {
                 facets.push(Facet {
-                    vertices: [v(i, 0), v(i + 1, 0)],
+                    vertices: [g.vertex(i, 0), g.vertex(i + 1, 0)],
                     tag: BoundaryTag::CutStart,
                 });
                 facets.push(Facet {
-                    vertices: [v(i, nt), v(i + 1, nt)],
+                    vertices: [g.vertex(i, g.nt), g.vertex(i + 1, g.nt)],
                     tag: BoundaryTag::CutEnd,
                 });
             }
@@ -270,5 +230,235 @@ impl AnnulusMesh {
             facets,
             sector: self.sector,
         })
+    }
+
+    /// The angular strip partition of [`AnnulusMesh::build`]'s mesh into `parts` parts: part p
+    /// holds the quad columns `p nt / parts <= j < (p + 1) nt / parts`, all radial layers. The
+    /// partition [`AnnulusMesh::build_part`] generates a piece of.
+    pub fn strip_partition(&self, parts: usize) -> Result<Partition, MeshError> {
+        let g = self.layout()?;
+        g.check_parts(parts)?;
+        let cells = g.nr * g.nt * g.per_quad();
+        Ok(Partition {
+            parts,
+            part_of_cell: (0..cells)
+                .map(|c| g.part_of_column((c / g.per_quad()) % g.nt, parts))
+                .collect(),
+        })
+    }
+
+    /// Part `part`'s piece (its cells plus one ghost layer, [`LocalMesh`]) of the mesh
+    /// partitioned by [`AnnulusMesh::strip_partition`], generated directly: only the part's
+    /// columns and their two neighbours are visited, nothing of the size of the whole mesh is made.
+    /// Equal to `LocalMesh::extract(&self.build()?, &self.strip_partition(parts)?, part)`.
+    pub fn build_part(&self, parts: usize, part: usize) -> Result<LocalMesh, MeshError> {
+        let g = self.layout()?;
+        g.check_parts(parts)?;
+        if part >= parts {
+            return Err(MeshError::Partition {
+                cells: g.nr * g.nt * g.per_quad(),
+                parts,
+                why: "the part is not one of the partition",
+            });
+        }
+        let (j0, j1) = (part * g.nt / parts, (part + 1) * g.nt / parts);
+        // The part's columns, then the neighbour columns (wrapping on the ring).
+        let mut columns: Vec<usize> = (j0..j1).collect();
+        let before = if g.full { Some((j0 + g.nt - 1) % g.nt) } else { j0.checked_sub(1) };
+        let after = if g.full { Some(j1 % g.nt) } else { (j1 < g.nt).then_some(j1) };
+        for j in [before, after].into_iter().flatten() {
+            if !(j0..j1).contains(&j) && !columns.contains(&j) {
+                columns.push(j);
+            }
+        }
+        let mut owned = Vec::new();
+        let mut candidates = Vec::new();
+        for &j in &columns {
+            let mine = (j0..j1).contains(&j);
+            for i in 0..g.nr {
+                g.quad_cells(i, j, &mut |id, t| {
+                    let c = GlobalCell {
+                        id,
+                        vertices: t,
+                        part: g.part_of_column(j, parts),
+                    };
+                    if mine {
+                        owned.push(c)
+                    } else {
+                        candidates.push(c)
+                    }
+                });
+            }
+        }
+        let owned_vertices: std::collections::HashSet<usize> =
+            owned.iter().flat_map(|c| c.vertices).collect();
+        owned.extend(
+            candidates
+                .into_iter()
+                .filter(|c| c.vertices.iter().any(|v| owned_vertices.contains(v))),
+        );
+        let mut facets = Vec::new();
+        for &j in &columns {
+            g.column_facets(j, &mut |f| facets.push(f), false);
+            if !g.full && (j == 0 || j == g.nt - 1) {
+                g.column_facets(j, &mut |f| facets.push(f), true);
+            }
+        }
+        LocalMesh::from_cells(
+            part,
+            parts,
+            g.nr * g.nt * g.per_quad(),
+            owned,
+            |v| g.point(v),
+            facets.into_iter(),
+            self.sector,
+        )
+    }
+
+    /// The resolved structure of the mesh (checked parameters).
+    fn layout(&self) -> Result<Layout, MeshError> {
+        if let Some(s) = self.sector {
+            s.validate()?;
+        }
+        let radii = self.radii()?;
+        let nt = self.resolved_ntheta()?;
+        let full = self.sector.is_none();
+        Ok(Layout {
+            nr: self.nr,
+            nt,
+            nj: if full { nt } else { nt + 1 },
+            span: self.span(),
+            full,
+            crossed: self.diagonals == Diagonals::Crossed,
+            radii,
+        })
+    }
+}
+
+/// The structured mesh's numbering: vertex `(i, j)` (radius i, angle j) is `i nj + j`, the centre
+/// of quad `(i, j)` (crossed diagonals) `(nr + 1) nj + i nt + j`; quad `(i, j)`'s cells are
+/// `(i nt + j) per_quad + t`.
+struct Layout {
+    nr: usize,
+    nt: usize,
+    nj: usize,
+    span: f64,
+    full: bool,
+    crossed: bool,
+    radii: Vec<f64>,
+}
+
+impl Layout {
+    fn num_vertices(&self) -> usize {
+        (self.nr + 1) * self.nj + if self.crossed { self.nr * self.nt } else { 0 }
+    }
+
+    fn per_quad(&self) -> usize {
+        if self.crossed {
+            4
+        } else {
+            2
+        }
+    }
+
+    fn vertex(&self, i: usize, j: usize) -> usize {
+        i * self.nj + (j % self.nj)
+    }
+
+    fn centre(&self, i: usize, j: usize) -> usize {
+        (self.nr + 1) * self.nj + i * self.nt + j
+    }
+
+    fn polar(&self, r: f64, j: f64) -> [f64; 2] {
+        let th = self.span * j / self.nt as f64;
+        [r * th.cos(), r * th.sin()]
+    }
+
+    /// The coordinates of global vertex `v`.
+    fn point(&self, v: usize) -> [f64; 2] {
+        let grid = (self.nr + 1) * self.nj;
+        if v < grid {
+            self.polar(self.radii[v / self.nj], (v % self.nj) as f64)
+        } else {
+            let (i, j) = ((v - grid) / self.nt, (v - grid) % self.nt);
+            self.polar(0.5 * (self.radii[i] + self.radii[i + 1]), j as f64 + 0.5)
+        }
+    }
+
+    /// The part of quad column `j` in the strip partition: the largest p with p nt / parts <= j.
+    fn part_of_column(&self, j: usize, parts: usize) -> usize {
+        ((j + 1) * parts - 1) / self.nt
+    }
+
+    fn check_parts(&self, parts: usize) -> Result<(), MeshError> {
+        if parts == 0 || parts > self.nt {
+            return Err(MeshError::Partition {
+                cells: self.nr * self.nt * self.per_quad(),
+                parts,
+                why: "the strip partition needs 1 <= parts <= ntheta",
+            });
+        }
+        Ok(())
+    }
+
+    /// Quad `(i, j)`'s counter-clockwise triangles with their global ids.
+    fn quad_cells(&self, i: usize, j: usize, out: &mut impl FnMut(usize, [usize; 3])) {
+        let (a, b, c, d) = (
+            self.vertex(i, j),
+            self.vertex(i, j + 1),
+            self.vertex(i + 1, j + 1),
+            self.vertex(i + 1, j),
+        );
+        let first = (i * self.nt + j) * self.per_quad();
+        let mut k = 0;
+        let mut push = |mut t: [usize; 3]| {
+            if signed_area(&t.map(|v| self.point(v))) < 0.0 {
+                t.swap(1, 2);
+            }
+            out(first + k, t);
+            k += 1;
+        };
+        if self.crossed {
+            let m = self.centre(i, j);
+            for (p, q) in [(a, b), (b, c), (c, d), (d, a)] {
+                push([p, q, m]);
+            }
+        } else if (i + j) % 2 == 0 {
+            push([a, b, c]);
+            push([a, c, d]);
+        } else {
+            push([a, b, d]);
+            push([b, c, d]);
+        }
+    }
+
+    /// The inner and outer facets of column `j` (`cuts = false`), or its cut facets (`cuts =
+    /// true`: the start cut of column 0, the end cut of column nt - 1, of a sector).
+    fn column_facets(&self, j: usize, out: &mut impl FnMut(Facet), cuts: bool) {
+        if !cuts {
+            out(Facet {
+                vertices: [self.vertex(0, j), self.vertex(0, j + 1)],
+                tag: BoundaryTag::Inner,
+            });
+            out(Facet {
+                vertices: [self.vertex(self.nr, j), self.vertex(self.nr, j + 1)],
+                tag: BoundaryTag::Outer,
+            });
+            return;
+        }
+        for i in 0..self.nr {
+            if j == 0 {
+                out(Facet {
+                    vertices: [self.vertex(i, 0), self.vertex(i + 1, 0)],
+                    tag: BoundaryTag::CutStart,
+                });
+            }
+            if j == self.nt - 1 {
+                out(Facet {
+                    vertices: [self.vertex(i, self.nt), self.vertex(i + 1, self.nt)],
+                    tag: BoundaryTag::CutEnd,
+                });
+            }
+        }
     }
 }

@@ -10,6 +10,7 @@ pub mod annulus;
 mod error;
 pub mod gmsh;
 pub mod imperfection;
+pub mod local;
 pub mod partition;
 pub mod sector;
 pub mod validate;
@@ -17,6 +18,7 @@ pub mod validate;
 pub use annulus::{AnnulusMesh, Diagonals, Grading};
 pub use error::MeshError;
 pub use imperfection::radial_imperfection;
+pub use local::{GlobalIds, LocalMesh};
 pub use partition::Partition;
 pub use sector::{CutCondition, NodeFrames, Sector};
 

@@ -81,7 +81,9 @@ impl NodeFrames {
             mesh.face_vertices(BoundaryTag::CutStart),
             mesh.face_vertices(BoundaryTag::CutEnd),
         );
-        if start.is_empty() || end.is_empty() {
+        // A piece of a mirror sector ([`super::LocalMesh`]) may touch one cut or none; a periodic
+        // sector pairs the two.
+        if sector.cut == CutCondition::Periodic && (start.is_empty() || end.is_empty()) {
             return Err(MeshError::MissingFace(if start.is_empty() {
                 "cut_start"
             } else {

@@ -11,6 +11,43 @@ pub const RADIUS_TOL: f64 = 1e-8;
 
 /// Checks `mesh` (and, if given, that its faces lie at `tube`'s radii).
 pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
+    let count = validate_cells(mesh)?;
+    let mut tagged: HashMap<[usize; 2], BoundaryTag> = HashMap::with_capacity(mesh.facets.len());
+    for f in &mesh.facets {
+        let [a, b] = f.vertices;
+        tagged.insert([a.min(b), a.max(b)], f.tag);
+    }
+    let mut boundary: Vec<[usize; 2]> = count
+        .iter()
+        .filter(|(_, &c)| c == 1)
+        .map(|(&e, _)| e)
+        .collect();
+    boundary.sort_unstable();
+    if let Some(e) = boundary.iter().find(|e| !tagged.contains_key(*e)) {
+        return Err(MeshError::UntaggedBoundary(e[0], e[1]));
+    }
+    for tag in [BoundaryTag::Inner, BoundaryTag::Outer] {
+        if !mesh.facets.iter().any(|f| f.tag == tag) {
+            return Err(MeshError::MissingFace(tag.name()));
+        }
+    }
+    if mesh.sector.is_some() {
+        for tag in [BoundaryTag::CutStart, BoundaryTag::CutEnd] {
+            if !mesh.facets.iter().any(|f| f.tag == tag) {
+                return Err(MeshError::MissingFace(tag.name()));
+            }
+        }
+    }
+    if let Some(tube) = tube {
+        check_radii(mesh, tube)?;
+    }
+    Ok(())
+}
+
+/// The checks a piece of a mesh ([`super::LocalMesh`]) can make alone: vertex indices, no
+/// inverted or degenerate cell, every facet on the piece's boundary. Returns the number of
+/// cells of each edge.
+pub fn validate_cells(mesh: &Mesh) -> Result<HashMap<[usize; 2], u32>, MeshError> {
     if mesh.cells.is_empty() {
         return Err(MeshError::Empty);
     }
@@ -43,40 +80,13 @@ pub fn validate(mesh: &Mesh, tube: Option<&Tube>) -> Result<(), MeshError> {
             *count.entry([a.min(b), a.max(b)]).or_default() += 1;
         }
     }
-    let mut tagged: HashMap<[usize; 2], BoundaryTag> = HashMap::with_capacity(mesh.facets.len());
     for f in &mesh.facets {
         let [a, b] = f.vertices;
-        let key = [a.min(b), a.max(b)];
-        if count.get(&key) != Some(&1) {
+        if count.get(&[a.min(b), a.max(b)]) != Some(&1) {
             return Err(MeshError::FacetNotOnBoundary(a, b));
         }
-        tagged.insert(key, f.tag);
     }
-    let mut boundary: Vec<[usize; 2]> = count
-        .iter()
-        .filter(|(_, &c)| c == 1)
-        .map(|(&e, _)| e)
-        .collect();
-    boundary.sort_unstable();
-    if let Some(e) = boundary.iter().find(|e| !tagged.contains_key(*e)) {
-        return Err(MeshError::UntaggedBoundary(e[0], e[1]));
-    }
-    for tag in [BoundaryTag::Inner, BoundaryTag::Outer] {
-        if !mesh.facets.iter().any(|f| f.tag == tag) {
-            return Err(MeshError::MissingFace(tag.name()));
-        }
-    }
-    if mesh.sector.is_some() {
-        for tag in [BoundaryTag::CutStart, BoundaryTag::CutEnd] {
-            if !mesh.facets.iter().any(|f| f.tag == tag) {
-                return Err(MeshError::MissingFace(tag.name()));
-            }
-        }
-    }
-    if let Some(tube) = tube {
-        check_radii(mesh, tube)?;
-    }
-    Ok(())
+    Ok(count)
 }
 
 /// The inner and outer face vertices lie at `tube.r_inner` and `tube.r_outer`.

@@ -1,0 +1,173 @@
+//! One part's piece of a partitioned mesh: the part's cells plus one ghost layer (the cells of
+//! other parts that share a vertex with one of its cells), with local indices and the global
+//! vertex and cell ids they stand for.
+//!
+//! ```text
+//! local cells    = { c : part(c) = p }  ∪  { c : c shares a vertex with a cell of part p }
+//! local vertices = the vertices of the local cells, sorted by global id
+//! local facets   = the global boundary facets that are edges of local cells
+//! ```
+//! Every cell that touches a vertex, edge or bubble of part p's cells is local, so which part
+//! owns such an entity (the lowest part among its cells, [`crate::fem::DofMap`]) is decided
+//! from the local mesh alone. Local cells and vertices keep the global order, so a numbering
+//! made in global order stays in global order on each piece.
+//!
+//! A [`LocalMesh`] comes from [`LocalMesh::extract`] (a whole mesh and a partition, e.g. a Gmsh
+//! mesh on the rank that read it) or directly from the structured generator
+//! ([`super::AnnulusMesh::build_part`]), which never builds the whole mesh.
+
+use super::{Facet, Mesh, MeshError, Partition, Sector};
+use std::collections::{HashMap, HashSet};
+
+/// Global ids of a [`LocalMesh`]'s vertices and cells.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GlobalIds {
+    /// The part whose piece this is.
+    pub part: usize,
+    /// Global id of each local vertex (increasing).
+    pub vertex: Vec<usize>,
+    /// Global id of each local cell (increasing).
+    pub cell: Vec<usize>,
+    /// The number of cells of the whole mesh.
+    pub num_cells: usize,
+}
+
+/// One part's cells plus one ghost layer (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalMesh {
+    /// The piece with local vertex and cell indices.
+    pub mesh: Mesh,
+    /// The part of each local cell (`parts` as in the whole partition).
+    pub partition: Partition,
+    pub ids: GlobalIds,
+}
+
+/// A cell of the whole mesh: global id, global vertices (counter-clockwise) and part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct GlobalCell {
+    pub id: usize,
+    pub vertices: [usize; 3],
+    pub part: usize,
+}
+
+impl LocalMesh {
+    /// Part `part`'s piece of `mesh` partitioned by `partition`.
+    pub fn extract(mesh: &Mesh, partition: &Partition, part: usize) -> Result<Self, MeshError> {
+        check_part(partition, mesh.num_cells(), part)?;
+        let mut owned_vertex = vec![false; mesh.num_vertices()];
+        for (c, t) in mesh.cells.iter().enumerate() {
+            if partition.part_of_cell[c] == part {
+                t.iter().for_each(|&v| owned_vertex[v] = true);
+            }
+        }
+        let cells = mesh
+            .cells
+            .iter()
+            .enumerate()
+            .filter(|(c, t)| partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_vertex[v]))
+            .map(|(c, &t)| GlobalCell {
+                id: c,
+                vertices: t,
+                part: partition.part_of_cell[c],
+            })
+            .collect();
+        Self::from_cells(
+            part,
+            partition.parts,
+            mesh.num_cells(),
+            cells,
+            |v| mesh.points[v],
+            mesh.facets.iter().copied(),
+            mesh.sector,
+        )
+    }
+
+    /// The piece made of `cells` (global ids and vertices, any order, each once), the points
+    /// `point(global vertex)`, and those of `facets` (global vertices) that are edges of `cells`.
+    pub(crate) fn from_cells(
+        part: usize,
+        parts: usize,
+        num_cells: usize,
+        mut cells: Vec<GlobalCell>,
+        point: impl Fn(usize) -> [f64; 2],
+        facets: impl Iterator<Item = Facet>,
+        sector: Option<Sector>,
+    ) -> Result<Self, MeshError> {
+        cells.sort_unstable_by_key(|c| c.id);
+        if !cells.iter().any(|c| c.part == part) {
+            return Err(MeshError::Partition {
+                cells: num_cells,
+                parts,
+                why: "a part has no cells",
+            });
+        }
+        let mut vertex: Vec<usize> = cells.iter().flat_map(|c| c.vertices).collect();
+        vertex.sort_unstable();
+        vertex.dedup();
+        let local_of: HashMap<usize, usize> =
+            vertex.iter().enumerate().map(|(l, &g)| (g, l)).collect();
+        let edges: HashSet<[usize; 2]> = cells
+            .iter()
+            .flat_map(|c| {
+                let t = c.vertices;
+                (0..3).map(move |i| {
+                    let (a, b) = (t[i], t[(i + 1) % 3]);
+                    [a.min(b), a.max(b)]
+                })
+            })
+            .collect();
+        let facets = facets
+            .filter(|f| {
+                let [a, b] = f.vertices;
+                edges.contains(&[a.min(b), a.max(b)])
+            })
+            .map(|f| Facet {
+                vertices: f.vertices.map(|v| local_of[&v]),
+                tag: f.tag,
+            })
+            .collect();
+        let mesh = Mesh {
+            points: vertex.iter().map(|&v| point(v)).collect(),
+            cells: cells
+                .iter()
+                .map(|c| c.vertices.map(|v| local_of[&v]))
+                .collect(),
+            facets,
+            sector,
+        };
+        Ok(LocalMesh {
+            mesh,
+            partition: Partition {
+                parts,
+                part_of_cell: cells.iter().map(|c| c.part).collect(),
+            },
+            ids: GlobalIds {
+                part,
+                vertex,
+                cell: cells.iter().map(|c| c.id).collect(),
+                num_cells,
+            },
+        })
+    }
+
+    /// The part whose piece this is.
+    pub fn part(&self) -> usize {
+        self.ids.part
+    }
+
+    /// The local indices of the part's own cells.
+    pub fn owned_cells(&self) -> Vec<usize> {
+        self.partition.cells_of(self.ids.part)
+    }
+}
+
+pub(crate) fn check_part(partition: &Partition, cells: usize, part: usize) -> Result<(), MeshError> {
+    if partition.part_of_cell.len() != cells || part >= partition.parts {
+        return Err(MeshError::Partition {
+            cells,
+            parts: partition.parts,
+            why: "the partition does not match the mesh, or the part is not one of it",
+        });
+    }
+    Ok(())
+}
