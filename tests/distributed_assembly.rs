@@ -234,9 +234,9 @@ struct Assembled {
     mass_rows: Vec<Vec<(usize, f64)>>,
 }
 
-/// Runs `test` of this binary on `ranks` ranks; checks exit, hang, leaks and storage, and
-/// collects the ranks' rows.
-fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Assembled {
+/// Runs `test` of this binary on `ranks` ranks; checks exit, hang and leaks, and returns each
+/// rank's JSON result, in rank order.
+fn run_children(test: &str, ranks: usize) -> Vec<Value> {
     let dir = ResultsDir(std::env::temp_dir().join(format!(
         "restube-dist-{}-{test}-{ranks}",
         std::process::id()
@@ -287,6 +287,17 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         "{test} on {ranks} ranks leaked PETSc memory:\n{text}"
     );
 
+    (0..ranks)
+        .map(|rank| {
+            let file = std::fs::read_to_string(dir.0.join(rank.to_string()))
+                .unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
+            serde_json::from_str(&file).expect("JSON")
+        })
+        .collect()
+}
+
+/// Runs `test` of this binary on `ranks` ranks; checks storage and collects the ranks' rows.
+fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Assembled {
     let mut all = Assembled {
         residual: vec![f64::NAN; num_dofs],
         rows: vec![Vec::new(); num_dofs],
@@ -294,10 +305,7 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         mass_rows: vec![Vec::new(); num_dofs],
     };
     let mut end = 0;
-    for rank in 0..ranks {
-        let file = std::fs::read_to_string(dir.0.join(rank.to_string()))
-            .unwrap_or_else(|_| panic!("rank {rank} wrote no result:\n{text}"));
-        let v: Value = serde_json::from_str(&file).expect("JSON");
+    for v in run_children(test, ranks) {
         let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
         assert_eq!(owned[0], end, "contiguous ownership");
         end = owned[1];
@@ -483,5 +491,369 @@ case!(
 case!(
     gmsh_mesh_taylor_hood_on_1_and_2_ranks_equals_serial,
     Source::Gmsh,
+    ElementKind::TaylorHood
+);
+
+// ---------------------------------------------------------------------------------------------
+// Pieces: each rank builds (or receives) only its cells plus one ghost layer (issue 12)
+
+/// The generated meshes split into pieces.
+#[derive(Clone, Copy)]
+enum Generated {
+    /// The full ring, alternating diagonals.
+    Ring,
+    /// A mirror sector (k = 4), crossed diagonals: cut frames, normal constraints.
+    MirrorSector,
+}
+
+fn generator(g: Generated) -> AnnulusMesh {
+    let tube = Tube::with_ratio(2.0).unwrap();
+    match g {
+        Generated::Ring => AnnulusMesh::new(&tube, 4).ntheta(18),
+        Generated::MirrorSector => AnnulusMesh::new(&tube, 3)
+            .ntheta(7)
+            .diagonals(restube::mesh::Diagonals::Crossed)
+            .sector(restube::mesh::Sector::new(4, restube::mesh::CutCondition::Mirror).unwrap()),
+    }
+}
+
+fn material() -> ResidualStress {
+    ResidualStress {
+        tube: Tube::with_ratio(2.0).unwrap(),
+        potential: Potential::Parabolic,
+        alpha: 2.0,
+    }
+}
+
+/// Each piece cell is the part's or shares a vertex with one of the part's cells, every cell
+/// of the whole mesh that shares such a vertex is in the piece, and the piece's vertices, cells
+/// and facets are the whole mesh's under the global ids.
+fn assert_piece(whole: &Mesh, partition: &Partition, piece: &restube::mesh::LocalMesh) {
+    let p = piece.part();
+    let mut owned_vertex = vec![false; whole.num_vertices()];
+    for (c, t) in whole.cells.iter().enumerate() {
+        if partition.part_of_cell[c] == p {
+            t.iter().for_each(|&v| owned_vertex[v] = true);
+        }
+    }
+    let expected: Vec<usize> = (0..whole.num_cells())
+        .filter(|&c| {
+            partition.part_of_cell[c] == p || whole.cells[c].iter().any(|&v| owned_vertex[v])
+        })
+        .collect();
+    assert_eq!(
+        piece.ids.cell, expected,
+        "part {p}: the part's cells + one ghost layer"
+    );
+    assert!(
+        piece.ids.cell.len() < whole.num_cells() || partition.parts == 1,
+        "part {p}: a piece smaller than the mesh"
+    );
+    assert!(piece.ids.vertex.windows(2).all(|w| w[0] < w[1]));
+    for (l, &c) in piece.ids.cell.iter().enumerate() {
+        let t = piece.mesh.cells[l].map(|v| piece.ids.vertex[v]);
+        assert_eq!(t, whole.cells[c], "part {p}: cell {c}'s vertices");
+        assert_eq!(piece.partition.part_of_cell[l], partition.part_of_cell[c]);
+    }
+    for (l, &v) in piece.ids.vertex.iter().enumerate() {
+        assert_eq!(
+            piece.mesh.points[l], whole.points[v],
+            "part {p}: vertex {v}"
+        );
+    }
+    let mut facets: Vec<([usize; 2], BoundaryTag)> = piece
+        .mesh
+        .facets
+        .iter()
+        .map(|f| (f.vertices.map(|v| piece.ids.vertex[v]), f.tag))
+        .collect();
+    facets.sort_by_key(|f| (f.0, f.1));
+    let in_piece = |v: usize| piece.ids.vertex.binary_search(&v).is_ok();
+    let mut expected: Vec<([usize; 2], BoundaryTag)> = whole
+        .facets
+        .iter()
+        .filter(|f| {
+            f.vertices.iter().all(|&v| in_piece(v))
+                && expected
+                    .iter()
+                    .any(|&c| f.vertices.iter().all(|v| whole.cells[c].contains(v)))
+        })
+        .map(|f| (f.vertices, f.tag))
+        .collect();
+    expected.sort_by_key(|f| (f.0, f.1));
+    assert_eq!(
+        facets, expected,
+        "part {p}: the facets on the piece's cells"
+    );
+}
+
+#[test]
+fn generated_pieces_are_the_parts_cells_plus_one_ghost_layer() {
+    for g in [Generated::Ring, Generated::MirrorSector] {
+        let gen = generator(g);
+        let whole = gen.build().unwrap();
+        for parts in [1, 2, 3, 5] {
+            let partition = gen.strip_partition(parts).unwrap();
+            let mut total = 0;
+            for p in 0..parts {
+                let piece = gen.build_part(parts, p).unwrap();
+                assert_piece(&whole, &partition, &piece);
+                let extracted = restube::mesh::LocalMesh::extract(&whole, &partition, p).unwrap();
+                assert_eq!(
+                    piece, extracted,
+                    "generated == extracted, part {p} of {parts}"
+                );
+                total += piece.owned_cells().len();
+            }
+            assert_eq!(total, whole.num_cells(), "every cell in one part");
+        }
+        assert!(
+            gen.build_part(2, 2).is_err(),
+            "a part outside the partition"
+        );
+        assert!(gen.strip_partition(0).is_err());
+    }
+}
+
+/// The entity key of each local dof: (kind, global ids, component); kind 0 node (vertex id),
+/// 1 edge (sorted vertex pair), 2 bubble (cell id).
+fn dof_keys(p: &Problem, vertex: &[usize], cell: &[usize]) -> Vec<[usize; 4]> {
+    let mut keys = vec![[usize::MAX; 4]; p.num_dofs()];
+    for (v, &n) in p.frames.node_of_vertex.iter().enumerate() {
+        for k in 0..3 {
+            keys[p.dofs.node_dof[n] + k] = [0, vertex[v], usize::MAX, k];
+        }
+    }
+    for (e, &[a, b]) in p.dofs.edges.iter().enumerate() {
+        let (ga, gb) = (vertex[a].min(vertex[b]), vertex[a].max(vertex[b]));
+        for k in 0..2 {
+            keys[p.dofs.edge_dof[p.dofs.edge_node_of_edge[e]] + k] = [1, ga, gb, k];
+        }
+    }
+    for (c, &d) in p.dofs.bubble_dof.iter().enumerate() {
+        for k in 0..2 {
+            keys[d + k] = [2, cell[c], usize::MAX, k];
+        }
+    }
+    keys
+}
+
+/// Each rank: its piece (generated, or `None`: a Gmsh mesh read on rank 0 and sent), the
+/// problem on it, residual, tangent and mass at the state; reports its owned rows (global
+/// numbering), the keys of its owned dofs and its piece's size.
+fn piece_body(petsc: &Petsc, piece: restube::mesh::LocalMesh, kind: ElementKind) -> Value {
+    let ids = piece.ids.clone();
+    let cells = piece.mesh.num_cells();
+    let tube = Tube::with_ratio(2.0).unwrap();
+    let p = Problem::on_piece(
+        piece.mesh,
+        kind,
+        &material(),
+        piece.partition,
+        &[BoundaryTag::Outer],
+        Some(&tube),
+    )
+    .unwrap();
+    let mut asm = Assembler::on_piece(petsc, p, &ids).unwrap();
+    let x_local = state(asm.problem());
+    let x = asm.vector_from_local(&x_local).unwrap();
+    let mut r = asm.vector().unwrap();
+    let mut k = asm.matrix().unwrap();
+    asm.residual(&x, &mut r).unwrap();
+    asm.tangent(&x, &mut k).unwrap();
+    asm.tangent(&x, &mut k).unwrap();
+    let info = k.info().unwrap();
+    let mut mass = asm.matrix().unwrap();
+    asm.mass(0.0, &mut mass).unwrap();
+    let owned = asm.owned();
+    let keys = dof_keys(asm.problem(), &ids.vertex, &ids.cell);
+    let owned_keys: Vec<[usize; 4]> = asm.owned_local().map(|d| keys[d]).collect();
+    let rows_of = |m: &restube::petsc::Matrix| -> Vec<Value> {
+        owned
+            .clone()
+            .map(|row| {
+                let (c, v) = m.row(row).unwrap();
+                json!([c, v])
+            })
+            .collect()
+    };
+    let (rows, mass_rows) = (rows_of(&k), rows_of(&mass));
+    let residual = r.local_values().unwrap();
+    let global = asm.num_global_dofs();
+    drop((asm, x, r, k, mass));
+    json!({
+        "owned": [owned.start, owned.end],
+        "num_dofs": global,
+        "keys": owned_keys,
+        "residual": residual,
+        "rows": rows,
+        "mass_rows": mass_rows,
+        "mallocs": info.mallocs,
+        "nz_allocated": info.nonzeros_allocated,
+        "nz_used": info.nonzeros_used,
+        "piece_cells": cells,
+        "piece_ids": ids.cell,
+    })
+}
+
+fn piece_child(
+    test: &str,
+    make: impl FnOnce(&Petsc) -> (restube::mesh::LocalMesh, ElementKind),
+) -> bool {
+    if std::env::var_os(CHILD).is_none_or(|t| t != test) {
+        return false;
+    }
+    let options: Vec<String> = ["-malloc_debug", "-malloc_dump"].map(String::from).to_vec();
+    let petsc = Petsc::initialize(&options).expect("PETSc initialises");
+    let (piece, kind) = make(&petsc);
+    let result = piece_body(&petsc, piece, kind);
+    let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
+    std::fs::write(dir.join(petsc.rank().to_string()), result.to_string()).expect("result written");
+    true
+}
+
+/// The pieces on 1, 2 and 3 ranks assemble the serial residual, tangent and mass of the whole
+/// mesh to 1e-12 (through the dofs' keys), with exact preallocation; each piece is the part's
+/// cells plus one ghost layer of `partition(ranks)`.
+fn check_pieces(
+    test: &str,
+    whole: &Mesh,
+    kind: ElementKind,
+    partition: impl Fn(usize) -> Partition,
+) {
+    let p = Problem::for_tube(
+        whole.clone(),
+        kind,
+        &material(),
+        Partition::serial(whole),
+        &[BoundaryTag::Outer],
+    )
+    .unwrap();
+    let x = state(&p);
+    let mut r_ref = vec![0.0; p.num_dofs()];
+    p.residual(&x, None, &mut r_ref).unwrap();
+    let (mut k_ref, mut m_ref) = (CsrMatrix::zeros(p.pattern()), CsrMatrix::zeros(p.pattern()));
+    p.tangent(&x, None, &mut k_ref).unwrap();
+    p.mass(None, 0.0, &mut m_ref).unwrap();
+    let identity: Vec<usize> = (0..whole.num_vertices()).collect();
+    let cell_ids: Vec<usize> = (0..whole.num_cells()).collect();
+    let serial_of_key: std::collections::HashMap<[usize; 4], usize> =
+        dof_keys(&p, &identity, &cell_ids)
+            .into_iter()
+            .enumerate()
+            .map(|(d, k)| (k, d))
+            .collect();
+    for ranks in [1, 2, 3] {
+        let results = run_children(test, ranks);
+        let n = results[0]["num_dofs"].as_u64().unwrap() as usize;
+        assert_eq!(n, p.num_dofs(), "{ranks} ranks: global dofs");
+        let parts = partition(ranks);
+        let mut a = Assembled {
+            residual: vec![f64::NAN; n],
+            rows: vec![Vec::new(); n],
+            element_rows: Vec::new(),
+            mass_rows: vec![Vec::new(); n],
+        };
+        let mut map = vec![usize::MAX; n];
+        let mut end = 0;
+        for (rank, v) in results.iter().enumerate() {
+            let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
+            assert_eq!(owned[0], end, "contiguous ownership");
+            end = owned[1];
+            assert_eq!(
+                v["mallocs"], 0,
+                "{ranks} ranks: PETSc allocated during assembly"
+            );
+            assert_eq!(
+                v["nz_allocated"], v["nz_used"],
+                "{ranks} ranks: preallocation not exact"
+            );
+            assert_eq!(
+                v["nz_used"].as_u64(),
+                Some(k_ref.pattern.nnz() as u64),
+                "{ranks} ranks: nonzeros"
+            );
+            // The piece: exactly the part's cells and the cells sharing a vertex with them.
+            let ids: Vec<usize> = serde_json::from_value(v["piece_ids"].clone()).unwrap();
+            let expected = restube::mesh::LocalMesh::extract(whole, &parts, rank).unwrap();
+            assert_eq!(ids, expected.ids.cell, "{ranks} ranks: rank {rank}'s piece");
+            if ranks > 1 {
+                assert!(
+                    ids.len() < whole.num_cells(),
+                    "rank {rank} holds less than the mesh"
+                );
+            }
+            let keys: Vec<[usize; 4]> = serde_json::from_value(v["keys"].clone()).unwrap();
+            for (i, key) in keys.iter().enumerate() {
+                map[owned[0] + i] = serial_of_key[key];
+            }
+            let residual: Vec<f64> = serde_json::from_value(v["residual"].clone()).unwrap();
+            a.residual[owned[0]..owned[1]].copy_from_slice(&residual);
+            for (key, into) in [("rows", &mut a.rows), ("mass_rows", &mut a.mass_rows)] {
+                for (i, row) in v[key].as_array().unwrap().iter().enumerate() {
+                    let (c, x): (Vec<usize>, Vec<f64>) =
+                        serde_json::from_value(row.clone()).unwrap();
+                    into[owned[0] + i] = c.into_iter().zip(x).collect();
+                }
+            }
+        }
+        assert_eq!(end, n, "every dof owned");
+        let mut seen = map.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(
+            seen.len(),
+            n,
+            "{ranks} ranks: the keys are the serial dofs, each once"
+        );
+        let what = format!("{ranks} ranks (pieces) vs serial");
+        let rs = max_abs(r_ref.iter().copied());
+        assert!(rs > 1e-3, "a non-trivial residual");
+        for (d, &x) in a.residual.iter().enumerate() {
+            let y = r_ref[map[d]];
+            assert!(
+                (x - y).abs() <= 1e-12 * rs,
+                "{what}: residual[{d}] {x} vs {y}"
+            );
+        }
+        assert_rows_equal(&format!("{what}, tangent"), &a.rows, &map, &k_ref);
+        assert_rows_equal(&format!("{what}, mass"), &a.mass_rows, &map, &m_ref);
+    }
+}
+
+macro_rules! generated_case {
+    ($name:ident, $gen:expr, $kind:expr) => {
+        #[test]
+        fn $name() {
+            let test = stringify!($name);
+            if piece_child(test, |petsc| {
+                let piece = generator($gen)
+                    .build_part(petsc.size() as usize, petsc.rank() as usize)
+                    .unwrap();
+                (piece, $kind)
+            }) {
+                return;
+            }
+            let gen = generator($gen);
+            check_pieces(test, &gen.build().unwrap(), $kind, |n| {
+                gen.strip_partition(n).unwrap()
+            });
+        }
+    };
+}
+
+generated_case!(
+    ring_pieces_mini_on_1_2_3_ranks_equal_serial,
+    Generated::Ring,
+    ElementKind::Mini
+);
+generated_case!(
+    ring_pieces_condensed_on_1_2_3_ranks_equal_serial,
+    Generated::Ring,
+    ElementKind::MiniCondensed
+);
+generated_case!(
+    mirror_sector_pieces_taylor_hood_on_1_2_3_ranks_equal_serial,
+    Generated::MirrorSector,
     ElementKind::TaylorHood
 );

@@ -22,8 +22,8 @@
 use super::numbering::{number, Numbering};
 use super::targets::OwnedAndStash;
 use super::DistributedError;
-use crate::mesh::GlobalIds;
 use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
+use crate::mesh::GlobalIds;
 use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
 use std::ops::Range;
 
@@ -166,9 +166,7 @@ impl Assembler {
     /// The global number of the problem's dof `d`.
     #[inline]
     pub fn global(&self, d: usize) -> usize {
-        self.numbering
-            .as_ref()
-            .map_or(d, |n| n.global_of_local[d])
+        self.numbering.as_ref().map_or(d, |n| n.global_of_local[d])
     }
 
     /// The global numbers of a piece's dofs (`None` for a whole problem: its own numbering).
@@ -277,7 +275,13 @@ impl Assembler {
         let mut cols: Vec<Int> = Vec::new();
         for r in self.owned.clone() {
             cols.clear();
-            cols.extend(self.local.pattern.row(r).iter().map(|&c| self.global(c) as Int));
+            cols.extend(
+                self.local
+                    .pattern
+                    .row(r)
+                    .iter()
+                    .map(|&c| self.global(c) as Int),
+            );
             let zeros = vec![0.0; cols.len()];
             k.add_values(&[self.global(r) as Int], &cols, &zeros)?;
         }
@@ -351,7 +355,8 @@ impl Assembler {
     }
 
     pub(super) fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
-        if k.ownership_range()? != self.owned_global || k.info()?.nonzeros_used != self.pattern_nnz {
+        if k.ownership_range()? != self.owned_global || k.info()?.nonzeros_used != self.pattern_nnz
+        {
             return Err(DistributedError::Layout(
                 "the matrix is not this assembler's (use Assembler::matrix)".into(),
             ));
@@ -398,7 +403,8 @@ impl Assembler {
         let global = |d: usize| numbering.as_ref().map_or(d, |n| n.global_of_local[d]) as Int;
         for &r in &self.problem.dofs.ghosts[self.part] {
             self.off_rows.clear();
-            self.off_rows.extend(pattern.row(r).iter().map(|&c| global(c)));
+            self.off_rows
+                .extend(pattern.row(r).iter().map(|&c| global(c)));
             k.add_values(
                 &[global(r)],
                 &self.off_rows,

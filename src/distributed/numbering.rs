@@ -80,7 +80,8 @@ pub fn number(
     let entities = |c: usize| {
         let t = cells[c];
         let cd = &dofs.cell_dofs[nl * c..nl * (c + 1)];
-        let mut out: Vec<([u64; 2], usize, usize)> = (0..3).map(|s| (vertex_key(t[s]), cd[2 * s], 3)).collect();
+        let mut out: Vec<([u64; 2], usize, usize)> =
+            (0..3).map(|s| (vertex_key(t[s]), cd[2 * s], 3)).collect();
         if th {
             for i in 0..3 {
                 let (a, b) = (t[(i + 1) % 3], t[(i + 2) % 3]);
@@ -124,7 +125,10 @@ pub fn number(
                 }
                 None => {
                     failure.get_or_insert_with(|| {
-                        format!("rank {part} was sent an entity {:?} none of its cells has", [r[0], r[1]])
+                        format!(
+                            "rank {part} was sent an entity {:?} none of its cells has",
+                            [r[0], r[1]]
+                        )
                     });
                 }
             }
@@ -163,14 +167,19 @@ pub fn number(
     let received = exchange(comm, &sends)?;
     for r in received.chunks_exact(nl + 1) {
         let Ok(c) = ids.cell.binary_search(&(r[0] as usize)) else {
-            failure.get_or_insert_with(|| format!("rank {part} was sent cell {} it does not hold", r[0]));
+            failure.get_or_insert_with(|| {
+                format!("rank {part} was sent cell {} it does not hold", r[0])
+            });
             continue;
         };
         for (i, &d) in dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate() {
             let g = r[1 + i];
             if g == NONE || (global[d] != usize::MAX && global[d] != g as usize) {
                 failure.get_or_insert_with(|| {
-                    format!("cell {} has no consistent global dof in slot {i} on rank {part}", r[0])
+                    format!(
+                        "cell {} has no consistent global dof in slot {i} on rank {part}",
+                        r[0]
+                    )
                 });
             } else {
                 global[d] = g as usize;
@@ -181,7 +190,9 @@ pub fn number(
         failure.get_or_insert_with(|| format!("local dof {d} of rank {part} got no global number"));
     }
     if let Some((rank, why)) = petsc.agree(failure.map_or(Ok(()), Err)) {
-        return Err(DistributedError::Layout(format!("numbering on rank {rank}: {why}")));
+        return Err(DistributedError::Layout(format!(
+            "numbering on rank {rank}: {why}"
+        )));
     }
 
     // Global order: sort the local dofs by their global numbers.
@@ -211,9 +222,13 @@ fn exchange<C: CommunicatorCollectives>(
     sends: &[Vec<u64>],
 ) -> Result<Vec<u64>, DistributedError> {
     let count = |n: usize| {
-        Count::try_from(n).map_err(|_| DistributedError::Layout(format!("{n} values exceed an MPI count")))
+        Count::try_from(n)
+            .map_err(|_| DistributedError::Layout(format!("{n} values exceed an MPI count")))
     };
-    let send_counts: Vec<Count> = sends.iter().map(|s| count(s.len())).collect::<Result<_, _>>()?;
+    let send_counts: Vec<Count> = sends
+        .iter()
+        .map(|s| count(s.len()))
+        .collect::<Result<_, _>>()?;
     let mut recv_counts = vec![0 as Count; sends.len()];
     comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
     let displs = |c: &[Count]| {

@@ -264,8 +264,16 @@ impl AnnulusMesh {
         let (j0, j1) = (part * g.nt / parts, (part + 1) * g.nt / parts);
         // The part's columns, then the neighbour columns (wrapping on the ring).
         let mut columns: Vec<usize> = (j0..j1).collect();
-        let before = if g.full { Some((j0 + g.nt - 1) % g.nt) } else { j0.checked_sub(1) };
-        let after = if g.full { Some(j1 % g.nt) } else { (j1 < g.nt).then_some(j1) };
+        let before = if g.full {
+            Some((j0 + g.nt - 1) % g.nt)
+        } else {
+            j0.checked_sub(1)
+        };
+        let after = if g.full {
+            Some(j1 % g.nt)
+        } else {
+            (j1 < g.nt).then_some(j1)
+        };
         for j in [before, after].into_iter().flatten() {
             if !(j0..j1).contains(&j) && !columns.contains(&j) {
                 columns.push(j);

@@ -64,7 +64,9 @@ impl LocalMesh {
             .cells
             .iter()
             .enumerate()
-            .filter(|(c, t)| partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_vertex[v]))
+            .filter(|(c, t)| {
+                partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_vertex[v])
+            })
             .map(|(c, &t)| GlobalCell {
                 id: c,
                 vertices: t,
@@ -116,11 +118,16 @@ impl LocalMesh {
                 })
             })
             .collect();
+        let key = |f: &Facet| {
+            let [a, b] = f.vertices;
+            ([a.min(b), a.max(b)], f.tag)
+        };
+        let mut facets: Vec<Facet> = facets.filter(|f| edges.contains(&key(f).0)).collect();
+        // One order whatever the source's (the global facets' sorted by their vertices).
+        facets.sort_by_key(key);
+        facets.dedup_by_key(|f| key(f));
         let facets = facets
-            .filter(|f| {
-                let [a, b] = f.vertices;
-                edges.contains(&[a.min(b), a.max(b)])
-            })
+            .into_iter()
             .map(|f| Facet {
                 vertices: f.vertices.map(|v| local_of[&v]),
                 tag: f.tag,
@@ -161,7 +168,11 @@ impl LocalMesh {
     }
 }
 
-pub(crate) fn check_part(partition: &Partition, cells: usize, part: usize) -> Result<(), MeshError> {
+pub(crate) fn check_part(
+    partition: &Partition,
+    cells: usize,
+    part: usize,
+) -> Result<(), MeshError> {
     if partition.part_of_cell.len() != cells || part >= partition.parts {
         return Err(MeshError::Partition {
             cells,
