@@ -4,14 +4,15 @@
 //!
 //! ```text
 //! mpirun -n 2 target/release/examples/assembly_scaling [--element mini|condensed|taylor-hood]
-//!        [--repeat 3] CELLS...
+//!        [--repeat 3] [--whole] CELLS...
 //! ```
 //! Per mesh size, rank 0 prints one markdown row: element, cells, dofs, ranks, residual s,
 //! tangent s, tangent cells/s, peak memory MiB. Times are the slowest rank's wall time of one
 //! collective assembly (ghost gather, element loop, `VecAssembly`/`MatAssembly`), the best of
 //! `--repeat` runs into the same preallocated objects (what a Newton loop pays per iteration);
-//! the memory is `VmHWM` summed over the ranks (every rank holds the whole mesh and material
-//! cache and its share of PETSc's matrix).
+//! the memory is `VmHWM`, the largest rank's and the sum over the ranks. By default each rank
+//! generates only its piece of the mesh (`AnnulusMesh::build_part`, `Assembler::on_piece`);
+//! `--whole` takes the earlier path, every rank building the whole mesh, problem and pattern.
 use mpi::collective::CommunicatorCollectives;
 use restube::distributed::memory::peak_rss_bytes;
 use restube::distributed::Assembler;
@@ -25,6 +26,7 @@ fn main() {
     let mut kind = ElementKind::Mini;
     let mut repeat = 3;
     let mut sizes = Vec::new();
+    let mut whole = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -36,6 +38,7 @@ fn main() {
                     other => panic!("--element mini|condensed|taylor-hood, not {other:?}"),
                 }
             }
+            "--whole" => whole = true,
             "--repeat" => {
                 repeat = args
                     .next()
@@ -50,7 +53,7 @@ fn main() {
     }
     let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
     for cells in sizes {
-        run(&petsc, kind, cells, repeat);
+        run(&petsc, kind, cells, repeat, whole);
     }
 }
 
@@ -76,40 +79,85 @@ fn timed(petsc: &Petsc, mut f: impl FnMut()) -> f64 {
     petsc.max(t.elapsed().as_secs_f64())
 }
 
-fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
+fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize, whole: bool) {
     let tube = Tube::with_ratio(2.0).unwrap();
-    let mut problem = None;
-    let setup = timed(petsc, || {
-        let mesh = AnnulusMesh::new(&tube, layers_for(&tube, cells))
-            .build()
-            .unwrap();
-        let partition = Partition::angular(&mesh, petsc.size() as usize).unwrap();
-        let material = ResidualStress {
-            tube,
-            potential: Potential::Parabolic,
-            alpha: 2.0,
-        };
-        problem = Some(
-            Problem::for_tube(mesh, kind, &material, partition, &[BoundaryTag::Outer]).unwrap(),
-        );
-    });
-    let p = problem.expect("built");
+    let material = ResidualStress {
+        tube,
+        potential: Potential::Parabolic,
+        alpha: 2.0,
+    };
     let ro = tube.r_outer;
-    let x_all = p.interpolate(
-        |x| {
-            let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
-            let ur = 0.05 * (r - ro) * (4.0 * th).cos();
-            [ur * th.cos(), ur * th.sin()]
-        },
-        |x| 0.05 * (4.0 * x[1].atan2(x[0])).cos(),
-    );
-    let (mut assembler, mut problem) = (None, Some(p));
-    let layout = timed(petsc, || {
-        assembler = problem.take().map(|p| Assembler::new(petsc, p).unwrap())
-    });
-    let mut asm = assembler.expect("made");
-    let x = asm.vector_from(&x_all).unwrap();
-    drop(x_all);
+    let u = |x: [f64; 2]| {
+        let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
+        let ur = 0.05 * (r - ro) * (4.0 * th).cos();
+        [ur * th.cos(), ur * th.sin()]
+    };
+    let q = |x: [f64; 2]| 0.05 * (4.0 * x[1].atan2(x[0])).cos();
+    let generator = AnnulusMesh::new(&tube, layers_for(&tube, cells));
+    let (size, rank) = (petsc.size() as usize, petsc.rank() as usize);
+    let mut made = None;
+    let (setup, layout);
+    if whole {
+        setup = timed(petsc, || {
+            let mesh = generator.build().unwrap();
+            let partition = Partition::angular(&mesh, size).unwrap();
+            made = Some(
+                Problem::for_tube(mesh, kind, &material, partition, &[BoundaryTag::Outer]).unwrap(),
+            );
+        });
+        let p = made.take().expect("built");
+        let x_all = p.interpolate(u, q);
+        let mut problem = Some(p);
+        let mut assembler = None;
+        layout = timed(petsc, || {
+            assembler = problem.take().map(|p| Assembler::new(petsc, p).unwrap())
+        });
+        let asm = assembler.expect("made");
+        let x = asm.vector_from(&x_all).unwrap();
+        drop(x_all);
+        measure(petsc, kind, asm, x, repeat, setup, layout);
+    } else {
+        let mut ids = None;
+        setup = timed(petsc, || {
+            let piece = generator.build_part(size, rank).unwrap();
+            ids = Some(piece.ids.clone());
+            made = Some(
+                Problem::on_piece(
+                    piece.mesh,
+                    kind,
+                    &material,
+                    piece.partition,
+                    &[BoundaryTag::Outer],
+                    Some(&tube),
+                )
+                .unwrap(),
+            );
+        });
+        let (mut problem, ids) = (made.take(), ids.expect("built"));
+        let mut assembler = None;
+        layout = timed(petsc, || {
+            assembler = problem
+                .take()
+                .map(|p| Assembler::on_piece(petsc, p, &ids).unwrap())
+        });
+        let asm = assembler.expect("made");
+        let x_local = asm.problem().interpolate(u, q);
+        let x = asm.vector_from_local(&x_local).unwrap();
+        drop(x_local);
+        measure(petsc, kind, asm, x, repeat, setup, layout);
+    }
+}
+
+/// Times the residual and tangent, prints the row.
+fn measure(
+    petsc: &Petsc,
+    kind: ElementKind,
+    mut asm: Assembler,
+    x: restube::petsc::Vector,
+    repeat: usize,
+    setup: f64,
+    layout: f64,
+) {
     let mut r = asm.vector().unwrap();
     let mut k = asm.matrix().unwrap();
     let first = timed(petsc, || asm.tangent(&x, &mut k).unwrap());
@@ -122,7 +170,9 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
     let tangent = best(&mut || asm.tangent(&x, &mut k).unwrap());
     let info = k.info().unwrap();
     assert_eq!(info.mallocs, 0, "exact preallocation");
-    let mib = petsc.sum(peak_rss_bytes().unwrap_or(0) as f64) / (1024.0 * 1024.0);
+    let mine = peak_rss_bytes().unwrap_or(0) as f64 / (1024.0 * 1024.0);
+    let (mib, max_mib) = (petsc.sum(mine), petsc.max(mine));
+    let cells = petsc.sum(asm.problem().partition.cells_of(asm.part()).len() as f64) as usize;
     if petsc.rank() == 0 {
         let name = match kind {
             ElementKind::Mini => "Mini",
@@ -130,11 +180,11 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize) {
             ElementKind::TaylorHood => "Taylor-Hood",
         };
         println!(
-            "| {name} | {} | {} | {} | {residual:.4} | {tangent:.4} | {:.2e} | {mib:.0} | {setup:.2} + {layout:.2} | {first:.4} | {} |",
-            asm.problem().mesh.num_cells(),
-            asm.problem().num_dofs(),
+            "| {name} | {cells} | {} | {} | {residual:.4} | {tangent:.4} | {:.2e} | {max_mib:.0} | {mib:.0} | {:.0} | {setup:.2} + {layout:.2} | {first:.4} | {} |",
+            asm.num_global_dofs(),
             petsc.size(),
-            asm.problem().mesh.num_cells() as f64 / tangent,
+            cells as f64 / tangent,
+            max_mib * 1024.0 * 1024.0 / cells as f64,
             info.nonzeros_used,
         );
     }

@@ -857,3 +857,38 @@ generated_case!(
     Generated::MirrorSector,
     ElementKind::TaylorHood
 );
+
+#[test]
+fn gmsh_pieces_from_one_reader_on_1_2_3_ranks_equal_serial() {
+    let test = "gmsh_pieces_from_one_reader_on_1_2_3_ranks_equal_serial";
+    if piece_child(test, |petsc| {
+        // Only rank 0 reads (and holds) the whole mesh.
+        let whole = (petsc.rank() == 0).then(|| {
+            read_msh(&Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/annulus_coarse.msh"))
+        });
+        let piece =
+            restube::distributed::pieces::distribute(petsc, whole, Partition::bisection).unwrap();
+        (piece, ElementKind::Mini)
+    }) {
+        return;
+    }
+    let whole = mesh(Source::Gmsh);
+    check_pieces(test, &whole, ElementKind::Mini, |n| {
+        Partition::bisection(&whole, n).unwrap()
+    });
+}
+
+#[test]
+fn a_piece_survives_its_words_and_malformed_words_are_errors() {
+    let gen = generator(Generated::MirrorSector);
+    let piece = gen.build_part(3, 1).unwrap();
+    let w = piece.to_words();
+    assert_eq!(restube::mesh::LocalMesh::from_words(&w).unwrap(), piece);
+    let mut short = w.clone();
+    short.ints.pop();
+    assert!(restube::mesh::LocalMesh::from_words(&short).is_err());
+    let mut out_of_range = w.clone();
+    let last = out_of_range.ints.len() - 2;
+    out_of_range.ints[last] = u64::MAX;
+    assert!(restube::mesh::LocalMesh::from_words(&out_of_range).is_err());
+}

@@ -19,6 +19,7 @@ mod bordered;
 mod error;
 pub mod memory;
 pub mod numbering;
+pub mod pieces;
 pub mod targets;
 
 pub use assembler::Assembler;

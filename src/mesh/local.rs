@@ -16,7 +16,7 @@
 //! mesh on the rank that read it) or directly from the structured generator
 //! ([`super::AnnulusMesh::build_part`]), which never builds the whole mesh.
 
-use super::{Facet, Mesh, MeshError, Partition, Sector};
+use super::{BoundaryTag, CutCondition, Facet, Mesh, MeshError, Partition, Sector};
 use std::collections::{HashMap, HashSet};
 
 /// Global ids of a [`LocalMesh`]'s vertices and cells.
@@ -165,6 +165,117 @@ impl LocalMesh {
     /// The local indices of the part's own cells.
     pub fn owned_cells(&self) -> Vec<usize> {
         self.partition.cells_of(self.ids.part)
+    }
+}
+
+/// A [`LocalMesh`] as integers and coordinates, to send it to its rank
+/// ([`LocalMesh::to_words`], [`LocalMesh::from_words`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Words {
+    pub ints: Vec<u64>,
+    pub reals: Vec<f64>,
+}
+
+const TAGS: [BoundaryTag; 4] = [
+    BoundaryTag::Inner,
+    BoundaryTag::Outer,
+    BoundaryTag::CutStart,
+    BoundaryTag::CutEnd,
+];
+
+impl LocalMesh {
+    /// The piece flattened: `[part, parts, num_cells, nv, nc, nf, sector k (0: none), cut
+    /// (0 periodic, 1 mirror)]`, vertex ids, cell ids, cells, cell parts, facets `(a, b, tag)`;
+    /// the points' coordinates.
+    pub fn to_words(&self) -> Words {
+        let m = &self.mesh;
+        let (k, cut) = m.sector.map_or((0, 0), |s| {
+            (s.k as u64, u64::from(s.cut == CutCondition::Mirror))
+        });
+        let mut ints = vec![
+            self.ids.part as u64,
+            self.partition.parts as u64,
+            self.ids.num_cells as u64,
+            m.num_vertices() as u64,
+            m.num_cells() as u64,
+            m.facets.len() as u64,
+            k,
+            cut,
+        ];
+        ints.extend(self.ids.vertex.iter().map(|&v| v as u64));
+        ints.extend(self.ids.cell.iter().map(|&c| c as u64));
+        ints.extend(m.cells.iter().flatten().map(|&v| v as u64));
+        ints.extend(self.partition.part_of_cell.iter().map(|&p| p as u64));
+        for f in &m.facets {
+            let tag = TAGS.iter().position(|&t| t == f.tag).unwrap_or(0) as u64;
+            ints.extend([f.vertices[0] as u64, f.vertices[1] as u64, tag]);
+        }
+        Words {
+            ints,
+            reals: m.points.iter().flatten().copied().collect(),
+        }
+    }
+
+    /// The piece [`LocalMesh::to_words`] flattened (an error if the words are not one).
+    pub fn from_words(w: &Words) -> Result<Self, MeshError> {
+        let bad = |why: &str| MeshError::Msh(format!("a received mesh piece is malformed: {why}"));
+        let head = w.ints.get(..8).ok_or_else(|| bad("short header"))?;
+        let [part, parts, num_cells, nv, nc, nf, k, cut] =
+            [0, 1, 2, 3, 4, 5, 6, 7].map(|i| head[i] as usize);
+        if w.ints.len() != 8 + nv + 5 * nc + 3 * nf || w.reals.len() != 2 * nv {
+            return Err(bad("lengths do not match its header"));
+        }
+        let mut at = 8;
+        let mut take = |n: usize| {
+            let s = &w.ints[at..at + n];
+            at += n;
+            s.iter().map(|&x| x as usize).collect::<Vec<usize>>()
+        };
+        let (vertex, cell, flat, part_of_cell, facets) =
+            (take(nv), take(nc), take(3 * nc), take(nc), take(3 * nf));
+        if flat.iter().any(|&v| v >= nv)
+            || facets
+                .chunks(3)
+                .any(|f| f[0] >= nv || f[1] >= nv || f[2] >= 4)
+            || part_of_cell.iter().any(|&p| p >= parts)
+        {
+            return Err(bad("an index out of range"));
+        }
+        let sector = match k {
+            0 => None,
+            k => Some(Sector::new(
+                k,
+                if cut == 1 {
+                    CutCondition::Mirror
+                } else {
+                    CutCondition::Periodic
+                },
+            )?),
+        };
+        Ok(LocalMesh {
+            mesh: Mesh {
+                points: w.reals.chunks_exact(2).map(|p| [p[0], p[1]]).collect(),
+                cells: flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+                facets: facets
+                    .chunks_exact(3)
+                    .map(|f| Facet {
+                        vertices: [f[0], f[1]],
+                        tag: TAGS[f[2]],
+                    })
+                    .collect(),
+                sector,
+            },
+            partition: Partition {
+                parts,
+                part_of_cell,
+            },
+            ids: GlobalIds {
+                part,
+                vertex,
+                cell,
+                num_cells,
+            },
+        })
     }
 }
 
