@@ -895,3 +895,32 @@ fn a_piece_survives_its_words_and_malformed_words_are_errors() {
     out_of_range.ints[last] = u64::MAX;
     assert!(restube::mesh::LocalMesh::from_words(&out_of_range).is_err());
 }
+
+#[test]
+fn a_periodic_sector_piece_is_a_clear_error() {
+    let gen = AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 3)
+        .ntheta(6)
+        .sector(restube::mesh::Sector::new(4, restube::mesh::CutCondition::Periodic).unwrap());
+    let piece = gen.build_part(2, 0).unwrap();
+    let e = Problem::on_piece(
+        piece.mesh,
+        ElementKind::Mini,
+        &material(),
+        piece.partition,
+        &[BoundaryTag::Outer],
+        None,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("periodic sector"), "{e}");
+    // One part is the whole sector, which works.
+    let whole = gen.build_part(1, 0).unwrap();
+    Problem::on_piece(
+        whole.mesh,
+        ElementKind::Mini,
+        &material(),
+        whole.partition,
+        &[BoundaryTag::Outer],
+        None,
+    )
+    .unwrap();
+}
