@@ -295,15 +295,23 @@ pub fn critical_amplitude_from(
     if settings.method == Method::Riccati && !riccati_margin_is_clean(&mut ev, root)? {
         // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
         // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
-        // alpha): the compound-matrix determinant stays smooth there.
+        // alpha): the compound-matrix determinant stays smooth there. Its root lies within
+        // 1e-7 of the Riccati one in the cases measured (exponential tensile Ro/Ri = 10: 2.5e-8
+        // free m = 2, 8.5e-8 clamped m = 6), so its bracket starts 1e-6 wide (and widens if
+        // that misses): a compound evaluation there costs 60 Riccati ones, and every halving
+        // of the bracket one more of them.
         let compound = ThresholdSettings {
             method: Method::Compound,
             ..*settings
         };
-        return critical_amplitude_from(problem, &compound, root, 1.0 + 1e-3);
+        return critical_amplitude_from(problem, &compound, root, FALLBACK_BRACKET);
     }
     Ok(Some(root))
 }
+
+/// The first bracket factor of the compound search that finishes a Riccati search whose margin
+/// is noise (see [`critical_amplitude_from`]).
+const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
 
 /// Whether the Riccati margin changes sign cleanly at `root`: stable at root (1 - eps) and
 /// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance. A margin that is
