@@ -211,6 +211,22 @@ fn thin_walls_to_ratio_1_001_are_answered_and_follow_the_thin_wall_trend() {
 }
 
 #[test]
+fn thin_walls_agree_to_1e_8_where_rounding_allows() {
+    // The two methods' thin-wall spread is rounding, not truncation: alpha_c wanders by about
+    // 3e-15 / (Ro/Ri - 1)^3 whatever the tolerance (examples/thin_wall_floor.rs, tolerances
+    // 1e-9..1e-14: 1e-12 at 1.1, 3e-9 at 1.01, 2e-7 at 1.003, 4e-6 at 1.001; README, "Extremes").
+    // Where that floor is below 1e-8 the methods must agree to 1e-8 at accuracy 1e-12.
+    let s = ThresholdSettings::for_scene_bound(None, 1e-12);
+    for pot in [Potential::Parabolic, Potential::Logarithmic] {
+        for sign in Sign::both() {
+            let p = problem(pot.clone(), 1.01, sign, Faces::Free, 2);
+            let a = agree(&p, &s, 1e-8).unwrap_or_else(|| panic!("{pot} {sign:?}: none"));
+            assert!(a > 1e3, "{pot} {sign:?}: {a}");
+        }
+    }
+}
+
+#[test]
 fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
     // With alpha_max = 1e8 the search at Ro/Ri = 1.001 ends in a threshold the compound method
     // confirms (to 1e-4: see the thin-wall test), never NaN. (Integrating the paper's tube at
