@@ -3,12 +3,14 @@
 //! u = 0, by PETSc SNES with MUMPS (restube's `buckle` corrector), on K ranks.
 //!
 //! ```text
-//! mpirun -n K target/release/examples/newton_solve [MESH_N] [ALPHA] [mini|taylor-hood] [-- PETSc options]
+//! mpirun -n K target/release/examples/newton_solve [MESH_N] [ALPHA] [mini|taylor-hood] [direct|iterative] [-- PETSc options]
 //! ```
-//! Prints one line (rank 0): unknowns, Newton iterations, seconds of the solve (set-up apart),
-//! and the seconds per iteration. The legacy-FEniCS comparison of the README uses MESH_N = 54
+//! Prints one line (rank 0): unknowns, the linear solver, Newton iterations, linear (KSP)
+//! iterations per Newton step, seconds of the solve (set-up apart), the seconds per iteration,
+//! and the peak resident memory (VmHWM) summed over the ranks. The legacy-FEniCS comparison of the README uses MESH_N = 54
 //! (about 2e5 unknowns with the Mini bubbles, 8.4e4 with them condensed).
-use restube::continuation::{BranchProblem, Corrector, NewtonSettings, Shared};
+use restube::continuation::{BranchProblem, Corrector, LinearSolverChoice, NewtonSettings, Shared};
+use restube::distributed::memory::peak_rss_bytes;
 use restube::fem::{ElementKind, Problem, ResidualStress};
 use restube::mesh::{radial_imperfection, AnnulusMesh, BoundaryTag, Partition};
 use restube::model::{Potential, Tube};
@@ -22,6 +24,10 @@ fn main() {
     let kind = match args.get(3).map(String::as_str) {
         Some("taylor-hood") => ElementKind::TaylorHood,
         _ => ElementKind::MiniCondensed,
+    };
+    let solver = match args.get(4).map(String::as_str) {
+        Some("iterative") => LinearSolverChoice::Iterative,
+        _ => LinearSolverChoice::Direct,
     };
     let petsc = Petsc::initialize(&options_after_dashdash(std::env::args())).expect("PETSc starts");
     let tube = Tube {
@@ -48,18 +54,27 @@ fn main() {
     let branch =
         BranchProblem::new(&petsc, problem, material, false, alpha).expect("branch problem");
     let shared = Shared::new(branch).expect("shared");
-    let mut corrector = Corrector::new(&shared, NewtonSettings::default()).expect("corrector");
+    let mut corrector = Corrector::new(
+        &shared,
+        NewtonSettings {
+            solver,
+            ..NewtonSettings::default()
+        },
+    ).expect("corrector");
     let zero = shared.problem.borrow().asm.vector().expect("vector");
     let setup = setup.elapsed().as_secs_f64();
     let start = Instant::now();
     let solved = corrector.natural(alpha, &zero).expect("Newton converges");
     let seconds = petsc.max(start.elapsed().as_secs_f64());
+    let peak_mib = petsc.sum(peak_rss_bytes().unwrap_or(0) as f64) / (1024.0 * 1024.0);
     if petsc.rank() == 0 {
         println!(
-            "{} {dofs} unknowns on {} rank(s), alpha = {alpha}: {} Newton iterations in {seconds:.2} s ({:.2} s each; set-up {setup:.2} s)",
+            "{} {dofs} unknowns on {} rank(s), alpha = {alpha}, {}: {} Newton iterations ({:.1} linear each) in {seconds:.2} s ({:.2} s each; set-up {setup:.2} s), peak {peak_mib:.0} MiB",
             if kind == ElementKind::TaylorHood { "Taylor-Hood" } else { "Mini (condensed)" },
             petsc.size(),
+            solver.name(),
             solved.iterations,
+            solved.linear_iterations as f64 / solved.iterations.max(1) as f64,
             seconds / solved.iterations.max(1) as f64
         );
     }

@@ -1,7 +1,9 @@
 //! Newton correctors, both through PETSc SNES (so `-snes_monitor`, `-snes_linesearch_type`,
 //! `-ksp_*`, `-pc_*` apply after `--`):
 //!
-//! - **natural**: `R(x, alpha) = 0` at fixed alpha, Jacobian K (MUMPS LDL^T);
+//! - **natural**: `R(x, alpha) = 0` at fixed alpha, Jacobian K (MUMPS LDL^T, or with
+//!   `--solver iterative` MINRES + a block preconditioner: AMG on the displacements, the pressure
+//!   mass matrix for the Schur complement, `crate::petsc::ITERATIVE_OPTIONS`);
 //! - **pseudo-arclength** (Keller): the extended system in `X = (x, alpha)`,
 //!
 //! ```text
@@ -56,13 +58,35 @@ pub(super) fn copy(v: &Vector) -> Result<Vector, ContinuationError> {
     Ok(c)
 }
 
-/// Newton's tolerances.
+/// How the natural corrector's Newton steps are solved (`--solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearSolverChoice {
+    /// MUMPS LDL^T (`-ksp_type preonly -pc_type cholesky`).
+    #[default]
+    Direct,
+    /// MINRES with the block preconditioner: AMG on the displacements, the pressure mass matrix
+    /// for the Schur complement ([`crate::petsc::ITERATIVE_OPTIONS`]).
+    Iterative,
+}
+
+impl LinearSolverChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolverChoice::Direct => "direct",
+            LinearSolverChoice::Iterative => "iterative",
+        }
+    }
+}
+
+/// Newton's tolerances, and its linear solver in alpha.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonSettings {
     pub rtol: f64,
     pub atol: f64,
     pub stol: f64,
     pub max_iterations: usize,
+    /// The natural corrector's linear solver (the arclength corrector is always MUMPS LU).
+    pub solver: LinearSolverChoice,
 }
 
 impl Default for NewtonSettings {
@@ -72,6 +96,7 @@ impl Default for NewtonSettings {
             atol: 1e-11,
             stol: 1e-14,
             max_iterations: 12,
+            solver: LinearSolverChoice::Direct,
         }
     }
 }
@@ -128,6 +153,8 @@ impl Shared {
 pub struct Solved {
     pub point: Point,
     pub iterations: usize,
+    /// Linear (KSP) iterations over the Newton steps (1 per step for a direct solve).
+    pub linear_iterations: usize,
 }
 
 /// The correctors of one run (their SNES objects live as long as the run, which keeps MUMPS's
@@ -216,7 +243,22 @@ impl<'a> Corrector<'a> {
                         .map_err(boxed)
                 };
             let mut snes = Snes::new(&template, k, residual, jac)?;
-            snes.use_direct_solver(Factor::Cholesky)?;
+            match self.settings.solver {
+                LinearSolverChoice::Direct => snes.use_direct_solver(Factor::Cholesky)?,
+                LinearSolverChoice::Iterative => {
+                    let block = shared.problem.borrow().asm.block_fields()?;
+                    let pre = move |x: &Vector,
+                                    p: &mut crate::petsc::Matrix|
+                          -> crate::petsc::CallbackResult {
+                        let alpha = shared.constraint.borrow().alpha;
+                        let mut b = shared.problem.borrow_mut();
+                        b.set_alpha(alpha);
+                        let mu_eff = b.material.tube.mu + b.problem().penalty();
+                        Ok(b.asm.block_preconditioner(x, mu_eff, p)?)
+                    };
+                    snes.use_block_preconditioner(block, pre)?;
+                }
+            }
             let s = self.settings;
             snes.set_tolerances(s.rtol, s.atol, s.stol, s.max_iterations)?;
             self.natural = Some(snes);
@@ -233,6 +275,7 @@ impl<'a> Corrector<'a> {
         Ok(Solved {
             point: Point { x, alpha },
             iterations: report.iterations,
+            linear_iterations: report.linear_iterations,
         })
     }
 
@@ -269,6 +312,7 @@ impl<'a> Corrector<'a> {
         Ok(Solved {
             point: Point { x, alpha },
             iterations: report.iterations,
+            linear_iterations: report.linear_iterations,
         })
     }
 

@@ -25,7 +25,7 @@ pub mod path;
 pub mod run;
 
 pub use branch::{BranchProblem, StabilityCount};
-pub use corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
+pub use corrector::{Corrector, LinearSolverChoice, NewtonSettings, Point, Shared, Tangent};
 pub use path::{Event, EventKind, PathSettings, Stop};
 
 /// A failure of the continuation driver.

@@ -343,6 +343,7 @@ impl<'c, 'a> Path<'c, 'a> {
             let Solved {
                 point: next,
                 iterations,
+                ..
             } = solved;
             // A fold: alpha's direction along the path reverses (not at a start tangent with
             // alpha' = 0, the pitchfork's, which has no direction yet).

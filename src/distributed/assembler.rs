@@ -32,7 +32,7 @@ pub struct Assembler {
     pub(super) petsc: Petsc,
     pub(super) part: usize,
     pub(super) owned: Range<usize>,
-    scatter: Scatter,
+    pub(super) scatter: Scatter,
     pub(super) diagonal_nnz: Vec<usize>,
     pub(super) off_diagonal_nnz: Vec<usize>,
     pub(super) off_rows: Vec<Int>,
@@ -240,7 +240,7 @@ impl Assembler {
     /// Ends a matrix assembly whose local sums are in `self.local` (if `summed` is Ok): owned rows
     /// copied, a flush (PETSc needs one between inserting and adding), ghost rows added, final
     /// assembly; an error on any rank is an error on every rank. Collective.
-    fn hand_over(
+    pub(super) fn hand_over(
         &mut self,
         summed: Result<(), DistributedError>,
         k: &mut Matrix,
@@ -318,7 +318,7 @@ impl Assembler {
 
 /// Runs `f` on part `part`'s view of the state `x`: its owned entries and the values of its
 /// ghosts (gathered, collectively).
-fn at_state(
+pub(super) fn at_state(
     problem: &Problem,
     part: usize,
     scatter: &mut Scatter,

@@ -12,11 +12,14 @@
 //! rank's layout, the ghost scatter and the preallocation, [`targets`] adapts PETSc's `Vec` and
 //! `Mat` to fem's [`crate::fem::VectorTarget`] / [`crate::fem::MatrixTarget`], [`memory`]
 //! reads the peak resident set for the benchmarks, and `bordered` extends the tangent by one row
-//! and column for continuation (`Assembler::bordered_tangent`).
+//! and column for continuation (`Assembler::bordered_tangent`), and `fields` gives a block
+//! preconditioner its displacement and pressure rows and its matrix
+//! (`Assembler::block_preconditioner`).
 
 mod assembler;
 mod bordered;
 mod error;
+mod fields;
 pub mod memory;
 pub mod targets;
 

@@ -507,6 +507,72 @@ impl Problem {
         part: Option<usize>,
         out: &mut M,
     ) -> Result<(), FemError> {
+        self.tangent_then(x, part, out, |_, _, _| {})
+    }
+
+    /// Adds the block preconditioner's matrix at `x` to `out`: each cell's tangent with its
+    /// couplings between displacement and pressure dropped, its displacement block augmented by
+    /// `gamma ∫ div u div v` and its pressure block `C_T` (Mini's condensed bubble: `C_T <= 0`;
+    /// Taylor–Hood: 0) replaced by `M_p,T / mu_eff - C_T`, so that
+    ///
+    /// ```text
+    /// P = diag(K_uu + gamma D, M_p / mu_eff - C)      (-S = B K_uu^-1 B^T - C ~ M_p / mu - C)
+    /// ```
+    /// (`M_p` the P1 pressure mass matrix, exact: |T|(1 + δ_cd)/12). K's displacement block alone
+    /// is indefinite (at u = 0 and alpha = 0 it is `mu ∫ 2 ε(u):ε(v) - div u div v`); with
+    /// `gamma = mu` it becomes `2 mu ε:ε` there, positive definite on a clamped tube, and keeps
+    /// the residual stress's anisotropy. P is symmetric, and positive definite wherever
+    /// `K_uu + gamma D` is (MINRES needs it); for a stable state and an inf-sup stable element,
+    /// `P^-1 K` has eigenvalues bounded independently of the mesh (Mardal and Winther, 2011).
+    pub fn block_preconditioner<X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+        gamma: f64,
+        mu_eff: f64,
+        out: &mut M,
+    ) -> Result<(), FemError> {
+        let slots = self.kind().slots();
+        self.tangent_then(x, part, out, |c, ke, n| {
+            let area = self.geometry[c].area;
+            let np = n - 3; // the pressure's three vertex values are the last local dofs
+            for i in 0..np {
+                for j in np..n {
+                    ke[i * n + j] = 0.0;
+                    ke[j * n + i] = 0.0;
+                }
+            }
+            for a in 0..3 {
+                for b in 0..3 {
+                    let m = if a == b { area / 6.0 } else { area / 12.0 };
+                    let k = (np + a) * n + np + b;
+                    ke[k] = m / mu_eff - ke[k];
+                }
+            }
+            for (l, w) in DEGREE6.iter() {
+                let g = self.shape_grads(c, l);
+                for s in 0..slots {
+                    for t in 0..slots {
+                        for i in 0..2 {
+                            for j in 0..2 {
+                                ke[(2 * s + i) * n + 2 * t + j] += gamma * w * area * g[s][i] * g[t][j];
+                            }
+                        }
+                    }
+                }
+            }
+        })
+    }
+
+    /// The tangent's element matrices, each changed by `modify(cell, ke, N)` (in the element's
+    /// own frame, before rotation and constraints), added to `out`.
+    fn tangent_then<X: DofValues + ?Sized, M: MatrixTarget + ?Sized>(
+        &self,
+        x: &X,
+        part: Option<usize>,
+        out: &mut M,
+        modify: impl Fn(usize, &mut [f64], usize),
+    ) -> Result<(), FemError> {
         self.check_state(x)?;
         let d = self.dirichlet_diagonal;
         match &self.cache {
@@ -516,14 +582,20 @@ impl Problem {
                     part,
                     out,
                     d,
-                    |c, ue, ke| mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke),
+                    |c, ue, ke| {
+                        mini::condensed_tangent(&self.geometry[c], &m[c], ue, ke);
+                        modify(c, ke, mini::NC)
+                    },
                 ),
             Cache::Mini(m) => self.assemble_matrix::<{ mini::N }, { mini::N * mini::N }, X, M>(
                 Some(x),
                 part,
                 out,
                 d,
-                |c, ue, ke| mini::tangent(&self.geometry[c], &m[c], ue, ke),
+                |c, ue, ke| {
+                    mini::tangent(&self.geometry[c], &m[c], ue, ke);
+                    modify(c, ke, mini::N)
+                },
             ),
             Cache::TaylorHood(m) => self
                 .assemble_matrix::<{ taylor_hood::N }, { taylor_hood::N * taylor_hood::N }, X, M>(
@@ -532,7 +604,8 @@ impl Problem {
                     out,
                     d,
                     |c, ue, ke| {
-                        taylor_hood::tangent(&self.geometry[c], &m[c], self.penalty, ue, ke)
+                        taylor_hood::tangent(&self.geometry[c], &m[c], self.penalty, ue, ke);
+                        modify(c, ke, taylor_hood::N)
                     },
                 ),
         }
@@ -570,6 +643,13 @@ impl Problem {
                     |c, _, me| taylor_hood::mass(&self.geometry[c], me),
                 ),
         }
+    }
+
+    /// The pressure dofs (each node's q), sorted.
+    pub fn pressure_dofs(&self) -> Vec<usize> {
+        let mut q: Vec<usize> = self.dofs.node_dof.iter().map(|&d| d + 2).collect();
+        q.sort_unstable();
+        q
     }
 
     /// Adds the load vector ∫ b . v of a body force b(X) (degree-6 quadrature) to `out`.

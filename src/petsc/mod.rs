@@ -2,7 +2,8 @@
 //!
 //! Safe RAII wrappers (drop destroys) over the bindings bindgen generates in `build.rs`:
 //! [`Petsc`] (initialisation, tied to rsmpi's Universe), [`Vector`], [`Scatter`], [`Matrix`],
-//! [`LinearSolver`] (KSP/PC, MUMPS, inertia), [`Snes`] (Newton with Rust closures) and
+//! [`LinearSolver`] (KSP/PC, MUMPS, inertia), [`IndexSet`] and [`BlockPreconditioner`] (fieldsplit),
+//! [`Snes`] (Newton with Rust closures) and
 //! [`Eigensolver`] (SLEPc EPS/ST). Every PETSc error code becomes a [`Result`] carrying PETSc's
 //! message. PETSc's options database passes through: [`options_after_dashdash`] feeds the words
 //! after `--` to [`Petsc::initialize`], and every solver calls `*SetFromOptions` after restube's
@@ -28,17 +29,21 @@
 pub(crate) mod ffi;
 
 mod context;
+mod block_preconditioner;
 mod eigensolver;
 mod error;
+mod index_set;
 mod linear_solver;
 mod matrix;
 mod scatter;
 mod snes;
 mod vector;
 
+pub use block_preconditioner::{BlockPreconditioner, ITERATIVE_OPTIONS, ITERATIVE_RTOL};
 pub use context::{options_after_dashdash, Petsc};
 pub use eigensolver::{Eigensolver, Eigenvalue, ProblemType};
 pub use error::{Error, Result};
+pub use index_set::IndexSet;
 pub use linear_solver::{Factor, Inertia, KspReport, LinearSolver};
 pub use matrix::{local_range, Matrix, MatrixInfo};
 pub use scatter::Scatter;

@@ -7,6 +7,7 @@
 use super::context::Petsc;
 use super::error::{check, clear_traceback, converged, Error, Result, CALLBACK_FAILED};
 use super::ffi;
+use super::block_preconditioner::BlockPreconditioner;
 use super::linear_solver::{configure_direct, cstring, Factor};
 use super::matrix::Matrix;
 use super::vector::Vector;
@@ -28,12 +29,16 @@ struct Callbacks<'a> {
     jacobian: Jacobian<'a>,
     /// The agreed error of a failed callback, taken by `solve`.
     error: Option<Error>,
+    /// `P(x)`, the preconditioning matrix (Pmat) when it is not the Jacobian (Amat).
+    preconditioner: Option<Jacobian<'a>>,
 }
 
 /// How a converged solve went.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SnesReport {
     pub iterations: usize,
+    /// Linear (KSP) iterations summed over the Newton steps (a direct solve counts 1 each).
+    pub linear_iterations: usize,
     /// `||F||` at the start and after each Newton step.
     pub residual_norms: Vec<f64>,
     pub reason: String,
@@ -51,6 +56,8 @@ pub struct Snes<'a> {
     residual_vec: Vector,
     jacobian: Matrix,
     configured: bool,
+    /// Fields for a fieldsplit preconditioner, attached after the options.
+    block: Option<BlockPreconditioner>,
 }
 
 const HISTORY: usize = 1000;
@@ -75,6 +82,7 @@ impl<'a> Snes<'a> {
             residual: Box::new(residual),
             jacobian: Box::new(jacobian_fn),
             error: None,
+            preconditioner: None,
         });
         let mut s = Snes {
             raw,
@@ -84,6 +92,7 @@ impl<'a> Snes<'a> {
             residual_vec: r,
             jacobian,
             configured: false,
+            block: None,
         };
         let ctx = &mut *s.callbacks as *mut Callbacks as *mut c_void;
         // SAFETY: `ctx` points into a Box that lives as long as the SNES; the trampolines match
@@ -152,6 +161,9 @@ impl<'a> Snes<'a> {
         if !self.configured {
             // SAFETY: live SNES.
             check(unsafe { ffi::SNESSetFromOptions(self.raw) })?;
+            if let Some(block) = &self.block {
+                block.attach(self.ksp()?)?;
+            }
             self.configured = true;
         }
         Ok(())
@@ -176,6 +188,41 @@ impl<'a> Snes<'a> {
                 ffi::PETSC_DEFAULT,
             )
         })
+    }
+
+    fn ksp(&self) -> Result<ffi::KSP> {
+        let mut ksp = std::ptr::null_mut();
+        // SAFETY: live SNES; its KSP belongs to it.
+        check(unsafe { ffi::SNESGetKSP(self.raw, &mut ksp) })?;
+        Ok(ksp)
+    }
+
+    /// Newton steps by restube's iterative path (MINRES + the block preconditioner,
+    /// [`super::ITERATIVE_OPTIONS`]) with `block.matrix` as the preconditioning matrix, which
+    /// `preconditioner(x, p)` assembles (zeroed before, assembled after) at every Jacobian
+    /// evaluation; PETSc's options still override (see [`BlockPreconditioner`]). Call before
+    /// the first solve.
+    pub fn use_block_preconditioner(
+        &mut self,
+        block: BlockPreconditioner,
+        preconditioner: impl FnMut(&Vector, &mut Matrix) -> CallbackResult + 'a,
+    ) -> Result<()> {
+        block.configure(&self.callbacks.petsc, self.ksp()?)?;
+        let ctx = &mut *self.callbacks as *mut Callbacks as *mut c_void;
+        // SAFETY: as in `new`; the preconditioning matrix is kept alive in `self.block` (PETSc
+        // also holds a reference).
+        check(unsafe {
+            ffi::SNESSetJacobian(
+                self.raw,
+                self.jacobian.raw,
+                block.matrix.raw,
+                Some(jacobian_trampoline),
+                ctx,
+            )
+        })?;
+        self.callbacks.preconditioner = Some(Box::new(preconditioner));
+        self.block = Some(block);
+        Ok(())
     }
 
     /// Newton steps by a MUMPS direct solve (`-ksp_type preonly -pc_type lu|cholesky`).
@@ -212,10 +259,11 @@ impl<'a> Snes<'a> {
             return Err(e);
         }
         check(code)?;
-        let (mut reason, mut its, mut text) = (0, 0, std::ptr::null());
+        let (mut reason, mut its, mut lits, mut text) = (0, 0, 0, std::ptr::null());
         let (mut hist, mut hist_its, mut n) = (std::ptr::null_mut(), std::ptr::null_mut(), 0);
         check(unsafe { ffi::SNESGetConvergedReason(self.raw, &mut reason) })?;
         check(unsafe { ffi::SNESGetIterationNumber(self.raw, &mut its) })?;
+        check(unsafe { ffi::SNESGetLinearSolveIterations(self.raw, &mut lits) })?;
         check(unsafe { ffi::SNESGetConvergedReasonString(self.raw, &mut text) })?;
         check(unsafe {
             ffi::SNESGetConvergenceHistory(self.raw, &mut hist, &mut hist_its, &mut n)
@@ -224,6 +272,7 @@ impl<'a> Snes<'a> {
         let reason = converged("SNES", reason, its as usize, text)?;
         let report = SnesReport {
             iterations: its as usize,
+            linear_iterations: lits as usize,
             residual_norms: self.history[..n].to_vec(),
             reason,
         };
@@ -312,17 +361,35 @@ unsafe extern "C" fn residual_trampoline(
 unsafe extern "C" fn jacobian_trampoline(
     _snes: ffi::SNES,
     x: ffi::Vec,
-    _j: ffi::Mat,
+    j: ffi::Mat,
     p: ffi::Mat,
     ctx: *mut c_void,
 ) -> ffi::PetscErrorCode {
     // SAFETY: as in `residual_trampoline`.
     let cb = unsafe { &mut *(ctx as *mut Callbacks) };
     let xv = Vector::borrowed(&cb.petsc, x);
+    if cb.preconditioner.is_none() {
+        // The Jacobian is both operators (or Amat is matrix-free: -snes_mf_operator).
+        let mut pm = Matrix::borrowed(&cb.petsc, p);
+        let agreed = run_agreed(cb, |cb| {
+            pm.zero_entries()?;
+            (cb.jacobian)(&xv, &mut pm)
+        });
+        return finish(cb, agreed, || pm.assemble());
+    }
+    let mut jm = Matrix::borrowed(&cb.petsc, j);
+    let agreed = run_agreed(cb, |cb| {
+        jm.zero_entries()?;
+        (cb.jacobian)(&xv, &mut jm)
+    });
+    let code = finish(cb, agreed, || jm.assemble());
+    if code != 0 {
+        return code;
+    }
     let mut pm = Matrix::borrowed(&cb.petsc, p);
     let agreed = run_agreed(cb, |cb| {
         pm.zero_entries()?;
-        (cb.jacobian)(&xv, &mut pm)
+        (cb.preconditioner.as_mut().expect("checked above"))(&xv, &mut pm)
     });
     finish(cb, agreed, || pm.assemble())
 }
