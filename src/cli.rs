@@ -247,6 +247,7 @@ pub struct BuckleOverrides {
     pub ds_max: Option<f64>,
     pub ds_min: Option<f64>,
     pub count_shift: Option<f64>,
+    pub solver: Option<crate::scene::LinearSolverChoice>,
 }
 
 impl BuckleOverrides {
@@ -265,6 +266,9 @@ impl BuckleOverrides {
         }
         if let Some(n) = self.max_steps {
             b.max_steps = n;
+        }
+        if self.solver.is_some() {
+            b.solver = self.solver;
         }
         for (to, from) in [
             (&mut b.alpha_step, self.alpha_step),

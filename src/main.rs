@@ -301,6 +301,20 @@ struct BuckleArgs {
     /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0].
     #[arg(long, value_name = "SHIFT", allow_negative_numbers = true)]
     count_shift: Option<f64>,
+    /// The linear solver of Newton in alpha: direct (MUMPS LDL^T) or iterative (MINRES with a
+    /// block preconditioner, Taylor–Hood recommended; the options it sets: -ksp_type minres
+    /// -ksp_rtol 1e-8 -pc_type fieldsplit -pc_fieldsplit_type additive
+    /// -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type hypre -fieldsplit_p_ksp_type preonly
+    /// -fieldsplit_p_pc_type jacobi, each overridable after --). The arclength corrector and
+    /// the stability counts stay MUMPS [default: direct].
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum SolverArg {
+    Direct,
+    Iterative,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -431,6 +445,10 @@ fn run(cli: Cli) -> Result<String, AppError> {
                 ds_max: buckle.ds_max,
                 ds_min: buckle.ds_min,
                 count_shift: buckle.count_shift,
+                solver: buckle.solver.map(|s| match s {
+                    SolverArg::Direct => restube::scene::LinearSolverChoice::Direct,
+                    SolverArg::Iterative => restube::scene::LinearSolverChoice::Iterative,
+                }),
             };
             cli::buckle_command(
                 &o,

@@ -58,25 +58,7 @@ pub(super) fn copy(v: &Vector) -> Result<Vector, ContinuationError> {
     Ok(c)
 }
 
-/// How the natural corrector's Newton steps are solved (`--solver`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LinearSolverChoice {
-    /// MUMPS LDL^T (`-ksp_type preonly -pc_type cholesky`).
-    #[default]
-    Direct,
-    /// MINRES with the block preconditioner: AMG on the displacements, the pressure mass matrix
-    /// for the Schur complement ([`crate::petsc::ITERATIVE_OPTIONS`]).
-    Iterative,
-}
-
-impl LinearSolverChoice {
-    pub fn name(self) -> &'static str {
-        match self {
-            LinearSolverChoice::Direct => "direct",
-            LinearSolverChoice::Iterative => "iterative",
-        }
-    }
-}
+pub use crate::scene::LinearSolverChoice;
 
 /// Newton's tolerances, and its linear solver in alpha.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -253,8 +235,8 @@ impl<'a> Corrector<'a> {
                         let alpha = shared.constraint.borrow().alpha;
                         let mut b = shared.problem.borrow_mut();
                         b.set_alpha(alpha);
-                        let mu_eff = b.material.tube.mu + b.problem().penalty();
-                        Ok(b.asm.block_preconditioner(x, mu_eff, p)?)
+                        let mu = b.material.tube.mu;
+                        Ok(b.asm.block_preconditioner(x, mu, p)?)
                     };
                     snes.use_block_preconditioner(block, pre)?;
                 }

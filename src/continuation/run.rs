@@ -815,7 +815,11 @@ fn follow(
         resumed,
     } = course;
     let shared = Shared::new(branch)?;
-    let mut corrector = Corrector::new(&shared, NewtonSettings::default())?;
+    let newton = NewtonSettings {
+        solver: scene.buckle.solver.unwrap_or_default(),
+        ..NewtonSettings::default()
+    };
+    let mut corrector = Corrector::new(&shared, newton)?;
     let stability = StabilityCount::new(
         &shared.problem.borrow(),
         scene.buckle.count_shift.unwrap_or(0.0),

@@ -6,6 +6,12 @@ use super::{Assembler, DistributedError};
 use super::assembler::at_state;
 use crate::petsc::{BlockPreconditioner, IndexSet, Matrix, Vector};
 
+/// The divergence weight of the preconditioner's displacement block, in units of mu. Measured
+/// on the paper's tube at alpha = 0.8 alpha_c (condensed Mini, 10 layers, exact block solves):
+/// with 1 and 2 the block was still indefinite (MINRES stopped), with 5 it was not (118
+/// iterations per Newton step; 20: 111; 100: 212). Taylor–Hood's penalty (10 mu) exceeds it.
+pub const GRAD_DIV: f64 = 5.0;
+
 impl Assembler {
     /// This rank's owned (displacement, pressure) dofs, each sorted; the displacement dofs come
     /// in (ux, uy) pairs.
@@ -34,27 +40,32 @@ impl Assembler {
         })
     }
 
-    /// `p = P(x)`, the block preconditioner's matrix at `x` (`fem::Problem::block_preconditioner`
-    /// with `gamma = mu_eff`, mu plus a Taylor–Hood divergence penalty), into a matrix from
-    /// [`Assembler::matrix`]. Collective.
+    /// `p = P(x)`, the block preconditioner's matrix at `x` (`fem::Problem::block_preconditioner`)
+    /// for shear modulus `mu` > 0, into a matrix from [`Assembler::matrix`]: the displacement
+    /// block's divergence weight is brought to [`GRAD_DIV`] mu (`gamma = GRAD_DIV mu - kappa`,
+    /// at least 0, with kappa the Taylor–Hood penalty already in K), the pressure block is
+    /// `M_p / (mu + kappa) - C`. Collective.
     pub fn block_preconditioner(
         &mut self,
         x: &Vector,
-        mu_eff: f64,
+        mu: f64,
         p: &mut Matrix,
     ) -> Result<(), DistributedError> {
-        if !(mu_eff.is_finite() && mu_eff > 0.0) {
+        if !(mu.is_finite() && mu > 0.0) {
             return Err(DistributedError::Layout(format!(
-                "the block preconditioner needs mu > 0, got {mu_eff}"
+                "the block preconditioner needs mu > 0, got {mu}"
             )));
         }
+        let kappa = self.problem.penalty();
+        let gamma = (GRAD_DIV * mu - kappa).max(0.0);
+        let mu = mu + kappa;
         self.check_layout(x)?;
         self.check_matrix(p)?;
         let (problem, part) = (&self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
         let summed = at_state(problem, part, &mut self.scatter, x, |state| {
-            Ok(problem.block_preconditioner(state, Some(part), mu_eff * std::env::var("GDF").ok().and_then(|s| s.parse::<f64>().ok()).unwrap_or(1.0), mu_eff, local)?)
+            Ok(problem.block_preconditioner(state, Some(part), gamma, mu, local)?)
         });
         self.hand_over(summed, p)
     }

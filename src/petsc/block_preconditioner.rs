@@ -4,7 +4,7 @@
 //! restube's iterative path ([`BlockPreconditioner::configure`], before PETSc's options, so every
 //! `-ksp_*`/`-pc_*`/`-fieldsplit_*` option overrides it) is [`ITERATIVE_OPTIONS`]: MINRES on
 //! `K` preconditioned by the block-diagonal `P = diag(P_u, P_p)` (additive fieldsplit, `P` given
-//! as the preconditioning matrix): one AMG V-cycle on `P_u` (a displacement norm, e.g. a vector
+//! as the preconditioning matrix): one AMG V-cycle (hypre BoomerAMG) on `P_u` (a displacement norm, e.g. a vector
 //! Laplacian) and one Jacobi sweep on `P_p` (the pressure mass matrix / mu, the classical
 //! stand-in for the Schur complement `-S = B A^-1 B^T - C`). `P` is positive definite, as MINRES
 //! needs, even where `K`'s displacement block is not. A `P` that does not change between Newton
@@ -20,13 +20,13 @@ use std::ffi::CStr;
 /// restube's iterative solver as PETSc options (the settings [`BlockPreconditioner::configure`]
 /// makes; shown in `--help` and the README).
 pub const ITERATIVE_OPTIONS: &str = "-ksp_type minres -ksp_rtol 1e-8 -pc_type fieldsplit \
-     -pc_fieldsplit_type additive -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type gamg \
+     -pc_fieldsplit_type additive -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type hypre \
      -fieldsplit_p_ksp_type preonly -fieldsplit_p_pc_type jacobi";
 
 /// The sub-solvers' defaults, inserted into the options database unless set there.
 const SUB_SOLVER_DEFAULTS: [(&str, &str); 4] = [
     ("-fieldsplit_u_ksp_type", "preonly"),
-    ("-fieldsplit_u_pc_type", "gamg"),
+    ("-fieldsplit_u_pc_type", "hypre"),
     ("-fieldsplit_p_ksp_type", "preonly"),
     ("-fieldsplit_p_pc_type", "jacobi"),
 ];

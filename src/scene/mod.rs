@@ -247,6 +247,27 @@ pub enum Start {
     Imperfection,
 }
 
+/// How `restube buckle`'s Newton steps in alpha are solved (`--solver`, `[buckle] solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinearSolverChoice {
+    /// MUMPS LDL^T (`-ksp_type preonly -pc_type cholesky`).
+    #[default]
+    Direct,
+    /// MINRES with the block preconditioner: AMG on the displacements, the pressure mass matrix
+    /// for the Schur complement (`crate::petsc::ITERATIVE_OPTIONS`).
+    Iterative,
+}
+
+impl LinearSolverChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolverChoice::Direct => "direct",
+            LinearSolverChoice::Iterative => "iterative",
+        }
+    }
+}
+
 impl Start {
     pub fn name(self) -> &'static str {
         match self {
@@ -297,6 +318,9 @@ pub struct BuckleSpec {
     /// Count as unstable only eigenvalues of K x = lambda M x below -shift mu / Ri^2 [default: 0].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub count_shift: Option<f64>,
+    /// The linear solver of Newton in alpha [default: direct].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<LinearSolverChoice>,
 }
 
 fn default_imperfection() -> f64 {
@@ -321,6 +345,7 @@ impl Default for BuckleSpec {
             ds_max: None,
             ds_min: None,
             count_shift: None,
+            solver: None,
         }
     }
 }
