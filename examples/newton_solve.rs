@@ -60,7 +60,8 @@ fn main() {
             solver,
             ..NewtonSettings::default()
         },
-    ).expect("corrector");
+    )
+    .expect("corrector");
     let zero = shared.problem.borrow().asm.vector().expect("vector");
     let setup = setup.elapsed().as_secs_f64();
     let start = Instant::now();

@@ -139,7 +139,11 @@ fn mpirun(test: &str, n: usize, ranks: usize) -> Value {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_ne!(out.status.code(), Some(124), "{test} timed out:\n{text}");
-    assert!(out.status.success(), "{test} failed ({}):\n{text}", out.status);
+    assert!(
+        out.status.success(),
+        "{test} failed ({}):\n{text}",
+        out.status
+    );
     let result = std::fs::read_to_string(&path).expect("the child's result");
     let _ = std::fs::remove_file(&path);
     serde_json::from_str(&result).unwrap()

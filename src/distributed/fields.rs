@@ -2,8 +2,8 @@
 //! displacement and pressure rows, and the preconditioning matrix
 //! `P = diag(K_uu + mu D, M_p / mu - C)` (`fem::Problem::block_preconditioner`) in the tangent's
 //! layout and pattern.
-use super::{Assembler, DistributedError};
 use super::assembler::at_state;
+use super::{Assembler, DistributedError};
 use crate::petsc::{BlockPreconditioner, IndexSet, Matrix, Vector};
 
 /// The divergence weight of the preconditioner's displacement block, in units of mu. Measured

@@ -24,5 +24,5 @@ pub mod memory;
 pub mod targets;
 
 pub use assembler::Assembler;
-pub use fields::GRAD_DIV;
 pub use error::DistributedError;
+pub use fields::GRAD_DIV;

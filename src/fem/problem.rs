@@ -555,7 +555,8 @@ impl Problem {
                     for t in 0..slots {
                         for i in 0..2 {
                             for j in 0..2 {
-                                ke[(2 * s + i) * n + 2 * t + j] += gamma * w * area * g[s][i] * g[t][j];
+                                ke[(2 * s + i) * n + 2 * t + j] +=
+                                    gamma * w * area * g[s][i] * g[t][j];
                             }
                         }
                     }

@@ -28,8 +28,8 @@
 //! ```
 pub(crate) mod ffi;
 
-mod context;
 mod block_preconditioner;
+mod context;
 mod eigensolver;
 mod error;
 mod index_set;

@@ -4,10 +4,10 @@
 //! boundary); an `Err` or a panic on any rank makes every rank's callback return an error code,
 //! decided collectively, so `SNESSolve` stops on all ranks together and [`Snes::solve`] returns
 //! the same [`Error::Callback`] everywhere: no abort, no hang.
+use super::block_preconditioner::BlockPreconditioner;
 use super::context::Petsc;
 use super::error::{check, clear_traceback, converged, Error, Result, CALLBACK_FAILED};
 use super::ffi;
-use super::block_preconditioner::BlockPreconditioner;
 use super::linear_solver::{configure_direct, cstring, Factor};
 use super::matrix::Matrix;
 use super::vector::Vector;
