@@ -386,3 +386,24 @@ fn a_failing_wavenumber_is_reported_and_the_rest_kept() {
     }
     assert!(String::from_utf8_lossy(&out.stderr).contains("could not be computed"));
 }
+
+#[test]
+fn buckle_help_lists_every_option_the_iterative_solver_sets() {
+    let out = restube(&["buckle", "--help"]);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(help.contains("--solver"), "{help}");
+    let options = restube::petsc::ITERATIVE_OPTIONS
+        .split_whitespace()
+        .collect::<Vec<_>>();
+    for pair in options.chunks(2) {
+        let (name, value) = (pair[0], pair[1]);
+        assert!(
+            help.contains(&format!("{name} {value}")),
+            "--help lacks {name} {value}"
+        );
+    }
+}
