@@ -4,11 +4,11 @@
 //! restube's iterative path ([`BlockPreconditioner::configure`], before PETSc's options, so every
 //! `-ksp_*`/`-pc_*`/`-fieldsplit_*` option overrides it) is [`ITERATIVE_OPTIONS`]: MINRES on
 //! `K` preconditioned by the block-diagonal `P = diag(P_u, P_p)` (additive fieldsplit, `P` given
-//! as the preconditioning matrix): one AMG V-cycle (hypre BoomerAMG) on `P_u` (a displacement norm, e.g. a vector
-//! Laplacian) and one Jacobi sweep on `P_p` (the pressure mass matrix / mu, the classical
+//! as the preconditioning matrix): one AMG V-cycle (hypre BoomerAMG) on `P_u` (the tangent's displacement block
+//! augmented by a grad-div term) and one Jacobi sweep on `P_p` (the pressure mass matrix / mu, the classical
 //! stand-in for the Schur complement `-S = B A^-1 B^T - C`). `P` is positive definite, as MINRES
-//! needs, even where `K`'s displacement block is not. A `P` that does not change between Newton
-//! steps is set up (AMG hierarchy) once. [`BlockPreconditioner::attach`] (after the options)
+//! needs, even where `K`'s displacement block is not; PETSc sets its AMG hierarchy up again
+//! whenever `P` changes (every Newton step). [`BlockPreconditioner::attach`] (after the options)
 //! hands a fieldsplit PC that has no fields yet the two index sets.
 use super::error::{check, Result};
 use super::ffi;
