@@ -312,19 +312,7 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
         let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
         assert_eq!(owned[0], end, "contiguous ownership");
         end = owned[1];
-        assert_eq!(
-            v["mallocs"], 0,
-            "{ranks} ranks: PETSc allocated during assembly"
-        );
-        assert_eq!(
-            v["nz_allocated"], v["nz_used"],
-            "{ranks} ranks: preallocation not exact"
-        );
-        assert_eq!(
-            v["nz_used"].as_u64(),
-            Some(pattern_nnz as u64),
-            "{ranks} ranks: stored nonzeros"
-        );
+        assert_exact_preallocation(&v, ranks, pattern_nnz);
         assert_eq!(
             v["outside_refused"], true,
             "{ranks} ranks: an entry outside the pattern was accepted"
@@ -352,6 +340,23 @@ fn mpirun(test: &str, ranks: usize, pattern_nnz: usize, num_dofs: usize) -> Asse
     }
     assert_eq!(end, num_dofs, "every dof owned");
     all
+}
+
+/// A child's report: no PETSc malloc during assembly, allocated == used == `nnz` nonzeros.
+fn assert_exact_preallocation(v: &Value, ranks: usize, nnz: usize) {
+    assert_eq!(
+        v["mallocs"], 0,
+        "{ranks} ranks: PETSc allocated during assembly"
+    );
+    assert_eq!(
+        v["nz_allocated"], v["nz_used"],
+        "{ranks} ranks: preallocation not exact"
+    );
+    assert_eq!(
+        v["nz_used"].as_u64(),
+        Some(nnz as u64),
+        "{ranks} ranks: stored nonzeros"
+    );
 }
 
 fn max_abs(v: impl Iterator<Item = f64>) -> f64 {
@@ -763,19 +768,7 @@ fn check_pieces(
             let owned: [usize; 2] = serde_json::from_value(v["owned"].clone()).unwrap();
             assert_eq!(owned[0], end, "contiguous ownership");
             end = owned[1];
-            assert_eq!(
-                v["mallocs"], 0,
-                "{ranks} ranks: PETSc allocated during assembly"
-            );
-            assert_eq!(
-                v["nz_allocated"], v["nz_used"],
-                "{ranks} ranks: preallocation not exact"
-            );
-            assert_eq!(
-                v["nz_used"].as_u64(),
-                Some(k_ref.pattern.nnz() as u64),
-                "{ranks} ranks: nonzeros"
-            );
+            assert_exact_preallocation(v, ranks, k_ref.pattern.nnz());
             // The piece: exactly the part's cells and the cells sharing a vertex with them.
             let ids: Vec<usize> = serde_json::from_value(v["piece_ids"].clone()).unwrap();
             let expected = restube::mesh::LocalMesh::extract(whole, &parts, rank).unwrap();

@@ -71,20 +71,48 @@ impl Assembler {
         let pattern = problem.pattern();
         let (diagonal_nnz, off_diagonal_nnz) = pattern.block_counts(owned.clone());
         let pattern_nnz = pattern.nnz() as u64;
-        let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
+        let counts = (diagonal_nnz, off_diagonal_nnz);
+        Self::with_layout(
+            petsc,
+            problem,
+            part,
+            owned,
+            None,
+            pattern,
+            counts,
+            pattern_nnz,
+        )
+    }
+
+    /// What both constructors end with: the local sums' rows (owned and ghost rows of
+    /// `pattern`), the scatter of the ghosts' global values, and the assembler.
+    #[allow(clippy::too_many_arguments)]
+    fn with_layout(
+        petsc: &Petsc,
+        problem: Problem,
+        part: usize,
+        owned: Range<usize>,
+        numbering: Option<Numbering>,
+        pattern: CsrPattern,
+        (diagonal_nnz, off_diagonal_nnz): (Vec<usize>, Vec<usize>),
+        pattern_nnz: u64,
+    ) -> Result<Self, DistributedError> {
+        let ghost_dofs = &problem.dofs.ghosts[part];
+        let local = CsrMatrix::zeros(rows_of(pattern, &owned, ghost_dofs));
         let template = Vector::new(petsc, owned.len())?;
-        let ghosts: Vec<Int> = problem.dofs.ghosts[part]
-            .iter()
-            .map(|&d| d as Int)
-            .collect();
+        let global = |d: usize| numbering.as_ref().map_or(d, |n| n.global_of_local[d]);
+        let ghosts: Vec<Int> = ghost_dofs.iter().map(|&d| global(d) as Int).collect();
         let scatter = Scatter::new(&template, &ghosts)?;
+        let owned_global = numbering
+            .as_ref()
+            .map_or_else(|| owned.clone(), |n| n.owned_global.clone());
         Ok(Assembler {
             problem,
             petsc: petsc.clone(),
             part,
-            owned_global: owned.clone(),
-            numbering: None,
             owned,
+            owned_global,
+            numbering,
             scatter,
             diagonal_nnz,
             off_diagonal_nnz,
@@ -127,7 +155,6 @@ impl Assembler {
         }
         let part = ids.part;
         let owned = numbering.owned.clone();
-        let g = &numbering.global_of_local;
         let pattern = problem.pattern();
         let (mut diagonal_nnz, mut off_diagonal_nnz) = (Vec::new(), Vec::new());
         let mut mine = 0u64;
@@ -139,28 +166,18 @@ impl Assembler {
             mine += row.len() as u64;
         }
         let pattern_nnz = petsc.sum(mine as f64) as u64;
-        let local = CsrMatrix::zeros(rows_of(pattern, &owned, &problem.dofs.ghosts[part]));
-        let template = Vector::new(petsc, owned.len())?;
-        let ghosts: Vec<Int> = problem.dofs.ghosts[part]
-            .iter()
-            .map(|&d| g[d] as Int)
-            .collect();
-        let scatter = Scatter::new(&template, &ghosts)?;
-        Ok(Assembler {
+        let counts = (diagonal_nnz, off_diagonal_nnz);
+        let numbering = Some(numbering);
+        Self::with_layout(
+            petsc,
             problem,
-            petsc: petsc.clone(),
             part,
             owned,
-            owned_global: numbering.owned_global.clone(),
-            numbering: Some(numbering),
-            scatter,
-            diagonal_nnz,
-            off_diagonal_nnz,
-            off_rows: Vec::new(),
-            off_values: Vec::new(),
-            local,
+            numbering,
+            pattern,
+            counts,
             pattern_nnz,
-        })
+        )
     }
 
     /// The global number of the problem's dof `d`.
