@@ -10,7 +10,9 @@
 //! surface instability, at ever shorter wavelength).
 //!
 //! [`critical_mode`] scans m densely over the range asked, then (unless the range is fixed)
-//! follows the minimum past the range's end on geometric samples of m, locates it on the integers
+//! follows the minimum past the range's end on geometric samples of m (x1.5; where the falling
+//! samples' gap to alpha_B shrinks like 1/m over three of them, the answer is m -> infinity),
+//! locates it on the integers
 //! by golden-section search, and checks the *tail*: samples m_k = 2^k m_0 until either the gap to
 //! alpha_B falls like 1/m (two successive halvings, within 0.35..0.65: the asymptotic regime, in
 //! which the envelope is monotone) or the samples have risen over three doublings, to at least
@@ -72,10 +74,17 @@ impl Bracket {
     }
 }
 
+/// |alpha_c|(m) at one m, from a first guess when there is one: `Ok(None)` where no threshold
+/// lies below the bound. The envelope logic sees the tube only through this and Biot's limit.
+type ThresholdOf<'a> = dyn FnMut(u32, Option<f64>) -> Result<Option<f64>, ThresholdError> + 'a;
+
 /// Thresholds keyed by m, computed at most once each.
 struct Samples<'a> {
-    problem: &'a StabilityProblem,
-    settings: &'a ThresholdSettings,
+    threshold: &'a mut ThresholdOf<'a>,
+    /// Biot's amplitude on the wrinkling face (physics.md §4), if that face is compressed.
+    biot: Option<f64>,
+    /// +1 tensile, -1 compressive: the sign of the alphas recorded.
+    sign: f64,
     modes: Vec<ModeThreshold>,
     errors: Vec<ModeFailure>,
 }
@@ -90,12 +99,7 @@ impl Samples<'_> {
         if let Some(t) = self.get(m) {
             return t.alpha.map(f64::abs);
         }
-        let p = self.problem.with_m(m);
-        let result = match guess {
-            Some(g) => critical_amplitude_from(&p, self.settings, g, 1.05),
-            None => critical_amplitude(&p, self.settings),
-        };
-        let (a, failed) = match result {
+        let (a, failed) = match (self.threshold)(m, guess) {
             Ok(a) => (a, false),
             Err(e) => {
                 self.errors.push(ModeFailure {
@@ -107,7 +111,7 @@ impl Samples<'_> {
         };
         self.modes.push(ModeThreshold {
             m,
-            alpha: a.map(|v| v * self.problem.sign.factor()),
+            alpha: a.map(|v| v * self.sign),
             failed,
         });
         a
@@ -131,9 +135,17 @@ pub fn critical_mode(
     settings: &ThresholdSettings,
 ) -> Result<ThresholdScan, ThresholdError> {
     let dense = scan_modes(problem, m_min, m_max, settings)?;
+    let mut threshold = |m: u32, guess: Option<f64>| {
+        let p = problem.with_m(m);
+        match guess {
+            Some(g) => critical_amplitude_from(&p, settings, g, 1.05),
+            None => critical_amplitude(&p, settings),
+        }
+    };
     let mut samples = Samples {
-        problem,
-        settings,
+        threshold: &mut threshold,
+        biot: problem.biot_amplitude(),
+        sign: problem.sign.factor(),
         modes: dense.modes.clone(),
         errors: dense.errors.clone(),
     };
@@ -165,13 +177,16 @@ pub fn critical_mode(
 
 /// Follows the minimum past `m_max`, refines it, and checks the tail.
 fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
-    let biot = samples.problem.biot_amplitude();
+    let biot = samples.biot;
     let Some((mut m_c, mut a_c)) = samples.best() else {
         return Bracket::Open {
             reason: "no threshold in the range scanned".into(),
         };
     };
     let mut hi = m_max;
+    // Gaps a / alpha_B - 1 of the samples that kept falling: in the 1/m regime each step of
+    // x1.5 in m divides the gap by 1.5.
+    let mut falling: Vec<f64> = Vec::new();
     // 1. Follow a minimum that sits at the upper end of what has been computed.
     while m_c == hi {
         if hi >= M_LIMIT {
@@ -186,6 +201,15 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
         match a {
             Some(a) if a < a_c => {
                 (m_c, a_c) = (next, a);
+                if let Some(b) = biot {
+                    falling.push(a / b - 1.0);
+                    if in_one_over_m_regime(&falling, 1.5) && falling[falling.len() - 1] > 0.0 {
+                        return Bracket::Infinite {
+                            alpha: b * samples.sign,
+                            largest_m: next,
+                        };
+                    }
+                }
             }
             Some(_) => {
                 // The minimum lies in (previous sample, next): golden-section search on the integers.
@@ -241,25 +265,17 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
         }
         if let Some(b) = biot {
             gaps.push(a / b - 1.0);
-            let n = gaps.len();
-            if n >= 3 {
-                let (g0, g1, g2) = (gaps[n - 3], gaps[n - 2], gaps[n - 1]);
-                let r1 = g1 / g0;
-                let r2 = g2 / g1;
-                let asymptotic =
-                    g2.abs() < 0.1 && (0.35..=0.65).contains(&r1) && (0.35..=0.65).contains(&r2);
-                if asymptotic {
-                    if g2 > 0.0 && a_c >= b * (1.0 - 1e-12) {
-                        return Bracket::Infinite {
-                            alpha: b * samples.problem.sign.factor(),
-                            largest_m: next,
-                        };
-                    }
-                    return Bracket::Interior {
-                        tail: "asymptotic",
-                        checked_to: next,
+            if in_one_over_m_regime(&gaps, 2.0) {
+                if gaps[gaps.len() - 1] > 0.0 && a_c >= b * (1.0 - 1e-12) {
+                    return Bracket::Infinite {
+                        alpha: b * samples.sign,
+                        largest_m: next,
                     };
                 }
+                return Bracket::Interior {
+                    tail: "asymptotic",
+                    checked_to: next,
+                };
             }
         }
         // Rising over three doublings, and either far above the minimum or still below Biot's
@@ -273,6 +289,17 @@ fn extend_and_bracket(samples: &mut Samples, m_max: u32) -> Bracket {
         prev = Some((next, a));
         m = next;
     }
+}
+
+/// Whether the last three gaps to Biot's limit, sampled at m growing by `factor` each time,
+/// shrink like 1/m: small (< 0.1), of one sign, each ratio within 30 % of 1 / factor.
+fn in_one_over_m_regime(gaps: &[f64], factor: f64) -> bool {
+    let n = gaps.len();
+    let near = |r: f64| (r * factor - 1.0).abs() <= 0.3;
+    n >= 3
+        && gaps[n - 1].abs() < 0.1
+        && near(gaps[n - 2] / gaps[n - 3])
+        && near(gaps[n - 1] / gaps[n - 2])
 }
 
 /// A minimum found at the tail sample `hi` (below every threshold before it): follow it up in m
@@ -333,4 +360,80 @@ fn golden_integer(samples: &mut Samples, lo: u32, mid: u32, hi: u32) -> Option<(
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The bracketing logic on synthetic envelopes `alpha_B (1 + c/m + d/m^2)`: the shapes of the
+    //! large-m expansion above, with the minimum where the algebra puts it.
+    use super::*;
+
+    const BIOT: f64 = 2.5;
+
+    /// `extend_and_bracket` after a dense scan of 2..=m_max of `envelope`, compressive (sign -1).
+    fn bracket_of(envelope: impl Fn(f64) -> f64, m_max: u32) -> (Bracket, Vec<ModeThreshold>) {
+        let mut threshold = |m: u32, _guess: Option<f64>| Ok(Some(envelope(m as f64)));
+        let mut samples = Samples {
+            threshold: &mut threshold,
+            biot: Some(BIOT),
+            sign: -1.0,
+            modes: Vec::new(),
+            errors: Vec::new(),
+        };
+        for m in 2..=m_max {
+            samples.at(m, None);
+        }
+        let bracket = extend_and_bracket(&mut samples, m_max);
+        (bracket, samples.modes)
+    }
+
+    fn lowest_m(modes: &[ModeThreshold]) -> u32 {
+        super::super::threshold::lowest(modes).expect("a threshold").m
+    }
+
+    #[test]
+    fn thresholds_falling_to_biot_are_the_m_to_infinity_case() {
+        let (bracket, modes) = bracket_of(|m| BIOT * (1.0 + 2.0 / m + 1.0 / (m * m)), 40);
+        let text = bracket.describe();
+        assert!(text.contains("m -> infinity") && text.contains("-2.5000000000"), "{text}");
+        match bracket {
+            Bracket::Infinite { alpha, largest_m } => {
+                assert_eq!(alpha, -BIOT, "Biot's value, with the sign of the scan");
+                assert!(largest_m > 40, "followed past the range: {largest_m}");
+            }
+            other => panic!("expected m -> infinity, got {other:?}"),
+        }
+        assert!(modes.iter().all(|t| t.alpha.unwrap().abs() > BIOT));
+    }
+
+    #[test]
+    fn a_finite_minimum_below_biot_is_bracketed_where_the_algebra_puts_it() {
+        // 1 - 3/m + 40/m^2 is least at m = 80/3: 27 on the integers (26.67 is nearer 27 and
+        // the envelope is steeper on the left).
+        let f = |m: f64| BIOT * (1.0 - 3.0 / m + 40.0 / (m * m));
+        let (bracket, modes) = bracket_of(f, 40);
+        assert!(matches!(bracket, Bracket::Interior { .. }), "{bracket:?}");
+        assert_eq!(lowest_m(&modes), 27);
+    }
+
+    #[test]
+    fn a_minimum_beyond_the_range_is_followed_out_of_it() {
+        // Least at m = 2 * 3000 / 30 = 200, five times the range scanned.
+        let f = |m: f64| BIOT * (1.0 - 30.0 / m + 3000.0 / (m * m));
+        let (bracket, modes) = bracket_of(f, 40);
+        assert!(matches!(bracket, Bracket::Interior { .. }), "{bracket:?}");
+        assert_eq!(lowest_m(&modes), 200);
+    }
+
+    #[test]
+    fn a_tail_that_never_settles_is_open_not_a_number() {
+        // Falling without end, with no Biot limit to approach (an oscillating gap): never
+        // asymptotic, never rising three times.
+        let f = |m: f64| BIOT * (1.0 + 1.0 / m.sqrt()) * (1.0 + 0.3 * (m.ln() * 3.0).sin().abs());
+        let (bracket, _) = bracket_of(f, 10);
+        assert!(
+            !matches!(bracket, Bracket::Infinite { .. }),
+            "an irregular tail is not claimed as m -> infinity: {bracket:?}"
+        );
+    }
 }
