@@ -192,15 +192,18 @@ impl Spectrum {
         if self.previous.is_empty() {
             return Ok(None);
         }
-        // The nev lowest previous vectors and one guard: its components grow fastest along
-        // whatever eigenvector nearest sigma the block lacks (e.g. the partner of a cos/sin
-        // pair, which the others are orthogonal to by symmetry).
-        let kept = self.previous.len().min(self.settings.nev);
-        let guards = (1..=(self.settings.nev + 1 - kept) as u64)
+        // The lowest previous vectors (at most nev - 1) and guards completing the block to nev:
+        // a guard's components grow fastest along whatever eigenvector nearest sigma the block
+        // lacks (e.g. the partner of a cos/sin pair, which the others are orthogonal to by
+        // symmetry). Only the lowest value (and its partner on a symmetric mesh) must settle,
+        // and the sweeps after the first apply the inverse to those alone.
+        let nev = self.settings.nev.max(2);
+        let kept = self.previous.len().min(nev - 1);
+        let guards = (1..=(nev - kept) as u64)
             .map(|seed| guard_vector(&self.previous[0], seed))
             .collect::<Result<Vec<Vector>, EigenError>>()?;
         let start: Vec<&Vector> = self.previous[..kept].iter().chain(&guards).collect();
-        let wanted = kept;
+        let wanted = kept.min(if self.expect_pairs { 2 } else { 1 });
         let Some(pairs) = block.solve(
             ops,
             &start,
@@ -237,7 +240,7 @@ impl Spectrum {
             solves: Some(pairs.solves),
             converged: pairs.settled,
         };
-        Ok(Some((eval, pairs.vectors, wanted)))
+        Ok(Some((eval, pairs.vectors, kept)))
     }
 
     /// The spectrum at signed `alpha` (K is reassembled). Collective.
@@ -248,12 +251,12 @@ impl Spectrum {
         pressure_dofs: usize,
     ) -> Result<(Evaluation, Vec<Vector>), EigenError> {
         ops.assemble_tangent(alpha)?;
-        if let Some((eval, vectors, wanted)) = self.by_block(ops, alpha, pressure_dofs)? {
+        if let Some((eval, vectors, kept)) = self.by_block(ops, alpha, pressure_dofs)? {
             // The settled vectors start the next evaluation (the guards' are rough). Rough
             // vectors (a single sweep far above the threshold) belong to other modes: then the
             // last settled ones stay.
             if eval.converged {
-                self.keep(&vectors[..wanted])?;
+                self.keep(&vectors[..kept])?;
             }
             return Ok((eval, vectors));
         }

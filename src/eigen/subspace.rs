@@ -1,24 +1,32 @@
 //! The eigenvalues of `K x = lambda M x` nearest a target sigma by block inverse iteration with
 //! Rayleigh–Ritz, from a block X that already nearly spans the wanted eigenvectors (the
-//! previous evaluation's, or the Riccati cos/sin pair):
+//! previous evaluation's, or the Riccati cos/sin pair) plus a guard vector:
 //!
 //! ```text
-//! Y = (K - sigma M)^{-1} M X                      (one LDL^T factor, p solves)
-//! (Y^T K Y) c = theta (Y^T M Y) c,                Y^T K Y = Y^T M X + sigma Y^T M Y
-//! X <- Y C                                        (Ritz vectors, M-orthonormal)
+//! sweep 1:  Y = A^{-1} M X,  A = K - sigma M          (one LDL^T factor, p solves)
+//!           V = Y;  Rayleigh–Ritz of (K, M) on V       -> Z (p Ritz vectors, M-orthonormal)
+//! sweep k:  Y = A^{-1} M Z_w  (the w wanted Ritz vectors only: w solves)
+//!           V = [Z, Y] (Y M-orthogonalised against Z); Rayleigh–Ritz on V -> Z
 //! ```
-//! Each sweep shrinks the error of the i-th Ritz vector by |lambda_i - sigma| / |lambda_{p+1} -
-//! sigma| and that of its Ritz value by the square of it. Near a threshold lambda_1 ~ 0 lies a
-//! hundredth of the spectrum's scale from sigma, so from a good block two or three sweeps give
-//! the value to 1e-12, where SLEPc's Krylov–Schur spends 15–20 solves building a fresh space.
-//! Far from the threshold (lambda_1 many times |sigma|) the sweeps separate close eigenvalues
-//! slowly, and the block can settle on a nearby higher one: values there are indicative; near
-//! the root, where the search decides, the eigenvalues nearest sigma dominate after one sweep
-//! and the factor's inertia counts every one below sigma.
+//! Every basis vector carries its images M v and A v (A y = M x needs no product), so the
+//! projected pencil `V^T K V = V^T A V + sigma V^T M V` costs dot products only. Each basis
+//! holds the last Ritz vectors, so the wanted values fall monotonically and their change
+//! between sweeps is the error of the previous ones; the iteration stops when it is below the
+//! tolerance. Each sweep shrinks the error of a wanted Ritz vector by about |lambda_i - sigma|
+//! / |lambda_j - sigma| (lambda_j the nearest eigenvalue the basis lacks) and that of its value
+//! by the square of it. Near a threshold lambda_1 ~ 0 lies a hundredth of the spectrum's scale
+//! from sigma, so from a good block two sweeps give the value to 1e-12: p + w solves (3 + 2
+//! for a cos/sin pair and one guard), where SLEPc's Krylov–Schur spends 15–20 solves building
+//! a fresh space. Far from the threshold (lambda_1 many times |sigma|) the sweeps separate
+//! close eigenvalues slowly, and the block can settle on a nearby higher one: values there are
+//! indicative; near the root, where the search decides, the eigenvalues nearest sigma dominate
+//! after one sweep and the factor's inertia counts every one below sigma.
 //! `K - sigma M` is factored in place (`K <- K - sigma M`, restored after), so the iteration
 //! holds no second matrix; the factor's inertia counts the eigenvalues below sigma as before.
 //! The solver takes the options of SLEPc's spectral transformation (prefix `st_`), so
-//! `-st_pc_factor_mat_solver_type` and `-st_mat_mumps_icntl_*` apply to either path.
+//! `-st_pc_factor_mat_solver_type` and `-st_mat_mumps_icntl_*` apply to either path; its
+//! MUMPS analysis (the symbolic factorisation) is done once, every later evaluation
+//! refactors numerically on the same pattern.
 
 use super::{EigenError, Operators};
 use crate::petsc::{Factor, LinearSolver, Vector};
@@ -32,7 +40,7 @@ pub struct RitzPairs {
     pub vectors: Vec<Vector>,
     /// Eigenvalues below sigma by the factor's inertia, pressure dofs taken off.
     pub below_sigma: i64,
-    /// Linear solves spent (p per sweep).
+    /// Linear solves spent (p in the first sweep, one per wanted vector in each later one).
     pub solves: usize,
     /// Whether the values settled to the tolerance (false: a single sweep with more
     /// eigenvalues below sigma than the block holds; the values are upper bounds).
@@ -60,7 +68,8 @@ impl BlockInverse {
         })
     }
 
-    /// The Ritz pairs of K (as assembled in `ops`) from the block `start`, or None when the
+    /// The Ritz pairs of K (as assembled in `ops`) from the block `start` (the first `wanted`
+    /// of which are the vectors that must settle, the rest guards), or None when the
     /// `wanted` lowest did not settle to `tol` (relative to `scale`, the eigenvalue unit) within `max_sweeps`
     /// sweeps (given up early when the observed rate cannot get there). With more eigenvalues
     /// below sigma than the block holds, one sweep and unsettled values. K is restored on
@@ -93,20 +102,15 @@ impl BlockInverse {
     ) -> Result<Option<RitzPairs>, EigenError> {
         let p = start.len();
         let wanted = wanted.clamp(1, p);
-        // The factor first: with p or more eigenvalues below sigma the block cannot hold them
-        // all (far above the threshold); SLEPc or the bisection takes it from there.
-        // With p or more eigenvalues below sigma (far above the threshold) the block cannot
-        // hold them all, and their values are not needed: the count says unstable, and one
-        // sweep gives rough Ritz values (upper bounds) for the report.
+        // The factor first: with p or more eigenvalues below sigma (far above the threshold)
+        // the block cannot hold them all, and their values are not needed: the count says
+        // unstable, and one sweep gives rough Ritz values (upper bounds) for the report.
         let inertia = self.solver.inertia()?;
         let below_sigma = inertia.negative as i64 - pressure_dofs as i64;
-        let max_sweeps = if below_sigma >= p as i64 {
-            1
-        } else {
-            max_sweeps
-        };
-        // M X for the first sweep; afterwards M X = (M Y) C.
-        let mut mx = start
+        let rough = below_sigma >= p as i64;
+        let max_sweeps = if rough { 1 } else { max_sweeps };
+        // The right-hand sides M x of the first sweep: the whole start block.
+        let mut rhs = start
             .iter()
             .map(|x| {
                 let mut y = x.duplicate()?;
@@ -114,69 +118,85 @@ impl BlockInverse {
                 Ok(y)
             })
             .collect::<Result<Vec<Vector>, EigenError>>()?;
+        // The Ritz vectors of the last Rayleigh–Ritz (M-orthonormal, ascending), with images.
+        let mut ritz_block: Vec<Column> = Vec::new();
         let mut previous: Option<Vec<f64>> = None;
         let mut last_change: Option<f64> = None;
         let mut solves = 0;
         for sweep in 0..max_sweeps {
-            let mut y = Vec::with_capacity(p);
-            for b in &mx {
+            // Y = A^{-1} (M X), A = K - sigma M, so A y = M x needs no product.
+            let mut basis: Vec<Column> = std::mem::take(&mut ritz_block);
+            let kept = basis.len();
+            for b in rhs.drain(..) {
                 let mut v = b.duplicate()?;
-                self.solver.solve(b, &mut v)?;
-                y.push(v);
+                self.solver.solve(&b, &mut v)?;
+                solves += 1;
+                let mut mv = v.duplicate()?;
+                ops.m.mult(&v, &mut mv)?;
+                let mut col = Column { v, mv, av: b };
+                // M-orthogonal to the kept Ritz vectors (twice: classical Gram–Schmidt loses
+                // orthogonality when y nearly lies in their span, i.e. when it has converged).
+                let norm0 = col.v.dot(&col.mv)?.max(0.0).sqrt();
+                for _ in 0..2 {
+                    for z in &basis[..kept] {
+                        let c = z.mv.dot(&col.v)?;
+                        col.axpy(-c, z)?;
+                    }
+                }
+                let norm = col.v.dot(&col.mv)?.max(0.0).sqrt();
+                // Nothing new (the target is an eigenvector to round-off) or M-null: dropped.
+                if !(norm > 1e-10 * norm0) || !norm.is_finite() {
+                    continue;
+                }
+                col.scale(1.0 / norm)?;
+                basis.push(col);
             }
-            solves += p;
-            let mut my = Vec::with_capacity(p);
-            for v in &y {
-                let mut w = v.duplicate()?;
-                ops.m.mult(v, &mut w)?;
-                my.push(w);
+            let n = basis.len();
+            if n < wanted {
+                self.solves += solves;
+                return Ok(None);
             }
-            // The projected pencil (Y^T K Y, Y^T M Y), symmetrised against round-off.
-            let (mut kp, mut mp) = (DMatrix::zeros(p, p), DMatrix::zeros(p, p));
-            for i in 0..p {
-                for j in i..p {
-                    let m_ij = y[i].dot(&my[j])?;
-                    let a_ij = 0.5 * (y[i].dot(&mx[j])? + y[j].dot(&mx[i])?);
+            // The projected pencil (V^T K V, V^T M V), symmetrised against round-off.
+            let (mut kp, mut mp) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            for i in 0..n {
+                for j in i..n {
+                    let m_ij =
+                        0.5 * (basis[i].v.dot(&basis[j].mv)? + basis[j].v.dot(&basis[i].mv)?);
+                    let a_ij =
+                        0.5 * (basis[i].v.dot(&basis[j].av)? + basis[j].v.dot(&basis[i].av)?);
                     mp[(i, j)] = m_ij;
                     mp[(j, i)] = m_ij;
                     kp[(i, j)] = a_ij + self.sigma * m_ij;
                     kp[(j, i)] = kp[(i, j)];
                 }
             }
-            let Some((theta, c)) = ritz(&kp, &mp) else {
+            let Some((mut theta, c)) = ritz(&kp, &mp) else {
                 // The block lost rank (e.g. two equal start vectors): let the caller fall back.
                 self.solves += solves;
                 return Ok(None);
             };
-            // X = Y C and M X = (M Y) C.
-            let combine = |basis: &[Vector]| -> Result<Vec<Vector>, EigenError> {
-                (0..p)
-                    .map(|j| {
-                        let mut x = basis[0].duplicate()?;
-                        x.set(0.0)?;
-                        for (i, b) in basis.iter().enumerate() {
-                            x.axpy(c[(i, j)], b)?;
-                        }
-                        Ok(x)
-                    })
-                    .collect()
-            };
-            // Only M X starts the next sweep; X itself is formed when the block settles.
-            mx = combine(&my)?;
+            // The lowest p Ritz vectors stay (the rest, at most the new directions, go).
+            let keep = p.min(n);
+            theta.truncate(keep);
+            ritz_block = (0..keep)
+                .map(|j| Column::combine(&basis, &c, j))
+                .collect::<Result<_, _>>()?;
+            drop(basis);
             // The wanted (lowest) values settle; the rest of the block, the guards that keep
-            // its span growing toward eigenvalues nearer sigma, converge slowest.
-            // The largest change of a wanted value, relative to its tolerance.
+            // its span growing toward eigenvalues nearer sigma, converge slowest. The values
+            // fall monotonically (each basis holds the last Ritz vectors), so a change is the
+            // error of the last values, and the new ones are far better.
             let change = previous.as_ref().map(|old: &Vec<f64>| {
                 (0..wanted)
                     .map(|i| (theta[i] - old[i]).abs() / (tol * scale.max(theta[i].abs())))
                     .fold(0.0, f64::max)
             });
             let settled = change.is_some_and(|c| c <= 1.0);
-            if settled || (max_sweeps == 1 && below_sigma >= p as i64) {
+            if settled || rough {
                 self.solves += solves;
                 return Ok(Some(RitzPairs {
                     values: theta,
-                    vectors: combine(&y)?,
+                    vectors: ritz_block.into_iter().map(|c| c.v).collect(),
                     below_sigma,
                     solves,
                     settled,
@@ -193,9 +213,61 @@ impl BlockInverse {
             }
             last_change = change;
             previous = Some(theta);
+            // The next sweep applies the inverse to the wanted Ritz vectors only.
+            rhs = ritz_block[..wanted]
+                .iter()
+                .map(|z| {
+                    let mut b = z.mv.duplicate()?;
+                    b.copy_from(&z.mv)?;
+                    Ok(b)
+                })
+                .collect::<Result<_, EigenError>>()?;
         }
         self.solves += solves;
         Ok(None)
+    }
+}
+
+/// A basis vector v with its images M v and A v (A = K - sigma M), kept through linear
+/// combinations so that the projected pencil needs dot products only.
+struct Column {
+    v: Vector,
+    mv: Vector,
+    av: Vector,
+}
+
+impl Column {
+    /// `self += a other`.
+    fn axpy(&mut self, a: f64, other: &Column) -> Result<(), EigenError> {
+        self.v.axpy(a, &other.v)?;
+        self.mv.axpy(a, &other.mv)?;
+        self.av.axpy(a, &other.av)?;
+        Ok(())
+    }
+
+    fn scale(&mut self, a: f64) -> Result<(), EigenError> {
+        self.v.scale(a)?;
+        self.mv.scale(a)?;
+        self.av.scale(a)?;
+        Ok(())
+    }
+
+    /// `sum_i c[(i, j)] basis[i]`.
+    fn combine(basis: &[Column], c: &DMatrix<f64>, j: usize) -> Result<Column, EigenError> {
+        let zero = |like: &Vector| -> Result<Vector, EigenError> {
+            let mut x = like.duplicate()?;
+            x.set(0.0)?;
+            Ok(x)
+        };
+        let mut out = Column {
+            v: zero(&basis[0].v)?,
+            mv: zero(&basis[0].mv)?,
+            av: zero(&basis[0].av)?,
+        };
+        for (i, b) in basis.iter().enumerate() {
+            out.axpy(c[(i, j)], b)?;
+        }
+        Ok(out)
     }
 }
 
