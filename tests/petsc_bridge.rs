@@ -307,6 +307,22 @@ fn linear_child(petsc: &Petsc) -> petsc::Result<()> {
     let mut lu = LinearSolver::direct(&a, Factor::Lu)?;
     lu.solve(&b, &mut x)?;
     report(petsc, "x_lu", json!(x.to_vec_all()?));
+    // Several right-hand sides in one blocked solve (b, 2 b and e_0): the same solutions.
+    let mut b2 = b.duplicate()?;
+    b2.copy_from(&b)?;
+    b2.scale(2.0)?;
+    let mut e0 = b.duplicate()?;
+    fill(&mut e0, |i| if i == 0 { 1.0 } else { 0.0 })?;
+    let mut xs = vec![x.duplicate()?, x.duplicate()?, x.duplicate()?];
+    lu.solve_many(&[&b, &b2, &e0], &mut xs)?;
+    report(
+        petsc,
+        "x_lu_many",
+        json!(xs
+            .iter()
+            .map(|x| x.to_vec_all())
+            .collect::<petsc::Result<Vec<_>>>()?),
+    );
 
     let mut gmres = LinearSolver::new(&a)?;
     gmres.set_ksp_type("gmres")?;
@@ -416,7 +432,7 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     let n = LINEAR_N;
     let a = dense(n, &nonsymmetric_entries(n));
     let b = DVector::from_fn(n, |i, _| rhs(i));
-    let x_ref = a.lu().solve(&b).expect("nonsingular");
+    let x_ref = a.clone().lu().solve(&b).expect("nonsingular");
 
     // Dirichlet reference: known values moved to the right-hand side, the rest solved densely.
     let k = dense(n, &laplacian_entries(n, 0.0));
@@ -444,6 +460,27 @@ fn linear_solves_match_dense_on_1_and_2_ranks() {
     for ranks in [1, 2] {
         let run = mpirun("linear_solves_match_dense_on_1_and_2_ranks", ranks, "");
         for r in 0..ranks {
+            let many = run
+                .get(r, "x_lu_many")
+                .as_array()
+                .expect("three solutions")
+                .clone();
+            let col = |j: usize| -> Vec<f64> {
+                many[j]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
+            };
+            let a_inv_e0 = a
+                .clone()
+                .lu()
+                .solve(&DVector::from_fn(n, |i, _| if i == 0 { 1.0 } else { 0.0 }))
+                .expect("nonsingular");
+            assert_close(&col(0), x_ref.as_slice(), 1e-12, "solve_many: b");
+            assert_close(&col(1), (2.0 * &x_ref).as_slice(), 1e-12, "solve_many: 2 b");
+            assert_close(&col(2), a_inv_e0.as_slice(), 1e-12, "solve_many: e_0");
             assert_close(
                 &run.vec(r, "x_lu"),
                 x_ref.as_slice(),

@@ -127,10 +127,15 @@ impl BlockInverse {
             // Y = A^{-1} (M X), A = K - sigma M, so A y = M x needs no product.
             let mut basis: Vec<Column> = std::mem::take(&mut ritz_block);
             let kept = basis.len();
-            for b in rhs.drain(..) {
-                let mut v = b.duplicate()?;
-                self.solver.solve(&b, &mut v)?;
-                solves += 1;
+            // All right-hand sides in one blocked solve.
+            let mut ys = rhs
+                .iter()
+                .map(|b| b.duplicate())
+                .collect::<Result<Vec<Vector>, _>>()?;
+            self.solver
+                .solve_many(&rhs.iter().collect::<Vec<_>>(), &mut ys)?;
+            solves += ys.len();
+            for (b, v) in rhs.drain(..).zip(ys) {
                 let mut mv = v.duplicate()?;
                 ops.m.mult(&v, &mut mv)?;
                 let mut col = Column { v, mv, av: b };

@@ -198,6 +198,77 @@ impl LinearSolver {
         Ok(report)
     }
 
+    /// Solves `A x_j = b_j` for every pair of `b` and `x` at once (`KSPMatSolve` on dense
+    /// blocks of the vectors): with a direct solver, one pass of MUMPS's solve phase over the
+    /// factor for all right-hand sides (blocked triangular solves) instead of one per vector.
+    /// Refactors first if the operator changed, like [`LinearSolver::solve`]. Collective.
+    pub fn solve_many(&mut self, b: &[&Vector], x: &mut [Vector]) -> Result<()> {
+        if b.len() != x.len() {
+            return Err(Error::Usage(format!(
+                "{} right-hand sides for {} solutions",
+                b.len(),
+                x.len()
+            )));
+        }
+        match b.len() {
+            0 => return Ok(()),
+            1 => return self.solve(b[0], &mut x[0]).map(|_| ()),
+            _ => {}
+        }
+        self.set_up()?;
+        /// A dense block, destroyed on every path out.
+        struct Dense(ffi::Mat);
+        impl Drop for Dense {
+            fn drop(&mut self) {
+                // SAFETY: we own the Mat (or it is null, which MatDestroy accepts).
+                unsafe { ffi::MatDestroy(&mut self.0) };
+            }
+        }
+        let (local, global) = (b[0].local_size()? as Int, b[0].global_size()? as Int);
+        let columns = b.len() as Int;
+        let dense = || -> Result<Dense> {
+            let mut m = Dense(std::ptr::null_mut());
+            // SAFETY: valid communicator and out-pointer; PETSc allocates the storage.
+            check(unsafe {
+                ffi::MatCreateDense(
+                    self.petsc.raw_comm(),
+                    local,
+                    ffi::PETSC_DECIDE as Int,
+                    global,
+                    columns,
+                    std::ptr::null_mut(),
+                    &mut m.0,
+                )
+            })?;
+            Ok(m)
+        };
+        let (rhs, sol) = (dense()?, dense()?);
+        for (j, v) in b.iter().enumerate() {
+            let mut col = std::ptr::null_mut();
+            // SAFETY: live dense Mat with `columns` columns of `v`'s layout; the column is
+            // returned before the next is taken.
+            check(unsafe { ffi::MatDenseGetColumnVecWrite(rhs.0, j as Int, &mut col) })?;
+            let copied = check(unsafe { ffi::VecCopy(v.raw, col) });
+            check(unsafe { ffi::MatDenseRestoreColumnVecWrite(rhs.0, j as Int, &mut col) })?;
+            copied?;
+        }
+        // SAFETY: live, set-up KSP and dense blocks of the operator's row layout.
+        check(unsafe { ffi::KSPMatSolve(self.raw, rhs.0, sol.0) })?;
+        let (mut reason, mut text) = (0, std::ptr::null());
+        check(unsafe { ffi::KSPGetConvergedReason(self.raw, &mut reason) })?;
+        check(unsafe { ffi::KSPGetConvergedReasonString(self.raw, &mut text) })?;
+        converged("KSP", reason, 0, text)?;
+        for (j, v) in x.iter_mut().enumerate() {
+            let mut col = std::ptr::null_mut();
+            // SAFETY: as above, read access.
+            check(unsafe { ffi::MatDenseGetColumnVecRead(sol.0, j as Int, &mut col) })?;
+            let copied = check(unsafe { ffi::VecCopy(col, v.raw) });
+            check(unsafe { ffi::MatDenseRestoreColumnVecRead(sol.0, j as Int, &mut col) })?;
+            copied?;
+        }
+        Ok(())
+    }
+
     /// The inertia of the operator from its MUMPS Cholesky (LDL^T) factor (`MatGetInertia`),
     /// refactoring first if the operator's values changed. Needs [`Factor::Cholesky`] and
     /// [`LinearSolver::enable_inertia`]. Collective.
