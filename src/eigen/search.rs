@@ -22,6 +22,7 @@
 
 use super::subspace::{guard_vector, BlockInverse};
 use super::{EigenError, Operators};
+use crate::fem::{DofValues, MatrixTarget};
 use crate::petsc::{Eigensolver, Factor, Petsc, ProblemType, Vector};
 
 /// Settings of the eigensolver and the search.
@@ -379,10 +380,11 @@ pub fn find_threshold(
             lo = Some(lo.map_or(a, |l: f64| l.max(a)));
         }
         let newton = if trusted {
-            // dlambda/da from the Rayleigh quotient of K(a + d).
+            // dlambda/da from the Rayleigh quotient of K(a + d), summed over the element
+            // matrices (K is not reassembled).
             let d = 1e-6 * a;
-            ops.assemble_tangent(sign * (a + d))?;
-            let slope = (ops.rayleigh(&vectors[0])? / spectrum.scale - lam) / d;
+            let rq = rayleigh_at(petsc, ops, sign * (a + d), &vectors[0])?;
+            let slope = (rq / spectrum.scale - lam) / d;
             Some(a - lam / slope).filter(|x| x.is_finite() && *x > 0.0)
         } else {
             None
@@ -404,6 +406,8 @@ pub fn find_threshold(
                 next
             };
             let inertia_agrees = inertia_consistency(&history, settings.target);
+            // The model back at the alpha K holds (the slope moved it to a + d).
+            ops.model.set_alpha(ops.alpha);
             return Ok(FeThreshold {
                 alpha: sign * alpha,
                 last: eval,
@@ -422,6 +426,61 @@ pub fn find_threshold(
         settings.max_iterations,
         history.iter().map(|e| (e.alpha, e.lambda_min())).collect::<Vec<_>>()
     )))
+}
+
+/// The Rayleigh quotient `x^T K(alpha) x / x^T M x` at signed `alpha`, `x^T K x` summed over
+/// this rank's element matrices (as [`Operators::assemble_tangent`] would add them, clamped
+/// rows and columns zeroed and their unit diagonal included) and over the ranks: no insertion
+/// into PETSc, and K keeps its values. Leaves the model at `alpha`. Collective.
+fn rayleigh_at(
+    petsc: &Petsc,
+    ops: &mut Operators,
+    alpha: f64,
+    x: &Vector,
+) -> Result<f64, EigenError> {
+    let all = x.to_vec_all()?;
+    ops.model.set_alpha(alpha);
+    let mut form = QuadraticForm { x: &all, sum: 0.0 };
+    let state = ZeroState(ops.model.problem.num_dofs());
+    ops.model
+        .problem
+        .tangent(&state, Some(petsc.rank() as usize), &mut form)?;
+    let xkx = petsc.sum(form.sum);
+    let mut mx = x.duplicate()?;
+    ops.m.mult(x, &mut mx)?;
+    Ok(xkx / x.dot(&mx)?)
+}
+
+/// Accumulates `x^T A x` of the element matrices added to it.
+struct QuadraticForm<'a> {
+    x: &'a [f64],
+    sum: f64,
+}
+
+impl MatrixTarget for QuadraticForm<'_> {
+    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
+        let n = cols.len();
+        for (i, &r) in rows.iter().enumerate() {
+            let xr = self.x[r];
+            if xr != 0.0 {
+                let row = &values[i * n..(i + 1) * n];
+                let ax: f64 = row.iter().zip(cols).map(|(v, &c)| v * self.x[c]).sum();
+                self.sum += xr * ax;
+            }
+        }
+    }
+}
+
+/// The ground state u = 0, q = 0.
+struct ZeroState(usize);
+
+impl DofValues for ZeroState {
+    fn num_dofs(&self) -> usize {
+        self.0
+    }
+    fn value(&self, _: usize) -> f64 {
+        0.0
+    }
 }
 
 /// Whether the inertia counts agree with the eigenvalues: never fewer eigenvalues below the
