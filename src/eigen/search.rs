@@ -5,8 +5,9 @@
 //! once by MUMPS LDL^T; lambda_min is the smallest. The factor's inertia gives
 //! `#{lambda < sigma} = negative(K - sigma M) - n_p` (n_p pressure dofs), an independent count.
 //! When a block of nearly right vectors is known (the previous evaluation's eigenvectors, or the
-//! Riccati cos/sin pair plus a random guard vector), block inverse iteration does it in a few
-//! solves ([`super::subspace`]); otherwise, or when that does not settle or the inertia shows an
+//! Riccati cos/sin pair, plus a random guard vector), block inverse iteration does it in a few
+//! solves ([`super::subspace`]: 3 + 2 for a pair from the previous evaluation, each sweep's in
+//! one blocked MUMPS solve); otherwise, or when that does not settle or the inertia shows an
 //! eigenvalue below sigma it did not find, SLEPc's Krylov–Schur (`EPS_GHEP`, shift-and-invert).
 //!
 //! The root of lambda_min(a) is found by Newton's method, safeguarded:
@@ -14,6 +15,7 @@
 //! ```text
 //! a_{k+1} = a_k - lambda_k / lambda'_k,   lambda' = x^T (K(a + d) - K(a)) x / (d x^T M x)
 //! ```
+//! (`x^T K(a + d) x` summed over the element matrices, K not reassembled)
 //! limited to [0.7 a_k, 1.5 a_k] until a sign change brackets the root, then kept inside the
 //! bracket (bisection otherwise). It stops when the step is below `rtol * a`. The first point
 //! is the Riccati clamped-face threshold a_R: FE thresholds lie above it and converge as O(h^2),
@@ -29,7 +31,8 @@ use crate::petsc::{Eigensolver, Factor, Petsc, ProblemType, Vector};
 #[derive(Debug, Clone, Copy)]
 pub struct EigenSettings {
     /// Eigenpairs per solve (>= 3: a Krylov method finds the second copy of a cos/sin pair only
-    /// with room beyond it).
+    /// with room beyond it); also the block iteration's block: up to nev - 1 known vectors and
+    /// guards for the rest.
     pub nev: usize,
     /// Krylov subspace size (> nev).
     pub ncv: usize,
