@@ -150,7 +150,7 @@ impl BlockInverse {
                 }
                 let norm = col.v.dot(&col.mv)?.max(0.0).sqrt();
                 // Nothing new (the target is an eigenvector to round-off) or M-null: dropped.
-                if !(norm > 1e-10 * norm0) || !norm.is_finite() {
+                if !norm.is_finite() || norm <= 1e-10 * norm0 {
                     continue;
                 }
                 col.scale(1.0 / norm)?;
