@@ -5,8 +5,9 @@
 //! once by MUMPS LDL^T; lambda_min is the smallest. The factor's inertia gives
 //! `#{lambda < sigma} = negative(K - sigma M) - n_p` (n_p pressure dofs), an independent count.
 //! When a block of nearly right vectors is known (the previous evaluation's eigenvectors, or the
-//! Riccati cos/sin pair plus a random guard vector), block inverse iteration does it in a few
-//! solves ([`super::subspace`]); otherwise, or when that does not settle or the inertia shows an
+//! Riccati cos/sin pair, plus a random guard vector), block inverse iteration does it in a few
+//! solves ([`super::subspace`]: 3 + 2 for a pair from the previous evaluation, each sweep's in
+//! one blocked MUMPS solve); otherwise, or when that does not settle or the inertia shows an
 //! eigenvalue below sigma it did not find, SLEPc's Krylov–Schur (`EPS_GHEP`, shift-and-invert).
 //!
 //! The root of lambda_min(a) is found by Newton's method, safeguarded:
@@ -14,6 +15,7 @@
 //! ```text
 //! a_{k+1} = a_k - lambda_k / lambda'_k,   lambda' = x^T (K(a + d) - K(a)) x / (d x^T M x)
 //! ```
+//! (`x^T K(a + d) x` summed over the element matrices, K not reassembled)
 //! limited to [0.7 a_k, 1.5 a_k] until a sign change brackets the root, then kept inside the
 //! bracket (bisection otherwise). It stops when the step is below `rtol * a`. The first point
 //! is the Riccati clamped-face threshold a_R: FE thresholds lie above it and converge as O(h^2),
@@ -22,13 +24,15 @@
 
 use super::subspace::{guard_vector, BlockInverse};
 use super::{EigenError, Operators};
+use crate::fem::{DofValues, MatrixTarget};
 use crate::petsc::{Eigensolver, Factor, Petsc, ProblemType, Vector};
 
 /// Settings of the eigensolver and the search.
 #[derive(Debug, Clone, Copy)]
 pub struct EigenSettings {
     /// Eigenpairs per solve (>= 3: a Krylov method finds the second copy of a cos/sin pair only
-    /// with room beyond it).
+    /// with room beyond it); also the block iteration's block: up to nev - 1 known vectors and
+    /// guards for the rest.
     pub nev: usize,
     /// Krylov subspace size (> nev).
     pub ncv: usize,
@@ -192,15 +196,18 @@ impl Spectrum {
         if self.previous.is_empty() {
             return Ok(None);
         }
-        // The nev lowest previous vectors and one guard: its components grow fastest along
-        // whatever eigenvector nearest sigma the block lacks (e.g. the partner of a cos/sin
-        // pair, which the others are orthogonal to by symmetry).
-        let kept = self.previous.len().min(self.settings.nev);
-        let guards = (1..=(self.settings.nev + 1 - kept) as u64)
+        // The lowest previous vectors (at most nev - 1) and guards completing the block to nev:
+        // a guard's components grow fastest along whatever eigenvector nearest sigma the block
+        // lacks (e.g. the partner of a cos/sin pair, which the others are orthogonal to by
+        // symmetry). Only the lowest value (and its partner on a symmetric mesh) must settle,
+        // and the sweeps after the first apply the inverse to those alone.
+        let nev = self.settings.nev.max(2);
+        let kept = self.previous.len().min(nev - 1);
+        let guards = (1..=(nev - kept) as u64)
             .map(|seed| guard_vector(&self.previous[0], seed))
             .collect::<Result<Vec<Vector>, EigenError>>()?;
         let start: Vec<&Vector> = self.previous[..kept].iter().chain(&guards).collect();
-        let wanted = kept;
+        let wanted = kept.min(if self.expect_pairs { 2 } else { 1 });
         let Some(pairs) = block.solve(
             ops,
             &start,
@@ -237,7 +244,7 @@ impl Spectrum {
             solves: Some(pairs.solves),
             converged: pairs.settled,
         };
-        Ok(Some((eval, pairs.vectors, wanted)))
+        Ok(Some((eval, pairs.vectors, kept)))
     }
 
     /// The spectrum at signed `alpha` (K is reassembled). Collective.
@@ -248,12 +255,12 @@ impl Spectrum {
         pressure_dofs: usize,
     ) -> Result<(Evaluation, Vec<Vector>), EigenError> {
         ops.assemble_tangent(alpha)?;
-        if let Some((eval, vectors, wanted)) = self.by_block(ops, alpha, pressure_dofs)? {
+        if let Some((eval, vectors, kept)) = self.by_block(ops, alpha, pressure_dofs)? {
             // The settled vectors start the next evaluation (the guards' are rough). Rough
             // vectors (a single sweep far above the threshold) belong to other modes: then the
             // last settled ones stay.
             if eval.converged {
-                self.keep(&vectors[..wanted])?;
+                self.keep(&vectors[..kept])?;
             }
             return Ok((eval, vectors));
         }
@@ -376,10 +383,11 @@ pub fn find_threshold(
             lo = Some(lo.map_or(a, |l: f64| l.max(a)));
         }
         let newton = if trusted {
-            // dlambda/da from the Rayleigh quotient of K(a + d).
+            // dlambda/da from the Rayleigh quotient of K(a + d), summed over the element
+            // matrices (K is not reassembled).
             let d = 1e-6 * a;
-            ops.assemble_tangent(sign * (a + d))?;
-            let slope = (ops.rayleigh(&vectors[0])? / spectrum.scale - lam) / d;
+            let rq = rayleigh_at(petsc, ops, sign * (a + d), &vectors[0])?;
+            let slope = (rq / spectrum.scale - lam) / d;
             Some(a - lam / slope).filter(|x| x.is_finite() && *x > 0.0)
         } else {
             None
@@ -401,6 +409,8 @@ pub fn find_threshold(
                 next
             };
             let inertia_agrees = inertia_consistency(&history, settings.target);
+            // The model back at the alpha K holds (the slope moved it to a + d).
+            ops.model.set_alpha(ops.alpha);
             return Ok(FeThreshold {
                 alpha: sign * alpha,
                 last: eval,
@@ -419,6 +429,61 @@ pub fn find_threshold(
         settings.max_iterations,
         history.iter().map(|e| (e.alpha, e.lambda_min())).collect::<Vec<_>>()
     )))
+}
+
+/// The Rayleigh quotient `x^T K(alpha) x / x^T M x` at signed `alpha`, `x^T K x` summed over
+/// this rank's element matrices (as [`Operators::assemble_tangent`] would add them, clamped
+/// rows and columns zeroed and their unit diagonal included) and over the ranks: no insertion
+/// into PETSc, and K keeps its values. Leaves the model at `alpha`. Collective.
+fn rayleigh_at(
+    petsc: &Petsc,
+    ops: &mut Operators,
+    alpha: f64,
+    x: &Vector,
+) -> Result<f64, EigenError> {
+    let all = x.to_vec_all()?;
+    ops.model.set_alpha(alpha);
+    let mut form = QuadraticForm { x: &all, sum: 0.0 };
+    let state = ZeroState(ops.model.problem.num_dofs());
+    ops.model
+        .problem
+        .tangent(&state, Some(petsc.rank() as usize), &mut form)?;
+    let xkx = petsc.sum(form.sum);
+    let mut mx = x.duplicate()?;
+    ops.m.mult(x, &mut mx)?;
+    Ok(xkx / x.dot(&mx)?)
+}
+
+/// Accumulates `x^T A x` of the element matrices added to it.
+struct QuadraticForm<'a> {
+    x: &'a [f64],
+    sum: f64,
+}
+
+impl MatrixTarget for QuadraticForm<'_> {
+    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
+        let n = cols.len();
+        for (i, &r) in rows.iter().enumerate() {
+            let xr = self.x[r];
+            if xr != 0.0 {
+                let row = &values[i * n..(i + 1) * n];
+                let ax: f64 = row.iter().zip(cols).map(|(v, &c)| v * self.x[c]).sum();
+                self.sum += xr * ax;
+            }
+        }
+    }
+}
+
+/// The ground state u = 0, q = 0.
+struct ZeroState(usize);
+
+impl DofValues for ZeroState {
+    fn num_dofs(&self) -> usize {
+        self.0
+    }
+    fn value(&self, _: usize) -> f64 {
+        0.0
+    }
 }
 
 /// Whether the inertia counts agree with the eigenvalues: never fewer eigenvalues below the
