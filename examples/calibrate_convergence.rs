@@ -23,7 +23,7 @@
 //! closed form ([`restube::plan::fe`]); costs by relative least squares for each exponent on a grid.
 
 use restube::model::{Potential, Tube};
-use restube::plan::data::{Convergence, CostData, ElementData, RiccatiData};
+use restube::plan::data::{fit_power_law, Convergence, CostData, ElementData, RiccatiData};
 use restube::plan::fe::{MeshShape, ModeProfile};
 use restube::scene::{Element, FeSpec};
 use restube::stability::{critical_amplitude, Faces, Sign, StabilityProblem, ThresholdSettings};
@@ -564,48 +564,6 @@ fn fit_error(rows: &[Row], beta: f64) -> (f64, f64, f64, f64, f64, f64) {
     (best.0, best.1, best.2, best.3, (best.4 / n).sqrt(), best.5)
 }
 
-/// `a + b x^c` minimising the relative squared error, c on a grid (a, b >= 0).
-fn fit_power(xy: &[(f64, f64)], cs: &[f64]) -> ([f64; 3], f64) {
-    let mut best = ([0.0, 0.0, 1.0], f64::INFINITY);
-    for &c in cs {
-        // Weighted LS of y = a + b x^c with weights 1/y^2.
-        let (mut saa, mut sab, mut sbb, mut sa, mut sb) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for &(x, y) in xy {
-            let (u, w) = (x.powf(c), 1.0 / (y * y));
-            saa += w;
-            sab += w * u;
-            sbb += w * u * u;
-            sa += w * y;
-            sb += w * y * u;
-        }
-        let det = saa * sbb - sab * sab;
-        let (mut a, mut b) = ((sa * sbb - sb * sab) / det, (saa * sb - sab * sa) / det);
-        if a < 0.0 {
-            a = 0.0;
-            b = sb / sbb;
-        }
-        if b < 0.0 {
-            b = 0.0;
-            a = sa / saa;
-        }
-        let err: f64 = xy
-            .iter()
-            .map(|&(x, y)| ((a + b * x.powf(c)) / y - 1.0).powi(2))
-            .sum();
-        if err < best.1 {
-            best = ([a, b, c], err);
-        }
-    }
-    let worst = xy
-        .iter()
-        .map(|&(x, y)| {
-            let r = (best.0[0] + best.0[1] * x.powf(best.0[2])) / y;
-            r.max(1.0 / r)
-        })
-        .fold(1.0, f64::max);
-    (best.0, worst)
-}
-
 fn fit(runs: &[Run], load: &str) -> Convergence {
     let previous = Convergence::committed().ok().cloned();
     let mut data = Vec::new();
@@ -694,9 +652,9 @@ fn fit(runs: &[Run], load: &str) -> Convergence {
                 .map(|r| (n(r), r.memory_mib))
                 .collect();
             let cs: Vec<f64> = (0..=120).map(|k| 0.6 + 0.01 * k as f64).collect();
-            let (e, _) = fit_power(&eval, &cs);
-            let (s, _) = fit_power(&setup, &[1.0]);
-            let (mfit, _) = fit_power(&mem, &cs);
+            let (e, _) = fit_power_law(&eval, &cs);
+            let (s, _) = fit_power_law(&setup, &[1.0]);
+            let (mfit, _) = fit_power_law(&mem, &cs);
             // Scatter of the whole FE seconds with the predicted evaluation count.
             let worst = rs
                 .iter()

@@ -810,3 +810,57 @@ fn run_with_a_buckle_table_draws_figures_7_to_9_from_the_runs() {
         assert!(radial > 0.0 && (ring_max - radial).abs() < 1e-12 * radial);
     }
 }
+
+/// The planner's post-buckling estimate (data/convergence.toml's [buckle], calibrated on grading
+/// 4 and Ri = 0.5) holds out of its sample: exponential tensile on Ri = 1, Ro = 2, Taylor–Hood at
+/// 10 radial layers graded 2. The branch's alpha at the amplitude 0.01 Ri, against the same path
+/// at 24 layers (whose own error is ~(10/24)^3.5, 5 % of the coarse one), lies within the
+/// calibration's spread of the estimate.
+#[test]
+fn the_planners_post_buckling_estimate_holds_out_of_sample() {
+    let scene = std::env::temp_dir().join("restube-buckle-estimate.toml");
+    std::fs::write(
+        &scene,
+        "potential = \"exponential\"\nsign = \"tensile\"\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n\
+         [fe]\nelement = \"taylor-hood\"\nmesh_n = 10\ngrading = 2.0\nmirror = true\n\
+         [buckle]\nstart = \"switch\"\nmax_steps = 60\n",
+    )
+    .unwrap();
+    let plan = Command::new(env!("CARGO_BIN_EXE_restube"))
+        .args(["plan", scene.to_str().unwrap(), "--format", "json"])
+        .output()
+        .expect("restube plan runs");
+    assert!(plan.status.success(), "{}", text(&plan));
+    let plan: Value = serde_json::from_slice(&plan.stdout).expect("JSON");
+    let buckle = plan["computations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["computation"] == "buckle")
+        .expect("a buckle plan")
+        .clone();
+    let estimated = buckle["estimated_error"].as_f64().expect("an error estimate");
+    let data = restube::plan::data::Convergence::committed().unwrap();
+    let spread = data.buckle.as_ref().expect("[buckle] calibrated").alpha_at_amplitude_spread;
+    let alpha_at_a = |n: &str| {
+        let out = dir(&format!("estimate{n}"));
+        json(
+            "buckle",
+            &[
+                "--scene",
+                scene.to_str().unwrap(),
+                "--mesh-n",
+                n,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        alpha_at(&read(&out).path(), 0.01).expect("the path reaches A = 0.01 Ri")
+    };
+    let (coarse, fine) = (alpha_at_a("10"), alpha_at_a("24"));
+    let measured = (coarse / fine - 1.0).abs();
+    assert!(
+        measured <= estimated * spread && measured >= estimated / spread,
+        "measured {measured:.2e}, estimated {estimated:.2e} (calibration spread {spread:.1}x)"
+    );
+}

@@ -88,22 +88,81 @@ pub struct RiccatiData {
     pub memory_mib: f64,
 }
 
-/// The post-buckling path (`restube buckle --mirror`): its fold and amplitude errors as multiples
-/// of the threshold error estimate of the same mesh, and its cost per path step.
+/// The post-buckling path (`restube buckle --mirror`, from the bifurcation to the crease):
+/// its errors as multiples of the threshold error the planner estimates for the same mesh, and
+/// its cost per path step. Written by `scripts/calibrate-buckle` (examples/calibrate_buckle.rs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BuckleData {
-    /// |fold alpha error| / estimated threshold error, measured against a finer run.
-    pub fold_over_threshold: f64,
-    /// |amplitude error| (at a fixed alpha on the branch, relative) / estimated threshold error.
-    pub amplitude_over_threshold: f64,
-    /// Steps from the bifurcation to the fold, measured on the paper's tube.
-    pub steps_to_fold: f64,
+    /// |alpha - alpha_ref| / alpha_ref where the branch reaches the amplitude 0.01 Ri (A: max -
+    /// min radius of the free face; ref: the finest Taylor–Hood run of the case) over the
+    /// estimated threshold error of the same mesh: the median over the calibration runs. (The
+    /// amplitude at a fixed alpha is measured too, but does not converge on these meshes: see
+    /// docs/bench/buckle_trade.md.)
+    pub alpha_at_amplitude_over_threshold: f64,
+    /// The largest over the smallest of those ratios (the estimate's spread).
+    pub alpha_at_amplitude_spread: f64,
+    /// The same for the crease alpha (where the free face first touches itself).
+    pub crease_over_threshold: f64,
+    pub crease_spread: f64,
+    /// The calibration cases ("parabolic tensile m = 8", ...) whose Taylor–Hood branch alpha
+    /// converged under refinement (errors falling at every refinement, the finest within 1e-2 of
+    /// the reference): the ratios above are fitted on these only.
+    pub converged: Vec<String>,
+    /// The cases whose branch alpha did not: the estimate says nothing about paths like them.
+    pub not_converged: Vec<String>,
+    /// The cases whose crease alpha converged (the crease ratio is fitted on these).
+    pub crease_converged: Vec<String>,
+    /// Path steps from alpha = 0 to the crease (default step control), the median.
+    pub steps_to_crease: f64,
     /// Seconds per path step on 1 rank: `a + b N^c` (N unknowns in units of 1e4).
     pub step_seconds: [f64; 3],
     /// Peak memory, MiB: `a + b N^c`.
     pub memory: [f64; 3],
     pub calibrated_on: Vec<String>,
+}
+
+/// `a + b x^c` minimising the relative squared error over `xy`, c on the grid `cs` (a, b >= 0);
+/// with the worst ratio of fit to data (>= 1). The calibrations' cost laws.
+pub fn fit_power_law(xy: &[(f64, f64)], cs: &[f64]) -> ([f64; 3], f64) {
+    let mut best = ([0.0, 0.0, 1.0], f64::INFINITY);
+    for &c in cs {
+        // Weighted LS of y = a + b x^c with weights 1/y^2.
+        let (mut saa, mut sab, mut sbb, mut sa, mut sb) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(x, y) in xy {
+            let (u, w) = (x.powf(c), 1.0 / (y * y));
+            saa += w;
+            sab += w * u;
+            sbb += w * u * u;
+            sa += w * y;
+            sb += w * y * u;
+        }
+        let det = saa * sbb - sab * sab;
+        let (mut a, mut b) = ((sa * sbb - sb * sab) / det, (saa * sb - sab * sa) / det);
+        if a < 0.0 {
+            a = 0.0;
+            b = sb / sbb;
+        }
+        if b < 0.0 {
+            b = 0.0;
+            a = sa / saa;
+        }
+        let err: f64 = xy
+            .iter()
+            .map(|&(x, y)| ((a + b * x.powf(c)) / y - 1.0).powi(2))
+            .sum();
+        if err < best.1 {
+            best = ([a, b, c], err);
+        }
+    }
+    let worst = xy
+        .iter()
+        .map(|&(x, y)| {
+            let r = power_law(&best.0, x) / y;
+            r.max(1.0 / r)
+        })
+        .fold(1.0, f64::max);
+    (best.0, worst)
 }
 
 impl Convergence {
@@ -189,6 +248,20 @@ mod tests {
             assert!(e.cost.iter().any(|c| c.ranks == 1));
             assert!(e.samples >= 10 && !e.calibrated_on.is_empty());
         }
+    }
+
+    #[test]
+    fn the_power_law_fit_recovers_its_law() {
+        let law = [0.2, 1.5, 1.25];
+        let xy: Vec<(f64, f64)> = [0.5, 1.0, 2.0, 4.0, 8.0]
+            .iter()
+            .map(|&x| (x, power_law(&law, x)))
+            .collect();
+        let (fit, worst) = fit_power_law(&xy, &[1.0, 1.25, 1.5]);
+        for (f, l) in fit.iter().zip(law) {
+            assert!((f - l).abs() < 1e-9, "{fit:?}");
+        }
+        assert!(worst < 1.0 + 1e-9);
     }
 
     #[test]

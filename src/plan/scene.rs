@@ -276,17 +276,33 @@ fn buckle_row(
     let (error, seconds, memory) = match (&conv.buckle, plan.estimate) {
         (Some(b), Some(e)) => {
             let n = e.dofs as f64 / 1e4;
-            let steps = (scene.buckle.max_steps as f64).min(b.steps_to_fold * 2.0);
+            let steps = (scene.buckle.max_steps as f64).min(b.steps_to_crease);
             why.push(format!(
-                "fold alpha error estimated as {:.1}x the threshold error of the same mesh ({:.1e}), about {:.0} steps at {:.3} s a step (measured: {})",
-                b.fold_over_threshold,
+                "the branch's alpha at the amplitude 0.01 Ri estimated to {:.1e} ({:.1}x the threshold error {:.1e} of the same mesh; calibration spread {:.1}x), the crease alpha to {:.1e} (spread {:.1}x); about {:.0} steps at {:.3} s a step (measured: {})",
+                b.alpha_at_amplitude_over_threshold * e.error,
+                b.alpha_at_amplitude_over_threshold,
                 e.error,
+                b.alpha_at_amplitude_spread,
+                b.crease_over_threshold * e.error,
+                b.crease_spread,
                 steps,
                 power_law(&b.step_seconds, n),
                 b.calibrated_on.join("; ")
             ));
+            let case = format!("{} {} m = {}", p.potential.name(), p.sign.name(), plan.critical_m);
+            if !b.converged.contains(&case) {
+                warnings.push(format!(
+                    "post-buckling estimate from the calibration's converging paths ({}); {}: check this path against a finer mesh",
+                    b.converged.join(", "),
+                    if b.not_converged.contains(&case) {
+                        "this path's branch alpha did not converge under refinement in the calibration (data/convergence.toml, [buckle])".to_string()
+                    } else {
+                        "this path was not among the calibration cases".to_string()
+                    }
+                ));
+            }
             (
-                Some(b.fold_over_threshold * e.error),
+                Some(b.alpha_at_amplitude_over_threshold * e.error),
                 e.seconds + steps * power_law(&b.step_seconds, n),
                 power_law(&b.memory, n),
             )
