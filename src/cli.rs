@@ -633,6 +633,7 @@ fn method_name(method: Method) -> &'static str {
     match method {
         Method::Riccati => "riccati",
         Method::Compound => "compound",
+        Method::Collocation => "collocation",
     }
 }
 

@@ -354,6 +354,7 @@ enum FacesArg {
 enum MethodArg {
     Riccati,
     Compound,
+    Collocation,
 }
 
 impl ProblemArgs {
@@ -397,6 +398,7 @@ fn run(cli: Cli) -> Result<String, AppError> {
             let method = match method {
                 MethodArg::Riccati => Method::Riccati,
                 MethodArg::Compound => Method::Compound,
+                MethodArg::Collocation => Method::Collocation,
             };
             cli::threshold_command(
                 &problem.overrides(None, None),

@@ -25,7 +25,7 @@ use super::rosenbrock::{clamp_step, next_step as rodas_next, rodas_step, use_imp
 use super::StabilityProblem;
 
 /// Index pairs (i, j), i < j, in the order of the state vector.
-const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+pub(super) const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
 
 #[inline]
 fn slot(i: usize, j: usize) -> (usize, f64) {
@@ -58,7 +58,7 @@ fn compound_matrix(n: &[[f64; 4]; 4]) -> [[f64; 6]; 6] {
 /// `det(lambda - N) = lambda^4 + p lambda^2 + q` (N is Hamiltonian) both real and complex
 /// exponents give the sum `sqrt(2 sqrt(q) - p)`, smooth in the stress (the growth rate itself
 /// has kinks where the exponents turn complex, which would cost steps).
-fn dominant_exponents(n: &[[f64; 4]; 4]) -> (f64, f64) {
+pub(super) fn dominant_exponents(n: &[[f64; 4]; 4]) -> (f64, f64) {
     let mut p = 0.0;
     for i in 0..4 {
         for j in i + 1..4 {
@@ -126,20 +126,78 @@ impl CompoundRhs<'_> {
     /// where the stress is large, and the minors that carry det U and det(R S) would sit at the
     /// noise level of the large ones.
     fn stroh(&self, s: f64) -> [[f64; 4]; 4] {
-        let (g, shift) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
-        let (_, rate) = self.problem.shift_and_rate(self.alpha, s, self.shifted);
-        let (sigma, k) = balance(self.problem, &shift, &rate);
-        let mut n = g.full();
-        for i in 0..2 {
-            n[i][i] += k;
-            n[i + 2][i + 2] -= k;
-            for j in 0..2 {
-                n[i][j + 2] *= sigma;
-                n[i + 2][j] /= sigma;
-            }
-        }
-        n
+        balanced_stroh(self.problem, self.alpha, s, self.shifted)
     }
+}
+
+/// The Stroh matrix at s = ln R in the balanced shifted variables of [`CompoundRhs::stroh`]
+/// (shared with the collocation method).
+pub(super) fn balanced_stroh(
+    problem: &StabilityProblem,
+    alpha: f64,
+    s: f64,
+    shifted: bool,
+) -> [[f64; 4]; 4] {
+    let (g, shift) = problem.stroh_shifted(alpha, s, shifted);
+    let (_, rate) = problem.shift_and_rate(alpha, s, shifted);
+    let (sigma, k) = balance(problem, &shift, &rate);
+    let mut n = g.full();
+    for i in 0..2 {
+        n[i][i] += k;
+        n[i + 2][i + 2] -= k;
+        for j in 0..2 {
+            n[i][j + 2] *= sigma;
+            n[i + 2][j] /= sigma;
+        }
+    }
+    n
+}
+
+/// A basis (4x2, columns) of the start plane at s0 in the balanced shifted variables: clamped
+/// (U = 0, T = I) or traction-free (U = I, R S = 0, so T = S; balanced: [I; S / sigma]).
+pub(super) fn start_basis(
+    problem: &StabilityProblem,
+    alpha: f64,
+    s0: f64,
+    shifted: bool,
+    clamped: bool,
+) -> [[f64; 2]; 4] {
+    if clamped {
+        [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+    } else {
+        let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
+        let (sigma, _) = balance(problem, &shift, &rate);
+        let [s11, s12, s22] = shift.map(|v| v / sigma);
+        [[1.0, 0.0], [0.0, 1.0], [s11, s12], [s12, s22]]
+    }
+}
+
+/// The Plücker coordinates (2x2 minors, in the order of `PAIRS`) of the plane spanned by the
+/// columns of `y`, normalised to max 1.
+pub(super) fn plucker(y: &[[f64; 2]; 4]) -> [f64; 6] {
+    let mut phi = PAIRS.map(|(i, j)| y[i][0] * y[j][1] - y[j][0] * y[i][1]);
+    let norm = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if norm > 0.0 {
+        phi.iter_mut().for_each(|v| *v /= norm);
+    }
+    phi
+}
+
+/// `det(R S) / |phi|` at the end face s1 of the plane with Plücker coordinates `phi` in the
+/// balanced shifted variables.
+pub(super) fn end_value(
+    problem: &StabilityProblem,
+    alpha: f64,
+    s1: f64,
+    shifted: bool,
+    phi: &[f64; 6],
+) -> f64 {
+    let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
+    let (sigma, _) = balance(problem, &shift, &rate);
+    // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
+    let det = sigma * traction_determinant(phi, &shift.map(|v| v / sigma));
+    let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
+    det / norm
 }
 
 impl System<6> for CompoundRhs<'_> {
@@ -207,19 +265,6 @@ pub fn compound_end(problem: &StabilityProblem, alpha: f64, rtol: f64) -> Option
     compound_integrate(problem, alpha, rtol, false).map(|e| e.value)
 }
 
-/// The Plücker coordinates of the plane U = I, R S = 0 in the shifted variables (T = S, `sh` the
-/// balanced shift): the free-face start.
-fn traction_free_plane(sh: &[f64; 3]) -> [f64; 6] {
-    [
-        1.0,
-        sh[1],
-        sh[2],
-        -sh[0],
-        -sh[1],
-        sh[0] * sh[2] - sh[1] * sh[1],
-    ]
-}
-
 /// The compound integration through the wall at `alpha` (signed); None if it did not finish.
 pub fn compound_integrate(
     problem: &StabilityProblem,
@@ -231,17 +276,7 @@ pub fn compound_integrate(
     let span = s1 - s0;
     let dir = span.signum();
     let shifted = problem.needs_shift(alpha);
-    let mut phi = [0.0; 6];
-    if clamped_start {
-        phi[5] = 1.0; // U = 0, T = I: only phi_34 = det T is non-zero.
-    } else {
-        // U = I, R S = 0, so T = S; balanced: [I; S / sigma].
-        let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
-        let (sigma, _) = balance(problem, &shift, &rate);
-        phi = traction_free_plane(&shift.map(|v| v / sigma));
-        let norm = phi.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        phi.iter_mut().for_each(|v| *v /= norm);
-    }
+    let mut phi = plucker(&start_basis(problem, alpha, s0, shifted, clamped_start));
     let sys = CompoundRhs {
         problem,
         alpha,
@@ -318,13 +353,8 @@ pub fn compound_integrate(
             next_step(h, st.err)
         };
     }
-    let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
-    let (sigma, _) = balance(problem, &shift, &rate);
-    // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
-    let det = sigma * traction_determinant(&phi, &shift.map(|v| v / sigma));
-    let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
     Some(CompoundEnd {
-        value: det / norm,
+        value: end_value(problem, alpha, s1, shifted, &phi),
         poles,
         steps,
     })
@@ -395,7 +425,7 @@ mod tests {
     fn traction_determinant_vanishes_on_a_traction_free_plane() {
         // The plane U = I, R S = 0 has T = S: det(R S) = 0 for any S.
         let sh = [0.7, -1.3, 2.2];
-        let phi = traction_free_plane(&sh);
+        let phi = plucker(&[[1.0, 0.0], [0.0, 1.0], [sh[0], sh[1]], [sh[1], sh[2]]]);
         assert!(traction_determinant(&phi, &sh).abs() < 1e-14);
         // U = 0, T = I: det(R S) = det(T - S U) = 1.
         assert!((traction_determinant(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], &sh) - 1.0).abs() < 1e-14);

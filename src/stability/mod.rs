@@ -3,6 +3,7 @@
 //! - `stroh`: the Stroh blocks G1, G2, G3;
 //! - `riccati`: the surface-impedance Riccati equation integrated through the wall;
 //! - `compound`: the compound-matrix form of the same Stroh system (an independent check);
+//! - `collocation`: multidomain Chebyshev collocation of the Stroh system (a third method);
 //! - `rosenbrock`: the L-stable RODAS steps that take over from DOP853 in stiff walls;
 //! - `threshold`: critical alpha for each m, critical (alpha, m) over a range;
 //! - `envelope`: the critical m, bracketed beyond the range scanned (Biot's large-m limit);
@@ -12,6 +13,7 @@
 //! This is the reference the finite elements are checked against.
 
 mod brent;
+mod collocation;
 mod compound;
 mod envelope;
 pub mod mode;
@@ -23,6 +25,7 @@ pub(crate) mod stroh;
 pub mod sweep;
 mod threshold;
 
+pub use collocation::collocation_integrate;
 pub use compound::{compound_end, compound_integrate, CompoundEnd};
 pub use envelope::{critical_mode, Bracket, M_LIMIT};
 pub use problem::{Face, Faces, Sign, StabilityProblem};

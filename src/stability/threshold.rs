@@ -8,7 +8,8 @@
 //! threshold (as for every potential of the paper); "no threshold below alpha_max" is an answer.
 
 use super::brent::brent;
-use super::compound::{compound_end, compound_integrate};
+use super::collocation::collocation_integrate;
+use super::compound::{compound_integrate, CompoundEnd};
 use super::riccati::{integrate_impedance, RiccatiSettings};
 use super::StabilityProblem;
 use serde::{Deserialize, Serialize};
@@ -22,6 +23,9 @@ pub enum Method {
     Riccati,
     /// The compound-matrix form of the Stroh system (independent check).
     Compound,
+    /// Multidomain Chebyshev collocation of the Stroh system, with the compound method's end
+    /// functional (no step control; see `collocation.rs`).
+    Collocation,
 }
 
 /// Settings of the threshold search.
@@ -131,18 +135,26 @@ impl<'a> Evaluator<'a> {
             compound_reference: 1.0,
             evaluations: 0,
         };
-        if settings.method == Method::Compound {
+        if settings.method != Method::Riccati {
             let tiny = problem.sign.factor() * 1e-9;
-            let r = compound_end(problem, tiny, settings.riccati.rtol).ok_or(
-                ThresholdError::Integration {
-                    method: Method::Compound,
-                    alpha: tiny,
-                    m: problem.m,
-                },
-            )?;
+            let r = ev.plane_end(tiny, false)?.value;
             ev.compound_reference = if r >= 0.0 { 1.0 } else { -1.0 };
         }
         Ok(ev)
+    }
+
+    /// The end of a solution-plane method (compound or collocation) at `alpha` (signed).
+    fn plane_end(&self, alpha: f64, stop_at_pole: bool) -> Result<CompoundEnd, ThresholdError> {
+        let (p, rtol) = (self.problem, self.settings.riccati.rtol);
+        let end = match self.settings.method {
+            Method::Collocation => collocation_integrate(p, alpha, rtol, stop_at_pole),
+            _ => compound_integrate(p, alpha, rtol, stop_at_pole),
+        };
+        end.ok_or(ThresholdError::Integration {
+            method: self.settings.method,
+            alpha,
+            m: p.m,
+        })
     }
 
     /// Evaluates at |alpha| = a.
@@ -169,13 +181,8 @@ impl<'a> Evaluator<'a> {
                     smooth: end.poles == 0 && end.margin.is_finite(),
                 })
             }
-            Method::Compound => {
-                let end = compound_integrate(self.problem, alpha, self.settings.riccati.rtol, true)
-                    .ok_or(ThresholdError::Integration {
-                        method: Method::Compound,
-                        alpha,
-                        m: self.problem.m,
-                    })?;
+            Method::Compound | Method::Collocation => {
+                let end = self.plane_end(alpha, true)?;
                 if end.poles > 0 {
                     return Ok(Evaluation {
                         margin: f64::NEG_INFINITY,
@@ -300,6 +307,16 @@ pub fn critical_amplitude_from(
         // free m = 2, 8.5e-8 clamped m = 6), so its bracket starts 1e-6 wide (and widens if
         // that misses): a compound evaluation there costs 60 Riccati ones, and every halving
         // of the bracket one more of them.
+        // The collocation method is tried first: where the wall is not too stiff for it (its
+        // subdomain budget) an evaluation costs a few Riccati ones, not 60.
+        let collocation = ThresholdSettings {
+            method: Method::Collocation,
+            ..*settings
+        };
+        match critical_amplitude_from(problem, &collocation, root, FALLBACK_BRACKET) {
+            Err(ThresholdError::Integration { .. }) => {}
+            result => return result,
+        }
         let compound = ThresholdSettings {
             method: Method::Compound,
             ..*settings
@@ -336,7 +353,7 @@ pub fn critical_amplitude(
     settings: &ThresholdSettings,
 ) -> Result<Option<f64>, ThresholdError> {
     let guess = problem.initial_guess().unwrap_or(1.0);
-    let factor = if settings.method == Method::Compound {
+    let factor = if settings.method != Method::Riccati {
         1.25
     } else {
         1.6
