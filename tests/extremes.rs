@@ -298,3 +298,107 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
     }
     assert!(compound_too_stiff.len() <= 2, "{compound_too_stiff:?}");
 }
+
+/// |alpha_c| by `method` (None: none below the bound), panicking on failure.
+fn by(method: Method, p: &StabilityProblem, s: &ThresholdSettings) -> Option<f64> {
+    critical_amplitude(p, &ThresholdSettings { method, ..*s })
+        .unwrap_or_else(|e| panic!("{method:?} {p:?}: {e}"))
+}
+
+#[test]
+fn collocation_agrees_with_compound_on_the_thick_wall_grid() {
+    // The Chebyshev collocation (a third method, no step control) against the compound-matrix
+    // method on a representative thick-wall grid: parabolic and logarithmic at Ro/Ri = 10, 20,
+    // 50, both signs and face conditions, m = 2, 5, 20, 40 in rotation (every m at every ratio
+    // over the sign/face cases); exponential at Ro/Ri = 10 and 20 where the collocation's
+    // subdomain budget suffices (compressive; tensile from m = 8: the low tensile modes are
+    // stiffer and left to examples/collocation_grid.rs). Agreement to 1e-8 on alpha_c, and on
+    // "none below alpha_max" with the bound put halfway below the compound threshold.
+    let s = auto();
+    let ms = [2u32, 5, 20, 40];
+    let mut cases = Vec::new();
+    for pot in [Potential::Parabolic, Potential::Logarithmic] {
+        let mut k = 0;
+        for sign in Sign::both() {
+            for faces in [Faces::Free, Faces::Clamped] {
+                for ratio in [10.0, 20.0, 50.0] {
+                    cases.push(problem(pot.clone(), ratio, sign, faces, ms[k % 4]));
+                    k += 1;
+                }
+            }
+        }
+    }
+    for (ratio, m, faces) in [
+        (10.0, 5, Faces::Free),
+        (10.0, 20, Faces::Clamped),
+        (20.0, 2, Faces::Clamped),
+        (20.0, 40, Faces::Free),
+    ] {
+        cases.push(problem(
+            Potential::Exponential,
+            ratio,
+            Sign::Compressive,
+            faces,
+            m,
+        ));
+    }
+    for (ratio, m, faces) in [(10.0, 8, Faces::Free), (10.0, 20, Faces::Clamped)] {
+        cases.push(problem(
+            Potential::Exponential,
+            ratio,
+            Sign::Tensile,
+            faces,
+            m,
+        ));
+    }
+    for (i, p) in cases.iter().enumerate() {
+        let name = format!(
+            "{} {:?} {:?} Ro/Ri = {} m = {}",
+            p.potential,
+            p.sign,
+            p.faces,
+            p.tube.ratio(),
+            p.m
+        );
+        let c = by(Method::Collocation, p, &s);
+        let b = by(Method::Compound, p, &s);
+        let (Some(c), Some(b)) = (c, b) else {
+            panic!("{name}: collocation {c:?}, compound {b:?}");
+        };
+        assert!(rel(c, b) < 1e-8, "{name}: collocation {c} vs compound {b}");
+        // "None below alpha_max": a bound below the threshold, both methods agreeing (every
+        // third case, to keep the test short).
+        if i % 3 == 0 {
+            let low = ThresholdSettings {
+                alpha_max: 0.5 * b,
+                auto_alpha_max: false,
+                ..s
+            };
+            assert_eq!(by(Method::Collocation, p, &low), None, "{name}");
+            assert_eq!(by(Method::Compound, p, &low), None, "{name}");
+        }
+    }
+}
+
+#[test]
+fn collocation_and_compound_end_functionals_agree_either_side_of_the_threshold() {
+    // The two methods share the end functional det(R S)/|phi| of the solution plane: at a fixed
+    // alpha they must give the same number (not only the same root), below the threshold (no
+    // pole) and above it (sign changed), for a free and a clamped start.
+    for faces in [Faces::Free, Faces::Clamped] {
+        let p = problem(Potential::Parabolic, 2.0, Sign::Tensile, faces, 8);
+        let a_c = by(Method::Compound, &p, &auto()).unwrap();
+        for f in [0.5, 0.9, 1.02] {
+            let c = restube::stability::collocation_integrate(&p, f * a_c, 1e-12, false).unwrap();
+            let d = restube::stability::compound_integrate(&p, f * a_c, 1e-12, false).unwrap();
+            assert_eq!(c.poles, d.poles, "{faces:?} {f}");
+            assert!(
+                (c.value - d.value).abs() < 1e-7 * d.value.abs().max(1e-3),
+                "{faces:?} {f}: {} vs {}",
+                c.value,
+                d.value
+            );
+            assert_eq!(c.value.signum(), d.value.signum());
+        }
+    }
+}

@@ -31,7 +31,7 @@ const REACH: f64 = 4.0;
 /// The tail of Chebyshev coefficients must be below this times the integration tolerance.
 const COEFFICIENT_TOL: f64 = 1e-2;
 /// More subdomains than this: the wall is too stiff for collocation (None).
-const MAX_DOMAINS: u32 = 3000;
+const MAX_DOMAINS: u32 = 4000;
 
 /// The Chebyshev matrices of one degree on [-1, 1]: Lobatto points (ascending), the
 /// differentiation matrix there, and the resampling to the first-kind points with its product

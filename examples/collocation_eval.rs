@@ -1,0 +1,43 @@
+//! One collocation and one compound evaluation at given alpha (issue 10 diagnostics).
+//! `cargo run --release --example collocation_eval -- RATIO M free|clamped ALPHA`
+use restube::model::{Potential, Tube};
+use restube::stability::*;
+use std::time::Instant;
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let ratio: f64 = a[1].parse().unwrap();
+    let m: u32 = a[2].parse().unwrap();
+    let faces = if a[3] == "free" {
+        Faces::Free
+    } else {
+        Faces::Clamped
+    };
+    let alpha: f64 = a[4].parse().unwrap();
+    let sign = if alpha > 0.0 {
+        Sign::Tensile
+    } else {
+        Sign::Compressive
+    };
+    let p = StabilityProblem::new(
+        Potential::Exponential,
+        Tube::with_ratio(ratio).unwrap(),
+        sign,
+        faces,
+        m,
+    )
+    .unwrap();
+    for f in [1.0 - 1e-6, 1.0, 1.0 + 1e-6] {
+        let t = Instant::now();
+        let c = collocation_integrate(&p, alpha * f, 1e-10, false);
+        let tc = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let d = compound_integrate(&p, alpha * f, 1e-10, false);
+        println!(
+            "{:.12e}: collocation {:?} {tc:.3} s | compound {:?} {:.3} s",
+            alpha * f,
+            c,
+            d,
+            t.elapsed().as_secs_f64()
+        );
+    }
+}

@@ -1,0 +1,109 @@
+//! The thick-wall grid (issue 10): every potential, sign and face condition at Ro/Ri = 10, 20
+//! (and 50 for the parabolic and logarithmic potentials), m = 2..40, each threshold by the
+//! collocation method and checked by the compound-matrix method, with the time of each solve
+//! (`cargo run --release --example collocation_grid [ACCURACY]`). Prints one line per (case, m)
+//! and a summary: the worst relative disagreement, the slowest solves, the cases the collocation
+//! method declines (too stiff for its subdomain budget) and any disagreement on existence.
+use restube::model::{Potential, Tube};
+use restube::stability::{
+    critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdSettings,
+};
+use std::time::Instant;
+
+fn main() {
+    let accuracy: f64 = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(1e-10);
+    let ms = [2u32, 3, 4, 5, 6, 8, 12, 20, 40];
+    let mut worst = (0.0f64, String::new());
+    let mut slowest = (0.0f64, String::new());
+    let mut declined = Vec::new();
+    let mut problems = Vec::new();
+    for pot in Potential::builtins() {
+        let ratios: &[f64] = match pot {
+            Potential::Exponential => &[10.0, 20.0],
+            _ => &[10.0, 20.0, 50.0],
+        };
+        for sign in Sign::both() {
+            for faces in [Faces::Free, Faces::Clamped] {
+                for &ratio in ratios {
+                    for &m in &ms {
+                        let p = StabilityProblem::new(
+                            pot.clone(),
+                            Tube::with_ratio(ratio).unwrap(),
+                            sign,
+                            faces,
+                            m,
+                        )
+                        .unwrap();
+                        let s = ThresholdSettings::for_scene_bound(None, accuracy);
+                        let name = format!(
+                            "{} {} {} Ro/Ri={ratio} m={m}",
+                            pot.name(),
+                            sign.name(),
+                            faces.name()
+                        );
+                        let t0 = Instant::now();
+                        let r = critical_amplitude(
+                            &p,
+                            &ThresholdSettings {
+                                method: Method::Collocation,
+                                ..s
+                            },
+                        );
+                        let tr = t0.elapsed().as_secs_f64();
+                        if r.is_err() {
+                            declined.push(name.clone());
+                            println!("{name}: collocation declined ({:.1} ms)", tr * 1e3);
+                            continue;
+                        }
+                        let t0 = Instant::now();
+                        let c = critical_amplitude(
+                            &p,
+                            &ThresholdSettings {
+                                method: Method::Compound,
+                                ..s
+                            },
+                        );
+                        let tc = t0.elapsed().as_secs_f64();
+                        let line = match (&r, &c) {
+                            (Ok(Some(a)), Ok(Some(b))) => {
+                                let d = ((a - b) / a).abs();
+                                if d > worst.0 {
+                                    worst = (d, name.clone());
+                                }
+                                format!("{a:.10e} {b:.10e} rel {d:.1e}")
+                            }
+                            (Ok(None), Ok(None)) => "none none".to_string(),
+                            _ => {
+                                problems.push(format!("{name}: {r:?} vs {c:?}"));
+                                format!("{r:?} vs {c:?}")
+                            }
+                        };
+                        if tr > slowest.0 {
+                            slowest = (tr, name.clone());
+                        }
+                        println!(
+                            "{name}: {line}  collocation {:.1} ms, compound {:.1} ms",
+                            tr * 1e3,
+                            tc * 1e3
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!("worst disagreement {:.2e} at {}", worst.0, worst.1);
+    println!(
+        "slowest collocation solve {:.1} ms at {}",
+        slowest.0 * 1e3,
+        slowest.1
+    );
+    for d in &declined {
+        println!("DECLINED: {d}");
+    }
+    for p in &problems {
+        println!("DISAGREE: {p}");
+    }
+}
