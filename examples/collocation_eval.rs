@@ -40,4 +40,18 @@ fn main() {
             t.elapsed().as_secs_f64()
         );
     }
+    let base = ThresholdSettings::for_scene_bound(None, DEFAULT_ACCURACY);
+    for method in [Method::Collocation, Method::Compound] {
+        let t = Instant::now();
+        let r = critical_amplitude_from(
+            &p,
+            &ThresholdSettings { method, ..base },
+            alpha.abs(),
+            1.0 + 1e-6,
+        );
+        println!(
+            "{method:?} search from alpha, bracket 1e-6: {r:?} {:.3} s",
+            t.elapsed().as_secs_f64()
+        );
+    }
 }
