@@ -41,7 +41,7 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
-        /// In-crate method: the impedance Riccati equation, or the compound-matrix check.
+        /// In-crate method: the impedance Riccati equation, or the compound-matrix or Chebyshev-collocation check.
         #[arg(long, value_enum, default_value_t = MethodArg::Riccati)]
         method: MethodArg,
     },
