@@ -41,7 +41,7 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
-        /// In-crate method: the impedance Riccati equation, or the compound-matrix check.
+        /// In-crate method: the impedance Riccati equation, or the compound-matrix or Chebyshev-collocation check.
         #[arg(long, value_enum, default_value_t = MethodArg::Riccati)]
         method: MethodArg,
     },
@@ -354,6 +354,7 @@ enum FacesArg {
 enum MethodArg {
     Riccati,
     Compound,
+    Collocation,
 }
 
 impl ProblemArgs {
@@ -397,6 +398,7 @@ fn run(cli: Cli) -> Result<String, AppError> {
             let method = match method {
                 MethodArg::Riccati => Method::Riccati,
                 MethodArg::Compound => Method::Compound,
+                MethodArg::Collocation => Method::Collocation,
             };
             cli::threshold_command(
                 &problem.overrides(None, None),
