@@ -230,6 +230,8 @@ pub struct FeOverrides {
     pub alpha_rtol: Option<f64>,
     pub verify: Option<f64>,
     pub penalty: Option<f64>,
+    /// `--whole-problem` given (it can only switch the whole problem on).
+    pub whole: bool,
 }
 
 /// Flags of `restube buckle`; each overrides the scene's `[buckle]`.
@@ -337,6 +339,9 @@ impl FeOverrides {
         }
         if self.penalty.is_some() {
             fe.penalty = self.penalty;
+        }
+        if self.whole {
+            fe.whole = true;
         }
     }
 }

@@ -243,6 +243,10 @@ struct FeArgs {
     /// Also compute the spectrum at alpha_c (1 - EPS) and alpha_c (1 + EPS) (a sign check).
     #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
     verify: Option<f64>,
+    /// Build the whole FE problem on every rank (the earlier path, for comparisons) instead of
+    /// each rank's part of the mesh plus a ghost layer.
+    #[arg(long)]
+    whole_problem: bool,
 }
 
 impl FeArgs {
@@ -261,6 +265,7 @@ impl FeArgs {
             alpha_rtol: self.alpha_rtol,
             verify: self.verify,
             penalty: self.penalty,
+            whole: self.whole_problem,
         }
     }
 }

@@ -170,7 +170,7 @@ fn symmetric_mode(
     pair: bool,
 ) -> Result<Vec<f64>, ContinuationError> {
     let content = |x: &[f64]| -> Result<(f64, f64), ContinuationError> {
-        let profile = model.problem.face_profile(x, model.free_face)?;
+        let profile = model.face_profile(x)?;
         let (mut c, mut s) = (0.0, 0.0);
         let n = profile.theta.len();
         let segs = if model.sector.is_none() { n } else { n - 1 };
@@ -547,23 +547,20 @@ fn attributes(
         ("sign", Value::Text(p.sign.name().into())),
         ("element", Value::Text(scene.fe.element.name().into())),
         ("mesh", Value::Text(mesh.into())),
-        ("dofs", Value::Integer(model.problem.num_dofs() as i64)),
-        (
-            "cells",
-            Value::Integer(model.problem.mesh.num_cells() as i64),
-        ),
+        ("dofs", Value::Integer(model.num_dofs() as i64)),
+        ("cells", Value::Integer(model.num_cells() as i64)),
         ("start", Value::Text(scene.buckle.start.name().into())),
         ("imperfection", Value::Real(scene.buckle.imperfection)),
         ("mirror", Value::Integer(i64::from(scene.fe.mirror))),
         // The sector the mesh covers (0: the whole ring), to draw the ring back from the file.
         (
             "sector_k",
-            Value::Integer(model.problem.mesh.sector.map_or(0, |s| s.k as i64)),
+            Value::Integer(model.problem().mesh.sector.map_or(0, |s| s.k as i64)),
         ),
         (
             "sector_cut",
             Value::Text(
-                match model.problem.mesh.sector.map(|s| s.cut) {
+                match model.problem().mesh.sector.map(|s| s.cut) {
                     Some(CutCondition::Mirror) => "mirror",
                     Some(CutCondition::Periodic) => "periodic",
                     None => "none",
@@ -590,7 +587,7 @@ fn branch_problem(
     alpha: f64,
 ) -> Result<(Problem, ResidualStress, bool), ContinuationError> {
     let FeModel {
-        problem,
+        asm,
         mut material,
         free_face,
         clamped_face,
@@ -598,6 +595,7 @@ fn branch_problem(
         ..
     } = model;
     material.alpha = alpha;
+    let problem = asm.into_problem();
     match scene.buckle.start {
         Start::Switch => {
             // On the ring, fix the rotation of the pattern (the reflection-symmetric branch has
@@ -652,7 +650,14 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         found,
         vectors,
         ..
-    } = locate(petsc, req.problem, &scene, req.m_min, req.m_max, true)?;
+    } = locate(
+        petsc,
+        req.problem,
+        &scene,
+        (req.m_min, req.m_max),
+        true,
+        true, // the bordered (continuation) system needs the whole problem on every rank
+    )?;
     let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
     let m = scene.modes.m.unwrap_or(id.m);
     let riccati = critical_amplitude(
@@ -686,7 +691,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         Start::Switch => found.alpha,
         Start::Imperfection => sign * settings.natural_step,
     };
-    let (free, sector) = (model.free_face, model.problem.mesh.sector);
+    let (free, sector) = (model.free_face, model.problem().mesh.sector);
     let (problem, material, ground) = branch_problem(model, &scene, m, alpha0)?;
     let branch = BranchProblem::new(petsc, problem, material, ground, found.alpha)?;
 
@@ -979,17 +984,19 @@ fn resume(
         eigen_alpha,
         riccati_alpha: riccati.is_finite().then_some(riccati),
     };
+    // The bordered (continuation) system needs the whole problem on every rank.
     let model = FeModel::new(
+        petsc,
         &req.problem.potential,
         &req.problem.tube,
         req.problem.sign,
         req.problem.wrinkling_face(),
         &scene.fe,
-        petsc.size() as usize,
         last[col::ALPHA],
+        true,
     )?;
     let mesh = model.describe_mesh(&scene.fe);
-    let (free, sector) = (model.free_face, model.problem.mesh.sector);
+    let (free, sector) = (model.free_face, model.problem().mesh.sector);
     let settings = settings_of(scene, alpha_c);
     let (problem, material, ground) = branch_problem(model, scene, m, last[col::ALPHA])?;
     let branch = BranchProblem::new(petsc, problem, material, ground, alpha_c)?;

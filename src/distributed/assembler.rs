@@ -207,6 +207,11 @@ impl Assembler {
         &self.problem
     }
 
+    /// The library handle (and communicator) the assembler works on.
+    pub fn petsc(&self) -> &Petsc {
+        &self.petsc
+    }
+
     /// Gives the problem back.
     pub fn into_problem(self) -> Problem {
         self.problem

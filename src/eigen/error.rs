@@ -37,3 +37,14 @@ impl EigenError {
         }
     }
 }
+
+impl From<crate::distributed::DistributedError> for EigenError {
+    fn from(e: crate::distributed::DistributedError) -> Self {
+        use crate::distributed::DistributedError as D;
+        match e {
+            D::Petsc(e) => EigenError::Petsc(e),
+            D::Fem(e) => EigenError::Fem(e),
+            D::Layout(why) => EigenError::Search(format!("distributed assembly: {why}")),
+        }
+    }
+}

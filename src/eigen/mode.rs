@@ -6,9 +6,14 @@
 //! `sin m Theta` have the same eigenvalue on the (rotationally symmetric) tube: eigenvalues
 //! within `1e-6` of the spectral scale of lambda_min with the same dominant m are counted as one
 //! mode of that multiplicity.
+//!
+//! The eigenvectors are global (PETSc's numbering, gathered on every rank); each rank reads its
+//! part of the mesh through its numbering, and the face profile ([`FeModel::face_profile`]) and
+//! the output fields ([`gather_state`]) are gathered by the global ids of vertices and cells, so
+//! the same code serves a rank's piece and the whole problem.
 
 use super::{EigenError, FeModel};
-use crate::fem::fourier_amplitudes;
+use crate::fem::{fourier_amplitudes, FaceProfile, Problem};
 
 /// The identified critical mode.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -20,12 +25,16 @@ pub struct ModeId {
     pub purity: f64,
 }
 
-/// The dominant wavenumber of the global state `x` on the free face and its purity.
+/// The dominant wavenumber of the global state `x` on the free face and its purity. Collective.
 pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> {
-    let profile = model.problem.face_profile(x, model.free_face)?;
-    let k = model.mode_step();
+    dominant_m_of(&model.face_profile(x)?, model.mode_step())
+}
+
+/// The dominant wavenumber (a multiple of `step`) of a face profile and its purity.
+pub fn dominant_m_of(profile: &FaceProfile, step: usize) -> Result<(u32, f64), EigenError> {
+    let k = step;
     let m_max = (profile.theta.len() * k / 2).max(2);
-    let amps = fourier_amplitudes(&profile, m_max);
+    let amps = fourier_amplitudes(profile, m_max);
     let mut order: Vec<usize> = (1..amps.len()).filter(|m| m % k == 0).collect();
     order.sort_by(|&a, &b| amps[b].total_cmp(&amps[a]));
     let best = *order.first().ok_or_else(|| {
@@ -43,27 +52,40 @@ pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> 
 }
 
 /// The mode of the lowest eigenpair, given every computed eigenvalue (ascending, same units)
-/// and the gathered global eigenvectors.
+/// and the gathered global eigenvectors. Collective.
 pub fn identify_mode(
     model: &FeModel,
     lambdas: &[f64],
     vectors: &[Vec<f64>],
 ) -> Result<ModeId, EigenError> {
-    if vectors.is_empty() || vectors.len() != lambdas.len() {
+    let profiles: Vec<FaceProfile> = vectors
+        .iter()
+        .map(|x| model.face_profile(x))
+        .collect::<Result<_, _>>()?;
+    identify_of(&profiles, lambdas, model.mode_step())
+}
+
+/// [`identify_mode`] on the free-face profiles of the eigenvectors.
+pub fn identify_of(
+    profiles: &[FaceProfile],
+    lambdas: &[f64],
+    step: usize,
+) -> Result<ModeId, EigenError> {
+    if profiles.is_empty() || profiles.len() != lambdas.len() {
         return Err(EigenError::Search(format!(
             "{} eigenvalues for {} eigenvectors: nothing to identify",
             lambdas.len(),
-            vectors.len()
+            profiles.len()
         )));
     }
-    let (m, purity) = dominant_m(model, &vectors[0])?;
+    let (m, purity) = dominant_m_of(&profiles[0], step)?;
     let scale = lambdas
         .iter()
         .fold(0.0f64, |s, l| s.max(l.abs()))
         .max(f64::MIN_POSITIVE);
     let mut multiplicity = 1;
-    for (l, x) in lambdas.iter().zip(vectors).skip(1) {
-        if (l - lambdas[0]).abs() <= 1e-6 * scale && dominant_m(model, x)?.0 == m {
+    for (l, x) in lambdas.iter().zip(profiles).skip(1) {
+        if (l - lambdas[0]).abs() <= 1e-6 * scale && dominant_m_of(x, step)?.0 == m {
             multiplicity += 1;
         }
     }
@@ -74,67 +96,187 @@ pub fn identify_mode(
     })
 }
 
-/// The vertex displacements (Cartesian) and pressures of the global state `x`, scaled so that
-/// the largest displacement is 1.
-pub fn vertex_fields(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
-    let (mut u, mut q) = vertex_values(model, x);
+/// A state on the whole mesh, unscaled: the vertices and cells (in global order), the Cartesian
+/// displacement and the pressure at each vertex, and for Taylor–Hood the mesh's edges (sorted
+/// vertex pairs, in order) with the displacement at their midpoints (empty for Mini).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WholeState {
+    pub points: Vec<[f64; 2]>,
+    pub cells: Vec<[usize; 3]>,
+    pub u: Vec<[f64; 2]>,
+    pub q: Vec<f64>,
+    pub edges: Vec<[usize; 2]>,
+    pub edge_u: Vec<[f64; 2]>,
+}
+
+/// The global state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its own
+/// cells, their vertices and edges by global id. Collective.
+pub fn gather_state(model: &FeModel, x: &[f64]) -> Result<Option<WholeState>, EigenError> {
+    let petsc = model.asm.petsc();
+    let records = Records::of(
+        model.problem(),
+        &model.local_state(x),
+        |c| model.owns_cell(c),
+        |v| model.vertex_id(v),
+        |c| model.cell_id(c),
+    );
+    let cells = petsc.gather(&records.cells, false);
+    let vertices = petsc.gather(&records.vertices, false);
+    let edges = petsc.gather(&records.edges, false);
+    Ok((petsc.rank() == 0).then(|| {
+        Records {
+            cells,
+            vertices,
+            edges,
+        }
+        .merge()
+    }))
+}
+
+/// One rank's share of a [`WholeState`], flat: per own cell `[id, 3 vertex ids]`, per vertex of
+/// those cells `[id, X1, X2, u1, u2, q]`, per edge of those cells `[vertex id, vertex id, u1, u2]`
+/// (ids exact in f64 below 2^53).
+struct Records {
+    cells: Vec<f64>,
+    vertices: Vec<f64>,
+    edges: Vec<f64>,
+}
+
+impl Records {
+    fn of(
+        p: &Problem,
+        x: &[f64],
+        own: impl Fn(usize) -> bool,
+        vertex_id: impl Fn(usize) -> usize,
+        cell_id: impl Fn(usize) -> usize,
+    ) -> Records {
+        let (u, q) = vertex_values(p, x);
+        let mesh = &p.mesh;
+        let mut out = Records {
+            cells: Vec::new(),
+            vertices: Vec::new(),
+            edges: Vec::new(),
+        };
+        let mut seen = vec![false; mesh.num_vertices()];
+        let mut seen_edge = vec![false; p.dofs.edges.len()];
+        for (c, t) in mesh.cells.iter().enumerate().filter(|&(c, _)| own(c)) {
+            out.cells.push(cell_id(c) as f64);
+            out.cells.extend(t.iter().map(|&v| vertex_id(v) as f64));
+            for &v in t.iter().filter(|&&v| !std::mem::replace(&mut seen[v], true)) {
+                let [x1, x2] = mesh.points[v];
+                out.vertices
+                    .extend([vertex_id(v) as f64, x1, x2, u[v][0], u[v][1], q[v]]);
+            }
+            for i in 0..3 {
+                let (a, b) = (t[i], t[(i + 1) % 3]);
+                let Ok(e) = p.dofs.edges.binary_search(&[a.min(b), a.max(b)]) else {
+                    continue;
+                };
+                if std::mem::replace(&mut seen_edge[e], true) {
+                    continue;
+                }
+                let d = p.dofs.edge_dof[p.dofs.edge_node_of_edge[e]];
+                let (pa, pb) = (p.frames.angle_of_vertex[a], p.frames.angle_of_vertex[b]);
+                let w = rotate(if pa == pb { pa } else { 0.0 }, x[d], x[d + 1]);
+                let (ga, gb) = (vertex_id(a), vertex_id(b));
+                out.edges
+                    .extend([ga.min(gb) as f64, ga.max(gb) as f64, w[0], w[1]]);
+            }
+        }
+        out
+    }
+
+    /// Every rank's records as one state: vertices and edges once each, in global order.
+    fn merge(self) -> WholeState {
+        let mut vertices: Vec<&[f64]> = self.vertices.chunks_exact(6).collect();
+        vertices.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        vertices.dedup_by(|a, b| a[0] == b[0]);
+        let ids: Vec<usize> = vertices.iter().map(|w| w[0] as usize).collect();
+        let index = |id: f64| ids.binary_search(&(id as usize)).unwrap_or(0);
+        let mut cells: Vec<&[f64]> = self.cells.chunks_exact(4).collect();
+        cells.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let mut edges: Vec<([usize; 2], [f64; 2])> = self
+            .edges
+            .chunks_exact(4)
+            .map(|w| ([index(w[0]), index(w[1])], [w[2], w[3]]))
+            .collect();
+        edges.sort_by(|a, b| a.0.cmp(&b.0));
+        edges.dedup_by(|a, b| a.0 == b.0);
+        WholeState {
+            points: vertices.iter().map(|w| [w[1], w[2]]).collect(),
+            cells: cells
+                .iter()
+                .map(|w| [index(w[1]), index(w[2]), index(w[3])])
+                .collect(),
+            u: vertices.iter().map(|w| [w[3], w[4]]).collect(),
+            q: vertices.iter().map(|w| w[5]).collect(),
+            edges: edges.iter().map(|e| e.0).collect(),
+            edge_u: edges.iter().map(|e| e.1).collect(),
+        }
+    }
+}
+
+/// The vertex displacements (Cartesian) and pressures of the state, scaled so that the largest
+/// displacement is 1.
+pub fn vertex_fields(s: &WholeState) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let (mut u, mut q) = (s.u.clone(), s.q.clone());
     normalise(&mut u, &mut q);
     (u, q)
 }
 
-/// The Taylor–Hood P2 field of the global state `x` on the 6-node triangles of the mesh
-/// (XDMF `Triangle_6`): the vertices, then one node per mesh edge at its midpoint; each cell
-/// lists its vertices, then its mid-edge nodes of edges (0,1), (1,2), (2,0). Displacements are
-/// Cartesian and scaled so that the largest is 1 (pressures by the same factor; the P1 pressure
-/// is interpolated linearly at the mid-edges). None for other elements.
+/// The Taylor–Hood P2 field of the state on the 6-node triangles of the mesh (XDMF
+/// `Triangle_6`): the vertices, then one node per mesh edge at its midpoint; each cell lists its
+/// vertices, then its mid-edge nodes of edges (0,1), (1,2), (2,0). Displacements are Cartesian
+/// and scaled so that the largest is 1 (pressures by the same factor; the P1 pressure is
+/// interpolated linearly at the mid-edges). None for other elements (no edges).
 pub fn p2_fields(
-    model: &FeModel,
-    x: &[f64],
+    s: &WholeState,
 ) -> Option<(Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>)> {
-    let p = &model.problem;
-    if p.dofs.kind != crate::fem::ElementKind::TaylorHood {
+    if s.edges.is_empty() {
         return None;
     }
-    let mesh = &p.mesh;
-    let (edges, cell_edges) = mesh.edges();
-    let nv = mesh.num_vertices();
-    let rotate = |angle: f64, a: f64, b: f64| {
-        let (sn, cs) = angle.sin_cos();
-        [cs * a - sn * b, sn * a + cs * b]
-    };
-    let (mut u, mut q) = vertex_values(model, x);
-    let mut points = mesh.points.clone();
-    for (e, &[a, b]) in edges.iter().enumerate() {
-        let d = p.dofs.edge_dof[p.dofs.edge_node_of_edge[e]];
-        let (pa, pb) = (p.frames.angle_of_vertex[a], p.frames.angle_of_vertex[b]);
-        u.push(rotate(if pa == pb { pa } else { 0.0 }, x[d], x[d + 1]));
+    let nv = s.points.len();
+    let (mut u, mut q) = (s.u.clone(), s.q.clone());
+    let mut points = s.points.clone();
+    for (&[a, b], w) in s.edges.iter().zip(&s.edge_u) {
+        u.push(*w);
         q.push(0.5 * (q[a] + q[b]));
         points.push([
-            0.5 * (mesh.points[a][0] + mesh.points[b][0]),
-            0.5 * (mesh.points[a][1] + mesh.points[b][1]),
+            0.5 * (s.points[a][0] + s.points[b][0]),
+            0.5 * (s.points[a][1] + s.points[b][1]),
         ]);
     }
-    // Local edge i of a cell is opposite its vertex i: (0,1) is local edge 2, (1,2) 0, (2,0) 1.
-    let cells = mesh
+    let edge = |a: usize, b: usize| nv + s.edges.binary_search(&[a.min(b), a.max(b)]).unwrap_or(0);
+    let cells = s
         .cells
         .iter()
-        .zip(&cell_edges)
-        .map(|(t, e)| vec![t[0], t[1], t[2], nv + e[2], nv + e[0], nv + e[1]])
+        .map(|t| {
+            vec![
+                t[0],
+                t[1],
+                t[2],
+                edge(t[0], t[1]),
+                edge(t[1], t[2]),
+                edge(t[2], t[0]),
+            ]
+        })
         .collect();
     normalise(&mut u, &mut q);
     Some((points, cells, u, q))
 }
 
-/// Unscaled vertex displacements (Cartesian) and pressures.
-fn vertex_values(model: &FeModel, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
-    let p = &model.problem;
+fn rotate(angle: f64, a: f64, b: f64) -> [f64; 2] {
+    let (sn, cs) = angle.sin_cos();
+    [cs * a - sn * b, sn * a + cs * b]
+}
+
+/// Unscaled vertex displacements (Cartesian) and pressures of the state `x` of `p`.
+fn vertex_values(p: &Problem, x: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
     let n = p.mesh.num_vertices();
     let (mut u, mut q) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for v in 0..n {
         let d = p.dofs.node_dof[p.frames.node_of_vertex[v]];
-        let (sn, cs) = p.frames.angle_of_vertex[v].sin_cos();
-        let (a, b) = (x[d], x[d + 1]);
-        u.push([cs * a - sn * b, sn * a + cs * b]);
+        u.push(rotate(p.frames.angle_of_vertex[v], x[d], x[d + 1]));
         q.push(x[d + 2]);
     }
     (u, q)
@@ -154,37 +296,42 @@ fn normalise(u: &mut [[f64; 2]], q: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fem::{ElementKind, ResidualStress};
+    use crate::mesh::{AnnulusMesh, BoundaryTag, CutCondition, Partition, Sector};
     use crate::model::{Potential, Tube};
-    use crate::scene::FeSpec;
-    use crate::stability::{Face, Sign};
 
-    fn model(sector: Option<usize>) -> FeModel {
+    /// The tube's problem on one part (no PETSc), and the mode step of its mesh.
+    fn problem(sector: Option<usize>) -> (Problem, usize) {
         let tube = Tube {
             r_inner: 1.0,
             r_outer: 2.0,
             mu: 1.0,
         };
-        let fe = FeSpec {
-            mesh_n: 4,
-            ntheta: Some(if sector.is_some() { 12 } else { 96 }),
-            sector,
-            ..FeSpec::default()
+        let mut spec = AnnulusMesh::new(&tube, 4).ntheta(if sector.is_some() { 12 } else { 96 });
+        if let Some(k) = sector {
+            spec = spec.sector(Sector::new(k, CutCondition::Periodic).unwrap());
+        }
+        let mesh = spec.build().unwrap();
+        let partition = Partition::angular(&mesh, 1).unwrap();
+        let material = ResidualStress {
+            tube,
+            potential: Potential::Parabolic,
+            alpha: 1.0,
         };
-        FeModel::new(
-            &Potential::Parabolic,
-            &tube,
-            Sign::Tensile,
-            Face::Inner,
-            &fe,
-            1,
-            1.0,
+        let p = Problem::for_tube(
+            mesh,
+            ElementKind::MiniCondensed,
+            &material,
+            partition,
+            &[BoundaryTag::Outer],
         )
-        .expect("model")
+        .expect("problem");
+        (p, sector.unwrap_or(1))
     }
 
     /// u = f(Theta) e_R with f = cos(m Theta + phase).
-    fn radial(model: &FeModel, m: f64, phase: f64) -> Vec<f64> {
-        model.problem.interpolate(
+    fn radial(p: &Problem, m: f64, phase: f64) -> Vec<f64> {
+        p.interpolate(
             |x| {
                 let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
                 let f = (m * th + phase).cos();
@@ -194,42 +341,42 @@ mod tests {
         )
     }
 
+    fn inner(p: &Problem, x: &[f64]) -> FaceProfile {
+        p.face_profile(x, BoundaryTag::Inner).unwrap()
+    }
+
     #[test]
     fn a_cos_sin_pair_is_one_m_of_multiplicity_two() {
-        let m = model(None);
+        let (p, step) = problem(None);
         let (c, s) = (
-            radial(&m, 7.0, 0.0),
-            radial(&m, 7.0, -std::f64::consts::FRAC_PI_2),
+            inner(&p, &radial(&p, 7.0, 0.0)),
+            inner(&p, &radial(&p, 7.0, -std::f64::consts::FRAC_PI_2)),
         );
-        let id = identify_mode(
-            &m,
-            &[0.1, 0.1 + 1e-9, 0.8],
-            &[c.clone(), s, radial(&m, 3.0, 0.0)],
-        )
-        .unwrap();
+        let three = inner(&p, &radial(&p, 3.0, 0.0));
+        let id = identify_of(&[c.clone(), s, three], &[0.1, 0.1 + 1e-9, 0.8], step).unwrap();
         assert_eq!((id.m, id.multiplicity), (7, 2));
         assert!(id.purity > 100.0, "{id:?}");
         // Two different m with equal eigenvalues are not a pair.
-        let id = identify_mode(&m, &[0.1, 0.1], &[c, radial(&m, 5.0, 0.0)]).unwrap();
+        let five = inner(&p, &radial(&p, 5.0, 0.0));
+        let id = identify_of(&[c, five], &[0.1, 0.1], step).unwrap();
         assert_eq!((id.m, id.multiplicity), (7, 1));
     }
 
     #[test]
     fn a_sector_reports_multiples_of_k() {
-        let m = model(Some(8));
-        assert_eq!(dominant_m(&m, &radial(&m, 16.0, 0.3)).unwrap().0, 16);
+        let (p, step) = problem(Some(8));
+        let profile = inner(&p, &radial(&p, 16.0, 0.3));
+        assert_eq!(dominant_m_of(&profile, step).unwrap().0, 16);
     }
 
     #[test]
     fn vertex_fields_are_scaled_to_unit_displacement() {
-        let m = model(None);
-        let (u, _) = vertex_fields(
-            &m,
-            &radial(&m, 4.0, 0.0)
-                .iter()
-                .map(|v| 3.0 * v)
-                .collect::<Vec<_>>(),
-        );
+        let (p, _) = problem(None);
+        let x: Vec<f64> = radial(&p, 4.0, 0.0).iter().map(|v| 3.0 * v).collect();
+        let state = Records::of(&p, &x, |_| true, |v| v, |c| c).merge();
+        assert_eq!(state.points, p.mesh.points);
+        assert_eq!(state.cells, p.mesh.cells);
+        let (u, _) = vertex_fields(&state);
         let max = u.iter().map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
         assert!((max - 1.0).abs() < 1e-12);
     }

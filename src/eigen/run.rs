@@ -9,7 +9,7 @@
 //! 4. on rank 0, with an output directory: the eigenvector as HDF5 + XDMF and a PNG of the
 //!    deformed mesh.
 
-use super::mode::{p2_fields, vertex_fields};
+use super::mode::{gather_state, p2_fields, vertex_fields, WholeState};
 use super::{
     evaluate_at, find_threshold, identify_mode, EigenError, EigenSettings, FeModel, Operators,
 };
@@ -94,14 +94,16 @@ pub fn mesh_spec(
 /// sector's m), the FE model on this rank's part and the Newton search on lambda_min(alpha).
 /// With `krylov_schur`, every evaluation by SLEPc: its eigenvectors meet a residual tolerance
 /// (the block iteration's settle by their values), which branch switching needs where two
-/// modes are nearly degenerate at the threshold. Collective.
+/// modes are nearly degenerate at the threshold. With `whole`, the model is the whole problem on
+/// every rank (what continuation's bordered system needs), else each rank's piece where the mesh
+/// allows ([`FeModel::new`]). Collective.
 pub fn locate(
     petsc: &Petsc,
     p: &StabilityProblem,
     scene: &Scene,
-    m_min: u32,
-    m_max: u32,
+    (m_min, m_max): (u32, u32),
     krylov_schur: bool,
+    whole: bool,
 ) -> Result<Located, EigenError> {
     let fe = &mesh_spec(p, scene, m_min, m_max)?;
     let settings =
@@ -127,13 +129,14 @@ pub fn locate(
     let start = Instant::now();
     let cpu_start = crate::distributed::memory::cpu_seconds();
     let model = FeModel::new(
+        petsc,
         &p.potential,
         &p.tube,
         p.sign,
         p.wrinkling_face(),
         fe,
-        petsc.size() as usize,
         critical.alpha,
+        whole,
     )?;
     // A mode the mesh cannot resolve would come out as a (much higher) threshold of another m.
     let per_wavelength = model.elements_per_wavelength(critical.m);
@@ -210,7 +213,7 @@ pub fn threshold_report(
         seconds,
         cpu_seconds,
         fe,
-    } = locate(petsc, p, scene, m_min, m_max, false)?;
+    } = locate(petsc, p, scene, (m_min, m_max), false, false)?;
     let fe = &fe;
     let settings =
         ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY);
@@ -236,8 +239,9 @@ pub fn threshold_report(
         element: fe.element.name(),
         penalty: model.penalty / p.tube.mu,
         mesh,
-        cells: model.problem.mesh.num_cells(),
-        dofs: model.problem.num_dofs(),
+        cells: model.num_cells(),
+        dofs: model.num_dofs(),
+        assembly: model.assembly.clone(),
         ranks: petsc.size() as usize,
         alpha: found.alpha,
         m: id.m,
@@ -260,6 +264,7 @@ pub fn threshold_report(
             (missing == 0.0).then_some(worst)
         },
         peak_memory_mib: None,
+        peak_memory_mib_per_rank: Vec::new(),
         plan: None,
         files: Vec::new(),
     };
@@ -275,13 +280,27 @@ pub fn threshold_report(
     let rss = crate::distributed::memory::peak_rss_bytes();
     let unknown = petsc.sum(if rss.is_some() { 0.0 } else { 1.0 });
     let total = petsc.sum(rss.unwrap_or(0) as f64);
-    report.peak_memory_mib = (unknown == 0.0).then_some(total / (1024.0 * 1024.0));
+    let mib = |b: f64| b / (1024.0 * 1024.0);
+    report.peak_memory_mib = (unknown == 0.0).then_some(mib(total));
+    if unknown == 0.0 {
+        let ranks = petsc.gather(&[rss.unwrap_or(0) as f64], false);
+        report.peak_memory_mib_per_rank = ranks.into_iter().map(mib).collect();
+    }
     let model = &ops.model;
-    if let (Some(dir), true) = (out, petsc.rank() == 0) {
-        report.files = write_mode(model, &report, &vectors, dir)?
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect();
+    if let Some(dir) = out {
+        // The critical vector and its partner on the whole mesh, on rank 0 (collective).
+        let pair = report.multiplicity >= 2 && vectors.len() >= 2;
+        let first = gather_state(model, &vectors[0])?;
+        let second = match pair {
+            true => gather_state(model, &vectors[1])?,
+            false => None,
+        };
+        if let Some(x) = first {
+            report.files = write_mode(&report, &x, second.as_ref(), model.sector, dir)?
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect();
+        }
     }
     Ok(report)
 }
@@ -310,7 +329,7 @@ fn riccati_guess(
     };
     let m = c.m as f64;
     let field = |shift: f64| {
-        ops.model.problem.interpolate(
+        ops.model.problem().interpolate(
             |x| {
                 let (r, th) = (x[0].hypot(x[1]), x[1].atan2(x[0]));
                 let (u, v) = at(r);
@@ -327,10 +346,10 @@ fn riccati_guess(
     let mut out = Vec::new();
     for shift in [0.0, std::f64::consts::FRAC_PI_2 / m] {
         let mut x = field(shift);
-        for d in ops.model.problem.constrained_dofs() {
+        for d in ops.model.problem().constrained_dofs() {
             x[d] = 0.0;
         }
-        out.push(ops.vector_from(&x)?);
+        out.push(ops.vector_from_local(&x)?);
     }
     Ok(out)
 }
@@ -340,9 +359,10 @@ fn riccati_guess(
 /// to max |u| = 1, pressures by the same factor), with the problem's parameters as attributes;
 /// and the deformed mesh as PNG.
 fn write_mode(
-    model: &FeModel,
     r: &EigenReport,
-    vectors: &[Vec<f64>],
+    x: &WholeState,
+    pair: Option<&WholeState>,
+    sector: Option<usize>,
     dir: &Path,
 ) -> Result<Vec<std::path::PathBuf>, EigenError> {
     use crate::output::fields::Attr;
@@ -353,23 +373,20 @@ fn write_mode(
         .take(40)
         .collect();
     let stem = dir.join(format!("eigen_{name}_{}_{}_m{}", r.sign, r.element, r.m));
-    let x = &vectors[0];
-    let pair = (r.multiplicity >= 2 && vectors.len() >= 2).then(|| &vectors[1]);
-    let mesh = &model.problem.mesh;
-    let fields_of = |x: &[f64]| match p2_fields(model, x) {
+    let fields_of = |x: &WholeState| match p2_fields(x) {
         Some((points, cells, u, q)) => (points, cells, u, q),
         None => {
-            let (u, q) = vertex_fields(model, x);
+            let (u, q) = vertex_fields(x);
             (
-                mesh.points.clone(),
-                mesh.cells.iter().map(|c| c.to_vec()).collect(),
+                x.points.clone(),
+                x.cells.iter().map(|c| c.to_vec()).collect(),
                 u,
                 q,
             )
         }
     };
     let (points, cells, u, q) = fields_of(x);
-    let partner = pair.map(|y| fields_of(y));
+    let partner = pair.map(fields_of);
     let mut fields = vec![
         ("displacement", NodalField::Vector(&u)),
         ("pressure", NodalField::Scalar(&q)),
@@ -415,15 +432,9 @@ fn write_mode(
         r.m,
         crate::output::report::fmt_sig(r.alpha, 7, true)
     );
-    let (uv, _) = vertex_fields(model, x);
+    let (uv, _) = vertex_fields(x);
     files.push(deformed_mesh(
-        &stem,
-        &title,
-        &mesh.points,
-        &mesh.cells,
-        &uv,
-        0.04,
-        model.sector,
+        &stem, &title, &x.points, &x.cells, &uv, 0.04, sector,
     )?);
     Ok(files)
 }

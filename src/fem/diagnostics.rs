@@ -23,30 +23,57 @@ pub struct FaceProfile {
 impl Problem {
     /// u_R at the vertices of face `tag` for state `x`.
     pub fn face_profile(&self, x: &[f64], tag: BoundaryTag) -> Result<FaceProfile, FemError> {
+        let samples = self.face_samples(x, tag)?;
+        FaceProfile::from_samples(
+            samples.into_iter().map(|(_, t, u)| (t, u)).collect(),
+            self.mesh.sector,
+            tag,
+        )
+    }
+
+    /// `(vertex, Theta in [0, 2 pi), u_R)` at each vertex of face `tag` for state `x`, by vertex;
+    /// empty if this mesh (e.g. a piece) has none of the face.
+    pub fn face_samples(
+        &self,
+        x: &[f64],
+        tag: BoundaryTag,
+    ) -> Result<Vec<(usize, f64, f64)>, FemError> {
         if x.len() != self.num_dofs() {
             return Err(FemError::StateLength {
                 got: x.len(),
                 expected: self.num_dofs(),
             });
         }
-        let verts = self.mesh.face_vertices(tag);
-        if verts.is_empty() {
-            return Err(crate::mesh::MeshError::MissingFace(tag.name()).into());
-        }
-        let mut pts: Vec<(f64, f64)> = verts
-            .iter()
-            .map(|&v| {
+        Ok(self
+            .mesh
+            .face_vertices(tag)
+            .into_iter()
+            .map(|v| {
                 let [x1, x2] = self.mesh.points[v];
                 let d = self.dofs.node_dof[self.frames.node_of_vertex[v]];
                 let (sn, cs) = self.frames.angle_of_vertex[v].sin_cos();
                 let (a, b) = (x[d], x[d + 1]);
                 let u = [cs * a - sn * b, sn * a + cs * b];
                 let r = x1.hypot(x2);
-                (x2.atan2(x1).rem_euclid(TAU), (u[0] * x1 + u[1] * x2) / r)
+                (v, x2.atan2(x1).rem_euclid(TAU), (u[0] * x1 + u[1] * x2) / r)
             })
-            .collect();
-        let span = self.mesh.sector.map_or(TAU, |s| s.angle());
-        if self.mesh.sector.is_some() {
+            .collect())
+    }
+}
+
+impl FaceProfile {
+    /// The profile of the samples `(Theta in [0, 2 pi), u_R)` of face `tag` (each vertex once) on
+    /// a mesh of `sector` (None: the ring).
+    pub fn from_samples(
+        mut pts: Vec<(f64, f64)>,
+        sector: Option<crate::mesh::Sector>,
+        tag: BoundaryTag,
+    ) -> Result<Self, FemError> {
+        if pts.is_empty() {
+            return Err(crate::mesh::MeshError::MissingFace(tag.name()).into());
+        }
+        let span = sector.map_or(TAU, |s| s.angle());
+        if sector.is_some() {
             // the end cut sits at angle span; keep it there rather than at 0 after rem_euclid
             for p in pts.iter_mut() {
                 if p.0 > span + 1e-9 {

@@ -37,6 +37,9 @@ pub struct EigenReport {
     pub cells: usize,
     pub dofs: usize,
     pub ranks: usize,
+    /// How the FE problem was distributed: "pieces" (each rank its part of the mesh plus a ghost
+    /// layer) or "whole (why)" (the whole problem on every rank).
+    pub assembly: String,
     /// The FE threshold (signed).
     pub alpha: f64,
     pub m: u32,
@@ -70,6 +73,9 @@ pub struct EigenReport {
     pub cpu_seconds: Option<f64>,
     /// Peak resident memory of the ranks (VmHWM), summed, MiB (null where unavailable).
     pub peak_memory_mib: Option<f64>,
+    /// Each rank's peak resident memory (VmHWM), MiB, in rank order (empty where unavailable).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub peak_memory_mib_per_rank: Vec<f64>,
     /// The plan the FE model came from (`accuracy` given): estimates, measured error, checks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plan: Option<PlanSummary>,
@@ -178,8 +184,8 @@ impl EigenReport {
             self.wrinkling_face
         );
         t += &format!(
-            "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s), {:.2} s\n",
-            self.element, self.mesh, self.cells, self.dofs, self.ranks, self.seconds
+            "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s) ({} problem), {:.2} s\n",
+            self.element, self.mesh, self.cells, self.dofs, self.ranks, self.assembly, self.seconds
         );
         let pair = if self.multiplicity == 2 {
             " (cos/sin pair: a double eigenvalue, one m)".to_string()

@@ -137,6 +137,39 @@ impl Petsc {
         m
     }
 
+    /// Every rank's `values`, concatenated in rank order, on every rank (`all` true) or on rank 0
+    /// only (empty elsewhere). Collective.
+    pub fn gather(&self, values: &[f64], all: bool) -> Vec<f64> {
+        use mpi::datatype::PartitionMut;
+        let comm = &*self.comm;
+        let n = values.len() as mpi::Count;
+        let mut counts = vec![0 as mpi::Count; comm.size() as usize];
+        comm.all_gather_into(&n, &mut counts[..]);
+        let displs: Vec<mpi::Count> = counts
+            .iter()
+            .scan(0, |s, &c| {
+                let d = *s;
+                *s += c;
+                Some(d)
+            })
+            .collect();
+        let total = counts.iter().map(|&c| c as usize).sum();
+        let root = comm.process_at_rank(0);
+        if all || comm.rank() == 0 {
+            let mut out = vec![0.0; total];
+            let mut recv = PartitionMut::new(&mut out[..], &counts[..], &displs[..]);
+            if all {
+                comm.all_gather_varcount_into(values, &mut recv);
+            } else {
+                root.gather_varcount_into_root(values, &mut recv);
+            }
+            out
+        } else {
+            root.gather_varcount_into(values);
+            Vec::new()
+        }
+    }
+
     /// Rank 0's `values` on every rank (the length too). Collective.
     pub fn broadcast(&self, values: &mut Vec<f64>) {
         let root = self.comm.process_at_rank(0);

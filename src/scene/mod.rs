@@ -470,6 +470,10 @@ pub struct FeSpec {
     /// Also evaluate the spectrum at alpha_c (1 -/+ verify), to check the sign change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub verify: Option<f64>,
+    /// Build the whole problem on every rank (the path before pieces, for comparisons) instead
+    /// of each rank's part plus a ghost layer.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub whole: bool,
 }
 
 fn default_mesh_n() -> usize {
@@ -492,6 +496,7 @@ impl Default for FeSpec {
             alpha_rtol: default_fe_rtol(),
             penalty: None,
             verify: None,
+            whole: false,
         }
     }
 }
