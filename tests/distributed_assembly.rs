@@ -152,15 +152,7 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
     asm.mass(0.0, &mut mass).unwrap();
     let owned = asm.owned();
     let residual = r.local_values().unwrap();
-    let rows_of = |m: &restube::petsc::Matrix| -> Vec<Value> {
-        owned
-            .clone()
-            .map(|row| {
-                let (c, v) = m.row(row).unwrap();
-                json!([c, v])
-            })
-            .collect()
-    };
+    let rows_of = |m: &restube::petsc::Matrix| owned_rows(m, owned.clone());
     let (rows, element_rows, mass_rows) = (rows_of(&k), rows_of(&by_element), rows_of(&mass));
     drop((by_element, mass));
 
@@ -200,6 +192,16 @@ fn child_body(petsc: &Petsc, source: Source, kind: ElementKind) -> Value {
         "foreign_refused": foreign_refused,
         "wrong_parts": wrong_parts,
     })
+}
+
+/// The rows `owned` of `m` as JSON `[columns, values]`.
+fn owned_rows(m: &restube::petsc::Matrix, owned: std::ops::Range<usize>) -> Vec<Value> {
+    owned
+        .map(|row| {
+            let (c, v) = m.row(row).unwrap();
+            json!([c, v])
+        })
+        .collect()
 }
 
 /// In a child: run the case on this rank, write its JSON, return true. In the parent: false.
@@ -676,15 +678,7 @@ fn piece_body(petsc: &Petsc, piece: restube::mesh::LocalMesh, kind: ElementKind)
     let owned = asm.owned();
     let keys = dof_keys(asm.problem(), &ids.vertex, &ids.cell);
     let owned_keys: Vec<[usize; 4]> = asm.owned_local().map(|d| keys[d]).collect();
-    let rows_of = |m: &restube::petsc::Matrix| -> Vec<Value> {
-        owned
-            .clone()
-            .map(|row| {
-                let (c, v) = m.row(row).unwrap();
-                json!([c, v])
-            })
-            .collect()
-    };
+    let rows_of = |m: &restube::petsc::Matrix| owned_rows(m, owned.clone());
     let (rows, mass_rows) = (rows_of(&k), rows_of(&mass));
     let residual = r.local_values().unwrap();
     let global = asm.num_global_dofs();
@@ -917,3 +911,124 @@ fn a_periodic_sector_piece_is_a_clear_error() {
     )
     .unwrap();
 }
+
+/// Issue 12 item 2: `eigen::Operators` (K at alpha and M, from the model's assembler) on pieces
+/// equal those of the whole problem on every rank and on one rank, to 1e-12, matched through
+/// the dofs' global keys. Each child reports both paths' owned rows.
+fn operators_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
+    use restube::eigen::{FeModel, Operators};
+    let tube = Tube::with_ratio(2.0).unwrap();
+    let fe = restube::scene::FeSpec {
+        element,
+        mesh_n: 4,
+        ..Default::default()
+    };
+    let mut out = serde_json::Map::new();
+    for whole in [false, true] {
+        let model = FeModel::new(
+            petsc,
+            &Potential::Parabolic,
+            &tube,
+            restube::stability::Sign::Tensile,
+            restube::stability::Face::Inner,
+            &fe,
+            2.0,
+            whole,
+        )
+        .unwrap();
+        let p = model.problem();
+        let vertex: Vec<usize> = (0..p.mesh.num_vertices()).map(|v| model.vertex_id(v)).collect();
+        let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
+        let keys = dof_keys(p, &vertex, &cell);
+        let owned_keys: Vec<[usize; 4]> = model.asm.owned_local().map(|d| keys[d]).collect();
+        let (owned, assembly) = (model.asm.owned(), model.assembly.clone());
+        let ops = Operators::new(petsc, model).unwrap();
+        let rows_of = |m: &restube::petsc::Matrix| owned_rows(m, owned.clone());
+        let key = if whole { "whole" } else { "pieces" };
+        out.insert(
+            key.into(),
+            json!({
+                "assembly": assembly,
+                "keys": owned_keys,
+                "k": rows_of(&ops.k),
+                "m": rows_of(&ops.m),
+            }),
+        );
+    }
+    Value::Object(out)
+}
+
+/// Each path's K and M of all ranks as maps (row key, column key) -> value.
+type KeyedMatrix = std::collections::HashMap<([usize; 4], [usize; 4]), f64>;
+
+fn keyed(ranks: &[Value], path: &str, matrix: &str) -> KeyedMatrix {
+    let keys: Vec<[usize; 4]> = ranks
+        .iter()
+        .flat_map(|r| serde_json::from_value::<Vec<[usize; 4]>>(r[path]["keys"].clone()).unwrap())
+        .collect();
+    let mut out = KeyedMatrix::new();
+    let mut row = 0;
+    for r in ranks {
+        for entry in r[path][matrix].as_array().unwrap() {
+            let cols: Vec<usize> = serde_json::from_value(entry[0].clone()).unwrap();
+            let vals: Vec<f64> = serde_json::from_value(entry[1].clone()).unwrap();
+            for (c, v) in cols.into_iter().zip(vals) {
+                out.insert((keys[row], keys[c]), v);
+            }
+            row += 1;
+        }
+    }
+    out
+}
+
+fn assert_keyed_equal(what: &str, a: &KeyedMatrix, b: &KeyedMatrix) {
+    let scale = a.values().fold(0.0f64, |s, v| s.max(v.abs()));
+    assert!(scale > 0.0, "{what}: an empty matrix");
+    let mut worst = 0.0f64;
+    for (k, &v) in a.iter() {
+        worst = worst.max((v - b.get(k).copied().unwrap_or(0.0)).abs());
+    }
+    for (k, &v) in b.iter() {
+        worst = worst.max((v - a.get(k).copied().unwrap_or(0.0)).abs());
+    }
+    assert!(
+        worst <= 1e-12 * scale,
+        "{what}: max difference {worst:e} (scale {scale:e})"
+    );
+}
+
+macro_rules! operators_case {
+    ($name:ident, $element:expr) => {
+        #[test]
+        fn $name() {
+            let test = stringify!($name);
+            if std::env::var_os(CHILD).is_some_and(|t| t == test) {
+                let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
+                let result = operators_body(&petsc, $element);
+                let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
+                std::fs::write(dir.join(petsc.rank().to_string()), result.to_string())
+                    .expect("result written");
+                return;
+            }
+            let (one, two) = (run_children(test, 1), run_children(test, 2));
+            assert_eq!(two[0]["pieces"]["assembly"], "pieces");
+            assert_eq!(two[0]["whole"]["assembly"], "whole (asked for)");
+            for matrix in ["k", "m"] {
+                let pieces = keyed(&two, "pieces", matrix);
+                let what = |other: &str| format!("{matrix}: pieces on 2 ranks vs {other}");
+                assert_keyed_equal(&what("whole on 2"), &pieces, &keyed(&two, "whole", matrix));
+                assert_keyed_equal(&what("whole on 1"), &pieces, &keyed(&one, "whole", matrix));
+                assert_keyed_equal(&what("pieces on 1"), &pieces, &keyed(&one, "pieces", matrix));
+            }
+        }
+    };
+}
+
+operators_case!(
+    eigen_operators_mini_on_pieces_equal_the_whole_problem,
+    restube::scene::Element::Mini
+);
+operators_case!(
+    eigen_operators_taylor_hood_on_pieces_equal_the_whole_problem,
+    restube::scene::Element::TaylorHood
+);

@@ -763,3 +763,51 @@ fn thick_wall_ratio_6_converges() {
         3,
     );
 }
+
+const PARABOLIC_TENSILE: [&str; 4] = ["--potential", "parabolic", "--sign", "tensile"];
+
+/// Issue 12 item 2: the eigen driver on pieces (each rank its part of the mesh plus a ghost
+/// layer) finds the threshold of the whole problem on every rank (`--whole-problem`, the earlier
+/// path) and of one rank, to the search tolerance, for Mini and Taylor–Hood; the report says
+/// which path ran. The matrices themselves are compared to 1e-12 in
+/// `tests/distributed_assembly.rs` (`eigen_operators_*`).
+#[test]
+fn pieces_and_whole_problem_give_the_same_threshold() {
+    for element in ["mini", "taylor-hood"] {
+        let args = [
+            &PARABOLIC_TENSILE[..],
+            &["--element", element, "--mesh-n", "8", "--alpha-rtol", "1e-10"],
+        ]
+        .concat();
+        let whole = [&args[..], &["--whole-problem"]].concat();
+        let (one, two, two_whole) = (eigen(1, &args), eigen(2, &args), eigen(2, &whole));
+        assert_eq!(two["assembly"], "pieces", "{two}");
+        assert_eq!(two_whole["assembly"], "whole (asked for)", "{two_whole}");
+        for r in [&one, &two_whole] {
+            assert_eq!((&r["dofs"], &r["cells"]), (&two["dofs"], &two["cells"]));
+            assert_eq!((&r["m"], &r["multiplicity"]), (&two["m"], &two["multiplicity"]));
+            let (x, y) = (num(r, "alpha"), num(&two, "alpha"));
+            assert!(
+                ((x - y) / x).abs() < 1e-8,
+                "{element}: pieces on 2 ranks {y} vs {x} ({} on {} ranks)",
+                r["assembly"],
+                r["ranks"]
+            );
+        }
+    }
+}
+
+/// A periodic sector cannot be cut into pieces on several ranks: the whole problem runs, and
+/// the report says so.
+#[test]
+fn a_periodic_sector_on_two_ranks_runs_the_whole_problem() {
+    let args = [&PARABOLIC_TENSILE[..], &["--sector", "8", "--mesh-n", "8"]].concat();
+    let (one, two) = (eigen(1, &args), eigen(2, &args));
+    assert_eq!(one["assembly"], "pieces", "{one}");
+    assert_eq!(
+        two["assembly"], "whole (a periodic sector is not split into pieces)",
+        "{two}"
+    );
+    let (x, y) = (num(&one, "alpha"), num(&two, "alpha"));
+    assert!(((x - y) / x).abs() < 1e-6, "1 rank {x} vs 2 ranks {y}");
+}
