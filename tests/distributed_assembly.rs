@@ -937,7 +937,9 @@ fn operators_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
         )
         .unwrap();
         let p = model.problem();
-        let vertex: Vec<usize> = (0..p.mesh.num_vertices()).map(|v| model.vertex_id(v)).collect();
+        let vertex: Vec<usize> = (0..p.mesh.num_vertices())
+            .map(|v| model.vertex_id(v))
+            .collect();
         let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
         let keys = dof_keys(p, &vertex, &cell);
         let owned_keys: Vec<[usize; 4]> = model.asm.owned_local().map(|d| keys[d]).collect();
@@ -1018,7 +1020,11 @@ macro_rules! operators_case {
                 let what = |other: &str| format!("{matrix}: pieces on 2 ranks vs {other}");
                 assert_keyed_equal(&what("whole on 2"), &pieces, &keyed(&two, "whole", matrix));
                 assert_keyed_equal(&what("whole on 1"), &pieces, &keyed(&one, "whole", matrix));
-                assert_keyed_equal(&what("pieces on 1"), &pieces, &keyed(&one, "pieces", matrix));
+                assert_keyed_equal(
+                    &what("pieces on 1"),
+                    &pieces,
+                    &keyed(&one, "pieces", matrix),
+                );
             }
         }
     };

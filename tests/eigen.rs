@@ -776,7 +776,14 @@ fn pieces_and_whole_problem_give_the_same_threshold() {
     for element in ["mini", "taylor-hood"] {
         let args = [
             &PARABOLIC_TENSILE[..],
-            &["--element", element, "--mesh-n", "8", "--alpha-rtol", "1e-10"],
+            &[
+                "--element",
+                element,
+                "--mesh-n",
+                "8",
+                "--alpha-rtol",
+                "1e-10",
+            ],
         ]
         .concat();
         let whole = [&args[..], &["--whole-problem"]].concat();
@@ -785,7 +792,10 @@ fn pieces_and_whole_problem_give_the_same_threshold() {
         assert_eq!(two_whole["assembly"], "whole (asked for)", "{two_whole}");
         for r in [&one, &two_whole] {
             assert_eq!((&r["dofs"], &r["cells"]), (&two["dofs"], &two["cells"]));
-            assert_eq!((&r["m"], &r["multiplicity"]), (&two["m"], &two["multiplicity"]));
+            assert_eq!(
+                (&r["m"], &r["multiplicity"]),
+                (&two["m"], &two["multiplicity"])
+            );
             let (x, y) = (num(r, "alpha"), num(&two, "alpha"));
             assert!(
                 ((x - y) / x).abs() < 1e-8,

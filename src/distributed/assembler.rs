@@ -48,6 +48,9 @@ pub struct Assembler {
     pub(super) local: CsrMatrix,
     /// The number of nonzeros of the whole pattern (checked against a matrix handed in).
     pub(super) pattern_nnz: u64,
+    /// The local sums were dropped ([`Assembler::drop_local_sums`]): matrices are assembled
+    /// element by element.
+    pub(super) lean: bool,
 }
 
 impl Assembler {
@@ -120,6 +123,7 @@ impl Assembler {
             off_values: Vec::new(),
             local,
             pattern_nnz,
+            lean: false,
         })
     }
 
@@ -283,9 +287,27 @@ impl Assembler {
         Ok(v)
     }
 
+    /// Drops the local sums (the pattern's owned and ghost rows and their values, 16 B per
+    /// stored entry, as much again as PETSc's own matrix): later tangents and masses are added
+    /// element by element by `MatSetValues` into the matrices made before (2.3x slower at 1e5 Mini
+    /// cells, module docs), and [`Assembler::matrix`] refuses. For a driver that holds its
+    /// matrices and assembles them a few times against many solves (`eigen`).
+    pub fn drop_local_sums(&mut self) {
+        self.local = CsrMatrix::zeros(CsrPattern {
+            row_ptr: vec![0],
+            col: Vec::new(),
+        });
+        self.lean = true;
+    }
+
     /// The tangent's matrix, preallocated exactly for the problem's pattern and assembled once
     /// with zeros in it (so its storage order is the pattern's). Collective.
     pub fn matrix(&self) -> Result<Matrix, DistributedError> {
+        if self.lean {
+            return Err(DistributedError::Layout(
+                "the local sums were dropped: make the matrices before".into(),
+            ));
+        }
         let n = self.owned.len();
         let mut k = Matrix::new(
             &self.petsc,
@@ -349,13 +371,40 @@ impl Assembler {
     pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
         self.check_layout(x)?;
         self.check_matrix(k)?;
+        if self.lean {
+            let (problem, part) = (&self.problem, self.part);
+            let numbering = &self.numbering;
+            k.zero_entries()?;
+            let summed = at_state(problem, part, &mut self.scatter, x, |state| {
+                let mut target = GlobalBlocks::new(k, numbering);
+                Ok(problem.tangent(state, Some(part), &mut target)?)
+            });
+            return self.finish_blocks(summed, k);
+        }
         let summed = self.sum_tangent(x);
         self.hand_over(summed, k)
+    }
+
+    /// Ends an element-by-element assembly: final assembly (collective, also after a local
+    /// failure), an error on any rank an error on every rank.
+    fn finish_blocks(
+        &self,
+        summed: Result<(), DistributedError>,
+        k: &mut Matrix,
+    ) -> Result<(), DistributedError> {
+        let finished = k.assemble();
+        self.agree(summed)?;
+        Ok(finished?)
     }
 
     /// The part's tangent contributions at `x` summed into `self.local` (owned and ghost rows).
     /// Collective (the ghost gather).
     pub(super) fn sum_tangent(&mut self, x: &Vector) -> Result<(), DistributedError> {
+        if self.lean {
+            return Err(DistributedError::Layout(
+                "the local sums were dropped (Assembler::drop_local_sums)".into(),
+            ));
+        }
         let (problem, part) = (&self.problem, self.part);
         let local = &mut self.local;
         local.values.fill(0.0);
@@ -368,6 +417,15 @@ impl Assembler {
     /// modes infinite in `K v = lambda M v`), into a matrix from [`Assembler::matrix`]. Collective.
     pub fn mass(&mut self, diagonal: f64, m: &mut Matrix) -> Result<(), DistributedError> {
         self.check_matrix(m)?;
+        if self.lean {
+            m.zero_entries()?;
+            let mut target = GlobalBlocks::new(m, &self.numbering);
+            let summed = self
+                .problem
+                .mass(Some(self.part), diagonal, &mut target)
+                .map_err(DistributedError::from);
+            return self.finish_blocks(summed, m);
+        }
         self.local.values.fill(0.0);
         let summed = self
             .problem
@@ -486,6 +544,41 @@ pub(super) fn at_state(
             ghost_values: &ghost_values,
         })
     })?
+}
+
+/// fem's matrix target on a PETSc matrix through the global numbers of a piece's dofs (the
+/// problem's own for a whole problem): element blocks by `MatSetValues(ADD_VALUES)`, other ranks'
+/// rows through the stash, errors kept until `Matrix::assemble`.
+struct GlobalBlocks<'a> {
+    k: &'a mut Matrix,
+    numbering: &'a Option<Numbering>,
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+}
+
+impl<'a> GlobalBlocks<'a> {
+    fn new(k: &'a mut Matrix, numbering: &'a Option<Numbering>) -> Self {
+        GlobalBlocks {
+            k,
+            numbering,
+            rows: Vec::new(),
+            cols: Vec::new(),
+        }
+    }
+}
+
+impl crate::fem::MatrixTarget for GlobalBlocks<'_> {
+    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
+        let Some(n) = self.numbering else {
+            return self.k.add_block(rows, cols, values);
+        };
+        let global = |d: &usize| n.global_of_local[*d];
+        self.rows.clear();
+        self.rows.extend(rows.iter().map(global));
+        self.cols.clear();
+        self.cols.extend(cols.iter().map(global));
+        self.k.add_block(&self.rows, &self.cols, values);
+    }
 }
 
 /// The rows `owned` and `ghosts` of `pattern`, other rows empty (the global row numbering kept).

@@ -96,6 +96,9 @@ pub fn identify_of(
     })
 }
 
+/// Nodes, cells (node lists), Cartesian displacement and pressure at each node.
+pub type NodalState = (Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>);
+
 /// A state on the whole mesh, unscaled: the vertices and cells (in global order), the Cartesian
 /// displacement and the pressure at each vertex, and for Taylor–Hood the mesh's edges (sorted
 /// vertex pairs, in order) with the displacement at their midpoints (empty for Mini).
@@ -162,7 +165,10 @@ impl Records {
         for (c, t) in mesh.cells.iter().enumerate().filter(|&(c, _)| own(c)) {
             out.cells.push(cell_id(c) as f64);
             out.cells.extend(t.iter().map(|&v| vertex_id(v) as f64));
-            for &v in t.iter().filter(|&&v| !std::mem::replace(&mut seen[v], true)) {
+            for &v in t
+                .iter()
+                .filter(|&&v| !std::mem::replace(&mut seen[v], true))
+            {
                 let [x1, x2] = mesh.points[v];
                 out.vertices
                     .extend([vertex_id(v) as f64, x1, x2, u[v][0], u[v][1], q[v]]);
@@ -200,7 +206,7 @@ impl Records {
             .chunks_exact(4)
             .map(|w| ([index(w[0]), index(w[1])], [w[2], w[3]]))
             .collect();
-        edges.sort_by(|a, b| a.0.cmp(&b.0));
+        edges.sort_by_key(|e| e.0);
         edges.dedup_by(|a, b| a.0 == b.0);
         WholeState {
             points: vertices.iter().map(|w| [w[1], w[2]]).collect(),
@@ -229,9 +235,7 @@ pub fn vertex_fields(s: &WholeState) -> (Vec<[f64; 2]>, Vec<f64>) {
 /// vertices, then its mid-edge nodes of edges (0,1), (1,2), (2,0). Displacements are Cartesian
 /// and scaled so that the largest is 1 (pressures by the same factor; the P1 pressure is
 /// interpolated linearly at the mid-edges). None for other elements (no edges).
-pub fn p2_fields(
-    s: &WholeState,
-) -> Option<(Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<[f64; 2]>, Vec<f64>)> {
+pub fn p2_fields(s: &WholeState) -> Option<NodalState> {
     if s.edges.is_empty() {
         return None;
     }

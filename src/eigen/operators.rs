@@ -7,13 +7,14 @@
 //! M = sum_T M_T                         (displacement mass, zero pressure block, 0 on clamped rows)
 //! ```
 //! so the clamped dofs give infinite eigenvalues far from a target near 0. Both come from the
-//! model's [`crate::distributed::Assembler`] (exact preallocation, owned rows copied, ghost rows
-//! through PETSc's stash), on pieces or on the whole problem alike. M does not depend on alpha
-//! and is assembled once.
+//! model's [`crate::distributed::Assembler`] (exact preallocation), on pieces or on the whole
+//! problem alike: once K's matrix is made the assembler's local sums are dropped, M shares K's
+//! nonzero pattern, and both are assembled element by element into PETSc (other ranks' rows
+//! through the stash) — K's assembly is a small part of an evaluation, the sums' memory (16 B per
+//! stored entry) is not.
 
 use super::{EigenError, FeModel};
-use crate::petsc::{Petsc, Vector};
-use crate::petsc::Matrix;
+use crate::petsc::{Matrix, Petsc, Vector};
 
 /// The model with its distributed K and M.
 pub struct Operators {
@@ -37,7 +38,11 @@ impl Operators {
             )));
         }
         let mut k = model.asm.matrix()?;
-        let mut m = model.asm.matrix()?;
+        // K is reassembled a few times per search against many solves: element blocks straight
+        // into PETSc, without the assembler's copy of the pattern and its sums beside K; M
+        // shares K's pattern (its values only).
+        model.asm.drop_local_sums();
+        let mut m = k.duplicate_pattern()?;
         model.asm.mass(0.0, &mut m)?;
         m.set_symmetric(true)?;
         k.set_symmetric(true)?;

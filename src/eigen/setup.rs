@@ -2,6 +2,11 @@
 //! graded toward the wrinkling face or a periodic sector, or a Gmsh file), the element, the
 //! residually stressed material at amplitude alpha, and the clamped face (the one that does not
 //! wrinkle, as in the Riccati `Faces::Clamped` reference), partitioned into one part per rank.
+//! Each rank holds its part plus one ghost layer (a [`LocalMesh`] generated directly, or sent by
+//! rank 0 from a mesh file) in a [`distributed::Assembler`](Assembler) with the global
+//! numbering; where pieces cannot serve (a periodic sector on several ranks, or a caller that
+//! needs the whole problem, as continuation's bordered system does) every rank builds the whole
+//! problem, as before. Counts of the whole mesh are summed over the ranks' own cells and dofs.
 
 use super::EigenError;
 use crate::distributed::{pieces, Assembler};
@@ -75,6 +80,7 @@ impl FeModel {
     /// part plus a ghost layer, or rank 0 reads a mesh file and sends the parts) unless `whole`,
     /// `fe.whole` or a periodic sector on several ranks asks for the whole problem on every
     /// rank. Collective.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         petsc: &Petsc,
         potential: &Potential,
@@ -316,7 +322,11 @@ impl FeModel {
         Ok(())
     }
 
-    fn annulus(tube: &Tube, free_face: BoundaryTag, fe: &FeSpec) -> Result<AnnulusMesh, EigenError> {
+    fn annulus(
+        tube: &Tube,
+        free_face: BoundaryTag,
+        fe: &FeSpec,
+    ) -> Result<AnnulusMesh, EigenError> {
         let mut spec = AnnulusMesh::new(tube, fe.mesh_n);
         if let Some(n) = fe.ntheta {
             spec = spec.ntheta(n);

@@ -68,6 +68,21 @@ impl Matrix {
         Ok(m)
     }
 
+    /// A zero matrix of the same layout and nonzero pattern, which it shares (`MatDuplicate`,
+    /// `MAT_SHARE_NONZERO_PATTERN`: only the values are new, 8 B per stored entry). Collective.
+    pub fn duplicate_pattern(&self) -> Result<Matrix> {
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: live, assembled Mat; `raw` receives a new Mat owned by the result.
+        check(unsafe { ffi::MatDuplicate(self.raw, ffi::MAT_SHARE_NONZERO_PATTERN, &mut raw) })?;
+        Ok(Matrix {
+            raw,
+            petsc: self.petsc.clone(),
+            borrowed: false,
+            pending: None,
+            scratch: Vec::new(),
+        })
+    }
+
     /// Like [`Matrix::new`], with the counts taken from a sparsity pattern: `pattern[i]` lists the
     /// global columns of this rank's `i`-th row (duplicates allowed). Collective.
     pub fn from_pattern<R: AsRef<[Int]>>(
