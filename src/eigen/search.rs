@@ -441,13 +441,16 @@ fn rayleigh_at(
     alpha: f64,
     x: &Vector,
 ) -> Result<f64, EigenError> {
-    let all = x.to_vec_all()?;
+    // In this rank's problem's numbering (its piece's, or the whole problem's).
+    let x_local = ops.model.local_state(&x.to_vec_all()?);
     ops.model.set_alpha(alpha);
-    let mut form = QuadraticForm { x: &all, sum: 0.0 };
-    let state = ZeroState(ops.model.problem.num_dofs());
-    ops.model
-        .problem
-        .tangent(&state, Some(petsc.rank() as usize), &mut form)?;
+    let mut form = QuadraticForm {
+        x: &x_local,
+        sum: 0.0,
+    };
+    let problem = ops.model.problem();
+    let state = ZeroState(problem.num_dofs());
+    problem.tangent(&state, Some(ops.model.asm.part()), &mut form)?;
     let xkx = petsc.sum(form.sum);
     let mut mx = x.duplicate()?;
     ops.m.mult(x, &mut mx)?;
