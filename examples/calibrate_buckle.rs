@@ -25,7 +25,7 @@
 //! (error against time for each element, the README's table).
 
 use restube::model::{Potential, Tube};
-use restube::plan::data::{fit_power_law, BuckleData, Convergence};
+use restube::plan::data::{fit_power_law, runs_note, BuckleData, Convergence};
 use restube::plan::fe::{estimate, ModeProfile};
 use restube::scene::{Element, FeSpec};
 use restube::stability::{critical_amplitude, Faces, Sign, StabilityProblem, ThresholdSettings};
@@ -444,15 +444,7 @@ fn main() {
         let text = std::fs::read_to_string(RUNS).expect("data/buckle_runs.csv (run `measure` first)");
         text.lines().filter_map(Run::parse).collect()
     };
-    let note = std::fs::read_to_string(RUNS)
-        .map(|t| {
-            t.lines()
-                .filter(|l| l.starts_with("# "))
-                .map(|l| l.trim_start_matches("# "))
-                .collect::<Vec<_>>()
-                .join("; ")
-        })
-        .unwrap_or_default();
+    let note = runs_note(RUNS);
     let mut conv = Convergence::committed().expect("data/convergence.toml").clone();
     let (data, table) = fit(&runs, &conv, &note);
     eprintln!("{data:#?}");

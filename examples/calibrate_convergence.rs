@@ -23,7 +23,7 @@
 //! closed form ([`restube::plan::fe`]); costs by relative least squares for each exponent on a grid.
 
 use restube::model::{Potential, Tube};
-use restube::plan::data::{fit_power_law, Convergence, CostData, ElementData, RiccatiData};
+use restube::plan::data::{fit_power_law, runs_note, Convergence, CostData, ElementData, RiccatiData};
 use restube::plan::fe::{MeshShape, ModeProfile};
 use restube::scene::{Element, FeSpec};
 use restube::stability::{critical_amplitude, Faces, Sign, StabilityProblem, ThresholdSettings};
@@ -789,15 +789,7 @@ fn main() {
             std::fs::read_to_string(RUNS).expect("data/convergence_runs.csv (run `measure` first)");
         text.lines().filter_map(Run::parse).collect()
     };
-    let note = std::fs::read_to_string(RUNS)
-        .map(|t| {
-            t.lines()
-                .filter(|l| l.starts_with("# "))
-                .map(|l| l.trim_start_matches("# "))
-                .collect::<Vec<_>>()
-                .join("; ")
-        })
-        .unwrap_or_default();
+    let note = runs_note(RUNS);
     let conv = fit(&runs, &format!("fitted by examples/calibrate_convergence.rs to data/convergence_runs.csv ({} runs; {note})", runs.len()));
     let text = format!(
         "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv: do not edit by hand.\n{}",

@@ -1,8 +1,19 @@
-//! The extremes grid: every potential, sign and face condition, walls from Ro/Ri = 1.001 to 50,
-//! m from 2 to 40, each threshold by the Riccati method and checked by the compound-matrix
-//! method, with the time of each solve (`cargo run --release --example extremes_grid [ACCURACY]`).
+//! The extremes grid: every potential, sign and face condition, m from 2 to 40, each threshold by
+//! one method and checked by the compound-matrix method, with the time of each solve:
+//!
+//! ```text
+//! cargo run --release --example extremes_grid [riccati|collocation] [ACCURACY]
+//! ```
+//!
+//! - `riccati` (default): walls from Ro/Ri = 1.05 to 20 (50 for parabolic and logarithmic), the
+//!   default method against the compound one;
+//! - `collocation`: the thick-wall grid of issue 10, Ro/Ri = 10, 20 (and 50), the multidomain
+//!   Chebyshev collocation against the compound method (the cases it declines, too stiff for its
+//!   subdomain budget, are listed).
+//!
 //! Prints one line per (case, m) and a summary: the worst relative disagreement, the slowest
-//! solves, and every case where the methods disagree on whether a threshold exists.
+//! solves, the declined cases, and every case where the methods disagree on whether a threshold
+//! exists.
 use restube::model::{Potential, Tube};
 use restube::stability::{
     critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdSettings,
@@ -10,17 +21,26 @@ use restube::stability::{
 use std::time::Instant;
 
 fn main() {
-    let accuracy: f64 = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(1e-10);
+    let args: Vec<String> = std::env::args().collect();
+    let method = match args.get(1).map(String::as_str) {
+        None | Some("riccati") => Method::Riccati,
+        Some("collocation") => Method::Collocation,
+        Some(other) => {
+            eprintln!("extremes_grid: the method is riccati or collocation, not {other:?}");
+            std::process::exit(2);
+        }
+    };
+    let accuracy: f64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1e-10);
     let ms = [2u32, 3, 4, 5, 6, 8, 12, 20, 40];
     let mut worst = (0.0f64, String::new());
     let mut slowest = (0.0f64, String::new());
+    let mut declined = Vec::new();
     let mut problems = Vec::new();
     for pot in Potential::builtins() {
-        let ratios: &[f64] = match pot {
-            Potential::Exponential => &[1.05, 2.0, 5.0, 10.0, 20.0],
+        let ratios: &[f64] = match (method, &pot) {
+            (Method::Collocation, Potential::Exponential) => &[10.0, 20.0],
+            (Method::Collocation, _) => &[10.0, 20.0, 50.0],
+            (_, Potential::Exponential) => &[1.05, 2.0, 5.0, 10.0, 20.0],
             _ => &[1.05, 2.0, 5.0, 10.0, 20.0, 50.0],
         };
         for sign in Sign::both() {
@@ -35,10 +55,24 @@ fn main() {
                             m,
                         )
                         .unwrap();
-                        let s = ThresholdSettings::for_accuracy(accuracy);
+                        let name = format!(
+                            "{} {} {} Ro/Ri={ratio} m={m}",
+                            pot.name(),
+                            sign.name(),
+                            faces.name()
+                        );
+                        let s = ThresholdSettings {
+                            method,
+                            ..ThresholdSettings::for_scene_bound(None, accuracy)
+                        };
                         let t0 = Instant::now();
                         let r = critical_amplitude(&p, &s);
                         let tr = t0.elapsed().as_secs_f64();
+                        if method == Method::Collocation && r.is_err() {
+                            declined.push(name.clone());
+                            println!("{name}: collocation declined ({:.1} ms)", tr * 1e3);
+                            continue;
+                        }
                         let t0 = Instant::now();
                         let c = critical_amplitude(
                             &p,
@@ -48,12 +82,6 @@ fn main() {
                             },
                         );
                         let tc = t0.elapsed().as_secs_f64();
-                        let name = format!(
-                            "{} {} {} Ro/Ri={ratio} m={m}",
-                            pot.name(),
-                            sign.name(),
-                            faces.name()
-                        );
                         let line = match (&r, &c) {
                             (Ok(Some(a)), Ok(Some(b))) => {
                                 let d = ((a - b) / a).abs();
@@ -72,7 +100,7 @@ fn main() {
                             slowest = (tr, name.clone());
                         }
                         println!(
-                            "{name}: {line}  riccati {:.1} ms, compound {:.1} ms",
+                            "{name}: {line}  {method:?} {:.1} ms, compound {:.1} ms",
                             tr * 1e3,
                             tc * 1e3
                         );
@@ -83,10 +111,13 @@ fn main() {
     }
     println!("worst disagreement {:.2e} at {}", worst.0, worst.1);
     println!(
-        "slowest Riccati solve {:.1} ms at {}",
+        "slowest {method:?} solve {:.1} ms at {}",
         slowest.0 * 1e3,
         slowest.1
     );
+    for d in &declined {
+        println!("DECLINED: {d}");
+    }
     for p in &problems {
         println!("DISAGREE: {p}");
     }

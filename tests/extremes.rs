@@ -312,7 +312,7 @@ fn collocation_agrees_with_compound_on_the_thick_wall_grid() {
     // 50, both signs and face conditions, m = 2, 5, 20, 40 in rotation (every m at every ratio
     // over the sign/face cases); exponential at Ro/Ri = 10 and 20 where the collocation's
     // subdomain budget suffices (compressive; tensile from m = 8: the low tensile modes are
-    // stiffer and left to examples/collocation_grid.rs). Agreement to 1e-8 on alpha_c, and on
+    // stiffer and left to `examples/extremes_grid.rs collocation`). Agreement to 1e-8 on alpha_c, and on
     // "none below alpha_max" with the bound put halfway below the compound threshold.
     let s = auto();
     let ms = [2u32, 5, 20, 40];

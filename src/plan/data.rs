@@ -122,6 +122,19 @@ pub struct BuckleData {
     pub calibrated_on: Vec<String>,
 }
 
+/// The `# ` header lines of a calibration's runs file (when and at what load they were made),
+/// joined by "; " for the `calibrated_on` notes; empty if the file cannot be read.
+pub fn runs_note(path: &str) -> String {
+    std::fs::read_to_string(path)
+        .map(|t| {
+            t.lines()
+                .filter_map(|l| l.strip_prefix("# "))
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
+        .unwrap_or_default()
+}
+
 /// `a + b x^c` minimising the relative squared error over `xy`, c on the grid `cs` (a, b >= 0);
 /// with the worst ratio of fit to data (>= 1). The calibrations' cost laws.
 pub fn fit_power_law(xy: &[(f64, f64)], cs: &[f64]) -> ([f64; 3], f64) {
