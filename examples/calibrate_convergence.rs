@@ -792,7 +792,7 @@ fn main() {
     let note = runs_note(RUNS);
     let conv = fit(&runs, &format!("fitted by examples/calibrate_convergence.rs to data/convergence_runs.csv ({} runs; {note})", runs.len()));
     let text = format!(
-        "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv: do not edit by hand.\n{}",
+        "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv ([buckle]: scripts/calibrate-buckle\n# from data/buckle_runs.csv): do not edit by hand.\n{}",
         toml::to_string(&conv).expect("serialise")
     );
     std::fs::write(OUT, text).expect("write data/convergence.toml");
