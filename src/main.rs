@@ -310,8 +310,9 @@ struct BuckleArgs {
     /// The linear solver of Newton in alpha: direct (MUMPS LDL^T) or iterative (MINRES with a
     /// block preconditioner, Taylor–Hood recommended; the options it sets: -ksp_type minres
     /// -ksp_rtol 1e-8 -pc_type fieldsplit -pc_fieldsplit_type additive
-    /// -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type hypre -fieldsplit_p_ksp_type preonly
-    /// -fieldsplit_p_pc_type jacobi, each overridable after --). The arclength corrector and
+    /// -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type gamg (with the rigid-body modes as its
+    /// near-null space) -fieldsplit_p_ksp_type preonly -fieldsplit_p_pc_type jacobi, each
+    /// overridable after --). The arclength corrector and
     /// the stability counts stay MUMPS [default: direct].
     #[arg(long, value_enum)]
     solver: Option<SolverArg>,

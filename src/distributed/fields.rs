@@ -28,14 +28,57 @@ impl Assembler {
             .partition(|&g| !is_pressure[g - self.owned_global.start])
     }
 
+    /// The reference coordinates of this rank's owned displacement dofs, (x, y) for each (ux, uy)
+    /// pair in the order of [`Assembler::field_dofs`]: the vertex of a node, the midpoint of an
+    /// edge (Taylor–Hood), the centroid of a bubble (Mini). For the displacement block's
+    /// rigid-body modes (the AMG's near-null space); they are in Cartesian components, also for
+    /// the few nodes of a sector cut whose frame is rotated (there they are only approximate).
+    pub fn displacement_coordinates(&self) -> Vec<f64> {
+        let problem = &self.problem;
+        let (points, dofs) = (&problem.mesh.points, &problem.dofs);
+        let (nl, ns) = (dofs.kind.local_dofs(), dofs.kind.slots());
+        let mut at = vec![[f64::NAN; 2]; self.owned.len()];
+        for (c, t) in problem.mesh.cells.iter().enumerate() {
+            let p = |v: usize| points[t[v]];
+            for s in 0..ns {
+                let d = dofs.cell_dofs[nl * c + 2 * s];
+                if !self.owned.contains(&d) {
+                    continue;
+                }
+                let x = match s {
+                    0..=2 => p(s),
+                    // Mini's bubble: the centroid.
+                    3 if ns == 4 => {
+                        let (a, b, e) = (p(0), p(1), p(2));
+                        [(a[0] + b[0] + e[0]) / 3.0, (a[1] + b[1] + e[1]) / 3.0]
+                    }
+                    // Taylor–Hood's edge i, opposite vertex i.
+                    _ => {
+                        let (a, b) = (p((s - 2) % 3), p((s - 1) % 3));
+                        [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0]
+                    }
+                };
+                at[d - self.owned.start] = x;
+                at[d + 1 - self.owned.start] = x;
+            }
+        }
+        let (u, _) = self.field_dofs();
+        u.iter()
+            .step_by(2)
+            .flat_map(|&g| at[g - self.owned_global.start])
+            .collect()
+    }
+
     /// The fields, and a matrix of the tangent's layout for [`Assembler::block_preconditioner`]
     /// (one more matrix of the tangent's size). Collective.
     pub fn block_fields(&self) -> Result<BlockPreconditioner, DistributedError> {
         let (u, p) = self.field_dofs();
         let mut matrix = self.matrix()?;
         matrix.set_symmetric(true)?;
+        let displacement = IndexSet::new(&self.petsc, &u, 2)?;
+        displacement.set_rigid_body_modes(&self.petsc, &self.displacement_coordinates())?;
         Ok(BlockPreconditioner {
-            displacement: IndexSet::new(&self.petsc, &u, 2)?,
+            displacement,
             pressure: IndexSet::new(&self.petsc, &p, 1)?,
             matrix,
         })

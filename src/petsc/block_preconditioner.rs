@@ -4,8 +4,9 @@
 //! restube's iterative path ([`BlockPreconditioner::configure`], before PETSc's options, so every
 //! `-ksp_*`/`-pc_*`/`-fieldsplit_*` option overrides it) is [`ITERATIVE_OPTIONS`]: MINRES on
 //! `K` preconditioned by the block-diagonal `P = diag(P_u, P_p)` (additive fieldsplit, `P` given
-//! as the preconditioning matrix): one AMG V-cycle (hypre BoomerAMG) on `P_u` (the tangent's displacement block
-//! augmented by a grad-div term) and one Jacobi sweep on `P_p` (the pressure mass matrix / mu, the classical
+//! as the preconditioning matrix): one AMG V-cycle (PETSc's smoothed-aggregation GAMG, with the
+//! rigid-body modes of the displacement nodes as its near-null space, composed with the `u` index
+//! set) on `P_u` (the tangent's displacement block augmented by a grad-div term) and one Jacobi sweep on `P_p` (the pressure mass matrix / mu, the classical
 //! stand-in for the Schur complement `-S = B A^-1 B^T - C`). `P` is positive definite, as MINRES
 //! needs, even where `K`'s displacement block is not; PETSc sets its AMG hierarchy up again
 //! whenever `P` changes (every Newton step). [`BlockPreconditioner::attach`] (after the options)
@@ -20,13 +21,16 @@ use std::ffi::CStr;
 /// restube's iterative solver as PETSc options (the settings [`BlockPreconditioner::configure`]
 /// makes; shown in `--help` and the README).
 pub const ITERATIVE_OPTIONS: &str = "-ksp_type minres -ksp_rtol 1e-8 -pc_type fieldsplit \
-     -pc_fieldsplit_type additive -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type hypre \
+     -pc_fieldsplit_type additive -fieldsplit_u_ksp_type preonly -fieldsplit_u_pc_type gamg \
      -fieldsplit_p_ksp_type preonly -fieldsplit_p_pc_type jacobi";
 
 /// The sub-solvers' defaults, inserted into the options database unless set there.
 const SUB_SOLVER_DEFAULTS: [(&str, &str); 4] = [
     ("-fieldsplit_u_ksp_type", "preonly"),
-    ("-fieldsplit_u_pc_type", "hypre"),
+    // GAMG with the rigid-body near-null space: 334 -> 369 -> 365 MINRES iterations per Newton
+    // step at 1.1e4, 4.2e4, 1.0e5 dofs (hypre BoomerAMG: 157 -> 181 -> 195) and 2.7x faster at 1e5
+    // (README "Iterative Newton solves").
+    ("-fieldsplit_u_pc_type", "gamg"),
     ("-fieldsplit_p_ksp_type", "preonly"),
     ("-fieldsplit_p_pc_type", "jacobi"),
 ];

@@ -3,6 +3,7 @@
 use super::context::Petsc;
 use super::error::{check, Error, Result};
 use super::ffi;
+use super::vector::Vector;
 use super::Int;
 
 /// This rank's share of a set of global indices (`ISCreateGeneral`, values copied).
@@ -40,6 +41,45 @@ impl IndexSet {
         // SAFETY: live IS.
         check(unsafe { ffi::ISSetBlockSize(is.raw, block_size as Int) })?;
         Ok(is)
+    }
+
+    /// Composes with this set, as PETSc's `"nearnullspace"`, the rigid-body modes of 2-D
+    /// elasticity (`MatNullSpaceCreateRigidBody`: the two translations and the rotation) of the
+    /// points `coordinates` (x, y for each pair of this rank's indices, in this set's order).
+    /// PCFIELDSPLIT hands them to its split's preconditioning matrix (`MatSetNearNullSpace`):
+    /// GAMG's near-null space, BoomerAMG's interpolation vectors with
+    /// `-pc_hypre_boomeramg_vec_interp_variant`. Collective.
+    pub fn set_rigid_body_modes(&self, petsc: &Petsc, coordinates: &[f64]) -> Result<()> {
+        let mut n: Int = 0;
+        // SAFETY: live IS, valid out-pointer.
+        check(unsafe { ffi::ISGetLocalSize(self.raw, &mut n) })?;
+        if coordinates.len() != n as usize || n % 2 != 0 {
+            return Err(Error::Usage(format!(
+                "{} coordinates for {n} indices in pairs",
+                coordinates.len()
+            )));
+        }
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: valid communicator and out-pointer; the sizes and block size are set before
+        // the type, as PETSc requires.
+        check(unsafe { ffi::VecCreate(petsc.raw_comm(), &mut raw) })?;
+        let mut points = Vector::from_raw(petsc, raw);
+        check(unsafe { ffi::VecSetSizes(points.raw, n, ffi::PETSC_DETERMINE) })?;
+        check(unsafe { ffi::VecSetBlockSize(points.raw, 2) })?;
+        check(unsafe { ffi::VecSetType(points.raw, c"standard".as_ptr()) })?;
+        points.write(|x| x.copy_from_slice(coordinates))?;
+        let mut sp = std::ptr::null_mut();
+        // SAFETY: live Vec of block size 2; the IS takes its own reference to the null space.
+        check(unsafe { ffi::MatNullSpaceCreateRigidBody(points.raw, &mut sp) })?;
+        let composed = check(unsafe {
+            ffi::PetscObjectCompose(
+                self.raw as ffi::PetscObject,
+                c"nearnullspace".as_ptr(),
+                sp as ffi::PetscObject,
+            )
+        });
+        check(unsafe { ffi::MatNullSpaceDestroy(&mut sp) })?;
+        composed
     }
 
     /// The number of indices over every rank.
