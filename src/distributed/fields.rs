@@ -69,8 +69,10 @@ impl Assembler {
             .collect()
     }
 
-    /// The fields, and a matrix of the tangent's layout for [`Assembler::block_preconditioner`]
-    /// (one more matrix of the tangent's size). Collective.
+    /// The fields (the displacement set carrying its rigid-body modes from
+    /// [`Assembler::displacement_coordinates`] as the AMG's near-null space), and a matrix of the
+    /// tangent's layout for [`Assembler::block_preconditioner`] (one more matrix of the tangent's
+    /// size). Collective.
     pub fn block_fields(&self) -> Result<BlockPreconditioner, DistributedError> {
         let (u, p) = self.field_dofs();
         let mut matrix = self.matrix()?;
