@@ -114,7 +114,11 @@ impl Run {
             potential: f[0].into(),
             sign: f[1].into(),
             m: f[2].parse().ok()?,
-            element: if f[3] == "mini" { Element::Mini } else { Element::TaylorHood },
+            element: if f[3] == "mini" {
+                Element::Mini
+            } else {
+                Element::TaylorHood
+            },
             mesh_n: f[4].parse().ok()?,
             dofs: f[5].parse().ok()?,
             riccati_alpha: x(6)?,
@@ -136,7 +140,11 @@ impl Run {
     }
 
     fn problem(&self) -> StabilityProblem {
-        let sign = if self.sign == "tensile" { Sign::Tensile } else { Sign::Compressive };
+        let sign = if self.sign == "tensile" {
+            Sign::Tensile
+        } else {
+            Sign::Compressive
+        };
         StabilityProblem::new(
             Potential::parse(&self.potential).expect("built-in"),
             Tube::new(0.5, 1.0, 1.0).expect("tube"),
@@ -169,8 +177,9 @@ fn read_across(rows: &[(u32, f64, f64)], key: usize, level: f64) -> Option<(f64,
         .filter(|r| r.0 >= 1)
         .map(|r| if key == 0 { (r.1, r.2) } else { (r.2, r.1) })
         .collect();
-    let i = (1..pts.len())
-        .find(|&i| (pts[i - 1].0 - level) * (pts[i].0 - level) <= 0.0 && pts[i - 1].0 != pts[i].0)?;
+    let i = (1..pts.len()).find(|&i| {
+        (pts[i - 1].0 - level) * (pts[i].0 - level) <= 0.0 && pts[i - 1].0 != pts[i].0
+    })?;
     let ((x0, y0), (x1, y1)) = (pts[i - 1], pts[i]);
     let linear = y0 + (y1 - y0) * (level - x0) / (x1 - x0);
     let quadratic = pts.get(i + 1).map(|&(x2, y2)| {
@@ -193,15 +202,36 @@ fn measure(exe: &str) -> Vec<Run> {
     let dir = std::env::temp_dir().join("restube-calibrate-buckle");
     let mut runs = Vec::new();
     for (i, &(potential, sign, element, mesh_n)) in jobs.iter().enumerate() {
-        let out = dir.join(format!("{potential}_{sign}_{}_{mesh_n}", element_name(element)));
+        let out = dir.join(format!(
+            "{potential}_{sign}_{}_{mesh_n}",
+            element_name(element)
+        ));
         let _ = std::fs::remove_dir_all(&out);
         let rss = dir.join("rss");
         std::fs::create_dir_all(&dir).expect("temp dir");
         let args: Vec<String> = [
-            "buckle", "--potential", potential, "--sign", sign, "--r-inner", "0.5", "--r-outer",
-            "1", "--element", element_name(element), "--mesh-n", &mesh_n.to_string(),
-            "--grading", &GRADING.to_string(), "--mirror", "--max-steps", "400", "--format",
-            "json", "--out", out.to_str().unwrap(),
+            "buckle",
+            "--potential",
+            potential,
+            "--sign",
+            sign,
+            "--r-inner",
+            "0.5",
+            "--r-outer",
+            "1",
+            "--element",
+            element_name(element),
+            "--mesh-n",
+            &mesh_n.to_string(),
+            "--grading",
+            &GRADING.to_string(),
+            "--mirror",
+            "--max-steps",
+            "400",
+            "--format",
+            "json",
+            "--out",
+            out.to_str().unwrap(),
         ]
         .iter()
         .map(|s| s.to_string())
@@ -216,7 +246,12 @@ fn measure(exe: &str) -> Vec<Run> {
             eprintln!("  failed: {}", String::from_utf8_lossy(&o.stderr));
             continue;
         };
-        let num = |p: &[&str]| p.iter().fold(&v, |v, k| &v[*k]).as_f64().unwrap_or(f64::NAN);
+        let num = |p: &[&str]| {
+            p.iter()
+                .fold(&v, |v, k| &v[*k])
+                .as_f64()
+                .unwrap_or(f64::NAN)
+        };
         let riccati_alpha = num(&["bifurcation", "riccati_alpha"]);
         let crease_alpha = v["events"]
             .as_array()
@@ -231,14 +266,17 @@ fn measure(exe: &str) -> Vec<Run> {
         let rows: Vec<(u32, f64, f64)> = lines
             .filter_map(|l| {
                 let f: Vec<&str> = l.split(',').collect();
-                Some((f[cb].parse().ok()?, f[ca].parse().ok()?, f[cy].parse().ok()?))
+                Some((
+                    f[cb].parse().ok()?,
+                    f[ca].parse().ok()?,
+                    f[cy].parse().ok()?,
+                ))
             })
             .collect();
         let alpha_star = 0.9 * riccati_alpha;
         let (amplitude, interpolation_error) =
             read_across(&rows, 0, alpha_star).unwrap_or((f64::NAN, f64::NAN));
-        let alpha_at_amplitude =
-            read_across(&rows, 1, AMPLITUDE_STAR).map_or(f64::NAN, |(a, _)| a);
+        let alpha_at_amplitude = read_across(&rows, 1, AMPLITUDE_STAR).map_or(f64::NAN, |(a, _)| a);
         let memory_mib = std::fs::read_to_string(&rss)
             .ok()
             .and_then(|t| t.lines().last()?.trim().parse::<f64>().ok())
@@ -316,7 +354,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn spread(v: &[f64]) -> f64 {
-    let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     hi / lo
 }
 
@@ -326,7 +366,10 @@ fn case_of(r: &Run) -> String {
 
 /// The cases whose Taylor–Hood errors (`error` of each run) fall at every refinement with the
 /// finest within 1e-2 of the reference, and the others.
-fn converging(compared: &[Compared], error: impl Fn(&Compared) -> f64) -> (Vec<String>, Vec<String>) {
+fn converging(
+    compared: &[Compared],
+    error: impl Fn(&Compared) -> f64,
+) -> (Vec<String>, Vec<String>) {
     let mut cases: Vec<String> = compared.iter().map(|c| case_of(c.run)).collect();
     cases.dedup();
     cases.into_iter().partition(|case| {
@@ -397,7 +440,13 @@ fn fit(runs: &[Run], conv: &Convergence, note: &str) -> (BuckleData, String) {
     let mut table = String::from(
         "| case | element | layers | unknowns | alpha(A = 0.01 Ri) error | estimated | A(0.9 alpha_c) error | crease alpha error | stop | steps | seconds | MiB |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let e = |x: f64| if x.is_finite() { format!("{x:.1e}") } else { "-".into() };
+    let e = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.1e}")
+        } else {
+            "-".into()
+        }
+    };
     for c in &compared {
         let r = c.run;
         table += &format!(
@@ -433,7 +482,10 @@ fn main() {
     let runs = if mode == "measure" {
         let start = uptime();
         let runs = measure(&exe);
-        let mut text = format!("# runs started ({start})\n# runs ended ({})\n{HEADER}\n", uptime());
+        let mut text = format!(
+            "# runs started ({start})\n# runs ended ({})\n{HEADER}\n",
+            uptime()
+        );
         for r in &runs {
             text += &r.csv();
             text.push('\n');
@@ -441,11 +493,14 @@ fn main() {
         std::fs::write(RUNS, text).expect("write the runs");
         runs
     } else {
-        let text = std::fs::read_to_string(RUNS).expect("data/buckle_runs.csv (run `measure` first)");
+        let text =
+            std::fs::read_to_string(RUNS).expect("data/buckle_runs.csv (run `measure` first)");
         text.lines().filter_map(Run::parse).collect()
     };
     let note = runs_note(RUNS);
-    let mut conv = Convergence::committed().expect("data/convergence.toml").clone();
+    let mut conv = Convergence::committed()
+        .expect("data/convergence.toml")
+        .clone();
     let (data, table) = fit(&runs, &conv, &note);
     eprintln!("{data:#?}");
     print!("{table}");

@@ -23,7 +23,9 @@
 //! closed form ([`restube::plan::fe`]); costs by relative least squares for each exponent on a grid.
 
 use restube::model::{Potential, Tube};
-use restube::plan::data::{fit_power_law, runs_note, Convergence, CostData, ElementData, RiccatiData};
+use restube::plan::data::{
+    fit_power_law, runs_note, Convergence, CostData, ElementData, RiccatiData,
+};
 use restube::plan::fe::{MeshShape, ModeProfile};
 use restube::scene::{Element, FeSpec};
 use restube::stability::{critical_amplitude, Faces, Sign, StabilityProblem, ThresholdSettings};

@@ -839,9 +839,15 @@ fn the_planners_post_buckling_estimate_holds_out_of_sample() {
         .find(|c| c["computation"] == "buckle")
         .expect("a buckle plan")
         .clone();
-    let estimated = buckle["estimated_error"].as_f64().expect("an error estimate");
+    let estimated = buckle["estimated_error"]
+        .as_f64()
+        .expect("an error estimate");
     let data = restube::plan::data::Convergence::committed().unwrap();
-    let spread = data.buckle.as_ref().expect("[buckle] calibrated").alpha_at_amplitude_spread;
+    let spread = data
+        .buckle
+        .as_ref()
+        .expect("[buckle] calibrated")
+        .alpha_at_amplitude_spread;
     let alpha_at_a = |n: &str| {
         let out = dir(&format!("estimate{n}"));
         json(

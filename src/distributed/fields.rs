@@ -1,6 +1,6 @@
 //! The saddle-point fields of the tangent for a block (fieldsplit) preconditioner: this rank's
 //! displacement and pressure rows, and the preconditioning matrix
-//! `P = diag(K_uu + mu D, M_p / mu - C)` (`fem::Problem::block_preconditioner`) in the tangent's
+//! `P = diag(K_uu + gamma D, M_p / (mu + kappa) - C)` (`fem::Problem::block_preconditioner`) in the tangent's
 //! layout and pattern.
 use super::assembler::at_state;
 use super::{Assembler, DistributedError};

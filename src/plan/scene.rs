@@ -289,7 +289,12 @@ fn buckle_row(
                 power_law(&b.step_seconds, n),
                 b.calibrated_on.join("; ")
             ));
-            let case = format!("{} {} m = {}", p.potential.name(), p.sign.name(), plan.critical_m);
+            let case = format!(
+                "{} {} m = {}",
+                p.potential.name(),
+                p.sign.name(),
+                plan.critical_m
+            );
             if !b.converged.contains(&case) {
                 warnings.push(format!(
                     "post-buckling estimate from the calibration's converging paths ({}); {}: check this path against a finer mesh",

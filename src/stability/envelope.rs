@@ -388,14 +388,19 @@ mod tests {
     }
 
     fn lowest_m(modes: &[ModeThreshold]) -> u32 {
-        super::super::threshold::lowest(modes).expect("a threshold").m
+        super::super::threshold::lowest(modes)
+            .expect("a threshold")
+            .m
     }
 
     #[test]
     fn thresholds_falling_to_biot_are_the_m_to_infinity_case() {
         let (bracket, modes) = bracket_of(|m| BIOT * (1.0 + 2.0 / m + 1.0 / (m * m)), 40);
         let text = bracket.describe();
-        assert!(text.contains("m -> infinity") && text.contains("-2.5000000000"), "{text}");
+        assert!(
+            text.contains("m -> infinity") && text.contains("-2.5000000000"),
+            "{text}"
+        );
         match bracket {
             Bracket::Infinite { alpha, largest_m } => {
                 assert_eq!(alpha, -BIOT, "Biot's value, with the sign of the scan");
