@@ -328,7 +328,7 @@ fn buckle_row(
         settings: format!(
             "start {}, stop at |alpha| = {} or {} steps, critical m = {}",
             scene.buckle.start.name(),
-            scene.buckle.alpha_max.map_or_else(|| format!("2 |alpha_c| = {}", fmt_num(2.0 * plan.critical_alpha.abs())), fmt_num),
+            scene.buckle.alpha_max.map_or_else(|| format!("2 |alpha_c| = {:.6}", 2.0 * plan.critical_alpha.abs()), fmt_num),
             scene.buckle.max_steps,
             plan.critical_m
         ),
