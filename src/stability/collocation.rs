@@ -19,7 +19,7 @@
 //! is halved. Each accepted subdomain lets the next grow by 1.5.
 
 use super::compound::{
-    balanced_stroh, dominant_exponents, end_value, plucker, start_basis, CompoundEnd,
+    balanced_stroh, dominant_exponents, end_value, plucker, start_basis, CompoundEnd, PoleCount,
 };
 use super::StabilityProblem;
 use nalgebra::{DMatrix, Dyn, LU};
@@ -263,8 +263,7 @@ pub fn collocation_integrate(
     let mut s = s0;
     let mut domains = 0u32;
     let mut tries = 0u32;
-    let mut poles = 0u32;
-    let mut det_u_sign = if clamped_start { 0.0 } else { 1.0 };
+    let mut poles = PoleCount::new(clamped_start, rtol);
     while (s1 - s) * dir > 1e-14 * span.abs() {
         tries += 1;
         if tries > 4 * MAX_DOMAINS {
@@ -288,26 +287,18 @@ pub fn collocation_integrate(
         orthonormalise(&mut next)?;
         y = next;
         s = b;
-        let phi = plucker(&y);
-        if phi[0].abs() > 1e3 * rtol {
-            let sign = phi[0].signum();
-            if det_u_sign != 0.0 && sign != det_u_sign {
-                poles += 1;
-                if stop_at_pole {
-                    return Some(CompoundEnd {
-                        value: f64::NAN,
-                        poles,
-                        steps: domains,
-                    });
-                }
-            }
-            det_u_sign = sign;
+        if poles.crossed(plucker(&y)[0]) && stop_at_pole {
+            return Some(CompoundEnd {
+                value: f64::NAN,
+                poles: poles.count,
+                steps: domains,
+            });
         }
         h = (1.5 * h_now).min(1.5 * REACH * h_now / reach.max(1e-300));
     }
     Some(CompoundEnd {
         value: end_value(problem, alpha, s1, shifted, &plucker(&y)),
-        poles,
+        poles: poles.count,
         steps: domains,
     })
 }

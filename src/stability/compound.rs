@@ -290,11 +290,8 @@ pub fn compound_integrate(
     let hmax_explicit = 0.5 / (1.0 + problem.m as f64).sqrt();
     let hmax_implicit = 0.05 * span.abs();
     let mut steps = 0u32;
-    let mut poles = 0u32;
+    let mut poles = PoleCount::new(clamped_start, rtol);
     let mut implicit = false;
-    // Sign of det U at the last accepted point where it was resolved (it starts at 0 from a
-    // clamped face).
-    let mut det_u_sign = if clamped_start { 0.0 } else { 1.0 };
     while (s1 - s) * dir > 1e-14 * span.abs() {
         steps += 1;
         if steps > 400_000 {
@@ -331,20 +328,12 @@ pub fn compound_integrate(
                 phi[i] = st.y[i] / norm;
                 dphi[i] = st.dy[i] / norm;
             }
-            // det U resolved above the integration's noise: count its sign changes.
-            if phi[0].abs() > 1e3 * rtol {
-                let sign = phi[0].signum();
-                if det_u_sign != 0.0 && sign != det_u_sign {
-                    poles += 1;
-                    if stop_at_pole {
-                        return Some(CompoundEnd {
-                            value: f64::NAN,
-                            poles,
-                            steps,
-                        });
-                    }
-                }
-                det_u_sign = sign;
+            if poles.crossed(phi[0]) && stop_at_pole {
+                return Some(CompoundEnd {
+                    value: f64::NAN,
+                    poles: poles.count,
+                    steps,
+                });
             }
         }
         h = if implicit {
@@ -355,9 +344,40 @@ pub fn compound_integrate(
     }
     Some(CompoundEnd {
         value: end_value(problem, alpha, s1, shifted, &phi),
-        poles,
+        poles: poles.count,
         steps,
     })
+}
+
+/// The sign changes of det U = phi_0 along the wall (the poles of the impedance Z), counted
+/// where det U is resolved above the integration's noise (|phi_0| > 1e3 rtol). From a clamped
+/// face det U starts at 0, with no sign yet; from a free face it starts positive.
+pub(super) struct PoleCount {
+    sign: f64,
+    noise: f64,
+    pub count: u32,
+}
+
+impl PoleCount {
+    pub(super) fn new(clamped_start: bool, rtol: f64) -> Self {
+        PoleCount {
+            sign: if clamped_start { 0.0 } else { 1.0 },
+            noise: 1e3 * rtol,
+            count: 0,
+        }
+    }
+
+    /// Records det U at the next accepted point; true when it has just changed sign.
+    pub(super) fn crossed(&mut self, det_u: f64) -> bool {
+        if det_u.abs() <= self.noise {
+            return false;
+        }
+        let sign = det_u.signum();
+        let crossed = self.sign != 0.0 && sign != self.sign;
+        self.count += u32::from(crossed);
+        self.sign = sign;
+        crossed
+    }
 }
 
 #[cfg(test)]
