@@ -15,7 +15,7 @@ impl IndexSet {
     /// The indices `local` (this rank's, global numbering) in blocks of `block_size` consecutive
     /// entries (e.g. 2 for a node's (ux, uy)). Collective.
     pub fn new(petsc: &Petsc, local: &[usize], block_size: usize) -> Result<IndexSet> {
-        if block_size == 0 || local.len() % block_size != 0 {
+        if block_size == 0 || !local.len().is_multiple_of(block_size) {
             return Err(Error::Usage(format!(
                 "{} indices do not form blocks of {block_size}",
                 local.len()
