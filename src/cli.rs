@@ -1503,9 +1503,39 @@ pub fn buckle_command(
         petsc_options,
         json,
         |r: &crate::output::buckle_report::BuckleReport| r.to_text(),
-        |output, _| Ok(output),
+        buckle_missed_or,
         |petsc| buckle_reports(petsc, o, b, resume, progress),
     )
+}
+
+/// `Ok(output)`, or [`AppError::Missed`] (exit code 1, the output still printed) when a planned
+/// post-buckling run missed its accuracy by its own check (a case the check cannot verify is a
+/// warning in the output, not a miss).
+fn buckle_missed_or(
+    output: String,
+    reports: &[crate::output::buckle_report::BuckleReport],
+) -> Result<String, AppError> {
+    let missed: Vec<String> = reports
+        .iter()
+        .filter_map(|r| {
+            r.plan.as_ref().filter(|p| p.met == Some(false)).map(|p| {
+                format!(
+                    "{} {}: alpha at A = 0.01 Ri estimated a posteriori to {:.1e}",
+                    r.potential,
+                    r.sign,
+                    p.a_posteriori_error.unwrap_or(f64::NAN)
+                )
+            })
+        })
+        .collect();
+    if missed.is_empty() {
+        Ok(output)
+    } else {
+        Err(AppError::Missed {
+            output,
+            message: format!("the accuracy asked was missed: {}", missed.join("; ")),
+        })
+    }
 }
 
 fn buckle_reports(
@@ -1553,14 +1583,35 @@ fn buckle_reports(
         } else {
             dir.clone()
         };
+        // With an accuracy, the mesh from the post-buckling calibration (explicit mesh settings
+        // win: then estimated and checked only). Every rank plans the same.
+        let plan = if scene.given.accuracy {
+            let plan = crate::plan::buckle::plan_buckle(
+                &p,
+                &scene,
+                (m_min, m_max),
+                petsc.size() as usize,
+                MAX_FE_DOFS,
+            )
+            .map_err(AppError::from);
+            Some(on_all_ranks(petsc, plan)?)
+        } else {
+            None
+        };
+        let mut planned = scene.clone();
+        if let Some(bp) = &plan {
+            planned.fe = bp.fe.fe.clone();
+            check_work(&planned, Work::Eigen, o.force)?;
+        }
         let request = crate::continuation::run::Request {
             problem: &p,
-            scene: &scene,
+            scene: &planned,
             m_min,
             m_max,
             out: &out,
             resume,
             progress,
+            plan: plan.as_ref(),
         };
         let report = crate::continuation::run::run(petsc, &request).map_err(AppError::from);
         reports.push(on_all_ranks(petsc, report)?);

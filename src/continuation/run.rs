@@ -44,6 +44,9 @@ pub struct Request<'a> {
     pub resume: bool,
     /// Show progress (rank 0, stderr): a bar on a terminal, else one line per step.
     pub progress: bool,
+    /// The plan the scene's `[fe]` came from (`accuracy` given): written into the run file and
+    /// checked at the end (`crate::plan::buckle`).
+    pub plan: Option<&'a crate::plan::buckle::BucklePlan>,
 }
 
 /// The trivial branch is sampled at these fractions of alpha_c (switch).
@@ -577,6 +580,13 @@ fn attributes(
         ),
         ("fingerprint", Value::Text(fp.into())),
     ]
+    .into_iter()
+    .chain(
+        req.plan
+            .map(crate::plan::buckle::attributes)
+            .unwrap_or_default(),
+    )
+    .collect()
 }
 
 /// The branch problem's FE problem: the perfect mesh (switch) or the imperfect one.
@@ -1162,11 +1172,26 @@ fn finish(
         ),
         Stop::MaxSteps => format!("{} steps (max_steps)", scene.buckle.max_steps),
     };
+    let alpha_at_amplitude = alpha_at_amplitude(
+        &writer.summaries,
+        crate::plan::buckle::AMPLITUDE_OVER_RI * req.problem.tube.r_inner,
+    );
+    // The busiest rank's CPU seconds and the ranks' summed peak memory (collective).
+    let cpu = crate::distributed::memory::cpu_seconds();
+    let cpu_seconds = (petsc.sum(if cpu.is_some() { 0.0 } else { 1.0 }) == 0.0)
+        .then(|| petsc.max(cpu.unwrap_or(0.0)));
+    let rss = crate::distributed::memory::peak_rss_bytes();
+    let peak_memory_mib = (petsc.sum(if rss.is_some() { 0.0 } else { 1.0 }) == 0.0)
+        .then(|| petsc.sum(rss.unwrap_or(0) as f64) / (1024.0 * 1024.0));
     let figures = if petsc.rank() == 0 {
         let local = (|| -> Result<Vec<String>, ContinuationError> {
             let f = writer.file.as_ref().expect("rank 0 writes");
             f.set_attribute("stop", &Value::Text(stop.name().into()))?;
             f.set_attribute("stop_message", &Value::Text(stop_message.clone()))?;
+            f.set_attribute(
+                "alpha_at_amplitude",
+                &Value::Real(alpha_at_amplitude.unwrap_or(f64::NAN)),
+            )?;
             Ok(draw(req, writer, problem, sector, &bif)?
                 .iter()
                 .map(|p| p.display().to_string())
@@ -1202,7 +1227,7 @@ fn finish(
         )
     });
     let (h5, xdmf, csv) = files.unwrap_or_default();
-    Ok(BuckleReport {
+    let mut report = BuckleReport {
         potential: p.potential.name(),
         ratio: p.tube.ratio(),
         r_inner: p.tube.r_inner,
@@ -1258,7 +1283,41 @@ fn finish(
         csv,
         figures: figures.and_then(|f| f.ok()).unwrap_or_default(),
         seconds: started.elapsed().as_secs_f64(),
-    })
+        cpu_seconds,
+        peak_memory_mib,
+        alpha_at_amplitude,
+        plan: None,
+    };
+    if let Some(plan) = req.plan {
+        let summary = crate::plan::buckle::check(plan, &report);
+        let written = match writer.file.as_ref() {
+            Some(f) => crate::plan::buckle::check_attributes(&summary)
+                .iter()
+                .try_for_each(|(name, v)| f.set_attribute(name, v))
+                .map_err(|e| e.to_string()),
+            None => Ok(()),
+        };
+        if let Some((rank, why)) = petsc.agree(written) {
+            return Err(ContinuationError::Input(format!("rank {rank}: {why}")));
+        }
+        report.plan = Some(summary);
+    }
+    Ok(report)
+}
+
+/// alpha where the followed branch (branch 1) first reaches the amplitude `level`, linear
+/// between the two steps around the crossing.
+fn alpha_at_amplitude(steps: &[Summary], level: f64) -> Option<f64> {
+    let path: Vec<(f64, f64)> = steps
+        .iter()
+        .filter(|s| s.branch == 1 && s.amplitude.is_finite())
+        .map(|s| (s.amplitude, s.alpha))
+        .collect();
+    let i = (1..path.len()).find(|&i| {
+        (path[i - 1].0 - level) * (path[i].0 - level) <= 0.0 && path[i - 1].0 != path[i].0
+    })?;
+    let ((a0, x0), (a1, x1)) = (path[i - 1], path[i]);
+    Some(x0 + (x1 - x0) * (level - a0) / (a1 - a0))
 }
 
 /// Sub- or supercritical, and the exponent p of |alpha - alpha_c| ~ A^p over the first path steps

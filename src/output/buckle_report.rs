@@ -92,6 +92,86 @@ pub struct BuckleReport {
     pub csv: String,
     pub figures: Vec<String>,
     pub seconds: f64,
+    /// The busiest rank's CPU seconds (null where unavailable).
+    pub cpu_seconds: Option<f64>,
+    /// Peak resident memory (VmHWM) summed over the ranks, MiB (null where unavailable).
+    pub peak_memory_mib: Option<f64>,
+    /// alpha where the followed branch first reaches the amplitude A = 0.01 Ri (linear between
+    /// the two steps around it; the quantity the post-buckling plan is for); null if it never does.
+    pub alpha_at_amplitude: Option<f64>,
+    /// The plan the mesh came from (`accuracy` given): estimates, the run's checks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plan: Option<BucklePlanSummary>,
+}
+
+/// The plan a post-buckling run was made with, and how it checked out (`crate::plan::buckle`).
+#[derive(Debug, Clone, Serialize)]
+pub struct BucklePlanSummary {
+    /// Chosen by the planner for `target` (false: the scene's mesh, estimated).
+    pub planned: bool,
+    /// The quantity the target and the estimates are for.
+    pub quantity: String,
+    pub element: &'static str,
+    pub mesh_n: usize,
+    pub ntheta: usize,
+    pub grading: Option<f64>,
+    pub sector: String,
+    pub alpha_rtol: f64,
+    pub target: Option<f64>,
+    /// The calibration's name of the case, and what it says of it ("converged", "not-converged",
+    /// "not-calibrated", "no-data").
+    pub case: String,
+    pub calibration: &'static str,
+    pub estimated_error: Option<f64>,
+    pub estimated_threshold_error: Option<f64>,
+    pub estimated_seconds: f64,
+    pub estimated_memory_mib: f64,
+    pub estimated_dofs: Option<usize>,
+    /// The FE threshold the path left from over the Riccati clamped value of its m, minus 1.
+    pub measured_threshold_error: Option<f64>,
+    /// The branch error estimated from the measured threshold error (the calibration's ratio).
+    pub a_posteriori_error: Option<f64>,
+    /// The target met by the a posteriori estimate; null when not verifiable (or no target).
+    pub met: Option<bool>,
+    pub checks: Vec<crate::output::eigen_report::PlanCheck>,
+    pub why: Vec<String>,
+    pub warnings: Vec<String>,
+}
+
+impl BucklePlanSummary {
+    pub fn to_text(&self) -> String {
+        let mut t = format!(
+            "plan: {} {}, {} layers{}, {} angular cells, {}, alpha_rtol {:.0e}",
+            if self.planned { "chosen" } else { "given" },
+            self.element,
+            self.mesh_n,
+            self.grading
+                .map_or(String::new(), |g| format!(" graded {g}")),
+            self.ntheta,
+            self.sector,
+            self.alpha_rtol
+        );
+        if let Some(e) = self.estimated_error {
+            t += &format!("; estimated error of {} {e:.1e}", self.quantity);
+        }
+        t += &format!(", {:.1} s", self.estimated_seconds);
+        if let Some(a) = self.target {
+            t += &format!("; accuracy asked {a:.0e}");
+        }
+        t += &format!(" ({}: {})\n", self.case, self.calibration);
+        for c in &self.checks {
+            t += &format!(
+                "  check {}: {} ({})\n",
+                c.check,
+                if c.passed { "ok" } else { "FAILED" },
+                c.detail
+            );
+        }
+        for w in &self.warnings {
+            t += &format!("  warning: {w}\n");
+        }
+        t
+    }
 }
 
 fn num(v: f64) -> String {
@@ -198,7 +278,19 @@ impl BuckleReport {
         for f in &self.figures {
             t += &format!("      {f}\n");
         }
-        t += &format!("{:.1} s\n", self.seconds);
+        if let Some(a) = self.alpha_at_amplitude {
+            t += &format!("alpha at A = 0.01 Ri: {}\n", num(a));
+        }
+        if let Some(p) = &self.plan {
+            t += &p.to_text();
+        }
+        t += &format!(
+            "{:.1} s{}\n",
+            self.seconds,
+            self.cpu_seconds.map_or(String::new(), |c| format!(
+                " ({c:.1} CPU s on the busiest rank)"
+            ))
+        );
         t
     }
 }

@@ -16,6 +16,7 @@
 //! measured error against the Riccati clamped value (or a second, finer solve), the FE mode
 //! against the Riccati critical m, the target met or the miss reported.
 
+pub mod buckle;
 pub mod check;
 pub mod data;
 pub mod fe;
@@ -119,6 +120,28 @@ fn riccati_settings(scene: &Scene) -> ThresholdSettings {
     ThresholdSettings::for_scene_bound(scene.alpha_max, crate::stability::DEFAULT_ACCURACY)
 }
 
+/// What an FE model is planned for: the threshold itself, or a quantity whose error is a
+/// measured multiple of the threshold error of the same mesh (the post-buckling path, [`buckle`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Purpose {
+    /// The quantity's error over the threshold error of the same mesh (1: the threshold): the
+    /// threshold is planned for `accuracy / error_over_threshold`.
+    pub error_over_threshold: f64,
+    /// The element when the scene does not fix one (None: the cheaper estimate).
+    pub element: Option<Element>,
+    /// Only the mirror sector pi / m of the critical m, unless the scene fixes the domain.
+    pub mirror_only: bool,
+}
+
+impl Purpose {
+    /// `restube eigen`: the threshold, any element and domain.
+    pub const THRESHOLD: Purpose = Purpose {
+        error_over_threshold: 1.0,
+        element: None,
+        mirror_only: false,
+    };
+}
+
 /// The FE model of `p` (any faces: the FE model clamps the face that does not wrinkle) for
 /// `scene`: planned for `scene.accuracy` when [`plans_fe`], else the scene's settings estimated.
 /// `m` is the wavenumber `--m` fixed (the FE model is then a sector of it), `ranks` the MPI
@@ -130,6 +153,26 @@ pub fn plan_fe(
     m_max: u32,
     ranks: usize,
     max_dofs: f64,
+) -> Result<FePlan, PlanError> {
+    plan_fe_for(
+        p,
+        scene,
+        (m_min, m_max),
+        ranks,
+        max_dofs,
+        Purpose::THRESHOLD,
+    )
+}
+
+/// [`plan_fe`] for a `purpose`: the threshold model estimated to give the purpose's quantity
+/// to `scene.accuracy` (the estimate and its alternatives are the threshold's).
+pub fn plan_fe_for(
+    p: &StabilityProblem,
+    scene: &Scene,
+    (m_min, m_max): (u32, u32),
+    ranks: usize,
+    max_dofs: f64,
+    purpose: Purpose,
 ) -> Result<FePlan, PlanError> {
     let conv = Convergence::committed()?;
     let p = StabilityProblem {
@@ -163,6 +206,12 @@ pub fn plan_fe(
     if !planned && mesh_fixed {
         c.domain = Some(Domain::of(&fe));
     }
+    if planned {
+        c.element = c.element.or(purpose.element);
+        if purpose.mirror_only && c.domain.is_none() {
+            c.domain = Some(Domain::Mirror(2 * critical.0 as usize));
+        }
+    }
     let domain_m = |d: Domain| match d {
         Domain::Ring => critical.0,
         d => d.mode_step(),
@@ -195,7 +244,7 @@ pub fn plan_fe(
     let ranks = ranks.max(1);
     let mut alternatives = Vec::new();
     let (chosen, estimate) = if planned {
-        let target = scene.accuracy;
+        let target = scene.accuracy / purpose.error_over_threshold;
         let list = fe::candidates(&profile, target, &c, conv, ranks, max_dofs);
         let Some(best) = list.first().cloned() else {
             return Err(PlanError::Input(format!(
@@ -387,7 +436,7 @@ fn explain(
     let e = &best.estimate;
     why.push(format!(
         "cheapest estimated model for accuracy {}: {} ({} unknowns, estimated error {:.1e} = target / {:.1}, {:.2} s)",
-        crate::output::report::fmt_num(target),
+        crate::output::report::fmt_sig(target, 2, false),
         label(&best.fe),
         e.dofs,
         e.error,

@@ -4,7 +4,7 @@
 //! model, why, and the estimates. Serial and cheap: the only solves are the Riccati clamped scans
 //! that locate each FE model's critical mode (milliseconds).
 
-use super::data::{power_law, Convergence};
+use super::data::Convergence;
 use super::fe::Domain;
 use super::{element_label, plan_fe, FePlan, PlanError};
 use crate::model::Potential;
@@ -187,11 +187,8 @@ pub fn plan_scene(
     }
     if scene.given.buckle {
         for p in &problems {
-            // buckle meshes the scene's [fe] as given: estimated, not chosen.
-            let mut s = scene.clone();
-            s.given.accuracy = false;
-            let plan = plan_fe(p, &s, m_min, m_max, ranks, f64::INFINITY)?;
-            out.push(buckle_row(p, &plan, scene, conv, ranks, &scene_flag));
+            let plan = super::buckle::plan_buckle(p, scene, (m_min, m_max), ranks, max_dofs)?;
+            out.push(buckle_row(p, &plan, scene, ranks, &scene_flag));
         }
     }
     let total = out.iter().map(|c| c.estimated_seconds).sum();
@@ -263,84 +260,53 @@ fn fe_row(
 
 fn buckle_row(
     p: &StabilityProblem,
-    plan: &FePlan,
+    plan: &super::buckle::BucklePlan,
     scene: &Scene,
-    conv: &Convergence,
     ranks: usize,
     scene_flag: &str,
 ) -> ComputationPlan {
-    let mut warnings = plan.warnings.clone();
-    let mut why = vec![
-        "past the threshold the question is nonlinear (the wrinkled branch, its fold, contact): only the FE model answers it; the mesh is the scene's [fe] (buckle does not choose it)".into(),
-    ];
-    let (error, seconds, memory) = match (&conv.buckle, plan.estimate) {
-        (Some(b), Some(e)) => {
-            let n = e.dofs as f64 / 1e4;
-            let steps = (scene.buckle.max_steps as f64).min(b.steps_to_crease);
-            why.push(format!(
-                "the branch's alpha at the amplitude 0.01 Ri estimated to {:.1e} ({:.1}x the threshold error {:.1e} of the same mesh; calibration spread {:.1}x), the crease alpha to {:.1e} (spread {:.1}x); about {:.0} steps at {:.3} s a step (measured: {})",
-                b.alpha_at_amplitude_over_threshold * e.error,
-                b.alpha_at_amplitude_over_threshold,
-                e.error,
-                b.alpha_at_amplitude_spread,
-                b.crease_over_threshold * e.error,
-                b.crease_spread,
-                steps,
-                power_law(&b.step_seconds, n),
-                b.calibrated_on.join("; ")
-            ));
-            let case = format!(
-                "{} {} m = {}",
-                p.potential.name(),
-                p.sign.name(),
-                plan.critical_m
-            );
-            if !b.converged.contains(&case) {
-                warnings.push(format!(
-                    "post-buckling estimate from the calibration's converging paths ({}); {}: check this path against a finer mesh",
-                    b.converged.join(", "),
-                    if b.not_converged.contains(&case) {
-                        "this path's branch alpha did not converge under refinement in the calibration (data/convergence.toml, [buckle])".to_string()
-                    } else {
-                        "this path was not among the calibration cases".to_string()
-                    }
-                ));
-            }
-            (
-                Some(b.alpha_at_amplitude_over_threshold * e.error),
-                e.seconds + steps * power_law(&b.step_seconds, n),
-                power_law(&b.memory, n),
-            )
-        }
-        (None, Some(e)) => {
-            warnings.push("no post-buckling calibration in data/convergence.toml: only the threshold part is estimated".into());
-            (None, e.seconds, e.memory_mib)
-        }
-        _ => (None, 0.0, 0.0),
-    };
-    if !matches!(Domain::of(&plan.fe), Domain::Mirror(_)) {
-        why.push("tip: `mirror = true` in [fe] follows the reflection-symmetric branch on the mirror sector pi/m, 1/(2m) of the ring".into());
+    let fe = &plan.fe;
+    let mut settings = format!(
+        "start {}, stop at |alpha| = {} or {} steps, critical m = {}",
+        scene.buckle.start.name(),
+        scene.buckle.alpha_max.map_or_else(
+            || format!("2 |alpha_c| = {:.6}", 2.0 * fe.critical_alpha.abs()),
+            fmt_num
+        ),
+        scene.buckle.max_steps,
+        fe.critical_m
+    );
+    if let Some(t) = plan.target {
+        settings += &format!(
+            ", accuracy {} of alpha at A = {} Ri ({}: {})",
+            fmt_num(t),
+            super::buckle::AMPLITUDE_OVER_RI,
+            plan.case,
+            plan.calibration.name()
+        );
     }
     ComputationPlan {
         computation: "buckle",
         problem: label_of(p),
-        model: format!("finite-element continuation ({} element; Newton by SNES, pseudo-arclength with the bordered matrix)", element_label(plan.fe.element)),
-        settings: format!(
-            "start {}, stop at |alpha| = {} or {} steps, critical m = {}",
-            scene.buckle.start.name(),
-            scene.buckle.alpha_max.map_or_else(|| format!("2 |alpha_c| = {:.6}", 2.0 * plan.critical_alpha.abs()), fmt_num),
-            scene.buckle.max_steps,
-            plan.critical_m
+        model: format!(
+            "finite-element continuation ({} element{}; Newton by SNES, pseudo-arclength with the bordered matrix)",
+            element_label(fe.fe.element),
+            if plan.planned { ", mesh chosen for the accuracy" } else { ", the scene's mesh" }
         ),
-        fe: fe_settings(plan, (p.tube.r_inner, p.tube.r_outer), p.wrinkling_face()),
-        estimated_error: error,
-        estimated_seconds: seconds,
-        estimated_memory_mib: memory,
+        settings,
+        fe: fe_settings(fe, (p.tube.r_inner, p.tube.r_outer), p.wrinkling_face()),
+        estimated_error: plan.error,
+        estimated_seconds: plan.seconds,
+        estimated_memory_mib: plan.memory_mib,
         ranks,
-        why,
-        warnings,
+        why: plan.why.clone(),
+        warnings: plan.warnings.clone(),
         alternatives: Vec::new(),
-        command: format!("mpirun -n {ranks} restube buckle{scene_flag} --potential '{}' --sign {}", p.potential, p.sign.name()),
+        command: format!(
+            "mpirun -n {ranks} restube buckle{scene_flag} --potential '{}' --sign {}",
+            p.potential,
+            p.sign.name()
+        ),
     }
 }
 
