@@ -263,3 +263,203 @@ fn explicit_mesh_settings_win_and_a_missed_target_is_reported() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("missed"), "{err}");
 }
+
+/// `restube buckle --accuracy` runs on one rank (JSON on stdout, exit code 0 or 1 kept).
+fn buckle(args: &[&str], out: &Path) -> (Option<i32>, Value) {
+    let mut all = vec!["buckle", "--format", "json", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let o = mpirun(&all);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| {
+        panic!(
+            "exit {:?}: {}",
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    (o.status.code(), v)
+}
+
+/// A planned post-buckling run (parabolic tensile Ro/Ri = 2, accuracy 1e-2 of alpha where the
+/// branch reaches A = 0.01 Ri) chooses its mesh from the calibration, reports the plan in its
+/// JSON and its HDF5 attributes, and meets its target against a finer run (Taylor-Hood at 24
+/// layers graded 4, whose own error is ~1e-4) — or says it missed it (exit 1).
+#[test]
+fn a_planned_buckle_run_meets_or_reports_its_target() {
+    let dir = std::env::temp_dir().join(format!("restube-plan-buckle-{}", std::process::id()));
+    let base = [
+        "--potential",
+        "parabolic",
+        "--sign",
+        "tensile",
+        "--ratio",
+        "2",
+        "--max-steps",
+        "20",
+    ];
+    let mut args = base.to_vec();
+    args.extend(["--accuracy", "1e-2"]);
+    let (code, v) = buckle(&args, &dir.join("planned"));
+    let plan = &v["plan"];
+    assert_eq!(plan["planned"], true, "{plan}");
+    assert_eq!(plan["element"], "taylor-hood", "{plan}");
+    assert_eq!(plan["sector"], "mirror pi/8", "{plan}");
+    assert_eq!(plan["calibration"], "converged", "{plan}");
+    let estimated = plan["estimated_error"].as_f64().unwrap();
+    assert!(estimated > 0.0 && estimated <= 1e-2 / 1.9, "{plan}");
+    assert!(plan["estimated_seconds"].as_f64().unwrap() > 0.0);
+    for check in [
+        "threshold",
+        "mode",
+        "amplitude reached",
+        "branch error",
+        "time estimate",
+    ] {
+        assert!(
+            plan["checks"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|c| c["check"] == check),
+            "check {check} missing: {plan}"
+        );
+    }
+    // The run file carries the plan and its outcome.
+    let run = restube::continuation::run::Branch::read(&dir.join("planned"), "planned")
+        .expect("the run file");
+    use restube::output::branch_file::Value as H5;
+    match run.attribute("plan_estimated_error") {
+        Some(H5::Real(e)) => assert!((e / estimated - 1.0).abs() < 1e-12),
+        other => panic!("plan_estimated_error: {other:?}"),
+    }
+    assert!(matches!(run.attribute("plan_met"), Some(H5::Text(_))));
+    assert!(matches!(run.attribute("plan_element"), Some(H5::Text(t)) if t == "taylor-hood"));
+    // Against a finer run.
+    let mut fine = base.to_vec();
+    fine.extend([
+        "--element",
+        "taylor-hood",
+        "--mesh-n",
+        "24",
+        "--grading",
+        "4",
+        "--mirror",
+    ]);
+    let (fine_code, f) = buckle(&fine, &dir.join("fine"));
+    assert_eq!(fine_code, Some(0), "{f}");
+    assert!(f.get("plan").is_none(), "no accuracy, no plan: {f}");
+    let (a, r) = (
+        v["alpha_at_amplitude"]
+            .as_f64()
+            .expect("the planned path reaches A = 0.01 Ri"),
+        f["alpha_at_amplitude"]
+            .as_f64()
+            .expect("the fine path reaches A = 0.01 Ri"),
+    );
+    let measured = (a / r - 1.0).abs();
+    match plan["met"].as_bool() {
+        Some(true) => {
+            assert_eq!(code, Some(0));
+            assert!(
+                measured <= 1e-2,
+                "claimed met, measured {measured:.2e}: {plan}"
+            );
+        }
+        Some(false) => assert_eq!(code, Some(1), "a miss is exit 1: {plan}"),
+        None => panic!("a calibrated case is verified: {plan}"),
+    }
+    let spread = restube::plan::data::Convergence::committed()
+        .unwrap()
+        .buckle
+        .as_ref()
+        .unwrap()
+        .alpha_at_amplitude_spread;
+    assert!(
+        measured <= estimated * spread && measured >= estimated / spread,
+        "measured {measured:.2e}, estimated {estimated:.2e} (spread {spread:.1}x)"
+    );
+}
+
+/// Explicit mesh settings win over the buckle planner (estimated only), a case the calibration
+/// marks not converged is warned about rather than promised, and bad accuracies are exit 2.
+#[test]
+fn buckle_plans_keep_given_meshes_warn_on_unconverged_cases_and_refuse_bad_accuracies() {
+    let given = tmp(
+        "buckle_given.toml",
+        "potential = \"parabolic\"\naccuracy = 1e-3\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n\
+         [fe]\nelement = \"taylor-hood\"\nmesh_n = 10\nmirror = true\n[buckle]\nmax_steps = 20\n",
+    );
+    let v = json(&restube(&[
+        "plan",
+        given.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let b = v["computations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["computation"] == "buckle")
+        .expect("a buckle row")
+        .clone();
+    assert_eq!(b["fe"]["mesh_n"], 10, "{b}");
+    assert!(
+        b["model"].as_str().unwrap().contains("the scene's mesh"),
+        "{b}"
+    );
+    let compressive = tmp(
+        "buckle_compressive.toml",
+        "potential = \"parabolic\"\nsign = \"compressive\"\naccuracy = 1e-2\n\
+         [tube]\nr_inner = 1.0\nr_outer = 2.0\n[buckle]\nmax_steps = 20\n",
+    );
+    let v = json(&restube(&[
+        "plan",
+        compressive.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let b = v["computations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["computation"] == "buckle")
+        .expect("a buckle row")
+        .clone();
+    assert!(
+        b["model"]
+            .as_str()
+            .unwrap()
+            .contains("chosen for the accuracy"),
+        "{b}"
+    );
+    assert_eq!(b["fe"]["sector"], "mirror pi/27", "{b}");
+    assert!(
+        b["warnings"].as_array().unwrap().iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains("did not converge")
+            && w.as_str().unwrap().contains("not a promise")),
+        "{b}"
+    );
+    for bad in ["0", "nan", "1", "-0.001", "inf"] {
+        let out = restube(&[
+            "buckle",
+            "--potential",
+            "parabolic",
+            "--ratio",
+            "2",
+            "--accuracy",
+            bad,
+            "--out",
+            std::env::temp_dir()
+                .join("restube-plan-bad")
+                .to_str()
+                .unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--accuracy {bad}: {err}");
+        assert!(
+            err.contains("accuracy") && !err.contains("panicked"),
+            "--accuracy {bad}: {err}"
+        );
+    }
+}
