@@ -13,7 +13,7 @@
 //! `accuracy_trade_<potential>_<sign>.png|svg` (Pareto plots), and prints whether each planner
 //! choice is on the Pareto front and its estimates within 3x of the measurement.
 
-use restube::output::trade::{csv, markdown, on_front, pareto, TradeRow};
+use restube::output::trade::{csv, markdown, on_front, pareto, pareto_of, TradeRow};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -119,7 +119,8 @@ fn fe_row(
         peak_memory_mib: v["peak_memory_mib"].as_f64(),
         estimated_error: v["plan"]["estimated_error"].as_f64(),
         estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
-        solver_seconds: v["seconds"].as_f64(),
+        // CPU seconds of the FE work (the estimates are CPU seconds; the machine is shared).
+        solver_seconds: v["cpu_seconds"].as_f64().or(v["seconds"].as_f64()),
     };
     let plan = if strategy == "planner" {
         format!(
@@ -167,6 +168,246 @@ fn riccati_row(q: &Question, accuracy: &str, alpha_ref: f64) -> Option<TradeRow>
     })
 }
 
+/// A post-buckling question: alpha where the switched branch of Ri = 1, Ro = 2 first reaches the
+/// amplitude A = 0.01 Ri (the planner's calibrated quantity), against a Taylor–Hood path at
+/// BUCKLE_REFERENCE layers (graded 4, mirror sector): the calibration's set-up, on another tube
+/// size.
+struct BuckleQuestion {
+    potential: &'static str,
+    sign: &'static str,
+}
+
+/// The reference path's radial layers (Taylor–Hood, graded 4, mirror sector pi/m).
+const BUCKLE_REFERENCE: &str = "48";
+/// Path steps of every post-buckling run: the branch reaches A = 0.01 Ri within the first few
+/// (all strategies do the same work: the threshold, the trivial samples, these steps).
+const BUCKLE_STEPS: &str = "15";
+
+impl BuckleQuestion {
+    fn name(&self) -> String {
+        format!("post-buckling {} {} Ro/Ri = 2", self.potential, self.sign)
+    }
+
+    fn base(&self) -> Vec<String> {
+        [
+            "buckle",
+            "--potential",
+            self.potential,
+            "--sign",
+            self.sign,
+            "--r-inner",
+            "1",
+            "--r-outer",
+            "2",
+            "--max-steps",
+            BUCKLE_STEPS,
+            "--format",
+            "json",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    }
+}
+
+/// One `restube buckle` run on one rank: its JSON (alpha_at_amplitude, cpu_seconds, plan).
+fn buckle_run(q: &BuckleQuestion, flags: &[&str], dir: &std::path::Path) -> Option<(Value, f64)> {
+    let mut a = q.base();
+    a.extend(flags.iter().map(|s| s.to_string()));
+    a.extend(["--out".to_string(), dir.display().to_string()]);
+    let _ = std::fs::remove_dir_all(dir);
+    run(&a, true)
+}
+
+fn buckle_row(
+    q: &BuckleQuestion,
+    strategy: &str,
+    setting: &str,
+    flags: &[&str],
+    reference: f64,
+    dir: &std::path::Path,
+) -> Option<TradeRow> {
+    let (v, wall) = buckle_run(q, flags, dir)?;
+    let Some(alpha) = v["alpha_at_amplitude"].as_f64() else {
+        eprintln!(
+            "{} {strategy} {setting}: the path did not reach A = 0.01 Ri",
+            q.name()
+        );
+        return None;
+    };
+    let row = TradeRow {
+        problem: q.name(),
+        strategy: strategy.into(),
+        setting: setting.into(),
+        dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
+        error: (alpha / reference - 1.0).abs(),
+        wall_seconds: wall,
+        peak_memory_mib: v["peak_memory_mib"].as_f64(),
+        estimated_error: v["plan"]["estimated_error"].as_f64(),
+        estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
+        solver_seconds: v["cpu_seconds"].as_f64().or(v["seconds"].as_f64()),
+    };
+    let plan = if strategy == "planner" {
+        format!(
+            " [{} {} layers{} {} cells, {}; met: {}]",
+            v["plan"]["element"].as_str().unwrap_or("?"),
+            v["plan"]["mesh_n"],
+            v["plan"]["grading"]
+                .as_f64()
+                .map_or(String::new(), |g| format!(" graded {g}")),
+            v["plan"]["ntheta"],
+            v["plan"]["sector"].as_str().unwrap_or("?"),
+            v["plan"]["met"]
+        )
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "{:<40} {:<28} {:<16} {:>7} unknowns  error {:.2e}  {:.2} CPU s  {:.2} s wall{plan}",
+        row.problem,
+        row.strategy,
+        row.setting,
+        row.dofs,
+        row.error,
+        row.seconds(),
+        row.wall_seconds
+    );
+    Some(row)
+}
+
+/// The post-buckling part: per question, the planner at 1e-2..1e-4 against Taylor–Hood and
+/// Mini on the graded mirror sector and Taylor–Hood on the uniform whole ring, each against the
+/// reference path.
+fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
+    let questions = [
+        BuckleQuestion {
+            potential: "parabolic",
+            sign: "tensile",
+        },
+        BuckleQuestion {
+            potential: "exponential",
+            sign: "tensile",
+        },
+    ];
+    let tmp = std::env::temp_dir().join("restube-bench-buckle");
+    let mut rows = Vec::new();
+    for q in &questions {
+        let graded = |e: &'static str, n: &'static str| -> Vec<&'static str> {
+            vec!["--element", e, "--mesh-n", n, "--grading", "4", "--mirror"]
+        };
+        let Some((r, wall)) = buckle_run(
+            q,
+            &graded("taylor-hood", BUCKLE_REFERENCE),
+            &tmp.join("reference"),
+        ) else {
+            eprintln!("{}: the reference path failed", q.name());
+            continue;
+        };
+        let Some(reference) = r["alpha_at_amplitude"].as_f64() else {
+            eprintln!("{}: the reference path did not reach A = 0.01 Ri", q.name());
+            continue;
+        };
+        eprintln!(
+            "{}: reference Taylor-Hood {BUCKLE_REFERENCE} layers, {} unknowns: alpha(A = 0.01 Ri) = {reference:.10} ({:.1} CPU s, {wall:.1} s wall)",
+            q.name(),
+            r["dofs"],
+            r["cpu_seconds"].as_f64().unwrap_or(f64::NAN)
+        );
+        for t in ["1e-2", "1e-3", "1e-4"] {
+            rows.extend(buckle_row(
+                q,
+                "planner",
+                &format!("accuracy {t}"),
+                &["--accuracy", t],
+                reference,
+                &tmp.join(format!("planner{t}")),
+            ));
+        }
+        for n in ["6", "8", "12", "16", "24"] {
+            rows.extend(buckle_row(
+                q,
+                "Taylor-Hood mirror graded 4",
+                &format!("mesh-n {n}"),
+                &graded("taylor-hood", n),
+                reference,
+                &tmp.join(format!("th{n}")),
+            ));
+        }
+        for n in ["12", "24", "48"] {
+            rows.extend(buckle_row(
+                q,
+                "Mini mirror graded 4",
+                &format!("mesh-n {n}"),
+                &graded("mini", n),
+                reference,
+                &tmp.join(format!("mini{n}")),
+            ));
+        }
+        for n in ["6", "10"] {
+            rows.extend(buckle_row(
+                q,
+                "uniform Taylor-Hood ring",
+                &format!("mesh-n {n}"),
+                &["--element", "taylor-hood", "--mesh-n", n],
+                reference,
+                &tmp.join(format!("ring{n}")),
+            ));
+        }
+    }
+    let _ = std::fs::write(dir.join("accuracy_trade_buckle.md"), markdown(&rows));
+    rows
+}
+
+fn uptime() -> String {
+    Command::new("uptime")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
+/// This process's children's CPU seconds so far (user + system of the restube runs), from
+/// `/proc/self/stat` (cutime, cstime; USER_HZ = 100).
+fn children_cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            let rest = &s[s.rfind(')')? + 1..];
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            Some((f.get(13)?.parse::<f64>().ok()? + f.get(14)?.parse::<f64>().ok()?) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
+}
+
+/// The planner rows: on the Pareto front of their question's runs, estimates against the
+/// measurement.
+fn print_choices(rows: &[TradeRow], what: &str) {
+    println!("planner choices, {what} (on the Pareto front of the FE runs? estimates within 3x?):");
+    let fe: Vec<TradeRow> = rows
+        .iter()
+        .filter(|o| !o.strategy.starts_with("Riccati"))
+        .cloned()
+        .collect();
+    for r in rows.iter().filter(|r| r.is_planner()) {
+        let (ee, es) = (
+            r.estimated_error.unwrap_or(f64::NAN),
+            r.estimated_seconds.unwrap_or(f64::NAN),
+        );
+        let se = r.seconds();
+        println!(
+            "  {:<40} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), {:.2} CPU s (est. {:.2} s, ratio {:.2}), front: {}",
+            r.problem,
+            r.setting,
+            r.error,
+            ee,
+            r.error / ee,
+            se,
+            es,
+            se / es,
+            on_front(&fe, r)
+        );
+    }
+}
+
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "full".into());
     let dir = PathBuf::from(
@@ -175,7 +416,66 @@ fn main() {
             .unwrap_or_else(|| "docs/figures".into()),
     );
     std::fs::create_dir_all(&dir).expect("the output directory");
-    let full = mode == "full";
+    let started = uptime();
+    let t0 = Instant::now();
+    if mode != "buckle" {
+        eigen_part(&mode, &dir);
+    }
+    if mode == "full" || mode == "buckle" || mode == "replot" {
+        let csv_path = dir.join("accuracy_trade_buckle.csv");
+        let rows: Vec<TradeRow> = if mode == "replot" {
+            std::fs::read_to_string(&csv_path)
+                .map(|t| t.lines().filter_map(TradeRow::parse).collect())
+                .unwrap_or_default()
+        } else {
+            let rows = buckle_part(&dir);
+            let header = format!(
+                "# scripts/bench-accuracy buckle, 1 rank; errors of alpha at A = 0.01 Ri against Taylor-Hood at {BUCKLE_REFERENCE} layers (graded 4, mirror); seconds are CPU seconds of the whole run; started ({started}), ended ({})\n",
+                uptime()
+            );
+            std::fs::write(&csv_path, format!("{header}{}", csv(&rows))).expect("write the CSV");
+            rows
+        };
+        if mode == "replot" {
+            std::fs::write(dir.join("accuracy_trade_buckle.md"), markdown(&rows))
+                .expect("write the table");
+        }
+        let mut problems: Vec<String> = rows.iter().map(|r| r.problem.clone()).collect();
+        problems.dedup();
+        for p in &problems {
+            let rs: Vec<&TradeRow> = rows.iter().filter(|r| &r.problem == p).collect();
+            let slug = p
+                .trim_start_matches("post-buckling ")
+                .split(' ')
+                .take(2)
+                .collect::<Vec<_>>()
+                .join("_");
+            let stem = dir.join(format!("accuracy_trade_buckle_{slug}"));
+            match pareto_of(
+                &stem,
+                &format!("{p}: alpha at A = 0.01 Ri, error against time"),
+                "relative error of alpha at A = 0.01 Ri (log)",
+                &rs,
+            ) {
+                Ok(files) => eprintln!("wrote {}", files[0].display()),
+                Err(e) => eprintln!("{e}"),
+            }
+        }
+        print_choices(&rows, "post-buckling");
+    }
+    if mode != "replot" {
+        println!(
+            "bench-accuracy {mode}: {:.0} s wall, {:.0} CPU s of the restube runs; load at the start ({started}), at the end ({})",
+            t0.elapsed().as_secs_f64(),
+            children_cpu_seconds(),
+            uptime()
+        );
+    }
+}
+
+/// The FE threshold part (`full`, `eigen`, `quick`, `replot`).
+fn eigen_part(mode: &str, dir: &std::path::Path) {
+    let full = mode == "full" || mode == "eigen";
     let questions = [
         Question {
             potential: "parabolic",
@@ -278,12 +578,11 @@ fn main() {
             rows.extend(riccati_row(q, a, alpha_ref));
         }
     }
-    let up = Command::new("uptime")
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_default();
+    let up = uptime();
     if mode != "replot" {
-        header = format!("# scripts/bench-accuracy {mode}, 1 rank; {up}\n");
+        header = format!(
+            "# scripts/bench-accuracy {mode}, 1 rank; FE seconds are CPU seconds of the FE work; {up}\n"
+        );
     }
     std::fs::write(&csv_path, format!("{header}{}", csv(&rows))).expect("write the CSV");
     std::fs::write(dir.join("accuracy_trade.md"), markdown(&rows)).expect("write the table");
@@ -302,31 +601,7 @@ fn main() {
             Err(e) => eprintln!("{e}"),
         }
     }
-    println!("planner choices (on the Pareto front of FE runs? estimates within 3x?):");
-    for r in rows.iter().filter(|r| r.is_planner()) {
-        let fe: Vec<TradeRow> = rows
-            .iter()
-            .filter(|o| !o.strategy.starts_with("Riccati"))
-            .cloned()
-            .collect();
-        let (ee, es) = (
-            r.estimated_error.unwrap_or(f64::NAN),
-            r.estimated_seconds.unwrap_or(f64::NAN),
-        );
-        let se = r.solver_seconds.unwrap_or(f64::NAN);
-        println!(
-            "  {:<36} {:<14} error {:.2e} (est. {:.2e}, ratio {:.2}), FE {:.2} s wall (est. {:.2} s on idle cores, ratio {:.2}), front: {}",
-            r.problem,
-            r.setting,
-            r.error,
-            ee,
-            r.error / ee,
-            se,
-            es,
-            se / es,
-            on_front(&fe, r)
-        );
-    }
+    print_choices(&rows, "FE thresholds");
     // The side-by-side: the most accurate uniform Mini ring against the cheapest planner choice
     // at least as accurate, in one run.
     for q in &questions {
@@ -341,7 +616,7 @@ fn main() {
         });
         if let (Some(p), Some(u)) = (p, u) {
             println!(
-                "side by side, {}: uniform Mini ring {} {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns) vs planner ({}) {:.2e} in {:.2} FE s / {:.2} s wall ({} unknowns): {:.0}x less FE time, {:.1}x less wall time",
+                "side by side, {}: uniform Mini ring {} {:.2e} in {:.2} FE CPU s / {:.2} s wall ({} unknowns) vs planner ({}) {:.2e} in {:.2} FE CPU s / {:.2} s wall ({} unknowns): {:.0}x less FE CPU time, {:.1}x less wall time",
                 q.name(),
                 u.setting,
                 u.error,

@@ -396,6 +396,13 @@ fn fit(runs: &[Run], conv: &Convergence, note: &str) -> (BuckleData, String) {
         .filter(|c| ok(c.alpha_error) && converged.contains(&case_of(c.run)))
         .map(|c| c.alpha_error / c.threshold_estimate)
         .collect();
+    // The a posteriori ratio: the branch error over the run's own measured threshold error.
+    let measured: Vec<f64> = compared
+        .iter()
+        .filter(|c| ok(c.alpha_error) && converged.contains(&case_of(c.run)))
+        .map(|c| c.alpha_error / (c.run.bifurcation_alpha / c.run.riccati_alpha - 1.0).abs())
+        .filter(|r| ok(*r))
+        .collect();
     let crease: Vec<f64> = compared
         .iter()
         .filter(|c| ok(c.crease_error) && crease_converged.contains(&case_of(c.run)))
@@ -417,6 +424,14 @@ fn fit(runs: &[Run], conv: &Convergence, note: &str) -> (BuckleData, String) {
     let data = BuckleData {
         alpha_at_amplitude_over_threshold: median(branch.clone()),
         alpha_at_amplitude_spread: spread(&branch),
+        alpha_at_amplitude_over_measured_threshold: (!measured.is_empty())
+            .then(|| median(measured.clone())),
+        alpha_at_amplitude_over_measured_range: (!measured.is_empty()).then(|| {
+            [
+                measured.iter().copied().fold(f64::INFINITY, f64::min),
+                measured.iter().copied().fold(0.0, f64::max),
+            ]
+        }),
         crease_over_threshold: median(crease.clone()),
         crease_spread: spread(&crease),
         converged,

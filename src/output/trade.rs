@@ -27,7 +27,8 @@ pub struct TradeRow {
     /// The planner's estimates (planner rows only).
     pub estimated_error: Option<f64>,
     pub estimated_seconds: Option<f64>,
-    /// The solver's own seconds (FE setup + solves), to compare with `estimated_seconds`.
+    /// The solver's own seconds (the FE work's CPU seconds where measured), to compare with
+    /// `estimated_seconds`.
     pub solver_seconds: Option<f64>,
 }
 
@@ -91,7 +92,7 @@ pub fn csv(rows: &[TradeRow]) -> String {
 
 /// A Markdown table of `rows` (planner rows in bold).
 pub fn markdown(rows: &[TradeRow]) -> String {
-    let mut t = "| problem | strategy | setting | unknowns | error | FE s | wall s | peak MiB | est. error | est. s |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n".to_string();
+    let mut t = "| problem | strategy | setting | unknowns | error | FE CPU s | wall s | peak MiB | est. error | est. s |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n".to_string();
     for r in rows {
         let b = if r.is_planner() { "**" } else { "" };
         t += &format!(
@@ -113,6 +114,8 @@ pub fn markdown(rows: &[TradeRow]) -> String {
 
 struct ParetoDraw<'a> {
     title: &'a str,
+    /// The y axis: the error of what.
+    quantity: &'a str,
     rows: &'a [&'a TradeRow],
 }
 
@@ -149,8 +152,14 @@ impl Figure for ParetoDraw<'_> {
             .map_err(e)?;
         chart
             .configure_mesh()
-            .x_desc("seconds of the FE work (Riccati: the whole process), log")
-            .y_desc("relative error of alpha_c (log)")
+            .x_desc(
+                if self.rows.iter().any(|r| r.strategy.starts_with("Riccati")) {
+                    "CPU seconds of the FE work (Riccati: wall time of the process), log"
+                } else {
+                    "CPU seconds of the whole run, log"
+                },
+            )
+            .y_desc(self.quantity)
             .x_label_formatter(&|v| super::report::fmt_sig(*v, 2, false))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .label_style(("sans-serif", 15))
@@ -197,7 +206,7 @@ impl Figure for ParetoDraw<'_> {
                         .map(|&p| Cross::new(p, 8, red.stroke_width(3))),
                 )
                 .map_err(e)?
-                .label("planner (restube eigen --accuracy)")
+                .label("planner (--accuracy)")
                 .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(3)));
         }
         legend_at(&mut chart, SeriesLabelPosition::UpperRight)?;
@@ -207,10 +216,28 @@ impl Figure for ParetoDraw<'_> {
 
 /// The Pareto plot of the rows of one problem into `<stem>.png` and `.svg`.
 pub fn pareto(stem: &Path, title: &str, rows: &[&TradeRow]) -> Result<Vec<PathBuf>, OutputError> {
+    pareto_of(stem, title, "relative error of alpha_c (log)", rows)
+}
+
+/// [`pareto`] with the y axis `quantity` (e.g. the post-buckling path's alpha at an amplitude).
+pub fn pareto_of(
+    stem: &Path,
+    title: &str,
+    quantity: &str,
+    rows: &[&TradeRow],
+) -> Result<Vec<PathBuf>, OutputError> {
     if rows.is_empty() {
         return Err(fig_err(stem, "no runs to plot"));
     }
-    both(stem, (900, 640), &ParetoDraw { title, rows })
+    both(
+        stem,
+        (900, 640),
+        &ParetoDraw {
+            title,
+            quantity,
+            rows,
+        },
+    )
 }
 
 /// The rows on the Pareto front of their problem: no other row is both faster

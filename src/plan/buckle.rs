@@ -14,7 +14,9 @@
 //!
 //! **The check** ([`check`]), after the run: the FE threshold the path left from against the
 //! Riccati clamped value of its m (measured, as `restube eigen --accuracy` does), the branch
-//! error estimated a posteriori from it (ratio x measured threshold error), the mode, that the
+//! error estimated a posteriori from it (the calibration's median of branch error over *measured*
+//! threshold error, `alpha_at_amplitude_over_measured_threshold`, times this run's measured
+//! threshold error; its range is reported), the mode, that the
 //! path reached A = 0.01 Ri, and the time and memory against the estimates. A case the
 //! calibration marks not converged (its branch alpha left the finer paths), or one it never ran,
 //! is not promised: the check says "not verified" and names a finer run to compare with.
@@ -75,6 +77,9 @@ pub struct BucklePlan {
     /// The branch error over the threshold error of the same mesh (the calibration's median).
     pub ratio: Option<f64>,
     pub spread: Option<f64>,
+    /// The branch error over the run's *measured* threshold error (median; min, max) over the
+    /// calibration's converging paths: the a posteriori estimate.
+    pub measured_ratio: Option<(f64, [f64; 2])>,
     /// Seconds of the whole run (the threshold, then the path's steps), memory (MiB).
     pub seconds: f64,
     pub memory_mib: f64,
@@ -238,6 +243,16 @@ pub fn plan_buckle(
         error,
         ratio,
         spread: data.map(|b| b.alpha_at_amplitude_spread),
+        measured_ratio: data.and_then(|b| {
+            b.alpha_at_amplitude_over_measured_threshold
+                .filter(|r| r.is_finite() && *r > 0.0)
+                .map(|r| {
+                    (
+                        r,
+                        b.alpha_at_amplitude_over_measured_range.unwrap_or([r, r]),
+                    )
+                })
+        }),
         seconds,
         memory_mib,
         steps,
@@ -325,7 +340,13 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
             },
         });
     }
-    let a_posteriori = match (plan.ratio, threshold_error) {
+    // The calibration's ratio to the measured threshold error where it has one (else to the
+    // estimated one, applied to the measured error).
+    let (post_ratio, post_range) = match (plan.measured_ratio, plan.ratio) {
+        (Some((r, range)), _) => (Some(r), Some(range)),
+        (None, r) => (r, None),
+    };
+    let a_posteriori = match (post_ratio, threshold_error) {
         (Some(r), Some(e)) => Some(r * e.abs()),
         _ => None,
     };
@@ -367,23 +388,35 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
     if let Some(t) = plan.target {
         let detail = match (met, a_posteriori) {
             (Some(ok), Some(e)) => format!(
-                "{:.2} x the measured threshold error = {e:.1e} (calibration spread {:.1}x), accuracy asked {t:.0e}: {}",
-                plan.ratio.unwrap_or(f64::NAN),
-                plan.spread.unwrap_or(f64::NAN),
+                "{:.2} x the measured threshold error = {e:.1e} ({}), accuracy asked {t:.0e}: {}",
+                post_ratio.unwrap_or(f64::NAN),
+                match (post_range, threshold_error) {
+                    (Some([lo, hi]), Some(te)) => format!(
+                        "the calibration's paths ranged {lo:.2}-{hi:.2}x: {:.1e} to {:.1e}",
+                        lo * te.abs(),
+                        hi * te.abs()
+                    ),
+                    _ => format!("calibration spread {:.1}x", plan.spread.unwrap_or(f64::NAN)),
+                },
                 if ok { "met" } else { "MISSED" }
             ),
             (_, e) => format!(
                 "{}accuracy asked {t:.0e}: NOT VERIFIED ({})",
                 e.map_or(String::new(), |e| format!(
                     "{:.2} x the measured threshold error = {e:.1e}, ",
-                    plan.ratio.unwrap_or(f64::NAN)
+                    post_ratio.unwrap_or(f64::NAN)
                 )),
                 match (plan.calibration, reached) {
                     (_, None) => "the path did not reach the amplitude".to_string(),
-                    (Calibration::NotConverged, _) => format!("{}: the calibration marks this case not converged", plan.case),
-                    (Calibration::NotCalibrated, _) => format!("{}: not a calibration case", plan.case),
+                    (Calibration::NotConverged, _) => format!(
+                        "{}: the calibration marks this case not converged",
+                        plan.case
+                    ),
+                    (Calibration::NotCalibrated, _) =>
+                        format!("{}: not a calibration case", plan.case),
                     (Calibration::NoData, _) => "no [buckle] calibration".into(),
-                    (Calibration::Converged, _) => "no Riccati value of the FE mode to measure the threshold against".into(),
+                    (Calibration::Converged, _) =>
+                        "no Riccati value of the FE mode to measure the threshold against".into(),
                 }
             ),
         };

@@ -102,6 +102,14 @@ pub struct BuckleData {
     pub alpha_at_amplitude_over_threshold: f64,
     /// The largest over the smallest of those ratios (the estimate's spread).
     pub alpha_at_amplitude_spread: f64,
+    /// The same error over the *measured* threshold error of the run (its FE threshold against
+    /// the Riccati clamped value): the median over the converging paths, the a posteriori
+    /// estimate a planned run checks itself with (`crate::plan::buckle::check`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_at_amplitude_over_measured_threshold: Option<f64>,
+    /// The smallest and largest of those ratios.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_at_amplitude_over_measured_range: Option<[f64; 2]>,
     /// The same for the crease alpha (where the free face first touches itself).
     pub crease_over_threshold: f64,
     pub crease_spread: f64,
