@@ -523,9 +523,10 @@ fn eigen_part(mode: &str, dir: &std::path::Path) {
             ));
         }
         // Uniform whole rings: what the FE command does without a plan. The finest Mini ring
-        // (mesh-n 82, 2e5 unknowns) only for the first question: the side-by-side at 1e-3.
+        // (mesh-n 104, 3e5 unknowns: the first below 1e-3) only for the first question: the
+        // side by side at 1e-3.
         let mini: &[&str] = if k == 0 && full {
-            &["8", "16", "32", "54", "82"]
+            &["8", "16", "32", "54", "82", "104"]
         } else {
             &["8", "16", "32"]
         };
