@@ -1154,9 +1154,16 @@ pub fn run_command(
         let path = scene_path
             .ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
         match buckle_scene(&scene, path, &dir, ranks, force, &reports) {
-            Ok((t, f)) => {
+            Ok((t, f, missed)) => {
                 text += &t;
                 files.extend(f);
+                if let Some(message) = missed {
+                    text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
+                    return Err(AppError::Missed {
+                        output: text,
+                        message,
+                    });
+                }
             }
             Err(message) => {
                 text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
@@ -1174,7 +1181,8 @@ pub fn run_command(
 /// The post-buckling part of `restube run` (a scene with a `[buckle]` table): `mpirun -n ranks
 /// restube buckle --scene SCENE --out DIR/buckle` (its progress on stderr as it runs), then the
 /// paper's figs. 7–9 and the FE validation table from its run files into `dir`
-/// ([`crate::continuation::paper_figures`]). The error is the message to print.
+/// ([`crate::continuation::paper_figures`]). The error is the message to print; the third
+/// value, a planned run's missed accuracy (exit 1 of `restube buckle`, the figures still drawn).
 fn buckle_scene(
     scene: &Scene,
     scene_path: &Path,
@@ -1182,7 +1190,7 @@ fn buckle_scene(
     ranks: usize,
     force: bool,
     reports: &[ThresholdReport],
-) -> Result<(String, Vec<PathBuf>), String> {
+) -> Result<(String, Vec<PathBuf>, Option<String>), String> {
     use crate::continuation::paper_figures::{paper_figures, SceneRun};
     let exe = std::env::current_exe()
         .map_err(|e| format!("cannot find restube's own executable: {e}"))?;
@@ -1210,7 +1218,10 @@ fn buckle_scene(
     let child = cmd.output().map_err(|e| {
         format!("{what} could not start: {e} (mpirun comes with openmpi-bin: bash scripts/setup)")
     })?;
-    if !child.status.success() {
+    // Exit 1 with reports on stdout is a planned run that missed its accuracy (its warning is
+    // above): the paths are complete, so the figures are still drawn.
+    let missed = child.status.code() == Some(1) && !child.stdout.is_empty();
+    if !child.status.success() && !missed {
         return Err(format!(
             "{what} failed ({}); restube buckle's message is above",
             child.status
@@ -1246,7 +1257,13 @@ fn buckle_scene(
         .to_string()
         + "\n"
         + &text;
-    Ok(("\n  ".to_string() + &text, files))
+    Ok((
+        "\n  ".to_string() + &text,
+        files,
+        missed.then(|| {
+            format!("{what}: a planned post-buckling run missed the accuracy asked (its checks are above); the figures are drawn from the completed paths")
+        }),
+    ))
 }
 
 /// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.

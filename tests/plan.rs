@@ -463,3 +463,42 @@ fn buckle_plans_keep_given_meshes_warn_on_unconverged_cases_and_refuse_bad_accur
         );
     }
 }
+
+/// With explicit mesh settings the buckle run is only estimated and checked: Taylor-Hood at 6
+/// layers cannot give alpha at A = 0.01 Ri to 1e-4, and the run says so (exit 1, the output kept).
+#[test]
+fn a_given_buckle_mesh_that_misses_its_accuracy_is_exit_1_with_the_output() {
+    let dir = std::env::temp_dir().join(format!("restube-plan-buckle-miss-{}", std::process::id()));
+    let o = mpirun(&[
+        "buckle",
+        "--potential",
+        "parabolic",
+        "--ratio",
+        "2",
+        "--accuracy",
+        "1e-4",
+        "--element",
+        "taylor-hood",
+        "--mesh-n",
+        "6",
+        "--mirror",
+        "--max-steps",
+        "8",
+        "--format",
+        "json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("missed"), "{err}");
+    let v: Value = serde_json::from_slice(&o.stdout).expect("the report is kept");
+    assert_eq!(v["plan"]["planned"], false, "{v}");
+    assert_eq!(v["plan"]["mesh_n"], 6);
+    assert_eq!(v["plan"]["met"], false, "{}", v["plan"]);
+    assert!(v["plan"]["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("above the accuracy asked")));
+}

@@ -438,7 +438,8 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
         }
     }
     let measured_seconds = report.cpu_seconds.unwrap_or(report.seconds);
-    if plan.seconds > 0.0 {
+    // A resumed run measured only the steps after the resume: not compared.
+    if plan.seconds > 0.0 && !report.resumed {
         let r = measured_seconds / plan.seconds;
         checks.push(PlanCheck {
             check: "time estimate".into(),
@@ -453,7 +454,10 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
             ),
         });
     }
-    if let (Some(mem), true) = (report.peak_memory_mib, plan.memory_mib > 0.0) {
+    if let (Some(mem), true) = (
+        report.peak_memory_mib,
+        plan.memory_mib > 0.0 && !report.resumed,
+    ) {
         let r = mem / plan.memory_mib;
         checks.push(PlanCheck {
             check: "memory estimate".into(),
