@@ -9,10 +9,41 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
-/// CPU seconds (user + system, all threads) this process has used, from `/proc/self/stat`
-/// (USER_HZ = 100 ticks a second on Linux), or `None` elsewhere. Unlike wall time it does not
-/// grow when other jobs share the cores.
+/// CPU seconds (user + system, all threads) this process has used, or `None` where /proc has
+/// neither source. Unlike wall time it does not grow when other jobs share the cores. From the
+/// scheduler's run time of each live thread (nanosecond resolution, [`scheduler_cpu_seconds`])
+/// where the kernel shows it, else from `/proc/self/stat` (10 ms ticks: too coarse for the
+/// planner's 20 ms FE runs).
 pub fn cpu_seconds() -> Option<f64> {
+    scheduler_cpu_seconds().or_else(tick_cpu_seconds)
+}
+
+/// The sum over the process's live threads of `se.sum_exec_runtime` (milliseconds, to the
+/// nanosecond) in `/proc/self/task/*/sched` (kernels built with CONFIG_SCHED_DEBUG); threads
+/// that have exited are not counted. None where the main thread has no such file.
+pub fn scheduler_cpu_seconds() -> Option<f64> {
+    let runtime = |path: std::path::PathBuf| -> Option<f64> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("se.sum_exec_runtime"))?;
+        line.split(':').nth(1)?.trim().parse::<f64>().ok()
+    };
+    // The main thread first: without it the source is unavailable (not a race with an exit).
+    let mut total = runtime(std::path::PathBuf::from("/proc/self/sched"))?;
+    let main = std::process::id().to_string();
+    for entry in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
+        if entry.file_name().to_string_lossy() == main {
+            continue;
+        }
+        // A thread that exits meanwhile is skipped.
+        total += runtime(entry.path().join("sched")).unwrap_or(0.0);
+    }
+    Some(total / 1e3)
+}
+
+/// CPU seconds from `/proc/self/stat` (USER_HZ = 100 ticks a second on Linux).
+fn tick_cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
     // Fields after the command name (which may contain spaces) in parentheses: state is the 3rd
     // field, utime the 14th, stime the 15th.
