@@ -102,7 +102,7 @@ pub fn markdown(rows: &[TradeRow]) -> String {
             r.setting,
             r.dofs,
             r.error,
-            opt(r.solver_seconds, |v| format!("{v:.2}")),
+            opt(r.solver_seconds, |v| format!("{v:.3}")),
             r.wall_seconds,
             opt(r.peak_memory_mib, |v| format!("{v:.0}")),
             opt(r.estimated_error, |v| format!("{v:.1e}")),
