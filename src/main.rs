@@ -89,8 +89,11 @@ enum Command {
     /// Run under `mpirun -n K`; the face that does not wrinkle is clamped. `--start switch` leaves
     /// the bifurcation located as `restube eigen` does, along the reflection-symmetric critical
     /// mode; `--start imperfection` follows the paper's imperfect tube from small alpha.
-    /// `--resume` goes on from the last completed step. PETSc options go after `--`
-    /// (e.g. `-- -snes_monitor -snes_linesearch_type bt`).
+    /// `--resume` goes on from the last completed step. `--accuracy TOL` without mesh flags
+    /// chooses the mesh (Taylor-Hood, layers, grading, angular cells, mirror sector) for alpha
+    /// where the branch reaches A = 0.01 Ri from data/convergence.toml's [buckle] calibration,
+    /// reports the plan (text, JSON, HDF5 attributes) and checks the run against it (exit 1 on a
+    /// miss). PETSc options go after `--` (e.g. `-- -snes_monitor -snes_linesearch_type bt`).
     ///
     /// Example: mpirun -n 2 restube buckle --potential parabolic --ratio 2 --sign tensile --mirror --mesh-n 16 --out out/buckle
     Buckle {
@@ -200,7 +203,8 @@ struct ProblemArgs {
     alpha_max: Option<f64>,
     /// Relative accuracy of alpha_c: trade speed for digits (1e-6 is ~3x faster than 1e-12)
     /// [default: 1e-10]. On `eigen`, without mesh flags, restube chooses the FE model (element,
-    /// mesh, grading, sector) estimated to reach it, reports the plan and checks it.
+    /// mesh, grading, sector) estimated to reach it, reports the plan and checks it; on `buckle`,
+    /// the mesh for alpha where the branch reaches A = 0.01 Ri (the post-buckling calibration).
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     accuracy: Option<f64>,
     /// Run a request estimated above the work limits (10 minutes of computing, or 2e6 FE
