@@ -179,9 +179,9 @@ struct BuckleQuestion {
 
 /// The reference path's radial layers (Taylor–Hood, graded 4, mirror sector pi/m).
 const BUCKLE_REFERENCE: &str = "48";
-/// Path steps of every post-buckling run: the branch reaches A = 0.01 Ri within the first few
-/// (all strategies do the same work: the threshold, the trivial samples, these steps).
-const BUCKLE_STEPS: &str = "15";
+/// The most path steps of every post-buckling run: the paths end at the crease (25-35 steps) or
+/// where Mini's cells invert, as a real run does; A = 0.01 Ri is reached within the first few.
+const BUCKLE_STEPS: &str = "60";
 
 impl BuckleQuestion {
     fn name(&self) -> String {
@@ -219,15 +219,62 @@ fn buckle_run(q: &BuckleQuestion, flags: &[&str], dir: &std::path::Path) -> Opti
     run(&a, true)
 }
 
+/// The fold's and the crease's alpha of a buckle report (NaN where the path has none).
+fn fold_and_crease(v: &Value) -> [f64; 2] {
+    let crease = v["events"]
+        .as_array()
+        .and_then(|e| e.iter().find(|e| e["kind"] == "self_contact"))
+        .and_then(|e| e["alpha"].as_f64());
+    [
+        v["fold"]["alpha"].as_f64().unwrap_or(f64::NAN),
+        crease.unwrap_or(f64::NAN),
+    ]
+}
+
+/// The run's rows for the fold and crease alpha against the reference's (no estimates: the
+/// planner is not asked for them), into `extra`.
+fn event_rows(
+    q: &BuckleQuestion,
+    strategy: &str,
+    setting: &str,
+    v: &Value,
+    reference: &Value,
+    wall: f64,
+    extra: &mut Vec<TradeRow>,
+) {
+    let (mine, theirs) = (fold_and_crease(v), fold_and_crease(reference));
+    for (k, what) in ["fold alpha", "crease alpha"].iter().enumerate() {
+        if !(mine[k].is_finite() && theirs[k].is_finite()) {
+            continue;
+        }
+        extra.push(TradeRow {
+            problem: format!("{}, {what}", q.name()),
+            strategy: strategy.into(),
+            setting: setting.into(),
+            dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
+            error: (mine[k] / theirs[k] - 1.0).abs(),
+            wall_seconds: wall,
+            peak_memory_mib: v["peak_memory_mib"].as_f64(),
+            estimated_error: None,
+            estimated_seconds: None,
+            solver_seconds: v["cpu_seconds"].as_f64(),
+        });
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn buckle_row(
     q: &BuckleQuestion,
     strategy: &str,
     setting: &str,
     flags: &[&str],
     reference: f64,
+    reference_run: &Value,
     dir: &std::path::Path,
+    extra: &mut Vec<TradeRow>,
 ) -> Option<TradeRow> {
     let (v, wall) = buckle_run(q, flags, dir)?;
+    event_rows(q, strategy, setting, &v, reference_run, wall, extra);
     let Some(alpha) = v["alpha_at_amplitude"].as_f64() else {
         eprintln!(
             "{} {strategy} {setting}: the path did not reach A = 0.01 Ri",
@@ -291,6 +338,7 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
     ];
     let tmp = std::env::temp_dir().join("restube-bench-buckle");
     let mut rows = Vec::new();
+    let mut extra = Vec::new();
     for q in &questions {
         let graded = |e: &'static str, n: &'static str| -> Vec<&'static str> {
             vec!["--element", e, "--mesh-n", n, "--grading", "4", "--mirror"]
@@ -320,7 +368,9 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
                 &format!("accuracy {t}"),
                 &["--accuracy", t],
                 reference,
+                &r,
                 &tmp.join(format!("planner{t}")),
+                &mut extra,
             ));
         }
         for n in ["6", "8", "12", "16", "24"] {
@@ -330,7 +380,9 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
                 &format!("mesh-n {n}"),
                 &graded("taylor-hood", n),
                 reference,
+                &r,
                 &tmp.join(format!("th{n}")),
+                &mut extra,
             ));
         }
         for n in ["12", "24", "48"] {
@@ -340,7 +392,9 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
                 &format!("mesh-n {n}"),
                 &graded("mini", n),
                 reference,
+                &r,
                 &tmp.join(format!("mini{n}")),
+                &mut extra,
             ));
         }
         for n in ["6", "10"] {
@@ -350,11 +404,16 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
                 &format!("mesh-n {n}"),
                 &["--element", "taylor-hood", "--mesh-n", n],
                 reference,
+                &r,
                 &tmp.join(format!("ring{n}")),
+                &mut extra,
             ));
         }
     }
     let _ = std::fs::write(dir.join("accuracy_trade_buckle.md"), markdown(&rows));
+    // The fold and the crease of the same runs, against the reference's (no planner estimates).
+    let _ = std::fs::write(dir.join("accuracy_trade_buckle_events.md"), markdown(&extra));
+    let _ = std::fs::write(dir.join("accuracy_trade_buckle_events.csv"), csv(&extra));
     rows
 }
 
