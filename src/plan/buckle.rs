@@ -160,7 +160,7 @@ pub fn plan_buckle(
             warnings.push("no post-buckling calibration in data/convergence.toml: the mesh is planned for the threshold to the accuracy asked, and the path's error is not estimated".into());
         }
         if !scene.given.fe_key("element") {
-            why.push("element: Taylor-Hood (Mini's cells invert before the crease on every calibration path, and at equal error Mini took 3-9x longer: docs/bench/buckle_trade.md)".into());
+            why.push("element: Taylor-Hood (Mini's cells invert before the crease on every calibration path, and Mini was slower at every error it reached: docs/bench/buckle_trade.md, docs/figures/accuracy_trade_buckle.md)".into());
         }
         why.push(format!(
             "domain: the mirror sector pi/{} (the reflection-symmetric branch, 1/{} of the ring; the calibrated set-up)",
