@@ -1154,9 +1154,16 @@ pub fn run_command(
         let path = scene_path
             .ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
         match buckle_scene(&scene, path, &dir, ranks, force, &reports) {
-            Ok((t, f)) => {
+            Ok((t, f, missed)) => {
                 text += &t;
                 files.extend(f);
+                if let Some(message) = missed {
+                    text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
+                    return Err(AppError::Missed {
+                        output: text,
+                        message,
+                    });
+                }
             }
             Err(message) => {
                 text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
@@ -1174,7 +1181,8 @@ pub fn run_command(
 /// The post-buckling part of `restube run` (a scene with a `[buckle]` table): `mpirun -n ranks
 /// restube buckle --scene SCENE --out DIR/buckle` (its progress on stderr as it runs), then the
 /// paper's figs. 7–9 and the FE validation table from its run files into `dir`
-/// ([`crate::continuation::paper_figures`]). The error is the message to print.
+/// ([`crate::continuation::paper_figures`]). The error is the message to print; the third
+/// value, a planned run's missed accuracy (exit 1 of `restube buckle`, the figures still drawn).
 fn buckle_scene(
     scene: &Scene,
     scene_path: &Path,
@@ -1182,7 +1190,7 @@ fn buckle_scene(
     ranks: usize,
     force: bool,
     reports: &[ThresholdReport],
-) -> Result<(String, Vec<PathBuf>), String> {
+) -> Result<(String, Vec<PathBuf>, Option<String>), String> {
     use crate::continuation::paper_figures::{paper_figures, SceneRun};
     let exe = std::env::current_exe()
         .map_err(|e| format!("cannot find restube's own executable: {e}"))?;
@@ -1210,7 +1218,10 @@ fn buckle_scene(
     let child = cmd.output().map_err(|e| {
         format!("{what} could not start: {e} (mpirun comes with openmpi-bin: bash scripts/setup)")
     })?;
-    if !child.status.success() {
+    // Exit 1 with reports on stdout is a planned run that missed its accuracy (its warning is
+    // above): the paths are complete, so the figures are still drawn.
+    let missed = child.status.code() == Some(1) && !child.stdout.is_empty();
+    if !child.status.success() && !missed {
         return Err(format!(
             "{what} failed ({}); restube buckle's message is above",
             child.status
@@ -1246,7 +1257,13 @@ fn buckle_scene(
         .to_string()
         + "\n"
         + &text;
-    Ok(("\n  ".to_string() + &text, files))
+    Ok((
+        "\n  ".to_string() + &text,
+        files,
+        missed.then(|| {
+            format!("{what}: a planned post-buckling run missed the accuracy asked (its checks are above); the figures are drawn from the completed paths")
+        }),
+    ))
 }
 
 /// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.
@@ -1503,9 +1520,39 @@ pub fn buckle_command(
         petsc_options,
         json,
         |r: &crate::output::buckle_report::BuckleReport| r.to_text(),
-        |output, _| Ok(output),
+        buckle_missed_or,
         |petsc| buckle_reports(petsc, o, b, resume, progress),
     )
+}
+
+/// `Ok(output)`, or [`AppError::Missed`] (exit code 1, the output still printed) when a planned
+/// post-buckling run missed its accuracy by its own check (a case the check cannot verify is a
+/// warning in the output, not a miss).
+fn buckle_missed_or(
+    output: String,
+    reports: &[crate::output::buckle_report::BuckleReport],
+) -> Result<String, AppError> {
+    let missed: Vec<String> = reports
+        .iter()
+        .filter_map(|r| {
+            r.plan.as_ref().filter(|p| p.met == Some(false)).map(|p| {
+                format!(
+                    "{} {}: alpha at A = 0.01 Ri estimated a posteriori to {:.1e}",
+                    r.potential,
+                    r.sign,
+                    p.a_posteriori_error.unwrap_or(f64::NAN)
+                )
+            })
+        })
+        .collect();
+    if missed.is_empty() {
+        Ok(output)
+    } else {
+        Err(AppError::Missed {
+            output,
+            message: format!("the accuracy asked was missed: {}", missed.join("; ")),
+        })
+    }
 }
 
 fn buckle_reports(
@@ -1553,14 +1600,35 @@ fn buckle_reports(
         } else {
             dir.clone()
         };
+        // With an accuracy, the mesh from the post-buckling calibration (explicit mesh settings
+        // win: then estimated and checked only). Every rank plans the same.
+        let plan = if scene.given.accuracy {
+            let plan = crate::plan::buckle::plan_buckle(
+                &p,
+                &scene,
+                (m_min, m_max),
+                petsc.size() as usize,
+                MAX_FE_DOFS,
+            )
+            .map_err(AppError::from);
+            Some(on_all_ranks(petsc, plan)?)
+        } else {
+            None
+        };
+        let mut planned = scene.clone();
+        if let Some(bp) = &plan {
+            planned.fe = bp.fe.fe.clone();
+            check_work(&planned, Work::Eigen, o.force)?;
+        }
         let request = crate::continuation::run::Request {
             problem: &p,
-            scene: &scene,
+            scene: &planned,
             m_min,
             m_max,
             out: &out,
             resume,
             progress,
+            plan: plan.as_ref(),
         };
         let report = crate::continuation::run::run(petsc, &request).map_err(AppError::from);
         reports.push(on_all_ranks(petsc, report)?);
