@@ -11,20 +11,22 @@
 //! rows locally, other rows through PETSc's stash), then `assemble` (which also reports, on every
 //! rank, an error any rank met).
 //!
-//! The tangent (and the mass matrix) is first summed into a rank-local CSR matrix holding the global pattern's rows
-//! this part touches (owned and ghost rows; fem's merge insertion, no search), then handed to
-//! PETSc row by row: an owned row is one memory copy into the assembled MPIAIJ storage
-//! (`MatSetValuesRow`: its stored columns are the pattern's, in the same increasing order), a
-//! ghost row one `MatSetValues(ADD_VALUES)` through the stash. [`Assembler::matrix`] sets the
-//! pattern once (zeros) so that every later assembly takes this path. Element-wise
-//! `MatSetValues` (`targets::MatrixBlocks`, which searches each entry in PETSc's rows) was 2.3x
-//! slower: 0.128 s against 0.056 s for the Mini tangent of 1e5 cells on one rank.
+//! The tangent (and the mass matrix) is summed straight into PETSc's storage of the owned rows
+//! ([`crate::petsc::Matrix::with_local_rows`]: the diagonal and off-diagonal SeqAIJ blocks'
+//! arrays; each element row is merged into the stored row, whose columns are the pattern's in
+//! increasing order, so there is no search, and an entry outside the pattern is an error), and the
+//! ghost rows (rows of the part's cells that other ranks own) into a small local CSR of just
+//! those rows, added once through PETSc's stash. [`Assembler::matrix`] sets the pattern once
+//! (zeros). Nothing of the pattern's size is kept beside PETSc's matrix: the pattern's rows are
+//! made when a matrix is made, from the cells of each dof ([`Problem::cells_of_dofs`]).
+//! (Earlier the sums went into a rank-local CSR of the owned and ghost rows, 16 B per stored
+//! entry, then copied row by row; element-wise `MatSetValues` was 2.3x slower than that.)
 use super::numbering::{number, Numbering};
 use super::targets::OwnedAndStash;
 use super::DistributedError;
-use crate::fem::{CsrMatrix, CsrPattern, GhostedValues, Problem};
+use crate::fem::{CsrMatrix, CsrPattern, FemError, GhostedValues, MatrixTarget, Problem};
 use crate::mesh::GlobalIds;
-use crate::petsc::{Int, Matrix, Petsc, Scatter, Vector};
+use crate::petsc::{BlockMut, Int, LocalRows, Matrix, Petsc, Scatter, Vector};
 use std::ops::Range;
 
 /// This rank's layout, ghost scatter and preallocation for one problem, which it owns: the
@@ -40,17 +42,13 @@ pub struct Assembler {
     /// The owned dofs in the global numbering (PETSc's rows of this rank).
     pub(super) owned_global: Range<usize>,
     pub(super) scatter: Scatter,
-    pub(super) diagonal_nnz: Vec<usize>,
-    pub(super) off_diagonal_nnz: Vec<usize>,
     pub(super) off_rows: Vec<Int>,
     pub(super) off_values: Vec<f64>,
-    /// The global pattern's owned and ghost rows (other rows empty): the tangent's local sums.
-    pub(super) local: CsrMatrix,
+    /// The sums of the ghost rows (`problem.dofs.ghosts[part]`, row `g` for the `g`-th ghost),
+    /// their columns in the problem's numbering.
+    pub(super) ghost_rows: CsrMatrix,
     /// The number of nonzeros of the whole pattern (checked against a matrix handed in).
     pub(super) pattern_nnz: u64,
-    /// The local sums were dropped ([`Assembler::drop_local_sums`]): matrices are assembled
-    /// element by element.
-    pub(super) lean: bool,
 }
 
 impl Assembler {
@@ -71,37 +69,35 @@ impl Assembler {
         }
         let part = petsc.rank() as usize;
         let owned = problem.dofs.owned[part].clone();
-        let pattern = problem.pattern();
-        let (diagonal_nnz, off_diagonal_nnz) = pattern.block_counts(owned.clone());
-        let pattern_nnz = pattern.nnz() as u64;
-        let counts = (diagonal_nnz, off_diagonal_nnz);
-        Self::with_layout(
-            petsc,
-            problem,
-            part,
-            owned,
-            None,
-            pattern,
-            counts,
-            pattern_nnz,
-        )
+        Self::with_layout(petsc, problem, part, owned, None)
     }
 
-    /// What both constructors end with: the local sums' rows (owned and ghost rows of
-    /// `pattern`), the scatter of the ghosts' global values, and the assembler.
-    #[allow(clippy::too_many_arguments)]
+    /// What both constructors end with: the ghost rows' sums, the number of stored entries, the
+    /// scatter of the ghosts' global values, and the assembler. Collective.
     fn with_layout(
         petsc: &Petsc,
         problem: Problem,
         part: usize,
         owned: Range<usize>,
         numbering: Option<Numbering>,
-        pattern: CsrPattern,
-        (diagonal_nnz, off_diagonal_nnz): (Vec<usize>, Vec<usize>),
-        pattern_nnz: u64,
     ) -> Result<Self, DistributedError> {
         let ghost_dofs = &problem.dofs.ghosts[part];
-        let local = CsrMatrix::zeros(rows_of(pattern, &owned, ghost_dofs));
+        let cells_of = problem.cells_of_dofs();
+        let mut scratch = Vec::new();
+        let mut mine = 0u64;
+        for r in owned.clone() {
+            mine += cells_of.row(&problem, r, &mut scratch).len() as u64;
+        }
+        let pattern_nnz = petsc.sum(mine as f64) as u64;
+        let mut row_ptr = Vec::with_capacity(ghost_dofs.len() + 1);
+        let mut col = Vec::new();
+        row_ptr.push(0);
+        for &r in ghost_dofs {
+            col.extend_from_slice(cells_of.row(&problem, r, &mut scratch));
+            row_ptr.push(col.len());
+        }
+        drop(cells_of);
+        let ghost_rows = CsrMatrix::zeros(CsrPattern { row_ptr, col });
         let template = Vector::new(petsc, owned.len())?;
         let global = |d: usize| numbering.as_ref().map_or(d, |n| n.global_of_local[d]);
         let ghosts: Vec<Int> = ghost_dofs.iter().map(|&d| global(d) as Int).collect();
@@ -117,13 +113,10 @@ impl Assembler {
             owned_global,
             numbering,
             scatter,
-            diagonal_nnz,
-            off_diagonal_nnz,
             off_rows: Vec::new(),
             off_values: Vec::new(),
-            local,
+            ghost_rows,
             pattern_nnz,
-            lean: false,
         })
     }
 
@@ -159,29 +152,7 @@ impl Assembler {
         }
         let part = ids.part;
         let owned = numbering.owned.clone();
-        let pattern = problem.pattern();
-        let (mut diagonal_nnz, mut off_diagonal_nnz) = (Vec::new(), Vec::new());
-        let mut mine = 0u64;
-        for r in owned.clone() {
-            let row = pattern.row(r);
-            let inside = row.iter().filter(|&&c| owned.contains(&c)).count();
-            diagonal_nnz.push(inside);
-            off_diagonal_nnz.push(row.len() - inside);
-            mine += row.len() as u64;
-        }
-        let pattern_nnz = petsc.sum(mine as f64) as u64;
-        let counts = (diagonal_nnz, off_diagonal_nnz);
-        let numbering = Some(numbering);
-        Self::with_layout(
-            petsc,
-            problem,
-            part,
-            owned,
-            numbering,
-            pattern,
-            counts,
-            pattern_nnz,
-        )
+        Self::with_layout(petsc, problem, part, owned, Some(numbering))
     }
 
     /// The global number of the problem's dof `d`.
@@ -287,48 +258,31 @@ impl Assembler {
         Ok(v)
     }
 
-    /// Drops the local sums (the pattern's owned and ghost rows and their values, 16 B per
-    /// stored entry, as much again as PETSc's own matrix): later tangents and masses are added
-    /// element by element by `MatSetValues` into the matrices made before (2.3x slower at 1e5 Mini
-    /// cells, module docs), and [`Assembler::matrix`] refuses. For a driver that holds its
-    /// matrices and assembles them a few times against many solves (`eigen`).
-    pub fn drop_local_sums(&mut self) {
-        self.local = CsrMatrix::zeros(CsrPattern {
-            row_ptr: vec![0],
-            col: Vec::new(),
-        });
-        self.lean = true;
-    }
-
     /// The tangent's matrix, preallocated exactly for the problem's pattern and assembled once
-    /// with zeros in it (so its storage order is the pattern's). Collective.
+    /// with zeros in it (so its storage order is the pattern's). The pattern's rows are made one
+    /// at a time (twice: counts, then columns), never the whole pattern. Collective.
     pub fn matrix(&self) -> Result<Matrix, DistributedError> {
-        if self.lean {
-            return Err(DistributedError::Layout(
-                "the local sums were dropped: make the matrices before".into(),
-            ));
-        }
         let n = self.owned.len();
-        let mut k = Matrix::new(
-            &self.petsc,
-            n,
-            n,
-            &self.diagonal_nnz,
-            &self.off_diagonal_nnz,
-        )?;
-        let mut cols: Vec<Int> = Vec::new();
+        let cells_of = self.problem.cells_of_dofs();
+        let mut scratch = Vec::new();
+        let (mut diagonal, mut off) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for r in self.owned.clone() {
+            let row = cells_of.row(&self.problem, r, &mut scratch);
+            let inside = row.iter().filter(|c| self.owned.contains(c)).count();
+            diagonal.push(inside);
+            off.push(row.len() - inside);
+        }
+        let mut k = Matrix::new(&self.petsc, n, n, &diagonal, &off)?;
+        drop((diagonal, off));
+        let (mut cols, mut zeros): (Vec<Int>, Vec<f64>) = (Vec::new(), Vec::new());
+        for r in self.owned.clone() {
+            let row = cells_of.row(&self.problem, r, &mut scratch);
             cols.clear();
-            cols.extend(
-                self.local
-                    .pattern
-                    .row(r)
-                    .iter()
-                    .map(|&c| self.global(c) as Int),
-            );
-            let zeros = vec![0.0; cols.len()];
+            cols.extend(row.iter().map(|&c| self.global(c) as Int));
+            zeros.resize(cols.len(), 0.0);
             k.add_values(&[self.global(r) as Int], &cols, &zeros)?;
         }
+        drop(cells_of);
         k.assemble()?;
         Ok(k)
     }
@@ -371,67 +325,82 @@ impl Assembler {
     pub fn tangent(&mut self, x: &Vector, k: &mut Matrix) -> Result<(), DistributedError> {
         self.check_layout(x)?;
         self.check_matrix(k)?;
-        if self.lean {
-            let (problem, part) = (&self.problem, self.part);
-            let numbering = &self.numbering;
-            k.zero_entries()?;
-            let summed = at_state(problem, part, &mut self.scatter, x, |state| {
-                let mut target = GlobalBlocks::new(k, numbering);
-                Ok(problem.tangent(state, Some(part), &mut target)?)
-            });
-            return self.finish_blocks(summed, k);
-        }
-        let summed = self.sum_tangent(x);
+        let summed = self.sum_at(x, k, |problem, part, state, target| {
+            problem.tangent(state, Some(part), target)
+        });
         self.hand_over(summed, k)
     }
 
-    /// Ends an element-by-element assembly: final assembly (collective, also after a local
-    /// failure), an error on any rank an error on every rank.
-    fn finish_blocks(
-        &self,
-        summed: Result<(), DistributedError>,
-        k: &mut Matrix,
-    ) -> Result<(), DistributedError> {
-        let finished = k.assemble();
-        self.agree(summed)?;
-        Ok(finished?)
-    }
-
-    /// The part's tangent contributions at `x` summed into `self.local` (owned and ghost rows).
-    /// Collective (the ghost gather).
-    pub(super) fn sum_tangent(&mut self, x: &Vector) -> Result<(), DistributedError> {
-        if self.lean {
-            return Err(DistributedError::Layout(
-                "the local sums were dropped (Assembler::drop_local_sums)".into(),
-            ));
-        }
-        let (problem, part) = (&self.problem, self.part);
-        let local = &mut self.local;
-        local.values.fill(0.0);
-        at_state(problem, part, &mut self.scatter, x, |state| {
-            Ok(problem.tangent(state, Some(part), local)?)
-        })
-    }
-
     /// `m = M`: the displacement mass matrix (`diagonal` on constrained rows; 0 makes their
-    /// modes infinite in `K v = lambda M v`), into a matrix from [`Assembler::matrix`]. Collective.
+    /// modes infinite in `K v = lambda M v`), into a matrix from [`Assembler::matrix`] (or one
+    /// sharing its pattern, [`Matrix::duplicate_pattern`]). Collective.
     pub fn mass(&mut self, diagonal: f64, m: &mut Matrix) -> Result<(), DistributedError> {
         self.check_matrix(m)?;
-        if self.lean {
-            m.zero_entries()?;
-            let mut target = GlobalBlocks::new(m, &self.numbering);
-            let summed = self
-                .problem
-                .mass(Some(self.part), diagonal, &mut target)
-                .map_err(DistributedError::from);
-            return self.finish_blocks(summed, m);
-        }
-        self.local.values.fill(0.0);
-        let summed = self
-            .problem
-            .mass(Some(self.part), diagonal, &mut self.local)
-            .map_err(DistributedError::from);
+        let summed = self.sum_constant(m, |problem, part, target| {
+            problem.mass(Some(part), diagonal, target)
+        });
         self.hand_over(summed, m)
+    }
+
+    /// `add(problem, part, state, target)` at the distributed state `x`, summed into `k`'s owned
+    /// rows and the ghost rows' sums ([`sum_into`]). Collective (the ghost gather).
+    pub(super) fn sum_at(
+        &mut self,
+        x: &Vector,
+        k: &mut Matrix,
+        add: impl FnOnce(&Problem, usize, &GhostedValues, &mut DirectSums) -> Result<(), FemError>,
+    ) -> Result<(), DistributedError> {
+        self.sum_at_then(x, k, add, |_, _| Ok(()))
+    }
+
+    /// [`Assembler::sum_at`], then `then` on the lent storage ([`sum_into`]).
+    pub(super) fn sum_at_then(
+        &mut self,
+        x: &Vector,
+        k: &mut Matrix,
+        add: impl FnOnce(&Problem, usize, &GhostedValues, &mut DirectSums) -> Result<(), FemError>,
+        then: impl FnOnce(&mut LocalRows, &Range<usize>) -> Result<(), DistributedError>,
+    ) -> Result<(), DistributedError> {
+        let ghost_values = self.scatter.gather(x)?;
+        let part = self.part;
+        let (problem, ghost_rows) = (&self.problem, &mut self.ghost_rows);
+        let numbering = &self.numbering;
+        x.read(|owned_values| {
+            let state = GhostedValues {
+                num_dofs: problem.num_dofs(),
+                owned: problem.dofs.owned[part].clone(),
+                owned_values,
+                ghosts: &problem.dofs.ghosts[part],
+                ghost_values: &ghost_values,
+            };
+            sum_into(
+                problem,
+                part,
+                numbering,
+                ghost_rows,
+                k,
+                |target| Ok(add(problem, part, &state, target)?),
+                then,
+            )
+        })?
+    }
+
+    /// [`sum_into`] without a state (the mass matrix).
+    pub(super) fn sum_constant(
+        &mut self,
+        k: &mut Matrix,
+        add: impl FnOnce(&Problem, usize, &mut DirectSums) -> Result<(), FemError>,
+    ) -> Result<(), DistributedError> {
+        let (problem, part) = (&self.problem, self.part);
+        sum_into(
+            problem,
+            part,
+            &self.numbering,
+            &mut self.ghost_rows,
+            k,
+            |target| Ok(add(problem, part, target)?),
+            |_, _| Ok(()),
+        )
     }
 
     pub(super) fn check_matrix(&self, k: &Matrix) -> Result<(), DistributedError> {
@@ -444,51 +413,34 @@ impl Assembler {
         Ok(())
     }
 
-    /// Ends a matrix assembly whose local sums are in `self.local` (if `summed` is Ok): owned rows
-    /// copied, a flush (PETSc needs one between inserting and adding), ghost rows added, final
-    /// assembly; an error on any rank is an error on every rank. Collective.
+    /// Ends a matrix assembly whose owned rows were summed into `k`'s storage and ghost rows into
+    /// `self.ghost_rows` (if `summed` is Ok): ghost rows added through the stash, final assembly;
+    /// an error on any rank is an error on every rank. Collective.
     pub(super) fn hand_over(
         &mut self,
         summed: Result<(), DistributedError>,
         k: &mut Matrix,
     ) -> Result<(), DistributedError> {
-        // Every rank reaches the collective steps, also after a local failure.
-        let owned_rows = summed.and_then(|()| self.copy_owned_rows(k));
-        let flushed = k.flush();
-        let ghost_rows = match (&owned_rows, flushed) {
-            (Ok(()), Ok(())) => self.add_ghost_rows(k),
-            (_, Err(e)) => Err(e.into()),
-            (Err(_), _) => Ok(()),
-        };
-        let copied = owned_rows.and(ghost_rows);
+        // Every rank reaches the collective assembly, also after a local failure.
+        let added = summed.and_then(|()| self.add_ghost_rows(k));
         let finished = k.assemble();
-        self.agree(copied)?;
+        self.agree(added)?;
         Ok(finished?)
     }
 
-    /// The local sums of the owned rows into `k`'s storage (a copy per row).
-    fn copy_owned_rows(&self, k: &mut Matrix) -> Result<(), DistributedError> {
-        let (pattern, values) = (&self.local.pattern, &self.local.values);
-        Ok(k.set_rows(
-            self.owned_global.start,
-            &pattern.row_ptr[self.owned.start..=self.owned.end],
-            values,
-        )?)
-    }
-
-    /// The local sums of the ghost rows to their owners (PETSc's stash, added at assembly).
+    /// The ghost rows' sums to their owners (PETSc's stash, added at assembly).
     pub(super) fn add_ghost_rows(&mut self, k: &mut Matrix) -> Result<(), DistributedError> {
-        let (pattern, values) = (&self.local.pattern, &self.local.values);
+        let (pattern, values) = (&self.ghost_rows.pattern, &self.ghost_rows.values);
         let numbering = &self.numbering;
         let global = |d: usize| numbering.as_ref().map_or(d, |n| n.global_of_local[d]) as Int;
-        for &r in &self.problem.dofs.ghosts[self.part] {
+        for (g, &r) in self.problem.dofs.ghosts[self.part].iter().enumerate() {
             self.off_rows.clear();
             self.off_rows
-                .extend(pattern.row(r).iter().map(|&c| global(c)));
+                .extend(pattern.row(g).iter().map(|&c| global(c)));
             k.add_values(
                 &[global(r)],
                 &self.off_rows,
-                &values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]],
+                &values[pattern.row_ptr[g]..pattern.row_ptr[g + 1]],
             )?;
         }
         Ok(())
@@ -546,55 +498,183 @@ pub(super) fn at_state(
     })?
 }
 
-/// fem's matrix target on a PETSc matrix through the global numbers of a piece's dofs (the
-/// problem's own for a whole problem): element blocks by `MatSetValues(ADD_VALUES)`, other ranks'
-/// rows through the stash, errors kept until `Matrix::assemble`.
-struct GlobalBlocks<'a> {
-    k: &'a mut Matrix,
-    numbering: &'a Option<Numbering>,
-    rows: Vec<usize>,
-    cols: Vec<usize>,
-}
-
-impl<'a> GlobalBlocks<'a> {
-    fn new(k: &'a mut Matrix, numbering: &'a Option<Numbering>) -> Self {
-        GlobalBlocks {
-            k,
-            numbering,
-            rows: Vec::new(),
-            cols: Vec::new(),
+/// Sums `add`'s element matrices of part `part` into `k`'s owned rows in PETSc's storage (both
+/// blocks zeroed first) and into `ghost_rows` (zeroed first), then runs `then` on the lent
+/// storage (with the owned range, in the problem's numbering). An entry outside the pattern is an
+/// error. Local.
+pub(super) fn sum_into(
+    problem: &Problem,
+    part: usize,
+    numbering: &Option<Numbering>,
+    ghost_rows: &mut CsrMatrix,
+    k: &mut Matrix,
+    add: impl FnOnce(&mut DirectSums) -> Result<(), DistributedError>,
+    then: impl FnOnce(&mut LocalRows, &Range<usize>) -> Result<(), DistributedError>,
+) -> Result<(), DistributedError> {
+    let owned = problem.dofs.owned[part].clone();
+    let ghosts = &problem.dofs.ghosts[part][..];
+    ghost_rows.values.fill(0.0);
+    k.with_local_rows(|mut rows| {
+        if rows.diagonal.row_ptr.len() < owned.len() + 1 {
+            return Err(DistributedError::Layout(
+                "the matrix has fewer rows than the owned dofs".into(),
+            ));
         }
-    }
-}
-
-impl crate::fem::MatrixTarget for GlobalBlocks<'_> {
-    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
-        let Some(n) = self.numbering else {
-            return self.k.add_block(rows, cols, values);
+        rows.diagonal.values.fill(0.0);
+        // The off-diagonal block's column of each ghost (-1: none, its column is in no owned row).
+        let mut off_column = vec![-1 as Int; ghosts.len()];
+        if let Some((block, garray)) = &mut rows.off_diagonal {
+            block.values.fill(0.0);
+            for (g, &d) in ghosts.iter().enumerate() {
+                let global = numbering.as_ref().map_or(d, |n| n.global_of_local[d]) as Int;
+                if let Ok(p) = garray.binary_search(&global) {
+                    off_column[g] = p as Int;
+                }
+            }
+        }
+        let mut target = DirectSums {
+            owned: owned.clone(),
+            ghosts,
+            off_column: &off_column,
+            rows: &mut rows,
+            ghost_rows,
+            outside: None,
         };
-        let global = |d: &usize| n.global_of_local[*d];
-        self.rows.clear();
-        self.rows.extend(rows.iter().map(global));
-        self.cols.clear();
-        self.cols.extend(cols.iter().map(global));
-        self.k.add_block(&self.rows, &self.cols, values);
+        add(&mut target)?;
+        if let Some((r, c)) = target.outside {
+            return Err(DistributedError::Layout(format!(
+                "entry ({r}, {c}) (local dofs) outside the matrix's pattern"
+            )));
+        }
+        then(&mut rows, &owned)
+    })?
+}
+
+/// Largest element matrix [`DirectSums`] takes (Taylor–Hood's 15 local dofs fit).
+const MAX_LOCAL: usize = 32;
+
+/// fem's matrix target on the lent storage of a PETSc matrix's owned rows ([`sum_into`]): each
+/// element row merged into the stored row (its columns sorted once per element), other ranks'
+/// rows into the ghost rows' local sums. The problem's numbering is the global order (a piece is
+/// renumbered so), so a row's columns in it are in PETSc's storage order; an owned column `c` is
+/// the diagonal block's column `c - owned.start`, a ghost's is given by `off_column`.
+pub(super) struct DirectSums<'a, 'b> {
+    owned: Range<usize>,
+    ghosts: &'a [usize],
+    off_column: &'a [Int],
+    rows: &'a mut LocalRows<'b>,
+    ghost_rows: &'a mut CsrMatrix,
+    /// The first entry outside the pattern (local row, column).
+    outside: Option<(usize, usize)>,
+}
+
+impl DirectSums<'_, '_> {
+    /// Adds `local[order[s]]` at the columns `key[s]` (sorted) of `block`'s row `row`; false if
+    /// one is not stored.
+    #[inline]
+    fn merge(
+        block: &mut BlockMut,
+        row: usize,
+        key: &[Int],
+        order: &[usize],
+        local: &[f64],
+    ) -> bool {
+        let (start, end) = (block.row_ptr[row] as usize, block.row_ptr[row + 1] as usize);
+        let cols = &block.col[start..end];
+        let vals = &mut block.values[start..end];
+        let mut k = 0;
+        for (&c, &j) in key.iter().zip(order) {
+            while k < cols.len() && cols[k] < c {
+                k += 1;
+            }
+            if k == cols.len() || cols[k] != c {
+                return false;
+            }
+            vals[k] += local[j];
+        }
+        true
     }
 }
 
-/// The rows `owned` and `ghosts` of `pattern`, other rows empty (the global row numbering kept).
-fn rows_of(pattern: CsrPattern, owned: &Range<usize>, ghosts: &[usize]) -> CsrPattern {
-    if owned.len() == pattern.num_rows() {
-        return pattern;
-    }
-    let keep = |r: usize| owned.contains(&r) || ghosts.binary_search(&r).is_ok();
-    let mut row_ptr = Vec::with_capacity(pattern.row_ptr.len());
-    let mut col = Vec::new();
-    row_ptr.push(0);
-    for r in 0..pattern.num_rows() {
-        if keep(r) {
-            col.extend_from_slice(pattern.row(r));
+impl MatrixTarget for DirectSums<'_, '_> {
+    fn add_matrix(&mut self, rows: &[usize], cols: &[usize], values: &[f64]) {
+        let n = cols.len();
+        if self.outside.is_some() {
+            return;
         }
-        row_ptr.push(col.len());
+        if n > MAX_LOCAL {
+            self.outside = Some((rows[0], cols[0]));
+            return;
+        }
+        let mut order = [0usize; MAX_LOCAL];
+        for (j, o) in order.iter_mut().enumerate().take(n) {
+            *o = j;
+        }
+        order[..n].sort_unstable_by_key(|&j| cols[j]);
+        // The sorted columns split into the diagonal block's (owned, the middle of the order)
+        // and the off-diagonal block's (ghosts, before and after).
+        let (mut dkey, mut dorder, mut nd) = ([0 as Int; MAX_LOCAL], [0usize; MAX_LOCAL], 0);
+        let (mut okey, mut oorder, mut no) = ([0 as Int; MAX_LOCAL], [0usize; MAX_LOCAL], 0);
+        let mut no_column = None;
+        for &j in &order[..n] {
+            let c = cols[j];
+            if self.owned.contains(&c) {
+                dkey[nd] = (c - self.owned.start) as Int;
+                dorder[nd] = j;
+                nd += 1;
+            } else {
+                match self.ghosts.binary_search(&c).map(|g| self.off_column[g]) {
+                    Ok(p) if p >= 0 => {
+                        okey[no] = p;
+                        oorder[no] = j;
+                        no += 1;
+                    }
+                    _ => no_column = Some(c),
+                }
+            }
+        }
+        for (i, &r) in rows.iter().enumerate() {
+            let local = &values[i * n..(i + 1) * n];
+            if self.owned.contains(&r) {
+                let row = r - self.owned.start;
+                let stored = no_column.is_none()
+                    && Self::merge(
+                        &mut self.rows.diagonal,
+                        row,
+                        &dkey[..nd],
+                        &dorder[..nd],
+                        local,
+                    )
+                    && (no == 0
+                        || self.rows.off_diagonal.as_mut().is_some_and(|(block, _)| {
+                            Self::merge(block, row, &okey[..no], &oorder[..no], local)
+                        }));
+                if !stored {
+                    self.outside = Some((r, no_column.unwrap_or(cols[0])));
+                    return;
+                }
+            } else {
+                let Ok(g) = self.ghosts.binary_search(&r) else {
+                    self.outside = Some((r, cols[0]));
+                    return;
+                };
+                let pattern = &self.ghost_rows.pattern;
+                let (start, end) = (pattern.row_ptr[g], pattern.row_ptr[g + 1]);
+                let row_cols = &pattern.col[start..end];
+                let row_vals = &mut self.ghost_rows.values[start..end];
+                let mut k = 0;
+                for &j in &order[..n] {
+                    let c = cols[j];
+                    while k < row_cols.len() && row_cols[k] < c {
+                        k += 1;
+                    }
+                    if k == row_cols.len() || row_cols[k] != c {
+                        self.outside = Some((r, c));
+                        return;
+                    }
+                    row_vals[k] += local[j];
+                }
+            }
+        }
     }
-    CsrPattern { row_ptr, col }
 }

@@ -2,13 +2,14 @@
 //! constraint on the path), `n + 1` rows of which row and column `n` live on the last rank:
 //!
 //! ```text
-//! J = [ K(x)  c ]      X = [ x     ]     K: the problem's tangent (this assembler's local sums)
+//! J = [ K(x)  c ]      X = [ x     ]     K: the problem's tangent
 //!     [ w^T   d ]          [ alpha ]     c: a column (dR/dalpha), w: a row, d: the corner
 //! ```
 //! J's pattern is the tangent's with column n added to every row, plus the dense row n. Each
-//! assembly takes the same fast path as [`Assembler::tangent`]: an owned row, now with its border
-//! entry last (column n is the largest), is one copy into PETSc's storage; ghost rows go through
-//! the stash, and so do the other ranks' pieces of w into row n. MUMPS orders the dense row and
+//! assembly takes the same path as [`Assembler::tangent`]: K summed straight into PETSc's storage
+//! of the owned rows (the border entry is each row's last: column n is the largest), then c, w
+//! and d written there; ghost rows go through the stash, and so do the other ranks' pieces of w
+//! into row n. MUMPS orders the dense row and
 //! column last; they add one dense row and column to the factor.
 use super::{Assembler, DistributedError};
 use crate::petsc::{Int, Matrix, Vector};
@@ -69,16 +70,15 @@ impl Assembler {
         let n = self.problem.num_dofs();
         let border = self.owns_border();
         let rows = self.bordered_rows();
-        let mut diagonal: Vec<usize> = self
-            .diagonal_nnz
-            .iter()
-            .map(|d| d + usize::from(border))
-            .collect();
-        let mut off: Vec<usize> = self
-            .off_diagonal_nnz
-            .iter()
-            .map(|o| o + usize::from(!border))
-            .collect();
+        let cells_of = self.problem.cells_of_dofs();
+        let mut scratch = Vec::new();
+        let (mut diagonal, mut off) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+        for r in self.owned.clone() {
+            let row = cells_of.row(&self.problem, r, &mut scratch);
+            let inside = row.iter().filter(|c| self.owned.contains(c)).count();
+            diagonal.push(inside + usize::from(border));
+            off.push(row.len() - inside + usize::from(!border));
+        }
         if border {
             diagonal.push(self.owned.len() + 1);
             off.push(n - self.owned.len());
@@ -87,7 +87,12 @@ impl Assembler {
         let mut cols: Vec<Int> = Vec::new();
         for r in self.owned.clone() {
             cols.clear();
-            cols.extend(self.local.pattern.row(r).iter().map(|&c| c as Int));
+            cols.extend(
+                cells_of
+                    .row(&self.problem, r, &mut scratch)
+                    .iter()
+                    .map(|&c| c as Int),
+            );
             cols.push(n as Int);
             j.add_values(&[r as Int], &cols, &vec![0.0; cols.len()])?;
         }
@@ -123,48 +128,75 @@ impl Assembler {
                 "the matrix is not this assembler's bordered one".into(),
             ));
         }
-        let summed = self.sum_tangent(x);
-        let owned = self.owned.clone();
-        let copied = summed.and_then(|()| {
-            let pattern = &self.local.pattern;
-            let values = &self.local.values;
-            let start = pattern.row_ptr[owned.start];
-            let stored = pattern.row_ptr[owned.end] - start + owned.len();
-            let mut buffer =
-                Vec::with_capacity(stored + if self.owns_border() { n + 1 } else { 0 });
-            let mut offsets = Vec::with_capacity(owned.len() + 2);
-            offsets.push(0);
-            c.read(|cs| {
-                for (i, r) in owned.clone().enumerate() {
-                    buffer.extend_from_slice(&values[pattern.row_ptr[r]..pattern.row_ptr[r + 1]]);
-                    buffer.push(cs[i]);
-                    offsets.push(buffer.len());
-                }
-            })?;
-            if self.owns_border() {
-                let base = buffer.len();
-                buffer.resize(base + n + 1, 0.0);
-                w.read(|ws| buffer[base + owned.start..base + owned.end].copy_from_slice(ws))?;
-                buffer[base + n] = d;
-                offsets.push(buffer.len());
-            }
-            Ok(j.set_rows(owned.start, &offsets, &buffer)?)
+        let border = self.owns_border();
+        let written = c.read(|cs| {
+            w.read(|ws| {
+                self.sum_at_then(
+                    x,
+                    j,
+                    |problem, part, state, target| problem.tangent(state, Some(part), target),
+                    |rows, owned| {
+                        // Column n: the last stored entry of each owned row, in the diagonal block
+                        // (column owned.len()) on the border's rank, else the off-diagonal block's
+                        // (global column n, the largest).
+                        let misplaced = || {
+                            DistributedError::Layout(
+                                "the border is not where J's pattern has it".into(),
+                            )
+                        };
+                        for (i, &ci) in cs.iter().enumerate() {
+                            let block = if border {
+                                &mut rows.diagonal
+                            } else {
+                                match &mut rows.off_diagonal {
+                                    Some((block, garray)) if garray.last() == Some(&(n as Int)) => {
+                                        block
+                                    }
+                                    _ => return Err(misplaced()),
+                                }
+                            };
+                            let end = block.row_ptr[i + 1] as usize;
+                            let last = end
+                                .checked_sub(1)
+                                .filter(|&e| e >= block.row_ptr[i] as usize);
+                            match last {
+                                Some(e) if !border || block.col[e] == owned.len() as Int => {
+                                    block.values[e] = ci;
+                                }
+                                _ => return Err(misplaced()),
+                            }
+                        }
+                        if border {
+                            // Row n's diagonal-block columns: the owned ones, then n.
+                            let i = owned.len();
+                            let block = &mut rows.diagonal;
+                            let (start, end) =
+                                (block.row_ptr[i] as usize, block.row_ptr[i + 1] as usize);
+                            if end - start != owned.len() + 1 {
+                                return Err(misplaced());
+                            }
+                            block.values[start..end - 1].copy_from_slice(ws);
+                            block.values[end - 1] = d;
+                        }
+                        Ok(())
+                    },
+                )
+            })
         });
-        let flushed = j.flush();
-        let added = match (&copied, flushed) {
-            (Ok(()), Ok(())) => self.add_ghost_rows(j).and_then(|()| {
-                if self.owns_border() {
-                    return Ok(());
-                }
-                let cols: Vec<Int> = owned.clone().map(|c| c as Int).collect();
-                Ok(w.read(|ws| j.add_values(&[n as Int], &cols, ws))??)
-            }),
-            (_, Err(e)) => Err(e.into()),
-            (Err(_), _) => Ok(()),
+        let summed = match written {
+            Ok(Ok(r)) => r,
+            Ok(Err(e)) | Err(e) => Err(e.into()),
         };
-        let copied = copied.and(added);
+        let added = summed.and_then(|()| {
+            self.add_ghost_rows(j)?;
+            if !border {
+                let cols: Vec<Int> = self.owned.clone().map(|c| c as Int).collect();
+                w.read(|ws| j.add_values(&[n as Int], &cols, ws))??;
+            }
+            Ok(())
+        });
         let finished = j.assemble();
-        self.agree(copied)?;
+        self.agree(added)?;
         Ok(finished?)
     }
 }

@@ -2,7 +2,6 @@
 //! displacement and pressure rows, and the preconditioning matrix
 //! `P = diag(K_uu + gamma D, M_p / (mu + kappa) - C)` (`fem::Problem::block_preconditioner`) in the tangent's
 //! layout and pattern.
-use super::assembler::at_state;
 use super::{Assembler, DistributedError};
 use crate::petsc::{BlockPreconditioner, IndexSet, Matrix, Vector};
 
@@ -107,11 +106,8 @@ impl Assembler {
         let mu = mu + kappa;
         self.check_layout(x)?;
         self.check_matrix(p)?;
-        let (problem, part) = (&self.problem, self.part);
-        let local = &mut self.local;
-        local.values.fill(0.0);
-        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
-            Ok(problem.block_preconditioner(state, Some(part), gamma, mu, local)?)
+        let summed = self.sum_at(x, p, |problem, part, state, target| {
+            problem.block_preconditioner(state, Some(part), gamma, mu, target)
         });
         self.hand_over(summed, p)
     }

@@ -8,10 +8,8 @@
 //! ```
 //! so the clamped dofs give infinite eigenvalues far from a target near 0. Both come from the
 //! model's [`crate::distributed::Assembler`] (exact preallocation), on pieces or on the whole
-//! problem alike: once K's matrix is made the assembler's local sums are dropped, M shares K's
-//! nonzero pattern, and both are assembled element by element into PETSc (other ranks' rows
-//! through the stash) — K's assembly is a small part of an evaluation, the sums' memory (16 B per
-//! stored entry) is not.
+//! problem alike: M shares K's nonzero pattern, and both are summed straight into PETSc's storage
+//! (other ranks' rows through the stash; the assembler keeps no copy of the pattern).
 
 use super::{EigenError, FeModel};
 use crate::petsc::{Matrix, Petsc, Vector};
@@ -38,10 +36,7 @@ impl Operators {
             )));
         }
         let mut k = model.asm.matrix()?;
-        // K is reassembled a few times per search against many solves: element blocks straight
-        // into PETSc, without the assembler's copy of the pattern and its sums beside K; M
-        // shares K's pattern (its values only).
-        model.asm.drop_local_sums();
+        // M shares K's pattern (its values only).
         let mut m = k.duplicate_pattern()?;
         model.asm.mass(0.0, &mut m)?;
         m.set_symmetric(true)?;

@@ -27,5 +27,5 @@ pub use diagnostics::{fourier_amplitudes, DeformedFace, FaceProfile, NodalFields
 pub use dofmap::{DofMap, ElementKind};
 pub use error::FemError;
 pub use material::{MaterialField, PointMaterial, ResidualStress, Uniform};
-pub use problem::{Deformation, Energy, ErrorNorms, Problem};
+pub use problem::{CellsOfDofs, Deformation, Energy, ErrorNorms, Problem};
 pub use target::{CsrMatrix, CsrPattern, DofValues, GhostedValues, MatrixTarget, VectorTarget};

@@ -374,6 +374,30 @@ impl Problem {
         CsrPattern { row_ptr, col }
     }
 
+    /// The cells of each dof, for the pattern's rows one at a time ([`CellsOfDofs::row`]) without
+    /// the whole pattern: 4 B per cell dof and 8 B per dof.
+    pub fn cells_of_dofs(&self) -> CellsOfDofs {
+        let n = self.num_dofs();
+        let nc = self.mesh.num_cells();
+        assert!(u32::try_from(nc).is_ok(), "{nc} cells exceed u32");
+        let mut start = vec![0usize; n + 1];
+        for &d in &self.dofs.cell_dofs {
+            start[d + 1] += 1;
+        }
+        for d in 0..n {
+            start[d + 1] += start[d];
+        }
+        let mut fill = start.clone();
+        let mut cells = vec![0u32; start[n]];
+        for c in 0..nc {
+            for &d in self.dofs.cell(c) {
+                cells[fill[d]] = c as u32;
+                fill[d] += 1;
+            }
+        }
+        CellsOfDofs { start, cells }
+    }
+
     fn cells(&self, part: Option<usize>) -> Result<Box<dyn Iterator<Item = usize> + '_>, FemError> {
         match part {
             None => Ok(Box::new(0..self.mesh.num_cells())),
@@ -988,5 +1012,25 @@ impl Problem {
             u_h1: eg.sqrt(),
             q_l2: eq.sqrt(),
         })
+    }
+}
+
+/// [`Problem::cells_of_dofs`]: for each dof the cells it belongs to.
+pub struct CellsOfDofs {
+    start: Vec<usize>,
+    cells: Vec<u32>,
+}
+
+impl CellsOfDofs {
+    /// Row `d` of `problem`'s pattern ([`Problem::pattern`]'s): its sorted columns, in `scratch`.
+    pub fn row<'s>(&self, problem: &Problem, d: usize, scratch: &'s mut Vec<usize>) -> &'s [usize] {
+        scratch.clear();
+        scratch.push(d);
+        for &c in &self.cells[self.start[d]..self.start[d + 1]] {
+            scratch.extend_from_slice(problem.dofs.cell(c as usize));
+        }
+        scratch.sort_unstable();
+        scratch.dedup();
+        scratch
     }
 }

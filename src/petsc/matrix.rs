@@ -260,6 +260,66 @@ impl Matrix {
         Ok(())
     }
 
+    /// Lends this rank's rows of an assembled AIJ matrix in PETSc's own storage, values writable:
+    /// the diagonal block (`MatMPIAIJGetSeqAIJ`'s `A`, or the matrix itself on one rank) and the
+    /// off-diagonal block (`B`, with `garray`, the global numbers of its compacted columns), each
+    /// as CSR arrays (`MatGetRowIJ`, `MatSeqAIJGetArray`), restored when `f` returns. For summing
+    /// straight into the matrix; the structure cannot change. Local; then [`Matrix::assemble`]
+    /// (entries added for other ranks' rows in between go through the stash as usual).
+    pub fn with_local_rows<T>(&mut self, f: impl FnOnce(LocalRows<'_>) -> T) -> Result<T> {
+        let mut assembled: ffi::PetscBool = ffi::PETSC_FALSE;
+        // SAFETY: live Mat, valid out-pointer.
+        check(unsafe { ffi::MatAssembled(self.raw, &mut assembled) })?;
+        if assembled != ffi::PETSC_TRUE {
+            return Err(Error::Usage("the matrix must be assembled".into()));
+        }
+        let is = |name: &[u8]| -> Result<bool> {
+            let mut same: ffi::PetscBool = ffi::PETSC_FALSE;
+            // SAFETY: live Mat (a PetscObject); `name` is NUL-terminated.
+            check(unsafe {
+                ffi::PetscObjectTypeCompare(
+                    self.raw as ffi::PetscObject,
+                    name.as_ptr().cast(),
+                    &mut same,
+                )
+            })?;
+            Ok(same == ffi::PETSC_TRUE)
+        };
+        let (diagonal, off) = if is(ffi::MATMPIAIJ)? {
+            let (mut a, mut b, mut garray) =
+                (std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null());
+            // SAFETY: live MPIAIJ Mat; the blocks and garray stay the matrix's (not referenced).
+            check(unsafe { ffi::MatMPIAIJGetSeqAIJ(self.raw, &mut a, &mut b, &mut garray) })?;
+            (a, Some((b, garray)))
+        } else if is(ffi::MATSEQAIJ)? {
+            (self.raw, None)
+        } else {
+            return Err(Error::Usage("with_local_rows needs an AIJ matrix".into()));
+        };
+        let mut d = LentBlock::lend(diagonal)?;
+        let mut o = match off {
+            Some((b, garray)) => {
+                let block = LentBlock::lend(b)?;
+                let (mut rows, mut cols) = (0, 0);
+                // SAFETY: live Mat, valid out-pointers.
+                check(unsafe { ffi::MatGetSize(b, &mut rows, &mut cols) })?;
+                let garray: &[Int] = if cols > 0 {
+                    // SAFETY: after assembly B has one column per entry of garray.
+                    unsafe { std::slice::from_raw_parts(garray, cols as usize) }
+                } else {
+                    &[]
+                };
+                Some((block, garray))
+            }
+            None => None,
+        };
+        let rows = LocalRows {
+            diagonal: d.block(),
+            off_diagonal: o.as_mut().map(|(b, g)| (b.block(), *g)),
+        };
+        Ok(f(rows))
+    }
+
     /// An intermediate assembly (`MAT_FLUSH_ASSEMBLY`): sends stashed entries, and allows
     /// switching between inserting ([`Matrix::set_values`], [`Matrix::set_rows`]) and adding.
     /// Collective.
@@ -409,6 +469,111 @@ impl Matrix {
     pub fn mult(&self, x: &Vector, y: &mut Vector) -> Result<()> {
         // SAFETY: live Mat and Vecs.
         check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
+    }
+}
+
+/// One block of this rank's rows in CSR form (PETSc's own arrays): row `i`'s columns are
+/// `col[row_ptr[i]..row_ptr[i + 1]]`, increasing, and its values the same range of `values`.
+pub struct BlockMut<'a> {
+    pub row_ptr: &'a [Int],
+    pub col: &'a [Int],
+    pub values: &'a mut [f64],
+}
+
+/// [`Matrix::with_local_rows`]: this rank's rows of an AIJ matrix.
+pub struct LocalRows<'a> {
+    /// The columns of this rank's column range, numbered from its start.
+    pub diagonal: BlockMut<'a>,
+    /// The other columns, numbered as positions in the slice beside it (their global numbers,
+    /// increasing); `None` on one rank.
+    pub off_diagonal: Option<(BlockMut<'a>, &'a [Int])>,
+}
+
+/// A SeqAIJ block's arrays, lent until drop (`MatRestoreRowIJ`, `MatSeqAIJRestoreArray`).
+struct LentBlock {
+    mat: ffi::Mat,
+    rows: Int,
+    row_ptr: *const Int,
+    col: *const Int,
+    values: *mut f64,
+}
+
+impl LentBlock {
+    fn lend(mat: ffi::Mat) -> Result<LentBlock> {
+        let (mut rows, mut row_ptr, mut col, mut done) =
+            (0, std::ptr::null(), std::ptr::null(), ffi::PETSC_FALSE);
+        // SAFETY: live SeqAIJ Mat; unshifted, non-symmetric, uncompressed: PETSc lends its own
+        // arrays (no copy) until MatRestoreRowIJ.
+        check(unsafe {
+            ffi::MatGetRowIJ(
+                mat,
+                0,
+                ffi::PETSC_FALSE,
+                ffi::PETSC_FALSE,
+                &mut rows,
+                &mut row_ptr,
+                &mut col,
+                &mut done,
+            )
+        })?;
+        if done != ffi::PETSC_TRUE {
+            return Err(Error::Usage("MatGetRowIJ gave no rows".into()));
+        }
+        let mut lent = LentBlock {
+            mat,
+            rows,
+            row_ptr,
+            col,
+            values: std::ptr::null_mut(),
+        };
+        // SAFETY: live SeqAIJ Mat; restored in drop.
+        check(unsafe { ffi::MatSeqAIJGetArray(mat, &mut lent.values) })?;
+        Ok(lent)
+    }
+
+    fn block(&mut self) -> BlockMut<'_> {
+        let n = self.rows as usize;
+        // SAFETY: PETSc lent n + 1 row offsets and row_ptr[n] columns and values, alive until
+        // drop; the values are written through this one borrow only.
+        unsafe {
+            let row_ptr = std::slice::from_raw_parts(self.row_ptr, n + 1);
+            let nnz = row_ptr[n] as usize;
+            let (col, values): (&[Int], &mut [f64]) = if nnz > 0 {
+                (
+                    std::slice::from_raw_parts(self.col, nnz),
+                    std::slice::from_raw_parts_mut(self.values, nnz),
+                )
+            } else {
+                (&[], &mut [])
+            };
+            BlockMut {
+                row_ptr,
+                col,
+                values,
+            }
+        }
+    }
+}
+
+impl Drop for LentBlock {
+    fn drop(&mut self) {
+        let mut done = ffi::PETSC_FALSE;
+        // SAFETY: returns what `lend` borrowed from the live Mat.
+        unsafe {
+            if !self.values.is_null() {
+                ffi::MatSeqAIJRestoreArray(self.mat, &mut self.values);
+            }
+            ffi::MatRestoreRowIJ(
+                self.mat,
+                0,
+                ffi::PETSC_FALSE,
+                ffi::PETSC_FALSE,
+                &mut self.rows,
+                &mut self.row_ptr,
+                &mut self.col,
+                &mut done,
+            );
+        }
     }
 }
 

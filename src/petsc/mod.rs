@@ -45,7 +45,7 @@ pub use eigensolver::{Eigensolver, Eigenvalue, ProblemType};
 pub use error::{Error, Result};
 pub use index_set::IndexSet;
 pub use linear_solver::{Factor, Inertia, KspReport, LinearSolver};
-pub use matrix::{local_range, Matrix, MatrixInfo};
+pub use matrix::{local_range, BlockMut, LocalRows, Matrix, MatrixInfo};
 pub use scatter::Scatter;
 pub use snes::{CallbackResult, Snes, SnesReport};
 pub use vector::Vector;
