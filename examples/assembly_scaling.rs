@@ -71,6 +71,21 @@ fn layers_for(tube: &Tube, cells: usize) -> usize {
     }
 }
 
+/// With `RESTUBE_BENCH_STAGES` set, rank 0 prints its `VmHWM` after each stage to stderr (where
+/// the peak comes).
+fn stage(petsc: &Petsc, what: &str) {
+    if std::env::var_os("RESTUBE_BENCH_STAGES").is_some() && petsc.rank() == 0 {
+        let mib = peak_rss_bytes().unwrap_or(0) as f64 / (1024.0 * 1024.0);
+        let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+        let rss = status
+            .lines()
+            .find(|l| l.starts_with("VmRSS:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+            .map_or(0.0, |kib| kib / 1024.0);
+        eprintln!("stage {what}: VmHWM {mib:.0} MiB, VmRSS {rss:.0} MiB (rank 0)");
+    }
+}
+
 /// The slowest rank's time of `f`, started together.
 fn timed(petsc: &Petsc, mut f: impl FnMut()) -> f64 {
     petsc.comm().barrier();
@@ -133,6 +148,7 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize, whole: boo
                 .unwrap(),
             );
         });
+        stage(petsc, "problem on the piece");
         let (mut problem, ids) = (made.take(), ids.expect("built"));
         let mut assembler = None;
         layout = timed(petsc, || {
@@ -140,6 +156,7 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize, whole: boo
                 .take()
                 .map(|p| Assembler::on_piece(petsc, p, &ids).unwrap())
         });
+        stage(petsc, "assembler");
         let asm = assembler.expect("made");
         let x_local = asm.problem().interpolate(u, q);
         let x = asm.vector_from_local(&x_local).unwrap();
@@ -159,8 +176,11 @@ fn measure(
     layout: f64,
 ) {
     let mut r = asm.vector().unwrap();
+    stage(petsc, "state and residual vectors");
     let mut k = asm.matrix().unwrap();
+    stage(petsc, "matrix");
     let first = timed(petsc, || asm.tangent(&x, &mut k).unwrap());
+    stage(petsc, "first tangent");
     let best = |f: &mut dyn FnMut()| {
         (0..repeat)
             .map(|_| timed(petsc, &mut *f))
