@@ -678,3 +678,29 @@ impl MatrixTarget for DirectSums<'_, '_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The merge adds at the stored columns and refuses a column the row does not store.
+    #[test]
+    fn merge_adds_stored_entries_and_refuses_others() {
+        let row_ptr: Vec<Int> = vec![0, 3, 5];
+        let col: Vec<Int> = vec![0, 2, 5, 1, 2];
+        let mut values = vec![0.0; 5];
+        let mut block = BlockMut {
+            row_ptr: &row_ptr,
+            col: &col,
+            values: &mut values,
+        };
+        // Element columns (local order) 5, 0: sorted 0, 5 at order 1, 0.
+        let local = [10.0, 20.0];
+        assert!(DirectSums::merge(&mut block, 0, &[0, 5], &[1, 0], &local));
+        assert!(DirectSums::merge(&mut block, 1, &[2], &[0], &local));
+        assert_eq!(block.values, &[20.0, 0.0, 10.0, 0.0, 10.0]);
+        assert!(!DirectSums::merge(&mut block, 0, &[1], &[0], &local));
+        assert!(!DirectSums::merge(&mut block, 1, &[2, 3], &[0, 1], &local));
+        assert!(!DirectSums::merge(&mut block, 1, &[0], &[0], &local));
+    }
+}
