@@ -226,7 +226,7 @@ impl Problem {
                 let mut local: [f64; 15] =
                     std::array::from_fn(|i| if i < nl { x[dofs[i]] } else { 0.0 });
                 for s in 3..ns {
-                    let phi = self.dofs.slot_angles[ns * c + s];
+                    let phi = self.dofs.slot_angles(c)[s];
                     let (sn, cs) = phi.sin_cos();
                     let (a, b) = (local[2 * s], local[2 * s + 1]);
                     local[2 * s] = cs * a - sn * b;

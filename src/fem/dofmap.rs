@@ -47,6 +47,9 @@ impl ElementKind {
     }
 }
 
+/// The most displacement slots of a cell (Taylor–Hood's three vertices and three edges).
+const MAX_SLOTS: usize = 6;
+
 /// The global numbering of one problem's dofs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DofMap {
@@ -54,8 +57,11 @@ pub struct DofMap {
     pub num_dofs: usize,
     /// Global dofs of every cell, `kind.local_dofs()` per cell, in the element's local order.
     pub cell_dofs: Vec<usize>,
-    /// Frame angle of each displacement slot, `kind.slots()` per cell (zero almost everywhere).
-    pub slot_angles: Vec<f64>,
+    /// The cells with a non-zero slot frame angle (increasing): zero almost everywhere, so only
+    /// these cells' angles are kept ([`DofMap::slot_angles`]).
+    pub rotated_cells: Vec<usize>,
+    /// Frame angle of each displacement slot of the rotated cells, `kind.slots()` per cell.
+    pub rotated_angles: Vec<f64>,
     /// Whether any slot of the cell has a non-zero angle.
     pub rotated: Vec<bool>,
     /// First dof (`ux`; `uy` and `q` follow) of each node.
@@ -166,13 +172,16 @@ impl DofMap {
         let nl = kind.local_dofs();
         let ns = kind.slots();
         let mut cell_dofs = Vec::with_capacity(nl * nc);
-        let mut slot_angles = vec![0.0; ns * nc];
+        let mut slot_angles = [0.0f64; MAX_SLOTS];
         let mut rotated = vec![false; nc];
+        let (mut rotated_cells, mut rotated_angles) = (Vec::new(), Vec::new());
         for (c, t) in mesh.cells.iter().enumerate() {
+            let slot_angles = &mut slot_angles[..ns];
+            slot_angles.fill(0.0);
             for (s, &v) in t.iter().enumerate() {
                 let d = node_dof[frames.node_of_vertex[v]];
                 cell_dofs.extend([d, d + 1]);
-                slot_angles[ns * c + s] = frames.angle_of_vertex[v];
+                slot_angles[s] = frames.angle_of_vertex[v];
             }
             match kind {
                 ElementKind::Mini => cell_dofs.extend([bubble_dof[c], bubble_dof[c] + 1]),
@@ -183,14 +192,18 @@ impl DofMap {
                         cell_dofs.extend([d, d + 1]);
                         let (a, b) = (edges[e][0], edges[e][1]);
                         let (pa, pb) = (frames.angle_of_vertex[a], frames.angle_of_vertex[b]);
-                        slot_angles[ns * c + 3 + i] = if pa == pb { pa } else { 0.0 };
+                        slot_angles[3 + i] = if pa == pb { pa } else { 0.0 };
                     }
                 }
             }
             for &v in t {
                 cell_dofs.push(node_dof[frames.node_of_vertex[v]] + 2);
             }
-            rotated[c] = slot_angles[ns * c..ns * (c + 1)].iter().any(|&a| a != 0.0);
+            rotated[c] = slot_angles.iter().any(|&a| a != 0.0);
+            if rotated[c] {
+                rotated_cells.push(c);
+                rotated_angles.extend_from_slice(slot_angles);
+            }
         }
 
         let mut ghosts = vec![Vec::new(); parts];
@@ -209,7 +222,8 @@ impl DofMap {
             kind,
             num_dofs: next,
             cell_dofs,
-            slot_angles,
+            rotated_cells,
+            rotated_angles,
             rotated,
             node_dof,
             edge_dof,
@@ -260,6 +274,21 @@ impl DofMap {
         ghosts.dedup();
         self.ghosts = vec![Vec::new(); parts];
         self.ghosts[part] = ghosts;
+    }
+
+    /// The frame angles of cell `c`'s displacement slots (`kind.slots()` of them).
+    #[inline]
+    pub fn slot_angles(&self, c: usize) -> &[f64] {
+        const ZEROS: [f64; MAX_SLOTS] = [0.0; MAX_SLOTS];
+        let ns = self.kind.slots();
+        if !self.rotated[c] {
+            return &ZEROS[..ns];
+        }
+        let k = self
+            .rotated_cells
+            .binary_search(&c)
+            .expect("a rotated cell has angles");
+        &self.rotated_angles[ns * k..ns * (k + 1)]
     }
 
     /// The global dofs of cell `c`.

@@ -444,9 +444,7 @@ impl Problem {
 
     /// Slot-wise `v <- Q v` (`transpose = false`) or `v <- Q^T v` for the cell's frames.
     fn rotate_vec<const N: usize>(&self, c: usize, v: &mut [f64; N], transpose: bool) {
-        let ns = self.kind().slots();
-        for s in 0..ns {
-            let phi = self.dofs.slot_angles[ns * c + s];
+        for (s, &phi) in self.dofs.slot_angles(c).iter().enumerate() {
             if phi != 0.0 {
                 let (sn, cs) = phi.sin_cos();
                 let sn = if transpose { -sn } else { sn };
@@ -459,9 +457,7 @@ impl Problem {
 
     /// `K <- T^T K T` with T the block-diagonal slot rotations.
     fn rotate_mat<const N: usize, const NN: usize>(&self, c: usize, k: &mut [f64; NN]) {
-        let ns = self.kind().slots();
-        for s in 0..ns {
-            let phi = self.dofs.slot_angles[ns * c + s];
+        for (s, &phi) in self.dofs.slot_angles(c).iter().enumerate() {
             if phi != 0.0 {
                 let (sn, cs) = phi.sin_cos();
                 for j in 0..N {
@@ -927,7 +923,7 @@ impl Problem {
         q: impl Fn([f64; 2]) -> f64,
     ) -> Vec<f64> {
         let mut x = vec![0.0; self.num_dofs()];
-        let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
+        let nl = self.kind().local_dofs();
         let nodal = if self.kind() == ElementKind::TaylorHood {
             6
         } else {
@@ -938,7 +934,7 @@ impl Problem {
             let dofs = self.dofs.cell(c);
             for s in 0..nodal {
                 let v = u(pts[s]);
-                let (sn, cs) = self.dofs.slot_angles[ns * c + s].sin_cos();
+                let (sn, cs) = self.dofs.slot_angles(c)[s].sin_cos();
                 x[dofs[2 * s]] = cs * v[0] + sn * v[1];
                 x[dofs[2 * s + 1]] = -sn * v[0] + cs * v[1];
             }
