@@ -40,7 +40,7 @@ impl Assembler {
         for (c, t) in problem.mesh.cells.iter().enumerate() {
             let p = |v: usize| points[t[v]];
             for s in 0..ns {
-                let d = dofs.cell_dofs[nl * c + 2 * s];
+                let d = dofs.cell_dofs[nl * c + 2 * s] as usize;
                 if !self.owned.contains(&d) {
                     continue;
                 }

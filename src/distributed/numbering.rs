@@ -79,7 +79,7 @@ pub fn number(
     // first dof and dof count (3 for a node: ux, uy, q; 2 for an edge).
     let entities = |c: usize| {
         let t = cells[c];
-        let cd = &dofs.cell_dofs[nl * c..nl * (c + 1)];
+        let cd = dofs.cell(c);
         let mut out: Vec<([u64; 2], usize, usize)> =
             (0..3).map(|s| (vertex_key(t[s]), cd[2 * s], 3)).collect();
         if th {
@@ -154,7 +154,7 @@ pub fn number(
         to.dedup();
         for q in to {
             sends[q].push(ids.cell[c] as u64);
-            sends[q].extend(dofs.cell_dofs[nl * c..nl * (c + 1)].iter().map(|&d| {
+            sends[q].extend(dofs.cell(c).iter().map(|&d| {
                 if global[d] == usize::MAX {
                     NONE
                 } else {
@@ -172,7 +172,7 @@ pub fn number(
             });
             continue;
         };
-        for (i, &d) in dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate() {
+        for (i, &d) in dofs.cell(c).iter().enumerate() {
             let g = r[1 + i];
             if g == NONE || (global[d] != usize::MAX && global[d] != g as usize) {
                 failure.get_or_insert_with(|| {

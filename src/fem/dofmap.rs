@@ -50,13 +50,32 @@ impl ElementKind {
 /// The most displacement slots of a cell (Taylor–Hood's three vertices and three edges).
 const MAX_SLOTS: usize = 6;
 
+/// The most local dofs of a cell (Taylor–Hood's 15).
+const MAX_LOCAL_DOFS: usize = 15;
+
+/// [`DofMap::cell`]: one cell's global dofs, a slice of `usize` by `Deref`.
+#[derive(Debug, Clone, Copy)]
+pub struct CellDofs {
+    dofs: [usize; MAX_LOCAL_DOFS],
+    len: usize,
+}
+
+impl std::ops::Deref for CellDofs {
+    type Target = [usize];
+    #[inline]
+    fn deref(&self) -> &[usize] {
+        &self.dofs[..self.len]
+    }
+}
+
 /// The global numbering of one problem's dofs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DofMap {
     pub kind: ElementKind,
     pub num_dofs: usize,
-    /// Global dofs of every cell, `kind.local_dofs()` per cell, in the element's local order.
-    pub cell_dofs: Vec<usize>,
+    /// Global dofs of every cell, `kind.local_dofs()` per cell, in the element's local order
+    /// (32-bit: 4 B per cell dof; [`DofMap::cell`] gives them as `usize`).
+    pub cell_dofs: Vec<u32>,
     /// The cells with a non-zero slot frame angle (increasing): zero almost everywhere, so only
     /// these cells' angles are kept ([`DofMap::slot_angles`]).
     pub rotated_cells: Vec<usize>,
@@ -171,7 +190,12 @@ impl DofMap {
 
         let nl = kind.local_dofs();
         let ns = kind.slots();
-        let mut cell_dofs = Vec::with_capacity(nl * nc);
+        if u32::try_from(next).is_err() {
+            return Err(FemError::Unsupported(
+                "more dofs than 32-bit cell dof numbers hold",
+            ));
+        }
+        let mut cell_dofs: Vec<u32> = Vec::with_capacity(nl * nc);
         let mut slot_angles = [0.0f64; MAX_SLOTS];
         let mut rotated = vec![false; nc];
         let (mut rotated_cells, mut rotated_angles) = (Vec::new(), Vec::new());
@@ -180,16 +204,18 @@ impl DofMap {
             slot_angles.fill(0.0);
             for (s, &v) in t.iter().enumerate() {
                 let d = node_dof[frames.node_of_vertex[v]];
-                cell_dofs.extend([d, d + 1]);
+                cell_dofs.extend([d as u32, d as u32 + 1]);
                 slot_angles[s] = frames.angle_of_vertex[v];
             }
             match kind {
-                ElementKind::Mini => cell_dofs.extend([bubble_dof[c], bubble_dof[c] + 1]),
+                ElementKind::Mini => {
+                    cell_dofs.extend([bubble_dof[c] as u32, bubble_dof[c] as u32 + 1])
+                }
                 ElementKind::MiniCondensed => {}
                 ElementKind::TaylorHood => {
                     for (i, &e) in cell_edges[c].iter().enumerate() {
                         let d = edge_dof[edge_node_of_edge[e]];
-                        cell_dofs.extend([d, d + 1]);
+                        cell_dofs.extend([d as u32, d as u32 + 1]);
                         let (a, b) = (edges[e][0], edges[e][1]);
                         let (pa, pb) = (frames.angle_of_vertex[a], frames.angle_of_vertex[b]);
                         slot_angles[3 + i] = if pa == pb { pa } else { 0.0 };
@@ -197,7 +223,7 @@ impl DofMap {
                 }
             }
             for &v in t {
-                cell_dofs.push(node_dof[frames.node_of_vertex[v]] + 2);
+                cell_dofs.push(node_dof[frames.node_of_vertex[v]] as u32 + 2);
             }
             rotated[c] = slot_angles.iter().any(|&a| a != 0.0);
             if rotated[c] {
@@ -208,7 +234,7 @@ impl DofMap {
 
         let mut ghosts = vec![Vec::new(); parts];
         for (c, &p) in partition.part_of_cell.iter().enumerate() {
-            for &d in &cell_dofs[nl * c..nl * (c + 1)] {
+            for d in cell_dofs[nl * c..nl * (c + 1)].iter().map(|&d| d as usize) {
                 if !owned[p].contains(&d) {
                     ghosts[p].push(d);
                 }
@@ -250,7 +276,9 @@ impl DofMap {
                 .filter(|d| **d != usize::MAX)
                 .for_each(|d| *d = new_of_old[*d])
         };
-        map(&mut self.cell_dofs);
+        self.cell_dofs
+            .iter_mut()
+            .for_each(|d| *d = new_of_old[*d as usize] as u32);
         map(&mut self.node_dof);
         map(&mut self.edge_dof);
         map(&mut self.bubble_dof);
@@ -267,7 +295,11 @@ impl DofMap {
             .iter()
             .enumerate()
             .filter(|(_, &p)| p == part)
-            .flat_map(|(c, _)| self.cell_dofs[nl * c..nl * (c + 1)].iter().copied())
+            .flat_map(|(c, _)| {
+                self.cell_dofs[nl * c..nl * (c + 1)]
+                    .iter()
+                    .map(|&d| d as usize)
+            })
             .filter(|d| !owned.contains(d))
             .collect();
         ghosts.sort_unstable();
@@ -291,11 +323,15 @@ impl DofMap {
         &self.rotated_angles[ns * k..ns * (k + 1)]
     }
 
-    /// The global dofs of cell `c`.
+    /// The global dofs of cell `c` (a copy, as `usize`).
     #[inline]
-    pub fn cell(&self, c: usize) -> &[usize] {
+    pub fn cell(&self, c: usize) -> CellDofs {
         let n = self.kind.local_dofs();
-        &self.cell_dofs[n * c..n * (c + 1)]
+        let mut dofs = [0usize; MAX_LOCAL_DOFS];
+        for (d, &s) in dofs.iter_mut().zip(&self.cell_dofs[n * c..n * (c + 1)]) {
+            *d = s as usize;
+        }
+        CellDofs { dofs, len: n }
     }
 
     /// The part owning dof `d`.

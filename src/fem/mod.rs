@@ -24,7 +24,7 @@ pub mod target;
 pub mod taylor_hood;
 
 pub use diagnostics::{fourier_amplitudes, DeformedFace, FaceProfile, NodalFields};
-pub use dofmap::{DofMap, ElementKind};
+pub use dofmap::{CellDofs, DofMap, ElementKind};
 pub use error::FemError;
 pub use material::{MaterialField, PointMaterial, ResidualStress, Uniform};
 pub use problem::{CellsOfDofs, Deformation, Energy, ErrorNorms, Problem};

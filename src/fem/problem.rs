@@ -154,22 +154,15 @@ impl Problem {
         for d in dofs.constrained(&mesh, &frames, clamped) {
             constrained[d] = true;
         }
-        let nl = kind.local_dofs();
         let cell_mask = (0..mesh.num_cells())
             .map(|c| {
-                dofs.cell_dofs[nl * c..nl * (c + 1)]
-                    .iter()
-                    .enumerate()
-                    .fold(
-                        0u16,
-                        |m, (i, &d)| {
-                            if constrained[d] {
-                                m | 1 << i
-                            } else {
-                                m
-                            }
-                        },
-                    )
+                dofs.cell(c).iter().enumerate().fold(0u16, |m, (i, &d)| {
+                    if constrained[d] {
+                        m | 1 << i
+                    } else {
+                        m
+                    }
+                })
             })
             .collect();
         let geometry = (0..mesh.num_cells())
@@ -309,9 +302,8 @@ impl Problem {
         for &d in &held {
             self.constrained[d] = true;
         }
-        let nl = self.kind().local_dofs();
         for (c, mask) in self.cell_mask.iter_mut().enumerate() {
-            for (i, &d) in self.dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate() {
+            for (i, &d) in self.dofs.cell(c).iter().enumerate() {
                 if self.constrained[d] {
                     *mask |= 1 << i;
                 }
@@ -337,7 +329,7 @@ impl Problem {
         let nc = self.mesh.num_cells();
         let mut start = vec![0usize; n + 1];
         for &d in &self.dofs.cell_dofs {
-            start[d + 1] += 1;
+            start[d as usize + 1] += 1;
         }
         for d in 0..n {
             start[d + 1] += start[d];
@@ -345,7 +337,7 @@ impl Problem {
         let mut fill = start.clone();
         let mut cells_of = vec![0usize; nl * nc];
         for c in 0..nc {
-            for &d in self.dofs.cell(c) {
+            for &d in self.dofs.cell(c).iter() {
                 cells_of[fill[d]] = c;
                 fill[d] += 1;
             }
@@ -363,7 +355,7 @@ impl Problem {
                 scratch.clear();
                 scratch.push(d);
                 for &c in cells {
-                    scratch.extend_from_slice(self.dofs.cell(c));
+                    scratch.extend_from_slice(&self.dofs.cell(c));
                 }
                 scratch.sort_unstable();
                 scratch.dedup();
@@ -382,7 +374,7 @@ impl Problem {
         assert!(u32::try_from(nc).is_ok(), "{nc} cells exceed u32");
         let mut start = vec![0usize; n + 1];
         for &d in &self.dofs.cell_dofs {
-            start[d + 1] += 1;
+            start[d as usize + 1] += 1;
         }
         for d in 0..n {
             start[d + 1] += start[d];
@@ -390,7 +382,7 @@ impl Problem {
         let mut fill = start.clone();
         let mut cells = vec![0u32; start[n]];
         for c in 0..nc {
-            for &d in self.dofs.cell(c) {
+            for &d in self.dofs.cell(c).iter() {
                 cells[fill[d]] = c as u32;
                 fill[d] += 1;
             }
@@ -497,7 +489,7 @@ impl Problem {
                     }
                 }
             }
-            out.add_vector(self.dofs.cell(c), &re);
+            out.add_vector(&self.dofs.cell(c), &re);
         }
         Ok(())
     }
@@ -532,7 +524,7 @@ impl Problem {
                 }
             }
             let dofs = self.dofs.cell(c);
-            out.add_matrix(dofs, dofs, &ke);
+            out.add_matrix(&dofs, &dofs, &ke);
         }
         let range = match part {
             None => 0..self.num_dofs(),
@@ -1023,7 +1015,7 @@ impl CellsOfDofs {
         scratch.clear();
         scratch.push(d);
         for &c in &self.cells[self.start[d]..self.start[d + 1]] {
-            scratch.extend_from_slice(problem.dofs.cell(c as usize));
+            scratch.extend_from_slice(&problem.dofs.cell(c as usize));
         }
         scratch.sort_unstable();
         scratch.dedup();
