@@ -2,7 +2,6 @@
 //! displacement and pressure rows, and the preconditioning matrix
 //! `P = diag(K_uu + gamma D, M_p / (mu + kappa) - C)` (`fem::Problem::block_preconditioner`) in the tangent's
 //! layout and pattern.
-use super::assembler::at_state;
 use super::{Assembler, DistributedError};
 use crate::petsc::{BlockPreconditioner, IndexSet, Matrix, Vector};
 
@@ -41,7 +40,7 @@ impl Assembler {
         for (c, t) in problem.mesh.cells.iter().enumerate() {
             let p = |v: usize| points[t[v]];
             for s in 0..ns {
-                let d = dofs.cell_dofs[nl * c + 2 * s];
+                let d = dofs.cell_dofs[nl * c + 2 * s] as usize;
                 if !self.owned.contains(&d) {
                     continue;
                 }
@@ -107,11 +106,8 @@ impl Assembler {
         let mu = mu + kappa;
         self.check_layout(x)?;
         self.check_matrix(p)?;
-        let (problem, part) = (&self.problem, self.part);
-        let local = &mut self.local;
-        local.values.fill(0.0);
-        let summed = at_state(problem, part, &mut self.scatter, x, |state| {
-            Ok(problem.block_preconditioner(state, Some(part), gamma, mu, local)?)
+        let summed = self.sum_at(x, p, |problem, part, state, target| {
+            problem.block_preconditioner(state, Some(part), gamma, mu, target)
         });
         self.hand_over(summed, p)
     }

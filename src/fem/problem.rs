@@ -154,22 +154,15 @@ impl Problem {
         for d in dofs.constrained(&mesh, &frames, clamped) {
             constrained[d] = true;
         }
-        let nl = kind.local_dofs();
         let cell_mask = (0..mesh.num_cells())
             .map(|c| {
-                dofs.cell_dofs[nl * c..nl * (c + 1)]
-                    .iter()
-                    .enumerate()
-                    .fold(
-                        0u16,
-                        |m, (i, &d)| {
-                            if constrained[d] {
-                                m | 1 << i
-                            } else {
-                                m
-                            }
-                        },
-                    )
+                dofs.cell(c).iter().enumerate().fold(0u16, |m, (i, &d)| {
+                    if constrained[d] {
+                        m | 1 << i
+                    } else {
+                        m
+                    }
+                })
             })
             .collect();
         let geometry = (0..mesh.num_cells())
@@ -309,9 +302,8 @@ impl Problem {
         for &d in &held {
             self.constrained[d] = true;
         }
-        let nl = self.kind().local_dofs();
         for (c, mask) in self.cell_mask.iter_mut().enumerate() {
-            for (i, &d) in self.dofs.cell_dofs[nl * c..nl * (c + 1)].iter().enumerate() {
+            for (i, &d) in self.dofs.cell(c).iter().enumerate() {
                 if self.constrained[d] {
                     *mask |= 1 << i;
                 }
@@ -337,7 +329,7 @@ impl Problem {
         let nc = self.mesh.num_cells();
         let mut start = vec![0usize; n + 1];
         for &d in &self.dofs.cell_dofs {
-            start[d + 1] += 1;
+            start[d as usize + 1] += 1;
         }
         for d in 0..n {
             start[d + 1] += start[d];
@@ -345,7 +337,7 @@ impl Problem {
         let mut fill = start.clone();
         let mut cells_of = vec![0usize; nl * nc];
         for c in 0..nc {
-            for &d in self.dofs.cell(c) {
+            for &d in self.dofs.cell(c).iter() {
                 cells_of[fill[d]] = c;
                 fill[d] += 1;
             }
@@ -363,7 +355,7 @@ impl Problem {
                 scratch.clear();
                 scratch.push(d);
                 for &c in cells {
-                    scratch.extend_from_slice(self.dofs.cell(c));
+                    scratch.extend_from_slice(&self.dofs.cell(c));
                 }
                 scratch.sort_unstable();
                 scratch.dedup();
@@ -372,6 +364,30 @@ impl Problem {
             row_ptr.push(col.len());
         }
         CsrPattern { row_ptr, col }
+    }
+
+    /// The cells of each dof, for the pattern's rows one at a time ([`CellsOfDofs::row`]) without
+    /// the whole pattern: 4 B per cell dof and 8 B per dof.
+    pub fn cells_of_dofs(&self) -> CellsOfDofs {
+        let n = self.num_dofs();
+        let nc = self.mesh.num_cells();
+        assert!(u32::try_from(nc).is_ok(), "{nc} cells exceed u32");
+        let mut start = vec![0usize; n + 1];
+        for &d in &self.dofs.cell_dofs {
+            start[d as usize + 1] += 1;
+        }
+        for d in 0..n {
+            start[d + 1] += start[d];
+        }
+        let mut fill = start.clone();
+        let mut cells = vec![0u32; start[n]];
+        for c in 0..nc {
+            for &d in self.dofs.cell(c).iter() {
+                cells[fill[d]] = c as u32;
+                fill[d] += 1;
+            }
+        }
+        CellsOfDofs { start, cells }
     }
 
     fn cells(&self, part: Option<usize>) -> Result<Box<dyn Iterator<Item = usize> + '_>, FemError> {
@@ -420,9 +436,7 @@ impl Problem {
 
     /// Slot-wise `v <- Q v` (`transpose = false`) or `v <- Q^T v` for the cell's frames.
     fn rotate_vec<const N: usize>(&self, c: usize, v: &mut [f64; N], transpose: bool) {
-        let ns = self.kind().slots();
-        for s in 0..ns {
-            let phi = self.dofs.slot_angles[ns * c + s];
+        for (s, &phi) in self.dofs.slot_angles(c).iter().enumerate() {
             if phi != 0.0 {
                 let (sn, cs) = phi.sin_cos();
                 let sn = if transpose { -sn } else { sn };
@@ -435,9 +449,7 @@ impl Problem {
 
     /// `K <- T^T K T` with T the block-diagonal slot rotations.
     fn rotate_mat<const N: usize, const NN: usize>(&self, c: usize, k: &mut [f64; NN]) {
-        let ns = self.kind().slots();
-        for s in 0..ns {
-            let phi = self.dofs.slot_angles[ns * c + s];
+        for (s, &phi) in self.dofs.slot_angles(c).iter().enumerate() {
             if phi != 0.0 {
                 let (sn, cs) = phi.sin_cos();
                 for j in 0..N {
@@ -477,7 +489,7 @@ impl Problem {
                     }
                 }
             }
-            out.add_vector(self.dofs.cell(c), &re);
+            out.add_vector(&self.dofs.cell(c), &re);
         }
         Ok(())
     }
@@ -512,7 +524,7 @@ impl Problem {
                 }
             }
             let dofs = self.dofs.cell(c);
-            out.add_matrix(dofs, dofs, &ke);
+            out.add_matrix(&dofs, &dofs, &ke);
         }
         let range = match part {
             None => 0..self.num_dofs(),
@@ -903,7 +915,7 @@ impl Problem {
         q: impl Fn([f64; 2]) -> f64,
     ) -> Vec<f64> {
         let mut x = vec![0.0; self.num_dofs()];
-        let (nl, ns) = (self.kind().local_dofs(), self.kind().slots());
+        let nl = self.kind().local_dofs();
         let nodal = if self.kind() == ElementKind::TaylorHood {
             6
         } else {
@@ -914,7 +926,7 @@ impl Problem {
             let dofs = self.dofs.cell(c);
             for s in 0..nodal {
                 let v = u(pts[s]);
-                let (sn, cs) = self.dofs.slot_angles[ns * c + s].sin_cos();
+                let (sn, cs) = self.dofs.slot_angles(c)[s].sin_cos();
                 x[dofs[2 * s]] = cs * v[0] + sn * v[1];
                 x[dofs[2 * s + 1]] = -sn * v[0] + cs * v[1];
             }
@@ -988,5 +1000,25 @@ impl Problem {
             u_h1: eg.sqrt(),
             q_l2: eq.sqrt(),
         })
+    }
+}
+
+/// [`Problem::cells_of_dofs`]: for each dof the cells it belongs to.
+pub struct CellsOfDofs {
+    start: Vec<usize>,
+    cells: Vec<u32>,
+}
+
+impl CellsOfDofs {
+    /// Row `d` of `problem`'s pattern ([`Problem::pattern`]'s): its sorted columns, in `scratch`.
+    pub fn row<'s>(&self, problem: &Problem, d: usize, scratch: &'s mut Vec<usize>) -> &'s [usize] {
+        scratch.clear();
+        scratch.push(d);
+        for &c in &self.cells[self.start[d]..self.start[d + 1]] {
+            scratch.extend_from_slice(&problem.dofs.cell(c as usize));
+        }
+        scratch.sort_unstable();
+        scratch.dedup();
+        scratch
     }
 }
