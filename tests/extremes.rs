@@ -402,3 +402,33 @@ fn collocation_and_compound_end_functionals_agree_either_side_of_the_threshold()
         }
     }
 }
+
+#[test]
+fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
+    // Exponential tensile Ro/Ri = 10: a layer at the outer face where one pair of Stroh exponents
+    // rises to ~1e6. The Riccati margin used to be noise near these roots (O(1) over 1e-4 in
+    // alpha: its compliance chart was integrated through poles, and was too small to keep its
+    // digits in the rest of the wall), and the search finished with the collocation or compound
+    // method in seconds; its charts are now chosen by the local stiffness (riccati.rs,
+    // `switch_chart_soft`). Checked here without a second search: the compound-matrix end
+    // functional, at a tight tolerance, changes sign between alpha_c (1 -+ 1e-8) of the default
+    // Riccati search, so the two methods' roots agree to 1e-8.
+    let s = auto();
+    for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
+        let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);
+        let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+        let c =
+            |alpha: f64| restube::stability::compound_integrate(&p, alpha, 1e-12, false).unwrap();
+        let reference = c(1e-9).value.signum();
+        let below = c(a * (1.0 - 1e-8));
+        let above = c(a * (1.0 + 1e-8));
+        assert!(
+            below.poles == 0 && below.value * reference > 0.0,
+            "{faces:?} m = {m}: compound unstable below the Riccati threshold {a}: {below:?}"
+        );
+        assert!(
+            above.poles > 0 || above.value * reference < 0.0,
+            "{faces:?} m = {m}: compound stable above the Riccati threshold {a}: {above:?}"
+        );
+    }
+}

@@ -43,6 +43,8 @@ pub struct Node {
     pub chart: Chart,
     /// (x11, x12, x22) of the shifted Z~ or Y~.
     pub x: [f64; 3],
+    /// The compliance chart's offset c (x = (Z~ - c I)^{-1}); 0 in every stored trajectory.
+    pub offset: f64,
 }
 
 /// The result of one integration through the wall at a given alpha.
@@ -92,6 +94,9 @@ pub struct RiccatiSettings {
     /// threshold search uses this: far above a threshold the impedance passes through
     /// hundreds of poles, each of which an integrator would have to resolve.
     pub stop_at_pole: bool,
+    /// Allow the offset compliance charts `(Z~ ± mu (1 + m) I)^{-1}` where both plain charts
+    /// are large (see `switch_chart`).
+    pub offset_charts: bool,
 }
 
 impl Default for RiccatiSettings {
@@ -102,6 +107,7 @@ impl Default for RiccatiSettings {
             max_steps: 200_000,
             integrator: Integrator::Auto,
             stop_at_pole: false,
+            offset_charts: true,
         }
     }
 }
@@ -112,6 +118,25 @@ struct RiccatiRhs<'a> {
     chart: Chart,
     /// The shifted impedance Z~ = Z + S is integrated (see `StabilityProblem::needs_shift`).
     shifted: bool,
+    /// In the compliance chart, the unknown is `(Z~ - offset I)^{-1}` (offset 0: Y~ itself).
+    offset: f64,
+}
+
+/// The blocks of the Riccati equation for `V = Z~ - c I` (c constant): the same equation with
+/// `G1 + c G2` and `G3 - c (G1 + G1^T) - c^2 G2` (G2 unchanged).
+#[inline]
+fn offset_blocks(g: &StrohBlocks, c: f64) -> StrohBlocks {
+    if c == 0.0 {
+        return *g;
+    }
+    let mut g1 = g.g1;
+    g1[1][1] += c * g.g2;
+    let g3 = [
+        g.g3[0] - 2.0 * c * g.g1[0][0],
+        g.g3[1] - c * (g.g1[0][1] + g.g1[1][0]),
+        g.g3[2] - 2.0 * c * g.g1[1][1] - c * c * g.g2,
+    ];
+    StrohBlocks { g1, g2: g.g2, g3 }
 }
 
 #[inline]
@@ -151,10 +176,22 @@ fn y_rhs(g: &StrohBlocks, y: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
+impl RiccatiRhs<'_> {
+    /// The blocks of the current chart's equation at s.
+    #[inline]
+    fn blocks(&self, s: f64) -> StrohBlocks {
+        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        match self.chart {
+            Chart::Compliance => offset_blocks(&g, self.offset),
+            Chart::Impedance => g,
+        }
+    }
+}
+
 impl System<3> for RiccatiRhs<'_> {
     #[inline]
     fn rhs(&self, s: f64, x: &[f64; 3]) -> [f64; 3] {
-        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let g = self.blocks(s);
         match self.chart {
             Chart::Impedance => z_rhs(&g, x),
             Chart::Compliance => y_rhs(&g, x),
@@ -201,7 +238,7 @@ impl RiccatiRhs<'_> {
     /// The spectral radius of the Jacobian, 2 max |eig A|: the local relaxation rate of the
     /// impedance (the stiffness an explicit step must resolve).
     fn stiffness(&self, s: f64, x: &[f64; 3]) -> f64 {
-        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let g = self.blocks(s);
         let (a, _) = self.linearisation(&g, x);
         let half_trace = 0.5 * (a[0][0] + a[1][1]);
         let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
@@ -215,14 +252,17 @@ impl RiccatiRhs<'_> {
     }
 }
 
+/// Relative step of the central difference in s (the Rosenbrock steps' d/ds term).
+const DS_STEP: f64 = 1e-6;
+
 impl Jacobian<3> for RiccatiRhs<'_> {
     #[inline]
     fn jacobian(&self, s: f64, x: &[f64; 3]) -> ([[f64; 3]; 3], [f64; 3]) {
-        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let g = self.blocks(s);
         let (a, sign) = self.linearisation(&g, x);
         // d/ds at fixed X by a central difference (the shifted blocks involve Psi1'' through
         // Psi1', and they vary on the scale of the wall, not of the step).
-        let e = 1e-6 * s.abs().max(1.0);
+        let e = DS_STEP * s.abs().max(1.0);
         let ds = {
             let (fp, fm) = (self.rhs(s + e, x), self.rhs(s - e, x));
             [
@@ -249,6 +289,7 @@ pub fn riccati_rhs(
         alpha,
         chart,
         shifted: problem.needs_shift(alpha),
+        offset: 0.0,
     }
     .rhs(s, x)
 }
@@ -302,6 +343,112 @@ fn max_abs(x: &[f64; 3]) -> f64 {
     x[0].abs().max(x[1].abs()).max(x[2].abs())
 }
 
+/// `(Z~ - c' I)^{-1}` from `Y = (Z~ - c I)^{-1}`: `(I + (c - c') Y)^{-1} Y` (the two factors
+/// commute, so the product is symmetric); None if singular.
+fn reoffset_compliance(y: &[f64; 3], c: f64, c_new: f64) -> Option<[f64; 3]> {
+    let d = c - c_new;
+    let m = [1.0 + d * y[0], d * y[1], 1.0 + d * y[2]];
+    let mi = sym_inverse(&m)?;
+    let p11 = mi[0] * y[0] + mi[1] * y[1];
+    let p12 = mi[0] * y[1] + mi[1] * y[2];
+    let p21 = mi[1] * y[0] + mi[2] * y[1];
+    let p22 = mi[1] * y[1] + mi[2] * y[2];
+    Some([p11, 0.5 * (p12 + p21), p22])
+}
+
+/// Above this local relaxation rate of the impedance (times 1 + m) a shifted wall counts as
+/// stiff there (the layer of huge Stroh exponents at a highly stressed face): the chart is then
+/// chosen on the scale mu (1 + m) ([`switch_chart`], offsets allowed), elsewhere on the scale of
+/// the shift ([`switch_chart_soft`]). Measured, exponential tensile Ro/Ri = 10, m = 2 at its
+/// threshold: 4e6 at the outer face, 1e4 at R = 9.05 Ri, below 600 through the rest.
+const STIFF_RATE: f64 = 1e3;
+
+/// The chart choice in the soft part of a shifted wall: Z~ = Z + S there is of the size of S
+/// (~1e4 mu in exponential tensile Ro/Ri = 10), so its compliance is small (~1e-4) and keeps
+/// fewer digits; the Z~ chart is kept while it is at most `limit` times `zn` (mu (1 + m) or S,
+/// the larger) and taken back from a compliance whenever that holds. Where it does not, the
+/// smallest of the compliance charts (offsets 0, ±zn).
+fn switch_chart_soft(
+    chart: Chart,
+    offset: f64,
+    x: &[f64; 3],
+    zn: f64,
+    limit: f64,
+) -> Option<(Chart, f64, [f64; 3])> {
+    match chart {
+        Chart::Impedance => switch_chart(chart, offset, x, zn, limit, true),
+        Chart::Compliance => {
+            let zt = sym_inverse(x).map(|v| [v[0] + offset, v[1], v[2] + offset]);
+            match zt {
+                Some(zt) if max_abs(&zt) / zn <= limit => Some((Chart::Impedance, 0.0, zt)),
+                _ => switch_chart(chart, offset, x, zn, limit, true)
+                    .filter(|(c, _, _)| *c == Chart::Compliance),
+            }
+        }
+    }
+}
+
+/// The chart to continue in, when the current one (`chart`, with `offset` if a compliance) has
+/// grown beyond `limit` times its natural scale (mu (1 + m) for Z, its inverse for Y): the
+/// other plain chart if it is smaller; failing that, where both Z~ and Y~ = Z~^{-1} are large
+/// (Z~ has one huge eigenvalue, from the stiff pair of Stroh exponents near a highly stressed
+/// face, and one passing through zero), the offset compliance `(Z~ - c I)^{-1}`, c = ±zs, that
+/// is smallest: it stays bounded there. Integrating Y~ through its pole instead was what made
+/// the margin noise (O(1) in margin, whatever the tolerance: exponential tensile Ro/Ri = 10).
+/// A pole of Z~ is a zero eigenvalue of every compliance chart, so poles are still the sign
+/// changes of the chart's determinant. Returns (chart, offset, value) or None (stay).
+fn switch_chart(
+    chart: Chart,
+    offset: f64,
+    x: &[f64; 3],
+    zs: f64,
+    limit: f64,
+    offsets_allowed: bool,
+) -> Option<(Chart, f64, [f64; 3])> {
+    let size = |c: Chart, v: &[f64; 3]| match c {
+        Chart::Impedance => max_abs(v) / zs,
+        Chart::Compliance => max_abs(v) * zs,
+    };
+    let scaled = size(chart, x);
+    if !(scaled > limit) {
+        return None;
+    }
+    // The plain other chart (as before offsets existed).
+    let plain = match chart {
+        Chart::Impedance => sym_inverse(x).map(|y| (Chart::Compliance, 0.0, y)),
+        Chart::Compliance if offset == 0.0 => sym_inverse(x).map(|z| (Chart::Impedance, 0.0, z)),
+        Chart::Compliance => {
+            sym_inverse(x).map(|v| (Chart::Impedance, 0.0, [v[0] + offset, v[1], v[2] + offset]))
+        }
+    };
+    let mut cands: Vec<(Chart, f64, [f64; 3])> = plain.into_iter().collect();
+    let plain_size = plain.map_or(f64::INFINITY, |(c, _, v)| size(c, &v));
+    if offsets_allowed && !(plain_size <= limit) {
+        if chart == Chart::Compliance && offset != 0.0 {
+            cands.extend(reoffset_compliance(x, offset, 0.0).map(|y| (Chart::Compliance, 0.0, y)));
+        }
+        for c_new in [zs, -zs] {
+            if chart == Chart::Compliance && c_new == offset {
+                continue;
+            }
+            let cand = match chart {
+                Chart::Impedance => sym_inverse(&[x[0] - c_new, x[1], x[2] - c_new]),
+                Chart::Compliance => reoffset_compliance(x, offset, c_new),
+            };
+            cands.extend(cand.map(|y| (Chart::Compliance, c_new, y)));
+        }
+    }
+    let best = cands
+        .into_iter()
+        .map(|(c, o, v)| (c, o, v, size(c, &v)))
+        .filter(|b| b.3.is_finite())
+        .min_by(|a, b| a.3.total_cmp(&b.3));
+    match best {
+        Some((c, o, v, sz)) if sz < scaled => Some((c, o, v)),
+        _ => None,
+    }
+}
+
 /// Integrates the impedance from the start face to the (free) end face at amplitude `alpha`
 /// (signed). When `trajectory` is given, every accepted point is stored in it.
 pub fn integrate_impedance(
@@ -327,13 +474,19 @@ pub fn integrate_impedance(
         problem.stroh_shifted(alpha, s0, shifted).1
     };
     let mut s = s0;
-    let tol_of = |c: Chart| match c {
+    // The compliance chart's absolute tolerance is relative to its own size (its largest
+    // component) when that is below its natural scale 1/zs: in walls whose stresses are many mu
+    // the impedance is many times mu (1 + m) throughout, its compliance correspondingly small,
+    // and an absolute tolerance rtol / zs would leave it (and the end stiffness) only a few
+    // digits (exponential tensile Ro/Ri = 10: margin noise ~1e-2 at rtol 1e-10).
+    let compliance_floor = if settings.offset_charts { 1e-8 } else { 1.0 };
+    let tol_of = |c: Chart, x: &[f64; 3]| match c {
         Chart::Impedance => Tolerance {
             atol: settings.rtol * zs,
             rtol: settings.rtol,
         },
         Chart::Compliance => Tolerance {
-            atol: settings.rtol / zs,
+            atol: settings.rtol * max_abs(x).clamp(compliance_floor, 1.0) / zs,
             rtol: settings.rtol,
         },
     };
@@ -342,9 +495,14 @@ pub fn integrate_impedance(
         alpha,
         chart,
         shifted,
+        offset: 0.0,
     };
+    // Offset compliance charts (Z~ - c I)^{-1}, c = ±zs, are used where neither Z~ nor Y~ is
+    // of moderate size (see `switch_chart`); not when a trajectory is stored (the mode shapes
+    // read the two plain charts).
+    let offsets_allowed = trajectory.is_none() && settings.offset_charts;
     let mut dx = sys.rhs(s, &x);
-    let mut h = dir * initial_step(&x, &dx, tol_of(chart), span).min(0.05 * span.abs());
+    let mut h = dir * initial_step(&x, &dx, tol_of(chart, &x), span).min(0.05 * span.abs());
     // Explicit steps must resolve the mode's decay length, of order 1/m in s; implicit ones
     // follow the coefficients, which vary on the scale of the wall.
     let hmax_explicit = 0.5 / (1.0 + problem.m as f64).sqrt().max(1.0);
@@ -354,13 +512,23 @@ pub fn integrate_impedance(
     let mut steps = 0u32;
     if let Some(t) = trajectory.as_deref_mut() {
         t.clear();
-        t.push(Node { s, chart, x });
+        t.push(Node {
+            s,
+            chart,
+            x,
+            offset: sys.offset,
+        });
     }
     // det Y at the previous accepted point (Y chart only); starts positive at a clamped face.
     let mut prev_det: Option<f64> = None;
     while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
+        let rho = if settings.integrator == Integrator::Auto || shifted {
+            sys.stiffness(s, &x)
+        } else {
+            0.0
+        };
         if settings.integrator == Integrator::Auto {
-            implicit = use_implicit(implicit, sys.stiffness(s, &x), h);
+            implicit = use_implicit(implicit, rho, h);
         }
         let hmax = if implicit {
             hmax_implicit
@@ -369,9 +537,9 @@ pub fn integrate_impedance(
         };
         h = clamp_step(h, hmax, s, s1, dir);
         let st = if implicit {
-            rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart)))
+            rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart, &x)))
         } else {
-            dop853_step(&sys, s, &x, &dx, h, tol_of(chart))
+            dop853_step(&sys, s, &x, &dx, h, tol_of(chart, &x))
         };
         steps += 1;
         if st.err <= 1.0 {
@@ -395,36 +563,38 @@ pub fn integrate_impedance(
                 }
                 prev_det = Some(det);
             }
-            // Change chart when this one grows large and the other is smaller.
-            let limit = settings.chart_limit;
-            let scaled = match chart {
-                Chart::Impedance => max_abs(&x) / zs,
-                Chart::Compliance => max_abs(&x) * zs,
-            };
-            if scaled > limit {
-                if let Some(inv) = sym_inverse(&x) {
-                    let other = match chart {
-                        Chart::Impedance => max_abs(&inv) * zs,
-                        Chart::Compliance => max_abs(&inv) / zs,
-                    };
-                    if other < scaled {
-                        chart = match chart {
-                            Chart::Impedance => Chart::Compliance,
-                            Chart::Compliance => Chart::Impedance,
-                        };
-                        x = inv;
-                        sys.chart = chart;
-                        dx = sys.rhs(s, &x);
-                        prev_det = if chart == Chart::Compliance {
-                            Some(x[0] * x[2] - x[1] * x[1])
-                        } else {
-                            None
-                        };
-                    }
+            // Change chart when this one grows large and another is smaller.
+            // Change chart when this one grows large and another is smaller.
+            let switch = if shifted && offsets_allowed {
+                if rho > STIFF_RATE * (1.0 + problem.m as f64) {
+                    switch_chart(chart, sys.offset, &x, zs, settings.chart_limit, true)
+                } else {
+                    let sh = problem.stroh_shifted(alpha, s, shifted).1;
+                    let zn = zs.max(max_abs(&sh));
+                    switch_chart_soft(chart, sys.offset, &x, zn, settings.chart_limit)
                 }
+            } else {
+                switch_chart(chart, sys.offset, &x, zs, settings.chart_limit, false)
+            };
+            if let Some((c, offset, y)) = switch {
+                chart = c;
+                x = y;
+                sys.chart = chart;
+                sys.offset = offset;
+                dx = sys.rhs(s, &x);
+                prev_det = if chart == Chart::Compliance {
+                    Some(x[0] * x[2] - x[1] * x[1])
+                } else {
+                    None
+                };
             }
             if let Some(t) = trajectory.as_deref_mut() {
-                t.push(Node { s, chart, x });
+                t.push(Node {
+                    s,
+                    chart,
+                    x,
+                    offset: sys.offset,
+                });
             }
         }
         h = if implicit {
@@ -442,8 +612,15 @@ pub fn integrate_impedance(
         };
     }
     // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward),
-    // Z = Z~ - S; with Y~ given, Y = Y~ (I - S Y~)^{-1}, finite also where Z~ is not.
-    let shift = problem.stroh_shifted(alpha, s1, shifted).1;
+    // Z = Z~ - S; with Y_c = (Z~ - c I)^{-1} given, Y = Y_c (I - (S - c I) Y_c)^{-1}, finite also
+    // where Z~ is not.
+    let shift = {
+        let sh = problem.stroh_shifted(alpha, s1, shifted).1;
+        match chart {
+            Chart::Compliance => [sh[0] - sys.offset, sh[1], sh[2] - sys.offset],
+            Chart::Impedance => sh,
+        }
+    };
     let (z_end, y_end) = match chart {
         Chart::Impedance => (
             Some([x[0] - shift[0], x[1] - shift[1], x[2] - shift[2]]),
@@ -503,12 +680,18 @@ mod tests {
             let p =
                 StabilityProblem::new(pot, Tube::with_ratio(ratio).unwrap(), sign, Faces::Free, m)
                     .unwrap();
-            for chart in [Chart::Impedance, Chart::Compliance] {
+            for (chart, offset) in [
+                (Chart::Impedance, 0.0),
+                (Chart::Compliance, 0.0),
+                (Chart::Compliance, 1.0 + m as f64),
+                (Chart::Compliance, -(1.0 + m as f64)),
+            ] {
                 let sys = RiccatiRhs {
                     problem: &p,
                     alpha,
                     chart,
                     shifted: true,
+                    offset,
                 };
                 for (s, x) in [
                     (0.3 * ratio.ln(), [-1.3, 0.4, -2.1]),
@@ -545,5 +728,100 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The offset compliance `(Z~ - c I)^{-1}` obeys the Riccati equation of its offset blocks:
+    /// its right-hand side is `-W (dZ~/ds) W` with dZ~/ds from the impedance equation.
+    #[test]
+    fn offset_compliance_follows_the_impedance_equation() {
+        let p = StabilityProblem::new(
+            Potential::Exponential,
+            Tube::with_ratio(10.0).unwrap(),
+            Sign::Tensile,
+            Faces::Free,
+            3,
+        )
+        .unwrap();
+        let alpha = 50.0;
+        let z = [-40.0, 7.0, -3.0];
+        for c in [0.0, 4.0, -4.0, 37.5] {
+            let w = sym_inverse(&[z[0] - c, z[1], z[2] - c]).unwrap();
+            for s in [0.3, 1.7, 2.29] {
+                let zsys = RiccatiRhs {
+                    problem: &p,
+                    alpha,
+                    chart: Chart::Impedance,
+                    shifted: true,
+                    offset: 0.0,
+                };
+                let wsys = RiccatiRhs {
+                    chart: Chart::Compliance,
+                    offset: c,
+                    ..zsys
+                };
+                let dz = zsys.rhs(s, &z);
+                let dw = wsys.rhs(s, &w);
+                // -W dZ W.
+                let m = [[dz[0], dz[1]], [dz[1], dz[2]]];
+                let wm = [[w[0], w[1]], [w[1], w[2]]];
+                let mut e = [[0.0; 2]; 2];
+                for i in 0..2 {
+                    for j in 0..2 {
+                        for k in 0..2 {
+                            for l in 0..2 {
+                                e[i][j] -= wm[i][k] * m[k][l] * wm[l][j];
+                            }
+                        }
+                    }
+                }
+                let want = [e[0][0], e[0][1], e[1][1]];
+                let scale = max_abs(&want).max(1e-300);
+                for k in 0..3 {
+                    assert!(
+                        (dw[k] - want[k]).abs() < 1e-9 * scale,
+                        "c = {c}, s = {s}: {dw:?} vs {want:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reoffsetting_a_compliance_is_inverting_the_shifted_impedance() {
+        let z = [5.0, -2.0, 0.7];
+        for (c, c_new) in [(0.0, 3.0), (3.0, -3.0), (-3.0, 0.0), (2.5, 40.0)] {
+            let y = sym_inverse(&[z[0] - c, z[1], z[2] - c]).unwrap();
+            let got = reoffset_compliance(&y, c, c_new).unwrap();
+            let want = sym_inverse(&[z[0] - c_new, z[1], z[2] - c_new]).unwrap();
+            for k in 0..3 {
+                assert!(
+                    (got[k] - want[k]).abs() < 1e-12 * max_abs(&want),
+                    "{got:?} {want:?}"
+                );
+            }
+        }
+    }
+
+    /// Where both plain charts are large (Z~ with one huge eigenvalue and one near zero), the
+    /// chart switch goes to an offset compliance, which is of moderate size.
+    #[test]
+    fn a_stiff_and_a_vanishing_eigenvalue_take_an_offset_chart() {
+        let zs = 3.0;
+        // Z~ = Q diag(-1.4e5, 1e-3) Q^T.
+        let (c, s) = (0.8f64, 0.6f64);
+        let (l1, l2) = (-1.4e5, 1e-3);
+        let z = [
+            c * c * l1 + s * s * l2,
+            c * s * (l1 - l2),
+            s * s * l1 + c * c * l2,
+        ];
+        let y = sym_inverse(&z).unwrap();
+        let (chart, offset, w) =
+            switch_chart(Chart::Compliance, 0.0, &y, zs, 1e2, true).expect("a switch");
+        assert_eq!(chart, Chart::Compliance);
+        assert!(offset.abs() == zs, "{offset}");
+        assert!(max_abs(&w) * zs < 2.0, "{w:?}");
+        // Without offsets it stays (the other plain chart is larger still).
+        assert!(switch_chart(Chart::Compliance, 0.0, &y, zs, 1e2, false).is_none());
     }
 }

@@ -330,8 +330,17 @@ pub fn critical_amplitude_from(
 /// is noise (see [`critical_amplitude_from`]).
 const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
 
+/// The smallest relative offset from the root at which the margin's sign is tested (times 3,
+/// 30, 300). Where the blocks cancel the Riccati margin carries a little noise even when its
+/// charts are chosen well (exponential tensile Ro/Ri = 10, m = 2, free faces: ~1e-5 against a
+/// slope of 5.7e3 per relative unit of alpha at the default tolerance, i.e. ~2e-9 in alpha);
+/// the compound method's roots spread by 2.5e-8 there. What the check must catch is margin
+/// that is noise (O(1) over 1e-4 in alpha, as before the charts were chosen by stiffness).
+const CLEAN_SCALE: f64 = 1e-8;
+
 /// Whether the Riccati margin changes sign cleanly at `root`: stable at root (1 - eps) and
-/// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance. A margin that is
+/// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance (at least
+/// [`CLEAN_SCALE`]). A margin that is
 /// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
 /// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
 fn riccati_margin_is_clean(ev: &mut Evaluator, root: f64) -> Result<bool, ThresholdError> {
@@ -339,7 +348,7 @@ fn riccati_margin_is_clean(ev: &mut Evaluator, root: f64) -> Result<bool, Thresh
         return Ok(true);
     }
     for k in [3.0, 30.0, 300.0] {
-        let eps = k * ev.settings.alpha_rtol;
+        let eps = k * ev.settings.alpha_rtol.max(CLEAN_SCALE);
         if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
             return Ok(false);
         }
