@@ -6,7 +6,7 @@
 use restube::model::{Potential, Tube};
 use restube::stability::{
     critical_amplitude, critical_mode, scan_modes, Bracket, Faces, Method, Sign, StabilityProblem,
-    ThresholdSettings,
+    ThresholdError, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -284,9 +284,18 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
                         .is_ok();
                         if !compound_finishes && matches!(pot, Potential::Exponential) {
                             // The compound method's step budget runs out in the stiffest
-                            // exponential walls (measured: tensile, clamped, m = 5); the Riccati
-                            // method must still answer.
-                            critical_amplitude(&p, &s).unwrap_or_else(|e| panic!("{p:?}: {e}"));
+                            // exponential walls (measured: tensile, clamped, m = 5). The Riccati
+                            // method used to answer there (alpha = 1.0758), but that was its old
+                            // compliance chart counting spurious poles (168..180 of them at
+                            // alpha = 1.0758..5, varying with the tolerance; none at 1e-8 or
+                            // 1e-12): with the charts chosen by stiffness the wall is stable with
+                            // a smooth, growing margin up to alpha ~ 40..400, where its steps run
+                            // out too. Either a threshold or a clear "too stiff" error, never
+                            // anything else; with no second method, no number is claimed.
+                            match critical_amplitude(&p, &s) {
+                                Ok(_) | Err(ThresholdError::Integration { .. }) => {}
+                                Err(e) => panic!("{p:?}: {e}"),
+                            }
                             compound_too_stiff.push((sign, faces, m));
                             continue;
                         }

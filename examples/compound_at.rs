@@ -1,0 +1,47 @@
+//! The compound-matrix end functional at given amplitudes (exponential tensile), for checking a
+//! Riccati verdict: `cargo run --release --example compound_at -- RATIO M free|clamped RTOL ALPHA...`
+use restube::model::{Potential, Tube};
+use restube::stability::*;
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let ratio: f64 = a[1].parse().unwrap();
+    let m: u32 = a[2].parse().unwrap();
+    let faces = if a[3] == "clamped" {
+        Faces::Clamped
+    } else {
+        Faces::Free
+    };
+    let rtol: f64 = a[4].parse().unwrap();
+    let p = StabilityProblem::new(
+        Potential::Exponential,
+        Tube::with_ratio(ratio).unwrap(),
+        Sign::Tensile,
+        faces,
+        m,
+    )
+    .unwrap();
+    let reference = compound_integrate(&p, 1e-9, rtol, false).map(|e| e.value.signum());
+    println!("reference sign {reference:?}");
+    for s in &a[5..] {
+        let alpha: f64 = s.parse().unwrap();
+        let t = std::time::Instant::now();
+        let c = compound_integrate(&p, alpha, rtol, false);
+        let r = integrate_impedance(
+            &p,
+            alpha,
+            &RiccatiSettings {
+                rtol,
+                ..RiccatiSettings::default()
+            },
+            None,
+        );
+        println!(
+            "alpha {alpha}: compound {c:?} | Riccati margin {:+.6e} poles {} steps {} ({:.2} s)",
+            r.margin,
+            r.poles,
+            r.steps,
+            t.elapsed().as_secs_f64()
+        );
+    }
+}
