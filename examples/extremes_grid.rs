@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! cargo run --release --example extremes_grid [riccati|collocation] [ACCURACY]
+//! GRID_POTENTIAL=exponential GRID_RATIOS=10 cargo run --release --example extremes_grid
 //! ```
 //!
 //! - `riccati` (default): walls from Ro/Ri = 1.05 to 20 (50 for parabolic and logarithmic), the
@@ -36,7 +37,15 @@ fn main() {
     let mut slowest = (0.0f64, String::new());
     let mut declined = Vec::new();
     let mut problems = Vec::new();
+    // Optional filters: GRID_POTENTIAL=exponential, GRID_RATIOS=10,20.
+    let only_pot = std::env::var("GRID_POTENTIAL").ok();
+    let only_ratios: Option<Vec<f64>> = std::env::var("GRID_RATIOS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect());
     for pot in Potential::builtins() {
+        if only_pot.as_deref().is_some_and(|n| n != pot.name()) {
+            continue;
+        }
         let ratios: &[f64] = match (method, &pot) {
             (Method::Collocation, Potential::Exponential) => &[10.0, 20.0],
             (Method::Collocation, _) => &[10.0, 20.0, 50.0],
@@ -46,6 +55,9 @@ fn main() {
         for sign in Sign::both() {
             for faces in [Faces::Free, Faces::Clamped] {
                 for &ratio in ratios {
+                    if only_ratios.as_ref().is_some_and(|r| !r.contains(&ratio)) {
+                        continue;
+                    }
                     for &m in &ms {
                         let p = StabilityProblem::new(
                             pot.clone(),
