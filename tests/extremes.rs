@@ -6,7 +6,7 @@
 use restube::model::{Potential, Tube};
 use restube::stability::{
     critical_amplitude, critical_mode, scan_modes, Bracket, Faces, Method, Sign, StabilityProblem,
-    ThresholdSettings,
+    ThresholdError, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -284,9 +284,18 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
                         .is_ok();
                         if !compound_finishes && matches!(pot, Potential::Exponential) {
                             // The compound method's step budget runs out in the stiffest
-                            // exponential walls (measured: tensile, clamped, m = 5); the Riccati
-                            // method must still answer.
-                            critical_amplitude(&p, &s).unwrap_or_else(|e| panic!("{p:?}: {e}"));
+                            // exponential walls (measured: tensile, clamped, m = 5). The Riccati
+                            // method used to answer there (alpha = 1.0758), but that was its old
+                            // compliance chart counting spurious poles (168..180 of them at
+                            // alpha = 1.0758..5, varying with the tolerance; none at 1e-8 or
+                            // 1e-12): with the charts chosen by stiffness the wall is stable with
+                            // a smooth, growing margin up to alpha ~ 40..400, where its steps run
+                            // out too. Either a threshold or a clear "too stiff" error, never
+                            // anything else; with no second method, no number is claimed.
+                            match critical_amplitude(&p, &s) {
+                                Ok(_) | Err(ThresholdError::Integration { .. }) => {}
+                                Err(e) => panic!("{p:?}: {e}"),
+                            }
                             compound_too_stiff.push((sign, faces, m));
                             continue;
                         }
@@ -400,5 +409,35 @@ fn collocation_and_compound_end_functionals_agree_either_side_of_the_threshold()
             );
             assert_eq!(c.value.signum(), d.value.signum());
         }
+    }
+}
+
+#[test]
+fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
+    // Exponential tensile Ro/Ri = 10: a layer at the outer face where one pair of Stroh exponents
+    // rises to ~1e6. The Riccati margin used to be noise near these roots (O(1) over 1e-4 in
+    // alpha: its compliance chart was integrated through poles, and was too small to keep its
+    // digits in the rest of the wall), and the search finished with the collocation or compound
+    // method in seconds; its charts are now chosen by the local stiffness (riccati.rs,
+    // `switch_chart_soft`). Checked here without a second search: the compound-matrix end
+    // functional, at a tight tolerance, changes sign between alpha_c (1 -+ 1e-8) of the default
+    // Riccati search, so the two methods' roots agree to 1e-8.
+    let s = auto();
+    for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
+        let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);
+        let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+        let c =
+            |alpha: f64| restube::stability::compound_integrate(&p, alpha, 1e-12, false).unwrap();
+        let reference = c(1e-9).value.signum();
+        let below = c(a * (1.0 - 1e-8));
+        let above = c(a * (1.0 + 1e-8));
+        assert!(
+            below.poles == 0 && below.value * reference > 0.0,
+            "{faces:?} m = {m}: compound unstable below the Riccati threshold {a}: {below:?}"
+        );
+        assert!(
+            above.poles > 0 || above.value * reference < 0.0,
+            "{faces:?} m = {m}: compound stable above the Riccati threshold {a}: {above:?}"
+        );
     }
 }
