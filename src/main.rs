@@ -130,7 +130,7 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         ranks: usize,
         /// Plan for this accuracy (overrides the scene's).
-        #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+        #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
         accuracy: Option<f64>,
     },
     /// Run a scene file (TOML; examples in scenes/, format in the README); with none, the default
@@ -170,16 +170,16 @@ struct ProblemArgs {
     #[arg(long, allow_hyphen_values = true, verbatim_doc_comment)]
     potential: Option<String>,
     /// Ro/Ri, with Ri = 1 (or the --r-inner/--r-outer given with it) [default: 2].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     ratio: Option<f64>,
     /// Inner radius Ri: with --r-outer, or with --ratio (alone it is refused as ambiguous).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     r_inner: Option<f64>,
     /// Outer radius Ro: with --r-inner, or with --ratio (alone it is refused as ambiguous).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     r_outer: Option<f64>,
     /// Shear modulus mu [default: 1].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     mu: Option<f64>,
     /// tensile: alpha > 0 (inner face wrinkles); compressive: alpha < 0 (outer face) [default: tensile].
     #[arg(long, value_enum)]
@@ -199,13 +199,13 @@ struct ProblemArgs {
     #[arg(long)]
     m_max: Option<u32>,
     /// Search thresholds up to |alpha| = A; above it "no threshold" is reported [default: 1e4].
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
     alpha_max: Option<f64>,
     /// Relative accuracy of alpha_c: trade speed for digits (1e-6 is ~3x faster than 1e-12)
     /// [default: 1e-10]. On `eigen`, without mesh flags, restube chooses the FE model (element,
     /// mesh, grading, sector) estimated to reach it, reports the plan and checks it; on `buckle`,
     /// the mesh for alpha where the branch reaches A = 0.01 Ri (the post-buckling calibration).
-    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
     accuracy: Option<f64>,
     /// Run a request estimated above the work limits (10 minutes of computing, or 2e6 FE
     /// unknowns), which is otherwise refused before it starts.
@@ -229,7 +229,7 @@ struct FeArgs {
     #[arg(long, value_enum)]
     element: Option<ElementArg>,
     /// Radial grading toward the wrinkling face: thickest over thinnest layer (>= 1).
-    #[arg(long, value_name = "RATIO", allow_negative_numbers = true)]
+    #[arg(long, value_name = "RATIO", allow_hyphen_values = true)]
     grading: Option<f64>,
     /// Mesh only the periodic sector 2 pi / K (modes m = K, 2K, ...; the search starts at m = K).
     #[arg(long, value_name = "K")]
@@ -239,13 +239,13 @@ struct FeArgs {
     #[arg(long)]
     mirror: bool,
     /// Relative tolerance on the FE threshold [default: 1e-8].
-    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
     alpha_rtol: Option<f64>,
     /// Taylor-Hood: the divergence penalty kappa/mu of kappa ∫ div u div v (0 disables) [default: 10].
-    #[arg(long, value_name = "KAPPA", allow_negative_numbers = true)]
+    #[arg(long, value_name = "KAPPA", allow_hyphen_values = true)]
     penalty: Option<f64>,
     /// Also compute the spectrum at alpha_c (1 - EPS) and alpha_c (1 + EPS) (a sign check).
-    #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "EPS", allow_hyphen_values = true)]
     verify: Option<f64>,
     /// Build the whole FE problem on every rank (the earlier path, for comparisons) instead of
     /// each rank's part of the mesh plus a ghost layer.
@@ -283,7 +283,7 @@ struct BuckleArgs {
     #[arg(long, value_enum)]
     start: Option<StartArg>,
     /// The imperfection amplitude on the free face, in units of Ri [default: 0.0025].
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
     imperfection: Option<f64>,
     /// Follow the path by pseudo-arclength, which passes folds (always so for --start switch;
     /// without it --start imperfection takes Newton steps in alpha and stops at a fold).
@@ -296,7 +296,7 @@ struct BuckleArgs {
     #[arg(long)]
     resume: bool,
     /// Newton in alpha (--start imperfection): the first alpha and the step [default: 0.1 |alpha_c|].
-    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    #[arg(long, value_name = "D", allow_hyphen_values = true)]
     alpha_step: Option<f64>,
     /// The factor a step grows by after an easy Newton solve (1: constant steps) [default: 1.5].
     #[arg(long, value_name = "G")]
@@ -305,16 +305,16 @@ struct BuckleArgs {
     #[arg(long, value_name = "TOL")]
     locate_rtol: Option<f64>,
     /// The first arclength step (RMS displacement / Ri and alpha) [default: 5e-4].
-    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DS", allow_hyphen_values = true)]
     ds: Option<f64>,
     /// The largest arclength step [default: 5e-2].
-    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DS", allow_hyphen_values = true)]
     ds_max: Option<f64>,
     /// The smallest arclength step before the run stops [default: 1e-6].
-    #[arg(long, value_name = "DS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DS", allow_hyphen_values = true)]
     ds_min: Option<f64>,
     /// Count eigenvalues below -SHIFT mu/Ri^2 as unstable [default: 0].
-    #[arg(long, value_name = "SHIFT", allow_negative_numbers = true)]
+    #[arg(long, value_name = "SHIFT", allow_hyphen_values = true)]
     count_shift: Option<f64>,
     /// The linear solver of Newton in alpha: direct (MUMPS LDL^T) or iterative (MINRES with a
     /// block preconditioner, Taylor–Hood recommended; the options it sets: -ksp_type minres

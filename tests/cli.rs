@@ -275,6 +275,11 @@ fn bad_input_gets_one_clear_message_and_exit_code_2() {
             "cannot read",
         ),
         (vec!["threshold", "--alpha-max", "-3"], "alpha_max"),
+        // Negative numbers in scientific notation reach restube's own check (clap's
+        // negative-number detection took "-1e-3" for a flag).
+        (vec!["threshold", "--accuracy", "-1e-3"], "invalid accuracy"),
+        (vec!["threshold", "--alpha-max", "-2.5e3"], "alpha_max"),
+        (vec!["threshold", "--accuracy", "--m"], "--accuracy"),
         (vec!["sweep", "--ratios", "4:1:10"], "ratios"),
         (vec!["threshold", "--sign", "sideways"], "sideways"),
     ];
