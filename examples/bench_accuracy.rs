@@ -412,7 +412,10 @@ fn buckle_part(dir: &std::path::Path) -> Vec<TradeRow> {
     }
     let _ = std::fs::write(dir.join("accuracy_trade_buckle.md"), markdown(&rows));
     // The fold and the crease of the same runs, against the reference's (no planner estimates).
-    let _ = std::fs::write(dir.join("accuracy_trade_buckle_events.md"), markdown(&extra));
+    let _ = std::fs::write(
+        dir.join("accuracy_trade_buckle_events.md"),
+        markdown(&extra),
+    );
     let _ = std::fs::write(dir.join("accuracy_trade_buckle_events.csv"), csv(&extra));
     rows
 }
