@@ -25,7 +25,7 @@
 //! (error against time for each element, the README's table).
 
 use restube::model::{Potential, Tube};
-use restube::plan::data::{fit_power_law, runs_note, BuckleData, Convergence};
+use restube::plan::data::{fit_power_law, runs_file_text, runs_note, BuckleData, Convergence};
 use restube::plan::fe::{estimate, ModeProfile};
 use restube::scene::{Element, FeSpec};
 use restube::stability::{critical_amplitude, Faces, Sign, StabilityProblem, ThresholdSettings};
@@ -497,14 +497,8 @@ fn main() {
     let runs = if mode == "measure" {
         let start = uptime();
         let runs = measure(&exe);
-        let mut text = format!(
-            "# runs started ({start})\n# runs ended ({})\n{HEADER}\n",
-            uptime()
-        );
-        for r in &runs {
-            text += &r.csv();
-            text.push('\n');
-        }
+        let preamble = format!("# runs started ({start})\n# runs ended ({})\n", uptime());
+        let text = runs_file_text(&preamble, HEADER, runs.iter().map(Run::csv));
         std::fs::write(RUNS, text).expect("write the runs");
         runs
     } else {
@@ -521,10 +515,7 @@ fn main() {
     print!("{table}");
     std::fs::write(TABLE, &table).expect("write the table");
     conv.buckle = Some(data);
-    let text = format!(
-        "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv ([buckle]: scripts/calibrate-buckle\n# from data/buckle_runs.csv): do not edit by hand.\n{}",
-        toml::to_string(&conv).expect("serialise")
-    );
+    let text = conv.committed_text().expect("serialise");
     std::fs::write(OUT, text).expect("write data/convergence.toml");
     eprintln!("wrote {OUT}, {TABLE}");
 }

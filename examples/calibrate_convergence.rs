@@ -24,7 +24,7 @@
 
 use restube::model::{Potential, Tube};
 use restube::plan::data::{
-    fit_power_law, runs_note, Convergence, CostData, ElementData, RiccatiData,
+    fit_power_law, runs_file_text, runs_note, Convergence, CostData, ElementData, RiccatiData,
 };
 use restube::plan::fe::{MeshShape, ModeProfile};
 use restube::scene::{Element, FeSpec};
@@ -775,15 +775,12 @@ fn main() {
         let what = only
             .as_ref()
             .map_or("runs".to_string(), |o| format!("runs of {o}"));
-        let mut text = format!(
-            "{note}# {what} {}\n# {}\n{HEADER}\n",
+        let preamble = format!(
+            "{note}# {what} {}\n# {}\n",
             start.trim_start_matches("runs "),
             load(&format!("{what} ended"))
         );
-        for r in &runs {
-            text += &r.csv();
-            text.push('\n');
-        }
+        let text = runs_file_text(&preamble, HEADER, runs.iter().map(Run::csv));
         std::fs::write(RUNS, text).expect("write the runs");
         runs
     } else {
@@ -793,10 +790,7 @@ fn main() {
     };
     let note = runs_note(RUNS);
     let conv = fit(&runs, &format!("fitted by examples/calibrate_convergence.rs to data/convergence_runs.csv ({} runs; {note})", runs.len()));
-    let text = format!(
-        "# The planner's measured error and cost models (src/plan/data.rs). Written by\n# scripts/calibrate-convergence from data/convergence_runs.csv ([buckle]: scripts/calibrate-buckle\n# from data/buckle_runs.csv): do not edit by hand.\n{}",
-        toml::to_string(&conv).expect("serialise")
-    );
+    let text = conv.committed_text().expect("serialise");
     std::fs::write(OUT, text).expect("write data/convergence.toml");
     eprintln!("wrote {OUT}");
 }

@@ -143,6 +143,21 @@ pub fn runs_note(path: &str) -> String {
         .unwrap_or_default()
 }
 
+/// A calibration's runs file: its `# ` header lines (`preamble`, each ending in a newline), the
+/// CSV header and one line per run.
+pub fn runs_file_text(
+    preamble: &str,
+    header: &str,
+    rows: impl IntoIterator<Item = String>,
+) -> String {
+    let mut text = format!("{preamble}{header}\n");
+    for row in rows {
+        text += &row;
+        text.push('\n');
+    }
+    text
+}
+
 /// `a + b x^c` minimising the relative squared error over `xy`, c on the grid `cs` (a, b >= 0);
 /// with the worst ratio of fit to data (>= 1). The calibrations' cost laws.
 pub fn fit_power_law(xy: &[(f64, f64)], cs: &[f64]) -> ([f64; 3], f64) {
@@ -193,6 +208,17 @@ impl Convergence {
         DATA.get_or_init(|| Convergence::parse(CONVERGENCE_TOML).map_err(|e| e.to_string()))
             .as_ref()
             .map_err(|e| PlanError::Data(e.clone()))
+    }
+
+    /// The text of `data/convergence.toml` for these models: who writes it, then the TOML (the
+    /// two calibration examples write it; nothing else may).
+    pub fn committed_text(&self) -> Result<String, PlanError> {
+        let body = toml::to_string(self).map_err(|e| PlanError::Data(e.to_string()))?;
+        Ok(format!(
+            "# The planner's measured error and cost models (src/plan/data.rs). Written by\n\
+             # scripts/calibrate-convergence from data/convergence_runs.csv ([buckle]: scripts/calibrate-buckle\n\
+             # from data/buckle_runs.csv): do not edit by hand.\n{body}"
+        ))
     }
 
     pub fn parse(text: &str) -> Result<Convergence, PlanError> {
