@@ -326,40 +326,17 @@ impl Problem {
     pub fn pattern(&self) -> CsrPattern {
         let n = self.num_dofs();
         let nl = self.kind().local_dofs();
-        let nc = self.mesh.num_cells();
-        let mut start = vec![0usize; n + 1];
-        for &d in &self.dofs.cell_dofs {
-            start[d as usize + 1] += 1;
-        }
-        for d in 0..n {
-            start[d + 1] += start[d];
-        }
-        let mut fill = start.clone();
-        let mut cells_of = vec![0usize; nl * nc];
-        for c in 0..nc {
-            for &d in self.dofs.cell(c).iter() {
-                cells_of[fill[d]] = c;
-                fill[d] += 1;
-            }
-        }
+        let adjacency = self.cells_of_dofs();
         let mut row_ptr = Vec::with_capacity(n + 1);
         let mut col = Vec::with_capacity(n * 4 * nl);
         let mut scratch = Vec::with_capacity(16 * nl);
         row_ptr.push(0);
         for d in 0..n {
-            let cells = &cells_of[start[d]..start[d + 1]];
-            if d > 0 && cells == &cells_of[start[d - 1]..start[d]] && !cells.is_empty() {
+            if d > 0 && adjacency.same_cells(d - 1, d) {
                 let (a, b) = (row_ptr[d - 1], row_ptr[d]);
                 col.extend_from_within(a..b);
             } else {
-                scratch.clear();
-                scratch.push(d);
-                for &c in cells {
-                    scratch.extend_from_slice(&self.dofs.cell(c));
-                }
-                scratch.sort_unstable();
-                scratch.dedup();
-                col.extend_from_slice(&scratch);
+                col.extend_from_slice(adjacency.row(self, d, &mut scratch));
             }
             row_ptr.push(col.len());
         }
@@ -1010,6 +987,15 @@ pub struct CellsOfDofs {
 }
 
 impl CellsOfDofs {
+    /// Whether dofs `a` and `b` touch the same (non-empty) cells, so that their rows coincide.
+    pub fn same_cells(&self, a: usize, b: usize) -> bool {
+        let (ca, cb) = (
+            &self.cells[self.start[a]..self.start[a + 1]],
+            &self.cells[self.start[b]..self.start[b + 1]],
+        );
+        !ca.is_empty() && ca == cb
+    }
+
     /// Row `d` of `problem`'s pattern ([`Problem::pattern`]'s): its sorted columns, in `scratch`.
     pub fn row<'s>(&self, problem: &Problem, d: usize, scratch: &'s mut Vec<usize>) -> &'s [usize] {
         scratch.clear();
