@@ -122,6 +122,35 @@ struct Evaluator<'a> {
     /// Sign of the compound minor on the stable side.
     compound_reference: f64,
     evaluations: u32,
+    /// Evaluations and integration steps per phase of the search (see [`Phase`]), reported on
+    /// stderr when `RESTUBE_SEARCH_STATS` is set.
+    counts: [(u32, u64); 4],
+    phase: Phase,
+}
+
+/// The phases of one search, for the evaluation counts of `RESTUBE_SEARCH_STATS`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Bracket = 0,
+    Pole = 1,
+    Brent = 2,
+    Clean = 3,
+}
+
+impl Drop for Evaluator<'_> {
+    fn drop(&mut self) {
+        if std::env::var_os("RESTUBE_SEARCH_STATS").is_some() {
+            let c = self.counts;
+            eprintln!(
+                "search m = {} {:?} rtol {:.0e}: evaluations (steps) bracket {} ({}), pole {} ({}), brent {} ({}), clean {} ({}); total {}",
+                self.problem.m,
+                self.settings.method,
+                self.settings.riccati.rtol,
+                c[0].0, c[0].1, c[1].0, c[1].1, c[2].0, c[2].1, c[3].0, c[3].1,
+                self.evaluations
+            );
+        }
+    }
 }
 
 impl<'a> Evaluator<'a> {
@@ -134,6 +163,8 @@ impl<'a> Evaluator<'a> {
             settings,
             compound_reference: 1.0,
             evaluations: 0,
+            counts: [(0, 0); 4],
+            phase: Phase::Bracket,
         };
         if settings.method != Method::Riccati {
             let tiny = problem.sign.factor() * 1e-9;
@@ -160,6 +191,7 @@ impl<'a> Evaluator<'a> {
     /// Evaluates at |alpha| = a.
     fn eval(&mut self, a: f64) -> Result<Evaluation, ThresholdError> {
         self.evaluations += 1;
+        self.counts[self.phase as usize].0 += 1;
         let alpha = self.problem.sign.factor() * a;
         match self.settings.method {
             Method::Riccati => {
@@ -168,6 +200,7 @@ impl<'a> Evaluator<'a> {
                     ..self.settings.riccati
                 };
                 let end = integrate_impedance(self.problem, alpha, &riccati, None);
+                self.counts[self.phase as usize].1 += end.steps as u64;
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
                     return Err(ThresholdError::Integration {
                         method: Method::Riccati,
@@ -183,6 +216,7 @@ impl<'a> Evaluator<'a> {
             }
             Method::Compound | Method::Collocation => {
                 let end = self.plane_end(alpha, true)?;
+                self.counts[self.phase as usize].1 += end.steps as u64;
                 if end.poles > 0 {
                     return Ok(Evaluation {
                         margin: f64::NEG_INFINITY,
@@ -205,11 +239,81 @@ impl<'a> Evaluator<'a> {
 /// up to `alpha_max`. The bracket is searched from `guess` (|alpha|) in geometric steps that
 /// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at a factor 2) while no
 /// sign change is found, so a good guess costs few evaluations and a poor one few more.
+///
+/// A Riccati search at a tolerance finer than [`COARSE_RTOL`] runs in two stages: the whole
+/// search (bracketing, pole bisection, Brent) at `COARSE_RTOL`, whose evaluations cost a few
+/// times less, then the search at the tolerance asked for, from a bracket
+/// `root (1 ∓ POLISH_BRACKET max(alpha_rtol, CLEAN_SCALE))` around the coarse root (widened
+/// geometrically, as any bracket, if it does not hold). The answer is a root of the margin at the
+/// tolerance asked for, bracketed by evaluations at that tolerance, as before; "none below
+/// alpha_max" is confirmed by an evaluation at alpha_max at that tolerance; a coarse search
+/// that fails is replaced by the one-stage search.
 pub fn critical_amplitude_from(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
     guess: f64,
     factor: f64,
+) -> Result<Option<f64>, ThresholdError> {
+    if settings.method == Method::Riccati && settings.riccati.rtol < 0.1 * COARSE_RTOL {
+        let coarse = ThresholdSettings {
+            alpha_rtol: 0.1 * COARSE_RTOL,
+            riccati: RiccatiSettings {
+                rtol: COARSE_RTOL,
+                ..settings.riccati
+            },
+            ..*settings
+        };
+        match search(problem, &coarse, guess, factor, Stage::Coarse) {
+            Ok(Some(r)) => {
+                let d = POLISH_BRACKET * settings.alpha_rtol.max(CLEAN_SCALE);
+                return search(
+                    problem,
+                    settings,
+                    r * (1.0 - d),
+                    (1.0 + d) / (1.0 - d),
+                    Stage::Polish,
+                );
+            }
+            Ok(None) => {
+                let a_max = settings.bound(problem);
+                let mut ev = Evaluator::new(problem, settings)?;
+                if !ev.eval(a_max)?.unstable {
+                    return Ok(None);
+                }
+            }
+            Err(_) => {}
+        }
+    }
+    search(problem, settings, guess, factor, Stage::Whole)
+}
+
+/// The integrator tolerance of the first stage of a two-stage Riccati search (see
+/// [`critical_amplitude_from`]).
+pub const COARSE_RTOL: f64 = 1e-6;
+
+/// The half-width of the second stage's first bracket around the coarse root, in units of
+/// max(alpha tolerance, [`CLEAN_SCALE`]): 3e-6 relative at the default accuracy, 100 times the
+/// coarse root's error at `COARSE_RTOL` (1e-2..3e-2 times the tolerance, as measured for the
+/// default one), and the outer pair of the clean-margin check.
+const POLISH_BRACKET: f64 = 300.0;
+
+/// Which stage of a search [`search`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// The one-stage search: every check and fallback.
+    Whole,
+    /// The first stage of two: no clean-margin check, no fallback.
+    Coarse,
+    /// The second stage: the search from the bracket around the coarse root.
+    Polish,
+}
+
+fn search(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+    guess: f64,
+    factor: f64,
+    stage: Stage,
 ) -> Result<Option<f64>, ThresholdError> {
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
@@ -262,7 +366,12 @@ pub fn critical_amplitude_from(
             e_lo = e;
         }
     }
+    // The second stage's first two evaluations, at root (1 ∓ d) of the coarse root, held the
+    // bracket: they are the outer pair of the clean-margin check (their places were fixed before
+    // they were evaluated at this tolerance).
+    let outer_pair_held = stage == Stage::Polish && ev.evaluations == 2;
     // Narrow by bisection until the unstable end is on the smooth branch of the margin.
+    ev.phase = Phase::Pole;
     while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
         let mid = 0.5 * (lo + hi);
         let em = ev.eval(mid)?;
@@ -279,6 +388,7 @@ pub fn critical_amplitude_from(
     }
     let xtol = settings.alpha_rtol * hi;
     let mut failure = None;
+    ev.phase = Phase::Brent;
     let root = brent(
         |x| match ev.eval(x) {
             Ok(e) if e.smooth => e.margin,
@@ -299,7 +409,12 @@ pub fn critical_amplitude_from(
     if let Some(err) = failure {
         return Err(err);
     }
-    if settings.method == Method::Riccati && !riccati_margin_is_clean(&mut ev, root)? {
+    if stage == Stage::Coarse {
+        return Ok(Some(root));
+    }
+    if settings.method == Method::Riccati
+        && !riccati_margin_is_clean(&mut ev, root, outer_pair_held)?
+    {
         // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
         // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
         // alpha): the compound-matrix determinant stays smooth there. Its root lies within
@@ -343,11 +458,20 @@ const CLEAN_SCALE: f64 = 1e-8;
 /// [`CLEAN_SCALE`]). A margin that is
 /// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
 /// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
-fn riccati_margin_is_clean(ev: &mut Evaluator, root: f64) -> Result<bool, ThresholdError> {
+/// `outer_held`: the 300x pair was evaluated already (the second stage's first bracket).
+fn riccati_margin_is_clean(
+    ev: &mut Evaluator,
+    root: f64,
+    outer_held: bool,
+) -> Result<bool, ThresholdError> {
     if !ev.problem.needs_shift(ev.problem.sign.factor() * root) {
         return Ok(true);
     }
+    ev.phase = Phase::Clean;
     for k in [3.0, 30.0, 300.0] {
+        if outer_held && k == POLISH_BRACKET {
+            continue;
+        }
         let eps = k * ev.settings.alpha_rtol.max(CLEAN_SCALE);
         if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
             return Ok(false);
