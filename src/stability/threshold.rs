@@ -263,16 +263,37 @@ pub fn critical_amplitude_from(
             },
             ..*settings
         };
-        match search(problem, &coarse, guess, factor, Stage::Coarse) {
+        let mut pole_decided = false;
+        match search(problem, &coarse, guess, factor, Stage::Coarse, &mut pole_decided) {
             Ok(Some(r)) => {
-                let d = POLISH_BRACKET * settings.alpha_rtol.max(CLEAN_SCALE);
-                return search(
+                // A threshold decided by the pole count alone (the unstable side is past a pole
+                // up to the root: bisection, no margin to check) needs no clean-check pair, only
+                // a bracket that holds the fine root: the coarse and fine pole counts change
+                // within ~1e-7 of each other.
+                let coarse_pole = pole_decided;
+                let d = if pole_decided {
+                    POLE_POLISH_BRACKET.max(settings.alpha_rtol)
+                } else {
+                    POLISH_BRACKET * settings.alpha_rtol.max(CLEAN_SCALE)
+                };
+                let fine = search(
                     problem,
                     settings,
                     r * (1.0 - d),
                     (1.0 + d) / (1.0 - d),
                     Stage::Polish,
+                    &mut pole_decided,
                 );
+                if std::env::var_os("RESTUBE_SEARCH_STATS").is_some() {
+                    if let Ok(Some(f)) = fine {
+                        eprintln!(
+                            "two-stage m = {}: coarse {r:.12e} (pole-decided {coarse_pole}), fine {f:.12e} (pole-decided {pole_decided}): {:.2e} relative",
+                            problem.m,
+                            (f - r) / r
+                        );
+                    }
+                }
+                return fine;
             }
             Ok(None) => {
                 let a_max = settings.bound(problem);
@@ -284,7 +305,7 @@ pub fn critical_amplitude_from(
             Err(_) => {}
         }
     }
-    search(problem, settings, guess, factor, Stage::Whole)
+    search(problem, settings, guess, factor, Stage::Whole, &mut false)
 }
 
 /// The integrator tolerance of the first stage of a two-stage Riccati search (see
@@ -296,6 +317,10 @@ pub const COARSE_RTOL: f64 = 1e-6;
 /// coarse root's error at `COARSE_RTOL` (1e-2..3e-2 times the tolerance, as measured for the
 /// default one), and the outer pair of the clean-margin check.
 const POLISH_BRACKET: f64 = 300.0;
+
+/// The relative half-width of the second stage's first bracket where the coarse threshold was
+/// decided by the pole count alone (see [`critical_amplitude_from`]).
+const POLE_POLISH_BRACKET: f64 = 3e-7;
 
 /// Which stage of a search [`search`] runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -314,7 +339,9 @@ fn search(
     guess: f64,
     factor: f64,
     stage: Stage,
+    pole_decided: &mut bool,
 ) -> Result<Option<f64>, ThresholdError> {
+    *pole_decided = false;
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
@@ -384,6 +411,7 @@ fn search(
         }
     }
     if !e_hi.smooth {
+        *pole_decided = true;
         return Ok(Some(hi));
     }
     let xtol = settings.alpha_rtol * hi;
@@ -600,4 +628,61 @@ pub fn scan_modes(
         errors,
         bracket: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Potential, Tube};
+    use crate::stability::{Faces, Sign};
+
+    /// The two-stage Riccati search (coarse search, then the search at the tolerance asked
+    /// for from a bracket around the coarse root) gives the one-stage search's thresholds to
+    /// 1e-10 on a grid of walls whose margin is not noise-limited, and the same "none".
+    #[test]
+    fn two_stage_search_gives_the_one_stage_roots() {
+        let settings = ThresholdSettings::for_scene_bound(None, DEFAULT_ACCURACY);
+        let mut compared = 0;
+        for potential in [Potential::Parabolic, Potential::Exponential] {
+            for sign in [Sign::Tensile, Sign::Compressive] {
+                for faces in [Faces::Free, Faces::Clamped] {
+                    for (ratio, m) in [(2.0, 2), (2.0, 12), (4.0, 5)] {
+                        let tube = Tube::with_ratio(ratio).unwrap();
+                        let p = StabilityProblem::new(potential.clone(), tube, sign, faces, m).unwrap();
+                        let guess = p.initial_guess().unwrap_or(1.0);
+                        let two = critical_amplitude_from(&p, &settings, guess, 1.6).unwrap();
+                        let one =
+                            search(&p, &settings, guess, 1.6, Stage::Whole, &mut false).unwrap();
+                        match (two, one) {
+                            (Some(a), Some(b)) => {
+                                assert!(
+                                    (a - b).abs() <= 1e-10 * b.abs(),
+                                    "{potential:?} {sign:?} {faces:?} Ro/Ri = {ratio}, m = {m}: two-stage {a}, one-stage {b}"
+                                );
+                                compared += 1;
+                            }
+                            (None, None) => {}
+                            other => panic!("{potential:?} {sign:?} {faces:?} {ratio} {m}: {other:?}"),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared >= 20, "{compared} thresholds compared");
+        // "None below alpha_max" is confirmed at the tolerance asked for.
+        let p = StabilityProblem::new(
+            Potential::Exponential,
+            Tube::with_ratio(10.0).unwrap(),
+            Sign::Tensile,
+            Faces::Clamped,
+            3,
+        )
+        .unwrap();
+        let guess = p.initial_guess().unwrap_or(1.0);
+        assert_eq!(critical_amplitude_from(&p, &settings, guess, 1.6), Ok(None));
+        assert_eq!(
+            search(&p, &settings, guess, 1.6, Stage::Whole, &mut false),
+            Ok(None)
+        );
+    }
 }
