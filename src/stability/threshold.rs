@@ -254,7 +254,11 @@ pub fn critical_amplitude_from(
     guess: f64,
     factor: f64,
 ) -> Result<Option<f64>, ThresholdError> {
-    if settings.method == Method::Riccati && settings.riccati.rtol < 0.1 * COARSE_RTOL {
+    // RESTUBE_ONE_STAGE (diagnostic): the one-stage search, as before the two stages.
+    if settings.method == Method::Riccati
+        && settings.riccati.rtol < 0.1 * COARSE_RTOL
+        && std::env::var_os("RESTUBE_ONE_STAGE").is_none()
+    {
         let coarse = ThresholdSettings {
             alpha_rtol: 0.1 * COARSE_RTOL,
             riccati: RiccatiSettings {
