@@ -268,7 +268,14 @@ pub fn critical_amplitude_from(
             ..*settings
         };
         let mut pole_decided = false;
-        match search(problem, &coarse, guess, factor, Stage::Coarse, &mut pole_decided) {
+        match search(
+            problem,
+            &coarse,
+            guess,
+            factor,
+            Stage::Coarse,
+            &mut pole_decided,
+        ) {
             Ok(Some(r)) => {
                 // A threshold decided by the pole count alone (the unstable side is past a pole
                 // up to the root: bisection, no margin to check) needs no clean-check pair, only
@@ -652,7 +659,8 @@ mod tests {
                 for faces in [Faces::Free, Faces::Clamped] {
                     for (ratio, m) in [(2.0, 2), (2.0, 12), (4.0, 5)] {
                         let tube = Tube::with_ratio(ratio).unwrap();
-                        let p = StabilityProblem::new(potential.clone(), tube, sign, faces, m).unwrap();
+                        let p =
+                            StabilityProblem::new(potential.clone(), tube, sign, faces, m).unwrap();
                         let guess = p.initial_guess().unwrap_or(1.0);
                         let two = critical_amplitude_from(&p, &settings, guess, 1.6).unwrap();
                         let one =
@@ -666,7 +674,9 @@ mod tests {
                                 compared += 1;
                             }
                             (None, None) => {}
-                            other => panic!("{potential:?} {sign:?} {faces:?} {ratio} {m}: {other:?}"),
+                            other => {
+                                panic!("{potential:?} {sign:?} {faces:?} {ratio} {m}: {other:?}")
+                            }
                         }
                     }
                 }
