@@ -109,19 +109,14 @@ fn fe_row(
     a.extend(flags.iter().map(|s| s.to_string()));
     let (v, wall) = run(&a, true)?;
     let alpha = v["alpha"].as_f64()?;
-    let row = TradeRow {
-        problem: q.name(),
-        strategy: strategy.into(),
-        setting: setting.into(),
-        dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
-        error: (alpha / alpha_ref - 1.0).abs(),
-        wall_seconds: wall,
-        peak_memory_mib: v["peak_memory_mib"].as_f64(),
-        estimated_error: v["plan"]["estimated_error"].as_f64(),
-        estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
-        // CPU seconds of the FE work (the estimates are CPU seconds; the machine is shared).
-        solver_seconds: v["cpu_seconds"].as_f64().or(v["seconds"].as_f64()),
-    };
+    let row = trade_row(
+        q.name(),
+        strategy,
+        setting,
+        &v,
+        alpha / alpha_ref - 1.0,
+        wall,
+    );
     let plan = if strategy == "planner" {
         format!(
             " [{} {} layers{} {} cells, {}]",
@@ -282,18 +277,14 @@ fn buckle_row(
         );
         return None;
     };
-    let row = TradeRow {
-        problem: q.name(),
-        strategy: strategy.into(),
-        setting: setting.into(),
-        dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
-        error: (alpha / reference - 1.0).abs(),
-        wall_seconds: wall,
-        peak_memory_mib: v["peak_memory_mib"].as_f64(),
-        estimated_error: v["plan"]["estimated_error"].as_f64(),
-        estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
-        solver_seconds: v["cpu_seconds"].as_f64().or(v["seconds"].as_f64()),
-    };
+    let row = trade_row(
+        q.name(),
+        strategy,
+        setting,
+        &v,
+        alpha / reference - 1.0,
+        wall,
+    );
     let plan = if strategy == "planner" {
         format!(
             " [{} {} layers{} {} cells, {}; met: {}]",
@@ -467,6 +458,30 @@ fn print_choices(rows: &[TradeRow], what: &str) {
             se / es,
             on_front(&fe, r)
         );
+    }
+}
+
+/// One row of the trade table from a run's JSON report `v` (`error`: its relative error).
+fn trade_row(
+    problem: String,
+    strategy: &str,
+    setting: &str,
+    v: &Value,
+    error: f64,
+    wall: f64,
+) -> TradeRow {
+    TradeRow {
+        problem,
+        strategy: strategy.into(),
+        setting: setting.into(),
+        dofs: v["dofs"].as_u64().unwrap_or(0) as usize,
+        error: error.abs(),
+        wall_seconds: wall,
+        peak_memory_mib: v["peak_memory_mib"].as_f64(),
+        estimated_error: v["plan"]["estimated_error"].as_f64(),
+        estimated_seconds: v["plan"]["estimated_seconds"].as_f64(),
+        // CPU seconds of the FE work (the estimates are CPU seconds; the machine is shared).
+        solver_seconds: v["cpu_seconds"].as_f64().or(v["seconds"].as_f64()),
     }
 }
 
