@@ -635,6 +635,31 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     );
     let h5 = deep.join("buckle.h5");
     assert!(h5.exists() && deep.join("buckle.xdmf").exists() && deep.join("buckle.csv").exists());
+    // Resuming a path that ended for good (contact or inversion) ends at once with the same stop
+    // on both ranks: the stored stop is read on rank 0 and must reach rank 1 (which otherwise went
+    // on alone and waited forever in its next collective call).
+    if ["self_contact", "inverted"].contains(&stop) {
+        let steps = read(&deep).stored.steps.len();
+        let again = json(
+            "buckle",
+            &[
+                &mirror("6")[..],
+                &[
+                    "--max-steps",
+                    "400",
+                    "--alpha-max",
+                    "100",
+                    "--out",
+                    deep.to_str().unwrap(),
+                    "--resume",
+                ],
+            ]
+            .concat(),
+        );
+        assert_eq!(again["resumed"], true, "{again}");
+        assert_eq!(again["stop"].as_str(), Some(stop), "{again}");
+        assert_eq!(read(&deep).stored.steps.len(), steps, "no step added");
+    }
 }
 
 /// The legacy-FEniCS peer's imperfect path on the same mesh (`../shared/reference`, copied to

@@ -973,10 +973,18 @@ fn resume(
         (head[0] as usize, head[1] as u32, head[2], head[3], head[4]);
     let last = head[5..5 + ncol].to_vec();
     let before = head[5 + ncol..5 + 2 * ncol].to_vec();
-    let stored_stop = stored.as_ref().and_then(|s| match s.attribute("stop") {
-        Some(Value::Text(t)) => Some(t.clone()),
-        _ => None,
-    });
+    // Read on rank 0 (which holds the file) and sent to every rank: whether the stored path ended
+    // for good decides, on every rank alike, whether the walk goes on (a rank that went on alone
+    // would wait forever in the next collective call).
+    let mut stop_text = stored
+        .as_ref()
+        .and_then(|s| match s.attribute("stop") {
+            Some(Value::Text(t)) => Some(t.clone()),
+            _ => None,
+        })
+        .unwrap_or_default();
+    petsc.broadcast_text(&mut stop_text);
+    let stored_stop = (!stop_text.is_empty()).then_some(stop_text);
     let raw = |step: usize, name: &str| -> Result<Vec<f64>, ContinuationError> {
         let mut v = match &file {
             Some(f) => f.read_raw(step, name)?,
