@@ -613,21 +613,12 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     );
 
     let deep = dir("deep");
-    let b = json(
-        "buckle",
-        &[
-            &mirror("6")[..],
-            &[
-                "--max-steps",
-                "400",
-                "--alpha-max",
-                "100",
-                "--out",
-                deep.to_str().unwrap(),
-            ],
-        ]
-        .concat(),
-    );
+    let deep_run = |extra: &[&str]| {
+        let out = deep.to_str().unwrap();
+        let flags = ["--max-steps", "400", "--alpha-max", "100", "--out", out];
+        json("buckle", &[&mirror("6")[..], &flags, extra].concat())
+    };
+    let b = deep_run(&[]);
     let stop = b["stop"].as_str().unwrap();
     assert!(
         ["self_contact", "inverted", "min_step"].contains(&stop),
@@ -640,22 +631,7 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
     // on alone and waited forever in its next collective call).
     if ["self_contact", "inverted"].contains(&stop) {
         let steps = read(&deep).stored.steps.len();
-        let again = json(
-            "buckle",
-            &[
-                &mirror("6")[..],
-                &[
-                    "--max-steps",
-                    "400",
-                    "--alpha-max",
-                    "100",
-                    "--out",
-                    deep.to_str().unwrap(),
-                    "--resume",
-                ],
-            ]
-            .concat(),
-        );
+        let again = deep_run(&["--resume"]);
         assert_eq!(again["resumed"], true, "{again}");
         assert_eq!(again["stop"].as_str(), Some(stop), "{again}");
         assert_eq!(read(&deep).stored.steps.len(), steps, "no step added");
