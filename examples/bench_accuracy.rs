@@ -118,16 +118,7 @@ fn fe_row(
         wall,
     );
     let plan = if strategy == "planner" {
-        format!(
-            " [{} {} layers{} {} cells, {}]",
-            v["plan"]["element"].as_str().unwrap_or("?"),
-            v["plan"]["mesh_n"],
-            v["plan"]["grading"]
-                .as_f64()
-                .map_or(String::new(), |g| format!(" graded {g}")),
-            v["plan"]["ntheta"],
-            v["plan"]["sector"].as_str().unwrap_or("?")
-        )
+        format!(" [{}]", plan_label(&v))
     } else {
         String::new()
     };
@@ -286,17 +277,7 @@ fn buckle_row(
         wall,
     );
     let plan = if strategy == "planner" {
-        format!(
-            " [{} {} layers{} {} cells, {}; met: {}]",
-            v["plan"]["element"].as_str().unwrap_or("?"),
-            v["plan"]["mesh_n"],
-            v["plan"]["grading"]
-                .as_f64()
-                .map_or(String::new(), |g| format!(" graded {g}")),
-            v["plan"]["ntheta"],
-            v["plan"]["sector"].as_str().unwrap_or("?"),
-            v["plan"]["met"]
-        )
+        format!(" [{}; met: {}]", plan_label(&v), v["plan"]["met"])
     } else {
         String::new()
     };
@@ -459,6 +440,22 @@ fn print_choices(rows: &[TradeRow], what: &str) {
             on_front(&fe, r)
         );
     }
+}
+
+/// The planner's model of a run's JSON report `v`, e.g. "taylor-hood 14 layers graded 3 10 cells,
+/// mirror pi/8".
+fn plan_label(v: &Value) -> String {
+    let p = &v["plan"];
+    format!(
+        "{} {} layers{} {} cells, {}",
+        p["element"].as_str().unwrap_or("?"),
+        p["mesh_n"],
+        p["grading"]
+            .as_f64()
+            .map_or(String::new(), |g| format!(" graded {g}")),
+        p["ntheta"],
+        p["sector"].as_str().unwrap_or("?")
+    )
 }
 
 /// One row of the trade table from a run's JSON report `v` (`error`: its relative error).
