@@ -16,8 +16,17 @@ fn restube(args: &[&str]) -> Output {
 }
 
 fn mpirun(args: &[&str]) -> Output {
+    mpirun_on(1, args)
+}
+
+fn mpirun_on(ranks: usize, args: &[&str]) -> Output {
     Command::new("mpirun")
-        .args(["-n", "1", "--oversubscribe", env!("CARGO_BIN_EXE_restube")])
+        .args([
+            "-n",
+            &ranks.to_string(),
+            "--oversubscribe",
+            env!("CARGO_BIN_EXE_restube"),
+        ])
         .args(args)
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -189,6 +198,80 @@ fn planned(potential: &str, sign: &str, accuracy: &str, m_max: u32) -> (Value, f
     );
     assert_eq!(plan["met"], true, "{plan}");
     (v, error)
+}
+
+#[test]
+fn the_memory_estimate_is_per_rank_on_pieces() {
+    // On 2 ranks each rank holds its piece: the largest rank's measured peak is within the
+    // planner's factor 3 of its per-rank estimate (about half the sum, plus the per-process
+    // libraries), and on more ranks the per-rank estimate falls while the sum grows by the
+    // per-process part alone.
+    let v = json(&mpirun_on(
+        2,
+        &[
+            "eigen",
+            "--potential",
+            "parabolic",
+            "--sign",
+            "tensile",
+            "--ratio",
+            "2",
+            "--accuracy",
+            "1e-3",
+            "--format",
+            "json",
+        ],
+    ));
+    let plan = &v["plan"];
+    let est = plan["estimated_memory_mib_per_rank"].as_f64().unwrap();
+    let ranks: Vec<f64> = v["peak_memory_mib_per_rank"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_f64().unwrap())
+        .collect();
+    assert_eq!(ranks.len(), 2, "{v}");
+    let largest = ranks.iter().copied().fold(0.0, f64::max);
+    let ratio = largest / est;
+    assert!(
+        (1.0 / 3.0..=3.0).contains(&ratio),
+        "largest rank {largest} MiB, estimated {est}"
+    );
+    assert!(est < plan["estimated_memory_mib"].as_f64().unwrap());
+    let check = plan["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == "memory per rank estimate")
+        .unwrap_or_else(|| panic!("no per-rank memory check: {plan}"));
+    assert_eq!(check["passed"], true, "{check}");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fe_accuracy.toml");
+    let on = |r: &str| {
+        let v = json(&restube(&[
+            "plan",
+            scene.to_str().unwrap(),
+            "--ranks",
+            r,
+            "--format",
+            "json",
+        ]));
+        let c = v["computations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["computation"] == "fe-eigen")
+            .cloned()
+            .unwrap_or_else(|| panic!("no fe-eigen row: {v}"));
+        (
+            c["estimated_memory_mib"].as_f64().unwrap(),
+            c["estimated_memory_mib_per_rank"].as_f64().unwrap(),
+        )
+    };
+    let ((sum2, per2), (sum8, per8)) = (on("2"), on("8"));
+    assert!(
+        per8 < per2 && sum8 > sum2,
+        "2 ranks {sum2}/{per2}, 8 ranks {sum8}/{per8}"
+    );
 }
 
 #[test]

@@ -126,6 +126,8 @@ pub struct BucklePlanSummary {
     pub estimated_threshold_error: Option<f64>,
     pub estimated_seconds: f64,
     pub estimated_memory_mib: f64,
+    /// The largest rank's, MiB.
+    pub estimated_memory_mib_per_rank: f64,
     pub estimated_dofs: Option<usize>,
     /// The FE threshold the path left from over the Riccati clamped value of its m, minus 1.
     pub measured_threshold_error: Option<f64>,

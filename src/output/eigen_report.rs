@@ -99,6 +99,8 @@ pub struct PlanSummary {
     pub estimated_error: Option<f64>,
     pub estimated_seconds: Option<f64>,
     pub estimated_memory_mib: Option<f64>,
+    /// The largest rank's, MiB.
+    pub estimated_memory_mib_per_rank: Option<f64>,
     pub estimated_dofs: Option<usize>,
     /// alpha_FE / alpha_ref - 1 (the reference: `error_reference`).
     pub measured_error: Option<f64>,

@@ -49,7 +49,10 @@ pub struct ComputationPlan {
     /// Relative error of the answer (alpha_c; for buckle the fold alpha), estimated.
     pub estimated_error: Option<f64>,
     pub estimated_seconds: f64,
+    /// Peak resident memory summed over the ranks, MiB.
     pub estimated_memory_mib: f64,
+    /// The largest rank's peak resident memory, MiB (what one node must hold).
+    pub estimated_memory_mib_per_rank: f64,
     /// Ranks the estimate is for.
     pub ranks: usize,
     pub why: Vec<String>,
@@ -113,12 +116,20 @@ impl PlanReport {
                 );
             }
             t += &format!(
-                "  estimated: error {}, {} on {} rank(s), {:.0} MiB\n",
+                "  estimated: error {}, {} on {} rank(s), {:.0} MiB{}\n",
                 c.estimated_error
                     .map_or("-".to_string(), |e| format!("{e:.1e}")),
                 secs(c.estimated_seconds),
                 c.ranks,
-                c.estimated_memory_mib
+                c.estimated_memory_mib,
+                if c.ranks > 1 {
+                    format!(
+                        " ({:.0} MiB on the largest rank)",
+                        c.estimated_memory_mib_per_rank
+                    )
+                } else {
+                    String::new()
+                }
             );
             for w in &c.why {
                 t += &format!("  why: {w}\n");

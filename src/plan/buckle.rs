@@ -21,7 +21,7 @@
 //! calibration marks not converged (its branch alpha left the finer paths), or one it never ran,
 //! is not promised: the check says "not verified" and names a finer run to compare with.
 
-use super::data::{power_law, BuckleData, Convergence};
+use super::data::{memory_on, power_law, BuckleData, Convergence};
 use super::fe::{Domain, MeshShape};
 use super::{plan_fe_for, plans_fe, FePlan, PlanError, Purpose};
 use crate::output::buckle_report::{BucklePlanSummary, BuckleReport};
@@ -83,6 +83,8 @@ pub struct BucklePlan {
     /// Seconds of the whole run (the threshold, then the path's steps), memory (MiB).
     pub seconds: f64,
     pub memory_mib: f64,
+    /// The largest rank's memory (MiB).
+    pub memory_mib_per_rank: f64,
     /// Path steps expected.
     pub steps: f64,
     /// The tube's radii and its wrinkling face (the mesh's grading is toward it).
@@ -175,7 +177,7 @@ pub fn plan_buckle(
         });
     }
     why.extend(fe.why.iter().cloned());
-    let (error, seconds, memory_mib, steps) = match (data, fe.estimate) {
+    let (error, seconds, (memory_mib, memory_mib_per_rank), steps) = match (data, fe.estimate) {
         (Some(b), Some(e)) => {
             let n = e.dofs as f64 / 1e4;
             let steps = (scene.buckle.max_steps as f64).min(b.steps_to_crease);
@@ -193,7 +195,7 @@ pub fn plan_buckle(
             (
                 ratio.map(|r| r * e.error),
                 e.seconds + steps * step,
-                power_law(&b.memory, n),
+                memory_on(&b.memory, 1, ranks, n),
                 steps,
             )
         }
@@ -201,9 +203,9 @@ pub fn plan_buckle(
             if !planned {
                 warnings.push("no post-buckling calibration in data/convergence.toml: only the threshold part is estimated".into());
             }
-            (None, e.seconds, e.memory_mib, 0.0)
+            (None, e.seconds, (e.memory_mib, e.memory_mib_per_rank), 0.0)
         }
-        _ => (None, 0.0, 0.0, 0.0),
+        _ => (None, 0.0, (0.0, 0.0), 0.0),
     };
     match calibration {
         Calibration::Converged | Calibration::NoData => {}
@@ -255,6 +257,7 @@ pub fn plan_buckle(
         }),
         seconds,
         memory_mib,
+        memory_mib_per_rank,
         steps,
         radii: (p.tube.r_inner, p.tube.r_outer),
         face: p.wrinkling_face(),
@@ -486,6 +489,7 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
         estimated_threshold_error: est_threshold,
         estimated_seconds: plan.seconds,
         estimated_memory_mib: plan.memory_mib,
+        estimated_memory_mib_per_rank: plan.memory_mib_per_rank,
         estimated_dofs: plan.fe.estimate.map(|e| e.dofs),
         measured_threshold_error: threshold_error,
         a_posteriori_error: a_posteriori,

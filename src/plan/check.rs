@@ -30,6 +30,8 @@ pub struct Measured {
     /// The FE work's CPU seconds on the busiest rank (its wall seconds where unknown).
     pub seconds: f64,
     pub memory_mib: Option<f64>,
+    /// The largest rank's peak memory.
+    pub memory_mib_per_rank: Option<f64>,
 }
 
 /// The outcome of the checks.
@@ -141,6 +143,20 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
                 detail: format!(
                     "measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}",
                     est.memory_mib
+                ),
+            });
+        }
+        if let (Some(mem), true) = (
+            r.memory_mib_per_rank,
+            est.memory_mib_per_rank < est.memory_mib,
+        ) {
+            let ratio = mem / est.memory_mib_per_rank.max(1e-9);
+            checks.push(PlanCheck {
+                check: "memory per rank estimate".into(),
+                passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
+                detail: format!(
+                    "largest rank measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}",
+                    est.memory_mib_per_rank
                 ),
             });
         }

@@ -269,6 +269,27 @@ impl ElementData {
     }
 }
 
+impl CostData {
+    /// Peak resident memory (MiB) on `ranks` ranks at N unknowns (units of 1e4): the sum over
+    /// the ranks and the largest rank's ([`memory_on`] of this fit).
+    pub fn memory_on(&self, ranks: usize, n: f64) -> (f64, f64) {
+        memory_on(&self.memory, self.ranks, ranks, n)
+    }
+}
+
+/// Peak resident memory (MiB) on `ranks` ranks at N unknowns (units of 1e4), from a fit
+/// `a + b N^c` of the sum over `fit_ranks` ranks: the sum over the ranks and the largest rank's.
+/// The constant is per process (libraries, MPI, PETSc: `a / fit_ranks` on each rank) and the
+/// growing part `b N^c` is shared, each rank holding its piece of the mesh and matrix (the
+/// drivers on pieces, issue 12). On the fitted count this is the fit itself, split evenly; on
+/// other counts, an extrapolation.
+pub fn memory_on(fit: &[f64; 3], fit_ranks: usize, ranks: usize, n: f64) -> (f64, f64) {
+    let base = fit[0] / fit_ranks.max(1) as f64;
+    let grows = power_law(&[0.0, fit[1], fit[2]], n);
+    let r = ranks.max(1) as f64;
+    (base * r + grows, base + grows / r)
+}
+
 /// `a + b x^c`.
 pub fn power_law(p: &[f64; 3], x: f64) -> f64 {
     p[0] + p[1] * x.max(0.0).powf(p[2])
@@ -294,6 +315,21 @@ mod tests {
         for e in [&c.mini, &c.taylor_hood] {
             assert!(e.cost.iter().any(|c| c.ranks == 1));
             assert!(e.samples >= 10 && !e.calibrated_on.is_empty());
+        }
+    }
+
+    #[test]
+    fn memory_is_the_fit_on_its_ranks_and_its_growing_part_is_shared_beyond() {
+        let fit = [100.0, 20.0, 1.05];
+        for n in [0.5, 10.0, 400.0] {
+            let (sum, largest) = memory_on(&fit, 2, 2, n);
+            assert!((sum - power_law(&fit, n)).abs() < 1e-9 * sum);
+            assert!((largest - sum / 2.0).abs() < 1e-9 * sum);
+            let (sum8, largest8) = memory_on(&fit, 2, 8, n);
+            // Each process pays its libraries; the mesh and matrix are split.
+            assert!((sum8 - (4.0 * 100.0 + 20.0 * n.powf(1.05))).abs() < 1e-9 * sum8);
+            assert!(largest8 < largest && largest8 > 50.0);
+            assert!((largest8 * 8.0 - sum8).abs() < 1e-9 * sum8);
         }
     }
 

@@ -190,6 +190,8 @@ pub struct Estimate {
     pub seconds: f64,
     /// Peak resident memory summed over the ranks, MiB.
     pub memory_mib: f64,
+    /// The largest rank's peak resident memory, MiB ([`super::data::CostData::memory_on`]).
+    pub memory_mib_per_rank: f64,
     pub dofs: usize,
     pub cells: usize,
     /// Newton evaluations (factorisations) expected.
@@ -342,7 +344,7 @@ pub fn estimate_shape(
     let evaluations = evaluations(error, rtol);
     let seconds =
         cost.setup[0] + cost.setup[1] * n + evaluations as f64 * power_law(&cost.evaluation, n);
-    let memory_mib = power_law(&cost.memory, n);
+    let (memory_mib, memory_mib_per_rank) = cost.memory_on(ranks, n);
     let per_wavelength = shape.per_wavelength(profile.m);
     let extrapolated = other_ranks
         || per_wavelength < data.per_wavelength[0] * 0.999
@@ -353,6 +355,7 @@ pub fn estimate_shape(
         error,
         seconds,
         memory_mib,
+        memory_mib_per_rank,
         dofs,
         cells: shape.cells(),
         evaluations,

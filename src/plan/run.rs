@@ -94,6 +94,7 @@ pub fn planned_report(
         estimated_error: plan.estimate.map(|e| e.error),
         estimated_seconds: plan.estimate.map(|e| e.seconds),
         estimated_memory_mib: plan.estimate.map(|e| e.memory_mib),
+        estimated_memory_mib_per_rank: plan.estimate.map(|e| e.memory_mib_per_rank),
         estimated_dofs: plan.estimate.map(|e| e.dofs),
         measured_error: outcome.measured_error,
         error_reference: reference.into(),
@@ -143,6 +144,11 @@ fn measure(
         // CPU seconds where known: the estimates are for cores nobody else is using.
         seconds: report.cpu_seconds.unwrap_or(report.seconds),
         memory_mib: report.peak_memory_mib,
+        memory_mib_per_rank: report
+            .peak_memory_mib_per_rank
+            .iter()
+            .copied()
+            .reduce(f64::max),
     };
     if report.riccati_alpha.is_none() && plan.fe.mesh.is_none() {
         let mut finer = plan.clone();
