@@ -65,38 +65,8 @@ impl Default for EigenSettings {
     }
 }
 
-/// How an evaluation's eigenvalues were computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum EigenMethod {
-    /// Block inverse iteration from the known vectors ([`super::subspace`]).
-    BlockInverse,
-    /// SLEPc's Krylov–Schur with shift-and-invert.
-    KrylovSchur,
-}
-
-/// One evaluation of the spectrum at alpha.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct Evaluation {
-    /// Signed alpha.
-    pub alpha: f64,
-    /// The converged eigenvalues, ascending.
-    pub lambdas: Vec<f64>,
-    /// Eigenvalues below the target by the inertia of the factor (None: not available).
-    pub below_target: Option<i64>,
-    pub method: EigenMethod,
-    /// Linear solves of the block iteration (None: SLEPc's, not counted here).
-    pub solves: Option<usize>,
-    /// False when the values are rough upper bounds: more eigenvalues lie below the target
-    /// than the block holds (the count, not the values, then decides).
-    pub converged: bool,
-}
-
-impl Evaluation {
-    pub fn lambda_min(&self) -> f64 {
-        self.lambdas[0]
-    }
-}
+// One evaluation's record is plain data of the report (the output layer knows no driver).
+pub use crate::output::eigen_report::{EigenMethod, Evaluation};
 
 /// The FE threshold.
 pub struct FeThreshold {

@@ -2,13 +2,45 @@
 //! same m, as JSON (`relative_difference = (alpha_FE - alpha_R) / alpha_R`) or text.
 
 use super::report::{fmt_alpha, fmt_num};
-use crate::eigen::Evaluation;
 use serde::Serialize;
 
 /// FE thresholds converge from above as O(h^2): a difference in [-AGREE_BELOW, AGREE_ABOVE]
 /// counts as agreement within the discretisation error of a moderate mesh.
 pub const AGREE_ABOVE: f64 = 0.02;
 pub const AGREE_BELOW: f64 = 1e-3;
+
+/// How an evaluation's eigenvalues were computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EigenMethod {
+    /// Block inverse iteration from the known vectors ([`crate::eigen::subspace`]).
+    BlockInverse,
+    /// SLEPc's Krylov–Schur with shift-and-invert.
+    KrylovSchur,
+}
+
+/// One evaluation of the spectrum at alpha.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Evaluation {
+    /// Signed alpha.
+    pub alpha: f64,
+    /// The converged eigenvalues, ascending.
+    pub lambdas: Vec<f64>,
+    /// Eigenvalues below the target by the inertia of the factor (None: not available).
+    pub below_target: Option<i64>,
+    pub method: EigenMethod,
+    /// Linear solves of the block iteration (None: SLEPc's, not counted here).
+    pub solves: Option<usize>,
+    /// False when the values are rough upper bounds: more eigenvalues lie below the target
+    /// than the block holds (the count, not the values, then decides).
+    pub converged: bool,
+}
+
+impl Evaluation {
+    pub fn lambda_min(&self) -> f64 {
+        self.lambdas[0]
+    }
+}
 
 /// The Riccati scan's critical mode (clamped faces).
 #[derive(Debug, Clone, Copy, Serialize)]
