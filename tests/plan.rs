@@ -67,6 +67,20 @@ fn riccati_clamped(potential: &str, sign: &str, m_max: u32) -> (u64, f64) {
     )
 }
 
+/// The `computation` row of `restube plan SCENE --format json` (with `extra` flags).
+fn planned_row(scene: &Path, extra: &[&str], computation: &str) -> Value {
+    let mut args = vec!["plan", scene.to_str().unwrap(), "--format", "json"];
+    args.extend_from_slice(extra);
+    let v = json(&restube(&args));
+    v["computations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["computation"] == computation)
+        .cloned()
+        .unwrap_or_else(|| panic!("no {computation} row: {v}"))
+}
+
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("restube-plan-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -111,13 +125,8 @@ fn every_shipped_scene_has_a_plan_with_estimates() {
 
 #[test]
 fn the_buckle_plan_is_the_scenes_mesh_on_a_mirror_sector_of_the_critical_mode() {
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/buckle_paper.toml");
-    let v = json(&restube(&["plan", scene, "--format", "json"]));
-    let comps = v["computations"].as_array().unwrap();
-    let buckle = comps
-        .iter()
-        .find(|c| c["computation"] == "buckle")
-        .expect("a buckle plan");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/buckle_paper.toml");
+    let buckle = planned_row(&scene, &[], "buckle");
     let (m, _) = riccati_clamped("parabolic", "tensile", 40);
     assert_eq!(buckle["fe"]["sector"], format!("mirror pi/{m}"), "{buckle}");
     assert!(buckle["fe"]["grading"].as_f64().unwrap() > 1.0, "{buckle}");
@@ -156,22 +165,36 @@ fn bad_scenes_exit_2_with_one_message() {
 
 /// The plan's JSON keys, and the planned FE threshold within the target of the Riccati value.
 fn planned(potential: &str, sign: &str, accuracy: &str, m_max: u32) -> (Value, f64) {
+    planned_on(1, potential, sign, accuracy, m_max)
+}
+
+/// [`planned`] on `ranks` ranks.
+fn planned_on(
+    ranks: usize,
+    potential: &str,
+    sign: &str,
+    accuracy: &str,
+    m_max: u32,
+) -> (Value, f64) {
     let (m, alpha) = riccati_clamped(potential, sign, m_max);
-    let v = json(&mpirun(&[
-        "eigen",
-        "--potential",
-        potential,
-        "--sign",
-        sign,
-        "--ratio",
-        "2",
-        "--m-max",
-        &m_max.to_string(),
-        "--accuracy",
-        accuracy,
-        "--format",
-        "json",
-    ]));
+    let v = json(&mpirun_on(
+        ranks,
+        &[
+            "eigen",
+            "--potential",
+            potential,
+            "--sign",
+            sign,
+            "--ratio",
+            "2",
+            "--m-max",
+            &m_max.to_string(),
+            "--accuracy",
+            accuracy,
+            "--format",
+            "json",
+        ],
+    ));
     let plan = &v["plan"];
     for key in [
         "element",
@@ -206,22 +229,7 @@ fn the_memory_estimate_is_per_rank_on_pieces() {
     // planner's factor 3 of its per-rank estimate (about half the sum, plus the per-process
     // libraries), and on more ranks the per-rank estimate falls while the sum grows by the
     // per-process part alone.
-    let v = json(&mpirun_on(
-        2,
-        &[
-            "eigen",
-            "--potential",
-            "parabolic",
-            "--sign",
-            "tensile",
-            "--ratio",
-            "2",
-            "--accuracy",
-            "1e-3",
-            "--format",
-            "json",
-        ],
-    ));
+    let (v, _) = planned_on(2, "parabolic", "tensile", "1e-3", 40);
     let plan = &v["plan"];
     let est = plan["estimated_memory_mib_per_rank"].as_f64().unwrap();
     let ranks: Vec<f64> = v["peak_memory_mib_per_rank"]
@@ -247,21 +255,7 @@ fn the_memory_estimate_is_per_rank_on_pieces() {
     assert_eq!(check["passed"], true, "{check}");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fe_accuracy.toml");
     let on = |r: &str| {
-        let v = json(&restube(&[
-            "plan",
-            scene.to_str().unwrap(),
-            "--ranks",
-            r,
-            "--format",
-            "json",
-        ]));
-        let c = v["computations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["computation"] == "fe-eigen")
-            .cloned()
-            .unwrap_or_else(|| panic!("no fe-eigen row: {v}"));
+        let c = planned_row(&scene, &["--ranks", r], "fe-eigen");
         (
             c["estimated_memory_mib"].as_f64().unwrap(),
             c["estimated_memory_mib_per_rank"].as_f64().unwrap(),
@@ -471,19 +465,7 @@ fn buckle_plans_keep_given_meshes_warn_on_unconverged_cases_and_refuse_bad_accur
         "potential = \"parabolic\"\naccuracy = 1e-3\n[tube]\nr_inner = 1.0\nr_outer = 2.0\n\
          [fe]\nelement = \"taylor-hood\"\nmesh_n = 10\nmirror = true\n[buckle]\nmax_steps = 20\n",
     );
-    let v = json(&restube(&[
-        "plan",
-        given.to_str().unwrap(),
-        "--format",
-        "json",
-    ]));
-    let b = v["computations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["computation"] == "buckle")
-        .expect("a buckle row")
-        .clone();
+    let b = planned_row(&given, &[], "buckle");
     assert_eq!(b["fe"]["mesh_n"], 10, "{b}");
     assert!(
         b["model"].as_str().unwrap().contains("the scene's mesh"),
@@ -494,19 +476,7 @@ fn buckle_plans_keep_given_meshes_warn_on_unconverged_cases_and_refuse_bad_accur
         "potential = \"parabolic\"\nsign = \"compressive\"\naccuracy = 1e-2\n\
          [tube]\nr_inner = 1.0\nr_outer = 2.0\n[buckle]\nmax_steps = 20\n",
     );
-    let v = json(&restube(&[
-        "plan",
-        compressive.to_str().unwrap(),
-        "--format",
-        "json",
-    ]));
-    let b = v["computations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["computation"] == "buckle")
-        .expect("a buckle row")
-        .clone();
+    let b = planned_row(&compressive, &[], "buckle");
     assert!(
         b["model"]
             .as_str()

@@ -1,5 +1,6 @@
 //! The result of `restube buckle`: a JSON object (stable keys scripts rely on) and its text form.
 
+use super::plan_report::{checks_text, MeshChoice, PlanCheck};
 use serde::Serialize;
 
 /// The bifurcation the branch leaves from.
@@ -111,12 +112,8 @@ pub struct BucklePlanSummary {
     pub planned: bool,
     /// The quantity the target and the estimates are for.
     pub quantity: String,
-    pub element: &'static str,
-    pub mesh_n: usize,
-    pub ntheta: usize,
-    pub grading: Option<f64>,
-    pub sector: String,
-    pub alpha_rtol: f64,
+    #[serde(flatten)]
+    pub mesh: MeshChoice,
     pub target: Option<f64>,
     /// The calibration's name of the case, and what it says of it ("converged", "not-converged",
     /// "not-calibrated", "no-data").
@@ -135,7 +132,7 @@ pub struct BucklePlanSummary {
     pub a_posteriori_error: Option<f64>,
     /// The target met by the a posteriori estimate; null when not verifiable (or no target).
     pub met: Option<bool>,
-    pub checks: Vec<crate::output::eigen_report::PlanCheck>,
+    pub checks: Vec<PlanCheck>,
     pub why: Vec<String>,
     pub warnings: Vec<String>,
 }
@@ -143,15 +140,9 @@ pub struct BucklePlanSummary {
 impl BucklePlanSummary {
     pub fn to_text(&self) -> String {
         let mut t = format!(
-            "plan: {} {}, {} layers{}, {} angular cells, {}, alpha_rtol {:.0e}",
+            "plan: {} {}",
             if self.planned { "chosen" } else { "given" },
-            self.element,
-            self.mesh_n,
-            self.grading
-                .map_or(String::new(), |g| format!(" graded {g}")),
-            self.ntheta,
-            self.sector,
-            self.alpha_rtol
+            self.mesh.describe()
         );
         if let Some(e) = self.estimated_error {
             t += &format!("; estimated error of {} {e:.1e}", self.quantity);
@@ -161,17 +152,7 @@ impl BucklePlanSummary {
             t += &format!("; accuracy asked {a:.0e}");
         }
         t += &format!(" ({}: {})\n", self.case, self.calibration);
-        for c in &self.checks {
-            t += &format!(
-                "  check {}: {} ({})\n",
-                c.check,
-                if c.passed { "ok" } else { "FAILED" },
-                c.detail
-            );
-        }
-        for w in &self.warnings {
-            t += &format!("  warning: {w}\n");
-        }
+        t += &checks_text(&self.checks, &[], &self.warnings);
         t
     }
 }

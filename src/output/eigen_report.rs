@@ -1,6 +1,8 @@
 //! The report of `restube eigen`: the FE threshold beside the Riccati clamped-face value of the
 //! same m, as JSON (`relative_difference = (alpha_FE - alpha_R) / alpha_R`) or text.
 
+pub use super::plan_report::PlanCheck;
+use super::plan_report::{checks_text, MeshChoice};
 use super::report::{fmt_alpha, fmt_num};
 use serde::Serialize;
 
@@ -119,14 +121,8 @@ pub struct EigenReport {
 pub struct PlanSummary {
     /// Chosen by the planner for `target` (false: the scene's settings, estimated).
     pub planned: bool,
-    pub element: &'static str,
-    pub mesh_n: usize,
-    /// Angular cells of the meshed domain.
-    pub ntheta: usize,
-    pub grading: Option<f64>,
-    /// "ring", "periodic 2pi/k" or "mirror pi/m".
-    pub sector: String,
-    pub alpha_rtol: f64,
+    #[serde(flatten)]
+    pub mesh: MeshChoice,
     pub target: Option<f64>,
     pub estimated_error: Option<f64>,
     pub estimated_seconds: Option<f64>,
@@ -149,51 +145,22 @@ pub struct PlanSummary {
     pub first_error: Option<f64>,
 }
 
-/// One self-check of a planned run.
-#[derive(Debug, Clone, Serialize)]
-pub struct PlanCheck {
-    pub check: String,
-    pub passed: bool,
-    pub detail: String,
-}
-
 impl PlanSummary {
     pub fn to_text(&self) -> String {
         let mut t = format!(
-            "plan: {} {}, {} layers{}, {} angular cells, alpha_rtol {:.0e}",
+            "plan: {} {}",
             if self.planned { "chosen" } else { "given" },
-            self.element,
-            self.mesh_n,
-            self.grading
-                .map_or(String::new(), |g| format!(" graded {g}")),
-            self.ntheta,
-            self.alpha_rtol
+            self.mesh.describe()
         );
-        t += &format!(", {}", self.sector);
         if let (Some(e), Some(s)) = (self.estimated_error, self.estimated_seconds) {
             t += &format!("; estimated error {e:.1e}, {s:.2} s");
         }
         if let Some(a) = self.target {
             t += &format!("; accuracy asked {a:.0e}");
         }
-        t += "
-";
-        for c in &self.checks {
-            t += &format!(
-                "  check {}: {} ({})
-",
-                c.check,
-                if c.passed { "ok" } else { "FAILED" },
-                c.detail
-            );
-        }
-        if self.attempts > 1 {
-            t += &format!("  the first solve missed the target (error {:+.2e}); the plan was refined with the measured error and solved again
-", self.first_error.unwrap_or(f64::NAN));
-        }
-        for w in &self.warnings {
-            t += &format!("  warning: {w}\n");
-        }
+        t += "\n";
+        let refined = (self.attempts > 1).then(|| format!("the first solve missed the target (error {:+.2e}); the plan was refined with the measured error and solved again", self.first_error.unwrap_or(f64::NAN)));
+        t += &checks_text(&self.checks, refined.as_slice(), &self.warnings);
         t
     }
 }

@@ -3,16 +3,66 @@
 
 use serde::Serialize;
 
-/// The FE model of a computation, plain.
+/// The mesh a plan chose (or was given), as the plan, the eigen report and the buckle report
+/// show it (flattened into their JSON).
 #[derive(Debug, Clone, Serialize)]
-pub struct FeSettings {
+pub struct MeshChoice {
     pub element: &'static str,
+    /// Radial layers.
     pub mesh_n: usize,
+    /// Angular cells of the meshed domain.
     pub ntheta: usize,
     pub grading: Option<f64>,
     /// "ring", "periodic 2pi/k" or "mirror pi/m".
     pub sector: String,
     pub alpha_rtol: f64,
+}
+
+impl MeshChoice {
+    /// "taylor-hood, 16 layers graded 6, 8 angular cells, mirror pi/27, alpha_rtol 1e-4".
+    pub fn describe(&self) -> String {
+        format!(
+            "{}, {} layers{}, {} angular cells, {}, alpha_rtol {:.0e}",
+            self.element,
+            self.mesh_n,
+            self.grading
+                .map_or(String::new(), |g| format!(" graded {g}")),
+            self.ntheta,
+            self.sector,
+            self.alpha_rtol
+        )
+    }
+}
+
+/// One self-check of a planned run.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanCheck {
+    pub check: String,
+    pub passed: bool,
+    pub detail: String,
+}
+
+/// The lines of a planned run's checks ("  check error: ok (...)") and warnings.
+pub fn checks_text(checks: &[PlanCheck], extra: &[String], warnings: &[String]) -> String {
+    let mut t = String::new();
+    for c in checks {
+        let verdict = if c.passed { "ok" } else { "FAILED" };
+        t += &format!("  check {}: {verdict} ({})\n", c.check, c.detail);
+    }
+    for line in extra {
+        t += &format!("  {line}\n");
+    }
+    for w in warnings {
+        t += &format!("  warning: {w}\n");
+    }
+    t
+}
+
+/// The FE model of a computation, plain.
+#[derive(Debug, Clone, Serialize)]
+pub struct FeSettings {
+    #[serde(flatten)]
+    pub mesh: MeshChoice,
     /// Taylor–Hood's divergence penalty kappa / mu (0 for Mini).
     pub penalty: f64,
     pub dofs: usize,
@@ -102,17 +152,16 @@ impl PlanReport {
             t += &format!("  settings: {}\n", c.settings);
             if let Some(fe) = &c.fe {
                 t += &format!(
-                    "  mesh: {} element, {} radial layers{}, {} angular cells, {}; {} unknowns, {} cells, {:.0} elements per wavelength; alpha_rtol {:.0e}{}\n",
-                    fe.element,
-                    fe.mesh_n,
-                    fe.grading.map_or(String::new(), |g| format!(" graded {g}")),
-                    fe.ntheta,
-                    fe.sector,
+                    "  mesh: {}; {} unknowns, {} cells, {:.0} elements per wavelength{}\n",
+                    fe.mesh.describe(),
                     fe.dofs,
                     fe.cells,
                     fe.per_wavelength,
-                    fe.alpha_rtol,
-                    if fe.penalty > 0.0 { format!(", penalty {} mu", fe.penalty) } else { String::new() }
+                    if fe.penalty > 0.0 {
+                        format!(", penalty {} mu", fe.penalty)
+                    } else {
+                        String::new()
+                    }
                 );
             }
             t += &format!(

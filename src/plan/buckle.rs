@@ -21,8 +21,9 @@
 //! calibration marks not converged (its branch alpha left the finer paths), or one it never ran,
 //! is not promised: the check says "not verified" and names a finer run to compare with.
 
+use super::check::against_estimate;
 use super::data::{memory_on, power_law, BuckleData, Convergence};
-use super::fe::{Domain, MeshShape};
+use super::fe::{mesh_choice, Domain, MeshShape};
 use super::{plan_fe_for, plans_fe, FePlan, PlanError, Purpose};
 use crate::output::buckle_report::{BucklePlanSummary, BuckleReport};
 use crate::output::eigen_report::PlanCheck;
@@ -443,45 +444,41 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
     let measured_seconds = report.cpu_seconds.unwrap_or(report.seconds);
     // A resumed run measured only the steps after the resume: not compared.
     if plan.seconds > 0.0 && !report.resumed {
-        let r = measured_seconds / plan.seconds;
-        checks.push(PlanCheck {
-            check: "time estimate".into(),
-            passed: (1.0 / super::check::ESTIMATE_FACTOR..=super::check::ESTIMATE_FACTOR)
-                .contains(&r),
-            detail: format!(
-                "measured {measured_seconds:.2} {} s / estimated {:.2} s = {r:.2} ({} steps run, {:.0} estimated)",
-                if report.cpu_seconds.is_some() { "CPU" } else { "wall" },
-                plan.seconds,
-                report.steps,
-                plan.steps
+        let mut c = against_estimate(
+            "time estimate",
+            measured_seconds,
+            plan.seconds,
+            format!(
+                "measured {measured_seconds:.2} {} s / estimated {:.2} s",
+                if report.cpu_seconds.is_some() {
+                    "CPU"
+                } else {
+                    "wall"
+                },
+                plan.seconds
             ),
-        });
+        );
+        c.detail += &format!(" ({} steps run, {:.0} estimated)", report.steps, plan.steps);
+        checks.push(c);
     }
     if let (Some(mem), true) = (
         report.peak_memory_mib,
         plan.memory_mib > 0.0 && !report.resumed,
     ) {
-        let r = mem / plan.memory_mib;
-        checks.push(PlanCheck {
-            check: "memory estimate".into(),
-            passed: (1.0 / super::check::ESTIMATE_FACTOR..=super::check::ESTIMATE_FACTOR)
-                .contains(&r),
-            detail: format!(
-                "measured {mem:.0} MiB / estimated {:.0} MiB = {r:.2}",
+        checks.push(against_estimate(
+            "memory estimate",
+            mem,
+            plan.memory_mib,
+            format!(
+                "measured {mem:.0} MiB / estimated {:.0} MiB",
                 plan.memory_mib
             ),
-        });
+        ));
     }
-    let shape = MeshShape::of(&plan.fe.fe, plan.radii.0, plan.radii.1, plan.face).ok();
     BucklePlanSummary {
         planned: plan.planned,
         quantity: format!("alpha at A = {AMPLITUDE_OVER_RI} Ri"),
-        element: plan.fe.fe.element.name(),
-        mesh_n: plan.fe.fe.mesh_n,
-        ntheta: shape.map_or(0, |s| s.ntheta),
-        grading: plan.fe.fe.grading,
-        sector: Domain::of(&plan.fe.fe).name(),
-        alpha_rtol: plan.fe.fe.alpha_rtol,
+        mesh: mesh_choice(&plan.fe.fe, plan.radii, plan.face),
         target: plan.target,
         case: plan.case.clone(),
         calibration: plan.calibration.name(),

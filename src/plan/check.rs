@@ -46,6 +46,17 @@ pub struct Outcome {
 /// The factor within which the plan's estimates are claimed to hold.
 pub const ESTIMATE_FACTOR: f64 = 3.0;
 
+/// `check`: `measured` against `estimated`, passed within [`ESTIMATE_FACTOR`] either way; the
+/// detail is `what` ("measured 51 MiB / estimated 52 MiB") and the ratio.
+pub fn against_estimate(check: &str, measured: f64, estimated: f64, what: String) -> PlanCheck {
+    let ratio = measured / estimated.max(1e-9);
+    PlanCheck {
+        check: check.into(),
+        passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
+        detail: format!("{what} = {ratio:.2}"),
+    }
+}
+
 pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
     let mut checks = Vec::new();
     let mut warnings = Vec::new();
@@ -126,39 +137,39 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
         }
     }
     if let Some(est) = plan.estimate {
-        let ratio = r.seconds / est.seconds.max(1e-9);
-        checks.push(PlanCheck {
-            check: "time estimate".into(),
-            passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-            detail: format!(
-                "measured {:.3} CPU s / estimated {:.3} s = {ratio:.2}",
+        checks.push(against_estimate(
+            "time estimate",
+            r.seconds,
+            est.seconds,
+            format!(
+                "measured {:.3} CPU s / estimated {:.3} s",
                 r.seconds, est.seconds
             ),
-        });
+        ));
         if let Some(mem) = r.memory_mib {
-            let ratio = mem / est.memory_mib.max(1e-9);
-            checks.push(PlanCheck {
-                check: "memory estimate".into(),
-                passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-                detail: format!(
-                    "measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}",
+            checks.push(against_estimate(
+                "memory estimate",
+                mem,
+                est.memory_mib,
+                format!(
+                    "measured {mem:.0} MiB / estimated {:.0} MiB",
                     est.memory_mib
                 ),
-            });
+            ));
         }
         if let (Some(mem), true) = (
             r.memory_mib_per_rank,
             est.memory_mib_per_rank < est.memory_mib,
         ) {
-            let ratio = mem / est.memory_mib_per_rank.max(1e-9);
-            checks.push(PlanCheck {
-                check: "memory per rank estimate".into(),
-                passed: (1.0 / ESTIMATE_FACTOR..=ESTIMATE_FACTOR).contains(&ratio),
-                detail: format!(
-                    "largest rank measured {mem:.0} MiB / estimated {:.0} MiB = {ratio:.2}",
+            checks.push(against_estimate(
+                "memory per rank estimate",
+                mem,
+                est.memory_mib_per_rank,
+                format!(
+                    "largest rank measured {mem:.0} MiB / estimated {:.0} MiB",
                     est.memory_mib_per_rank
                 ),
-            });
+            ));
         }
     }
     if met == Some(false) {

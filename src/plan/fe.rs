@@ -23,6 +23,7 @@
 use super::data::{power_law, Convergence, ElementData};
 use super::PlanError;
 use crate::mesh::{AnnulusMesh, BoundaryTag, CutCondition, Sector};
+use crate::output::plan_report::MeshChoice;
 use crate::scene::{Element, FeSpec};
 use crate::stability::mode::mode_shape;
 use crate::stability::{Face, StabilityProblem};
@@ -177,6 +178,20 @@ impl Domain {
             Domain::Periodic(k) => format!("periodic 2pi/{k}"),
             Domain::Mirror(k) => format!("mirror pi/{}", k / 2),
         }
+    }
+}
+
+/// The mesh of `fe` as the reports show it ([`MeshChoice`]; 0 angular cells where the mesh is a
+/// file).
+pub fn mesh_choice(fe: &FeSpec, radii: (f64, f64), face: crate::stability::Face) -> MeshChoice {
+    let shape = MeshShape::of(fe, radii.0, radii.1, face).ok();
+    MeshChoice {
+        element: fe.element.name(),
+        mesh_n: fe.mesh_n,
+        ntheta: shape.map_or(0, |s| s.ntheta),
+        grading: fe.grading,
+        sector: Domain::of(fe).name(),
+        alpha_rtol: fe.alpha_rtol,
     }
 }
 

@@ -9,7 +9,7 @@
 
 use super::check::{check, Measured};
 use super::data::Convergence;
-use super::fe::{self, Domain, MeshShape, ModeProfile};
+use super::fe::{self, mesh_choice, Domain, MeshShape, ModeProfile};
 use super::{FePlan, PlanError};
 use crate::eigen::run::threshold_report;
 use crate::output::eigen_report::{EigenReport, PlanSummary};
@@ -74,7 +74,6 @@ pub fn planned_report(
         }
     }
     let _ = order;
-    let shape = MeshShape::of(&plan.fe, p.tube.r_inner, p.tube.r_outer, p.wrinkling_face()).ok();
     let mut warnings = plan.warnings.clone();
     warnings.extend(outcome.warnings.iter().cloned());
     let reference = if report.riccati_alpha.is_some() {
@@ -84,12 +83,11 @@ pub fn planned_report(
     };
     report.plan = Some(PlanSummary {
         planned: plan.planned,
-        element: plan.fe.element.name(),
-        mesh_n: plan.fe.mesh_n,
-        ntheta: shape.as_ref().map_or(0, |s| s.ntheta),
-        grading: plan.fe.grading,
-        sector: Domain::of(&plan.fe).name(),
-        alpha_rtol: plan.fe.alpha_rtol,
+        mesh: mesh_choice(
+            &plan.fe,
+            (p.tube.r_inner, p.tube.r_outer),
+            p.wrinkling_face(),
+        ),
         target: plan.target,
         estimated_error: plan.estimate.map(|e| e.error),
         estimated_seconds: plan.estimate.map(|e| e.seconds),

@@ -5,7 +5,6 @@
 //! that locate each FE model's critical mode (milliseconds).
 
 use super::data::Convergence;
-use super::fe::Domain;
 use super::{element_label, plan_fe, FePlan, PlanError};
 use crate::model::Potential;
 use crate::output::plan_report::{AlternativeRow, ComputationPlan, FeSettings, PlanReport};
@@ -43,15 +42,10 @@ fn fe_settings(
     profile_r: (f64, f64),
     face: crate::stability::Face,
 ) -> Option<FeSettings> {
-    let shape = super::fe::MeshShape::of(&plan.fe, profile_r.0, profile_r.1, face).ok()?;
+    super::fe::MeshShape::of(&plan.fe, profile_r.0, profile_r.1, face).ok()?;
     let e = plan.estimate?;
     Some(FeSettings {
-        element: plan.fe.element.name(),
-        mesh_n: plan.fe.mesh_n,
-        ntheta: shape.ntheta,
-        grading: plan.fe.grading,
-        sector: Domain::of(&plan.fe).name(),
-        alpha_rtol: plan.fe.alpha_rtol,
+        mesh: super::fe::mesh_choice(&plan.fe, profile_r, face),
         penalty: match plan.fe.element {
             Element::TaylorHood => plan
                 .fe
