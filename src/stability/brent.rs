@@ -3,6 +3,13 @@
 
 /// A root of `f` in [a, b] where f(a) and f(b) have opposite signs (fa, fb given), to an
 /// absolute tolerance `xtol` in x. Returns the end of the final bracket nearest the root.
+///
+/// `noise_window` (0 to disable): once the bracket is narrower than this (absolute, in x), a new
+/// value outside the range of the values at the bracket's ends ends the search: f is then not
+/// monotone on a bracket that narrow, i.e. noise at this scale (a smooth f with a simple root
+/// is monotone on any bracket much narrower than its scale of variation), and further steps
+/// would only wander among the sign changes of the noise. The end of the bracket then held with
+/// the smaller |f| is returned.
 pub fn brent<F: FnMut(f64) -> f64>(
     mut f: F,
     mut a: f64,
@@ -10,6 +17,7 @@ pub fn brent<F: FnMut(f64) -> f64>(
     mut fa: f64,
     mut fb: f64,
     xtol: f64,
+    noise_window: f64,
     max_iter: u32,
 ) -> f64 {
     if fa == 0.0 {
@@ -69,10 +77,22 @@ pub fn brent<F: FnMut(f64) -> f64>(
             d = xm;
             e = d;
         }
+        let (b_old, fb_old, c_old, fc_old) = (b, fb, c, fc);
         a = b;
         fa = fb;
         b += if d.abs() > tol { d } else { tol.copysign(xm) };
         fb = f(b);
+        if (c_old - b_old).abs() <= noise_window
+            && (fb > fb_old.max(fc_old) || fb < fb_old.min(fc_old))
+        {
+            // The bracket is now b and whichever old end has the other sign.
+            let (p, fp) = if (fb > 0.0) == (fb_old > 0.0) {
+                (c_old, fc_old)
+            } else {
+                (b_old, fb_old)
+            };
+            return if fp.abs() < fb.abs() { p } else { b };
+        }
     }
     b
 }
@@ -83,7 +103,7 @@ mod tests {
 
     #[test]
     fn finds_roots_of_smooth_and_kinked_functions() {
-        let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, 1e-14, 100);
+        let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, 1e-14, 0.0, 100);
         assert!((r - 2f64.sqrt()).abs() < 1e-13);
         let r = brent(
             |x| (x - 0.3).abs().sqrt().copysign(x - 0.3),
@@ -92,8 +112,70 @@ mod tests {
             -(0.3f64.sqrt()),
             0.7f64.sqrt(),
             1e-12,
+            0.0,
             200,
         );
         assert!((r - 0.3).abs() < 1e-11);
+    }
+
+    /// With a noise window, a smooth function is still solved to the tolerance (it is monotone
+    /// on the bracket, also where it is steep and curved: a pole just past the root), and a
+    /// function that is noise near its root stops within the noise band after fewer evaluations
+    /// than without the window.
+    #[test]
+    fn noise_window_stops_in_noise_only() {
+        let mut n = 0;
+        let r = brent(
+            |x| {
+                n += 1;
+                (x - 0.3) * (1.0 + x)
+            },
+            0.0,
+            1.0,
+            -0.3,
+            1.4,
+            1e-13,
+            1e-3,
+            200,
+        );
+        assert!((r - 0.3).abs() < 1e-12, "{r}");
+        // A pole at 0.3 + 1e-9 just past the root 0.3: steep and curved within the window.
+        let r = brent(
+            |x| 1.0 - 1e-9 / (0.3 + 2e-9 - x),
+            0.0,
+            0.3 + 1.5e-9,
+            1.0 - 1e-9 / (0.3 + 2e-9),
+            -1.0,
+            1e-16,
+            1e-3,
+            200,
+        );
+        assert!((r - (0.3 + 1e-9)).abs() < 1e-15, "{r}");
+        // A linear function plus deterministic noise of amplitude 1e-6 (a band of +-1e-6 in x).
+        let noisy = |x: f64| (x - 0.3) + 1e-6 * (1e7 * x).sin();
+        let count = |window: f64| {
+            let mut n = 0u32;
+            let r = brent(
+                |x| {
+                    n += 1;
+                    noisy(x)
+                },
+                0.0,
+                1.0,
+                noisy(0.0),
+                noisy(1.0),
+                1e-13,
+                window,
+                200,
+            );
+            (r, n)
+        };
+        let (r0, n0) = count(0.0);
+        let (r1, n1) = count(1e-4);
+        assert!(
+            (r0 - 0.3).abs() < 3e-6 && (r1 - 0.3).abs() < 3e-6,
+            "{r0} {r1}"
+        );
+        assert!(n1 < n0, "{n1} evaluations with the window, {n0} without");
     }
 }

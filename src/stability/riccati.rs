@@ -58,6 +58,11 @@ pub struct ImpedanceEnd {
     pub stiffness: [f64; 3],
     /// Accepted and rejected steps.
     pub steps: u32,
+    /// Where (s = ln R) the integration stopped at the first pole of Z, when it did
+    /// (`stop_at_pole`): the zero of det Y interpolated linearly within the step that crossed
+    /// it. NaN otherwise. Near a threshold decided by a pole's entry, its position moves
+    /// smoothly (logarithmically) with alpha (see `threshold.rs`, `pole_entry_estimate`).
+    pub pole_at: f64,
 }
 
 impl ImpedanceEnd {
@@ -557,6 +562,7 @@ pub fn integrate_impedance(
                                 poles,
                                 stiffness: [f64::NAN; 3],
                                 steps,
+                                pole_at: s - h * det / (det - p),
                             };
                         }
                     }
@@ -609,6 +615,7 @@ pub fn integrate_impedance(
             poles,
             stiffness: [f64::NAN; 3],
             steps,
+            pole_at: f64::NAN,
         };
     }
     // The end stiffness D = dir * Z (the end face's outer normal is +E_R when integrating outward),
@@ -641,6 +648,7 @@ pub fn integrate_impedance(
                 poles,
                 stiffness: d,
                 steps,
+                pole_at: f64::NAN,
             }
         }
         // A pole exactly at the end face: the stiffness is infinite in one direction; report the
@@ -654,6 +662,7 @@ pub fn integrate_impedance(
                 poles,
                 stiffness: [f64::INFINITY; 3],
                 steps,
+                pole_at: f64::NAN,
             }
         }
     }

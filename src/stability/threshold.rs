@@ -105,6 +105,9 @@ struct Evaluation {
     unstable: bool,
     /// The margin is continuous here (no pole crossed): usable by Brent.
     smooth: bool,
+    /// Where the Riccati integration met its first pole of Z (s = ln R; NaN if none, or another
+    /// method): see [`pole_entry_estimate`].
+    pole_at: f64,
 }
 
 /// Why a threshold could not be computed.
@@ -126,6 +129,8 @@ struct Evaluator<'a> {
     /// stderr when `RESTUBE_SEARCH_STATS` is set.
     counts: [(u32, u64); 4],
     phase: Phase,
+    /// `RESTUBE_SEARCH_TRACE` is set: every Riccati evaluation is printed on stderr.
+    trace: bool,
 }
 
 /// The phases of one search, for the evaluation counts of `RESTUBE_SEARCH_STATS`.
@@ -165,6 +170,7 @@ impl<'a> Evaluator<'a> {
             evaluations: 0,
             counts: [(0, 0); 4],
             phase: Phase::Bracket,
+            trace: std::env::var_os("RESTUBE_SEARCH_TRACE").is_some(),
         };
         if settings.method != Method::Riccati {
             let tiny = problem.sign.factor() * 1e-9;
@@ -201,6 +207,12 @@ impl<'a> Evaluator<'a> {
                 };
                 let end = integrate_impedance(self.problem, alpha, &riccati, None);
                 self.counts[self.phase as usize].1 += end.steps as u64;
+                if self.trace {
+                    eprintln!(
+                        "  eval m = {} rtol {:.0e} {:?} |alpha| = {a:.15e}: margin {:+.6e}, poles {}, pole at s = {:.6}, {} steps",
+                        self.problem.m, riccati.rtol, self.phase, end.margin, end.poles, end.pole_at, end.steps
+                    );
+                }
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
                     return Err(ThresholdError::Integration {
                         method: Method::Riccati,
@@ -212,6 +224,7 @@ impl<'a> Evaluator<'a> {
                     margin: end.margin,
                     unstable: end.is_unstable(),
                     smooth: end.poles == 0 && end.margin.is_finite(),
+                    pole_at: end.pole_at,
                 })
             }
             Method::Compound | Method::Collocation => {
@@ -222,6 +235,7 @@ impl<'a> Evaluator<'a> {
                         margin: f64::NEG_INFINITY,
                         unstable: true,
                         smooth: false,
+                        pole_at: f64::NAN,
                     });
                 }
                 let margin = end.value * self.compound_reference;
@@ -229,6 +243,7 @@ impl<'a> Evaluator<'a> {
                     margin,
                     unstable: margin < 0.0,
                     smooth: true,
+                    pole_at: f64::NAN,
                 })
             }
         }
@@ -388,18 +403,36 @@ fn search(
     } else {
         lo = a;
         e_lo = e;
+        // The stable end before `lo`, for the secant of the margin.
+        let mut before: Option<(f64, f64)> = None;
         loop {
             if a >= a_max {
                 return Ok(None);
             }
-            a = (a * factor).min(a_max);
-            factor = widen(factor);
+            // Where the margin falls toward zero, its secant through the last two stable ends
+            // predicts the root: step just past it (SECANT_OVERSHOOT) if that is nearer than the
+            // geometric step, which holds the bracket with the root near its unstable end.
+            let geometric = a * factor;
+            let secant = before.and_then(|(a0, m0)| {
+                let m1 = e_lo.margin;
+                (e_lo.smooth && m1 > 0.0 && m1 < m0)
+                    .then(|| a + SECANT_OVERSHOOT * m1 * (a - a0) / (m0 - m1))
+            });
+            a = match secant {
+                Some(x) if x > a && x < geometric => x,
+                _ => {
+                    factor = widen(factor);
+                    geometric
+                }
+            }
+            .min(a_max);
             e = ev.eval(a)?;
             if e.unstable {
                 hi = a;
                 e_hi = e;
                 break;
             }
+            before = e_lo.smooth.then_some((lo, e_lo.margin));
             lo = a;
             e_lo = e;
         }
@@ -408,16 +441,79 @@ fn search(
     // bracket: they are the outer pair of the clean-margin check (their places were fixed before
     // they were evaluated at this tolerance).
     let outer_pair_held = stage == Stage::Polish && ev.evaluations == 2;
-    // Narrow by bisection until the unstable end is on the smooth branch of the margin.
+    // Narrow the bracket until the unstable end is on the smooth branch of the margin, or, where
+    // the threshold is the entry of a pole of Z (the margin stays positive and smooth below it),
+    // to the tolerance: bisection, or a step toward the pole's entry estimated from where the
+    // unstable evaluations met their first pole (see [`pole_entry_estimate`]).
     ev.phase = Phase::Pole;
+    let (s0, s1, _) = problem.integration_span();
+    let dir = (s1 - s0).signum();
+    // (|alpha|, distance of the first pole from the start face in s) of the unstable ends.
+    let mut entries: Vec<(f64, f64)> = Vec::new();
+    let record = |entries: &mut Vec<(f64, f64)>, a: f64, e: &Evaluation| {
+        if e.pole_at.is_finite() {
+            entries.push((a, (e.pole_at - s0) * dir));
+        }
+    };
+    if !e_hi.smooth {
+        record(&mut entries, hi, &e_hi);
+    }
+    let mut model_steps = 0;
+    // hi - estimate at the last step the law gave, and the failures of the law since.
+    let mut last_gap: Option<f64> = None;
+    let mut failures = 0;
     while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
+        let tol = settings.alpha_rtol * hi;
         let mid = 0.5 * (lo + hi);
-        let em = ev.eval(mid)?;
-        if em.unstable {
-            hi = mid;
-            e_hi = em;
+        let estimate = if model_steps < MAX_POLE_MODEL_STEPS {
+            pole_entry_estimate(&entries, lo)
         } else {
-            lo = mid;
+            None
+        };
+        let x = match estimate {
+            Some(est) if est > lo && est < hi => {
+                model_steps += 1;
+                last_gap = Some(hi - est);
+                failures = 0;
+                // The estimate falls short of the entry by 3-30% of its distance from the
+                // nearest unstable end (the logarithmic law is slightly concave): step a part of
+                // the way back toward that end, or, once the estimate is within half the
+                // tolerance of it, test the stable side one tolerance below it.
+                let x = if hi - est <= 0.5 * tol {
+                    hi - 0.99 * tol
+                } else {
+                    est + POLE_MODEL_STEP * (hi - est)
+                };
+                if x > lo && x < hi {
+                    x
+                } else {
+                    mid
+                }
+            }
+            // The law stopped holding after it had led the search close to the entry (the
+            // pole reaching the end face: the threshold is then a root of the margin just below
+            // the entry): step down from the unstable end by growing multiples of the last gap,
+            // toward the stable side, instead of bisecting from a far stable end.
+            _ => match last_gap {
+                Some(g) => {
+                    failures += 1;
+                    let x = hi - g * POLE_FALLBACK_FACTOR.powi(failures);
+                    if x > lo {
+                        x
+                    } else {
+                        mid
+                    }
+                }
+                None => mid,
+            },
+        };
+        let em = ev.eval(x)?;
+        if em.unstable {
+            hi = x;
+            e_hi = em;
+            record(&mut entries, hi, &e_hi);
+        } else {
+            lo = x;
             e_lo = em;
         }
     }
@@ -428,9 +524,24 @@ fn search(
     let xtol = settings.alpha_rtol * hi;
     let mut failure = None;
     ev.phase = Phase::Brent;
+    // Where a pole entered just above the bracket (at |alpha| = a_p, below the nearest unstable
+    // evaluation that met a pole, a1), the margin falls like m0 - K / (a_p - |alpha|) toward it
+    // (measured at clamped m = 7: K varies by 20% over 1e-7..2e-6 from a_p), which Brent's
+    // interpolation follows badly; the margin times (a1 - |alpha|) has the same sign on the
+    // bracket and is nearly linear there.
+    let weight = entries
+        .iter()
+        .map(|e| e.0)
+        .filter(|&a| a > hi)
+        .min_by(f64::total_cmp)
+        .map(|a1| (a1, a1 - hi));
+    let weighted = |a: f64, margin: f64| match weight {
+        Some((a1, scale)) => margin * (a1 - a) / scale,
+        None => margin,
+    };
     let root = brent(
         |x| match ev.eval(x) {
-            Ok(e) if e.smooth => e.margin,
+            Ok(e) if e.smooth => weighted(x, e.margin),
             // Past a pole inside the bracket: treat as (very) unstable, keeping the bracket valid.
             Ok(_) => -1.0,
             Err(err) => {
@@ -440,9 +551,10 @@ fn search(
         },
         lo,
         hi,
-        e_lo.margin,
-        e_hi.margin,
+        weighted(lo, e_lo.margin),
+        weighted(hi, e_hi.margin),
         xtol,
+        CLEAN_SCALE * hi,
         200,
     );
     if let Some(err) = failure {
@@ -478,6 +590,63 @@ fn search(
         return critical_amplitude_from(problem, &compound, root, FALLBACK_BRACKET);
     }
     Ok(Some(root))
+}
+
+/// The secant step of the bracketing goes this factor past the margin's predicted root, so
+/// that a margin a little concave (falling faster than its secant) is still bracketed in one step.
+const SECANT_OVERSHOOT: f64 = 1.1;
+
+/// At most this many steps of a search toward a pole's entry follow [`pole_entry_estimate`];
+/// bisection does the rest (the model's steps keep the bracket, so this only bounds their cost).
+const MAX_POLE_MODEL_STEPS: u32 = 16;
+
+/// After the pole-entry law fails, the search steps down from the unstable end by this factor's
+/// powers times the last gap between that end and the law's estimate.
+const POLE_FALLBACK_FACTOR: f64 = 4.0;
+
+/// The part of the way from the pole-entry estimate back to the nearest unstable end at which
+/// the next evaluation is placed (see the search's pole phase).
+const POLE_MODEL_STEP: f64 = 0.2;
+
+/// Where a pole of Z enters the wall as |alpha| falls to the threshold, estimated from the three
+/// unstable evaluations nearest it, `entries` = (|alpha|, t) with t the distance (in s = ln R)
+/// of the first pole from the start face, and the stable end `lo` of the bracket.
+///
+/// Measured (exponential tensile clamped Ro/Ri = 10, m = 10..40, `examples/probe_pole.rs`): where
+/// the threshold is decided by a pole's entry, the pole lies inside the wall at every |alpha|
+/// above alpha_c and moves toward the end face as |alpha| falls, with ln(|alpha| - alpha_c)
+/// nearly linear in t (slope -20 to -80, drifting by a few percent per decade). The estimate is
+/// the alpha_c of that law through the three points: the root c in (lo, a1) of
+/// ln((a2 - c)/(a1 - c)) / (t1 - t2) = ln((a3 - c)/(a2 - c)) / (t2 - t3), a1 < a2 < a3.
+/// None where the points do not follow the law (t not decreasing in |alpha|, no root).
+fn pole_entry_estimate(entries: &[(f64, f64)], lo: f64) -> Option<f64> {
+    if entries.len() < 3 {
+        return None;
+    }
+    let mut near: Vec<(f64, f64)> = entries.to_vec();
+    near.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let [(a1, t1), (a2, t2), (a3, t3)] = [near[0], near[1], near[2]];
+    if !(a1 > lo && a1 < a2 && a2 < a3 && t1 > t2 && t2 > t3) {
+        return None;
+    }
+    let g = |c: f64| {
+        ((a2 - c).ln() - (a1 - c).ln()) / (t1 - t2) - ((a3 - c).ln() - (a2 - c).ln()) / (t2 - t3)
+    };
+    // g -> +inf as c -> a1; bisect in u = ln(a1 - c) from the stable end toward a1.
+    let mut u_neg = (a1 - lo).ln();
+    let mut u_pos = u_neg - 80.0;
+    if !(g(lo) < 0.0 && g(a1 - u_pos.exp()) > 0.0) {
+        return None;
+    }
+    for _ in 0..60 {
+        let u = 0.5 * (u_neg + u_pos);
+        if g(a1 - u.exp()) < 0.0 {
+            u_neg = u;
+        } else {
+            u_pos = u;
+        }
+    }
+    Some(a1 - (0.5 * (u_neg + u_pos)).exp())
 }
 
 /// The first bracket factor of the compound search that finishes a Riccati search whose margin
