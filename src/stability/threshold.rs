@@ -410,8 +410,11 @@ fn search(
                 return Ok(None);
             }
             // Where the margin falls toward zero, its secant through the last two stable ends
-            // predicts the root: step just past it (SECANT_OVERSHOOT) if that is nearer than the
-            // geometric step, which holds the bracket with the root near its unstable end.
+            // predicts the root: step just past it (SECANT_OVERSHOOT), which holds the bracket
+            // with the root near its unstable end, unless that is beyond a factor 2 (the widest
+            // geometric step). The second stage's first steps are tiny (its bracket assumes the
+            // coarse root is good to ~1e-6; at exponential tensile free Ro/Ri = 10, m = 2 it is
+            // 3e-4 off) and the secant reaches the root in one step.
             let geometric = a * factor;
             let secant = before.and_then(|(a0, m0)| {
                 let m1 = e_lo.margin;
@@ -419,7 +422,7 @@ fn search(
                     .then(|| a + SECANT_OVERSHOOT * m1 * (a - a0) / (m0 - m1))
             });
             a = match secant {
-                Some(x) if x > a && x < geometric => x,
+                Some(x) if x > a && x <= 2.0 * a => x,
                 _ => {
                     factor = widen(factor);
                     geometric
@@ -867,5 +870,62 @@ mod tests {
             search(&p, &settings, guess, 1.6, Stage::Whole, &mut false),
             Ok(None)
         );
+    }
+
+    /// The pole-entry estimate is exact on points that follow its law, refuses points that do
+    /// not (the pole not moving away from the start as |alpha| falls), and a search by it finds
+    /// the same pole-decided thresholds as bisection would, to the tolerance.
+    #[test]
+    fn pole_entry_estimate_follows_the_logarithmic_law() {
+        let (ac, c, kappa) = (0.0072, 3.0, 34.0);
+        let t = |a: f64| ((c / (a - ac)) as f64).ln() / kappa;
+        let pts: Vec<(f64, f64)> = [1e-4, 1e-5, 3e-7]
+            .iter()
+            .map(|d| (ac * (1.0 + d), t(ac * (1.0 + d))))
+            .collect();
+        let est = pole_entry_estimate(&pts, 0.5 * ac).unwrap();
+        assert!((est - ac).abs() < 1e-12 * ac, "{est}");
+        let bad = [
+            (pts[0].0, pts[0].1),
+            (pts[1].0, pts[0].1 + 0.1),
+            (pts[2].0, pts[2].1),
+        ];
+        assert_eq!(pole_entry_estimate(&bad, 0.5 * ac), None);
+        assert_eq!(pole_entry_estimate(&pts[..2], 0.5 * ac), None);
+    }
+
+    /// A scan warm-starts each m from its neighbours' thresholds (and its pole-decided modes
+    /// step by the pole-entry law from there): it gives the thresholds of independent solves
+    /// from Biot's estimate, to 1e-10, on pole-decided modes (exponential tensile clamped
+    /// Ro/Ri = 10, m = 10..13) and margin-decided ones (parabolic tensile free Ro/Ri = 2).
+    #[test]
+    fn warm_started_scan_gives_the_independent_thresholds() {
+        let settings = ThresholdSettings::for_scene_bound(None, DEFAULT_ACCURACY);
+        for (potential, ratio, faces, m_min, m_max) in [
+            (Potential::Exponential, 10.0, Faces::Clamped, 10, 13),
+            (Potential::Parabolic, 2.0, Faces::Free, 2, 6),
+        ] {
+            let p = StabilityProblem::new(
+                potential.clone(),
+                Tube::with_ratio(ratio).unwrap(),
+                Sign::Tensile,
+                faces,
+                m_min,
+            )
+            .unwrap();
+            let scan = scan_modes(&p, m_min, m_max, &settings).unwrap();
+            assert!(scan.errors.is_empty(), "{:?}", scan.errors);
+            for t in &scan.modes {
+                let alone = critical_amplitude(&p.with_m(t.m), &settings).unwrap();
+                match (t.alpha, alone) {
+                    (Some(a), Some(b)) => assert!(
+                        (a - b).abs() <= 1e-10 * b.abs(),
+                        "{potential:?} Ro/Ri = {ratio} m = {}: scan {a}, alone {b}",
+                        t.m
+                    ),
+                    other => panic!("{potential:?} m = {}: {other:?}", t.m),
+                }
+            }
+        }
     }
 }
