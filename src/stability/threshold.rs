@@ -878,18 +878,15 @@ mod tests {
     #[test]
     fn pole_entry_estimate_follows_the_logarithmic_law() {
         let (ac, c, kappa) = (0.0072, 3.0, 34.0);
-        let t = |a: f64| ((c / (a - ac)) as f64).ln() / kappa;
+        let t = |a: f64| (c / (a - ac)).ln() / kappa;
         let pts: Vec<(f64, f64)> = [1e-4, 1e-5, 3e-7]
             .iter()
             .map(|d| (ac * (1.0 + d), t(ac * (1.0 + d))))
             .collect();
         let est = pole_entry_estimate(&pts, 0.5 * ac).unwrap();
         assert!((est - ac).abs() < 1e-12 * ac, "{est}");
-        let bad = [
-            (pts[0].0, pts[0].1),
-            (pts[1].0, pts[0].1 + 0.1),
-            (pts[2].0, pts[2].1),
-        ];
+        // The middle point's pole further from the start than the nearest point's.
+        let bad = [pts[0], (pts[1].0, pts[2].1 + 0.1), pts[2]];
         assert_eq!(pole_entry_estimate(&bad, 0.5 * ac), None);
         assert_eq!(pole_entry_estimate(&pts[..2], 0.5 * ac), None);
     }
