@@ -465,10 +465,16 @@ fn search(
     // hi - estimate at the last step the law gave, and the failures of the law since.
     let mut last_gap: Option<f64> = None;
     let mut failures = 0;
+    // Steps by the law that came out stable (the law overshot): after MAX_POLE_SURPRISES of
+    // them it is not trusted (the pole's position is noise, as at exponential tensile clamped
+    // Ro/Ri = 20, m = 10, where it jumps by 0.1-0.3 in s between neighbouring evaluations) and
+    // bisection finishes.
+    let mut surprises = 0;
+    let mut expect_unstable = false;
     while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
         let tol = settings.alpha_rtol * hi;
         let mid = 0.5 * (lo + hi);
-        let estimate = if model_steps < MAX_POLE_MODEL_STEPS {
+        let estimate = if model_steps < MAX_POLE_MODEL_STEPS && surprises < MAX_POLE_SURPRISES {
             pole_entry_estimate(&entries, lo)
         } else {
             None
@@ -485,6 +491,7 @@ fn search(
                 let x = if hi - est <= 0.5 * tol {
                     hi - 0.99 * tol
                 } else {
+                    expect_unstable = true;
                     est + POLE_MODEL_STEP * (hi - est)
                 };
                 if x > lo && x < hi {
@@ -511,6 +518,10 @@ fn search(
             },
         };
         let em = ev.eval(x)?;
+        if expect_unstable && !em.unstable {
+            surprises += 1;
+        }
+        expect_unstable = false;
         if em.unstable {
             hi = x;
             e_hi = em;
@@ -602,6 +613,10 @@ const SECANT_OVERSHOOT: f64 = 1.1;
 /// At most this many steps of a search toward a pole's entry follow [`pole_entry_estimate`];
 /// bisection does the rest (the model's steps keep the bracket, so this only bounds their cost).
 const MAX_POLE_MODEL_STEPS: u32 = 16;
+
+/// Steps by the pole-entry law that may come out stable before the law is dropped for the search
+/// (see the search's pole phase).
+const MAX_POLE_SURPRISES: u32 = 2;
 
 /// After the pole-entry law fails, the search steps down from the unstable end by this factor's
 /// powers times the last gap between that end and the law's estimate.
