@@ -10,6 +10,7 @@
 /// is monotone on any bracket much narrower than its scale of variation), and further steps
 /// would only wander among the sign changes of the noise. The end of the bracket then held with
 /// the smaller |f| is returned.
+#[allow(clippy::too_many_arguments)] // the bracket, its values and three tolerances, all f64
 pub fn brent<F: FnMut(f64) -> f64>(
     mut f: F,
     mut a: f64,
