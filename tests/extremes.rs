@@ -6,7 +6,7 @@
 use restube::model::{Potential, Tube};
 use restube::stability::{
     critical_amplitude, critical_mode, scan_modes, Bracket, Faces, Method, Sign, StabilityProblem,
-    ThresholdError, ThresholdSettings,
+    ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -251,16 +251,67 @@ fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
     assert!(found >= 12, "{found}");
 }
 
+/// "None below alpha_max" by the compound method: its certified verdicts (two integrations at
+/// tolerances 1e-6 and 1e-7 that agree, `restube::stability::Verdict`) say stable, with no pole
+/// in the wall, at the bound and at every tenth of it down to the natural scale (Biot's amplitude
+/// at the most compressed radius). The search's "none" rests on the bound (instability persists
+/// above a threshold); the rungs below are the ladder a search would climb.
+fn compound_none_below_bound(p: &StabilityProblem, s: &ThresholdSettings) {
+    let bound = s.bound(p);
+    let floor = p.initial_guess().unwrap_or(1.0).min(bound);
+    let mut a = bound;
+    while a >= floor {
+        let v = restube::stability::compound_verdict(p, p.sign.factor() * a)
+            .unwrap_or_else(|| panic!("{p:?}: compound undecided at |alpha| = {a}"));
+        assert!(
+            v.stable && v.poles == 0 && v.spread <= restube::stability::VERDICT_SPREAD,
+            "{p:?}: compound at |alpha| = {a}: {v:?}"
+        );
+        a /= 10.0;
+    }
+}
+
+/// The compound-matrix end functional at tolerance 1e-12 is on the stable side (no pole) at
+/// |alpha| = a (1 - 1e-8) and unstable at a (1 + 1e-8): the compound root lies within 1e-8 of a.
+fn compound_brackets(p: &StabilityProblem, a: f64) {
+    let c = |x: f64| {
+        restube::stability::compound_integrate(p, p.sign.factor() * x, 1e-12, false)
+            .unwrap_or_else(|| panic!("{p:?}: compound at |alpha| = {x} did not finish"))
+    };
+    let reference = c(1e-9).value.signum();
+    let below = c(a * (1.0 - 1e-8));
+    let above = c(a * (1.0 + 1e-8));
+    assert!(
+        below.poles == 0 && below.value * reference > 0.0,
+        "{p:?}: compound unstable below the Riccati threshold {a}: {below:?}"
+    );
+    assert!(
+        above.poles > 0 || above.value * reference < 0.0,
+        "{p:?}: compound stable above the Riccati threshold {a}: {above:?}"
+    );
+}
+
 #[test]
 fn thick_walls_every_potential_answered_and_methods_agree() {
     // A representative subset of the thick-wall grid (the full grid, every m = 2..40, is
     // examples/extremes_grid.rs; it takes minutes): Ro/Ri = 20 for every potential and 50 for
     // the parabolic and logarithmic ones, both signs and face conditions, low, middle and high m,
-    // at the default accuracy. Left out: exponential Ro/Ri = 20, m = 2: 20 s (Riccati) and 30 s
-    // (compound) at the default accuracy, where they differ by 1.3e-8 (at 1e-12 by 1e-11, a
-    // minute each; README, "Extremes").
+    // at the default accuracy: the Riccati and compound searches agree to 1e-8, or both find
+    // none below the bound.
+    //
+    // Except the stiff-layer walls: exponential tensile at Ro/Ri = 20, m = 2 and 5. Their outer
+    // face carries a hoop tension ~ 1.8e8 alpha mu (Stroh exponents ~ m tau_TT/mu, 1e9..1e13 at
+    // the bound 1e4), too stiff for the compound *search* at the default tolerance (its step
+    // budget runs out). There the Riccati search, at accuracy 1e-12, gives
+    // - a threshold (free m = 2: 0.00997306027): the compound end functional at tolerance 1e-12
+    //   changes sign within alpha_c (1 -+ 1e-8) (at the default accuracy the Riccati root sits in
+    //   its noise band, 4.8e-8 off; README, "Extremes");
+    // - or none below the bound (clamped m = 2, 5; the bound 1e4 is confirmed by a verdict at two
+    //   coarse tolerances where the fine one runs out of steps): the compound method's certified
+    //   verdicts, in its plain variables, say stable from the bound down to the natural scale.
     let s = auto();
-    let mut compound_too_stiff = Vec::new();
+    let fine = ThresholdSettings::for_scene_bound(None, 1e-12);
+    let (mut stiff_thresholds, mut stiff_none) = (0, 0);
     for pot in Potential::builtins() {
         let ratios: &[f64] = match pot {
             Potential::Exponential => &[20.0],
@@ -270,42 +321,75 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
             for faces in [Faces::Free, Faces::Clamped] {
                 for &ratio in ratios {
                     for m in [2, 5, 20, 40] {
-                        if matches!(pot, Potential::Exponential) && m == 2 {
-                            continue;
-                        }
                         let p = problem(pot.clone(), ratio, sign, faces, m);
-                        let compound_finishes = critical_amplitude(
-                            &p,
-                            &ThresholdSettings {
-                                method: Method::Compound,
-                                ..s
-                            },
-                        )
-                        .is_ok();
-                        if !compound_finishes && matches!(pot, Potential::Exponential) {
-                            // The compound method's step budget runs out in the stiffest
-                            // exponential walls (measured: tensile, clamped, m = 5). The Riccati
-                            // method used to answer there (alpha = 1.0758), but that was its old
-                            // compliance chart counting spurious poles (168..180 of them at
-                            // alpha = 1.0758..5, varying with the tolerance; none at 1e-8 or
-                            // 1e-12): with the charts chosen by stiffness the wall is stable with
-                            // a smooth, growing margin up to alpha ~ 40..400, where its steps run
-                            // out too. Either a threshold or a clear "too stiff" error, never
-                            // anything else; with no second method, no number is claimed.
-                            match critical_amplitude(&p, &s) {
-                                Ok(_) | Err(ThresholdError::Integration { .. }) => {}
-                                Err(e) => panic!("{p:?}: {e}"),
-                            }
-                            compound_too_stiff.push((sign, faces, m));
+                        let stiff_layer = matches!(pot, Potential::Exponential)
+                            && sign == Sign::Tensile
+                            && m <= 5;
+                        if !stiff_layer {
+                            agree(&p, &s, 1e-8);
                             continue;
                         }
-                        agree(&p, &s, 1e-8);
+                        match critical_amplitude(&p, &fine).unwrap_or_else(|e| panic!("{p:?}: {e}"))
+                        {
+                            Some(a) => {
+                                compound_brackets(&p, a);
+                                stiff_thresholds += 1;
+                            }
+                            None => {
+                                compound_none_below_bound(&p, &s);
+                                stiff_none += 1;
+                            }
+                        }
                     }
                 }
             }
         }
     }
-    assert!(compound_too_stiff.len() <= 2, "{compound_too_stiff:?}");
+    // Both kinds of answer are covered.
+    assert!(
+        stiff_thresholds >= 1 && stiff_none >= 1,
+        "{stiff_thresholds} {stiff_none}"
+    );
+}
+
+#[test]
+fn stiff_clamped_walls_at_ratio_10_have_none_below_the_bound_by_both_methods() {
+    // Exponential tensile, clamped, Ro/Ri = 10, m = 2..4: none below the bound 1e4 by the Riccati
+    // search and by the compound method's certified verdicts (its search runs out of steps:
+    // the balanced variables cannot step through the outer layer of hoop tension ~ 8e3 alpha mu).
+    let s = auto();
+    for m in 2..=4 {
+        let p = problem(
+            Potential::Exponential,
+            10.0,
+            Sign::Tensile,
+            Faces::Clamped,
+            m,
+        );
+        assert_eq!(s.bound(&p), 1e4);
+        assert_eq!(critical_amplitude(&p, &s), Ok(None), "m = {m}");
+        compound_none_below_bound(&p, &s);
+    }
+}
+
+#[test]
+fn certified_compound_verdicts_see_the_thresholds_of_stiff_walls() {
+    // The verdicts that prove "none" above must see a threshold where there is one: in the same
+    // stiff-layer walls, either side of a Riccati threshold (clamped m = 5 at Ro/Ri = 10,
+    // +243.97, confirmed by the compound search on the grid; free m = 2 at Ro/Ri = 20, +0.00997,
+    // bracketed by the compound functional above).
+    let s = auto();
+    for (ratio, faces, m) in [(10.0, Faces::Clamped, 5), (20.0, Faces::Free, 2)] {
+        let p = problem(Potential::Exponential, ratio, Sign::Tensile, faces, m);
+        let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+        let verdict = |f: f64| {
+            restube::stability::compound_verdict(&p, f * a)
+                .unwrap_or_else(|| panic!("{p:?}: undecided at {f} alpha_c"))
+        };
+        let (below, above) = (verdict(0.99), verdict(1.01));
+        assert!(below.stable, "{p:?}: {below:?}");
+        assert!(!above.stable, "{p:?}: {above:?}");
+    }
 }
 
 /// |alpha_c| by `method` (None: none below the bound), panicking on failure.
@@ -426,18 +510,6 @@ fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
     for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
         let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
-        let c =
-            |alpha: f64| restube::stability::compound_integrate(&p, alpha, 1e-12, false).unwrap();
-        let reference = c(1e-9).value.signum();
-        let below = c(a * (1.0 - 1e-8));
-        let above = c(a * (1.0 + 1e-8));
-        assert!(
-            below.poles == 0 && below.value * reference > 0.0,
-            "{faces:?} m = {m}: compound unstable below the Riccati threshold {a}: {below:?}"
-        );
-        assert!(
-            above.poles > 0 || above.value * reference < 0.0,
-            "{faces:?} m = {m}: compound stable above the Riccati threshold {a}: {above:?}"
-        );
+        compound_brackets(&p, a);
     }
 }

@@ -149,7 +149,7 @@ fn subdomain(
     let mut reach = 0.0f64;
     for k in 0..n {
         let s = a + 0.5 * (cheb.xi[k] + 1.0) * (b - a);
-        let nm = balanced_stroh(problem, alpha, s, shifted);
+        let nm = balanced_stroh(problem, alpha, s, shifted, true);
         reach = reach.max(dominant_exponents(&nm).1 * (b - a).abs());
         for j in 0..=n {
             let (pd, p) = (scale * cheb.pd[k][j], cheb.p[k][j]);
@@ -243,14 +243,14 @@ pub fn collocation_integrate(
     let dir = span.signum();
     let shifted = problem.needs_shift(alpha);
     let tol = (COEFFICIENT_TOL * rtol).max(1e-15);
-    let mut y = start_basis(problem, alpha, s0, shifted, clamped_start);
+    let mut y = start_basis(problem, alpha, s0, shifted, clamped_start, true);
     orthonormalise(&mut y)?;
     // Give up at once where the subdomains the exponents alone ask for exceed the budget.
     let samples = 256;
     let reach_needed: f64 = (0..samples)
         .map(|k| {
             let s = s0 + span * (k as f64 + 0.5) / samples as f64;
-            dominant_exponents(&balanced_stroh(problem, alpha, s, shifted)).1
+            dominant_exponents(&balanced_stroh(problem, alpha, s, shifted, true)).1
         })
         .sum::<f64>()
         * span.abs()
@@ -258,7 +258,7 @@ pub fn collocation_integrate(
     if reach_needed / (1.5 * REACH) > MAX_DOMAINS as f64 {
         return None;
     }
-    let rho0 = dominant_exponents(&balanced_stroh(problem, alpha, s0, shifted)).1;
+    let rho0 = dominant_exponents(&balanced_stroh(problem, alpha, s0, shifted, true)).1;
     let mut h = (REACH / rho0.max(1e-300)).min(0.25 * span.abs());
     let mut s = s0;
     let mut domains = 0u32;
@@ -297,7 +297,7 @@ pub fn collocation_integrate(
         h = (1.5 * h_now).min(1.5 * REACH * h_now / reach.max(1e-300));
     }
     Some(CompoundEnd {
-        value: end_value(problem, alpha, s1, shifted, &plucker(&y)),
+        value: end_value(problem, alpha, s1, shifted, &plucker(&y), true),
         poles: poles.count,
         steps: domains,
     })

@@ -89,6 +89,8 @@ struct CompoundRhs<'a> {
     shifted: bool,
     /// Integration direction (+1 outward, -1 inward).
     dir: f64,
+    /// The variables are balanced (see [`balance`]); else plain shifted (U, R S + S U).
+    balanced: bool,
 }
 
 impl CompoundRhs<'_> {
@@ -106,8 +108,24 @@ impl CompoundRhs<'_> {
 }
 
 /// The balancing scale sigma = sqrt(1 + (|S_12| / (mu (1 + m)))^2) of the variables
-/// (sqrt(sigma) U, T / sqrt(sigma)), and d sigma/ds / (2 sigma).
-fn balance(problem: &StabilityProblem, shift: &[f64; 3], rate: &[f64; 3]) -> (f64, f64) {
+/// (sqrt(sigma) U, T / sqrt(sigma)), and d sigma/ds / (2 sigma); (1, 0) unless `balanced`.
+///
+/// The balance keeps det U and det(R S) resolved where the shift S is far larger than the
+/// impedance. Where a layer of huge tensile hoop stress makes the Stroh matrix stiff (the outer
+/// face of exponential tensile walls at Ro/Ri = 20: exponents ~ m tau_TT/mu ~ 1e9..1e13), the
+/// balanced matrix is far from normal (its entries ~ sigma tau_TT, sigma ~ |tau_RR|/mu up to 1e4
+/// and more, against exponents ~ tau_TT) and RODAS cannot step beyond ~1/exponent there; the
+/// plain variables step at the coefficients' scale, at a tolerance no finer than ~1e-8
+/// ([`compound_verdict`]).
+fn balance(
+    problem: &StabilityProblem,
+    shift: &[f64; 3],
+    rate: &[f64; 3],
+    balanced: bool,
+) -> (f64, f64) {
+    if !balanced {
+        return (1.0, 0.0);
+    }
     let zs = problem.impedance_scale();
     let zeta = shift[1].abs().max(shift[2].abs()) / zs;
     let dzeta = if shift[1].abs() >= shift[2].abs() {
@@ -126,21 +144,22 @@ impl CompoundRhs<'_> {
     /// where the stress is large, and the minors that carry det U and det(R S) would sit at the
     /// noise level of the large ones.
     fn stroh(&self, s: f64) -> [[f64; 4]; 4] {
-        balanced_stroh(self.problem, self.alpha, s, self.shifted)
+        balanced_stroh(self.problem, self.alpha, s, self.shifted, self.balanced)
     }
 }
 
 /// The Stroh matrix at s = ln R in the balanced shifted variables of [`CompoundRhs::stroh`]
-/// (shared with the collocation method).
+/// (shared with the collocation method; plain shifted variables unless `balanced`).
 pub(super) fn balanced_stroh(
     problem: &StabilityProblem,
     alpha: f64,
     s: f64,
     shifted: bool,
+    balanced: bool,
 ) -> [[f64; 4]; 4] {
     let (g, shift) = problem.stroh_shifted(alpha, s, shifted);
     let (_, rate) = problem.shift_and_rate(alpha, s, shifted);
-    let (sigma, k) = balance(problem, &shift, &rate);
+    let (sigma, k) = balance(problem, &shift, &rate, balanced);
     let mut n = g.full();
     for i in 0..2 {
         n[i][i] += k;
@@ -161,12 +180,13 @@ pub(super) fn start_basis(
     s0: f64,
     shifted: bool,
     clamped: bool,
+    balanced: bool,
 ) -> [[f64; 2]; 4] {
     if clamped {
         [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
     } else {
         let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
-        let (sigma, _) = balance(problem, &shift, &rate);
+        let (sigma, _) = balance(problem, &shift, &rate, balanced);
         let [s11, s12, s22] = shift.map(|v| v / sigma);
         [[1.0, 0.0], [0.0, 1.0], [s11, s12], [s12, s22]]
     }
@@ -191,9 +211,10 @@ pub(super) fn end_value(
     s1: f64,
     shifted: bool,
     phi: &[f64; 6],
+    balanced: bool,
 ) -> f64 {
     let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
-    let (sigma, _) = balance(problem, &shift, &rate);
+    let (sigma, _) = balance(problem, &shift, &rate, balanced);
     // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
     let det = sigma * traction_determinant(phi, &shift.map(|v| v / sigma));
     let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -272,16 +293,35 @@ pub fn compound_integrate(
     rtol: f64,
     stop_at_pole: bool,
 ) -> Option<CompoundEnd> {
+    integrate(problem, alpha, rtol, stop_at_pole, true)
+}
+
+/// The compound integration in the balanced or the plain shifted variables ([`balance`]).
+fn integrate(
+    problem: &StabilityProblem,
+    alpha: f64,
+    rtol: f64,
+    stop_at_pole: bool,
+    balanced: bool,
+) -> Option<CompoundEnd> {
     let (s0, s1, clamped_start) = problem.integration_span();
     let span = s1 - s0;
     let dir = span.signum();
     let shifted = problem.needs_shift(alpha);
-    let mut phi = plucker(&start_basis(problem, alpha, s0, shifted, clamped_start));
+    let mut phi = plucker(&start_basis(
+        problem,
+        alpha,
+        s0,
+        shifted,
+        clamped_start,
+        balanced,
+    ));
     let sys = CompoundRhs {
         problem,
         alpha,
         shifted,
         dir,
+        balanced,
     };
     let tol = Tolerance { atol: rtol, rtol };
     let mut s = s0;
@@ -343,9 +383,68 @@ pub fn compound_integrate(
         };
     }
     Some(CompoundEnd {
-        value: end_value(problem, alpha, s1, shifted, &phi),
+        value: end_value(problem, alpha, s1, shifted, &phi, balanced),
         poles: poles.count,
         steps,
+    })
+}
+
+/// The integration tolerances of a certified verdict ([`certify`]): coarse, and ten times finer.
+pub const VERDICT_RTOL: [f64; 2] = [1e-6, 1e-7];
+
+/// The largest relative change of the end value between the two tolerances of a certified
+/// verdict.
+pub const VERDICT_SPREAD: f64 = 1e-4;
+
+/// The stability of the tube at one amplitude, decided by two integrations at the tolerances
+/// [`VERDICT_RTOL`] that agree: the same pole count and end values within [`VERDICT_SPREAD`]
+/// (relative) of each other. Where the wall is too stiff for the tolerance a search asks for
+/// (the integrators' steps run out), the sign of a margin far from zero is still decided: its
+/// change between the two tolerances bounds the integration error, and it must be 1e4 times
+/// smaller than the margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    /// No pole in the wall and the margin on the stable side.
+    pub stable: bool,
+    /// The end value at the finer tolerance, signed so that it is positive on the stable side.
+    pub margin: f64,
+    pub poles: u32,
+    /// |change of the end value between the two tolerances| / |margin|.
+    pub spread: f64,
+}
+
+/// The certified verdict of [`Verdict`] from `eval(rtol)` = (margin, poles) (margin positive on
+/// the stable side; None: the integration did not finish). None when either integration fails
+/// or they disagree.
+pub fn certify(eval: impl Fn(f64) -> Option<(f64, u32)>) -> Option<Verdict> {
+    let (coarse, p1) = eval(VERDICT_RTOL[0])?;
+    let (fine, p2) = eval(VERDICT_RTOL[1])?;
+    let spread = (fine - coarse).abs() / fine.abs();
+    if p1 != p2 || !(spread <= VERDICT_SPREAD) || !coarse.is_finite() {
+        return None;
+    }
+    Some(Verdict {
+        stable: p2 == 0 && fine > 0.0,
+        margin: fine,
+        poles: p2,
+        spread,
+    })
+}
+
+/// The compound method's certified verdict ([`Verdict`]) at `alpha` (signed), in the plain
+/// shifted variables (which step at the coefficients' scale through layers of huge tensile hoop
+/// stress, [`balance`]) or, if they do not finish, the balanced ones. The sign of the stable side
+/// is that of the end value at |alpha| = 1e-9 in the same variables. None: undecided.
+pub fn compound_verdict(problem: &StabilityProblem, alpha: f64) -> Option<Verdict> {
+    let tiny = problem.sign.factor() * 1e-9;
+    [false, true].into_iter().find_map(|balanced| {
+        certify(|rtol| {
+            let reference = integrate(problem, tiny, rtol, false, balanced)?
+                .value
+                .signum();
+            let end = integrate(problem, alpha, rtol, false, balanced)?;
+            Some((end.value * reference, end.poles))
+        })
     })
 }
 

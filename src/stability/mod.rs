@@ -26,7 +26,10 @@ pub mod sweep;
 mod threshold;
 
 pub use collocation::collocation_integrate;
-pub use compound::{compound_end, compound_integrate, CompoundEnd};
+pub use compound::{
+    certify, compound_end, compound_integrate, compound_verdict, CompoundEnd, Verdict,
+    VERDICT_RTOL, VERDICT_SPREAD,
+};
 pub use envelope::{critical_mode, Bracket, M_LIMIT};
 pub use problem::{Face, Faces, Sign, StabilityProblem};
 pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};

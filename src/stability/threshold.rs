@@ -9,7 +9,7 @@
 
 use super::brent::brent;
 use super::collocation::collocation_integrate;
-use super::compound::{compound_integrate, CompoundEnd};
+use super::compound::{certify, compound_integrate, CompoundEnd, Verdict};
 use super::riccati::{integrate_impedance, RiccatiSettings};
 use super::StabilityProblem;
 use serde::{Deserialize, Serialize};
@@ -309,14 +309,36 @@ pub fn critical_amplitude_from(
             Ok(None) => {
                 let a_max = settings.bound(problem);
                 let mut ev = Evaluator::new(problem, settings)?;
-                if !ev.eval(a_max)?.unstable {
-                    return Ok(None);
+                match ev.eval(a_max) {
+                    Ok(e) if !e.unstable => return Ok(None),
+                    // Too stiff for this tolerance at the bound (exponential tensile clamped
+                    // Ro/Ri = 20): a verdict certified at two coarser ones (compound.rs).
+                    Err(ThresholdError::Integration { .. })
+                        if riccati_verdict(problem, a_max, settings).is_some_and(|v| v.stable) =>
+                    {
+                        return Ok(None)
+                    }
+                    Err(e) => return Err(e),
+                    Ok(_) => {}
                 }
             }
             Err(_) => {}
         }
     }
     search(problem, settings, guess, factor, Stage::Whole, &mut false)
+}
+
+/// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]).
+fn riccati_verdict(p: &StabilityProblem, a: f64, settings: &ThresholdSettings) -> Option<Verdict> {
+    certify(|rtol| {
+        let riccati = RiccatiSettings {
+            rtol,
+            stop_at_pole: true,
+            ..settings.riccati
+        };
+        let end = integrate_impedance(p, p.sign.factor() * a, &riccati, None);
+        end.margin.is_finite().then_some((end.margin, end.poles))
+    })
 }
 
 /// The integrator tolerance of the first stage of a two-stage Riccati search (see
