@@ -14,10 +14,12 @@
 //!
 //! Prints one line per (case, m) and a summary: the worst relative disagreement, the slowest
 //! solves, the declined cases, and every case where the methods disagree on whether a threshold
-//! exists.
+//! exists. Where the compound search runs out of steps (`riccati` mode), the Riccati answer at
+//! accuracy 1e-12 is checked by `compound_confirm` instead (listed as confirmed).
 use restube::model::{Potential, Tube};
 use restube::stability::{
-    critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdSettings,
+    compound_confirm, critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdError,
+    ThresholdSettings,
 };
 use std::time::Instant;
 
@@ -36,6 +38,7 @@ fn main() {
     let mut worst = (0.0f64, String::new());
     let mut slowest = (0.0f64, String::new());
     let mut declined = Vec::new();
+    let mut confirmed = Vec::new();
     let mut problems = Vec::new();
     // Optional filters: GRID_POTENTIAL=exponential, GRID_RATIOS=10,20.
     let only_pot = std::env::var("GRID_POTENTIAL").ok();
@@ -94,6 +97,36 @@ fn main() {
                             },
                         );
                         let tc = t0.elapsed().as_secs_f64();
+                        // Where the compound search runs out of steps (the stiff outer layer of
+                        // exponential tensile walls), its check without a search: the Riccati
+                        // answer at accuracy 1e-12 bracketed, or certified none below the bound.
+                        if method == Method::Riccati
+                            && matches!(c, Err(ThresholdError::Integration { .. }))
+                        {
+                            let t0 = Instant::now();
+                            let fine = ThresholdSettings::for_scene_bound(None, 1e-12);
+                            let line = match critical_amplitude(&p, &fine) {
+                                Ok(answer) => match compound_confirm(&p, answer, fine.bound(&p)) {
+                                    Ok(how) => format!("{answer:?} (1e-12) {how:?}"),
+                                    Err(e) => {
+                                        problems.push(format!("{name}: {answer:?}: {e}"));
+                                        format!("{answer:?}: compound: {e}")
+                                    }
+                                },
+                                Err(e) => {
+                                    problems.push(format!("{name}: Riccati at 1e-12: {e}"));
+                                    format!("Riccati at 1e-12: {e}")
+                                }
+                            };
+                            confirmed.push(name.clone());
+                            println!(
+                                "{name}: {line}  {method:?} {:.1} ms, compound search {:.1} ms, confirmation {:.1} ms",
+                                tr * 1e3,
+                                tc * 1e3,
+                                t0.elapsed().as_secs_f64() * 1e3
+                            );
+                            continue;
+                        }
                         let line = match (&r, &c) {
                             (Ok(Some(a)), Ok(Some(b))) => {
                                 let d = ((a - b) / a).abs();
@@ -127,6 +160,9 @@ fn main() {
         slowest.0 * 1e3,
         slowest.1
     );
+    for c in &confirmed {
+        println!("CONFIRMED WITHOUT A COMPOUND SEARCH: {c}");
+    }
     for d in &declined {
         println!("DECLINED: {d}");
     }

@@ -5,8 +5,8 @@
 
 use restube::model::{Potential, Tube};
 use restube::stability::{
-    critical_amplitude, critical_mode, scan_modes, Bracket, Faces, Method, Sign, StabilityProblem,
-    ThresholdSettings,
+    critical_amplitude, critical_mode, scan_modes, Bracket, Confirmation, Faces, Method, Sign,
+    StabilityProblem, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -251,44 +251,19 @@ fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
     assert!(found >= 12, "{found}");
 }
 
-/// "None below alpha_max" by the compound method: its certified verdicts (two integrations at
-/// tolerances 1e-6 and 1e-7 that agree, `restube::stability::Verdict`) say stable, with no pole
-/// in the wall, at the bound and at every tenth of it down to the natural scale (Biot's amplitude
-/// at the most compressed radius). The search's "none" rests on the bound (instability persists
-/// above a threshold); the rungs below are the ladder a search would climb.
-fn compound_none_below_bound(p: &StabilityProblem, s: &ThresholdSettings) {
-    let bound = s.bound(p);
-    let floor = p.initial_guess().unwrap_or(1.0).min(bound);
-    let mut a = bound;
-    while a >= floor {
-        let v = restube::stability::compound_verdict(p, p.sign.factor() * a)
-            .unwrap_or_else(|| panic!("{p:?}: compound undecided at |alpha| = {a}"));
-        assert!(
-            v.stable && v.poles == 0 && v.spread <= restube::stability::VERDICT_SPREAD,
-            "{p:?}: compound at |alpha| = {a}: {v:?}"
-        );
-        a /= 10.0;
+/// The compound method's check of a Riccati answer where its own search runs out of steps
+/// (`restube::stability::compound_confirm`): a threshold must be bracketed by the end functional
+/// at tolerance 1e-12 within alpha_c (1 -+ 1e-8); "none below the bound" must be certified stable
+/// (two coarse tolerances that agree, no pole) at the bound and every tenth of it down to the
+/// natural scale.
+fn compound_confirms(p: &StabilityProblem, answer: Option<f64>, s: &ThresholdSettings) {
+    let c = restube::stability::compound_confirm(p, answer, s.bound(p))
+        .unwrap_or_else(|e| panic!("{p:?}, answer {answer:?}: compound: {e}"));
+    match (answer, c) {
+        (Some(_), Confirmation::Bracketed) => {}
+        (None, Confirmation::NoneBelowBound { rungs }) => assert!(rungs >= 1),
+        other => panic!("{p:?}: {other:?}"),
     }
-}
-
-/// The compound-matrix end functional at tolerance 1e-12 is on the stable side (no pole) at
-/// |alpha| = a (1 - 1e-8) and unstable at a (1 + 1e-8): the compound root lies within 1e-8 of a.
-fn compound_brackets(p: &StabilityProblem, a: f64) {
-    let c = |x: f64| {
-        restube::stability::compound_integrate(p, p.sign.factor() * x, 1e-12, false)
-            .unwrap_or_else(|| panic!("{p:?}: compound at |alpha| = {x} did not finish"))
-    };
-    let reference = c(1e-9).value.signum();
-    let below = c(a * (1.0 - 1e-8));
-    let above = c(a * (1.0 + 1e-8));
-    assert!(
-        below.poles == 0 && below.value * reference > 0.0,
-        "{p:?}: compound unstable below the Riccati threshold {a}: {below:?}"
-    );
-    assert!(
-        above.poles > 0 || above.value * reference < 0.0,
-        "{p:?}: compound stable above the Riccati threshold {a}: {above:?}"
-    );
 }
 
 #[test]
@@ -332,11 +307,11 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
                         match critical_amplitude(&p, &fine).unwrap_or_else(|e| panic!("{p:?}: {e}"))
                         {
                             Some(a) => {
-                                compound_brackets(&p, a);
+                                compound_confirms(&p, Some(a), &s);
                                 stiff_thresholds += 1;
                             }
                             None => {
-                                compound_none_below_bound(&p, &s);
+                                compound_confirms(&p, None, &s);
                                 stiff_none += 1;
                             }
                         }
@@ -368,7 +343,7 @@ fn stiff_clamped_walls_at_ratio_10_have_none_below_the_bound_by_both_methods() {
         );
         assert_eq!(s.bound(&p), 1e4);
         assert_eq!(critical_amplitude(&p, &s), Ok(None), "m = {m}");
-        compound_none_below_bound(&p, &s);
+        compound_confirms(&p, None, &s);
     }
 }
 
@@ -504,12 +479,13 @@ fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
     // digits in the rest of the wall), and the search finished with the collocation or compound
     // method in seconds; its charts are now chosen by the local stiffness (riccati.rs,
     // `switch_chart_soft`). Checked here without a second search: the compound-matrix end
-    // functional, at a tight tolerance, changes sign between alpha_c (1 -+ 1e-8) of the default
+    // functional, at tolerance 1e-12 (plain shifted variables, which step through the layer 30x
+    // faster than the balanced ones), changes sign between alpha_c (1 -+ 1e-8) of the default
     // Riccati search, so the two methods' roots agree to 1e-8.
     let s = auto();
     for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
         let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
-        compound_brackets(&p, a);
+        compound_confirms(&p, Some(a), &s);
     }
 }

@@ -293,11 +293,11 @@ pub fn compound_integrate(
     rtol: f64,
     stop_at_pole: bool,
 ) -> Option<CompoundEnd> {
-    integrate(problem, alpha, rtol, stop_at_pole, true)
+    compound_integrate_in(problem, alpha, rtol, stop_at_pole, true)
 }
 
 /// The compound integration in the balanced or the plain shifted variables ([`balance`]).
-fn integrate(
+pub fn compound_integrate_in(
     problem: &StabilityProblem,
     alpha: f64,
     rtol: f64,
@@ -439,13 +439,82 @@ pub fn compound_verdict(problem: &StabilityProblem, alpha: f64) -> Option<Verdic
     let tiny = problem.sign.factor() * 1e-9;
     [false, true].into_iter().find_map(|balanced| {
         certify(|rtol| {
-            let reference = integrate(problem, tiny, rtol, false, balanced)?
+            let reference = compound_integrate_in(problem, tiny, rtol, false, balanced)?
                 .value
                 .signum();
-            let end = integrate(problem, alpha, rtol, false, balanced)?;
+            let end = compound_integrate_in(problem, alpha, rtol, false, balanced)?;
             Some((end.value * reference, end.poles))
         })
     })
+}
+
+/// The tolerance of the end functional in [`compound_confirm`]'s bracket.
+pub const CONFIRM_RTOL: f64 = 1e-12;
+
+/// The relative half-width of [`compound_confirm`]'s bracket around a threshold.
+pub const CONFIRM_BRACKET: f64 = 1e-8;
+
+/// How the compound method confirmed a threshold search's answer ([`compound_confirm`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Confirmation {
+    /// The end functional at [`CONFIRM_RTOL`] is on the stable side, with no pole, at
+    /// a (1 - [`CONFIRM_BRACKET`]) and unstable at a (1 + [`CONFIRM_BRACKET`]): the compound
+    /// root lies within 1e-8 of the threshold a.
+    Bracketed,
+    /// Certified verdicts ([`Verdict`]) say stable, with no pole, at the bound and at every tenth
+    /// of it down to the natural scale (Biot's amplitude at the most compressed radius): `rungs`
+    /// of them.
+    NoneBelowBound { rungs: u32 },
+}
+
+/// The compound method's check of a search's answer (a threshold |alpha| = a, or none below
+/// `bound`) without a search of its own: for walls too stiff for the compound search at the
+/// search's tolerance (its step budget runs out in the outer layer of huge hoop tension of
+/// exponential tensile walls). Each integration is in the plain shifted variables, else the
+/// balanced ones ([`balance`]). Err: the answer is contradicted, or the compound method cannot
+/// decide (the message says which).
+pub fn compound_confirm(
+    problem: &StabilityProblem,
+    answer: Option<f64>,
+    bound: f64,
+) -> Result<Confirmation, String> {
+    let sign = problem.sign.factor();
+    match answer {
+        Some(a) => {
+            let ends = [false, true].into_iter().find_map(|balanced| {
+                let c = |x: f64| {
+                    compound_integrate_in(problem, sign * x, CONFIRM_RTOL, false, balanced)
+                };
+                Some((
+                    c(1e-9)?.value.signum(),
+                    c(a * (1.0 - CONFIRM_BRACKET))?,
+                    c(a * (1.0 + CONFIRM_BRACKET))?,
+                ))
+            });
+            let (reference, below, above) =
+                ends.ok_or("the compound integrations did not finish (too stiff)")?;
+            if !(below.poles == 0 && below.value * reference > 0.0) {
+                return Err(format!("unstable below the threshold {a}: {below:?}"));
+            }
+            if !(above.poles > 0 || above.value * reference < 0.0) {
+                return Err(format!("stable above the threshold {a}: {above:?}"));
+            }
+            Ok(Confirmation::Bracketed)
+        }
+        None => {
+            let floor = problem.initial_guess().unwrap_or(1.0).min(bound);
+            let (mut a, mut rungs) = (bound, 0);
+            while a >= floor {
+                match compound_verdict(problem, sign * a) {
+                    Some(v) if v.stable => rungs += 1,
+                    Some(v) => return Err(format!("unstable at |alpha| = {a}: {v:?}")),
+                    None => return Err(format!("undecided at |alpha| = {a}")),
+                }
+                a /= 10.0;
+            }
+            Ok(Confirmation::NoneBelowBound { rungs })
+        }
+    }
 }
 
 /// The sign changes of det U = phi_0 along the wall (the poles of the impedance Z), counted
