@@ -69,6 +69,7 @@ fn main() {
                 'c' => format!("{:?}", compound_integrate(&p, alpha, rtol, false)),
                 'l' => format!("{:?}", collocation_integrate(&p, alpha, rtol, false)),
                 'v' => format!("{:?}", compound_verdict(&p, alpha)),
+                'f' => format!("{:?}", compound_confirm(&p, Some(alpha.abs()), s.bound(&p))),
                 'p' => format!("{:?}", compound_integrate_in(&p, alpha, rtol, false, false)),
                 _ => {
                     let e = integrate_impedance(

@@ -479,9 +479,9 @@ fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
     // digits in the rest of the wall), and the search finished with the collocation or compound
     // method in seconds; its charts are now chosen by the local stiffness (riccati.rs,
     // `switch_chart_soft`). Checked here without a second search: the compound-matrix end
-    // functional, at tolerance 1e-12 (plain shifted variables, which step through the layer 30x
-    // faster than the balanced ones), changes sign between alpha_c (1 -+ 1e-8) of the default
-    // Riccati search, so the two methods' roots agree to 1e-8.
+    // functional, at tolerance 1e-12 (in the plain shifted variables where their count of poles
+    // is certain, from the clamped face; else the balanced ones), changes sign between
+    // alpha_c (1 -+ 1e-8) of the default Riccati search, so the two methods' roots agree to 1e-8.
     let s = auto();
     for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
         let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);

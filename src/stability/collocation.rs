@@ -292,6 +292,8 @@ pub fn collocation_integrate(
                 value: f64::NAN,
                 poles: poles.count,
                 steps: domains,
+                poles_resolved: poles.resolved,
+                first_sign: poles.first,
             });
         }
         h = (1.5 * h_now).min(1.5 * REACH * h_now / reach.max(1e-300));
@@ -300,6 +302,8 @@ pub fn collocation_integrate(
         value: end_value(problem, alpha, s1, shifted, &plucker(&y), true),
         poles: poles.count,
         steps: domains,
+        poles_resolved: poles.resolved,
+        first_sign: poles.first,
     })
 }
 

@@ -256,6 +256,15 @@ pub struct CompoundEnd {
     /// the integration ends at the first.
     pub poles: u32,
     pub steps: u32,
+    /// det U stayed above the noise from its first resolved value to the end face, so no sign
+    /// change can have been missed (in the plain variables of a stiff layer det U can sink below
+    /// the noise, with a pole in it: exponential tensile clamped Ro/Ri = 10, m = 6, alpha = 40
+    /// at tolerance 1e-8).
+    pub poles_resolved: bool,
+    /// The sign of det U where it was first resolved (from a free face: +1). From a clamped face
+    /// det U starts at 0; a thin clamped sub-annulus is stable at any alpha, so this sign is the
+    /// one at alpha -> 0 unless a pole was crossed before det U was resolved (the same case).
+    pub first_sign: f64,
 }
 
 /// det(R S) of the plane with Plücker coordinates `phi` in the variables (U, T = R S + S U).
@@ -373,6 +382,8 @@ pub fn compound_integrate_in(
                     value: f64::NAN,
                     poles: poles.count,
                     steps,
+                    poles_resolved: poles.resolved,
+                    first_sign: poles.first,
                 });
             }
         }
@@ -386,6 +397,8 @@ pub fn compound_integrate_in(
         value: end_value(problem, alpha, s1, shifted, &phi, balanced),
         poles: poles.count,
         steps,
+        poles_resolved: poles.resolved,
+        first_sign: poles.first,
     })
 }
 
@@ -431,19 +444,28 @@ pub fn certify(eval: impl Fn(f64) -> Option<(f64, u32)>) -> Option<Verdict> {
     })
 }
 
+/// The poles of `end` counted against the integration `reference` at alpha -> 0 in the same
+/// variables: a first resolved sign of det U other than the reference's is a pole crossed before
+/// det U was resolved ([`CompoundEnd::first_sign`]).
+fn poles_against(end: &CompoundEnd, reference: &CompoundEnd) -> u32 {
+    end.poles + u32::from(end.first_sign * reference.first_sign < 0.0)
+}
+
 /// The compound method's certified verdict ([`Verdict`]) at `alpha` (signed), in the plain
 /// shifted variables (which step at the coefficients' scale through layers of huge tensile hoop
 /// stress, [`balance`]) or, if they do not finish, the balanced ones. The sign of the stable side
-/// is that of the end value at |alpha| = 1e-9 in the same variables. None: undecided.
+/// is that of the end value at |alpha| = 1e-9 in the same variables. None: undecided (also where
+/// no pole was counted but det U sank below the noise, [`CompoundEnd::poles_resolved`]).
 pub fn compound_verdict(problem: &StabilityProblem, alpha: f64) -> Option<Verdict> {
     let tiny = problem.sign.factor() * 1e-9;
     [false, true].into_iter().find_map(|balanced| {
         certify(|rtol| {
-            let reference = compound_integrate_in(problem, tiny, rtol, false, balanced)?
-                .value
-                .signum();
+            let reference = compound_integrate_in(problem, tiny, rtol, false, balanced)?;
             let end = compound_integrate_in(problem, alpha, rtol, false, balanced)?;
-            Some((end.value * reference, end.poles))
+            let poles = poles_against(&end, &reference);
+            // No pole counted where det U sank below the noise: undecided.
+            (poles > 0 || end.poles_resolved)
+                .then_some((end.value * reference.value.signum(), poles))
         })
     })
 }
@@ -485,18 +507,22 @@ pub fn compound_confirm(
                 let c = |x: f64| {
                     compound_integrate_in(problem, sign * x, CONFIRM_RTOL, false, balanced)
                 };
-                Some((
-                    c(1e-9)?.value.signum(),
-                    c(a * (1.0 - CONFIRM_BRACKET))?,
-                    c(a * (1.0 + CONFIRM_BRACKET))?,
-                ))
+                let below = c(a * (1.0 - CONFIRM_BRACKET))?;
+                // Its pole count must be certain (in the plain variables det U often sinks below
+                // the noise, e.g. from a free face, whose U = I is tiny beside T = S): else the
+                // balanced variables.
+                if below.poles == 0 && !below.poles_resolved {
+                    return None;
+                }
+                Some((c(1e-9)?, below, c(a * (1.0 + CONFIRM_BRACKET))?))
             });
             let (reference, below, above) =
                 ends.ok_or("the compound integrations did not finish (too stiff)")?;
-            if !(below.poles == 0 && below.value * reference > 0.0) {
+            let (sign, below_poles) = (reference.value.signum(), poles_against(&below, &reference));
+            if !(below_poles == 0 && below.poles_resolved && below.value * sign > 0.0) {
                 return Err(format!("unstable below the threshold {a}: {below:?}"));
             }
-            if !(above.poles > 0 || above.value * reference < 0.0) {
+            if !(poles_against(&above, &reference) > 0 || above.value * sign < 0.0) {
                 return Err(format!("stable above the threshold {a}: {above:?}"));
             }
             Ok(Confirmation::Bracketed)
@@ -524,6 +550,10 @@ pub(super) struct PoleCount {
     sign: f64,
     noise: f64,
     pub count: u32,
+    /// No point below the noise since the first resolved one.
+    pub resolved: bool,
+    /// The first resolved sign.
+    pub first: f64,
 }
 
 impl PoleCount {
@@ -532,15 +562,21 @@ impl PoleCount {
             sign: if clamped_start { 0.0 } else { 1.0 },
             noise: 1e3 * rtol,
             count: 0,
+            resolved: true,
+            first: if clamped_start { 0.0 } else { 1.0 },
         }
     }
 
     /// Records det U at the next accepted point; true when it has just changed sign.
     pub(super) fn crossed(&mut self, det_u: f64) -> bool {
         if det_u.abs() <= self.noise {
+            self.resolved &= self.sign == 0.0;
             return false;
         }
         let sign = det_u.signum();
+        if self.first == 0.0 {
+            self.first = sign;
+        }
         let crossed = self.sign != 0.0 && sign != self.sign;
         self.count += u32::from(crossed);
         self.sign = sign;
@@ -607,6 +643,65 @@ mod tests {
             (c - 2.0).abs() < 1e-12 && modulus >= 5f64.sqrt() - 1e-12,
             "{c} {modulus}"
         );
+    }
+
+    #[test]
+    fn plain_and_balanced_variables_give_the_same_verdict() {
+        // det(R S) is recovered exactly in either variables and |phi| > 0: the end functionals
+        // differ by a positive factor, so their signs and pole counts agree, either side of the
+        // threshold (exponential tensile Ro/Ri = 10, m = 6, where the wall needs the shift;
+        // clamped: alpha_c = 8.17).
+        use crate::model::{Potential, Tube};
+        use crate::stability::{Faces, Sign};
+        for faces in [Faces::Free, Faces::Clamped] {
+            let p = StabilityProblem::new(
+                Potential::Exponential,
+                Tube::with_ratio(10.0).unwrap(),
+                Sign::Tensile,
+                faces,
+                6,
+            )
+            .unwrap();
+            let mut signs = Vec::new();
+            let mut differ = 0;
+            let rb = compound_integrate_in(&p, 1e-9, 1e-8, false, true).unwrap();
+            let rq = compound_integrate_in(&p, 1e-9, 1e-8, false, false).unwrap();
+            for alpha in [1e-9, 2.0, 12.0, 40.0] {
+                let b = compound_integrate_in(&p, alpha, 1e-8, false, true).unwrap();
+                let q = compound_integrate_in(&p, alpha, 1e-8, false, false).unwrap();
+                // Counted against alpha -> 0 (a pole crossed before det U is resolved, as in the
+                // plain variables of the clamped m = 6 at alpha = 40 at this tolerance, flips its
+                // first sign), or the count says it may have missed one.
+                assert!(
+                    poles_against(&b, &rb) == poles_against(&q, &rq) || !q.poles_resolved,
+                    "{faces:?} {alpha}: {b:?} {q:?}"
+                );
+                assert_eq!(
+                    b.value.signum(),
+                    q.value.signum(),
+                    "{faces:?} {alpha}: {b:?} {q:?}"
+                );
+                signs.push((b.value.signum(), b.poles));
+                differ += usize::from((b.value - q.value).abs() > 1e-6 * b.value.abs());
+            }
+            // The two variables do differ (the wall needs the shift, so the balance is not 1).
+            assert!(p.needs_shift(10.0) && differ >= 2, "{faces:?}: {differ}");
+            // The range crosses the threshold: the check is not of one side only.
+            assert!(signs.iter().any(|s| *s != signs[0]), "{faces:?}: {signs:?}");
+        }
+    }
+
+    #[test]
+    fn a_verdict_needs_two_tolerances_that_agree() {
+        let ok = certify(|rtol| Some((2.0 + rtol, 0))).unwrap();
+        assert!(ok.stable && ok.spread < 1e-6);
+        assert!(!certify(|rtol| Some((-1.0 - rtol, 0))).unwrap().stable);
+        assert!(!certify(|_| Some((1.0, 1))).unwrap().stable);
+        // Values that move by more than VERDICT_SPREAD, pole counts that differ, an integration
+        // that does not finish: undecided.
+        assert_eq!(certify(|rtol| Some((1.0 + 1e3 * rtol, 0))), None);
+        assert_eq!(certify(|rtol| Some((1.0, u32::from(rtol < 5e-7)))), None);
+        assert_eq!(certify(|rtol| (rtol > 5e-7).then_some((1.0, 0))), None);
     }
 
     #[test]
