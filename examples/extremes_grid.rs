@@ -15,7 +15,8 @@
 //! Prints one line per (case, m) and a summary: the worst relative disagreement, the slowest
 //! solves, the declined cases, and every case where the methods disagree on whether a threshold
 //! exists. Where the compound search runs out of steps (`riccati` mode), the Riccati answer at
-//! accuracy 1e-12 is checked by `compound_confirm` instead (listed as confirmed).
+//! accuracy 1e-12 (else the default one) is checked by `compound_confirm` instead (listed as
+//! confirmed; the time of the confirmation includes the fine Riccati search).
 use restube::model::{Potential, Tube};
 use restube::stability::{
     compound_confirm, critical_amplitude, Faces, Method, Sign, StabilityProblem, ThresholdError,
@@ -110,7 +111,7 @@ fn main() {
                             let answer = critical_amplitude(&p, &fine).or_else(|_| r.clone());
                             let line = match answer {
                                 Ok(answer) => match compound_confirm(&p, answer, fine.bound(&p)) {
-                                    Ok(how) => format!("{answer:?} (1e-12) {how:?}"),
+                                    Ok(how) => format!("{answer:?} {how:?}"),
                                     Err(e) => {
                                         problems.push(format!("{name}: {answer:?}: {e}"));
                                         format!("{answer:?}: compound: {e}")
