@@ -433,7 +433,9 @@ pub fn certify(eval: impl Fn(f64) -> Option<(f64, u32)>) -> Option<Verdict> {
     let (coarse, p1) = eval(VERDICT_RTOL[0])?;
     let (fine, p2) = eval(VERDICT_RTOL[1])?;
     let spread = (fine - coarse).abs() / fine.abs();
-    if p1 != p2 || !(spread <= VERDICT_SPREAD) || !coarse.is_finite() {
+    // (false for a NaN spread, too)
+    let agree = p1 == p2 && spread <= VERDICT_SPREAD && coarse.is_finite();
+    if !agree {
         return None;
     }
     Some(Verdict {
