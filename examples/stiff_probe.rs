@@ -39,6 +39,20 @@ fn main() {
     {
         profile(&p, a);
     }
+    if std::env::var_os("CONFIRM").is_some() {
+        // The Riccati answer (at 1e-12, else the default accuracy) checked by compound_confirm.
+        let t = Instant::now();
+        let answer = critical_amplitude(&p, &ThresholdSettings::for_scene_bound(None, 1e-12))
+            .or_else(|_| critical_amplitude(&p, &s));
+        let tr = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let c = answer.clone().map(|a| compound_confirm(&p, a, s.bound(&p)));
+        println!(
+            "m = {m}: Riccati {answer:?} ({tr:.2} s), compound {c:?} ({:.2} s)",
+            t.elapsed().as_secs_f64()
+        );
+        return;
+    }
     if std::env::var_os("SEARCH").is_some() {
         let acc: f64 = std::env::var("ACC")
             .ok()
