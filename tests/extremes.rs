@@ -5,8 +5,8 @@
 
 use restube::model::{Potential, Tube};
 use restube::stability::{
-    critical_amplitude, critical_mode, scan_modes, Bracket, Faces, Method, Sign, StabilityProblem,
-    ThresholdError, ThresholdSettings,
+    critical_amplitude, critical_mode, scan_modes, Bracket, Confirmation, Faces, Method, Sign,
+    StabilityProblem, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -251,16 +251,42 @@ fn large_amplitudes_up_to_1e8_both_signs_every_potential() {
     assert!(found >= 12, "{found}");
 }
 
+/// The compound method's check of a Riccati answer where its own search runs out of steps
+/// (`restube::stability::compound_confirm`): a threshold must be bracketed by the end functional
+/// at tolerance 1e-12 within alpha_c (1 -+ 1e-8); "none below the bound" must be certified stable
+/// (two coarse tolerances that agree, no pole) at the bound and every tenth of it down to the
+/// natural scale.
+fn compound_confirms(p: &StabilityProblem, answer: Option<f64>, s: &ThresholdSettings) {
+    let c = restube::stability::compound_confirm(p, answer, s.bound(p))
+        .unwrap_or_else(|e| panic!("{p:?}, answer {answer:?}: compound: {e}"));
+    match (answer, c) {
+        (Some(_), Confirmation::Bracketed) => {}
+        (None, Confirmation::NoneBelowBound { rungs }) => assert!(rungs >= 1),
+        other => panic!("{p:?}: {other:?}"),
+    }
+}
+
 #[test]
 fn thick_walls_every_potential_answered_and_methods_agree() {
     // A representative subset of the thick-wall grid (the full grid, every m = 2..40, is
     // examples/extremes_grid.rs; it takes minutes): Ro/Ri = 20 for every potential and 50 for
     // the parabolic and logarithmic ones, both signs and face conditions, low, middle and high m,
-    // at the default accuracy. Left out: exponential Ro/Ri = 20, m = 2: 20 s (Riccati) and 30 s
-    // (compound) at the default accuracy, where they differ by 1.3e-8 (at 1e-12 by 1e-11, a
-    // minute each; README, "Extremes").
+    // at the default accuracy: the Riccati and compound searches agree to 1e-8, or both find
+    // none below the bound.
+    //
+    // Except the stiff-layer walls: exponential tensile at Ro/Ri = 20, m = 2 and 5. Their outer
+    // face carries a hoop tension ~ 1.8e8 alpha mu (Stroh exponents ~ m tau_TT/mu, 1e9..1e13 at
+    // the bound 1e4), too stiff for the compound *search* at the default tolerance (its step
+    // budget runs out). There the Riccati search, at accuracy 1e-12, gives
+    // - a threshold (free m = 2: 0.00997306027): the compound end functional at tolerance 1e-12
+    //   changes sign within alpha_c (1 -+ 1e-8) (at the default accuracy the Riccati root sits in
+    //   its noise band, 4.8e-8 off; README, "Extremes");
+    // - or none below the bound (clamped m = 2, 5; the bound 1e4 is confirmed by a verdict at two
+    //   coarse tolerances where the fine one runs out of steps): the compound method's certified
+    //   verdicts, in its plain variables, say stable from the bound down to the natural scale.
     let s = auto();
-    let mut compound_too_stiff = Vec::new();
+    let fine = ThresholdSettings::for_scene_bound(None, 1e-12);
+    let (mut stiff_thresholds, mut stiff_none) = (0, 0);
     for pot in Potential::builtins() {
         let ratios: &[f64] = match pot {
             Potential::Exponential => &[20.0],
@@ -270,42 +296,75 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
             for faces in [Faces::Free, Faces::Clamped] {
                 for &ratio in ratios {
                     for m in [2, 5, 20, 40] {
-                        if matches!(pot, Potential::Exponential) && m == 2 {
-                            continue;
-                        }
                         let p = problem(pot.clone(), ratio, sign, faces, m);
-                        let compound_finishes = critical_amplitude(
-                            &p,
-                            &ThresholdSettings {
-                                method: Method::Compound,
-                                ..s
-                            },
-                        )
-                        .is_ok();
-                        if !compound_finishes && matches!(pot, Potential::Exponential) {
-                            // The compound method's step budget runs out in the stiffest
-                            // exponential walls (measured: tensile, clamped, m = 5). The Riccati
-                            // method used to answer there (alpha = 1.0758), but that was its old
-                            // compliance chart counting spurious poles (168..180 of them at
-                            // alpha = 1.0758..5, varying with the tolerance; none at 1e-8 or
-                            // 1e-12): with the charts chosen by stiffness the wall is stable with
-                            // a smooth, growing margin up to alpha ~ 40..400, where its steps run
-                            // out too. Either a threshold or a clear "too stiff" error, never
-                            // anything else; with no second method, no number is claimed.
-                            match critical_amplitude(&p, &s) {
-                                Ok(_) | Err(ThresholdError::Integration { .. }) => {}
-                                Err(e) => panic!("{p:?}: {e}"),
-                            }
-                            compound_too_stiff.push((sign, faces, m));
+                        let stiff_layer = matches!(pot, Potential::Exponential)
+                            && sign == Sign::Tensile
+                            && m <= 5;
+                        if !stiff_layer {
+                            agree(&p, &s, 1e-8);
                             continue;
                         }
-                        agree(&p, &s, 1e-8);
+                        match critical_amplitude(&p, &fine).unwrap_or_else(|e| panic!("{p:?}: {e}"))
+                        {
+                            Some(a) => {
+                                compound_confirms(&p, Some(a), &s);
+                                stiff_thresholds += 1;
+                            }
+                            None => {
+                                compound_confirms(&p, None, &s);
+                                stiff_none += 1;
+                            }
+                        }
                     }
                 }
             }
         }
     }
-    assert!(compound_too_stiff.len() <= 2, "{compound_too_stiff:?}");
+    // Both kinds of answer are covered.
+    assert!(
+        stiff_thresholds >= 1 && stiff_none >= 1,
+        "{stiff_thresholds} {stiff_none}"
+    );
+}
+
+#[test]
+fn stiff_clamped_walls_at_ratio_10_have_none_below_the_bound_by_both_methods() {
+    // Exponential tensile, clamped, Ro/Ri = 10, m = 2..4: none below the bound 1e4 by the Riccati
+    // search and by the compound method's certified verdicts (its search runs out of steps:
+    // the balanced variables cannot step through the outer layer of hoop tension ~ 8e3 alpha mu).
+    let s = auto();
+    for m in 2..=4 {
+        let p = problem(
+            Potential::Exponential,
+            10.0,
+            Sign::Tensile,
+            Faces::Clamped,
+            m,
+        );
+        assert_eq!(s.bound(&p), 1e4);
+        assert_eq!(critical_amplitude(&p, &s), Ok(None), "m = {m}");
+        compound_confirms(&p, None, &s);
+    }
+}
+
+#[test]
+fn certified_compound_verdicts_see_the_thresholds_of_stiff_walls() {
+    // The verdicts that prove "none" above must see a threshold where there is one: in the same
+    // stiff-layer walls, either side of a Riccati threshold (clamped m = 5 at Ro/Ri = 10,
+    // +243.97, confirmed by the compound search on the grid; free m = 2 at Ro/Ri = 20, +0.00997,
+    // bracketed by the compound functional above).
+    let s = auto();
+    for (ratio, faces, m) in [(10.0, Faces::Clamped, 5), (20.0, Faces::Free, 2)] {
+        let p = problem(Potential::Exponential, ratio, Sign::Tensile, faces, m);
+        let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+        let verdict = |f: f64| {
+            restube::stability::compound_verdict(&p, f * a)
+                .unwrap_or_else(|| panic!("{p:?}: undecided at {f} alpha_c"))
+        };
+        let (below, above) = (verdict(0.99), verdict(1.01));
+        assert!(below.stable, "{p:?}: {below:?}");
+        assert!(!above.stable, "{p:?}: {above:?}");
+    }
 }
 
 /// |alpha_c| by `method` (None: none below the bound), panicking on failure.
@@ -420,24 +479,13 @@ fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
     // digits in the rest of the wall), and the search finished with the collocation or compound
     // method in seconds; its charts are now chosen by the local stiffness (riccati.rs,
     // `switch_chart_soft`). Checked here without a second search: the compound-matrix end
-    // functional, at a tight tolerance, changes sign between alpha_c (1 -+ 1e-8) of the default
-    // Riccati search, so the two methods' roots agree to 1e-8.
+    // functional, at tolerance 1e-12 (in the plain shifted variables where their count of poles
+    // is certain, from the clamped face; else the balanced ones), changes sign between
+    // alpha_c (1 -+ 1e-8) of the default Riccati search, so the two methods' roots agree to 1e-8.
     let s = auto();
     for (faces, m) in [(Faces::Free, 2), (Faces::Clamped, 6), (Faces::Clamped, 7)] {
         let p = problem(Potential::Exponential, 10.0, Sign::Tensile, faces, m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
-        let c =
-            |alpha: f64| restube::stability::compound_integrate(&p, alpha, 1e-12, false).unwrap();
-        let reference = c(1e-9).value.signum();
-        let below = c(a * (1.0 - 1e-8));
-        let above = c(a * (1.0 + 1e-8));
-        assert!(
-            below.poles == 0 && below.value * reference > 0.0,
-            "{faces:?} m = {m}: compound unstable below the Riccati threshold {a}: {below:?}"
-        );
-        assert!(
-            above.poles > 0 || above.value * reference < 0.0,
-            "{faces:?} m = {m}: compound stable above the Riccati threshold {a}: {above:?}"
-        );
+        compound_confirms(&p, Some(a), &s);
     }
 }

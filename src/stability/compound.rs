@@ -89,6 +89,8 @@ struct CompoundRhs<'a> {
     shifted: bool,
     /// Integration direction (+1 outward, -1 inward).
     dir: f64,
+    /// The variables are balanced (see [`balance`]); else plain shifted (U, R S + S U).
+    balanced: bool,
 }
 
 impl CompoundRhs<'_> {
@@ -106,8 +108,24 @@ impl CompoundRhs<'_> {
 }
 
 /// The balancing scale sigma = sqrt(1 + (|S_12| / (mu (1 + m)))^2) of the variables
-/// (sqrt(sigma) U, T / sqrt(sigma)), and d sigma/ds / (2 sigma).
-fn balance(problem: &StabilityProblem, shift: &[f64; 3], rate: &[f64; 3]) -> (f64, f64) {
+/// (sqrt(sigma) U, T / sqrt(sigma)), and d sigma/ds / (2 sigma); (1, 0) unless `balanced`.
+///
+/// The balance keeps det U and det(R S) resolved where the shift S is far larger than the
+/// impedance. Where a layer of huge tensile hoop stress makes the Stroh matrix stiff (the outer
+/// face of exponential tensile walls at Ro/Ri = 20: exponents ~ m tau_TT/mu ~ 1e9..1e13), the
+/// balanced matrix is far from normal (its entries ~ sigma tau_TT, sigma ~ |tau_RR|/mu up to 1e4
+/// and more, against exponents ~ tau_TT) and RODAS cannot step beyond ~1/exponent there; the
+/// plain variables step at the coefficients' scale, at a tolerance no finer than ~1e-8
+/// ([`compound_verdict`]).
+fn balance(
+    problem: &StabilityProblem,
+    shift: &[f64; 3],
+    rate: &[f64; 3],
+    balanced: bool,
+) -> (f64, f64) {
+    if !balanced {
+        return (1.0, 0.0);
+    }
     let zs = problem.impedance_scale();
     let zeta = shift[1].abs().max(shift[2].abs()) / zs;
     let dzeta = if shift[1].abs() >= shift[2].abs() {
@@ -126,21 +144,22 @@ impl CompoundRhs<'_> {
     /// where the stress is large, and the minors that carry det U and det(R S) would sit at the
     /// noise level of the large ones.
     fn stroh(&self, s: f64) -> [[f64; 4]; 4] {
-        balanced_stroh(self.problem, self.alpha, s, self.shifted)
+        balanced_stroh(self.problem, self.alpha, s, self.shifted, self.balanced)
     }
 }
 
 /// The Stroh matrix at s = ln R in the balanced shifted variables of [`CompoundRhs::stroh`]
-/// (shared with the collocation method).
+/// (shared with the collocation method; plain shifted variables unless `balanced`).
 pub(super) fn balanced_stroh(
     problem: &StabilityProblem,
     alpha: f64,
     s: f64,
     shifted: bool,
+    balanced: bool,
 ) -> [[f64; 4]; 4] {
     let (g, shift) = problem.stroh_shifted(alpha, s, shifted);
     let (_, rate) = problem.shift_and_rate(alpha, s, shifted);
-    let (sigma, k) = balance(problem, &shift, &rate);
+    let (sigma, k) = balance(problem, &shift, &rate, balanced);
     let mut n = g.full();
     for i in 0..2 {
         n[i][i] += k;
@@ -161,12 +180,13 @@ pub(super) fn start_basis(
     s0: f64,
     shifted: bool,
     clamped: bool,
+    balanced: bool,
 ) -> [[f64; 2]; 4] {
     if clamped {
         [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
     } else {
         let (shift, rate) = problem.shift_and_rate(alpha, s0, shifted);
-        let (sigma, _) = balance(problem, &shift, &rate);
+        let (sigma, _) = balance(problem, &shift, &rate, balanced);
         let [s11, s12, s22] = shift.map(|v| v / sigma);
         [[1.0, 0.0], [0.0, 1.0], [s11, s12], [s12, s22]]
     }
@@ -191,9 +211,10 @@ pub(super) fn end_value(
     s1: f64,
     shifted: bool,
     phi: &[f64; 6],
+    balanced: bool,
 ) -> f64 {
     let (shift, rate) = problem.shift_and_rate(alpha, s1, shifted);
-    let (sigma, _) = balance(problem, &shift, &rate);
+    let (sigma, _) = balance(problem, &shift, &rate, balanced);
     // det(R S) = sigma det(T^ - (S / sigma) U^) in the balanced variables.
     let det = sigma * traction_determinant(phi, &shift.map(|v| v / sigma));
     let norm = phi.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -235,6 +256,15 @@ pub struct CompoundEnd {
     /// the integration ends at the first.
     pub poles: u32,
     pub steps: u32,
+    /// det U stayed above the noise from its first resolved value to the end face, so no sign
+    /// change can have been missed (in the plain variables of a stiff layer det U can sink below
+    /// the noise, with a pole in it: exponential tensile clamped Ro/Ri = 10, m = 6, alpha = 40
+    /// at tolerance 1e-8).
+    pub poles_resolved: bool,
+    /// The sign of det U where it was first resolved (from a free face: +1). From a clamped face
+    /// det U starts at 0; a thin clamped sub-annulus is stable at any alpha, so this sign is the
+    /// one at alpha -> 0 unless a pole was crossed before det U was resolved (the same case).
+    pub first_sign: f64,
 }
 
 /// det(R S) of the plane with Plücker coordinates `phi` in the variables (U, T = R S + S U).
@@ -272,16 +302,35 @@ pub fn compound_integrate(
     rtol: f64,
     stop_at_pole: bool,
 ) -> Option<CompoundEnd> {
+    compound_integrate_in(problem, alpha, rtol, stop_at_pole, true)
+}
+
+/// The compound integration in the balanced or the plain shifted variables ([`balance`]).
+pub fn compound_integrate_in(
+    problem: &StabilityProblem,
+    alpha: f64,
+    rtol: f64,
+    stop_at_pole: bool,
+    balanced: bool,
+) -> Option<CompoundEnd> {
     let (s0, s1, clamped_start) = problem.integration_span();
     let span = s1 - s0;
     let dir = span.signum();
     let shifted = problem.needs_shift(alpha);
-    let mut phi = plucker(&start_basis(problem, alpha, s0, shifted, clamped_start));
+    let mut phi = plucker(&start_basis(
+        problem,
+        alpha,
+        s0,
+        shifted,
+        clamped_start,
+        balanced,
+    ));
     let sys = CompoundRhs {
         problem,
         alpha,
         shifted,
         dir,
+        balanced,
     };
     let tol = Tolerance { atol: rtol, rtol };
     let mut s = s0;
@@ -333,6 +382,8 @@ pub fn compound_integrate(
                     value: f64::NAN,
                     poles: poles.count,
                     steps,
+                    poles_resolved: poles.resolved,
+                    first_sign: poles.first,
                 });
             }
         }
@@ -343,10 +394,155 @@ pub fn compound_integrate(
         };
     }
     Some(CompoundEnd {
-        value: end_value(problem, alpha, s1, shifted, &phi),
+        value: end_value(problem, alpha, s1, shifted, &phi, balanced),
         poles: poles.count,
         steps,
+        poles_resolved: poles.resolved,
+        first_sign: poles.first,
     })
+}
+
+/// The integration tolerances of a certified verdict ([`certify`]): coarse, and ten times finer.
+pub const VERDICT_RTOL: [f64; 2] = [1e-6, 1e-7];
+
+/// The largest relative change of the end value between the two tolerances of a certified
+/// verdict.
+pub const VERDICT_SPREAD: f64 = 1e-4;
+
+/// The stability of the tube at one amplitude, decided by two integrations at the tolerances
+/// [`VERDICT_RTOL`] that agree: the same pole count and end values within [`VERDICT_SPREAD`]
+/// (relative) of each other. Where the wall is too stiff for the tolerance a search asks for
+/// (the integrators' steps run out), the sign of a margin far from zero is still decided: its
+/// change between the two tolerances bounds the integration error, and it must be 1e4 times
+/// smaller than the margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    /// No pole in the wall and the margin on the stable side.
+    pub stable: bool,
+    /// The end value at the finer tolerance, signed so that it is positive on the stable side.
+    pub margin: f64,
+    pub poles: u32,
+    /// |change of the end value between the two tolerances| / |margin|.
+    pub spread: f64,
+}
+
+/// The certified verdict of [`Verdict`] from `eval(rtol)` = (margin, poles) (margin positive on
+/// the stable side; None: the integration did not finish). None when either integration fails
+/// or they disagree.
+pub fn certify(eval: impl Fn(f64) -> Option<(f64, u32)>) -> Option<Verdict> {
+    let (coarse, p1) = eval(VERDICT_RTOL[0])?;
+    let (fine, p2) = eval(VERDICT_RTOL[1])?;
+    let spread = (fine - coarse).abs() / fine.abs();
+    // (false for a NaN spread, too)
+    let agree = p1 == p2 && spread <= VERDICT_SPREAD && coarse.is_finite();
+    if !agree {
+        return None;
+    }
+    Some(Verdict {
+        stable: p2 == 0 && fine > 0.0,
+        margin: fine,
+        poles: p2,
+        spread,
+    })
+}
+
+/// The poles of `end` counted against the integration `reference` at alpha -> 0 in the same
+/// variables: a first resolved sign of det U other than the reference's is a pole crossed before
+/// det U was resolved ([`CompoundEnd::first_sign`]).
+fn poles_against(end: &CompoundEnd, reference: &CompoundEnd) -> u32 {
+    end.poles + u32::from(end.first_sign * reference.first_sign < 0.0)
+}
+
+/// The compound method's certified verdict ([`Verdict`]) at `alpha` (signed), in the plain
+/// shifted variables (which step at the coefficients' scale through layers of huge tensile hoop
+/// stress, [`balance`]) or, if they do not finish, the balanced ones. The sign of the stable side
+/// is that of the end value at |alpha| = 1e-9 in the same variables. None: undecided (also where
+/// no pole was counted but det U sank below the noise, [`CompoundEnd::poles_resolved`]).
+pub fn compound_verdict(problem: &StabilityProblem, alpha: f64) -> Option<Verdict> {
+    let tiny = problem.sign.factor() * 1e-9;
+    [false, true].into_iter().find_map(|balanced| {
+        certify(|rtol| {
+            let reference = compound_integrate_in(problem, tiny, rtol, false, balanced)?;
+            let end = compound_integrate_in(problem, alpha, rtol, false, balanced)?;
+            let poles = poles_against(&end, &reference);
+            // No pole counted where det U sank below the noise: undecided.
+            (poles > 0 || end.poles_resolved)
+                .then_some((end.value * reference.value.signum(), poles))
+        })
+    })
+}
+
+/// The tolerance of the end functional in [`compound_confirm`]'s bracket.
+pub const CONFIRM_RTOL: f64 = 1e-12;
+
+/// The relative half-width of [`compound_confirm`]'s bracket around a threshold.
+pub const CONFIRM_BRACKET: f64 = 1e-8;
+
+/// How the compound method confirmed a threshold search's answer ([`compound_confirm`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Confirmation {
+    /// The end functional at [`CONFIRM_RTOL`] is on the stable side, with no pole, at
+    /// a (1 - [`CONFIRM_BRACKET`]) and unstable at a (1 + [`CONFIRM_BRACKET`]): the compound
+    /// root lies within 1e-8 of the threshold a.
+    Bracketed,
+    /// Certified verdicts ([`Verdict`]) say stable, with no pole, at the bound and at every tenth
+    /// of it down to the natural scale (Biot's amplitude at the most compressed radius): `rungs`
+    /// of them.
+    NoneBelowBound { rungs: u32 },
+}
+
+/// The compound method's check of a search's answer (a threshold |alpha| = a, or none below
+/// `bound`) without a search of its own: for walls too stiff for the compound search at the
+/// search's tolerance (its step budget runs out in the outer layer of huge hoop tension of
+/// exponential tensile walls). Each integration is in the plain shifted variables, else the
+/// balanced ones ([`balance`]). Err: the answer is contradicted, or the compound method cannot
+/// decide (the message says which).
+pub fn compound_confirm(
+    problem: &StabilityProblem,
+    answer: Option<f64>,
+    bound: f64,
+) -> Result<Confirmation, String> {
+    let sign = problem.sign.factor();
+    match answer {
+        Some(a) => {
+            let ends = [false, true].into_iter().find_map(|balanced| {
+                let c = |x: f64| {
+                    compound_integrate_in(problem, sign * x, CONFIRM_RTOL, false, balanced)
+                };
+                let below = c(a * (1.0 - CONFIRM_BRACKET))?;
+                // Its pole count must be certain (in the plain variables det U often sinks below
+                // the noise, e.g. from a free face, whose U = I is tiny beside T = S): else the
+                // balanced variables.
+                if below.poles == 0 && !below.poles_resolved {
+                    return None;
+                }
+                Some((c(1e-9)?, below, c(a * (1.0 + CONFIRM_BRACKET))?))
+            });
+            let (reference, below, above) =
+                ends.ok_or("the compound integrations did not finish (too stiff)")?;
+            let (sign, below_poles) = (reference.value.signum(), poles_against(&below, &reference));
+            if !(below_poles == 0 && below.poles_resolved && below.value * sign > 0.0) {
+                return Err(format!("unstable below the threshold {a}: {below:?}"));
+            }
+            if !(poles_against(&above, &reference) > 0 || above.value * sign < 0.0) {
+                return Err(format!("stable above the threshold {a}: {above:?}"));
+            }
+            Ok(Confirmation::Bracketed)
+        }
+        None => {
+            let floor = problem.initial_guess().unwrap_or(1.0).min(bound);
+            let (mut a, mut rungs) = (bound, 0);
+            while a >= floor {
+                match compound_verdict(problem, sign * a) {
+                    Some(v) if v.stable => rungs += 1,
+                    Some(v) => return Err(format!("unstable at |alpha| = {a}: {v:?}")),
+                    None => return Err(format!("undecided at |alpha| = {a}")),
+                }
+                a /= 10.0;
+            }
+            Ok(Confirmation::NoneBelowBound { rungs })
+        }
+    }
 }
 
 /// The sign changes of det U = phi_0 along the wall (the poles of the impedance Z), counted
@@ -356,6 +552,10 @@ pub(super) struct PoleCount {
     sign: f64,
     noise: f64,
     pub count: u32,
+    /// No point below the noise since the first resolved one.
+    pub resolved: bool,
+    /// The first resolved sign.
+    pub first: f64,
 }
 
 impl PoleCount {
@@ -364,15 +564,21 @@ impl PoleCount {
             sign: if clamped_start { 0.0 } else { 1.0 },
             noise: 1e3 * rtol,
             count: 0,
+            resolved: true,
+            first: if clamped_start { 0.0 } else { 1.0 },
         }
     }
 
     /// Records det U at the next accepted point; true when it has just changed sign.
     pub(super) fn crossed(&mut self, det_u: f64) -> bool {
         if det_u.abs() <= self.noise {
+            self.resolved &= self.sign == 0.0;
             return false;
         }
         let sign = det_u.signum();
+        if self.first == 0.0 {
+            self.first = sign;
+        }
         let crossed = self.sign != 0.0 && sign != self.sign;
         self.count += u32::from(crossed);
         self.sign = sign;
@@ -439,6 +645,65 @@ mod tests {
             (c - 2.0).abs() < 1e-12 && modulus >= 5f64.sqrt() - 1e-12,
             "{c} {modulus}"
         );
+    }
+
+    #[test]
+    fn plain_and_balanced_variables_give_the_same_verdict() {
+        // det(R S) is recovered exactly in either variables and |phi| > 0: the end functionals
+        // differ by a positive factor, so their signs and pole counts agree, either side of the
+        // threshold (exponential tensile Ro/Ri = 10, m = 6, where the wall needs the shift;
+        // clamped: alpha_c = 8.17).
+        use crate::model::{Potential, Tube};
+        use crate::stability::{Faces, Sign};
+        for faces in [Faces::Free, Faces::Clamped] {
+            let p = StabilityProblem::new(
+                Potential::Exponential,
+                Tube::with_ratio(10.0).unwrap(),
+                Sign::Tensile,
+                faces,
+                6,
+            )
+            .unwrap();
+            let mut signs = Vec::new();
+            let mut differ = 0;
+            let rb = compound_integrate_in(&p, 1e-9, 1e-8, false, true).unwrap();
+            let rq = compound_integrate_in(&p, 1e-9, 1e-8, false, false).unwrap();
+            for alpha in [1e-9, 2.0, 12.0, 40.0] {
+                let b = compound_integrate_in(&p, alpha, 1e-8, false, true).unwrap();
+                let q = compound_integrate_in(&p, alpha, 1e-8, false, false).unwrap();
+                // Counted against alpha -> 0 (a pole crossed before det U is resolved, as in the
+                // plain variables of the clamped m = 6 at alpha = 40 at this tolerance, flips its
+                // first sign), or the count says it may have missed one.
+                assert!(
+                    poles_against(&b, &rb) == poles_against(&q, &rq) || !q.poles_resolved,
+                    "{faces:?} {alpha}: {b:?} {q:?}"
+                );
+                assert_eq!(
+                    b.value.signum(),
+                    q.value.signum(),
+                    "{faces:?} {alpha}: {b:?} {q:?}"
+                );
+                signs.push((b.value.signum(), b.poles));
+                differ += usize::from((b.value - q.value).abs() > 1e-6 * b.value.abs());
+            }
+            // The two variables do differ (the wall needs the shift, so the balance is not 1).
+            assert!(p.needs_shift(10.0) && differ >= 2, "{faces:?}: {differ}");
+            // The range crosses the threshold: the check is not of one side only.
+            assert!(signs.iter().any(|s| *s != signs[0]), "{faces:?}: {signs:?}");
+        }
+    }
+
+    #[test]
+    fn a_verdict_needs_two_tolerances_that_agree() {
+        let ok = certify(|rtol| Some((2.0 + rtol, 0))).unwrap();
+        assert!(ok.stable && ok.spread < 1e-6);
+        assert!(!certify(|rtol| Some((-1.0 - rtol, 0))).unwrap().stable);
+        assert!(!certify(|_| Some((1.0, 1))).unwrap().stable);
+        // Values that move by more than VERDICT_SPREAD, pole counts that differ, an integration
+        // that does not finish: undecided.
+        assert_eq!(certify(|rtol| Some((1.0 + 1e3 * rtol, 0))), None);
+        assert_eq!(certify(|rtol| Some((1.0, u32::from(rtol < 5e-7)))), None);
+        assert_eq!(certify(|rtol| (rtol > 5e-7).then_some((1.0, 0))), None);
     }
 
     #[test]
