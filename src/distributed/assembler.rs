@@ -74,7 +74,7 @@ impl Assembler {
 
     /// What both constructors end with: the ghost rows' sums, the number of stored entries, the
     /// scatter of the ghosts' global values, and the assembler. Collective.
-    fn with_layout(
+    pub(super) fn with_layout(
         petsc: &Petsc,
         problem: Problem,
         part: usize,

@@ -9,7 +9,9 @@
 //! assembly takes the same path as [`Assembler::tangent`]: K summed straight into PETSc's storage
 //! of the owned rows (the border entry is each row's last: column n is the largest), then c, w
 //! and d written there; ghost rows go through the stash, and so do the other ranks' pieces of w
-//! into row n. MUMPS orders the dense row and
+//! into row n. On a piece ([`Assembler::on_piece`]) the pattern's columns are the owned rows'
+//! cells' dofs in the global numbering (a piece's owned dofs are one global range, so the
+//! diagonal block is the same test), and n is the number of dofs of the whole problem. MUMPS orders the dense row and
 //! column last; they add one dense row and column to the factor.
 use super::{Assembler, DistributedError};
 use crate::petsc::{Int, Matrix, Vector};
@@ -62,12 +64,7 @@ impl Assembler {
     /// The bordered matrix, preallocated exactly and assembled once with zeros (so that its
     /// storage order is the pattern's). Collective.
     pub fn bordered_matrix(&self) -> Result<Matrix, DistributedError> {
-        if self.numbering.is_some() {
-            return Err(DistributedError::Layout(
-                "the bordered system is built for whole problems, not pieces".into(),
-            ));
-        }
-        let n = self.problem.num_dofs();
+        let n = self.num_global_dofs();
         let border = self.owns_border();
         let rows = self.bordered_rows();
         let cells_of = self.problem.cells_of_dofs();
@@ -91,10 +88,10 @@ impl Assembler {
                 cells_of
                     .row(&self.problem, r, &mut scratch)
                     .iter()
-                    .map(|&c| c as Int),
+                    .map(|&c| self.global(c) as Int),
             );
             cols.push(n as Int);
-            j.add_values(&[r as Int], &cols, &vec![0.0; cols.len()])?;
+            j.add_values(&[self.global(r) as Int], &cols, &vec![0.0; cols.len()])?;
         }
         if border {
             cols.clear();
@@ -115,15 +112,11 @@ impl Assembler {
         d: f64,
         j: &mut Matrix,
     ) -> Result<(), DistributedError> {
-        if self.numbering.is_some() {
-            return Err(DistributedError::Layout(
-                "the bordered system is built for whole problems, not pieces".into(),
-            ));
-        }
         self.check_layout(c)?;
         self.check_layout(w)?;
-        let n = self.problem.num_dofs();
-        if j.ownership_range()? != (self.owned.start..self.owned.start + self.bordered_rows()) {
+        let n = self.num_global_dofs();
+        let first = self.owned_global.start;
+        if j.ownership_range()? != (first..first + self.bordered_rows()) {
             return Err(DistributedError::Layout(
                 "the matrix is not this assembler's bordered one".into(),
             ));
@@ -190,7 +183,7 @@ impl Assembler {
         let added = summed.and_then(|()| {
             self.add_ghost_rows(j)?;
             if !border {
-                let cols: Vec<Int> = self.owned.clone().map(|c| c as Int).collect();
+                let cols: Vec<Int> = self.owned_global.clone().map(|c| c as Int).collect();
                 w.read(|ws| j.add_values(&[n as Int], &cols, ws))??;
             }
             Ok(())

@@ -23,6 +23,7 @@ mod fields;
 pub mod memory;
 pub mod numbering;
 pub mod pieces;
+mod root;
 pub mod targets;
 
 pub use assembler::Assembler;

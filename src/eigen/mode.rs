@@ -115,25 +115,40 @@ pub struct WholeState {
 /// The global state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its own
 /// cells, their vertices and edges by global id. Collective.
 pub fn gather_state(model: &FeModel, x: &[f64]) -> Result<Option<WholeState>, EigenError> {
-    let petsc = model.asm.petsc();
-    let records = Records::of(
+    Ok(gather_local(
+        model.asm.petsc(),
         model.problem(),
         &model.local_state(x),
         |c| model.owns_cell(c),
         |v| model.vertex_id(v),
         |c| model.cell_id(c),
-    );
+    ))
+}
+
+/// The state on the whole mesh on rank 0 (None elsewhere) from every rank's problem `p` and its
+/// values `x` at `p`'s dofs (the values of its own cells' dofs are all that is read): each rank
+/// sends its own cells (`own`), their vertices and edges by global id (`vertex_id`, `cell_id`).
+/// Collective.
+pub fn gather_local(
+    petsc: &crate::petsc::Petsc,
+    p: &Problem,
+    x: &[f64],
+    own: impl Fn(usize) -> bool,
+    vertex_id: impl Fn(usize) -> usize,
+    cell_id: impl Fn(usize) -> usize,
+) -> Option<WholeState> {
+    let records = Records::of(p, x, own, vertex_id, cell_id);
     let cells = petsc.gather(&records.cells, false);
     let vertices = petsc.gather(&records.vertices, false);
     let edges = petsc.gather(&records.edges, false);
-    Ok((petsc.rank() == 0).then(|| {
+    (petsc.rank() == 0).then(|| {
         Records {
             cells,
             vertices,
             edges,
         }
         .merge()
-    }))
+    })
 }
 
 /// One rank's share of a [`WholeState`], flat: per own cell `[id, 3 vertex ids]`, per vertex of
@@ -239,34 +254,51 @@ pub fn p2_fields(s: &WholeState) -> Option<NodalState> {
     if s.edges.is_empty() {
         return None;
     }
-    let nv = s.points.len();
-    let (mut u, mut q) = (s.u.clone(), s.q.clone());
-    let mut points = s.points.clone();
-    for (&[a, b], w) in s.edges.iter().zip(&s.edge_u) {
-        u.push(*w);
-        q.push(0.5 * (q[a] + q[b]));
-        points.push([
-            0.5 * (s.points[a][0] + s.points[b][0]),
-            0.5 * (s.points[a][1] + s.points[b][1]),
-        ]);
-    }
-    let edge = |a: usize, b: usize| nv + s.edges.binary_search(&[a.min(b), a.max(b)]).unwrap_or(0);
-    let cells = s
-        .cells
-        .iter()
-        .map(|t| {
-            vec![
-                t[0],
-                t[1],
-                t[2],
-                edge(t[0], t[1]),
-                edge(t[1], t[2]),
-                edge(t[2], t[0]),
-            ]
-        })
-        .collect();
+    let (points, cells, mut u, mut q) = s.nodal();
     normalise(&mut u, &mut q);
     Some((points, cells, u, q))
+}
+
+impl WholeState {
+    /// The output mesh and the unscaled fields on it, as [`Problem::nodal_fields`] makes them
+    /// for the whole problem: the vertices (and for Taylor–Hood, one node per edge at its
+    /// midpoint, in the order of the edges), the cells' node lists (3, or 6 in the order of
+    /// [`p2_fields`]), the Cartesian displacement and the pressure (linear at the midpoints).
+    pub fn nodal(&self) -> NodalState {
+        let s = self;
+        let nv = s.points.len();
+        let (mut u, mut q) = (s.u.clone(), s.q.clone());
+        let mut points = s.points.clone();
+        for (&[a, b], w) in s.edges.iter().zip(&s.edge_u) {
+            u.push(*w);
+            q.push(0.5 * (q[a] + q[b]));
+            points.push([
+                0.5 * (s.points[a][0] + s.points[b][0]),
+                0.5 * (s.points[a][1] + s.points[b][1]),
+            ]);
+        }
+        if s.edges.is_empty() {
+            let cells = s.cells.iter().map(|c| c.to_vec()).collect();
+            return (points, cells, u, q);
+        }
+        let edge =
+            |a: usize, b: usize| nv + s.edges.binary_search(&[a.min(b), a.max(b)]).unwrap_or(0);
+        let cells = s
+            .cells
+            .iter()
+            .map(|t| {
+                vec![
+                    t[0],
+                    t[1],
+                    t[2],
+                    edge(t[0], t[1]),
+                    edge(t[1], t[2]),
+                    edge(t[2], t[0]),
+                ]
+            })
+            .collect();
+        (points, cells, u, q)
+    }
 }
 
 fn rotate(angle: f64, a: f64, b: f64) -> [f64; 2] {

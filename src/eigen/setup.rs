@@ -74,6 +74,37 @@ pub fn whole_reason(fe: &FeSpec, ranks: usize, whole: bool) -> Option<&'static s
     }
 }
 
+/// This rank's problem on its piece `piece` of the mesh (`tube`: check the piece's radii against
+/// it) with the `clamped` face held and the divergence penalty, in an assembler with the global
+/// numbering; the piece's global ids. An error on one rank is an error on every rank.
+/// Collective.
+pub fn piece_assembler(
+    petsc: &Petsc,
+    piece: LocalMesh,
+    kind: ElementKind,
+    material: &ResidualStress,
+    clamped: BoundaryTag,
+    tube: Option<&Tube>,
+    penalty: f64,
+) -> Result<(Assembler, GlobalIds), EigenError> {
+    let LocalMesh {
+        mesh,
+        partition,
+        ids,
+    } = piece;
+    let problem = Problem::on_piece(mesh, kind, material, partition, &[clamped], tube)
+        .and_then(|mut p| p.set_penalty(penalty).map(|()| p));
+    let status = problem.as_ref().map(|_| ()).map_err(|e| e.to_string());
+    if let Some((rank, why)) = petsc.agree(status) {
+        return Err(match problem {
+            Err(e) => e.into(),
+            Ok(_) => EigenError::Search(format!("rank {rank}: {why}")),
+        });
+    }
+    let problem = problem?;
+    Ok((Assembler::on_piece(petsc, problem, &ids)?, ids))
+}
+
 impl FeModel {
     /// Builds this rank's part of the mesh of `fe` (one part per rank) and sets the problem up at
     /// `alpha` (signed) with the non-wrinkling face clamped. On pieces (each rank generates its
@@ -123,31 +154,18 @@ impl FeModel {
             }
             None => {
                 let piece = Self::piece(petsc, tube, (free_face, clamped_face), fe)?;
-                let LocalMesh {
-                    mesh,
-                    partition,
-                    ids,
-                } = piece;
                 // Every rank checks the same potential; a piece's own checks may fail on one.
                 material.potential.validate(tube, alpha)?;
-                let problem = Problem::on_piece(
-                    mesh,
+                let (asm, ids) = piece_assembler(
+                    petsc,
+                    piece,
                     kind,
                     &material,
-                    partition,
-                    &[clamped_face],
+                    clamped_face,
                     Some(tube),
-                )
-                .and_then(|mut p| p.set_penalty(penalty).map(|()| p));
-                let status = problem.as_ref().map(|_| ()).map_err(|e| e.to_string());
-                if let Some((rank, why)) = petsc.agree(status) {
-                    return Err(match problem {
-                        Err(e) => e.into(),
-                        Ok(_) => EigenError::Search(format!("rank {rank}: {why}")),
-                    });
-                }
-                let problem = problem?;
-                (Assembler::on_piece(petsc, problem, &ids)?, Some(ids))
+                    penalty,
+                )?;
+                (asm, Some(ids))
             }
         };
         let assembly = match reason {
@@ -178,10 +196,9 @@ impl FeModel {
     fn count(&mut self, petsc: &Petsc) {
         let p = self.asm.problem();
         let part = self.asm.part();
-        let owned = self.asm.owned_local();
         let mine = |c: usize| p.partition.part_of_cell[c] == part;
         let cells = (0..p.mesh.num_cells()).filter(|&c| mine(c)).count();
-        let nodes = p.dofs.node_dof.iter().filter(|d| owned.contains(d)).count();
+        let nodes = self.asm.owned_nodes();
         // A boundary facet is an edge of one cell: counted by that cell's part.
         let owned_edges: HashSet<[usize; 2]> = p
             .mesh

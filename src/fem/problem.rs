@@ -274,6 +274,18 @@ impl Problem {
     /// rotated copies of a pattern are excluded. Returns the number of held dofs (an error if
     /// the mesh has no vertex on the ray, or is a sector). Call before assembling.
     pub fn fix_rotation(&mut self) -> Result<usize, FemError> {
+        let held = self.fix_rotation_of_piece()?;
+        if held == 0 {
+            return Err(FemError::Unsupported(
+                "no mesh vertex lies on the ray Theta = 0 to fix the rotation",
+            ));
+        }
+        Ok(held)
+    }
+
+    /// [`Problem::fix_rotation`] on a piece of the mesh, which may hold none of the ray (0 held
+    /// dofs: the caller checks that some piece holds it).
+    pub fn fix_rotation_of_piece(&mut self) -> Result<usize, FemError> {
         if self.mesh.sector.is_some() {
             return Err(FemError::Unsupported(
                 "a sector has no rigid rotation to fix",
@@ -293,11 +305,6 @@ impl Problem {
             if on_ray[a] && on_ray[b] {
                 held.push(self.dofs.edge_dof[self.dofs.edge_node_of_edge[e]] + 1);
             }
-        }
-        if held.is_empty() {
-            return Err(FemError::Unsupported(
-                "no mesh vertex lies on the ray Theta = 0 to fix the rotation",
-            ));
         }
         for &d in &held {
             self.constrained[d] = true;

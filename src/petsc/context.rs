@@ -170,6 +170,43 @@ impl Petsc {
         }
     }
 
+    /// Rank 0's `values` (`None` elsewhere) cut in rank order into pieces of each rank's `local`
+    /// length: this rank's piece. The lengths must sum to `values.len()` (an error on every rank
+    /// otherwise, nothing sent). The inverse of [`Petsc::gather`] to rank 0. Collective.
+    pub fn scatter(&self, values: Option<&[f64]>, local: usize) -> std::result::Result<Vec<f64>, String> {
+        use mpi::datatype::Partition;
+        let comm = &*self.comm;
+        let root = comm.process_at_rank(0);
+        let counts: Vec<f64> = self.gather(&[local as f64], false);
+        let total: usize = counts.iter().map(|&c| c as usize).sum();
+        let fits = match (comm.rank(), values) {
+            (0, Some(v)) if v.len() == total => Ok(()),
+            (0, Some(v)) => Err(format!("{} values for {total} entries on the ranks", v.len())),
+            (0, None) => Err("rank 0 has no values to scatter".into()),
+            _ => Ok(()),
+        };
+        if let Some((_, why)) = self.agree(fits) {
+            return Err(why);
+        }
+        let mut out = vec![0.0; local];
+        if comm.rank() == 0 {
+            let counts: Vec<mpi::Count> = counts.iter().map(|&c| c as mpi::Count).collect();
+            let displs: Vec<mpi::Count> = counts
+                .iter()
+                .scan(0, |s, &c| {
+                    let d = *s;
+                    *s += c;
+                    Some(d)
+                })
+                .collect();
+            let send = Partition::new(values.unwrap_or_default(), &counts[..], &displs[..]);
+            root.scatter_varcount_into_root(&send, &mut out[..]);
+        } else {
+            root.scatter_varcount_into(&mut out[..]);
+        }
+        Ok(out)
+    }
+
     /// Rank 0's `values` on every rank (the length too). Collective.
     pub fn broadcast(&self, values: &mut Vec<f64>) {
         let root = self.comm.process_at_rank(0);
