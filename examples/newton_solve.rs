@@ -52,7 +52,7 @@ fn main() {
     }
     let dofs = problem.num_dofs();
     let branch =
-        BranchProblem::new(&petsc, problem, material, false, alpha).expect("branch problem");
+        BranchProblem::whole(&petsc, problem, material, false, alpha, BoundaryTag::Inner).expect("branch problem");
     let shared = Shared::new(branch).expect("shared");
     let mut corrector = Corrector::new(
         &shared,

@@ -20,14 +20,30 @@
 //! wrinkle is localised at the free face, so the domain's RMS displacement is a few times smaller
 //! than the wrinkle's amplitude; with a heavier alpha the path would be measured almost in alpha
 //! alone, and long steps could land on the nearby trivial branch.)
+//!
+//! The problem is this rank's piece of the mesh (one ghost layer, [`Assembler::on_piece`]) or the
+//! whole problem; everything here is local work on the rank's own cells and dofs plus reductions,
+//! and the free face (O(sqrt cells) nodes) is gathered on every rank for the measures.
 use super::ContinuationError;
 use crate::distributed::Assembler;
-use crate::fem::{Deformation, Energy, Problem, ResidualStress};
+use crate::fem::{Deformation, DeformedFace, Energy, FaceProfile, Problem, ResidualStress};
+use crate::mesh::{BoundaryTag, GlobalIds};
 use crate::petsc::{Factor, LinearSolver, Matrix, Petsc, Vector};
 
 /// The distributed branch problem of one rank.
 pub struct BranchProblem {
     pub asm: Assembler,
+    /// The global ids of the piece's vertices and cells (None: the whole problem).
+    pub ids: Option<GlobalIds>,
+    /// Which path built the problem: "pieces", or "whole (why)".
+    pub assembly: String,
+    /// The face that wrinkles, and the number of its nodes and vertices on the whole mesh.
+    pub free: BoundaryTag,
+    face_nodes: usize,
+    face_vertices: usize,
+    /// Of the whole problem: the pressure dofs (one per node), the cells.
+    pressure_dofs: usize,
+    num_cells: usize,
     pub material: ResidualStress,
     /// Subtract `dPi/dx (0; alpha)` (see the module docs).
     ground_correction: bool,
@@ -45,28 +61,44 @@ pub struct BranchProblem {
 }
 
 impl BranchProblem {
-    /// The problem of `problem` (one part per rank) with `material`; `alpha_scale` sets the
-    /// difference step of `R_alpha`. Collective.
+    /// The problem of `asm` (this rank's piece with its global `ids`, or the whole problem:
+    /// `ids` None) with `material`; `alpha_scale` sets the difference step of `R_alpha`, `free`
+    /// is the face that wrinkles. Collective.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         petsc: &Petsc,
-        problem: Problem,
+        mut asm: Assembler,
+        ids: Option<GlobalIds>,
+        assembly: String,
         material: ResidualStress,
         ground_correction: bool,
         alpha_scale: f64,
+        free: BoundaryTag,
     ) -> Result<Self, ContinuationError> {
-        let area: f64 = (0..problem.mesh.num_cells())
-            .map(|c| problem.mesh.signed_area(c))
-            .sum();
+        let problem = asm.problem();
+        let own: Vec<usize> = (0..problem.mesh.num_cells())
+            .filter(|&c| asm.owns_cell(c))
+            .collect();
+        let area = petsc.sum(own.iter().map(|&c| problem.mesh.signed_area(c)).sum());
+        let num_cells = petsc.sum(own.len() as f64) as usize;
+        drop(own);
+        let pressure_dofs = petsc.sum(asm.owned_nodes() as f64) as usize;
         let ri = material.tube.r_inner;
-        let mut asm = Assembler::new(petsc, problem)?;
         asm.set_material(&material);
         let mut mass = asm.matrix()?;
         asm.mass(0.0, &mut mass)?;
         let zero = asm.vector()?;
         let scratch = asm.vector()?;
-        Ok(BranchProblem {
+        let mut branch = BranchProblem {
             cached_alpha: material.alpha,
             asm,
+            ids,
+            assembly,
+            free,
+            face_nodes: 0,
+            face_vertices: 0,
+            pressure_dofs,
+            num_cells,
             material,
             ground_correction,
             alpha_scale: alpha_scale.abs().max(f64::MIN_POSITIVE),
@@ -75,7 +107,149 @@ impl BranchProblem {
             mass,
             weight: area * ri * ri,
             petsc: petsc.clone(),
-        })
+        };
+        let zero = branch.asm.vector()?;
+        let (face, profile) = branch.gather_face(&zero)?;
+        branch.face_nodes = face.deformed.len();
+        branch.face_vertices = profile.theta.len();
+        Ok(branch)
+    }
+
+    /// [`BranchProblem::new`] on the whole `problem` (one part per rank) on every rank.
+    /// Collective.
+    pub fn whole(
+        petsc: &Petsc,
+        problem: Problem,
+        material: ResidualStress,
+        ground_correction: bool,
+        alpha_scale: f64,
+        free: BoundaryTag,
+    ) -> Result<Self, ContinuationError> {
+        let asm = Assembler::new(petsc, problem)?;
+        let assembly = "whole (asked for)".to_string();
+        Self::new(petsc, asm, None, assembly, material, ground_correction, alpha_scale, free)
+    }
+
+    /// The free face at the state `x` on every rank: its deformed polyline and the profile of
+    /// u_R at its vertices, from every rank's nodes of its own cells (each node once).
+    /// Collective.
+    pub fn face(&mut self, x: &Vector) -> Result<(DeformedFace, FaceProfile), ContinuationError> {
+        let (face, profile) = self.gather_face(x)?;
+        if face.deformed.len() != self.face_nodes || profile.theta.len() != self.face_vertices {
+            return Err(ContinuationError::Diverged(format!(
+                "the state has values at {} of the free face's {} nodes",
+                face.deformed.len(),
+                self.face_nodes
+            )));
+        }
+        Ok((face, profile))
+    }
+
+    fn gather_face(
+        &mut self,
+        x: &Vector,
+    ) -> Result<(DeformedFace, FaceProfile), ContinuationError> {
+        let values = self.asm.local_values(x)?;
+        let p = self.asm.problem();
+        let free = self.free;
+        // The nodes [theta, X, Y, x, y] and vertex samples [theta, u_R] this rank knows (a dof of
+        // the ghost layer's outer cells is NaN here: each of those nodes is another rank's).
+        let local = (|| -> Result<(Vec<f64>, Vec<f64>), crate::fem::FemError> {
+            if p.mesh.face_vertices(free).is_empty() {
+                return Ok((Vec::new(), Vec::new()));
+            }
+            let face = p.deformed_face(&values, free)?;
+            let mut nodes = Vec::with_capacity(5 * face.theta.len());
+            for ((t, r), d) in face.theta.iter().zip(&face.reference).zip(&face.deformed) {
+                if d[0].is_finite() && d[1].is_finite() {
+                    nodes.extend([*t, r[0], r[1], d[0], d[1]]);
+                }
+            }
+            let samples = p
+                .face_samples(&values, free)?
+                .into_iter()
+                .filter(|s| s.2.is_finite())
+                .flat_map(|(_, t, u)| [t, u])
+                .collect();
+            Ok((nodes, samples))
+        })();
+        let status = local.as_ref().map(|_| ()).map_err(|e| e.to_string());
+        if let Some((rank, why)) = self.petsc.agree(status) {
+            return Err(ContinuationError::Diverged(format!("rank {rank}: {why}")));
+        }
+        let (nodes, samples) = local.unwrap_or_default();
+        let mut nodes: Vec<[f64; 5]> = self
+            .petsc
+            .gather(&nodes, true)
+            .chunks_exact(5)
+            .map(|w| [w[0], w[1], w[2], w[3], w[4]])
+            .collect();
+        nodes.sort_by(|a, b| {
+            a[0].total_cmp(&b[0])
+                .then(a[1].total_cmp(&b[1]))
+                .then(a[2].total_cmp(&b[2]))
+        });
+        nodes.dedup_by(|a, b| a[1] == b[1] && a[2] == b[2]);
+        let mut samples: Vec<(f64, f64)> = self
+            .petsc
+            .gather(&samples, true)
+            .chunks_exact(2)
+            .map(|w| (w[0], w[1]))
+            .collect();
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        samples.dedup_by(|a, b| a.0 == b.0);
+        let face = DeformedFace {
+            theta: nodes.iter().map(|w| w[0]).collect(),
+            reference: nodes.iter().map(|w| [w[1], w[2]]).collect(),
+            deformed: nodes.iter().map(|w| [w[3], w[4]]).collect(),
+        };
+        let profile = FaceProfile::from_samples(samples, p.mesh.sector, free)
+            .map_err(|e| ContinuationError::Diverged(e.to_string()))?;
+        Ok((face, profile))
+    }
+
+    /// The number of vertices of the whole mesh's free face.
+    pub fn face_vertices(&self) -> usize {
+        self.face_vertices
+    }
+
+    /// The number of cells of the whole mesh.
+    pub fn num_cells(&self) -> usize {
+        self.num_cells
+    }
+
+    /// The number of dofs of the whole problem.
+    pub fn num_dofs(&self) -> usize {
+        self.asm.num_global_dofs()
+    }
+
+    /// The state `x` on the whole mesh as output fields (nodes, cells, displacement, pressure in
+    /// global order), on rank 0 only (None elsewhere): rank 0 holds them while it writes them.
+    /// Collective.
+    pub fn gather_fields(
+        &mut self,
+        x: &Vector,
+    ) -> Result<Option<crate::fem::NodalFields>, ContinuationError> {
+        let values = self.asm.local_values(x)?;
+        let (asm, ids) = (&self.asm, &self.ids);
+        let state = crate::eigen::mode::gather_local(
+            asm.petsc(),
+            asm.problem(),
+            &values,
+            |c| asm.owns_cell(c),
+            |v| ids.as_ref().map_or(v, |i| i.vertex[v]),
+            |c| ids.as_ref().map_or(c, |i| i.cell[c]),
+        );
+        drop(values);
+        Ok(state.map(|s| {
+            let (nodes, cells, displacement, pressure) = s.nodal();
+            crate::fem::NodalFields {
+                nodes,
+                cells,
+                displacement,
+                pressure,
+            }
+        }))
     }
 
     pub fn problem(&self) -> &Problem {
@@ -209,7 +383,7 @@ impl BranchProblem {
 
     /// The number of pressure unknowns (negative eigenvalues of a stable saddle-point tangent).
     pub fn pressure_dofs(&self) -> usize {
-        self.problem().frames.num_nodes
+        self.pressure_dofs
     }
 }
 

@@ -6,7 +6,7 @@ use super::branch::BranchProblem;
 use super::contact::{ring_polygon, self_crossing, Crossing};
 use super::ContinuationError;
 use crate::fem::fourier_amplitudes;
-use crate::mesh::{BoundaryTag, CutCondition};
+use crate::mesh::CutCondition;
 use crate::petsc::Vector;
 
 /// The measures of one state.
@@ -47,28 +47,25 @@ pub fn mode_step(problem: &BranchProblem) -> usize {
 }
 
 /// The number of |c_m| kept per step: up to half the nodes of the ring's free face, at most 128.
-pub fn spectrum_len(problem: &BranchProblem, free: BoundaryTag) -> usize {
-    let nodes = problem.problem().mesh.face_vertices(free).len();
+pub fn spectrum_len(problem: &BranchProblem) -> usize {
+    let nodes = problem.face_vertices();
     let k = problem.problem().mesh.sector.map_or(1, |s| s.k);
     (nodes * k / 2).clamp(2, 128) + 1
 }
 
-/// The measures at `(x, alpha)`, `x_all` being `x` gathered on every rank (all ranks compute
-/// the same, so decisions taken from them agree). Collective.
+/// The measures at `(x, alpha)`: energies and det F summed or maximised over the ranks' own
+/// cells, the free face gathered on every rank (all ranks compute the same, so decisions taken
+/// from them agree). Collective.
 pub fn measure(
     problem: &mut BranchProblem,
     x: &Vector,
-    x_all: &[f64],
     alpha: f64,
-    free: BoundaryTag,
 ) -> Result<Measures, ContinuationError> {
     let energy = problem.energy(x, alpha)?;
     let e_theo = problem.e_theo(alpha)?;
     let deformation = problem.deformation(x)?;
-    let p = problem.problem();
-    let face = p.deformed_face(x_all, free)?;
-    let profile = p.face_profile(x_all, free)?;
-    let len = spectrum_len(problem, free);
+    let (face, profile) = problem.face(x)?;
+    let len = spectrum_len(problem);
     let spectrum = fourier_amplitudes(&profile, len - 1);
     let step = mode_step(problem);
     let dominant_m = (1..spectrum.len())

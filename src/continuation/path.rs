@@ -19,11 +19,10 @@
 //!   bisection on the count until alpha is bracketed to `rtol`;
 //! - **self-contact** and **inversion** (stops): bisection to the first sigma where the face
 //!   crosses itself / det F <= 0; the last state before it is the run's last step.
-use super::branch::StabilityCount;
+use super::branch::{BranchProblem, StabilityCount};
 use super::corrector::{copy, Corrector, Point, Solved, Tangent};
 use super::measures::{measure, Measures};
 use super::ContinuationError;
-use crate::mesh::BoundaryTag;
 
 /// The algorithm's parameters (the scene's `[buckle]` table and the flags).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -159,7 +158,6 @@ pub struct Event {
 
 /// Everything measured at a point.
 pub struct Evaluated {
-    pub x_all: Vec<f64>,
     pub measures: Measures,
     pub unstable: i64,
 }
@@ -204,11 +202,11 @@ pub struct Natural {
 
 /// What a run does with accepted steps and located events.
 pub trait Observer {
-    /// A step is accepted (`problem`: to turn the state into output fields).
+    /// A step is accepted (`problem`: to turn the state into output fields). Collective.
     fn accepted(
         &mut self,
         step: &Accepted,
-        problem: &crate::fem::Problem,
+        problem: &mut BranchProblem,
     ) -> Result<(), ContinuationError>;
     fn event(&mut self, event: &Event) -> Result<(), ContinuationError>;
 }
@@ -218,7 +216,6 @@ pub struct Path<'c, 'a> {
     pub corrector: &'c mut Corrector<'a>,
     pub stability: StabilityCount,
     pub settings: PathSettings,
-    pub free: BoundaryTag,
     /// Accepted steps so far (the observer's numbering).
     pub steps: usize,
     /// How many of them are not on the path (trivial-branch samples): `max_steps` counts the rest.
@@ -234,14 +231,12 @@ fn sign(v: f64) -> f64 {
 }
 
 impl<'c, 'a> Path<'c, 'a> {
-    /// Gathers the state and measures it, with the unstable count. Collective.
+    /// Measures the state, with the unstable count. Collective.
     pub fn evaluate(&mut self, p: &Point) -> Result<Evaluated, ContinuationError> {
-        let x_all = p.x.to_vec_all()?;
         let mut problem = self.corrector.problem();
-        let measures = measure(&mut problem, &p.x, &x_all, p.alpha, self.free)?;
+        let measures = measure(&mut problem, &p.x, p.alpha)?;
         let unstable = self.stability.unstable(&mut problem, &p.x, p.alpha)?;
         Ok(Evaluated {
-            x_all,
             measures,
             unstable,
         })
@@ -390,7 +385,7 @@ impl<'c, 'a> Path<'c, 'a> {
                 arclength,
                 branch: 1,
             };
-            observer.accepted(&a, self.corrector.problem().problem())?;
+            observer.accepted(&a, &mut self.corrector.problem())?;
             self.steps += 1;
             (point, tangent, unstable, ds) =
                 (next, next_tangent, Some(evaluated.unstable), ds_next);
@@ -459,7 +454,7 @@ impl<'c, 'a> Path<'c, 'a> {
                 arclength: arclength + sigma,
                 branch: 1,
             };
-            observer.accepted(&a, self.corrector.problem().problem())?;
+            observer.accepted(&a, &mut self.corrector.problem())?;
             self.steps += 1;
         }
         let (alpha, amplitude) = match (&good, &crossing) {
@@ -640,7 +635,7 @@ impl<'c, 'a> Path<'c, 'a> {
             arclength: 0.0,
             branch: 1,
         };
-        observer.accepted(&a, self.corrector.problem().problem())?;
+        observer.accepted(&a, &mut self.corrector.problem())?;
         self.steps += 1;
         Ok(Ok(Natural {
             previous: None,
@@ -749,7 +744,7 @@ impl<'c, 'a> Path<'c, 'a> {
                 arclength,
                 branch: 1,
             };
-            observer.accepted(&a, self.corrector.problem().problem())?;
+            observer.accepted(&a, &mut self.corrector.problem())?;
             self.steps += 1;
             previous = Some(std::mem::replace(&mut current, solved.point));
             (d_previous, d, unstable) = (d, ds_next, ev.unstable);

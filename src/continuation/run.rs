@@ -11,17 +11,28 @@
 //!    the last one;
 //! 4. figures (bifurcation diagram, energy ratio, deformed tubes) and the report.
 //!
-//! Every rank runs all of it; rank 0 writes. A failure on one rank is a failure on all.
+//! Every rank runs all of it on its piece of the mesh (one ghost layer, as `restube eigen`), or on
+//! the whole problem where pieces cannot serve (a periodic sector on several ranks, or asked for:
+//! `--whole-problem`); the report says which. Nothing of the whole mesh's size is kept on a rank:
+//! the measures are local sums and maxima, the free face (O(sqrt cells)) is gathered. Rank 0
+//! writes: at each accepted step it gathers that step's state, tangent and nodal fields of the
+//! whole mesh (global ids, so the file is a whole run's), writes them and lets them go (the
+//! report's `output_gather_mib`); `--resume` reads a state on rank 0 and sends each rank its
+//! part. A failure on one rank is a failure on all.
 use super::branch::{BranchProblem, StabilityCount};
 use super::corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
 use super::measures::spectrum_len;
+use crate::distributed::Assembler;
+use crate::mesh::LocalMesh;
+use crate::petsc::Vector;
 use super::path::{
     Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop,
 };
 use super::ContinuationError;
 use crate::eigen::run::{locate, mesh_spec, Located};
 use crate::eigen::{identify_mode, FeModel};
-use crate::fem::{Problem, ResidualStress};
+use crate::fem::Problem;
+use crate::eigen::setup::piece_assembler;
 use crate::mesh::{radial_imperfection, BoundaryTag, CutCondition, Sector};
 use crate::output::branch_figures::{branch_diagram, deformed_tube, ColouredMesh, Curve, Mark};
 use crate::output::branch_file::{BranchFile, Column, Layout, RunMesh, StepFields, Stored, Value};
@@ -319,6 +330,8 @@ struct Writer {
     started: Instant,
     bar: Option<indicatif::ProgressBar>,
     lines: bool,
+    /// The most bytes of gathered output rank 0 held at once.
+    gathered_bytes: usize,
 }
 
 impl Writer {
@@ -333,6 +346,7 @@ impl Writer {
             started: Instant::now(),
             bar: None,
             lines: false,
+            gathered_bytes: 0,
         };
         w.restore(stored);
         w
@@ -360,6 +374,7 @@ impl Writer {
             started: Instant::now(),
             bar,
             lines: progress && root && !terminal,
+            gathered_bytes: 0,
         }
     }
 
@@ -421,10 +436,17 @@ impl Writer {
 }
 
 impl Observer for Writer {
-    fn accepted(&mut self, a: &Accepted, problem: &Problem) -> Result<(), ContinuationError> {
-        let t_all = match a.tangent {
-            Some(t) => Some(t.x.to_vec_all()?),
-            None => None,
+    fn accepted(
+        &mut self,
+        a: &Accepted,
+        problem: &mut BranchProblem,
+    ) -> Result<(), ContinuationError> {
+        // The step's state, tangent and fields of the whole mesh, on rank 0 (collective).
+        let fields = problem.gather_fields(&a.point.x)?;
+        let state = problem.asm.gather_to_root(&a.point.x)?;
+        let tangent = match a.tangent {
+            Some(t) => problem.asm.gather_to_root(&t.x)?,
+            None => state.as_ref().map(|x| vec![0.0; x.len()]),
         };
         let m = &a.evaluated.measures;
         let ratio = m.energy_ratio();
@@ -454,30 +476,29 @@ impl Observer for Writer {
             m.max_volume_error,
             self.started.elapsed().as_secs_f64(),
         ];
-        let local = match &mut self.file {
-            Some(f) => (|| {
-                let fields = problem.nodal_fields(&a.evaluated.x_all)?;
-                let zeros;
-                let tangent: &[f64] = match &t_all {
-                    Some(t) => t,
-                    None => {
-                        zeros = vec![0.0; a.evaluated.x_all.len()];
-                        &zeros
-                    }
-                };
+        let local = match (&mut self.file, &fields, &state, &tangent) {
+            (Some(f), Some(fields), Some(state), Some(tangent)) => {
+                let bytes = 8 * (state.len() + tangent.len())
+                    + 8 * (4 * fields.nodes.len() + fields.pressure.len())
+                    + fields.cells.iter().map(|c| 8 * c.len() + 24).sum::<usize>();
+                self.gathered_bytes = self.gathered_bytes.max(bytes);
                 f.append(
                     &row,
                     &m.spectrum,
                     &StepFields {
                         displacement: &fields.displacement,
                         pressure: &fields.pressure,
-                        raw: vec![("state", &a.evaluated.x_all), ("tangent", tangent)],
+                        raw: vec![("state", state), ("tangent", tangent)],
                     },
-                )?;
-                Ok(())
-            })(),
-            None => Ok(()),
+                )
+                .map_err(ContinuationError::from)
+            }
+            (Some(_), ..) => Err(ContinuationError::Input(
+                "rank 0 gathered no state to write".into(),
+            )),
+            _ => Ok(()),
         };
+        drop((fields, state, tangent));
         self.agreed(local)?;
         self.summaries.push(Summary {
             branch: a.branch,
@@ -589,15 +610,20 @@ fn attributes(
     .collect()
 }
 
-/// The branch problem's FE problem: the perfect mesh (switch) or the imperfect one.
+/// The branch problem on this rank (its piece, or the whole problem): the perfect mesh (switch)
+/// or the imperfect one. Collective.
 fn branch_problem(
+    petsc: &Petsc,
     model: FeModel,
     scene: &Scene,
     m: u32,
     alpha: f64,
-) -> Result<(Problem, ResidualStress, bool), ContinuationError> {
+    alpha_c: f64,
+) -> Result<BranchProblem, ContinuationError> {
     let FeModel {
         asm,
+        ids,
+        assembly,
         mut material,
         free_face,
         clamped_face,
@@ -605,17 +631,23 @@ fn branch_problem(
         ..
     } = model;
     material.alpha = alpha;
-    let problem = asm.into_problem();
-    match scene.buckle.start {
+    let (asm, ground) = match scene.buckle.start {
         Start::Switch => {
             // On the ring, fix the rotation of the pattern (the reflection-symmetric branch has
             // u_Theta = 0 on Theta = 0): without it the bordered matrix is nearly singular along
-            // the rotated copy of the state.
-            let mut problem = problem;
-            if problem.mesh.sector.is_none() {
-                problem.fix_rotation()?;
+            // the rotated copy of the state. Each piece holds the part of the ray it has.
+            if asm.problem().mesh.sector.is_none() {
+                let mut held = 0;
+                let asm = asm.rebuilt(|p| p.fix_rotation_of_piece().map(|h| held = h))?;
+                if petsc.sum(held as f64) == 0.0 {
+                    return Err(ContinuationError::Input(
+                        "no mesh vertex lies on the ray Theta = 0 to fix the rotation".into(),
+                    ));
+                }
+                (asm, true)
+            } else {
+                (asm, true)
             }
-            Ok((problem, material, true))
         }
         Start::Imperfection => {
             let radius = |t: BoundaryTag| {
@@ -626,19 +658,34 @@ fn branch_problem(
                 }
             };
             let a = scene.buckle.imperfection * material.tube.r_inner;
-            let mesh =
-                radial_imperfection(&problem.mesh, m, a, radius(free_face), radius(clamped_face))?;
-            let mut moved = Problem::new(
-                mesh,
-                problem.kind(),
-                &material,
-                problem.partition.clone(),
-                &[clamped_face],
-            )?;
-            moved.set_penalty(penalty)?;
-            Ok((moved, material, false))
+            let moved =
+                radial_imperfection(&asm.problem().mesh, m, a, radius(free_face), radius(clamped_face));
+            let status = moved.as_ref().map(|_| ()).map_err(|e| e.to_string());
+            if let Some((rank, why)) = petsc.agree(status) {
+                return Err(ContinuationError::Input(format!("rank {rank}: {why}")));
+            }
+            let mesh = moved?;
+            let (kind, partition) = (asm.problem().kind(), asm.problem().partition.clone());
+            drop(asm);
+            let asm = match &ids {
+                None => {
+                    let mut moved = Problem::new(mesh, kind, &material, partition, &[clamped_face])?;
+                    moved.set_penalty(penalty)?;
+                    Assembler::new(petsc, moved)?
+                }
+                Some(ids) => {
+                    let piece = LocalMesh {
+                        mesh,
+                        partition,
+                        ids: ids.clone(),
+                    };
+                    piece_assembler(petsc, piece, kind, &material, clamped_face, None, penalty)?.0
+                }
+            };
+            (asm, false)
         }
-    }
+    };
+    BranchProblem::new(petsc, asm, ids, assembly, material, ground, alpha_c, free_face)
 }
 
 /// Runs `restube buckle` for one problem (see the module docs). Collective.
@@ -666,7 +713,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         &scene,
         (req.m_min, req.m_max),
         true,
-        true, // the bordered (continuation) system needs the whole problem on every rank
+        false,
     )?;
     let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
     let m = scene.modes.m.unwrap_or(id.m);
@@ -685,15 +732,16 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     };
     let model = ops.into_model();
     let mesh = model.describe_mesh(&scene.fe);
+    // The start direction in the dof layout (the branch problem's: the same numbering); the
+    // gathered eigenvectors are let go here.
     let phi = match scene.buckle.start {
-        Start::Switch => Some(symmetric_mode(
-            &model,
-            &vectors,
-            id.m,
-            id.multiplicity >= 2,
-        )?),
+        Start::Switch => {
+            let phi = symmetric_mode(&model, &vectors, id.m, id.multiplicity >= 2)?;
+            Some(model.asm.vector_from(&phi)?)
+        }
         Start::Imperfection => None,
     };
+    drop(vectors);
     let attrs = attributes(req, &scene, &model, &fp, &bif, &mesh);
     let sign = req.problem.sign.factor();
     let settings = settings_of(&scene, found.alpha);
@@ -701,31 +749,25 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         Start::Switch => found.alpha,
         Start::Imperfection => sign * settings.natural_step,
     };
-    let (free, sector) = (model.free_face, model.problem().mesh.sector);
-    let (problem, material, ground) = branch_problem(model, &scene, m, alpha0)?;
-    let branch = BranchProblem::new(petsc, problem, material, ground, found.alpha)?;
+    let sector = model.problem().mesh.sector;
+    let mut branch = branch_problem(petsc, model, &scene, m, alpha0, found.alpha)?;
 
-    // 2. The run file.
-    let spectrum = spectrum_len(&branch, free);
-    let file = if petsc.rank() == 0 {
-        let fields = branch
-            .problem()
-            .nodal_fields(&vec![0.0; branch.problem().num_dofs()]);
-        let made = fields.map_err(ContinuationError::from).and_then(|f| {
-            Ok(BranchFile::create(
-                &stem,
-                &RunMesh {
-                    nodes: &f.nodes,
-                    cells: &f.cells,
-                },
-                &attrs,
-                layout(spectrum),
-            )?)
-        });
-        Some(made)
-    } else {
-        None
-    };
+    // 2. The run file (its mesh gathered on rank 0).
+    let spectrum = spectrum_len(&branch);
+    let zero = branch.asm.vector()?;
+    let fields = branch.gather_fields(&zero)?;
+    drop(zero);
+    let file = fields.map(|f| -> Result<BranchFile, ContinuationError> {
+        Ok(BranchFile::create(
+            &stem,
+            &RunMesh {
+                nodes: &f.nodes,
+                cells: &f.cells,
+            },
+            &attrs,
+            layout(spectrum),
+        )?)
+    });
     let file = match petsc.agree(file.as_ref().map_or(Ok(()), |f| {
         f.as_ref().map(|_| ()).map_err(|e| e.to_string())
     })) {
@@ -766,7 +808,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
                         arclength: 0.0,
                         branch: 0,
                     };
-                    writer.accepted(&a, path.corrector.problem().problem())?;
+                    writer.accepted(&a, &mut path.corrector.problem())?;
                     path.steps += 1;
                 }
                 let n = TRIVIAL.len();
@@ -780,11 +822,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
                     unstable_after: counts[n - 1],
                     theta: None,
                 })?;
-                let mut t = path
-                    .corrector
-                    .problem()
-                    .asm
-                    .vector_from(phi.as_deref().expect("switch has a mode"))?;
+                let mut t = super::corrector::copy(phi.as_ref().expect("switch has a mode"))?;
                 let norm = path.corrector.problem().inner(&t, &t)?.sqrt();
                 t.scale(1.0 / norm)?;
                 let start = Resume {
@@ -813,7 +851,6 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     let course = Course {
         branch,
         settings,
-        free,
         sector,
         steps: 0,
         samples,
@@ -828,7 +865,6 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
 struct Course {
     branch: BranchProblem,
     settings: PathSettings,
-    free: BoundaryTag,
     sector: Option<Sector>,
     /// Steps already recorded, and how many of them are trivial-branch samples.
     steps: usize,
@@ -852,7 +888,6 @@ fn follow(
     let Course {
         branch,
         settings,
-        free,
         sector,
         steps,
         samples,
@@ -874,7 +909,6 @@ fn follow(
         corrector: &mut corrector,
         stability,
         settings,
-        free,
         steps,
         samples,
     };
@@ -886,7 +920,7 @@ fn follow(
         req,
         scene,
         writer,
-        problem.problem(),
+        &problem,
         sector,
         stop,
         bif,
@@ -985,24 +1019,24 @@ fn resume(
         .unwrap_or_default();
     petsc.broadcast_text(&mut stop_text);
     let stored_stop = (!stop_text.is_empty()).then_some(stop_text);
-    let raw = |step: usize, name: &str| -> Result<Vec<f64>, ContinuationError> {
-        let mut v = match &file {
-            Some(f) => f.read_raw(step, name)?,
-            None => Vec::new(),
+    // The states are read on rank 0 and sent to the ranks' pieces once the problem is built.
+    let raw = |step: usize, name: &str| -> Result<Option<Vec<f64>>, ContinuationError> {
+        let read = file.as_ref().map(|f| f.read_raw(step, name));
+        let status = match &read {
+            Some(Err(e)) => Err(e.to_string()),
+            _ => Ok(()),
         };
-        petsc.broadcast(&mut v);
-        Ok(v)
+        if let Some((_, why)) = petsc.agree(status) {
+            return Err(ContinuationError::Resume(why));
+        }
+        Ok(read.map(|r| r.expect("agreed")))
     };
-    let x_last = raw(steps - 1, "state")?;
-    let t_last = raw(steps - 1, "tangent")?;
-    let x_before = raw(steps.saturating_sub(2), "state")?;
     let bif = Bifurcation {
         alpha: alpha_c,
         m,
         eigen_alpha,
         riccati_alpha: riccati.is_finite().then_some(riccati),
     };
-    // The bordered (continuation) system needs the whole problem on every rank.
     let model = FeModel::new(
         petsc,
         &req.problem.potential,
@@ -1011,20 +1045,25 @@ fn resume(
         req.problem.wrinkling_face(),
         &scene.fe,
         last[col::ALPHA],
-        true,
+        false,
     )?;
     let mesh = model.describe_mesh(&scene.fe);
-    let (free, sector) = (model.free_face, model.problem().mesh.sector);
+    let sector = model.problem().mesh.sector;
     let settings = settings_of(scene, alpha_c);
-    let (problem, material, ground) = branch_problem(model, scene, m, last[col::ALPHA])?;
-    let branch = BranchProblem::new(petsc, problem, material, ground, alpha_c)?;
-    if branch.problem().num_dofs() != x_last.len() {
-        return Err(ContinuationError::Resume(format!(
-            "the run file's states have {} values for {} dofs",
-            x_last.len(),
-            branch.problem().num_dofs()
-        )));
-    }
+    let branch = branch_problem(petsc, model, scene, m, last[col::ALPHA], alpha_c)?;
+    // Each state on rank 0 (one at a time), sent out to the pieces.
+    let vector = |step: usize, name: &str| -> Result<Vector, ContinuationError> {
+        let x = raw(step, name)?;
+        branch.asm.vector_from_root(x.as_deref()).map_err(|e| {
+            ContinuationError::Resume(format!(
+                "the run file's {name} of step {step} does not fit the {} dofs: {e}",
+                branch.num_dofs()
+            ))
+        })
+    };
+    let x_last = vector(steps - 1, "state")?;
+    let t_last = vector(steps - 1, "tangent")?;
+    let x_before = vector(steps.saturating_sub(2), "state")?;
     let mut writer = Writer::new(petsc, file, req.progress, settings.max_steps);
     // Every rank restores the same table (decisions and the report use it).
     let table = |rows: Option<&Vec<Vec<f64>>>, width: usize| -> Vec<Vec<f64>> {
@@ -1048,7 +1087,6 @@ fn resume(
         Some("self_contact") | Some("inverted")
     );
     let walk = |path: &mut Path, writer: &mut Writer| -> Result<Stop, ContinuationError> {
-        let vector = |p: &mut Path, v: &[f64]| p.corrector.problem().asm.vector_from(v);
         if terminal {
             return Ok(match stored_stop.as_deref() {
                 Some("self_contact") => Stop::SelfContact { theta: f64::NAN },
@@ -1058,11 +1096,11 @@ fn resume(
         if last[col::TANGENT_ALPHA].is_finite() {
             let start = Resume {
                 point: Point {
-                    x: vector(path, &x_last)?,
+                    x: super::corrector::copy(&x_last)?,
                     alpha: last[col::ALPHA],
                 },
                 tangent: Tangent {
-                    x: vector(path, &t_last)?,
+                    x: super::corrector::copy(&t_last)?,
                     alpha: last[col::TANGENT_ALPHA],
                 },
                 ds: last[col::DS_NEXT],
@@ -1075,7 +1113,7 @@ fn resume(
         let previous =
             if steps >= 2 && before[col::BRANCH] == 1.0 && before[col::ALPHA] != last[col::ALPHA] {
                 Some(Point {
-                    x: vector(path, &x_before)?,
+                    x: super::corrector::copy(&x_before)?,
                     alpha: before[col::ALPHA],
                 })
             } else {
@@ -1084,7 +1122,7 @@ fn resume(
         let natural = Natural {
             previous,
             current: Point {
-                x: vector(path, &x_last)?,
+                x: super::corrector::copy(&x_last)?,
                 alpha: last[col::ALPHA],
             },
             d: last[col::DS_NEXT],
@@ -1107,7 +1145,6 @@ fn resume(
     let course = Course {
         branch,
         settings,
-        free,
         sector,
         steps,
         samples,
@@ -1158,7 +1195,7 @@ fn finish(
     req: &Request,
     scene: &Scene,
     writer: &mut Writer,
-    problem: &Problem,
+    problem: &BranchProblem,
     sector: Option<Sector>,
     stop: Stop,
     bif: Bifurcation,
@@ -1189,8 +1226,15 @@ fn finish(
     let cpu_seconds = (petsc.sum(if cpu.is_some() { 0.0 } else { 1.0 }) == 0.0)
         .then(|| petsc.max(cpu.unwrap_or(0.0)));
     let rss = crate::distributed::memory::peak_rss_bytes();
-    let peak_memory_mib = (petsc.sum(if rss.is_some() { 0.0 } else { 1.0 }) == 0.0)
-        .then(|| petsc.sum(rss.unwrap_or(0) as f64) / (1024.0 * 1024.0));
+    let known = petsc.sum(if rss.is_some() { 0.0 } else { 1.0 }) == 0.0;
+    let mib = |b: f64| b / (1024.0 * 1024.0);
+    let peak_memory_mib = known.then(|| mib(petsc.sum(rss.unwrap_or(0) as f64)));
+    let per_rank = petsc.gather(&[rss.unwrap_or(0) as f64], true);
+    let peak_memory_mib_per_rank = match known {
+        true => per_rank.into_iter().map(mib).collect(),
+        false => Vec::new(),
+    };
+    let output_gather_mib = mib(petsc.max(writer.gathered_bytes as f64));
     let figures = if petsc.rank() == 0 {
         let local = (|| -> Result<Vec<String>, ContinuationError> {
             let f = writer.file.as_ref().expect("rank 0 writes");
@@ -1200,7 +1244,7 @@ fn finish(
                 "alpha_at_amplitude",
                 &Value::Real(alpha_at_amplitude.unwrap_or(f64::NAN)),
             )?;
-            Ok(draw(req, writer, problem, sector, &bif)?
+            Ok(draw(req, writer, sector, &bif)?
                 .iter()
                 .map(|p| p.display().to_string())
                 .collect())
@@ -1247,9 +1291,10 @@ fn finish(
         clamped_face: p.wrinkling_face().other().name(),
         element: scene.fe.element.name(),
         mesh,
-        cells: problem.mesh.num_cells(),
+        cells: problem.num_cells(),
         dofs: problem.num_dofs(),
         ranks: petsc.size() as usize,
+        assembly: problem.assembly.clone(),
         start: scene.buckle.start.name(),
         arclength: arclength_of(scene),
         mirror: scene.fe.mirror,
@@ -1293,6 +1338,8 @@ fn finish(
         seconds: started.elapsed().as_secs_f64(),
         cpu_seconds,
         peak_memory_mib,
+        peak_memory_mib_per_rank,
+        output_gather_mib,
         alpha_at_amplitude,
         plan: None,
     };
@@ -1391,7 +1438,6 @@ fn direction(
 fn draw(
     req: &Request,
     writer: &Writer,
-    problem: &Problem,
     sector: Option<Sector>,
     bif: &Bifurcation,
 ) -> Result<Vec<PathBuf>, ContinuationError> {
@@ -1432,11 +1478,11 @@ fn draw(
         .map(|&i| path_steps[i])
         .collect();
     chosen.dedup();
+    let (nodes, cells) = file.read_mesh()?;
     for step in chosen {
-        let x = file.read_raw(step, "state")?;
-        let f = problem.nodal_fields(&x)?;
+        let u = file.read_displacement(step)?;
         let s = &writer.summaries[step];
-        let mesh = ring_mesh(&f.nodes, &f.displacement, &f.cells, sector);
+        let mesh = ring_mesh(&nodes, &u, &cells, sector);
         files.extend(deformed_tube(
             &out.join(format!("buckle_tube_step{step:04}")),
             &format!("{title}: alpha = {:+.6}, A = {:.4}", s.alpha, s.amplitude),

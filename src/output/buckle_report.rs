@@ -64,6 +64,9 @@ pub struct BuckleReport {
     pub cells: usize,
     pub dofs: usize,
     pub ranks: usize,
+    /// Which path built the problem on the ranks: "pieces" (each rank its part of the mesh and
+    /// one ghost layer), or "whole (why)".
+    pub assembly: String,
     pub start: &'static str,
     pub arclength: bool,
     pub mirror: bool,
@@ -96,6 +99,11 @@ pub struct BuckleReport {
     pub cpu_seconds: Option<f64>,
     /// Peak resident memory (VmHWM) summed over the ranks, MiB (null where unavailable).
     pub peak_memory_mib: Option<f64>,
+    /// Each rank's peak resident memory (VmHWM), MiB (empty where unavailable).
+    pub peak_memory_mib_per_rank: Vec<f64>,
+    /// The most rank 0 held at once of gathered output (one step's state, tangent and nodal
+    /// fields of the whole mesh, while it writes them), MiB.
+    pub output_gather_mib: f64,
     /// alpha where the followed branch first reaches the amplitude A = 0.01 Ri (linear between
     /// the two steps around it; the quantity the post-buckling plan is for); null if it never does.
     pub alpha_at_amplitude: Option<f64>,
@@ -196,12 +204,13 @@ impl BuckleReport {
             self.wrinkling_face
         );
         t += &format!(
-            "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s); start: {}{}{}\n",
+            "FE: {} element, mesh {}, {} cells, {} dofs, {} rank(s), {}; start: {}{}{}\n",
             self.element,
             self.mesh,
             self.cells,
             self.dofs,
             self.ranks,
+            self.assembly,
             self.start,
             if self.arclength {
                 ", pseudo-arclength"
