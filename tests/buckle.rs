@@ -871,3 +871,81 @@ fn the_planners_post_buckling_estimate_holds_out_of_sample() {
         "measured {measured:.2e}, estimated {estimated:.2e} (calibration spread {spread:.1}x)"
     );
 }
+
+/// Issue 12: on 2 ranks `restube buckle` builds each rank's piece of the mesh (one ghost layer)
+/// unless asked for the whole problem (`--whole-problem`, the path before pieces); both follow
+/// the same path (alphas, amplitudes, energies to 1e-8) and write the same run file (mesh, nodal
+/// fields and states of every step, gathered on rank 0 in global order). Branch switching on the
+/// mirror sector and on the ring (whose rotation is held on the ray Theta = 0, in whichever
+/// pieces hold it), and the imperfect path (each piece's mesh moved).
+#[test]
+fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
+    let cases: [(&str, Vec<&str>); 3] = [
+        ("mirror", [&mirror("12")[..], &["--max-steps", "8"]].concat()),
+        (
+            "ring",
+            vec![
+                "--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n",
+                "8", "--ntheta", "96", "--max-steps", "3", "--locate-rtol", "1e-3",
+            ],
+        ),
+        (
+            "imperfect",
+            [&mirror("12")[..], &["--start", "imperfection", "--max-steps", "6"]].concat(),
+        ),
+    ];
+    for (name, args) in cases {
+        let (p, w) = (dir(&format!("{name}-pieces")), dir(&format!("{name}-whole")));
+        let with = |out: &Path, extra: &[&str]| -> Vec<String> {
+            [&args[..], &["--out", out.to_str().unwrap()], extra]
+                .concat()
+                .iter()
+                .map(|s| s.to_string())
+                .collect()
+        };
+        let run = |a: Vec<String>| json("buckle", &a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+        let (rp, rw) = (run(with(&p, &[])), run(with(&w, &["--whole-problem"])));
+        assert_eq!(rp["assembly"], "pieces", "{name}: {rp}");
+        assert_eq!(rw["assembly"], "whole (asked for)", "{name}: {rw}");
+        assert_eq!((rp["cells"].clone(), rp["dofs"].clone()), (rw["cells"].clone(), rw["dofs"].clone()));
+        let (x, y) = (read(&p), read(&w));
+        let n = x.stored.steps.len();
+        assert!(n >= 4, "{name}: {n} steps");
+        assert_eq!(n, y.stored.steps.len(), "{name}: the number of steps");
+        for c in ["alpha", "amplitude", "energy", "strain_energy", "min_det_f", "unstable"] {
+            let (a, b) = (x.column(c), y.column(c));
+            let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in 0..n {
+                assert!(
+                    (a[i] - b[i]).abs() <= 1e-8 * scale,
+                    "{name}: step {i}'s {c}: pieces {} vs whole {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+        let amplitude = x.column("amplitude");
+        assert!(amplitude[n - 1] > 1e-4, "{name}: the path did not buckle: {amplitude:?}");
+        assert_eq!(x.file.read_mesh().unwrap(), y.file.read_mesh().unwrap(), "{name}: mesh");
+        for step in 0..n {
+            let (u, v) = (
+                x.file.read_displacement(step).unwrap(),
+                y.file.read_displacement(step).unwrap(),
+            );
+            let flat = |u: &[[f64; 2]]| u.iter().flatten().copied().collect::<Vec<f64>>();
+            let (s, t) = (
+                x.file.read_raw(step, "state").unwrap(),
+                y.file.read_raw(step, "state").unwrap(),
+            );
+            for (what, a, b) in [("displacement", flat(&u), flat(&v)), ("state", s, t)] {
+                assert_eq!(a.len(), b.len(), "{name}: step {step}'s {what}");
+                let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+                let diff = a.iter().zip(&b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                assert!(
+                    diff <= 1e-8 * scale,
+                    "{name}: step {step}'s {what} differs by {diff:e} (scale {scale:e})"
+                );
+            }
+        }
+    }
+}

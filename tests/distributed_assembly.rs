@@ -1038,3 +1038,134 @@ operators_case!(
     eigen_operators_taylor_hood_on_pieces_equal_the_whole_problem,
     restube::scene::Element::TaylorHood
 );
+
+/// Issue 12, continuation: the bordered matrix `J = [K(x) c; w^T d]` of `restube buckle`
+/// (`Assembler::bordered_matrix`, `bordered_tangent`) on pieces equals the whole problem's on
+/// every rank, matched through the dofs' global keys (the border row and column by their own
+/// key), to 1e-12; its preallocation is exact. `x` is a smooth wrinkle, `c` and `w` are functions
+/// of the dofs' keys (so the same on every path). Each child reports both paths' owned rows.
+fn bordered_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
+    use restube::eigen::FeModel;
+    let tube = Tube::with_ratio(2.0).unwrap();
+    let fe = restube::scene::FeSpec {
+        element,
+        mesh_n: 4,
+        ..Default::default()
+    };
+    const BORDER: [usize; 4] = [3, 0, 0, 0];
+    let of_key = |k: [usize; 4], salt: usize| {
+        let h = k.iter().fold(salt, |h, &v| {
+            h.wrapping_mul(31).wrapping_add(v.wrapping_mul(17) % 1009)
+        });
+        (h % 997) as f64 / 997.0 - 0.5
+    };
+    let mut out = serde_json::Map::new();
+    for whole in [false, true] {
+        let mut model = FeModel::new(
+            petsc,
+            &Potential::Parabolic,
+            &tube,
+            restube::stability::Sign::Tensile,
+            restube::stability::Face::Inner,
+            &fe,
+            2.0,
+            whole,
+        )
+        .unwrap();
+        let p = model.problem();
+        let vertex: Vec<usize> = (0..p.mesh.num_vertices())
+            .map(|v| model.vertex_id(v))
+            .collect();
+        let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
+        let keys = dof_keys(p, &vertex, &cell);
+        let mut owned_keys: Vec<[usize; 4]> = model.asm.owned_local().map(|d| keys[d]).collect();
+        let x = model.asm.vector_from_local(&state(p)).unwrap();
+        let fill = |salt: usize| {
+            let mut v = model.asm.vector().unwrap();
+            v.write(|local| {
+                for (e, k) in local.iter_mut().zip(&owned_keys) {
+                    *e = of_key(*k, salt);
+                }
+            })
+            .unwrap();
+            v
+        };
+        let (c, w) = (fill(1), fill(2));
+        let mut j = model.asm.bordered_matrix().unwrap();
+        model.asm.bordered_tangent(&x, &c, &w, 0.7, &mut j).unwrap();
+        // Twice: the second assembly overwrites every stored value of the first.
+        model.asm.bordered_tangent(&x, &c, &w, 0.7, &mut j).unwrap();
+        let info = j.info().unwrap();
+        let owned = model.asm.owned();
+        let rows = if model.asm.owns_border() {
+            owned_keys.push(BORDER);
+            owned.start..owned.end + 1
+        } else {
+            owned
+        };
+        out.insert(
+            if whole { "whole" } else { "pieces" }.into(),
+            json!({
+                "assembly": model.assembly.clone(),
+                "keys": owned_keys,
+                "j": owned_rows(&j, rows),
+                "mallocs": info.mallocs,
+                "nz_allocated": info.nonzeros_allocated,
+                "nz_used": info.nonzeros_used,
+            }),
+        );
+    }
+    Value::Object(out)
+}
+
+macro_rules! bordered_case {
+    ($name:ident, $element:expr) => {
+        #[test]
+        fn $name() {
+            let test = stringify!($name);
+            if std::env::var_os(CHILD).is_some_and(|t| t == test) {
+                let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
+                let result = bordered_body(&petsc, $element);
+                let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
+                std::fs::write(dir.join(petsc.rank().to_string()), result.to_string())
+                    .expect("result written");
+                return;
+            }
+            let one = run_children(test, 1);
+            let reference = keyed(&one, "whole", "j");
+            // The border: a dense row n, and column n in every row.
+            let n = one[0]["whole"]["keys"].as_array().unwrap().len() - 1;
+            let border_row = reference.keys().filter(|k| k.0 == [3, 0, 0, 0]).count();
+            let border_col = reference.keys().filter(|k| k.1 == [3, 0, 0, 0]).count();
+            assert_eq!((border_row, border_col), (n + 1, n + 1), "J's border");
+            for ranks in [2, 3] {
+                let runs = run_children(test, ranks);
+                assert_eq!(runs[0]["pieces"]["assembly"], "pieces");
+                assert_eq!(runs[0]["whole"]["assembly"], "whole (asked for)");
+                for r in &runs {
+                    for path in ["pieces", "whole"] {
+                        let v = &r[path];
+                        assert_eq!(v["mallocs"], 0, "{ranks} ranks, {path}: mallocs");
+                        assert_eq!(
+                            v["nz_allocated"], v["nz_used"],
+                            "{ranks} ranks, {path}: preallocation not exact"
+                        );
+                    }
+                }
+                let pieces = keyed(&runs, "pieces", "j");
+                let what = |other: &str| format!("J: pieces on {ranks} ranks vs {other}");
+                assert_keyed_equal(&what("whole on them"), &pieces, &keyed(&runs, "whole", "j"));
+                assert_keyed_equal(&what("whole on 1"), &pieces, &reference);
+            }
+        }
+    };
+}
+
+bordered_case!(
+    bordered_matrix_mini_on_pieces_equals_the_whole_problem,
+    restube::scene::Element::Mini
+);
+bordered_case!(
+    bordered_matrix_taylor_hood_on_pieces_equals_the_whole_problem,
+    restube::scene::Element::TaylorHood
+);
