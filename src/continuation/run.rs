@@ -176,18 +176,19 @@ fn settings_of(scene: &Scene, alpha_c: f64) -> PathSettings {
 
 /// The reflection-symmetric member of the critical eigenvectors: on the ring, the combination
 /// of the cos/sin pair without sin(m Theta) content on the free face; one vector otherwise.
-/// Signed so that its cos(m Theta) content is positive.
+/// Signed so that its cos(m Theta) content is positive. Collective.
 fn symmetric_mode(
-    model: &FeModel,
-    vectors: &[Vec<f64>],
+    model: &mut FeModel,
+    vectors: &[Vector],
     m: u32,
     pair: bool,
-) -> Result<Vec<f64>, ContinuationError> {
-    let content = |x: &[f64]| -> Result<(f64, f64), ContinuationError> {
+) -> Result<Vector, ContinuationError> {
+    let ring = model.sector.is_none();
+    let mut content = |x: &Vector| -> Result<(f64, f64), ContinuationError> {
         let profile = model.face_profile(x)?;
         let (mut c, mut s) = (0.0, 0.0);
         let n = profile.theta.len();
-        let segs = if model.sector.is_none() { n } else { n - 1 };
+        let segs = if ring { n } else { n - 1 };
         for i in 0..segs {
             let j = (i + 1) % n;
             let (t0, mut t1) = (profile.theta[i], profile.theta[j]);
@@ -205,18 +206,16 @@ fn symmetric_mode(
     let first = vectors
         .first()
         .ok_or_else(|| ContinuationError::Diverged("SLEPc returned no eigenvector".into()))?;
-    let mut phi = first.clone();
+    let mut phi = super::corrector::copy(first)?;
     if pair && vectors.len() >= 2 {
         let ((_, s1), (_, s2)) = (content(&vectors[0])?, content(&vectors[1])?);
-        phi = vectors[0]
-            .iter()
-            .zip(&vectors[1])
-            .map(|(a, b)| s2 * a - s1 * b)
-            .collect();
+        // phi = s2 v0 - s1 v1
+        phi.scale(s2)?;
+        phi.axpy(-s1, &vectors[1])?;
     }
     let (c, _) = content(&phi)?;
     if c < 0.0 {
-        phi.iter_mut().for_each(|v| *v = -*v);
+        phi.scale(-1.0)?;
     }
     Ok(phi)
 }
@@ -702,12 +701,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
     }
 
     // 1. The threshold on the perfect mesh.
-    let Located {
-        ops,
-        found,
-        vectors,
-        ..
-    } = locate(
+    let Located { mut ops, found, .. } = locate(
         petsc,
         req.problem,
         &scene,
@@ -715,7 +709,7 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         true,
         false,
     )?;
-    let id = identify_mode(&ops.model, &found.last.lambdas, &vectors)?;
+    let id = identify_mode(&mut ops.model, &found.last.lambdas, &found.vectors)?;
     let m = scene.modes.m.unwrap_or(id.m);
     let riccati = critical_amplitude(
         &req.problem.with_m(id.m.max(2)),
@@ -730,18 +724,18 @@ pub fn run(petsc: &Petsc, req: &Request) -> Result<BuckleReport, ContinuationErr
         eigen_alpha: found.alpha,
         riccati_alpha: riccati,
     };
-    let model = ops.into_model();
+    let mut model = ops.into_model();
     let mesh = model.describe_mesh(&scene.fe);
-    // The start direction in the dof layout (the branch problem's: the same numbering); the
-    // gathered eigenvectors are let go here.
+    // The start direction, in the dof layout (the branch problem's: the same numbering).
     let phi = match scene.buckle.start {
-        Start::Switch => {
-            let phi = symmetric_mode(&model, &vectors, id.m, id.multiplicity >= 2)?;
-            Some(model.asm.vector_from(&phi)?)
-        }
+        Start::Switch => Some(symmetric_mode(
+            &mut model,
+            &found.vectors,
+            id.m,
+            id.multiplicity >= 2,
+        )?),
         Start::Imperfection => None,
     };
-    drop(vectors);
     let attrs = attributes(req, &scene, &model, &fp, &bif, &mesh);
     let sign = req.problem.sign.factor();
     let settings = settings_of(&scene, found.alpha);

@@ -7,13 +7,14 @@
 //! within `1e-6` of the spectral scale of lambda_min with the same dominant m are counted as one
 //! mode of that multiplicity.
 //!
-//! The eigenvectors are global (PETSc's numbering, gathered on every rank); each rank reads its
-//! part of the mesh through its numbering, and the face profile ([`FeModel::face_profile`]) and
-//! the output fields ([`gather_state`]) are gathered by the global ids of vertices and cells, so
+//! The eigenvectors are distributed (PETSc vectors); each rank reads the values of its piece's
+//! dofs (owned and ghosts), and the face profile ([`FeModel::face_profile`]) and the output
+//! fields ([`gather_state`], on rank 0) are gathered by the global ids of vertices and cells, so
 //! the same code serves a rank's piece and the whole problem.
 
 use super::{EigenError, FeModel};
 use crate::fem::{fourier_amplitudes, FaceProfile, Problem};
+use crate::petsc::Vector;
 
 /// The identified critical mode.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -25,8 +26,9 @@ pub struct ModeId {
     pub purity: f64,
 }
 
-/// The dominant wavenumber of the global state `x` on the free face and its purity. Collective.
-pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> {
+/// The dominant wavenumber of the distributed state `x` on the free face and its purity.
+/// Collective.
+pub fn dominant_m(model: &mut FeModel, x: &Vector) -> Result<(u32, f64), EigenError> {
     dominant_m_of(&model.face_profile(x)?, model.mode_step())
 }
 
@@ -52,11 +54,11 @@ pub fn dominant_m_of(profile: &FaceProfile, step: usize) -> Result<(u32, f64), E
 }
 
 /// The mode of the lowest eigenpair, given every computed eigenvalue (ascending, same units)
-/// and the gathered global eigenvectors. Collective.
+/// and the (distributed) eigenvectors. Collective.
 pub fn identify_mode(
-    model: &FeModel,
+    model: &mut FeModel,
     lambdas: &[f64],
-    vectors: &[Vec<f64>],
+    vectors: &[Vector],
 ) -> Result<ModeId, EigenError> {
     let profiles: Vec<FaceProfile> = vectors
         .iter()
@@ -112,13 +114,14 @@ pub struct WholeState {
     pub edge_u: Vec<[f64; 2]>,
 }
 
-/// The global state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its own
-/// cells, their vertices and edges by global id. Collective.
-pub fn gather_state(model: &FeModel, x: &[f64]) -> Result<Option<WholeState>, EigenError> {
+/// The distributed state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its
+/// own cells, their vertices and edges by global id. Collective.
+pub fn gather_state(model: &mut FeModel, x: &Vector) -> Result<Option<WholeState>, EigenError> {
+    let values = model.asm.local_values(x)?;
     Ok(gather_local(
         model.asm.petsc(),
         model.problem(),
-        &model.local_state(x),
+        &values,
         |c| model.owns_cell(c),
         |v| model.vertex_id(v),
         |c| model.cell_id(c),

@@ -38,8 +38,6 @@ pub struct Located {
     /// The model and its K, M (at the last alpha evaluated).
     pub ops: Operators,
     pub found: super::FeThreshold,
-    /// The eigenvectors of `found`, gathered on every rank.
-    pub vectors: Vec<Vec<f64>>,
     /// The Riccati clamped-face critical mode the search started from.
     pub critical: CriticalMode,
     pub setup_seconds: f64,
@@ -178,15 +176,9 @@ pub fn locate(
         (Some(a), Some(b)) => Some(b - a),
         _ => None,
     };
-    let vectors: Vec<Vec<f64>> = found
-        .vectors
-        .iter()
-        .map(|v| v.to_vec_all())
-        .collect::<Result<_, _>>()?;
     Ok(Located {
         ops,
         found,
-        vectors,
         critical,
         setup_seconds,
         seconds,
@@ -207,7 +199,6 @@ pub fn threshold_report(
     let Located {
         mut ops,
         found,
-        vectors,
         critical,
         setup_seconds,
         seconds,
@@ -221,8 +212,9 @@ pub fn threshold_report(
         rtol: fe.alpha_rtol,
         ..EigenSettings::default()
     };
+    let vectors = &found.vectors;
+    let id = identify_mode(&mut ops.model, &found.last.lambdas, vectors)?;
     let model = &ops.model;
-    let id = identify_mode(model, &found.last.lambdas, &vectors)?;
     let riccati =
         critical_amplitude(&p.with_m(id.m.max(2)), &settings)?.map(|a| a * p.sign.factor());
     let mesh = model.describe_mesh(fe);
@@ -286,7 +278,7 @@ pub fn threshold_report(
         let ranks = petsc.gather(&[rss.unwrap_or(0) as f64], false);
         report.peak_memory_mib_per_rank = ranks.into_iter().map(mib).collect();
     }
-    let model = &ops.model;
+    let model = &mut ops.model;
     if let Some(dir) = out {
         // The critical vector and its partner on the whole mesh, on rank 0 (collective).
         let pair = report.multiplicity >= 2 && vectors.len() >= 2;

@@ -441,8 +441,9 @@ fn rayleigh_at(
     alpha: f64,
     x: &Vector,
 ) -> Result<f64, EigenError> {
-    // In this rank's problem's numbering (its piece's, or the whole problem's).
-    let x_local = ops.model.local_state(&x.to_vec_all()?);
+    // In this rank's problem's numbering (its piece's, or the whole problem's): the values of
+    // its own cells' dofs, which are all its element matrices touch.
+    let x_local = ops.model.asm.local_values(x)?;
     ops.model.set_alpha(alpha);
     let mut form = QuadraticForm {
         x: &x_local,

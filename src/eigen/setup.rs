@@ -278,15 +278,6 @@ impl FeModel {
         self.num_cells
     }
 
-    /// A global state `x` (every rank holds all of it, PETSc's numbering) in this rank's problem's
-    /// numbering.
-    pub fn local_state(&self, x: &[f64]) -> Vec<f64> {
-        match self.asm.numbering() {
-            None => x.to_vec(),
-            Some(n) => n.global_of_local.iter().map(|&g| x[g]).collect(),
-        }
-    }
-
     /// The global id of this rank's vertex `v`.
     pub fn vertex_id(&self, v: usize) -> usize {
         self.ids.as_ref().map_or(v, |ids| ids.vertex[v])
@@ -302,11 +293,12 @@ impl FeModel {
         self.problem().partition.part_of_cell[c] == self.asm.part()
     }
 
-    /// u_R on the free face of the whole mesh for the global state `x`, on every rank (each
-    /// rank's face vertices gathered, each vertex once). Collective.
-    pub fn face_profile(&self, x: &[f64]) -> Result<FaceProfile, EigenError> {
+    /// u_R on the free face of the whole mesh for the distributed state `x`, on every rank (each
+    /// rank's face vertices of its own cells gathered, each vertex once). Collective.
+    pub fn face_profile(&mut self, x: &crate::petsc::Vector) -> Result<FaceProfile, EigenError> {
+        let values = self.asm.local_values(x)?;
         let (p, petsc) = (self.problem(), self.asm.petsc());
-        let samples = p.face_samples(&self.local_state(x), self.free_face);
+        let samples = p.face_samples(&values, self.free_face);
         let (mine, status) = match samples {
             Ok(s) => (s, Ok(())),
             Err(e) => (Vec::new(), Err(e.to_string())),
@@ -314,8 +306,11 @@ impl FeModel {
         if let Some((rank, why)) = petsc.agree(status) {
             return Err(EigenError::Search(format!("rank {rank}: {why}")));
         }
+        // A vertex only of the ghost layer's outer cells has no values here (NaN): it is
+        // another rank's.
         let flat: Vec<f64> = mine
             .iter()
+            .filter(|s| s.2.is_finite())
             .flat_map(|&(v, t, u)| [self.vertex_id(v) as f64, t, u])
             .collect();
         let mut all: Vec<[f64; 3]> = petsc
