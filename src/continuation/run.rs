@@ -635,18 +635,20 @@ fn branch_problem(
             // On the ring, fix the rotation of the pattern (the reflection-symmetric branch has
             // u_Theta = 0 on Theta = 0): without it the bordered matrix is nearly singular along
             // the rotated copy of the state. Each piece holds the part of the ray it has.
-            if asm.problem().mesh.sector.is_none() {
-                let mut held = 0;
-                let asm = asm.rebuilt(|p| p.fix_rotation_of_piece().map(|h| held = h))?;
-                if petsc.sum(held as f64) == 0.0 {
-                    return Err(ContinuationError::Input(
-                        "no mesh vertex lies on the ray Theta = 0 to fix the rotation".into(),
-                    ));
+            let asm = match asm.problem().mesh.sector {
+                Some(_) => asm,
+                None => {
+                    let mut held = 0;
+                    let asm = asm.rebuilt(|p| p.fix_rotation_of_piece().map(|h| held = h))?;
+                    if petsc.sum(held as f64) == 0.0 {
+                        return Err(ContinuationError::Input(
+                            "no mesh vertex lies on the ray Theta = 0 to fix the rotation".into(),
+                        ));
+                    }
+                    asm
                 }
-                (asm, true)
-            } else {
-                (asm, true)
-            }
+            };
+            (asm, true)
         }
         Start::Imperfection => {
             let radius = |t: BoundaryTag| {

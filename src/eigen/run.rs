@@ -93,7 +93,7 @@ pub fn mesh_spec(
 /// With `krylov_schur`, every evaluation by SLEPc: its eigenvectors meet a residual tolerance
 /// (the block iteration's settle by their values), which branch switching needs where two
 /// modes are nearly degenerate at the threshold. With `whole`, the model is the whole problem on
-/// every rank (what continuation's bordered system needs), else each rank's piece where the mesh
+/// every rank (for comparisons), else each rank's piece where the mesh
 /// allows ([`FeModel::new`]). Collective.
 pub fn locate(
     petsc: &Petsc,

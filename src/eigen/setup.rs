@@ -4,9 +4,9 @@
 //! wrinkle, as in the Riccati `Faces::Clamped` reference), partitioned into one part per rank.
 //! Each rank holds its part plus one ghost layer (a [`LocalMesh`] generated directly, or sent by
 //! rank 0 from a mesh file) in a [`distributed::Assembler`](Assembler) with the global
-//! numbering; where pieces cannot serve (a periodic sector on several ranks, or a caller that
-//! needs the whole problem, as continuation's bordered system does) every rank builds the whole
-//! problem, as before. Counts of the whole mesh are summed over the ranks' own cells and dofs.
+//! numbering; where pieces cannot serve (a periodic sector on several ranks), or where the whole
+//! problem is asked for (`--whole-problem`, for comparisons), every rank builds the whole
+//! problem, as before. `restube buckle` builds its branch problem the same way. Counts of the whole mesh are summed over the ranks' own cells and dofs.
 
 use super::EigenError;
 use crate::distributed::{pieces, Assembler};
