@@ -51,8 +51,8 @@ fn main() {
         problem.set_penalty(10.0).expect("penalty");
     }
     let dofs = problem.num_dofs();
-    let branch =
-        BranchProblem::whole(&petsc, problem, material, false, alpha, BoundaryTag::Inner).expect("branch problem");
+    let branch = BranchProblem::whole(&petsc, problem, material, false, alpha, BoundaryTag::Inner)
+        .expect("branch problem");
     let shared = Shared::new(branch).expect("shared");
     let mut corrector = Corrector::new(
         &shared,

@@ -881,21 +881,43 @@ fn the_planners_post_buckling_estimate_holds_out_of_sample() {
 #[test]
 fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
     let cases: [(&str, Vec<&str>); 3] = [
-        ("mirror", [&mirror("12")[..], &["--max-steps", "8"]].concat()),
+        (
+            "mirror",
+            [&mirror("12")[..], &["--max-steps", "8"]].concat(),
+        ),
         (
             "ring",
             vec![
-                "--potential", "parabolic", "--ratio", "2", "--sign", "tensile", "--mesh-n",
-                "8", "--ntheta", "96", "--max-steps", "3", "--locate-rtol", "1e-3",
+                "--potential",
+                "parabolic",
+                "--ratio",
+                "2",
+                "--sign",
+                "tensile",
+                "--mesh-n",
+                "8",
+                "--ntheta",
+                "96",
+                "--max-steps",
+                "3",
+                "--locate-rtol",
+                "1e-3",
             ],
         ),
         (
             "imperfect",
-            [&mirror("12")[..], &["--start", "imperfection", "--max-steps", "6"]].concat(),
+            [
+                &mirror("12")[..],
+                &["--start", "imperfection", "--max-steps", "6"],
+            ]
+            .concat(),
         ),
     ];
     for (name, args) in cases {
-        let (p, w) = (dir(&format!("{name}-pieces")), dir(&format!("{name}-whole")));
+        let (p, w) = (
+            dir(&format!("{name}-pieces")),
+            dir(&format!("{name}-whole")),
+        );
         let with = |out: &Path, extra: &[&str]| -> Vec<String> {
             [&args[..], &["--out", out.to_str().unwrap()], extra]
                 .concat()
@@ -903,16 +925,27 @@ fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
                 .map(|s| s.to_string())
                 .collect()
         };
-        let run = |a: Vec<String>| json("buckle", &a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+        let run =
+            |a: Vec<String>| json("buckle", &a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
         let (rp, rw) = (run(with(&p, &[])), run(with(&w, &["--whole-problem"])));
         assert_eq!(rp["assembly"], "pieces", "{name}: {rp}");
         assert_eq!(rw["assembly"], "whole (asked for)", "{name}: {rw}");
-        assert_eq!((rp["cells"].clone(), rp["dofs"].clone()), (rw["cells"].clone(), rw["dofs"].clone()));
+        assert_eq!(
+            (rp["cells"].clone(), rp["dofs"].clone()),
+            (rw["cells"].clone(), rw["dofs"].clone())
+        );
         let (x, y) = (read(&p), read(&w));
         let n = x.stored.steps.len();
         assert!(n >= 4, "{name}: {n} steps");
         assert_eq!(n, y.stored.steps.len(), "{name}: the number of steps");
-        for c in ["alpha", "amplitude", "energy", "strain_energy", "min_det_f", "unstable"] {
+        for c in [
+            "alpha",
+            "amplitude",
+            "energy",
+            "strain_energy",
+            "min_det_f",
+            "unstable",
+        ] {
             let (a, b) = (x.column(c), y.column(c));
             let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for i in 0..n {
@@ -925,8 +958,15 @@ fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
             }
         }
         let amplitude = x.column("amplitude");
-        assert!(amplitude[n - 1] > 1e-4, "{name}: the path did not buckle: {amplitude:?}");
-        assert_eq!(x.file.read_mesh().unwrap(), y.file.read_mesh().unwrap(), "{name}: mesh");
+        assert!(
+            amplitude[n - 1] > 1e-4,
+            "{name}: the path did not buckle: {amplitude:?}"
+        );
+        assert_eq!(
+            x.file.read_mesh().unwrap(),
+            y.file.read_mesh().unwrap(),
+            "{name}: mesh"
+        );
         for step in 0..n {
             let (u, v) = (
                 x.file.read_displacement(step).unwrap(),
@@ -940,7 +980,10 @@ fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
             for (what, a, b) in [("displacement", flat(&u), flat(&v)), ("state", s, t)] {
                 assert_eq!(a.len(), b.len(), "{name}: step {step}'s {what}");
                 let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-                let diff = a.iter().zip(&b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                let diff = a
+                    .iter()
+                    .zip(&b)
+                    .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
                 assert!(
                     diff <= 1e-8 * scale,
                     "{name}: step {step}'s {what} differs by {diff:e} (scale {scale:e})"

@@ -70,7 +70,8 @@ fn solve(
     .unwrap();
     problem.set_penalty(10.0 * tube.mu).unwrap();
     let dofs = problem.num_dofs();
-    let branch = BranchProblem::whole(petsc, problem, material, false, alpha, BoundaryTag::Inner).unwrap();
+    let branch =
+        BranchProblem::whole(petsc, problem, material, false, alpha, BoundaryTag::Inner).unwrap();
     let shared = Shared::new(branch).unwrap();
     let settings = NewtonSettings {
         solver,

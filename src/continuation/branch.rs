@@ -127,7 +127,16 @@ impl BranchProblem {
     ) -> Result<Self, ContinuationError> {
         let asm = Assembler::new(petsc, problem)?;
         let assembly = "whole (asked for)".to_string();
-        Self::new(petsc, asm, None, assembly, material, ground_correction, alpha_scale, free)
+        Self::new(
+            petsc,
+            asm,
+            None,
+            assembly,
+            material,
+            ground_correction,
+            alpha_scale,
+            free,
+        )
     }
 
     /// The free face at the state `x` on every rank: its deformed polyline and the profile of

@@ -236,10 +236,7 @@ impl<'c, 'a> Path<'c, 'a> {
         let mut problem = self.corrector.problem();
         let measures = measure(&mut problem, &p.x, p.alpha)?;
         let unstable = self.stability.unstable(&mut problem, &p.x, p.alpha)?;
-        Ok(Evaluated {
-            measures,
-            unstable,
-        })
+        Ok(Evaluated { measures, unstable })
     }
 
     fn inner(&mut self, a: &Tangent, b: &Tangent) -> Result<f64, ContinuationError> {

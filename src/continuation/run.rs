@@ -22,22 +22,22 @@
 use super::branch::{BranchProblem, StabilityCount};
 use super::corrector::{Corrector, NewtonSettings, Point, Shared, Tangent};
 use super::measures::spectrum_len;
-use crate::distributed::Assembler;
-use crate::mesh::LocalMesh;
-use crate::petsc::Vector;
 use super::path::{
     Accepted, Event, EventKind, Natural, Observer, Path, PathSettings, Resume, Stop,
 };
 use super::ContinuationError;
+use crate::distributed::Assembler;
 use crate::eigen::run::{locate, mesh_spec, Located};
+use crate::eigen::setup::piece_assembler;
 use crate::eigen::{identify_mode, FeModel};
 use crate::fem::Problem;
-use crate::eigen::setup::piece_assembler;
+use crate::mesh::LocalMesh;
 use crate::mesh::{radial_imperfection, BoundaryTag, CutCondition, Sector};
 use crate::output::branch_figures::{branch_diagram, deformed_tube, ColouredMesh, Curve, Mark};
 use crate::output::branch_file::{BranchFile, Column, Layout, RunMesh, StepFields, Stored, Value};
 use crate::output::buckle_report::{Bifurcation, BuckleReport, EventRow, Fold, LastState};
 use crate::petsc::Petsc;
+use crate::petsc::Vector;
 use crate::scene::{Scene, Start};
 use crate::stability::{critical_amplitude, StabilityProblem, ThresholdSettings};
 use std::io::IsTerminal;
@@ -659,8 +659,13 @@ fn branch_problem(
                 }
             };
             let a = scene.buckle.imperfection * material.tube.r_inner;
-            let moved =
-                radial_imperfection(&asm.problem().mesh, m, a, radius(free_face), radius(clamped_face));
+            let moved = radial_imperfection(
+                &asm.problem().mesh,
+                m,
+                a,
+                radius(free_face),
+                radius(clamped_face),
+            );
             let status = moved.as_ref().map(|_| ()).map_err(|e| e.to_string());
             if let Some((rank, why)) = petsc.agree(status) {
                 return Err(ContinuationError::Input(format!("rank {rank}: {why}")));
@@ -670,7 +675,8 @@ fn branch_problem(
             drop(asm);
             let asm = match &ids {
                 None => {
-                    let mut moved = Problem::new(mesh, kind, &material, partition, &[clamped_face])?;
+                    let mut moved =
+                        Problem::new(mesh, kind, &material, partition, &[clamped_face])?;
                     moved.set_penalty(penalty)?;
                     Assembler::new(petsc, moved)?
                 }
@@ -686,7 +692,9 @@ fn branch_problem(
             (asm, false)
         }
     };
-    BranchProblem::new(petsc, asm, ids, assembly, material, ground, alpha_c, free_face)
+    BranchProblem::new(
+        petsc, asm, ids, assembly, material, ground, alpha_c, free_face,
+    )
 }
 
 /// Runs `restube buckle` for one problem (see the module docs). Collective.
@@ -912,17 +920,7 @@ fn follow(
     drop(path);
     let problem = shared.problem.borrow();
     finish(
-        petsc,
-        req,
-        scene,
-        writer,
-        &problem,
-        sector,
-        stop,
-        bif,
-        mesh,
-        resumed,
-        started,
+        petsc, req, scene, writer, &problem, sector, stop, bif, mesh, resumed, started,
     )
 }
 

@@ -173,7 +173,11 @@ impl Petsc {
     /// Rank 0's `values` (`None` elsewhere) cut in rank order into pieces of each rank's `local`
     /// length: this rank's piece. The lengths must sum to `values.len()` (an error on every rank
     /// otherwise, nothing sent). The inverse of [`Petsc::gather`] to rank 0. Collective.
-    pub fn scatter(&self, values: Option<&[f64]>, local: usize) -> std::result::Result<Vec<f64>, String> {
+    pub fn scatter(
+        &self,
+        values: Option<&[f64]>,
+        local: usize,
+    ) -> std::result::Result<Vec<f64>, String> {
         use mpi::datatype::Partition;
         let comm = &*self.comm;
         let root = comm.process_at_rank(0);
@@ -181,7 +185,10 @@ impl Petsc {
         let total: usize = counts.iter().map(|&c| c as usize).sum();
         let fits = match (comm.rank(), values) {
             (0, Some(v)) if v.len() == total => Ok(()),
-            (0, Some(v)) => Err(format!("{} values for {total} entries on the ranks", v.len())),
+            (0, Some(v)) => Err(format!(
+                "{} values for {total} entries on the ranks",
+                v.len()
+            )),
             (0, None) => Err("rank 0 has no values to scatter".into()),
             _ => Ok(()),
         };
