@@ -7,13 +7,14 @@
 //! within `1e-6` of the spectral scale of lambda_min with the same dominant m are counted as one
 //! mode of that multiplicity.
 //!
-//! The eigenvectors are global (PETSc's numbering, gathered on every rank); each rank reads its
-//! part of the mesh through its numbering, and the face profile ([`FeModel::face_profile`]) and
-//! the output fields ([`gather_state`]) are gathered by the global ids of vertices and cells, so
+//! The eigenvectors are distributed (PETSc vectors); each rank reads the values of its piece's
+//! dofs (owned and ghosts), and the face profile ([`FeModel::face_profile`]) and the output
+//! fields ([`gather_state`], on rank 0) are gathered by the global ids of vertices and cells, so
 //! the same code serves a rank's piece and the whole problem.
 
 use super::{EigenError, FeModel};
 use crate::fem::{fourier_amplitudes, FaceProfile, Problem};
+use crate::petsc::Vector;
 
 /// The identified critical mode.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -25,8 +26,9 @@ pub struct ModeId {
     pub purity: f64,
 }
 
-/// The dominant wavenumber of the global state `x` on the free face and its purity. Collective.
-pub fn dominant_m(model: &FeModel, x: &[f64]) -> Result<(u32, f64), EigenError> {
+/// The dominant wavenumber of the distributed state `x` on the free face and its purity.
+/// Collective.
+pub fn dominant_m(model: &mut FeModel, x: &Vector) -> Result<(u32, f64), EigenError> {
     dominant_m_of(&model.face_profile(x)?, model.mode_step())
 }
 
@@ -52,11 +54,11 @@ pub fn dominant_m_of(profile: &FaceProfile, step: usize) -> Result<(u32, f64), E
 }
 
 /// The mode of the lowest eigenpair, given every computed eigenvalue (ascending, same units)
-/// and the gathered global eigenvectors. Collective.
+/// and the (distributed) eigenvectors. Collective.
 pub fn identify_mode(
-    model: &FeModel,
+    model: &mut FeModel,
     lambdas: &[f64],
-    vectors: &[Vec<f64>],
+    vectors: &[Vector],
 ) -> Result<ModeId, EigenError> {
     let profiles: Vec<FaceProfile> = vectors
         .iter()
@@ -112,28 +114,44 @@ pub struct WholeState {
     pub edge_u: Vec<[f64; 2]>,
 }
 
-/// The global state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its own
-/// cells, their vertices and edges by global id. Collective.
-pub fn gather_state(model: &FeModel, x: &[f64]) -> Result<Option<WholeState>, EigenError> {
-    let petsc = model.asm.petsc();
-    let records = Records::of(
+/// The distributed state `x` on the whole mesh, on rank 0 (None elsewhere): every rank sends its
+/// own cells, their vertices and edges by global id. Collective.
+pub fn gather_state(model: &mut FeModel, x: &Vector) -> Result<Option<WholeState>, EigenError> {
+    let values = model.asm.local_values(x)?;
+    Ok(gather_local(
+        model.asm.petsc(),
         model.problem(),
-        &model.local_state(x),
+        &values,
         |c| model.owns_cell(c),
         |v| model.vertex_id(v),
         |c| model.cell_id(c),
-    );
+    ))
+}
+
+/// The state on the whole mesh on rank 0 (None elsewhere) from every rank's problem `p` and its
+/// values `x` at `p`'s dofs (the values of its own cells' dofs are all that is read): each rank
+/// sends its own cells (`own`), their vertices and edges by global id (`vertex_id`, `cell_id`).
+/// Collective.
+pub fn gather_local(
+    petsc: &crate::petsc::Petsc,
+    p: &Problem,
+    x: &[f64],
+    own: impl Fn(usize) -> bool,
+    vertex_id: impl Fn(usize) -> usize,
+    cell_id: impl Fn(usize) -> usize,
+) -> Option<WholeState> {
+    let records = Records::of(p, x, own, vertex_id, cell_id);
     let cells = petsc.gather(&records.cells, false);
     let vertices = petsc.gather(&records.vertices, false);
     let edges = petsc.gather(&records.edges, false);
-    Ok((petsc.rank() == 0).then(|| {
+    (petsc.rank() == 0).then(|| {
         Records {
             cells,
             vertices,
             edges,
         }
         .merge()
-    }))
+    })
 }
 
 /// One rank's share of a [`WholeState`], flat: per own cell `[id, 3 vertex ids]`, per vertex of
@@ -239,34 +257,51 @@ pub fn p2_fields(s: &WholeState) -> Option<NodalState> {
     if s.edges.is_empty() {
         return None;
     }
-    let nv = s.points.len();
-    let (mut u, mut q) = (s.u.clone(), s.q.clone());
-    let mut points = s.points.clone();
-    for (&[a, b], w) in s.edges.iter().zip(&s.edge_u) {
-        u.push(*w);
-        q.push(0.5 * (q[a] + q[b]));
-        points.push([
-            0.5 * (s.points[a][0] + s.points[b][0]),
-            0.5 * (s.points[a][1] + s.points[b][1]),
-        ]);
-    }
-    let edge = |a: usize, b: usize| nv + s.edges.binary_search(&[a.min(b), a.max(b)]).unwrap_or(0);
-    let cells = s
-        .cells
-        .iter()
-        .map(|t| {
-            vec![
-                t[0],
-                t[1],
-                t[2],
-                edge(t[0], t[1]),
-                edge(t[1], t[2]),
-                edge(t[2], t[0]),
-            ]
-        })
-        .collect();
+    let (points, cells, mut u, mut q) = s.nodal();
     normalise(&mut u, &mut q);
     Some((points, cells, u, q))
+}
+
+impl WholeState {
+    /// The output mesh and the unscaled fields on it, as [`Problem::nodal_fields`] makes them
+    /// for the whole problem: the vertices (and for Taylor–Hood, one node per edge at its
+    /// midpoint, in the order of the edges), the cells' node lists (3, or 6 in the order of
+    /// [`p2_fields`]), the Cartesian displacement and the pressure (linear at the midpoints).
+    pub fn nodal(&self) -> NodalState {
+        let s = self;
+        let nv = s.points.len();
+        let (mut u, mut q) = (s.u.clone(), s.q.clone());
+        let mut points = s.points.clone();
+        for (&[a, b], w) in s.edges.iter().zip(&s.edge_u) {
+            u.push(*w);
+            q.push(0.5 * (q[a] + q[b]));
+            points.push([
+                0.5 * (s.points[a][0] + s.points[b][0]),
+                0.5 * (s.points[a][1] + s.points[b][1]),
+            ]);
+        }
+        if s.edges.is_empty() {
+            let cells = s.cells.iter().map(|c| c.to_vec()).collect();
+            return (points, cells, u, q);
+        }
+        let edge =
+            |a: usize, b: usize| nv + s.edges.binary_search(&[a.min(b), a.max(b)]).unwrap_or(0);
+        let cells = s
+            .cells
+            .iter()
+            .map(|t| {
+                vec![
+                    t[0],
+                    t[1],
+                    t[2],
+                    edge(t[0], t[1]),
+                    edge(t[1], t[2]),
+                    edge(t[2], t[0]),
+                ]
+            })
+            .collect();
+        (points, cells, u, q)
+    }
 }
 
 fn rotate(angle: f64, a: f64, b: f64) -> [f64; 2] {

@@ -4,9 +4,9 @@
 //! wrinkle, as in the Riccati `Faces::Clamped` reference), partitioned into one part per rank.
 //! Each rank holds its part plus one ghost layer (a [`LocalMesh`] generated directly, or sent by
 //! rank 0 from a mesh file) in a [`distributed::Assembler`](Assembler) with the global
-//! numbering; where pieces cannot serve (a periodic sector on several ranks, or a caller that
-//! needs the whole problem, as continuation's bordered system does) every rank builds the whole
-//! problem, as before. Counts of the whole mesh are summed over the ranks' own cells and dofs.
+//! numbering; where pieces cannot serve (a periodic sector on several ranks), or where the whole
+//! problem is asked for (`--whole-problem`, for comparisons), every rank builds the whole
+//! problem, as before. `restube buckle` builds its branch problem the same way. Counts of the whole mesh are summed over the ranks' own cells and dofs.
 
 use super::EigenError;
 use crate::distributed::{pieces, Assembler};
@@ -74,6 +74,37 @@ pub fn whole_reason(fe: &FeSpec, ranks: usize, whole: bool) -> Option<&'static s
     }
 }
 
+/// This rank's problem on its piece `piece` of the mesh (`tube`: check the piece's radii against
+/// it) with the `clamped` face held and the divergence penalty, in an assembler with the global
+/// numbering; the piece's global ids. An error on one rank is an error on every rank.
+/// Collective.
+pub fn piece_assembler(
+    petsc: &Petsc,
+    piece: LocalMesh,
+    kind: ElementKind,
+    material: &ResidualStress,
+    clamped: BoundaryTag,
+    tube: Option<&Tube>,
+    penalty: f64,
+) -> Result<(Assembler, GlobalIds), EigenError> {
+    let LocalMesh {
+        mesh,
+        partition,
+        ids,
+    } = piece;
+    let problem = Problem::on_piece(mesh, kind, material, partition, &[clamped], tube)
+        .and_then(|mut p| p.set_penalty(penalty).map(|()| p));
+    let status = problem.as_ref().map(|_| ()).map_err(|e| e.to_string());
+    if let Some((rank, why)) = petsc.agree(status) {
+        return Err(match problem {
+            Err(e) => e.into(),
+            Ok(_) => EigenError::Search(format!("rank {rank}: {why}")),
+        });
+    }
+    let problem = problem?;
+    Ok((Assembler::on_piece(petsc, problem, &ids)?, ids))
+}
+
 impl FeModel {
     /// Builds this rank's part of the mesh of `fe` (one part per rank) and sets the problem up at
     /// `alpha` (signed) with the non-wrinkling face clamped. On pieces (each rank generates its
@@ -123,31 +154,18 @@ impl FeModel {
             }
             None => {
                 let piece = Self::piece(petsc, tube, (free_face, clamped_face), fe)?;
-                let LocalMesh {
-                    mesh,
-                    partition,
-                    ids,
-                } = piece;
                 // Every rank checks the same potential; a piece's own checks may fail on one.
                 material.potential.validate(tube, alpha)?;
-                let problem = Problem::on_piece(
-                    mesh,
+                let (asm, ids) = piece_assembler(
+                    petsc,
+                    piece,
                     kind,
                     &material,
-                    partition,
-                    &[clamped_face],
+                    clamped_face,
                     Some(tube),
-                )
-                .and_then(|mut p| p.set_penalty(penalty).map(|()| p));
-                let status = problem.as_ref().map(|_| ()).map_err(|e| e.to_string());
-                if let Some((rank, why)) = petsc.agree(status) {
-                    return Err(match problem {
-                        Err(e) => e.into(),
-                        Ok(_) => EigenError::Search(format!("rank {rank}: {why}")),
-                    });
-                }
-                let problem = problem?;
-                (Assembler::on_piece(petsc, problem, &ids)?, Some(ids))
+                    penalty,
+                )?;
+                (asm, Some(ids))
             }
         };
         let assembly = match reason {
@@ -178,10 +196,9 @@ impl FeModel {
     fn count(&mut self, petsc: &Petsc) {
         let p = self.asm.problem();
         let part = self.asm.part();
-        let owned = self.asm.owned_local();
         let mine = |c: usize| p.partition.part_of_cell[c] == part;
         let cells = (0..p.mesh.num_cells()).filter(|&c| mine(c)).count();
-        let nodes = p.dofs.node_dof.iter().filter(|d| owned.contains(d)).count();
+        let nodes = self.asm.owned_nodes();
         // A boundary facet is an edge of one cell: counted by that cell's part.
         let owned_edges: HashSet<[usize; 2]> = p
             .mesh
@@ -261,15 +278,6 @@ impl FeModel {
         self.num_cells
     }
 
-    /// A global state `x` (every rank holds all of it, PETSc's numbering) in this rank's problem's
-    /// numbering.
-    pub fn local_state(&self, x: &[f64]) -> Vec<f64> {
-        match self.asm.numbering() {
-            None => x.to_vec(),
-            Some(n) => n.global_of_local.iter().map(|&g| x[g]).collect(),
-        }
-    }
-
     /// The global id of this rank's vertex `v`.
     pub fn vertex_id(&self, v: usize) -> usize {
         self.ids.as_ref().map_or(v, |ids| ids.vertex[v])
@@ -285,11 +293,12 @@ impl FeModel {
         self.problem().partition.part_of_cell[c] == self.asm.part()
     }
 
-    /// u_R on the free face of the whole mesh for the global state `x`, on every rank (each
-    /// rank's face vertices gathered, each vertex once). Collective.
-    pub fn face_profile(&self, x: &[f64]) -> Result<FaceProfile, EigenError> {
+    /// u_R on the free face of the whole mesh for the distributed state `x`, on every rank (each
+    /// rank's face vertices of its own cells gathered, each vertex once). Collective.
+    pub fn face_profile(&mut self, x: &crate::petsc::Vector) -> Result<FaceProfile, EigenError> {
+        let values = self.asm.local_values(x)?;
         let (p, petsc) = (self.problem(), self.asm.petsc());
-        let samples = p.face_samples(&self.local_state(x), self.free_face);
+        let samples = p.face_samples(&values, self.free_face);
         let (mine, status) = match samples {
             Ok(s) => (s, Ok(())),
             Err(e) => (Vec::new(), Err(e.to_string())),
@@ -297,8 +306,11 @@ impl FeModel {
         if let Some((rank, why)) = petsc.agree(status) {
             return Err(EigenError::Search(format!("rank {rank}: {why}")));
         }
+        // A vertex only of the ghost layer's outer cells has no values here (NaN): it is
+        // another rank's.
         let flat: Vec<f64> = mine
             .iter()
+            .filter(|s| s.2.is_finite())
             .flat_map(|&(v, t, u)| [self.vertex_id(v) as f64, t, u])
             .collect();
         let mut all: Vec<[f64; 3]> = petsc
