@@ -266,6 +266,34 @@ fn the_memory_estimate_is_per_rank_on_pieces() {
         per8 < per2 && sum8 > sum2,
         "2 ranks {sum2}/{per2}, 8 ranks {sum8}/{per8}"
     );
+    // The planned post-buckling path on 2 ranks, on pieces: its largest rank against the
+    // per-rank estimate.
+    let dir = std::env::temp_dir().join(format!("restube-plan-ranks-{}", std::process::id()));
+    let (code, v) = buckle_on(
+        2,
+        &[
+            "--potential",
+            "parabolic",
+            "--ratio",
+            "2",
+            "--max-steps",
+            "20",
+            "--accuracy",
+            "1e-2",
+        ],
+        &dir,
+    );
+    assert_eq!(code, Some(0), "{v}");
+    assert_eq!(v["assembly"], "pieces", "{v}");
+    let plan = &v["plan"];
+    let check = plan["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == "memory per rank estimate")
+        .unwrap_or_else(|| panic!("no per-rank memory check: {plan}"));
+    assert_eq!(check["passed"], true, "{check}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -343,9 +371,14 @@ fn explicit_mesh_settings_win_and_a_missed_target_is_reported() {
 
 /// `restube buckle --accuracy` runs on one rank (JSON on stdout, exit code 0 or 1 kept).
 fn buckle(args: &[&str], out: &Path) -> (Option<i32>, Value) {
+    buckle_on(1, args, out)
+}
+
+/// [`buckle`] on `ranks` ranks.
+fn buckle_on(ranks: usize, args: &[&str], out: &Path) -> (Option<i32>, Value) {
     let mut all = vec!["buckle", "--format", "json", "--out", out.to_str().unwrap()];
     all.extend_from_slice(args);
-    let o = mpirun(&all);
+    let o = mpirun_on(ranks, &all);
     let v = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| {
         panic!(
             "exit {:?}: {}",

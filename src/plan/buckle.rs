@@ -225,7 +225,7 @@ pub fn plan_buckle(
         warnings.push("the calibration followed switched branches (start = switch); the imperfect path's alpha at the amplitude is estimated as the same".into());
     }
     if ranks > 1 {
-        why.push(format!("the path's step cost was calibrated on 1 rank; on {ranks} ranks every rank holds the whole bordered system"));
+        why.push(format!("the path's step cost and memory were calibrated on 1 rank; on {ranks} ranks each rank holds its piece of the mesh and of the bordered system (a periodic sector stays whole), so the memory's growing part is shared (an extrapolation) and the time is the 1-rank estimate"));
     }
     if let (false, Some(t), Some(e)) = (planned, target, error) {
         if e > t {
@@ -472,6 +472,25 @@ pub fn check(plan: &BucklePlan, report: &BuckleReport) -> BucklePlanSummary {
             format!(
                 "measured {mem:.0} MiB / estimated {:.0} MiB",
                 plan.memory_mib
+            ),
+        ));
+    }
+    let largest = report
+        .peak_memory_mib_per_rank
+        .iter()
+        .copied()
+        .reduce(f64::max);
+    if let (Some(mem), true) = (
+        largest,
+        plan.memory_mib_per_rank < plan.memory_mib && !report.resumed,
+    ) {
+        checks.push(against_estimate(
+            "memory per rank estimate",
+            mem,
+            plan.memory_mib_per_rank,
+            format!(
+                "largest rank measured {mem:.0} MiB / estimated {:.0} MiB",
+                plan.memory_mib_per_rank
             ),
         ));
     }
