@@ -912,36 +912,46 @@ fn a_periodic_sector_piece_is_a_clear_error() {
     .unwrap();
 }
 
-/// Issue 12 item 2: `eigen::Operators` (K at alpha and M, from the model's assembler) on pieces
-/// equal those of the whole problem on every rank and on one rank, to 1e-12, matched through
-/// the dofs' global keys. Each child reports both paths' owned rows.
-fn operators_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
-    use restube::eigen::{FeModel, Operators};
-    let tube = Tube::with_ratio(2.0).unwrap();
+/// The eigen model of parabolic tensile Ro/Ri = 2 (`element`, 4 layers) on pieces or whole,
+/// and the global keys of its local dofs.
+fn keyed_model(
+    petsc: &Petsc,
+    element: restube::scene::Element,
+    whole: bool,
+) -> (restube::eigen::FeModel, Vec<[usize; 4]>) {
     let fe = restube::scene::FeSpec {
         element,
         mesh_n: 4,
         ..Default::default()
     };
+    let model = restube::eigen::FeModel::new(
+        petsc,
+        &Potential::Parabolic,
+        &Tube::with_ratio(2.0).unwrap(),
+        restube::stability::Sign::Tensile,
+        restube::stability::Face::Inner,
+        &fe,
+        2.0,
+        whole,
+    )
+    .unwrap();
+    let p = model.problem();
+    let vertex: Vec<usize> = (0..p.mesh.num_vertices())
+        .map(|v| model.vertex_id(v))
+        .collect();
+    let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
+    let keys = dof_keys(p, &vertex, &cell);
+    (model, keys)
+}
+
+/// Issue 12 item 2: `eigen::Operators` (K at alpha and M, from the model's assembler) on pieces
+/// equal those of the whole problem on every rank and on one rank, to 1e-12, matched through
+/// the dofs' global keys. Each child reports both paths' owned rows.
+fn operators_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
+    use restube::eigen::Operators;
     let mut out = serde_json::Map::new();
     for whole in [false, true] {
-        let model = FeModel::new(
-            petsc,
-            &Potential::Parabolic,
-            &tube,
-            restube::stability::Sign::Tensile,
-            restube::stability::Face::Inner,
-            &fe,
-            2.0,
-            whole,
-        )
-        .unwrap();
-        let p = model.problem();
-        let vertex: Vec<usize> = (0..p.mesh.num_vertices())
-            .map(|v| model.vertex_id(v))
-            .collect();
-        let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
-        let keys = dof_keys(p, &vertex, &cell);
+        let (model, keys) = keyed_model(petsc, element, whole);
         let owned_keys: Vec<[usize; 4]> = model.asm.owned_local().map(|d| keys[d]).collect();
         let (owned, assembly) = (model.asm.owned(), model.assembly.clone());
         let ops = Operators::new(petsc, model).unwrap();
@@ -999,17 +1009,29 @@ fn assert_keyed_equal(what: &str, a: &KeyedMatrix, b: &KeyedMatrix) {
     );
 }
 
+/// In a child process of `test` (named by CHILD): `body` on `element`, this rank's result
+/// written to the results directory; false in the parent.
+fn ran_as_child(
+    test: &str,
+    body: fn(&Petsc, restube::scene::Element) -> Value,
+    element: restube::scene::Element,
+) -> bool {
+    if !std::env::var_os(CHILD).is_some_and(|t| t == test) {
+        return false;
+    }
+    let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
+    let result = body(&petsc, element);
+    let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
+    std::fs::write(dir.join(petsc.rank().to_string()), result.to_string()).expect("result written");
+    true
+}
+
 macro_rules! operators_case {
     ($name:ident, $element:expr) => {
         #[test]
         fn $name() {
             let test = stringify!($name);
-            if std::env::var_os(CHILD).is_some_and(|t| t == test) {
-                let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
-                let result = operators_body(&petsc, $element);
-                let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
-                std::fs::write(dir.join(petsc.rank().to_string()), result.to_string())
-                    .expect("result written");
+            if ran_as_child(test, operators_body, $element) {
                 return;
             }
             let (one, two) = (run_children(test, 1), run_children(test, 2));
@@ -1045,13 +1067,6 @@ operators_case!(
 /// key), to 1e-12; its preallocation is exact. `x` is a smooth wrinkle, `c` and `w` are functions
 /// of the dofs' keys (so the same on every path). Each child reports both paths' owned rows.
 fn bordered_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
-    use restube::eigen::FeModel;
-    let tube = Tube::with_ratio(2.0).unwrap();
-    let fe = restube::scene::FeSpec {
-        element,
-        mesh_n: 4,
-        ..Default::default()
-    };
     const BORDER: [usize; 4] = [3, 0, 0, 0];
     let of_key = |k: [usize; 4], salt: usize| {
         let h = k.iter().fold(salt, |h, &v| {
@@ -1061,23 +1076,8 @@ fn bordered_body(petsc: &Petsc, element: restube::scene::Element) -> Value {
     };
     let mut out = serde_json::Map::new();
     for whole in [false, true] {
-        let mut model = FeModel::new(
-            petsc,
-            &Potential::Parabolic,
-            &tube,
-            restube::stability::Sign::Tensile,
-            restube::stability::Face::Inner,
-            &fe,
-            2.0,
-            whole,
-        )
-        .unwrap();
+        let (mut model, keys) = keyed_model(petsc, element, whole);
         let p = model.problem();
-        let vertex: Vec<usize> = (0..p.mesh.num_vertices())
-            .map(|v| model.vertex_id(v))
-            .collect();
-        let cell: Vec<usize> = (0..p.mesh.num_cells()).map(|c| model.cell_id(c)).collect();
-        let keys = dof_keys(p, &vertex, &cell);
         let mut owned_keys: Vec<[usize; 4]> = model.asm.owned_local().map(|d| keys[d]).collect();
         let x = model.asm.vector_from_local(&state(p)).unwrap();
         let fill = |salt: usize| {
@@ -1123,12 +1123,7 @@ macro_rules! bordered_case {
         #[test]
         fn $name() {
             let test = stringify!($name);
-            if std::env::var_os(CHILD).is_some_and(|t| t == test) {
-                let petsc = Petsc::initialize(&[]).expect("PETSc initialises");
-                let result = bordered_body(&petsc, $element);
-                let dir = PathBuf::from(std::env::var(RESULTS).expect("results directory"));
-                std::fs::write(dir.join(petsc.rank().to_string()), result.to_string())
-                    .expect("result written");
+            if ran_as_child(test, bordered_body, $element) {
                 return;
             }
             let one = run_children(test, 1);

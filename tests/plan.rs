@@ -81,6 +81,16 @@ fn planned_row(scene: &Path, extra: &[&str], computation: &str) -> Value {
         .unwrap_or_else(|| panic!("no {computation} row: {v}"))
 }
 
+/// The check named `name` of a planned run's `plan`.
+fn plan_check<'a>(plan: &'a Value, name: &str) -> &'a Value {
+    plan["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == name)
+        .unwrap_or_else(|| panic!("no {name} check: {plan}"))
+}
+
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("restube-plan-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -246,12 +256,7 @@ fn the_memory_estimate_is_per_rank_on_pieces() {
         "largest rank {largest} MiB, estimated {est}"
     );
     assert!(est < plan["estimated_memory_mib"].as_f64().unwrap());
-    let check = plan["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["check"] == "memory per rank estimate")
-        .unwrap_or_else(|| panic!("no per-rank memory check: {plan}"));
+    let check = plan_check(plan, "memory per rank estimate");
     assert_eq!(check["passed"], true, "{check}");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fe_accuracy.toml");
     let on = |r: &str| {
@@ -286,12 +291,7 @@ fn the_memory_estimate_is_per_rank_on_pieces() {
     assert_eq!(code, Some(0), "{v}");
     assert_eq!(v["assembly"], "pieces", "{v}");
     let plan = &v["plan"];
-    let check = plan["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["check"] == "memory per rank estimate")
-        .unwrap_or_else(|| panic!("no per-rank memory check: {plan}"));
+    let check = plan_check(plan, "memory per rank estimate");
     assert_eq!(check["passed"], true, "{check}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -145,14 +145,7 @@ impl Petsc {
         let n = values.len() as mpi::Count;
         let mut counts = vec![0 as mpi::Count; comm.size() as usize];
         comm.all_gather_into(&n, &mut counts[..]);
-        let displs: Vec<mpi::Count> = counts
-            .iter()
-            .scan(0, |s, &c| {
-                let d = *s;
-                *s += c;
-                Some(d)
-            })
-            .collect();
+        let displs = offsets(&counts);
         let total = counts.iter().map(|&c| c as usize).sum();
         let root = comm.process_at_rank(0);
         if all || comm.rank() == 0 {
@@ -198,14 +191,7 @@ impl Petsc {
         let mut out = vec![0.0; local];
         if comm.rank() == 0 {
             let counts: Vec<mpi::Count> = counts.iter().map(|&c| c as mpi::Count).collect();
-            let displs: Vec<mpi::Count> = counts
-                .iter()
-                .scan(0, |s, &c| {
-                    let d = *s;
-                    *s += c;
-                    Some(d)
-                })
-                .collect();
+            let displs = offsets(&counts);
             let send = Partition::new(values.unwrap_or_default(), &counts[..], &displs[..]);
             root.scatter_varcount_into_root(&send, &mut out[..]);
         } else {
@@ -388,6 +374,18 @@ impl Petsc {
 pub(crate) fn comm_self() -> ffi::MPI_Comm {
     // Only the address of OpenMPI's predefined communicator is taken (no unsafe needed).
     std::ptr::addr_of_mut!(ffi::ompi_mpi_comm_self) as ffi::MPI_Comm
+}
+
+/// The offsets of pieces of `counts` entries laid end to end (MPI's displacements).
+fn offsets(counts: &[mpi::Count]) -> Vec<mpi::Count> {
+    counts
+        .iter()
+        .scan(0, |s, &c| {
+            let d = *s;
+            *s += c;
+            Some(d)
+        })
+        .collect()
 }
 
 #[cfg(test)]
