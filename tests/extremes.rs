@@ -353,17 +353,30 @@ fn certified_compound_verdicts_see_the_thresholds_of_stiff_walls() {
     // stiff-layer walls, either side of a Riccati threshold (clamped m = 5 at Ro/Ri = 10,
     // +243.97, confirmed by the compound search on the grid; free m = 2 at Ro/Ri = 20, +0.00997,
     // bracketed by the compound functional above).
+    // A verdict may be undecided (its two tolerances disagree: in the free Ro/Ri = 20 wall about
+    // half of them are, with spreads near the 1e-4 limit, and which ones moves with alpha_c's
+    // last digits), never wrong: every decided verdict within 5 % of alpha_c is on its side, and
+    // each side has decided ones.
     let s = auto();
     for (ratio, faces, m) in [(10.0, Faces::Clamped, 5), (20.0, Faces::Free, 2)] {
         let p = problem(Potential::Exponential, ratio, Sign::Tensile, faces, m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
-        let verdict = |f: f64| {
-            restube::stability::compound_verdict(&p, f * a)
-                .unwrap_or_else(|| panic!("{p:?}: undecided at {f} alpha_c"))
-        };
-        let (below, above) = (verdict(0.99), verdict(1.01));
-        assert!(below.stable, "{p:?}: {below:?}");
-        assert!(!above.stable, "{p:?}: {above:?}");
+        for (side, factors) in [
+            (true, [0.95, 0.97, 0.98, 0.985, 0.99]),
+            (false, [1.01, 1.015, 1.02, 1.03, 1.05]),
+        ] {
+            let decided: Vec<_> = factors
+                .iter()
+                .filter_map(|&f| restube::stability::compound_verdict(&p, f * a).map(|v| (f, v)))
+                .collect();
+            assert!(
+                !decided.is_empty(),
+                "{p:?}: no verdict at {factors:?} alpha_c"
+            );
+            for (f, v) in decided {
+                assert_eq!(v.stable, side, "{p:?} at {f} alpha_c: {v:?}");
+            }
+        }
     }
 }
 
