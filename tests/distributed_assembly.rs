@@ -1016,7 +1016,7 @@ fn ran_as_child(
     body: fn(&Petsc, restube::scene::Element) -> Value,
     element: restube::scene::Element,
 ) -> bool {
-    if !std::env::var_os(CHILD).is_some_and(|t| t == test) {
+    if std::env::var_os(CHILD).is_none_or(|t| t != test) {
         return false;
     }
     let petsc = Petsc::initialize(&[]).expect("PETSc initialises");

@@ -181,7 +181,7 @@ fn failures_surface_identically_in_threshold_mode_sweep_and_run() {
             "{args:?}: the same exit code as threshold:\n{out}\n{err}"
         );
         assert!(
-            out.contains(&format!("{line}")) || out.contains(&format!("Ro/Ri = 100, {line}")),
+            out.contains(&line.to_string()) || out.contains(&format!("Ro/Ri = 100, {line}")),
             "{args:?}: the same failure line:\n{out}"
         );
         assert!(err.contains("could not be computed"), "{args:?}: {err}");

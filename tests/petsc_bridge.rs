@@ -103,7 +103,7 @@ fn mpirun(test: &str, ranks: usize, options: &str) -> Run {
             .arg(&exe)
             .args([test, "--exact", "--nocapture", "--test-threads=1"])
             .env(CHILD, test)
-            .env(RESULTS, &dir)
+            .env(RESULTS, dir)
             .env(
                 CHILD_OPTIONS,
                 format!("-malloc_debug -malloc_dump {options}"),

@@ -344,7 +344,7 @@ pub fn find_threshold(
             .count() as i64;
         // Trusted: SLEPc saw every eigenvalue below the target, so lambda_min is the smallest
         // one (without inertia, trust the eigenvalues).
-        let trusted = eval.converged && eval.below_target.map_or(true, |c| c == found_below);
+        let trusted = eval.converged && eval.below_target.is_none_or(|c| c == found_below);
         let unstable = lam < 0.0 || eval.below_target.is_some_and(|c| c > 0);
         history.push(eval.clone());
         if unstable {

@@ -431,7 +431,7 @@ impl Layout {
             for (p, q) in [(a, b), (b, c), (c, d), (d, a)] {
                 push([p, q, m]);
             }
-        } else if (i + j) % 2 == 0 {
+        } else if (i + j).is_multiple_of(2) {
             push([a, b, c]);
             push([a, c, d]);
         } else {

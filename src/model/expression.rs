@@ -424,19 +424,19 @@ impl Tape {
                 Ins::DNeg => ds[d - 1] = -ds[d - 1],
                 Ins::DAdd => {
                     d -= 1;
-                    ds[d - 1] = ds[d - 1] + ds[d];
+                    ds[d - 1] += ds[d];
                 }
                 Ins::DSub => {
                     d -= 1;
-                    ds[d - 1] = ds[d - 1] - ds[d];
+                    ds[d - 1] -= ds[d];
                 }
                 Ins::DMul => {
                     d -= 1;
-                    ds[d - 1] = ds[d - 1] * ds[d];
+                    ds[d - 1] *= ds[d];
                 }
                 Ins::DDiv => {
                     d -= 1;
-                    ds[d - 1] = ds[d - 1] / ds[d];
+                    ds[d - 1] /= ds[d];
                 }
                 Ins::DSquare => ds[d - 1] = ds[d - 1] * ds[d - 1],
                 Ins::DPowI(n) => ds[d - 1] = ds[d - 1].powi(n),
@@ -447,11 +447,11 @@ impl Tape {
                 Ins::DFun(f) => ds[d - 1] = f(Jet(ds[d - 1])).0,
                 Ins::DAddP => {
                     p -= 1;
-                    ds[d - 1] = ds[d - 1] + ps[p];
+                    ds[d - 1] += ps[p];
                 }
                 Ins::DSubP => {
                     p -= 1;
-                    ds[d - 1] = ds[d - 1] - ps[p];
+                    ds[d - 1] -= ps[p];
                 }
                 Ins::PSubD => {
                     p -= 1;
@@ -459,11 +459,11 @@ impl Tape {
                 }
                 Ins::DMulP => {
                     p -= 1;
-                    ds[d - 1] = ds[d - 1] * ps[p];
+                    ds[d - 1] *= ps[p];
                 }
                 Ins::DDivP => {
                     p -= 1;
-                    ds[d - 1] = ds[d - 1] * ps[p].recip();
+                    ds[d - 1] *= ps[p].recip();
                 }
                 Ins::PDivD => {
                     p -= 1;

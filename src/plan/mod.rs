@@ -311,13 +311,11 @@ pub fn plan_fe_for(
     }
     if let (Some((m2, gap)), Some(e)) = (runner_up, estimate) {
         if gap
-            < e.error.max(
-                scene
-                    .given
-                    .accuracy
-                    .then_some(scene.accuracy)
-                    .unwrap_or(0.0),
-            )
+            < e.error.max(if scene.given.accuracy {
+                scene.accuracy
+            } else {
+                0.0
+            })
             && matches!(Domain::of(&chosen), Domain::Ring)
         {
             warnings.push(format!(

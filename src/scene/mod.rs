@@ -392,7 +392,7 @@ impl BuckleSpec {
             }
         }
         if let Some(r) = self.locate_rtol {
-            if !(r.is_finite() && r >= 1e-14 && r <= 1e-1) {
+            if !(r.is_finite() && (1e-14..=1e-1).contains(&r)) {
                 return bad("locate_rtol", r, " and between 1e-14 and 1e-1");
             }
         }

@@ -54,7 +54,7 @@ impl Chebyshev {
         let nf = n as f64;
         let t: Vec<f64> = (0..=n).map(|j| -(pi * j as f64 / nf).cos()).collect();
         let c = |j: usize| if j == 0 || j == n { 2.0 } else { 1.0 };
-        let sgn = |k: usize| if k % 2 == 0 { 1.0 } else { -1.0 };
+        let sgn = |k: usize| if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         // Barycentric weights of the Lobatto points.
         let w: Vec<f64> = (0..=n).map(|j| sgn(j) / c(j)).collect();
         let mut d = vec![vec![0.0; n + 1]; n + 1];

@@ -630,7 +630,7 @@ mod tests {
         ];
         let (c, modulus) = dominant_exponents(&n);
         assert!(
-            (c - 3.5).abs() < 1e-12 && modulus >= 3.0 && modulus < 3.5,
+            (c - 3.5).abs() < 1e-12 && (3.0..3.5).contains(&modulus),
             "{c} {modulus}"
         );
         // Exponents +-(1 +- 2i): lambda^2 = -3 +- 4i, p = 6, q = 25; the growing pair sums to 2.
