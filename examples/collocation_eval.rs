@@ -1,31 +1,21 @@
 //! One collocation and one compound evaluation at given alpha (issue 10 diagnostics).
 //! `cargo run --release --example collocation_eval -- RATIO M free|clamped ALPHA`
-use restube::model::{Potential, Tube};
+#[path = "common/stiff_wall.rs"]
+mod stiff_wall;
 use restube::stability::*;
 use std::time::Instant;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let ratio: f64 = a[1].parse().unwrap();
     let m: u32 = a[2].parse().unwrap();
-    let faces = if a[3] == "free" {
-        Faces::Free
-    } else {
-        Faces::Clamped
-    };
+    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Clamped);
     let alpha: f64 = a[4].parse().unwrap();
     let sign = if alpha > 0.0 {
         Sign::Tensile
     } else {
         Sign::Compressive
     };
-    let p = StabilityProblem::new(
-        Potential::Exponential,
-        Tube::with_ratio(ratio).unwrap(),
-        sign,
-        faces,
-        m,
-    )
-    .unwrap();
+    let p = stiff_wall::exponential(ratio, m, faces, sign);
     for f in [1.0 - 1e-6, 1.0, 1.0 + 1e-6] {
         let t = Instant::now();
         let c = collocation_integrate(&p, alpha * f, 1e-10, false);

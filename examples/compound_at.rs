@@ -1,26 +1,16 @@
 //! The compound-matrix end functional at given amplitudes (exponential tensile), for checking a
 //! Riccati verdict: `cargo run --release --example compound_at -- RATIO M free|clamped RTOL ALPHA...`
-use restube::model::{Potential, Tube};
+#[path = "common/stiff_wall.rs"]
+mod stiff_wall;
 use restube::stability::*;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let ratio: f64 = a[1].parse().unwrap();
     let m: u32 = a[2].parse().unwrap();
-    let faces = if a[3] == "clamped" {
-        Faces::Clamped
-    } else {
-        Faces::Free
-    };
+    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Free);
     let rtol: f64 = a[4].parse().unwrap();
-    let p = StabilityProblem::new(
-        Potential::Exponential,
-        Tube::with_ratio(ratio).unwrap(),
-        Sign::Tensile,
-        faces,
-        m,
-    )
-    .unwrap();
+    let p = stiff_wall::exponential(ratio, m, faces, Sign::Tensile);
     let reference = compound_integrate(&p, 1e-9, rtol, false).map(|e| e.value.signum());
     println!("reference sign {reference:?}");
     for s in &a[5..] {

@@ -2,7 +2,8 @@
 //! how noisy it is, and where along the wall the trajectory goes.
 //!
 //! `cargo run --release --example margin_noise -- RATIO M [free|clamped] ALPHA_C`
-use restube::model::{Potential, Tube};
+#[path = "common/stiff_wall.rs"]
+mod stiff_wall;
 use restube::stability::riccati::Node;
 use restube::stability::*;
 
@@ -10,22 +11,12 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let ratio: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
     let m: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2);
-    let faces = match args.get(3).map(|s| s.as_str()) {
-        Some("clamped") => Faces::Clamped,
-        _ => Faces::Free,
-    };
+    let faces = stiff_wall::faces(args.get(3).map(String::as_str), Faces::Free);
     let ac: f64 = args
         .get(4)
         .and_then(|s| s.parse().ok())
         .unwrap_or(135.07415632);
-    let p = StabilityProblem::new(
-        Potential::Exponential,
-        Tube::with_ratio(ratio).unwrap(),
-        Sign::Tensile,
-        faces,
-        m,
-    )
-    .unwrap();
+    let p = stiff_wall::exponential(ratio, m, faces, Sign::Tensile);
     println!("span {:?}", p.integration_span());
     let limits: Vec<f64> = std::env::var("LIMITS")
         .ok()

@@ -10,17 +10,15 @@
 //! Above such a threshold the pole lies inside the wall and moves toward the end face as d
 //! falls, ln d nearly linear in its position: the law `threshold.rs` (`pole_entry_estimate`)
 //! steps by.
-use restube::model::{Potential, Tube};
+#[path = "common/stiff_wall.rs"]
+mod stiff_wall;
 use restube::stability::*;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let ratio: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
     let m: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
-    let faces = match args.get(3).map(String::as_str) {
-        Some("free") => Faces::Free,
-        _ => Faces::Clamped,
-    };
+    let faces = stiff_wall::faces(args.get(3).map(String::as_str), Faces::Clamped);
     let ac: f64 = args
         .get(4)
         .and_then(|s| s.parse().ok())
@@ -31,14 +29,7 @@ fn main() {
         .unwrap_or(vec![
             -1e-9, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3,
         ]);
-    let p = StabilityProblem::new(
-        Potential::Exponential,
-        Tube::with_ratio(ratio).unwrap(),
-        Sign::Tensile,
-        faces,
-        m,
-    )
-    .unwrap();
+    let p = stiff_wall::exponential(ratio, m, faces, Sign::Tensile);
     println!(
         "span (start, end, clamped start) {:?}",
         p.integration_span()

@@ -1,30 +1,20 @@
 //! Probe of a stiff exponential wall: bound, exponent integral, evaluations by each method.
 //! `cargo run --release --example stiff_probe -- RATIO M free|clamped tensile|compressive [ALPHA...]`
-use restube::model::{Potential, Tube};
+#[path = "common/stiff_wall.rs"]
+mod stiff_wall;
 use restube::stability::*;
 use std::time::Instant;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let ratio: f64 = a[1].parse().unwrap();
     let m: u32 = a[2].parse().unwrap();
-    let faces = if a[3] == "free" {
-        Faces::Free
-    } else {
-        Faces::Clamped
-    };
+    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Clamped);
     let sign = if a[4] == "tensile" {
         Sign::Tensile
     } else {
         Sign::Compressive
     };
-    let p = StabilityProblem::new(
-        Potential::Exponential,
-        Tube::with_ratio(ratio).unwrap(),
-        sign,
-        faces,
-        m,
-    )
-    .unwrap();
+    let p = stiff_wall::exponential(ratio, m, faces, sign);
     let s = ThresholdSettings::for_scene_bound(None, DEFAULT_ACCURACY);
     println!(
         "guess {:?} bound {:e} biot {:?} span {:?}",
