@@ -136,9 +136,11 @@ fn run(petsc: &Petsc, kind: ElementKind, cells: usize, repeat: usize, whole: boo
         setup = timed(petsc, || {
             let piece = generator.build_part(size, rank).unwrap();
             ids = Some(piece.ids.clone());
+            let frames = piece.frames().unwrap();
             made = Some(
                 Problem::on_piece(
                     piece.mesh,
+                    frames,
                     kind,
                     &material,
                     piece.partition,

@@ -875,12 +875,32 @@ fn the_planners_post_buckling_estimate_holds_out_of_sample() {
 /// Issue 12: on 2 ranks `restube buckle` builds each rank's piece of the mesh (one ghost layer)
 /// unless asked for the whole problem (`--whole-problem`, the path before pieces); both follow
 /// the same path (alphas, amplitudes, energies to 1e-8) and write the same run file (mesh, nodal
-/// fields and states of every step, gathered on rank 0 in global order). Branch switching on the
-/// mirror sector and on the ring (whose rotation is held on the ray Theta = 0, in whichever
+/// fields and states of every step, gathered on rank 0 in global order). Branch switching on a
+/// periodic sector (whose first and last pieces meet across the cuts), the mirror sector and on
+/// the ring (whose rotation is held on the ray Theta = 0, in whichever
 /// pieces hold it), and the imperfect path (each piece's mesh moved).
 #[test]
 fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
-    let cases: [(&str, Vec<&str>); 3] = [
+    let cases: [(&str, Vec<&str>); 4] = [
+        (
+            "periodic",
+            vec![
+                "--potential",
+                "parabolic",
+                "--ratio",
+                "2",
+                "--sign",
+                "tensile",
+                "--sector",
+                "8",
+                "--mesh-n",
+                "8",
+                "--max-steps",
+                "5",
+                "--locate-rtol",
+                "1e-3",
+            ],
+        ),
         (
             "mirror",
             [&mirror("12")[..], &["--max-steps", "8"]].concat(),

@@ -19,7 +19,7 @@ use restube::distributed::targets::MatrixBlocks;
 use restube::distributed::Assembler;
 use restube::fem::{CsrMatrix, ElementKind, Problem, ResidualStress};
 use restube::mesh::gmsh::read_msh;
-use restube::mesh::{AnnulusMesh, BoundaryTag, Mesh, Partition};
+use restube::mesh::{AnnulusMesh, BoundaryTag, Mesh, NodeFrames, Partition};
 use restube::model::{Potential, Tube};
 use restube::petsc::Petsc;
 use serde_json::{json, Value};
@@ -514,6 +514,9 @@ enum Generated {
     Ring,
     /// A mirror sector (k = 4), crossed diagonals: cut frames, normal constraints.
     MirrorSector,
+    /// A periodic sector (k = 4), alternating diagonals: the end cut's vertices are nodes of the
+    /// start cut, so the first and last parts are neighbours.
+    PeriodicSector,
 }
 
 fn generator(g: Generated) -> AnnulusMesh {
@@ -524,6 +527,9 @@ fn generator(g: Generated) -> AnnulusMesh {
             .ntheta(7)
             .diagonals(restube::mesh::Diagonals::Crossed)
             .sector(restube::mesh::Sector::new(4, restube::mesh::CutCondition::Mirror).unwrap()),
+        Generated::PeriodicSector => AnnulusMesh::new(&tube, 3)
+            .ntheta(9)
+            .sector(restube::mesh::Sector::new(4, restube::mesh::CutCondition::Periodic).unwrap()),
     }
 }
 
@@ -535,22 +541,43 @@ fn material() -> ResidualStress {
     }
 }
 
-/// Each piece cell is the part's or shares a vertex with one of the part's cells, every cell
-/// of the whole mesh that shares such a vertex is in the piece, and the piece's vertices, cells
-/// and facets are the whole mesh's under the global ids.
+/// Each piece cell is the part's or shares a node (a vertex, or across a periodic sector's cuts
+/// the identified pair) with one of the part's cells, every cell of the whole mesh that shares
+/// such a node is in the piece, and the piece's vertices, nodes, frames, cells and facets are
+/// the whole mesh's under the global ids.
 fn assert_piece(whole: &Mesh, partition: &Partition, piece: &restube::mesh::LocalMesh) {
     let p = piece.part();
-    let mut owned_vertex = vec![false; whole.num_vertices()];
+    let frames = NodeFrames::new(whole).unwrap();
+    let node = &frames.node_of_vertex;
+    let mut owned_node = vec![false; frames.num_nodes];
     for (c, t) in whole.cells.iter().enumerate() {
         if partition.part_of_cell[c] == p {
-            t.iter().for_each(|&v| owned_vertex[v] = true);
+            t.iter().for_each(|&v| owned_node[node[v]] = true);
         }
     }
     let expected: Vec<usize> = (0..whole.num_cells())
         .filter(|&c| {
-            partition.part_of_cell[c] == p || whole.cells[c].iter().any(|&v| owned_vertex[v])
+            partition.part_of_cell[c] == p || whole.cells[c].iter().any(|&v| owned_node[node[v]])
         })
         .collect();
+    // The piece's frames: the whole mesh's (same angles; two vertices share a node on the
+    // piece exactly when they do on the whole mesh, and the piece's nodes keep the global order).
+    let local = piece.frames().unwrap();
+    let standing = frames.node_vertices();
+    for (l, &v) in piece.ids.vertex.iter().enumerate() {
+        assert_eq!(
+            piece.ids.node[l], standing[v],
+            "part {p}: vertex {v}'s node"
+        );
+        assert_eq!(local.angle_of_vertex[l], frames.angle_of_vertex[v]);
+        for (k, &w) in piece.ids.vertex.iter().enumerate() {
+            assert_eq!(
+                local.node_of_vertex[l].cmp(&local.node_of_vertex[k]),
+                node[v].cmp(&node[w]),
+                "part {p}: the nodes of vertices {v} and {w}"
+            );
+        }
+    }
     assert_eq!(
         piece.ids.cell, expected,
         "part {p}: the part's cells + one ghost layer"
@@ -599,7 +626,11 @@ fn assert_piece(whole: &Mesh, partition: &Partition, piece: &restube::mesh::Loca
 
 #[test]
 fn generated_pieces_are_the_parts_cells_plus_one_ghost_layer() {
-    for g in [Generated::Ring, Generated::MirrorSector] {
+    for g in [
+        Generated::Ring,
+        Generated::MirrorSector,
+        Generated::PeriodicSector,
+    ] {
         let gen = generator(g);
         let whole = gen.build().unwrap();
         for parts in [1, 2, 3, 5] {
@@ -625,9 +656,10 @@ fn generated_pieces_are_the_parts_cells_plus_one_ghost_layer() {
     }
 }
 
-/// The entity key of each local dof: (kind, global ids, component); kind 0 node (vertex id),
-/// 1 edge (sorted vertex pair), 2 bubble (cell id).
-fn dof_keys(p: &Problem, vertex: &[usize], cell: &[usize]) -> Vec<[usize; 4]> {
+/// The entity key of each local dof: (kind, global ids, component); kind 0 node (the global id
+/// of the vertex standing for it, `node`), 1 edge (sorted pair of node keys), 2 bubble (cell id).
+fn dof_keys(p: &Problem, node: &[usize], cell: &[usize]) -> Vec<[usize; 4]> {
+    let vertex = node;
     let mut keys = vec![[usize::MAX; 4]; p.num_dofs()];
     for (v, &n) in p.frames.node_of_vertex.iter().enumerate() {
         for k in 0..3 {
@@ -653,10 +685,12 @@ fn dof_keys(p: &Problem, vertex: &[usize], cell: &[usize]) -> Vec<[usize; 4]> {
 /// numbering), the keys of its owned dofs and its piece's size.
 fn piece_body(petsc: &Petsc, piece: restube::mesh::LocalMesh, kind: ElementKind) -> Value {
     let ids = piece.ids.clone();
+    let frames = piece.frames().unwrap();
     let cells = piece.mesh.num_cells();
     let tube = Tube::with_ratio(2.0).unwrap();
     let p = Problem::on_piece(
         piece.mesh,
+        frames,
         kind,
         &material(),
         piece.partition,
@@ -676,7 +710,7 @@ fn piece_body(petsc: &Petsc, piece: restube::mesh::LocalMesh, kind: ElementKind)
     let mut mass = asm.matrix().unwrap();
     asm.mass(0.0, &mut mass).unwrap();
     let owned = asm.owned();
-    let keys = dof_keys(asm.problem(), &ids.vertex, &ids.cell);
+    let keys = dof_keys(asm.problem(), &ids.node, &ids.cell);
     let owned_keys: Vec<[usize; 4]> = asm.owned_local().map(|d| keys[d]).collect();
     let rows_of = |m: &restube::petsc::Matrix| owned_rows(m, owned.clone());
     let (rows, mass_rows) = (rows_of(&k), rows_of(&mass));
@@ -737,10 +771,10 @@ fn check_pieces(
     let (mut k_ref, mut m_ref) = (CsrMatrix::zeros(p.pattern()), CsrMatrix::zeros(p.pattern()));
     p.tangent(&x, None, &mut k_ref).unwrap();
     p.mass(None, 0.0, &mut m_ref).unwrap();
-    let identity: Vec<usize> = (0..whole.num_vertices()).collect();
+    let standing = p.frames.node_vertices();
     let cell_ids: Vec<usize> = (0..whole.num_cells()).collect();
     let serial_of_key: std::collections::HashMap<[usize; 4], usize> =
-        dof_keys(&p, &identity, &cell_ids)
+        dof_keys(&p, &standing, &cell_ids)
             .into_iter()
             .enumerate()
             .map(|(d, k)| (k, d))
@@ -847,6 +881,16 @@ generated_case!(
     Generated::MirrorSector,
     ElementKind::TaylorHood
 );
+generated_case!(
+    periodic_sector_pieces_mini_on_1_2_3_ranks_equal_serial,
+    Generated::PeriodicSector,
+    ElementKind::Mini
+);
+generated_case!(
+    periodic_sector_pieces_taylor_hood_on_1_2_3_ranks_equal_serial,
+    Generated::PeriodicSector,
+    ElementKind::TaylorHood
+);
 
 #[test]
 fn gmsh_pieces_from_one_reader_on_1_2_3_ranks_equal_serial() {
@@ -870,6 +914,11 @@ fn gmsh_pieces_from_one_reader_on_1_2_3_ranks_equal_serial() {
 
 #[test]
 fn a_piece_survives_its_words_and_malformed_words_are_errors() {
+    let periodic = generator(Generated::PeriodicSector)
+        .build_part(3, 2)
+        .unwrap();
+    let w = periodic.to_words();
+    assert_eq!(restube::mesh::LocalMesh::from_words(&w).unwrap(), periodic);
     let gen = generator(Generated::MirrorSector);
     let piece = gen.build_part(3, 1).unwrap();
     let w = piece.to_words();
@@ -883,33 +932,40 @@ fn a_piece_survives_its_words_and_malformed_words_are_errors() {
     assert!(restube::mesh::LocalMesh::from_words(&out_of_range).is_err());
 }
 
+/// A periodic sector's first and last parts are neighbours across the cuts: each piece holds
+/// the other cut's column as ghosts. One cell across the sector is an error on the one piece
+/// that is the whole sector, as on the whole mesh.
 #[test]
-fn a_periodic_sector_piece_is_a_clear_error() {
-    let gen = AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 3)
-        .ntheta(6)
+fn a_periodic_sector_piece_reaches_across_its_cuts() {
+    let gen = generator(Generated::PeriodicSector);
+    let whole = gen.build().unwrap();
+    let last_column = |piece: &restube::mesh::LocalMesh| {
+        piece
+            .ids
+            .cell
+            .iter()
+            .filter(|&&c| gen.strip_partition(3).unwrap().part_of_cell[c] == 2)
+            .count()
+    };
+    let first = gen.build_part(3, 0).unwrap();
+    assert!(last_column(&first) > 0, "part 0 holds ghosts of part 2");
+    let frames = first.frames().unwrap();
+    assert!(
+        frames.num_nodes < first.mesh.num_vertices(),
+        "identified pairs on the piece"
+    );
+    let on_end = whole.face_vertices(BoundaryTag::CutEnd);
+    assert!(first
+        .ids
+        .vertex
+        .iter()
+        .zip(&first.ids.node)
+        .any(|(v, n)| on_end.contains(v) && n != v));
+    let thin = AnnulusMesh::new(&Tube::with_ratio(2.0).unwrap(), 3)
+        .ntheta(1)
         .sector(restube::mesh::Sector::new(4, restube::mesh::CutCondition::Periodic).unwrap());
-    let piece = gen.build_part(2, 0).unwrap();
-    let e = Problem::on_piece(
-        piece.mesh,
-        ElementKind::Mini,
-        &material(),
-        piece.partition,
-        &[BoundaryTag::Outer],
-        None,
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("periodic sector"), "{e}");
-    // One part is the whole sector, which works.
-    let whole = gen.build_part(1, 0).unwrap();
-    Problem::on_piece(
-        whole.mesh,
-        ElementKind::Mini,
-        &material(),
-        whole.partition,
-        &[BoundaryTag::Outer],
-        None,
-    )
-    .unwrap();
+    let e = thin.build_part(1, 0).unwrap().frames().unwrap_err();
+    assert!(e.to_string().contains("touches both cut edges"), "{e}");
 }
 
 /// The eigen model of parabolic tensile Ro/Ri = 2 (`element`, 4 layers) on pieces or whole,

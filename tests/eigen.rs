@@ -845,17 +845,29 @@ fn pieces_and_whole_problem_give_the_same_threshold() {
     }
 }
 
-/// A periodic sector cannot be cut into pieces on several ranks: the whole problem runs, and
-/// the report says so.
+/// A periodic sector on two ranks runs on pieces (the first and last parts are neighbours
+/// across the cuts) and finds the one-rank threshold, as the whole problem on two ranks does.
 #[test]
-fn a_periodic_sector_on_two_ranks_runs_the_whole_problem() {
+fn a_periodic_sector_on_two_ranks_runs_on_pieces() {
     let args = [&PARABOLIC_TENSILE[..], &["--sector", "8", "--mesh-n", "8"]].concat();
-    let (one, two) = (eigen(1, &args), eigen(2, &args));
+    let whole = [&args[..], &["--whole-problem"]].concat();
+    let (one, two, two_whole) = (eigen(1, &args), eigen(2, &args), eigen(2, &whole));
     assert_eq!(one["assembly"], "pieces", "{one}");
-    assert_eq!(
-        two["assembly"], "whole (a periodic sector is not split into pieces)",
-        "{two}"
-    );
-    let (x, y) = (num(&one, "alpha"), num(&two, "alpha"));
-    assert!(((x - y) / x).abs() < 1e-6, "1 rank {x} vs 2 ranks {y}");
+    assert_eq!(two["assembly"], "pieces", "{two}");
+    assert_eq!(two_whole["assembly"], "whole (asked for)", "{two_whole}");
+    let y = num(&two, "alpha");
+    for r in [&one, &two_whole] {
+        assert_eq!((&r["dofs"], &r["cells"]), (&two["dofs"], &two["cells"]));
+        assert_eq!(
+            (&r["m"], &two["m"]),
+            (&serde_json::json!(8), &serde_json::json!(8))
+        );
+        let x = num(r, "alpha");
+        assert!(
+            ((x - y) / x).abs() < 1e-6,
+            "{} on {} ranks {x} vs pieces on 2 ranks {y}",
+            r["assembly"],
+            r["ranks"]
+        );
+    }
 }

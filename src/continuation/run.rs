@@ -12,8 +12,7 @@
 //! 4. figures (bifurcation diagram, energy ratio, deformed tubes) and the report.
 //!
 //! Every rank runs all of it on its piece of the mesh (one ghost layer, as `restube eigen`), or on
-//! the whole problem where pieces cannot serve (a periodic sector on several ranks, or asked for:
-//! `--whole-problem`); the report says which. Nothing of the whole mesh's size is kept on a rank:
+//! the whole problem where asked for (`--whole-problem`); the report says which. Nothing of the whole mesh's size is kept on a rank:
 //! the measures are local sums and maxima, the free face (O(sqrt cells)) is gathered. Rank 0
 //! writes: at each accepted step it gathers that step's state, tangent and nodal fields of the
 //! whole mesh (global ids, so the file is a whole run's), writes them and lets them go (the

@@ -8,8 +8,9 @@
 //! round 1: owner -> every part with a cell on the entity:  (entity key, global first dof)
 //! round 2: a cell's part -> every part whose piece holds the cell:  (cell id, its global dofs)
 //! ```
-//! Keys are global ids: a node's vertex, an edge's sorted vertex pair (bubbles come with their
-//! cell in round 2). After round 1 a rank knows the numbers of every dof of its own cells, after
+//! Keys are global ids: the vertex standing for a node ([`GlobalIds::node`]: itself, or across a
+//! periodic sector's cuts its start-cut partner), an edge's sorted pair of node keys (bubbles come
+//! with their cell in round 2). After round 1 a rank knows the numbers of every dof of its own cells, after
 //! round 2 those of its ghost layer too. Each round is one all-to-all exchange (rsmpi) between
 //! neighbouring pieces. The piece's problem is then renumbered in global order (so its owned dofs
 //! are one range and each matrix row's columns keep PETSc's order), and the map kept.
@@ -70,9 +71,11 @@ pub fn number(
     let parts_of_cell = &problem.partition.part_of_cell;
     let nl = problem.kind().local_dofs();
     let th = problem.kind() == ElementKind::TaylorHood;
-    let vertex_key = |v: usize| [ids.vertex[v] as u64, NONE];
+    // A node is keyed by the global vertex standing for it (on a periodic sector's end cut, the
+    // start-cut partner), an edge node by the pair of its nodes' keys.
+    let vertex_key = |v: usize| [ids.node[v] as u64, NONE];
     let edge_key = |a: usize, b: usize| {
-        let (ga, gb) = (ids.vertex[a] as u64, ids.vertex[b] as u64);
+        let (ga, gb) = (ids.node[a] as u64, ids.node[b] as u64);
         [ga.min(gb), ga.max(gb)]
     };
     // The entities of cell c's displacement slots (vertices, then Taylor–Hood edges) with their
@@ -135,10 +138,12 @@ pub fn number(
         }
     }
 
-    // Round 2: own cells (with every global dof) to the parts whose pieces hold them.
-    let mut cells_of_vertex: Vec<Vec<usize>> = vec![Vec::new(); problem.mesh.num_vertices()];
+    // Round 2: own cells (with every global dof) to the parts whose pieces hold them: those
+    // with a cell sharing one of its nodes.
+    let node = &problem.frames.node_of_vertex;
+    let mut cells_of_node: Vec<Vec<usize>> = vec![Vec::new(); problem.frames.num_nodes];
     for (c, t) in cells.iter().enumerate() {
-        t.iter().for_each(|&v| cells_of_vertex[v].push(c));
+        t.iter().for_each(|&v| cells_of_node[node[v]].push(c));
     }
     let mut sends: Vec<Vec<u64>> = vec![Vec::new(); size];
     for (c, t) in cells.iter().enumerate() {
@@ -147,7 +152,7 @@ pub fn number(
         }
         let mut to: Vec<usize> = t
             .iter()
-            .flat_map(|&v| cells_of_vertex[v].iter().map(|&d| parts_of_cell[d]))
+            .flat_map(|&v| cells_of_node[node[v]].iter().map(|&d| parts_of_cell[d]))
             .filter(|&q| q != part)
             .collect();
         to.sort_unstable();
@@ -163,7 +168,7 @@ pub fn number(
             }));
         }
     }
-    drop(cells_of_vertex);
+    drop(cells_of_node);
     let received = exchange(comm, &sends)?;
     for r in received.chunks_exact(nl + 1) {
         let Ok(c) = ids.cell.binary_search(&(r[0] as usize)) else {

@@ -4,9 +4,10 @@
 //! wrinkle, as in the Riccati `Faces::Clamped` reference), partitioned into one part per rank.
 //! Each rank holds its part plus one ghost layer (a [`LocalMesh`] generated directly, or sent by
 //! rank 0 from a mesh file) in a [`distributed::Assembler`](Assembler) with the global
-//! numbering; where pieces cannot serve (a periodic sector on several ranks), or where the whole
-//! problem is asked for (`--whole-problem`, for comparisons), every rank builds the whole
-//! problem, as before. `restube buckle` builds its branch problem the same way. Counts of the whole mesh are summed over the ranks' own cells and dofs.
+//! numbering (a periodic sector's ghost layer reaches across its cuts); where the whole problem
+//! is asked for (`--whole-problem`, for comparisons), every rank builds the whole problem.
+//! `restube buckle` builds its branch problem the same way. Counts of the whole mesh are summed
+//! over the ranks' own cells and dofs.
 
 use super::EigenError;
 use crate::distributed::{pieces, Assembler};
@@ -62,16 +63,9 @@ pub fn tag(face: Face) -> BoundaryTag {
     }
 }
 
-/// Why a model is built whole on every rank, if it is: asked for, or a periodic sector on more
-/// than one rank (its cuts pair vertices of the first and last parts, which pieces cannot hold).
-pub fn whole_reason(fe: &FeSpec, ranks: usize, whole: bool) -> Option<&'static str> {
-    if whole || fe.whole {
-        Some("asked for")
-    } else if ranks > 1 && fe.sector.is_some() && !fe.mirror && fe.mesh.is_none() {
-        Some("a periodic sector is not split into pieces")
-    } else {
-        None
-    }
+/// Why a model is built whole on every rank, if it is: only when asked for (comparisons).
+pub fn whole_reason(fe: &FeSpec, whole: bool) -> Option<&'static str> {
+    (whole || fe.whole).then_some("asked for")
 }
 
 /// This rank's problem on its piece `piece` of the mesh (`tube`: check the piece's radii against
@@ -87,13 +81,19 @@ pub fn piece_assembler(
     tube: Option<&Tube>,
     penalty: f64,
 ) -> Result<(Assembler, GlobalIds), EigenError> {
-    let LocalMesh {
-        mesh,
-        partition,
-        ids,
-    } = piece;
-    let problem = Problem::on_piece(mesh, kind, material, partition, &[clamped], tube)
-        .and_then(|mut p| p.set_penalty(penalty).map(|()| p));
+    let problem = piece.frames().map_err(Into::into).and_then(|frames| {
+        Problem::on_piece(
+            piece.mesh,
+            frames,
+            kind,
+            material,
+            piece.partition,
+            &[clamped],
+            tube,
+        )
+    });
+    let ids = piece.ids;
+    let problem = problem.and_then(|mut p| p.set_penalty(penalty).map(|()| p));
     let status = problem.as_ref().map(|_| ()).map_err(|e| e.to_string());
     if let Some((rank, why)) = petsc.agree(status) {
         return Err(match problem {
@@ -108,9 +108,8 @@ pub fn piece_assembler(
 impl FeModel {
     /// Builds this rank's part of the mesh of `fe` (one part per rank) and sets the problem up at
     /// `alpha` (signed) with the non-wrinkling face clamped. On pieces (each rank generates its
-    /// part plus a ghost layer, or rank 0 reads a mesh file and sends the parts) unless `whole`,
-    /// `fe.whole` or a periodic sector on several ranks asks for the whole problem on every
-    /// rank. Collective.
+    /// part plus a ghost layer, or rank 0 reads a mesh file and sends the parts) unless `whole`
+    /// or `fe.whole` asks for the whole problem on every rank. Collective.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         petsc: &Petsc,
@@ -138,11 +137,14 @@ impl FeModel {
             Element::Mini => 0.0,
         };
         let ranks = petsc.size() as usize;
-        let reason = whole_reason(fe, ranks, whole);
+        let reason = whole_reason(fe, whole);
         let (asm, ids) = match reason {
             Some(_) => {
                 let mesh = Self::mesh(tube, free_face, fe)?;
-                let partition = if mesh.sector.is_some() || fe.mesh.is_none() {
+                // The pieces' partition (so the two paths number the dofs alike).
+                let partition = if fe.mesh.is_none() {
+                    Self::annulus(tube, free_face, fe)?.strip_partition(ranks)?
+                } else if mesh.sector.is_some() {
                     Partition::angular(&mesh, ranks)?
                 } else {
                     Partition::bisection(&mesh, ranks)?

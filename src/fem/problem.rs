@@ -108,16 +108,19 @@ impl Problem {
                 return Err(FemError::Clamp(t.name()));
             }
         }
-        Problem::build(mesh, kind, material, partition, clamped)
+        let frames = NodeFrames::new(&mesh)?;
+        Problem::build(mesh, frames, kind, material, partition, clamped)
     }
 
-    /// The problem on one part's piece of a mesh ([`crate::mesh::LocalMesh`]: its `mesh` and
-    /// `partition`), numbered on the piece alone (part p's dofs after those the piece sees of
-    /// parts < p); assemble with `part = Some(p)`. Only the checks a piece can make are made
-    /// (cells, facets on its boundary, and with `tube` the face radii); a piece need not touch
-    /// a clamped face. `distributed::Assembler::on_piece` gives it the global numbering.
+    /// The problem on one part's piece of a mesh ([`crate::mesh::LocalMesh`]: its `mesh`,
+    /// `frames` ([`crate::mesh::LocalMesh::frames`]) and `partition`), numbered on the piece
+    /// alone (part p's dofs after those the piece sees of parts < p); assemble with
+    /// `part = Some(p)`. Only the checks a piece can make are made (cells, facets on its
+    /// boundary, and with `tube` the face radii); a piece need not touch a clamped face.
+    /// `distributed::Assembler::on_piece` gives it the global numbering.
     pub fn on_piece(
         mesh: Mesh,
+        frames: NodeFrames,
         kind: ElementKind,
         material: &dyn MaterialField,
         partition: Partition,
@@ -128,27 +131,23 @@ impl Problem {
         if let Some(tube) = tube {
             validate::check_radii(&mesh, tube)?;
         }
-        if partition.parts > 1
-            && mesh
-                .sector
-                .is_some_and(|s| s.cut == crate::mesh::CutCondition::Periodic)
-        {
+        if frames.node_of_vertex.len() != mesh.num_vertices() {
             return Err(FemError::Unsupported(
-                "a periodic sector is not split into pieces (its cuts pair vertices of two parts): use a mirror sector, the whole ring, or one rank",
+                "the piece's node frames are not those of its mesh",
             ));
         }
-        Problem::build(mesh, kind, material, partition, clamped)
+        Problem::build(mesh, frames, kind, material, partition, clamped)
     }
 
     /// Numbers the dofs, finds the constrained ones and caches geometry and material.
     fn build(
         mesh: Mesh,
+        frames: NodeFrames,
         kind: ElementKind,
         material: &dyn MaterialField,
         partition: Partition,
         clamped: &[BoundaryTag],
     ) -> Result<Self, FemError> {
-        let frames = NodeFrames::new(&mesh)?;
         let dofs = DofMap::new(&mesh, &frames, kind, &partition)?;
         let mut constrained = vec![false; dofs.num_dofs];
         for d in dofs.constrained(&mesh, &frames, clamped) {

@@ -262,14 +262,16 @@ impl AnnulusMesh {
             });
         }
         let (j0, j1) = (part * g.nt / parts, (part + 1) * g.nt / parts);
-        // The part's columns, then the neighbour columns (wrapping on the ring).
+        // The part's columns, then the neighbour columns (wrapping on the ring, and across the
+        // cuts of a periodic sector, whose end-cut vertices are start-cut nodes).
         let mut columns: Vec<usize> = (j0..j1).collect();
-        let before = if g.full {
+        let wraps = g.full || g.periodic;
+        let before = if wraps {
             Some((j0 + g.nt - 1) % g.nt)
         } else {
             j0.checked_sub(1)
         };
-        let after = if g.full {
+        let after = if wraps {
             Some(j1 % g.nt)
         } else {
             (j1 < g.nt).then_some(j1)
@@ -298,13 +300,15 @@ impl AnnulusMesh {
                 });
             }
         }
-        let owned_vertices: std::collections::HashSet<usize> =
-            owned.iter().flat_map(|c| c.vertices).collect();
-        owned.extend(
-            candidates
-                .into_iter()
-                .filter(|c| c.vertices.iter().any(|v| owned_vertices.contains(v))),
-        );
+        let owned_nodes: std::collections::HashSet<usize> = owned
+            .iter()
+            .flat_map(|c| c.vertices.map(|v| g.node_vertex(v)))
+            .collect();
+        owned.extend(candidates.into_iter().filter(|c| {
+            c.vertices
+                .iter()
+                .any(|&v| owned_nodes.contains(&g.node_vertex(v)))
+        }));
         let mut facets = Vec::new();
         for &j in &columns {
             g.column_facets(j, &mut |f| facets.push(f), false);
@@ -318,6 +322,7 @@ impl AnnulusMesh {
             g.nr * g.nt * g.per_quad(),
             owned,
             |v| g.point(v),
+            |v| g.node_vertex(v),
             facets.into_iter(),
             self.sector,
         )
@@ -337,6 +342,9 @@ impl AnnulusMesh {
             nj: if full { nt } else { nt + 1 },
             span: self.span(),
             full,
+            periodic: self
+                .sector
+                .is_some_and(|s| s.cut == super::CutCondition::Periodic),
             crossed: self.diagonals == Diagonals::Crossed,
             radii,
         })
@@ -352,6 +360,8 @@ struct Layout {
     nj: usize,
     span: f64,
     full: bool,
+    /// A periodic sector: vertex `(i, nt)` of the end cut is the node of `(i, 0)`.
+    periodic: bool,
     crossed: bool,
     radii: Vec<f64>,
 }
@@ -371,6 +381,16 @@ impl Layout {
 
     fn vertex(&self, i: usize, j: usize) -> usize {
         i * self.nj + (j % self.nj)
+    }
+
+    /// The vertex standing for `v`'s node ([`crate::mesh::GlobalIds::node`]).
+    fn node_vertex(&self, v: usize) -> usize {
+        let grid = (self.nr + 1) * self.nj;
+        if self.periodic && v < grid && v % self.nj == self.nt {
+            v - self.nt
+        } else {
+            v
+        }
     }
 
     fn centre(&self, i: usize, j: usize) -> usize {

@@ -1,22 +1,27 @@
 //! One part's piece of a partitioned mesh: the part's cells plus one ghost layer (the cells of
-//! other parts that share a vertex with one of its cells), with local indices and the global
+//! other parts that share a node with one of its cells), with local indices and the global
 //! vertex and cell ids they stand for.
 //!
 //! ```text
-//! local cells    = { c : part(c) = p }  ∪  { c : c shares a vertex with a cell of part p }
+//! local cells    = { c : part(c) = p }  ∪  { c : c shares a node with a cell of part p }
 //! local vertices = the vertices of the local cells, sorted by global id
 //! local facets   = the global boundary facets that are edges of local cells
 //! ```
-//! Every cell that touches a vertex, edge or bubble of part p's cells is local, so which part
+//! A node is a vertex, or on a periodic sector the pair of a start-cut vertex and its end-cut
+//! partner ([`super::NodeFrames`]): there the first and last parts are neighbours across the
+//! cuts, and each local vertex records the global vertex standing for its node
+//! ([`GlobalIds::node`]), from which [`LocalMesh::frames`] makes the piece's frames.
+//! Every cell that touches a node, edge or bubble of part p's cells is local, so which part
 //! owns such an entity (the lowest part among its cells, [`crate::fem::DofMap`]) is decided
-//! from the local mesh alone. Local cells and vertices keep the global order, so a numbering
-//! made in global order stays in global order on each piece.
+//! from the local mesh alone. Local cells and vertices keep the global order, and nodes the
+//! order of their standing vertices, so a numbering made in global order stays in global order
+//! on each piece.
 //!
 //! A [`LocalMesh`] comes from [`LocalMesh::extract`] (a whole mesh and a partition, e.g. a Gmsh
 //! mesh on the rank that read it) or directly from the structured generator
 //! ([`super::AnnulusMesh::build_part`]), which never builds the whole mesh.
 
-use super::{BoundaryTag, CutCondition, Facet, Mesh, MeshError, Partition, Sector};
+use super::{BoundaryTag, CutCondition, Facet, Mesh, MeshError, NodeFrames, Partition, Sector};
 use std::collections::{HashMap, HashSet};
 
 /// Global ids of a [`LocalMesh`]'s vertices and cells.
@@ -26,6 +31,10 @@ pub struct GlobalIds {
     pub part: usize,
     /// Global id of each local vertex (increasing).
     pub vertex: Vec<usize>,
+    /// Global id of the vertex standing for each local vertex's node: its own, except on a
+    /// periodic sector's end cut, whose vertices share the node of their start-cut partners
+    /// (which need not be on the piece).
+    pub node: Vec<usize>,
     /// Global id of each local cell (increasing).
     pub cell: Vec<usize>,
     /// The number of cells of the whole mesh.
@@ -54,10 +63,13 @@ impl LocalMesh {
     /// Part `part`'s piece of `mesh` partitioned by `partition`.
     pub fn extract(mesh: &Mesh, partition: &Partition, part: usize) -> Result<Self, MeshError> {
         check_part(partition, mesh.num_cells(), part)?;
-        let mut owned_vertex = vec![false; mesh.num_vertices()];
+        let node = NodeFrames::new(mesh)?.node_vertices();
+        // Nodes (not vertices): across a periodic sector's cuts, the ghost layer is the cells
+        // on the other cut.
+        let mut owned_node = vec![false; mesh.num_vertices()];
         for (c, t) in mesh.cells.iter().enumerate() {
             if partition.part_of_cell[c] == part {
-                t.iter().for_each(|&v| owned_vertex[v] = true);
+                t.iter().for_each(|&v| owned_node[node[v]] = true);
             }
         }
         let cells = mesh
@@ -65,7 +77,7 @@ impl LocalMesh {
             .iter()
             .enumerate()
             .filter(|(c, t)| {
-                partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_vertex[v])
+                partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_node[node[v]])
             })
             .map(|(c, &t)| GlobalCell {
                 id: c,
@@ -79,19 +91,22 @@ impl LocalMesh {
             mesh.num_cells(),
             cells,
             |v| mesh.points[v],
+            |v| node[v],
             mesh.facets.iter().copied(),
             mesh.sector,
         )
     }
 
     /// The piece made of `cells` (global ids and vertices, any order, each once), the points
-    /// `point(global vertex)`, and those of `facets` (global vertices) that are edges of `cells`.
+    /// `point(global vertex)`, the vertices standing for the nodes `node(global vertex)`
+    /// ([`GlobalIds::node`]), and those of `facets` (global vertices) that are edges of `cells`.
     pub(crate) fn from_cells(
         part: usize,
         parts: usize,
         num_cells: usize,
         mut cells: Vec<GlobalCell>,
         point: impl Fn(usize) -> [f64; 2],
+        node: impl Fn(usize) -> usize,
         facets: impl Iterator<Item = Facet>,
         sector: Option<Sector>,
     ) -> Result<Self, MeshError> {
@@ -150,6 +165,7 @@ impl LocalMesh {
             },
             ids: GlobalIds {
                 part,
+                node: vertex.iter().map(|&v| node(v)).collect(),
                 vertex,
                 cell: cells.iter().map(|c| c.id).collect(),
                 num_cells,
@@ -165,6 +181,17 @@ impl LocalMesh {
     /// The local indices of the part's own cells.
     pub fn owned_cells(&self) -> Vec<usize> {
         self.partition.cells_of(self.ids.part)
+    }
+
+    /// The piece's node frames: from its own cuts on a mirror sector, from the global
+    /// identification ([`GlobalIds::node`]) on a periodic one.
+    pub fn frames(&self) -> Result<NodeFrames, MeshError> {
+        match self.mesh.sector {
+            Some(s) if s.cut == CutCondition::Periodic => {
+                NodeFrames::periodic(&self.mesh, &self.ids.vertex, &self.ids.node, s.angle())
+            }
+            _ => NodeFrames::new(&self.mesh),
+        }
     }
 }
 
@@ -185,7 +212,8 @@ const TAGS: [BoundaryTag; 4] = [
 
 impl LocalMesh {
     /// The piece flattened: `[part, parts, num_cells, nv, nc, nf, sector k (0: none), cut
-    /// (0 periodic, 1 mirror)]`, vertex ids, cell ids, cells, cell parts, facets `(a, b, tag)`;
+    /// (0 periodic, 1 mirror)]`, vertex ids, node vertex ids, cell ids, cells, cell parts, facets
+    /// `(a, b, tag)`;
     /// the points' coordinates.
     pub fn to_words(&self) -> Words {
         let m = &self.mesh;
@@ -203,6 +231,7 @@ impl LocalMesh {
             cut,
         ];
         ints.extend(self.ids.vertex.iter().map(|&v| v as u64));
+        ints.extend(self.ids.node.iter().map(|&v| v as u64));
         ints.extend(self.ids.cell.iter().map(|&c| c as u64));
         ints.extend(m.cells.iter().flatten().map(|&v| v as u64));
         ints.extend(self.partition.part_of_cell.iter().map(|&p| p as u64));
@@ -222,7 +251,7 @@ impl LocalMesh {
         let head = w.ints.get(..8).ok_or_else(|| bad("short header"))?;
         let [part, parts, num_cells, nv, nc, nf, k, cut] =
             [0, 1, 2, 3, 4, 5, 6, 7].map(|i| head[i] as usize);
-        if w.ints.len() != 8 + nv + 5 * nc + 3 * nf || w.reals.len() != 2 * nv {
+        if w.ints.len() != 8 + 2 * nv + 5 * nc + 3 * nf || w.reals.len() != 2 * nv {
             return Err(bad("lengths do not match its header"));
         }
         let mut at = 8;
@@ -231,8 +260,14 @@ impl LocalMesh {
             at += n;
             s.iter().map(|&x| x as usize).collect::<Vec<usize>>()
         };
-        let (vertex, cell, flat, part_of_cell, facets) =
-            (take(nv), take(nc), take(3 * nc), take(nc), take(3 * nf));
+        let (vertex, node, cell, flat, part_of_cell, facets) = (
+            take(nv),
+            take(nv),
+            take(nc),
+            take(3 * nc),
+            take(nc),
+            take(3 * nf),
+        );
         if flat.iter().any(|&v| v >= nv)
             || facets
                 .chunks(3)
@@ -272,6 +307,7 @@ impl LocalMesh {
             ids: GlobalIds {
                 part,
                 vertex,
+                node,
                 cell,
                 num_cells,
             },

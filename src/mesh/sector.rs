@@ -104,66 +104,111 @@ impl NodeFrames {
                 Ok(f)
             }
             CutCondition::Periodic => {
-                if start.len() != end.len() {
-                    return Err(MeshError::Cut(format!(
-                        "{} vertices on cut_start but {} on cut_end",
-                        start.len(),
-                        end.len()
-                    )));
-                }
-                let radius = |v: usize| mesh.points[v][0].hypot(mesh.points[v][1]);
-                let by_radius = |mut s: Vec<usize>| {
-                    s.sort_by(|&a, &b| radius(a).total_cmp(&radius(b)));
-                    s
-                };
-                let (start, end) = (by_radius(start), by_radius(end));
-                let tol = 1e-8 * start.iter().map(|&v| radius(v)).fold(0.0, f64::max);
-                let mut partner = vec![usize::MAX; n];
-                for (&s, &e) in start.iter().zip(&end) {
-                    if (radius(s) - radius(e)).abs() > tol {
-                        return Err(MeshError::Cut(format!(
-                            "cut_end vertex {e} at radius {} has no cut_start partner (nearest {})",
-                            radius(e),
-                            radius(s)
-                        )));
-                    }
-                    partner[e] = s;
-                }
-                // A cell touching both cuts would see one node twice (or an edge twice).
-                let on_start = {
-                    let mut f = vec![false; n];
-                    start.iter().for_each(|&v| f[v] = true);
-                    f
-                };
-                if let Some(c) = mesh.cells.iter().position(|t| {
-                    t.iter().any(|&v| on_start[v]) && t.iter().any(|&v| partner[v] != usize::MAX)
-                }) {
-                    return Err(MeshError::Cut(format!(
-                        "cell {c} touches both cut edges: use at least two cells across the sector"
-                    )));
-                }
-                let mut node_of_vertex = vec![usize::MAX; n];
-                let mut count = 0;
-                for v in 0..n {
-                    if partner[v] == usize::MAX {
-                        node_of_vertex[v] = count;
-                        count += 1;
-                    }
-                }
-                let mut angle_of_vertex = vec![0.0; n];
-                for v in 0..n {
-                    if partner[v] != usize::MAX {
-                        node_of_vertex[v] = node_of_vertex[partner[v]];
-                        angle_of_vertex[v] = phi;
-                    }
-                }
-                Ok(NodeFrames {
-                    node_of_vertex,
-                    angle_of_vertex,
-                    num_nodes: count,
-                    normal_constrained: Vec::new(),
-                })
+                let node_vertex = periodic_node_vertices(mesh, &start, &end)?;
+                let ids: Vec<usize> = (0..n).collect();
+                NodeFrames::periodic(mesh, &ids, &node_vertex, phi)
             }
         }
     }
+
+    /// The frames of a periodic sector's vertices (a whole sector, or a piece of one, see
+    /// [`super::LocalMesh`]) from their ids `ids` (increasing: a piece's global ids) and, for
+    /// each, the id of the vertex standing for its node, `node_vertex` (itself, or on the end cut
+    /// its start-cut partner): nodes numbered in the order of the vertices standing for them,
+    /// end-cut vertices rotated by `phi`.
+    pub fn periodic(
+        mesh: &Mesh,
+        ids: &[usize],
+        node_vertex: &[usize],
+        phi: f64,
+    ) -> Result<Self, MeshError> {
+        let n = mesh.num_vertices();
+        if ids.len() != n || node_vertex.len() != n {
+            return Err(MeshError::Cut(format!(
+                "{} vertices but {} ids and {} node vertices",
+                n,
+                ids.len(),
+                node_vertex.len()
+            )));
+        }
+        let mut standing: Vec<usize> = node_vertex.to_vec();
+        standing.sort_unstable();
+        standing.dedup();
+        let node = |v: usize| {
+            standing
+                .binary_search(&node_vertex[v])
+                .unwrap_or(usize::MAX)
+        };
+        let node_of_vertex: Vec<usize> = (0..n).map(node).collect();
+        let rotated = |v: usize| node_vertex[v] != ids[v];
+        // A start-cut vertex whose partner is here; a cell touching one of them and an end-cut
+        // vertex would see one node twice (or an edge twice).
+        let mut paired = vec![false; standing.len()];
+        for v in (0..n).filter(|&v| rotated(v)) {
+            paired[node_of_vertex[v]] = true;
+        }
+        if let Some(c) = mesh.cells.iter().position(|t| {
+            t.iter().any(|&v| !rotated(v) && paired[node_of_vertex[v]])
+                && t.iter().any(|&v| rotated(v))
+        }) {
+            return Err(MeshError::Cut(format!(
+                "cell {c} touches both cut edges: use at least two cells across the sector"
+            )));
+        }
+        Ok(NodeFrames {
+            node_of_vertex,
+            angle_of_vertex: (0..n).map(|v| if rotated(v) { phi } else { 0.0 }).collect(),
+            num_nodes: standing.len(),
+            normal_constrained: Vec::new(),
+        })
+    }
+
+    /// For each vertex, the vertex standing for its node: the one of its class with frame angle
+    /// 0 (itself, except on a periodic sector's end cut).
+    pub fn node_vertices(&self) -> Vec<usize> {
+        let mut standing = vec![usize::MAX; self.num_nodes];
+        for (v, &n) in self.node_of_vertex.iter().enumerate() {
+            if self.angle_of_vertex[v] == 0.0 || standing[n] == usize::MAX {
+                standing[n] = v;
+            }
+        }
+        self.node_of_vertex.iter().map(|&n| standing[n]).collect()
+    }
+}
+
+/// A periodic sector's identification: for each vertex of `mesh`, the vertex standing for its
+/// node (itself, or for a vertex of the end cut `end` the vertex of the start cut `start` at the
+/// same radius).
+pub(crate) fn periodic_node_vertices(
+    mesh: &Mesh,
+    start: &[usize],
+    end: &[usize],
+) -> Result<Vec<usize>, MeshError> {
+    if start.len() != end.len() {
+        return Err(MeshError::Cut(format!(
+            "{} vertices on cut_start but {} on cut_end",
+            start.len(),
+            end.len()
+        )));
+    }
+    let radius = |v: usize| mesh.points[v][0].hypot(mesh.points[v][1]);
+    let by_radius = |s: &[usize]| {
+        let mut s = s.to_vec();
+        s.sort_by(|&a, &b| radius(a).total_cmp(&radius(b)));
+        s
+    };
+    let (start, end) = (by_radius(start), by_radius(end));
+    let tol = 1e-8 * start.iter().map(|&v| radius(v)).fold(0.0, f64::max);
+    let mut node_vertex: Vec<usize> = (0..mesh.num_vertices()).collect();
+    for (&s, &e) in start.iter().zip(&end) {
+        if (radius(s) - radius(e)).abs() > tol {
+            return Err(MeshError::Cut(format!(
+                "cut_end vertex {e} at radius {} has no cut_start partner (nearest {})",
+                radius(e),
+                radius(s)
+            )));
+        }
+        node_vertex[e] = s;
+    }
+    Ok(node_vertex)
 }

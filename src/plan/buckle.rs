@@ -225,7 +225,7 @@ pub fn plan_buckle(
         warnings.push("the calibration followed switched branches (start = switch); the imperfect path's alpha at the amplitude is estimated as the same".into());
     }
     if ranks > 1 {
-        why.push(format!("the path's step cost and memory were calibrated on 1 rank; on {ranks} ranks each rank holds its piece of the mesh and of the bordered system (a periodic sector stays whole), so the memory's growing part is shared (an extrapolation) and the time is the 1-rank estimate"));
+        why.push(format!("the path's step cost and memory were calibrated on 1 rank; on {ranks} ranks each rank holds its piece of the mesh and of the bordered system, so the memory's growing part is shared (an extrapolation) and the time is the 1-rank estimate"));
     }
     if let (false, Some(t), Some(e)) = (planned, target, error) {
         if e > t {
