@@ -176,19 +176,19 @@ impl Run {
     }
 }
 
+/// The paper's tube (Ro/Ri = 2, parabolic potential, tensile).
+const PAPER_TUBE: [&str; 6] = [
+    "--potential",
+    "parabolic",
+    "--ratio",
+    "2",
+    "--sign",
+    "tensile",
+];
+
 /// The paper's tube, Mini, on a mirror sector of half a wavelength of m = 8 (radial layers `n`).
 fn mirror(n: &str) -> Vec<&str> {
-    vec![
-        "--potential",
-        "parabolic",
-        "--ratio",
-        "2",
-        "--sign",
-        "tensile",
-        "--mirror",
-        "--mesh-n",
-        n,
-    ]
+    [&PAPER_TUBE[..], &["--mirror", "--mesh-n", n]].concat()
 }
 
 /// alpha at amplitude `a` on a path, by linear interpolation between the bracketing steps
@@ -205,18 +205,7 @@ fn alpha_at(path: &[(f64, f64, i64)], a: f64) -> Option<f64> {
 #[test]
 fn bifurcation_is_the_eigen_threshold_and_the_branch_leaves_along_its_mode() {
     let out = dir("switch");
-    let mesh = [
-        "--potential",
-        "parabolic",
-        "--ratio",
-        "2",
-        "--sign",
-        "tensile",
-        "--mesh-n",
-        "12",
-        "--ntheta",
-        "128",
-    ];
+    let mesh = [&PAPER_TUBE[..], &["--mesh-n", "12", "--ntheta", "128"]].concat();
     let eigen = json("eigen", &mesh);
     // On the ring the symmetric branch soon loses stability to other modes: those events are
     // located loosely here (the fold and bifurcation tolerances are tested on the sector).
@@ -368,19 +357,17 @@ fn arclength_passes_the_fold_which_converges_under_refinement() {
 fn mirror_sector_and_ring_follow_the_same_branch() {
     let (a, b) = (dir("sector"), dir("ring"));
     let common = [
-        "--potential",
-        "parabolic",
-        "--ratio",
-        "2",
-        "--sign",
-        "tensile",
-        "--mesh-n",
-        "12",
-        "--max-steps",
-        "12",
-        "--locate-rtol",
-        "1e-3",
-    ];
+        &PAPER_TUBE[..],
+        &[
+            "--mesh-n",
+            "12",
+            "--max-steps",
+            "12",
+            "--locate-rtol",
+            "1e-3",
+        ],
+    ]
+    .concat();
     let s = json(
         "buckle",
         &[
@@ -646,31 +633,29 @@ fn failures_cut_steps_and_deep_runs_end_in_a_named_stop() {
 fn imperfect_path_matches_the_fenics_peer_on_its_mesh() {
     let out = dir("peer");
     let args = [
-        "--potential",
-        "parabolic",
-        "--ratio",
-        "2",
-        "--sign",
-        "tensile",
-        "--mesh-n",
-        "16",
-        "--ntheta",
-        "151",
-        "--m",
-        "8",
-        "--start",
-        "imperfection",
-        "--imperfection",
-        "0.0025",
-        "--alpha-step",
-        "0.25",
-        "--step-growth",
-        "1",
-        "--max-steps",
-        "12",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+        &PAPER_TUBE[..],
+        &[
+            "--mesh-n",
+            "16",
+            "--ntheta",
+            "151",
+            "--m",
+            "8",
+            "--start",
+            "imperfection",
+            "--imperfection",
+            "0.0025",
+            "--alpha-step",
+            "0.25",
+            "--step-growth",
+            "1",
+            "--max-steps",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ]
+    .concat();
     let b = json("buckle", &args);
     assert!(
         (num(&b, &["bifurcation", "eigen_alpha"]) - 2.6220).abs() < 5e-4,
@@ -884,22 +869,20 @@ fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
     let cases: [(&str, Vec<&str>); 4] = [
         (
             "periodic",
-            vec![
-                "--potential",
-                "parabolic",
-                "--ratio",
-                "2",
-                "--sign",
-                "tensile",
-                "--sector",
-                "8",
-                "--mesh-n",
-                "8",
-                "--max-steps",
-                "5",
-                "--locate-rtol",
-                "1e-3",
-            ],
+            [
+                &PAPER_TUBE[..],
+                &[
+                    "--sector",
+                    "8",
+                    "--mesh-n",
+                    "8",
+                    "--max-steps",
+                    "5",
+                    "--locate-rtol",
+                    "1e-3",
+                ],
+            ]
+            .concat(),
         ),
         (
             "mirror",
@@ -907,22 +890,20 @@ fn pieces_and_the_whole_problem_follow_and_write_the_same_path() {
         ),
         (
             "ring",
-            vec![
-                "--potential",
-                "parabolic",
-                "--ratio",
-                "2",
-                "--sign",
-                "tensile",
-                "--mesh-n",
-                "8",
-                "--ntheta",
-                "96",
-                "--max-steps",
-                "3",
-                "--locate-rtol",
-                "1e-3",
-            ],
+            [
+                &PAPER_TUBE[..],
+                &[
+                    "--mesh-n",
+                    "8",
+                    "--ntheta",
+                    "96",
+                    "--max-steps",
+                    "3",
+                    "--locate-rtol",
+                    "1e-3",
+                ],
+            ]
+            .concat(),
         ),
         (
             "imperfect",
