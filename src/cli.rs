@@ -1,119 +1,18 @@
-//! What the subcommands do, given a parsed command line: build the scene, call the solvers, write
-//! the outputs. `main.rs` is only the clap layer over this.
+//! What the subcommands do, given a parsed command line: the scene from the flags
+//! ([`Overrides`]), the checks made before any work (work limits, the output directory, PETSc's
+//! options, the MPI failure protocol), and a call to the command's driver ([`crate::linear`],
+//! [`crate::job`], [`crate::eigen::run`], [`crate::continuation::run`], [`crate::plan`]).
+//! `main.rs` is only the clap layer over this.
 
+use crate::error::complete_or;
+pub use crate::error::{AppError, EXIT_CODES};
+use crate::linear::{ratios_of, slug, sweep_scene, thresholds};
 use crate::model::{ModelError, Potential, Tube};
-use crate::output::figures::{critical_wavenumber, instability_curves, wrinkled_tube};
 use crate::output::progress::Progress;
-use crate::output::report::ThresholdReport;
-use crate::output::report::{fmt_alpha, fmt_num, fmt_sig};
-use crate::output::table::{write_csv, Cell};
-use crate::output::{write_text, OutputError};
-use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SceneError, SweepSpec};
-use crate::stability::mode::{mode_shape, ModeError};
-use crate::stability::sweep::{parse_ratios, sweep_ratios, SweepPoint};
-use crate::stability::{
-    critical_mode, Bracket, Faces, Method, Sign, StabilityProblem, ThresholdError, ThresholdScan,
-    ThresholdSettings,
-};
+use crate::output::report::fmt_sig;
+use crate::scene::{Element, FeSpec, ModeRange, OneOrMany, Scene, SweepSpec};
+use crate::stability::{Faces, Method, Sign, StabilityProblem};
 use std::path::{Path, PathBuf};
-
-/// Any failure of a command, with the exit code it maps to.
-#[derive(Debug, thiserror::Error)]
-pub enum AppError {
-    #[error("{0}")]
-    Input(String),
-    #[error(transparent)]
-    Threshold(#[from] ThresholdError),
-    #[error(transparent)]
-    Mode(#[from] ModeError),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    /// The command ran but some wavenumbers failed: `output` is still printed (exit code 1).
-    #[error("{failures} wavenumber(s) could not be computed; their reasons are in the output")]
-    Incomplete { output: String, failures: usize },
-    #[error(transparent)]
-    Eigen(crate::eigen::EigenError),
-    #[error(transparent)]
-    Continuation(crate::continuation::ContinuationError),
-    /// The command ran but missed the accuracy asked, or a part of it run as a child process
-    /// (the post-buckling runs of `restube run`) failed: `output` is still printed (exit code 1).
-    #[error("{message}")]
-    Missed { output: String, message: String },
-    #[error(transparent)]
-    Plan(crate::plan::PlanError),
-    /// A failure another MPI rank reports: this rank exits with the code and prints nothing.
-    #[error("")]
-    Quiet(u8),
-    /// On rank 0: the failure of another rank (its message and exit code), printed once.
-    #[error("rank {rank}: {message}")]
-    OtherRank {
-        rank: i32,
-        message: String,
-        code: u8,
-    },
-}
-
-impl From<crate::eigen::EigenError> for AppError {
-    fn from(e: crate::eigen::EigenError) -> Self {
-        if e.is_input() {
-            AppError::Input(e.to_string())
-        } else {
-            AppError::Eigen(e)
-        }
-    }
-}
-
-impl From<crate::continuation::ContinuationError> for AppError {
-    fn from(e: crate::continuation::ContinuationError) -> Self {
-        if e.is_input() {
-            AppError::Input(e.to_string())
-        } else {
-            AppError::Continuation(e)
-        }
-    }
-}
-
-impl From<crate::plan::PlanError> for AppError {
-    fn from(e: crate::plan::PlanError) -> Self {
-        match e {
-            crate::plan::PlanError::Eigen(e) => e.into(),
-            e if e.is_input() => AppError::Input(e.to_string()),
-            e => AppError::Plan(e),
-        }
-    }
-}
-
-impl From<ModelError> for AppError {
-    fn from(e: ModelError) -> Self {
-        AppError::Input(e.to_string())
-    }
-}
-impl From<SceneError> for AppError {
-    fn from(e: SceneError) -> Self {
-        AppError::Input(e.to_string())
-    }
-}
-
-impl AppError {
-    /// 2 for bad input (as clap does for bad flags) or an output directory that cannot be
-    /// written (checked before the work), 1 for a failed computation or write.
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            AppError::Input(_) | AppError::Output(OutputError::Unusable { .. }) => 2,
-            AppError::Quiet(code) | AppError::OtherRank { code, .. } => *code,
-            _ => 1,
-        }
-    }
-}
-
-/// The exit codes of every command, for `--help` and the README.
-pub const EXIT_CODES: &str = "Exit codes:
-  0  success
-  1  the computation failed, in part or whole (e.g. a wall too stiff to integrate at some m):
-     everything that was computed is still printed and written, and the failures are named
-  2  bad input (flags, scene file, expression, limits) or an --out that cannot be written;
-     one message on stderr, nothing computed
-Under mpirun every rank exits with the same code, and rank 0 prints the one message.";
 
 /// # Errors under MPI
 ///
@@ -486,9 +385,11 @@ impl Overrides {
 /// the measured 0.025 ms per unit of (1 + m) ln(Ro/Ri) on this project's 2-core machine (README,
 /// "Performance"), twice that for a user expression; stiff walls can take longer.
 pub const MAX_SECONDS: f64 = 600.0;
+
 /// The largest finite-element model `eigen` builds without `--force` (10x the README's largest
 /// benchmark, which takes a few seconds).
 pub const MAX_FE_DOFS: f64 = 2e6;
+
 /// The most ratios a sweep takes, with or without `--force`.
 pub const MAX_RATIOS: usize = 100_000;
 
@@ -524,13 +425,6 @@ fn ratio_count(spec: &str) -> Result<usize, AppError> {
         )));
     }
     Ok(ratios_of(spec)?.len())
-}
-
-/// The ratios of a FIRST:LAST:COUNT spec; a malformed one is named in the message.
-fn ratios_of(spec: &str) -> Result<Vec<f64>, AppError> {
-    parse_ratios(spec).map_err(|_| {
-        AppError::Input(format!("invalid --ratios '{spec}': give FIRST:LAST:COUNT with 1 < FIRST < LAST and COUNT >= 2, e.g. 1.1:4:60"))
-    })
 }
 
 /// Refuses, before the work, a request estimated above the work limits, unless `force`.
@@ -627,71 +521,6 @@ pub fn warn_non_smooth(scene: &Scene) {
     }
 }
 
-fn settings(scene: &Scene, method: Method) -> ThresholdSettings {
-    ThresholdSettings {
-        method,
-        ..ThresholdSettings::for_scene_bound(scene.alpha_max, scene.accuracy)
-    }
-}
-
-fn method_name(method: Method) -> &'static str {
-    match method {
-        Method::Riccati => "riccati",
-        Method::Compound => "compound",
-        Method::Collocation => "collocation",
-    }
-}
-
-/// The scene's scan of one problem: m_min..=m_max, extended until the critical m is bracketed
-/// unless the scene fixes the range.
-fn scan(
-    scene: &Scene,
-    p: &StabilityProblem,
-    s: &ThresholdSettings,
-) -> Result<ThresholdScan, AppError> {
-    let (m_min, m_max) = scene.modes.bounds()?;
-    Ok(critical_mode(p, m_min, m_max, scene.modes.extends(), s)?)
-}
-
-/// Thresholds of every (potential, sign) of the scene.
-pub fn thresholds(scene: &Scene, method: Method) -> Result<Vec<ThresholdReport>, AppError> {
-    let (m_min, m_max) = scene.modes.bounds()?;
-    let s = settings(scene, method);
-    let mut out = Vec::new();
-    let problems = scene.problems(m_min)?;
-    let progress = Progress::new(problems.len() as u64, "problems");
-    for p in problems {
-        progress.set_message(&format!(
-            "{} {}: m = {m_min}..{m_max}{}",
-            p.potential,
-            p.sign.name(),
-            if scene.modes.extends() {
-                " and beyond, to bracket the critical m"
-            } else {
-                ""
-            }
-        ));
-        let scan = scan(scene, &p, &s)?;
-        progress.step();
-        let mut report = ThresholdReport::new(
-            p.potential.name(),
-            &p.tube,
-            p.sign,
-            p.faces,
-            p.wrinkling_face().name(),
-            method_name(method),
-            s.bound(&p),
-            scene.accuracy,
-            &scan,
-        );
-        report.alpha_max_automatic = s.auto_alpha_max;
-        report.biot_alpha = p.biot_amplitude().map(|b| b * p.sign.factor());
-        out.push(report);
-    }
-    progress.finish();
-    Ok(out)
-}
-
 /// `restube threshold`: text table(s) or JSON (one object, or an array for several problems).
 pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<String, AppError> {
     let scene = o.scene()?;
@@ -715,286 +544,15 @@ pub fn threshold_command(o: &Overrides, method: Method, json: bool) -> Result<St
     complete_or(output, reports.iter().map(|r| r.errors.len()).sum())
 }
 
-/// `Ok(output)`, or `Incomplete` when some wavenumbers failed.
-fn complete_or(output: String, failures: usize) -> Result<String, AppError> {
-    if failures == 0 {
-        Ok(output)
-    } else {
-        Err(AppError::Incomplete { output, failures })
-    }
-}
-
-fn out_dir(scene: &Scene, fallback: &str) -> PathBuf {
-    scene.out.clone().unwrap_or_else(|| PathBuf::from(fallback))
-}
-
-fn slug(p: &StabilityProblem) -> String {
-    let name: String = p
-        .potential
-        .name()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let name = if name.len() > 40 {
-        format!("user{:x}", name.len())
-    } else {
-        name
-    };
-    format!("{}_{}_{}", name, p.sign.name(), p.faces.name())
-}
-
-/// Writes the mode shape (CSV, JSON, figure) of problem `p` at its threshold into `dir`.
-fn write_mode(p: &StabilityProblem, alpha: f64, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
-    let mode = mode_shape(p, alpha, &Default::default())?;
-    let stem = dir.join(format!("mode_{}_m{}", slug(p), p.m));
-    let rows: Vec<Vec<Cell>> = (0..mode.r.len())
-        .map(|i| {
-            vec![
-                Cell::Real(mode.r[i]),
-                Cell::Real(mode.u[i]),
-                Cell::Real(mode.v[i]),
-            ]
-        })
-        .collect();
-    let csv = stem.with_extension("csv");
-    write_csv(&csv, &["R", "U", "V"], &rows)?;
-    let json = stem.with_extension("json");
-    let doc = serde_json::json!({
-        "potential": p.potential.name(), "ratio": p.tube.ratio(), "r_inner": p.tube.r_inner, "r_outer": p.tube.r_outer,
-        "mu": p.tube.mu, "sign": p.sign, "faces": p.faces, "wrinkling_face": p.wrinkling_face().name(),
-        "m": mode.m, "alpha": mode.alpha, "r": mode.r, "u": mode.u, "v": mode.v,
-    });
-    write_text(
-        &json,
-        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
-    )?;
-    let title = format!(
-        "{} {}, Ro/Ri = {}, m = {}, alpha = {}",
-        p.potential.name(),
-        p.sign.name(),
-        fmt_num(p.tube.ratio()),
-        p.m,
-        fmt_sig(alpha, 6, true)
-    );
-    let mut files = vec![csv, json];
-    files.extend(wrinkled_tube(&stem, &title, &p.tube, &mode)?);
-    Ok(files)
-}
-
 /// `restube mode`: the mode at --m (or the critical m), written to --out, with the same
 /// failures, notes and exit code as `restube threshold` on the same scene.
 pub fn mode_command(o: &Overrides) -> Result<String, AppError> {
     let scene = o.scene()?;
     check_work(&scene, Work::Scan, o.force)?;
     warn_non_smooth(&scene);
-    let dir = out_dir(&scene, "out/mode");
+    let dir = scene.out_dir("out/mode");
     prepare_out_dir(&dir)?;
-    let (m_min, _) = scene.modes.bounds()?;
-    let reports = thresholds(&scene, Method::Riccati)?;
-    let mut text = String::new();
-    for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
-        text += &format!(
-            "{} {} {} faces: {}\n",
-            p.potential,
-            p.sign.name(),
-            p.faces.name(),
-            r.critical_line()
-        );
-        for line in r.failure_lines().iter().chain(&r.notes()) {
-            text += &format!("  {line}\n");
-        }
-        let Some(c) = r.critical else {
-            text += "  no mode to draw\n";
-            continue;
-        };
-        let alpha = c.alpha.unwrap_or_default();
-        for f in write_mode(&p.with_m(c.m), alpha, &dir)? {
-            text += &format!("  wrote {}\n", f.display());
-        }
-    }
-    complete_or(text, reports.iter().map(|r| r.errors.len()).sum())
-}
-
-/// Thresholds over the scene's ratios for each (potential, sign): CSV, JSON and figures.
-fn sweep_scene(
-    scene: &Scene,
-    dir: &Path,
-    progress: bool,
-) -> Result<(String, Vec<PathBuf>, usize), AppError> {
-    let spec = scene.sweep.as_ref().ok_or_else(|| {
-        AppError::Input("no ratios to sweep: give --ratios FIRST:LAST:COUNT (e.g. 1.1:4:60)".into())
-    })?;
-    let ratios = ratios_of(&spec.ratios)?;
-    let (m_min, m_max) = scene.modes.bounds()?;
-    let s = settings(scene, Method::Riccati);
-    let problems = scene.problems(m_min)?;
-    let bar = if progress {
-        Progress::new((ratios.len() * problems.len()) as u64, "ratios")
-    } else {
-        Progress::with((ratios.len() * problems.len()) as u64, "ratios", false)
-    };
-    let mut files = Vec::new();
-    let mut text = String::new();
-    let mut failures = 0;
-    for p in &problems {
-        let name = format!("sweep {} {}", p.potential, p.sign.name());
-        bar.set_message(&name);
-        let points = sweep_ratios(p, &ratios, m_min, m_max, scene.modes.extends(), &s, &|| {
-            bar.step()
-        })?;
-        let failed: Vec<String> = points
-            .iter()
-            .flat_map(|pt| {
-                pt.scan.errors.iter().map(move |e| {
-                    format!(
-                        "Ro/Ri = {}, m = {}: failed: {}",
-                        fmt_num(pt.ratio),
-                        e.m,
-                        e.error
-                    )
-                })
-            })
-            .collect();
-        if !failed.is_empty() {
-            failures += failed.len();
-            text += &format!(
-                "{} {}: {} (ratio, m) case(s) failed:\n",
-                p.potential,
-                p.sign.name(),
-                failed.len()
-            );
-            for line in failed.iter().take(10) {
-                text += &format!("  {line}\n");
-            }
-            if failed.len() > 10 {
-                text += &format!(
-                    "  ... and {} more (all in the JSON's errors)\n",
-                    failed.len() - 10
-                );
-            }
-        }
-        let stem = dir.join(format!("sweep_{}", slug(p)));
-        files.extend(write_sweep(&stem, p, &points, m_min, m_max, &spec.ratios)?);
-        // The envelope: m is None where the critical mode is m -> infinity (Biot's limit).
-        let crit: Vec<(f64, Option<u32>, f64)> = points
-            .iter()
-            .filter_map(|pt| pt.scan.envelope().map(|(m, a)| (pt.ratio, m, a)))
-            .collect();
-        let m_text = |m: Option<u32>| m.map_or("infinity (Biot)".to_string(), |m| m.to_string());
-        text += &match (crit.first(), crit.last()) {
-            (Some(a), Some(b)) => format!(
-                "{} {}: {} ratios; critical m = {} (alpha {}) at Ro/Ri = {} ... m = {} (alpha {}) at Ro/Ri = {}\n",
-                p.potential,
-                p.sign.name(),
-                points.len(),
-                m_text(a.1),
-                fmt_sig(a.2, 6, true),
-                fmt_num(a.0),
-                m_text(b.1),
-                fmt_sig(b.2, 6, true),
-                fmt_num(b.0)
-            ),
-            _ if !failed.is_empty() => format!("{} {}: no critical mode at any ratio (the failed cases are above; no figures drawn)\n", p.potential, p.sign.name()),
-            _ => format!("{} {}: no threshold below |alpha| = {} at any ratio (no figures drawn)\n", p.potential, p.sign.name(), fmt_num(s.bound(p))),
-        };
-        let unbracketed: Vec<String> = points
-            .iter()
-            .filter(|pt| {
-                matches!(
-                    pt.scan.bracket,
-                    Some(Bracket::Open { .. }) | Some(Bracket::RangeEdge { .. })
-                )
-            })
-            .map(|pt| fmt_num(pt.ratio))
-            .collect();
-        if !unbracketed.is_empty() {
-            text += &format!("  note: the critical m is not bracketed at Ro/Ri = {} (at the edge of the range asked, or see the JSON's bracket)\n", unbracketed.join(", "));
-        }
-    }
-    bar.finish();
-    Ok((text, files, failures))
-}
-
-fn write_sweep(
-    stem: &Path,
-    p: &StabilityProblem,
-    points: &[SweepPoint],
-    m_min: u32,
-    m_max: u32,
-    ratios: &str,
-) -> Result<Vec<PathBuf>, AppError> {
-    // critical_m is inf where the critical mode is m -> infinity (critical_alpha is then Biot's
-    // value); the alpha_m columns are the range asked (the m computed past it are in the JSON).
-    let mut header: Vec<String> =
-        vec!["ratio".into(), "critical_m".into(), "critical_alpha".into()];
-    header.extend((m_min..=m_max).map(|m| format!("alpha_m{m}")));
-    let rows: Vec<Vec<Cell>> = points
-        .iter()
-        .map(|pt| {
-            let failed = !pt.scan.errors.is_empty();
-            let env = pt.scan.envelope();
-            let mut row = vec![
-                Cell::Real(pt.ratio),
-                match env {
-                    Some((Some(m), _)) => Cell::Int(i64::from(m)),
-                    Some((None, _)) => Cell::Inf,
-                    None if failed => Cell::Failed,
-                    None => Cell::None,
-                },
-                Cell::threshold(env.map(|e| e.1), failed),
-            ];
-            row.extend(
-                pt.scan
-                    .modes
-                    .iter()
-                    .filter(|t| (m_min..=m_max).contains(&t.m))
-                    .map(|t| Cell::threshold(t.alpha, t.failed)),
-            );
-            row
-        })
-        .collect();
-    let csv = stem.with_extension("csv");
-    write_csv(
-        &csv,
-        &header.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
-        &rows,
-    )?;
-    let json = stem.with_extension("json");
-    let doc = serde_json::json!({
-        "potential": p.potential.name(), "ratios": ratios, "r_inner": 1.0, "mu": p.tube.mu, "sign": p.sign, "faces": p.faces,
-        "wrinkling_face": p.wrinkling_face().name(), "m_min": m_min, "m_max": m_max, "points": points,
-    });
-    write_text(
-        &json,
-        &serde_json::to_string_pretty(&doc).unwrap_or_default(),
-    )?;
-    let mut files = vec![csv, json];
-    if points.iter().all(|pt| pt.scan.critical.is_none()) {
-        return Ok(files); // nothing to draw: no empty chart
-    }
-    let title = format!(
-        "{} potential, {} (alpha {}), {} faces",
-        p.potential,
-        p.sign.name(),
-        if p.sign == Sign::Tensile {
-            "> 0"
-        } else {
-            "< 0"
-        },
-        p.faces.name()
-    );
-    let mut curves = stem.as_os_str().to_owned();
-    curves.push("_curves");
-    files.extend(instability_curves(Path::new(&curves), &title, points)?);
-    let mut crit = stem.as_os_str().to_owned();
-    crit.push("_critical_m");
-    files.extend(critical_wavenumber(
-        Path::new(&crit),
-        &title,
-        points,
-        m_max,
-    )?);
-    Ok(files)
+    crate::linear::modes(&scene, &dir)
 }
 
 /// `restube sweep`.
@@ -1005,7 +563,7 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
     let scene = o.scene()?;
     check_work(&scene, Work::Sweep, o.force)?;
     warn_non_smooth(&scene);
-    let dir = out_dir(&scene, "out/sweep");
+    let dir = scene.out_dir("out/sweep");
     prepare_out_dir(&dir)?;
     let (mut text, files, failures) = sweep_scene(&scene, &dir, progress)?;
     for f in files {
@@ -1014,8 +572,8 @@ pub fn sweep_command(o: &Overrides, progress: bool) -> Result<String, AppError> 
     complete_or(text, failures)
 }
 
-/// `restube run`: every (potential, sign) of the scene — summary table, mode figures, and the
-/// sweep if the scene has one.
+/// `restube run`: the scene (a file, or the paper's default) checked against the work limits,
+/// then [`crate::job::run`] into its output directory.
 pub fn run_command(
     scene_path: Option<&Path>,
     out: Option<PathBuf>,
@@ -1035,271 +593,9 @@ pub fn run_command(
     }
     check_work(&scene, Work::Sweep, force)?;
     warn_non_smooth(&scene);
-    let dir = out_dir(&scene, "out");
+    let dir = scene.out_dir("out");
     prepare_out_dir(&dir)?;
-    let reports = thresholds(&scene, Method::Riccati)?;
-    let mut text = format!(
-        "restube run: {}\nRo/Ri = {} (Ri = {}, Ro = {}), {} faces, m = {}..{}\n\n",
-        scene.name.clone().unwrap_or_else(|| "scene".into()),
-        fmt_num(scene.tube.ratio()),
-        fmt_num(scene.tube.r_inner),
-        fmt_num(scene.tube.r_outer),
-        scene.faces.name(),
-        scene.modes.bounds()?.0,
-        scene.modes.bounds()?.1
-    );
-    let w = reports
-        .iter()
-        .map(|r| r.potential.len())
-        .max()
-        .unwrap_or(9)
-        .max(14);
-    text += &format!(
-        "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
-        "potential", "sign", "face", "m_c", "alpha_c"
-    );
-    let mut files = Vec::new();
-    let (m_min, _) = scene.modes.bounds()?;
-    let mut notes = String::new();
-    for (r, p) in reports.iter().zip(scene.problems(m_min)?) {
-        let failed = if r.errors.is_empty() {
-            String::new()
-        } else {
-            format!("  ({} m failed)", r.errors.len())
-        };
-        match (r.critical, &r.bracket) {
-            (_, Some(Bracket::Infinite { alpha, .. })) => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}  (m -> infinity: Biot's surface instability){}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    "inf",
-                    fmt_alpha(*alpha),
-                    failed
-                );
-            }
-            (Some(c), bracket) => {
-                let alpha = c.alpha.unwrap_or_default();
-                let edge = match bracket {
-                    Some(Bracket::RangeEdge { .. }) => {
-                        "  (edge of the range asked: a wider range may go lower)"
-                    }
-                    Some(Bracket::Open { .. }) => "  (not bracketed: see thresholds.json)",
-                    _ => "",
-                };
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    c.m,
-                    fmt_alpha(alpha),
-                    edge,
-                    failed
-                );
-                files.extend(write_mode(&p.with_m(c.m), alpha, &dir)?);
-            }
-            (None, _) if !r.errors.is_empty() => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    "-",
-                    "failed",
-                    failed
-                )
-            }
-            (None, _) => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    "-",
-                    "none"
-                )
-            }
-        }
-        for line in r.failure_lines() {
-            notes += &format!("{} {}: {line}\n", r.potential, r.sign.name());
-        }
-    }
-    if !notes.is_empty() {
-        text += "\n";
-        text += &notes;
-    }
-    let json = dir.join("thresholds.json");
-    write_text(
-        &json,
-        &serde_json::to_string_pretty(&reports).unwrap_or_default(),
-    )?;
-    files.push(json);
-    let mut failures: usize = reports.iter().map(|r| r.errors.len()).sum();
-    if scene.sweep.is_some() {
-        let (t, f, n) = sweep_scene(&scene, &dir, progress)?;
-        text += "\n";
-        text += &t;
-        files.extend(f);
-        failures += n;
-    }
-    if let Some(pr) = &scene.profiles {
-        let (t, f) = profiles_scene(&scene, pr, &dir)?;
-        text += &t;
-        files.extend(f);
-    }
-    if scene.given.buckle {
-        // Only a scene file has a [buckle] table (the default scene has none).
-        let path = scene_path
-            .ok_or_else(|| AppError::Input("a [buckle] table needs a scene file".into()))?;
-        match buckle_scene(&scene, path, &dir, ranks, force, &reports) {
-            Ok((t, f, missed)) => {
-                text += &t;
-                files.extend(f);
-                if let Some(message) = missed {
-                    text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
-                    return Err(AppError::Missed {
-                        output: text,
-                        message,
-                    });
-                }
-            }
-            Err(message) => {
-                text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
-                return Err(AppError::Missed {
-                    output: text,
-                    message,
-                });
-            }
-        }
-    }
-    text += &format!("\nwrote {} files to {}\n", files.len(), dir.display());
-    complete_or(text, failures)
-}
-
-/// The post-buckling part of `restube run` (a scene with a `[buckle]` table): `mpirun -n ranks
-/// restube buckle --scene SCENE --out DIR/buckle` (its progress on stderr as it runs), then the
-/// paper's figs. 7–9 and the FE validation table from its run files into `dir`
-/// ([`crate::continuation::paper_figures`]). The error is the message to print; the third
-/// value, a planned run's missed accuracy (exit 1 of `restube buckle`, the figures still drawn).
-fn buckle_scene(
-    scene: &Scene,
-    scene_path: &Path,
-    dir: &Path,
-    ranks: usize,
-    force: bool,
-    reports: &[ThresholdReport],
-) -> Result<(String, Vec<PathBuf>, Option<String>), String> {
-    use crate::continuation::paper_figures::{paper_figures, SceneRun};
-    let exe = std::env::current_exe()
-        .map_err(|e| format!("cannot find restube's own executable: {e}"))?;
-    let out = dir.join("buckle");
-    let mut cmd = std::process::Command::new("mpirun");
-    cmd.arg("-n")
-        .arg(ranks.to_string())
-        .arg(&exe)
-        .arg("buckle")
-        .arg("--scene")
-        .arg(scene_path)
-        .arg("--out")
-        .arg(&out)
-        .stdin(std::process::Stdio::null())
-        // Its progress and messages go straight to the user; its report (stdout) into ours.
-        .stderr(std::process::Stdio::inherit());
-    if force {
-        cmd.arg("--force");
-    }
-    let what = format!(
-        "the post-buckling runs (mpirun -n {ranks} restube buckle --scene {} --out {})",
-        scene_path.display(),
-        out.display()
-    );
-    let child = cmd.output().map_err(|e| {
-        format!("{what} could not start: {e} (mpirun comes with openmpi-bin: bash scripts/setup)")
-    })?;
-    // Exit 1 with reports on stdout is a planned run that missed its accuracy (its warning is
-    // above): the paths are complete, so the figures are still drawn.
-    let missed = child.status.code() == Some(1) && !child.stdout.is_empty();
-    if !child.status.success() && !missed {
-        return Err(format!(
-            "{what} failed ({}); restube buckle's message is above",
-            child.status
-        ));
-    }
-    let (m_min, _) = scene.modes.bounds().map_err(|e| e.to_string())?;
-    let problems = scene.problems(m_min).map_err(|e| e.to_string())?;
-    let runs: Vec<SceneRun> = problems
-        .iter()
-        .zip(reports)
-        .map(|(p, r)| {
-            let clamped = StabilityProblem {
-                faces: Faces::Clamped,
-                ..p.clone()
-            };
-            SceneRun {
-                dir: if problems.len() > 1 {
-                    out.join(format!("buckle_{}", slug(&clamped)))
-                } else {
-                    out.clone()
-                },
-                potential: p.potential.name(),
-                tensile: p.sign == Sign::Tensile,
-                riccati_free: r.critical.and_then(|c| c.alpha),
-            }
-        })
-        .collect();
-    let (mut text, files) = paper_figures(&runs, dir).map_err(|e| e.to_string())?;
-    text = String::from_utf8_lossy(&child.stdout)
-        .into_owned()
-        .replace('\n', "\n  ")
-        .trim_end()
-        .to_string()
-        + "\n"
-        + &text;
-    Ok((
-        "\n  ".to_string() + &text,
-        files,
-        missed.then(|| {
-            format!("{what}: a planned post-buckling run missed the accuracy asked (its checks are above); the figures are drawn from the completed paths")
-        }),
-    ))
-}
-
-/// The residual-stress profiles of every potential of `scene` (the paper's fig. 1) into `dir`.
-fn profiles_scene(
-    scene: &Scene,
-    pr: &crate::scene::ProfilesSpec,
-    dir: &Path,
-) -> Result<(String, Vec<PathBuf>), AppError> {
-    let profiles: Vec<_> = scene
-        .potential
-        .to_vec()
-        .iter()
-        .map(|p| {
-            let pts = crate::model::stress_profile(p, &scene.tube, pr.alpha, pr.points);
-            crate::output::profiles::StressProfile {
-                potential: p.name(),
-                r: pts.iter().map(|x| x.0).collect(),
-                tau_rr: pts.iter().map(|x| x.1).collect(),
-                tau_tt: pts.iter().map(|x| x.2).collect(),
-            }
-        })
-        .collect();
-    let title = format!(
-        "residual stresses through the wall, Ri = {}, Ro = {}",
-        fmt_num(scene.tube.r_inner),
-        fmt_num(scene.tube.r_outer)
-    );
-    let files = crate::output::profiles::write(&dir.join("stress_profiles"), &title, &profiles)?;
-    Ok((
-        format!(
-            "\nstress profiles tau_RR, tau_TT / (alpha mu) of {} potential(s), {} radii\n",
-            profiles.len(),
-            pr.points
-        ),
-        files,
-    ))
+    crate::job::run(&scene, scene_path, &dir, progress, force, ranks)
 }
 
 /// `restube plan SCENE`: the model of each computation of the scene, why, and its estimated
@@ -1586,7 +882,7 @@ fn buckle_reports(
         warn_non_smooth(&scene);
     }
     let (m_min, m_max) = scene.modes.bounds()?;
-    let dir = out_dir(&scene, "out/buckle");
+    let dir = scene.out_dir("out/buckle");
     prepare_output(petsc, Some(&dir))?;
     let problems = scene.problems(m_min)?;
     let mut reports = Vec::new();

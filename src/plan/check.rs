@@ -188,12 +188,12 @@ pub fn check(plan: &FePlan, r: &Measured) -> Outcome {
     }
 }
 
-/// `Ok(output)`, or [`crate::cli::AppError::Missed`] (exit code 1, the output still printed)
+/// `Ok(output)`, or [`crate::error::AppError::Missed`] (exit code 1, the output still printed)
 /// when a planned report missed its accuracy.
 pub fn missed_or(
     output: String,
     reports: &[crate::output::eigen_report::EigenReport],
-) -> Result<String, crate::cli::AppError> {
+) -> Result<String, crate::error::AppError> {
     let missed: Vec<String> = reports
         .iter()
         .filter_map(|r| {
@@ -211,7 +211,7 @@ pub fn missed_or(
     if missed.is_empty() {
         Ok(output)
     } else {
-        Err(crate::cli::AppError::Missed {
+        Err(crate::error::AppError::Missed {
             output,
             message: format!("the accuracy asked was missed: {}", missed.join("; ")),
         })

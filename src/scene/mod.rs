@@ -583,6 +583,11 @@ pub enum SceneError {
 }
 
 impl Scene {
+    /// The scene's output directory (`out`), or `fallback` if it names none.
+    pub fn out_dir(&self, fallback: &str) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| PathBuf::from(fallback))
+    }
+
     /// The default scene: the paper's tube Ro/Ri = 2, all three potentials, both signs, free faces.
     pub fn paper_default() -> Scene {
         Scene {
