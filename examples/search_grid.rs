@@ -6,7 +6,11 @@
 //! cargo run --release --example search_grid > after.txt
 //! cargo run --release --example search_grid -- compare before.txt after.txt
 //! cargo run --release --example search_grid -- scan [REPEATS] > scan.txt
+//! cargo run --release --example search_grid -- only exponential tensile free Ro/Ri=10 m=2
 //! ```
+//!
+//! `only TEXT`: the cases whose name contains TEXT (followed by a space or the end) (with `RESTUBE_SEARCH_STATS` or
+//! `RESTUBE_SEARCH_TRACE` set, the search's evaluations on stderr).
 //!
 //! `scan`: the thick_walls bench's scan instead (exponential tensile clamped Ro/Ri = 10,
 //! m = 2..40 by `scan_modes`, fixed range), one line per m (`m=.. alpha_c cpu_seconds`, the
@@ -133,6 +137,7 @@ fn main() {
         }
         return;
     }
+    let only = (args.get(1).map(String::as_str) == Some("only")).then(|| args[2..].join(" "));
     let mut times = Vec::new();
     for pot in Potential::builtins() {
         for sign in Sign::both() {
@@ -145,6 +150,9 @@ fn main() {
                             sign.name(),
                             faces.name()
                         );
+                        if only.as_ref().is_some_and(|o| !format!("{name} ").contains(&format!("{o} "))) {
+                            continue;
+                        }
                         let p = StabilityProblem::new(
                             pot.clone(),
                             Tube::with_ratio(ratio).unwrap(),

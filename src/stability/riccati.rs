@@ -28,6 +28,7 @@ use super::rosenbrock::{
     clamp_step, implicit_tol, next_step as rodas_next, rodas_step, use_implicit, Jacobian,
 };
 use super::{StabilityProblem, StrohBlocks};
+use std::cell::Cell;
 
 /// Which unknown is integrated: the (shifted) impedance Z~ or the compliance Y~ = Z~^{-1}.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,6 +126,8 @@ struct RiccatiRhs<'a> {
     shifted: bool,
     /// In the compliance chart, the unknown is `(Z~ - offset I)^{-1}` (offset 0: Y~ itself).
     offset: f64,
+    /// The last shifted blocks and shift computed, with their s ([`RiccatiRhs::shifted_at`]).
+    last: Cell<Option<(f64, StrohBlocks, [f64; 3])>>,
 }
 
 /// The blocks of the Riccati equation for `V = Z~ - c I` (c constant): the same equation with
@@ -181,11 +184,45 @@ fn y_rhs(g: &StrohBlocks, y: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
-impl RiccatiRhs<'_> {
+impl<'a> RiccatiRhs<'a> {
+    fn new(
+        problem: &'a StabilityProblem,
+        alpha: f64,
+        chart: Chart,
+        shifted: bool,
+        offset: f64,
+    ) -> Self {
+        RiccatiRhs {
+            problem,
+            alpha,
+            chart,
+            shifted,
+            offset,
+            last: Cell::new(None),
+        }
+    }
+
+    /// [`StabilityProblem::stroh_shifted`] at s, remembered for the next call at the same s (the
+    /// same values, not recomputed): a Rosenbrock step asks for the blocks at s + h four times
+    /// (its last two stages, the derivative at the new point, the chart switch) and at s twice
+    /// (the stiffness, the Jacobian), out of 11 calls; an explicit step whose length is below
+    /// the spacing of the doubles at s (stuck, see `integrate_impedance`) asks for them at one s.
+    #[inline]
+    fn shifted_at(&self, s: f64) -> (StrohBlocks, [f64; 3]) {
+        if let Some((s_last, g, shift)) = self.last.get() {
+            if s_last.to_bits() == s.to_bits() {
+                return (g, shift);
+            }
+        }
+        let (g, shift) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        self.last.set(Some((s, g, shift)));
+        (g, shift)
+    }
+
     /// The blocks of the current chart's equation at s.
     #[inline]
     fn blocks(&self, s: f64) -> StrohBlocks {
-        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let (g, _) = self.shifted_at(s);
         match self.chart {
             Chart::Compliance => offset_blocks(&g, self.offset),
             Chart::Impedance => g,
@@ -289,14 +326,7 @@ pub fn riccati_rhs(
     s: f64,
     x: &[f64; 3],
 ) -> [f64; 3] {
-    RiccatiRhs {
-        problem,
-        alpha,
-        chart,
-        shifted: problem.needs_shift(alpha),
-        offset: 0.0,
-    }
-    .rhs(s, x)
+    RiccatiRhs::new(problem, alpha, chart, problem.needs_shift(alpha), 0.0).rhs(s, x)
 }
 
 /// Y = Y~ (I - S Y~)^{-1} (symmetric), the compliance from the shifted one; None if singular.
@@ -495,13 +525,7 @@ pub fn integrate_impedance(
             rtol: settings.rtol,
         },
     };
-    let mut sys = RiccatiRhs {
-        problem,
-        alpha,
-        chart,
-        shifted,
-        offset: 0.0,
-    };
+    let mut sys = RiccatiRhs::new(problem, alpha, chart, shifted, 0.0);
     // Offset compliance charts (Z~ - c I)^{-1}, c = ±zs, are used where neither Z~ nor Y~ is
     // of moderate size (see `switch_chart`); not when a trajectory is stored (the mode shapes
     // read the two plain charts).
@@ -575,7 +599,7 @@ pub fn integrate_impedance(
                 if rho > STIFF_RATE * (1.0 + problem.m as f64) {
                     switch_chart(chart, sys.offset, &x, zs, settings.chart_limit, true)
                 } else {
-                    let sh = problem.stroh_shifted(alpha, s, shifted).1;
+                    let sh = sys.shifted_at(s).1;
                     let zn = zs.max(max_abs(&sh));
                     switch_chart_soft(chart, sys.offset, &x, zn, settings.chart_limit)
                 }
@@ -622,7 +646,7 @@ pub fn integrate_impedance(
     // Z = Z~ - S; with Y_c = (Z~ - c I)^{-1} given, Y = Y_c (I - (S - c I) Y_c)^{-1}, finite also
     // where Z~ is not.
     let shift = {
-        let sh = problem.stroh_shifted(alpha, s1, shifted).1;
+        let sh = sys.shifted_at(s1).1;
         match chart {
             Chart::Compliance => [sh[0] - sys.offset, sh[1], sh[2] - sys.offset],
             Chart::Impedance => sh,
@@ -695,13 +719,7 @@ mod tests {
                 (Chart::Compliance, 1.0 + m as f64),
                 (Chart::Compliance, -(1.0 + m as f64)),
             ] {
-                let sys = RiccatiRhs {
-                    problem: &p,
-                    alpha,
-                    chart,
-                    shifted: true,
-                    offset,
-                };
+                let sys = RiccatiRhs::new(&p, alpha, chart, true, offset);
                 for (s, x) in [
                     (0.3 * ratio.ln(), [-1.3, 0.4, -2.1]),
                     (0.9 * ratio.ln(), [0.2, -0.7, 0.5]),
@@ -756,18 +774,8 @@ mod tests {
         for c in [0.0, 4.0, -4.0, 37.5] {
             let w = sym_inverse(&[z[0] - c, z[1], z[2] - c]).unwrap();
             for s in [0.3, 1.7, 2.29] {
-                let zsys = RiccatiRhs {
-                    problem: &p,
-                    alpha,
-                    chart: Chart::Impedance,
-                    shifted: true,
-                    offset: 0.0,
-                };
-                let wsys = RiccatiRhs {
-                    chart: Chart::Compliance,
-                    offset: c,
-                    ..zsys
-                };
+                let zsys = RiccatiRhs::new(&p, alpha, Chart::Impedance, true, 0.0);
+                let wsys = RiccatiRhs::new(&p, alpha, Chart::Compliance, true, c);
                 let dz = zsys.rhs(s, &z);
                 let dw = wsys.rhs(s, &w);
                 // -W dZ W.
