@@ -154,6 +154,18 @@ pub fn cancellation_ratio(st: &LocalStress, mu: f64) -> f64 {
     st.psi1 * st.psi1 * st.d_tt / (mu * mu * (st.d_rr + st.d_tt))
 }
 
+/// e^x for x <= 0, with 0 below -746, where e^x rounds to 0 anyway: libm's exp takes its
+/// slow underflow path there (errno), and in walls whose stresses are thousands of mu almost
+/// every evaluation of [`Shift::new`] lands there (t = 2 (root - 6 mu)/mu in the thousands).
+#[inline]
+fn exp_of_negative(x: f64) -> f64 {
+    if x < -746.0 {
+        0.0
+    } else {
+        x.exp()
+    }
+}
+
 impl Shift {
     /// No shift (the plain blocks).
     pub fn none(st: &LocalStress) -> Self {
@@ -172,10 +184,10 @@ impl Shift {
         let droot = x * dx / root;
         let t = 2.0 * (root - 6.0 * mu) / mu;
         let (w, v) = if t >= 0.0 {
-            let e = (-t).exp();
+            let e = exp_of_negative(-t);
             (1.0 / (1.0 + e), e / (1.0 + e))
         } else {
-            let e = t.exp();
+            let e = exp_of_negative(t);
             (e / (1.0 + e), 1.0 / (1.0 + e))
         };
         let dw = 2.0 * w * v * droot / mu;
@@ -203,6 +215,14 @@ impl Shift {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The underflow shortcut gives exp's own values on both sides of its cut.
+    #[test]
+    fn exp_of_negative_is_exp() {
+        for x in [0.0, -1.0, -700.0, -745.0, -745.13, -745.14, -745.9, -746.0, -746.1, -1e4] {
+            assert_eq!(exp_of_negative(x).to_bits(), x.exp().to_bits(), "{x}");
+        }
+    }
 
     /// The shifted blocks are those of the Riccati equation for Z + S: G1~ = G1 - G2 S and
     /// G3~ = G3 + S G1 + G1^T S - S G2 S + S' (checked here at fixed rates, with S' from them).
