@@ -28,7 +28,7 @@ use super::rosenbrock::{
     clamp_step, implicit_tol, next_step as rodas_next, rodas_step, use_implicit, Jacobian,
 };
 use super::{StabilityProblem, StrohBlocks};
-use std::cell::Cell;
+use std::cell::RefCell;
 
 /// Which unknown is integrated: the (shifted) impedance Z~ or the compliance Y~ = Z~^{-1}.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -126,8 +126,21 @@ struct RiccatiRhs<'a> {
     shifted: bool,
     /// In the compliance chart, the unknown is `(Z~ - offset I)^{-1}` (offset 0: Y~ itself).
     offset: f64,
-    /// The last shifted blocks and shift computed, with their s ([`RiccatiRhs::shifted_at`]).
-    last: Cell<Option<(f64, StrohBlocks, [f64; 3])>>,
+    /// The last shifted blocks and shifts computed ([`RiccatiRhs::shifted_at`]).
+    memo: RefCell<BlocksMemo>,
+}
+
+/// How many points' blocks [`RiccatiRhs::shifted_at`] remembers: more than the 7 distinct points
+/// of a Rosenbrock step (s, s ± e, its stages at s + c h), so a step retried after a rejection
+/// finds those at s and s ± e again.
+const MEMO_POINTS: usize = 8;
+
+/// The shifted blocks and shift at the last [`MEMO_POINTS`] points asked for (s by its bits;
+/// written round-robin).
+struct BlocksMemo {
+    s: [u64; MEMO_POINTS],
+    values: [(StrohBlocks, [f64; 3]); MEMO_POINTS],
+    next: usize,
 }
 
 /// The blocks of the Riccati equation for `V = Z~ - c I` (c constant): the same equation with
@@ -198,25 +211,34 @@ impl<'a> RiccatiRhs<'a> {
             chart,
             shifted,
             offset,
-            last: Cell::new(None),
+            memo: RefCell::new(BlocksMemo {
+                // The bits of a NaN, never asked for.
+                s: [f64::NAN.to_bits(); MEMO_POINTS],
+                values: [(StrohBlocks::default(), [0.0; 3]); MEMO_POINTS],
+                next: 0,
+            }),
         }
     }
 
-    /// [`StabilityProblem::stroh_shifted`] at s, remembered for the next call at the same s (the
+    /// [`StabilityProblem::stroh_shifted`] at s, remembered for later calls at the same s (the
     /// same values, not recomputed): a Rosenbrock step asks for the blocks at s + h four times
     /// (its last two stages, the derivative at the new point, the chart switch) and at s twice
-    /// (the stiffness, the Jacobian), out of 11 calls; an explicit step whose length is below
-    /// the spacing of the doubles at s (stuck, see `integrate_impedance`) asks for them at one s.
+    /// (the stiffness, the Jacobian), out of 11 calls; a step retried after a rejection asks
+    /// again for those at s and s ± e (the Jacobian's d/ds); an explicit step whose length is
+    /// below the spacing of the doubles at s (stuck, see `integrate_impedance`) asks at one s.
     #[inline]
     fn shifted_at(&self, s: f64) -> (StrohBlocks, [f64; 3]) {
-        if let Some((s_last, g, shift)) = self.last.get() {
-            if s_last.to_bits() == s.to_bits() {
-                return (g, shift);
-            }
+        let bits = s.to_bits();
+        let mut memo = self.memo.borrow_mut();
+        if let Some(k) = memo.s.iter().position(|&b| b == bits) {
+            return memo.values[k];
         }
-        let (g, shift) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
-        self.last.set(Some((s, g, shift)));
-        (g, shift)
+        let value = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let k = memo.next;
+        memo.s[k] = bits;
+        memo.values[k] = value;
+        memo.next = (k + 1) % MEMO_POINTS;
+        value
     }
 
     /// The blocks of the current chart's equation at s.

@@ -17,7 +17,7 @@
 use crate::model::LocalStress;
 
 /// G1 (full), G2 (only its (2,2) entry is non-zero) and G3 (symmetric) at one radius.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct StrohBlocks {
     pub g1: [[f64; 2]; 2],
     /// G2[1][1] = 1/d.
