@@ -28,6 +28,7 @@ use super::rosenbrock::{
     clamp_step, implicit_tol, next_step as rodas_next, rodas_step, use_implicit, Jacobian,
 };
 use super::{StabilityProblem, StrohBlocks};
+use std::cell::RefCell;
 
 /// Which unknown is integrated: the (shifted) impedance Z~ or the compliance Y~ = Z~^{-1}.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,6 +126,21 @@ struct RiccatiRhs<'a> {
     shifted: bool,
     /// In the compliance chart, the unknown is `(Z~ - offset I)^{-1}` (offset 0: Y~ itself).
     offset: f64,
+    /// The last shifted blocks and shifts computed ([`RiccatiRhs::shifted_at`]).
+    memo: RefCell<BlocksMemo>,
+}
+
+/// How many points' blocks [`RiccatiRhs::shifted_at`] remembers: more than the 7 distinct points
+/// of a Rosenbrock step (s, s ± e, its stages at s + c h), so a step retried after a rejection
+/// finds those at s and s ± e again.
+const MEMO_POINTS: usize = 8;
+
+/// The shifted blocks and shift at the last [`MEMO_POINTS`] points asked for (s by its bits;
+/// written round-robin).
+struct BlocksMemo {
+    s: [u64; MEMO_POINTS],
+    values: [(StrohBlocks, [f64; 3]); MEMO_POINTS],
+    next: usize,
 }
 
 /// The blocks of the Riccati equation for `V = Z~ - c I` (c constant): the same equation with
@@ -181,11 +197,54 @@ fn y_rhs(g: &StrohBlocks, y: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
-impl RiccatiRhs<'_> {
+impl<'a> RiccatiRhs<'a> {
+    fn new(
+        problem: &'a StabilityProblem,
+        alpha: f64,
+        chart: Chart,
+        shifted: bool,
+        offset: f64,
+    ) -> Self {
+        RiccatiRhs {
+            problem,
+            alpha,
+            chart,
+            shifted,
+            offset,
+            memo: RefCell::new(BlocksMemo {
+                // The bits of a NaN, never asked for.
+                s: [f64::NAN.to_bits(); MEMO_POINTS],
+                values: [(StrohBlocks::default(), [0.0; 3]); MEMO_POINTS],
+                next: 0,
+            }),
+        }
+    }
+
+    /// [`StabilityProblem::stroh_shifted`] at s, remembered for later calls at the same s (the
+    /// same values, not recomputed): a Rosenbrock step asks for the blocks at s + h four times
+    /// (its last two stages, the derivative at the new point, the chart switch) and at s twice
+    /// (the stiffness, the Jacobian), out of 11 calls; a step retried after a rejection asks
+    /// again for those at s and s ± e (the Jacobian's d/ds); an explicit step whose length is
+    /// below the spacing of the doubles at s (stuck, see `integrate_impedance`) asks at one s.
+    #[inline]
+    fn shifted_at(&self, s: f64) -> (StrohBlocks, [f64; 3]) {
+        let bits = s.to_bits();
+        let mut memo = self.memo.borrow_mut();
+        if let Some(k) = memo.s.iter().position(|&b| b == bits) {
+            return memo.values[k];
+        }
+        let value = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let k = memo.next;
+        memo.s[k] = bits;
+        memo.values[k] = value;
+        memo.next = (k + 1) % MEMO_POINTS;
+        value
+    }
+
     /// The blocks of the current chart's equation at s.
     #[inline]
     fn blocks(&self, s: f64) -> StrohBlocks {
-        let (g, _) = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let (g, _) = self.shifted_at(s);
         match self.chart {
             Chart::Compliance => offset_blocks(&g, self.offset),
             Chart::Impedance => g,
@@ -289,14 +348,7 @@ pub fn riccati_rhs(
     s: f64,
     x: &[f64; 3],
 ) -> [f64; 3] {
-    RiccatiRhs {
-        problem,
-        alpha,
-        chart,
-        shifted: problem.needs_shift(alpha),
-        offset: 0.0,
-    }
-    .rhs(s, x)
+    RiccatiRhs::new(problem, alpha, chart, problem.needs_shift(alpha), 0.0).rhs(s, x)
 }
 
 /// Y = Y~ (I - S Y~)^{-1} (symmetric), the compliance from the shifted one; None if singular.
@@ -454,6 +506,21 @@ fn switch_chart(
     }
 }
 
+/// Whether a step of `h` from `s` is too short to advance s by more than a few units in the last
+/// place (Hairer's criterion in DOP853 and RADAU5: 0.1 |h| <= |s| * unit roundoff).
+fn step_too_small(h: f64, s: f64) -> bool {
+    0.1 * h.abs() <= s.abs() * 0.5 * f64::EPSILON
+}
+
+/// More consecutive steps than this that are too short (`step_too_small`) end an integration as
+/// failed, as the step cap does. Measured (exponential tensile clamped Ro/Ri = 20, m = 2, 3, 5,
+/// |alpha| near 1e4, the only integrations of the search grid with runs above 300): the explicit
+/// steps shrink to ~1e-16 at s = 2.9457 for runs of at most 1 173 steps at rtol 1e-6 and 5 151 at
+/// 1e-7 before the integration goes on and finishes, while at 1e-10 the run lasts until the step
+/// cap (177 000 of the 200 000 steps; at 1e-9 none of 2e6 steps left it, at 1e-8 one run of
+/// 165 000 did). Failing is what a run that long ends in anyway, 8 times sooner.
+const MAX_STUCK_STEPS: u32 = 20_000;
+
 /// Integrates the impedance from the start face to the (free) end face at amplitude `alpha`
 /// (signed). When `trajectory` is given, every accepted point is stored in it.
 pub fn integrate_impedance(
@@ -495,13 +562,7 @@ pub fn integrate_impedance(
             rtol: settings.rtol,
         },
     };
-    let mut sys = RiccatiRhs {
-        problem,
-        alpha,
-        chart,
-        shifted,
-        offset: 0.0,
-    };
+    let mut sys = RiccatiRhs::new(problem, alpha, chart, shifted, 0.0);
     // Offset compliance charts (Z~ - c I)^{-1}, c = ±zs, are used where neither Z~ nor Y~ is
     // of moderate size (see `switch_chart`); not when a trajectory is stored (the mode shapes
     // read the two plain charts).
@@ -526,6 +587,8 @@ pub fn integrate_impedance(
     }
     // det Y at the previous accepted point (Y chart only); starts positive at a clamped face.
     let mut prev_det: Option<f64> = None;
+    // Consecutive steps too short to advance s (`step_too_small`).
+    let mut stuck_run = 0u32;
     while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
         let rho = if settings.integrator == Integrator::Auto || shifted {
             sys.stiffness(s, &x)
@@ -541,6 +604,14 @@ pub fn integrate_impedance(
             hmax_explicit
         };
         h = clamp_step(h, hmax, s, s1, dir);
+        if step_too_small(h, s) {
+            stuck_run += 1;
+            if stuck_run > MAX_STUCK_STEPS {
+                break;
+            }
+        } else {
+            stuck_run = 0;
+        }
         let st = if implicit {
             rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart, &x)))
         } else {
@@ -575,7 +646,7 @@ pub fn integrate_impedance(
                 if rho > STIFF_RATE * (1.0 + problem.m as f64) {
                     switch_chart(chart, sys.offset, &x, zs, settings.chart_limit, true)
                 } else {
-                    let sh = problem.stroh_shifted(alpha, s, shifted).1;
+                    let sh = sys.shifted_at(s).1;
                     let zn = zs.max(max_abs(&sh));
                     switch_chart_soft(chart, sys.offset, &x, zn, settings.chart_limit)
                 }
@@ -609,7 +680,7 @@ pub fn integrate_impedance(
             next_step(h, st.err)
         };
     }
-    if steps >= settings.max_steps {
+    if stuck_run > MAX_STUCK_STEPS || steps >= settings.max_steps {
         return ImpedanceEnd {
             margin: f64::NAN,
             poles,
@@ -622,7 +693,7 @@ pub fn integrate_impedance(
     // Z = Z~ - S; with Y_c = (Z~ - c I)^{-1} given, Y = Y_c (I - (S - c I) Y_c)^{-1}, finite also
     // where Z~ is not.
     let shift = {
-        let sh = problem.stroh_shifted(alpha, s1, shifted).1;
+        let sh = sys.shifted_at(s1).1;
         match chart {
             Chart::Compliance => [sh[0] - sys.offset, sh[1], sh[2] - sys.offset],
             Chart::Impedance => sh,
@@ -695,13 +766,7 @@ mod tests {
                 (Chart::Compliance, 1.0 + m as f64),
                 (Chart::Compliance, -(1.0 + m as f64)),
             ] {
-                let sys = RiccatiRhs {
-                    problem: &p,
-                    alpha,
-                    chart,
-                    shifted: true,
-                    offset,
-                };
+                let sys = RiccatiRhs::new(&p, alpha, chart, true, offset);
                 for (s, x) in [
                     (0.3 * ratio.ln(), [-1.3, 0.4, -2.1]),
                     (0.9 * ratio.ln(), [0.2, -0.7, 0.5]),
@@ -756,18 +821,8 @@ mod tests {
         for c in [0.0, 4.0, -4.0, 37.5] {
             let w = sym_inverse(&[z[0] - c, z[1], z[2] - c]).unwrap();
             for s in [0.3, 1.7, 2.29] {
-                let zsys = RiccatiRhs {
-                    problem: &p,
-                    alpha,
-                    chart: Chart::Impedance,
-                    shifted: true,
-                    offset: 0.0,
-                };
-                let wsys = RiccatiRhs {
-                    chart: Chart::Compliance,
-                    offset: c,
-                    ..zsys
-                };
+                let zsys = RiccatiRhs::new(&p, alpha, Chart::Impedance, true, 0.0);
+                let wsys = RiccatiRhs::new(&p, alpha, Chart::Compliance, true, c);
                 let dz = zsys.rhs(s, &z);
                 let dw = wsys.rhs(s, &w);
                 // -W dZ W.
@@ -809,6 +864,35 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Where the explicit steps shrink below the spacing of the doubles (exponential tensile
+    /// clamped Ro/Ri = 20, m = 2, |alpha| = 1e4, at s = 2.9457), an integration at rtol 1e-10
+    /// ends as failed after MAX_STUCK_STEPS such steps, well before the step cap, while the one at
+    /// 1e-7 (the certified verdict's finer tolerance), whose run is shorter, still finishes.
+    #[test]
+    fn a_stuck_integration_fails_at_the_stuck_run_limit() {
+        let p = StabilityProblem::new(
+            Potential::Exponential,
+            Tube::with_ratio(20.0).unwrap(),
+            Sign::Tensile,
+            Faces::Clamped,
+            2,
+        )
+        .unwrap();
+        let at = |rtol: f64| {
+            let settings = RiccatiSettings {
+                rtol,
+                stop_at_pole: true,
+                ..RiccatiSettings::default()
+            };
+            (integrate_impedance(&p, 1e4, &settings, None), settings.max_steps)
+        };
+        let (end, cap) = at(1e-10);
+        assert!(end.margin.is_nan(), "{end:?}");
+        assert!(end.steps > MAX_STUCK_STEPS && end.steps < cap / 2, "{end:?}");
+        let (end, _) = at(1e-7);
+        assert!(end.margin.is_finite() && end.margin > 0.0, "{end:?}");
     }
 
     /// Where both plain charts are large (Z~ with one huge eigenvalue and one near zero), the
