@@ -502,3 +502,43 @@ fn stiff_layer_riccati_thresholds_are_bracketed_by_the_compound_determinant() {
         compound_confirms(&p, Some(a), &s);
     }
 }
+
+#[test]
+fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compound_functional() {
+    // Exponential tensile, clamped, Ro/Ri = 20, m = 8..10: thresholds set by the entry of a pole
+    // of Z, which lies in the middle of the wall just above them (s = ln R ~ 1.5..2.3 for
+    // alpha_c (1 + 1e-7..1e-3)). The compound search and `compound_confirm` do not finish here
+    // (their step budgets, at 1e-12 and in the balanced variables); the plain shifted variables
+    // do, but do not resolve det U all through the wall, so their verdicts are asked for at two
+    // tolerances (`compound_bracket`).
+    // - m = 9, 10: the default Riccati threshold is bracketed within 1e-8. References, by
+    //   bisection on each method's verdict (examples/pole_convergence.rs), at tolerances 1e-12
+    //   and 1e-13 and with the wall scaled to Ri = 1, 1.3, 2.3 (the same exact thresholds, other
+    //   rounding): m = 10 6.11963258657e-3..6.11963258679e-3, m = 9 6.2073553621e-2..
+    //   6.2073553626e-2 by both methods; the default answers lie 6e-11 and 3.0e-9 from them.
+    // - m = 8: only within 1e-6. Both methods' thresholds move by ~1e-7 with the tolerance,
+    //   Riccati 1.4045137165 / 1.4045135823 / 1.404513548..567 / 1.404513426..474 at 1e-10..1e-13
+    //   (the ranges over Ri), plain compound 1.4045144178 / 1.4045134054 / 1.4045135679 at
+    //   1e-9..1e-11: the pole that sets the threshold is made by a component of the solution
+    //   ~e^{-16 t} of the dominant one (t the pole's distance from the start face), 1e-11..1e-13
+    //   just above the threshold, and each is seen only where it resolves that component.
+    //   (m = 7, alpha_c = 116.3478, is worse: Riccati 116.34782 / 116.34764 at 1e-10 / 1e-11,
+    //   plain compound 116.34847 / 116.34878 at 1e-9 / 1e-10; not asserted.)
+    let s = auto();
+    for (m, bracket, rtols) in [
+        (10, 1e-8, [1e-11, 1e-12]),
+        (9, 1e-8, [1e-11, 1e-12]),
+        (8, 1e-6, [1e-10, 1e-11]),
+    ] {
+        let p = problem(
+            Potential::Exponential,
+            20.0,
+            Sign::Tensile,
+            Faces::Clamped,
+            m,
+        );
+        let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+        restube::stability::compound_bracket(&p, a, bracket, &rtols)
+            .unwrap_or_else(|e| panic!("m = {m}, Riccati {a}: {e}"));
+    }
+}

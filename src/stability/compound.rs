@@ -446,6 +446,14 @@ pub fn certify(eval: impl Fn(f64) -> Option<(f64, u32)>) -> Option<Verdict> {
     })
 }
 
+impl CompoundEnd {
+    /// Unstable, counted against the integration `reference` at alpha -> 0 in the same
+    /// variables: a pole ([`poles_against`]) or the end value past zero.
+    pub fn unstable_against(&self, reference: &CompoundEnd) -> bool {
+        poles_against(self, reference) > 0 || self.value * reference.value.signum() < 0.0
+    }
+}
+
 /// The poles of `end` counted against the integration `reference` at alpha -> 0 in the same
 /// variables: a first resolved sign of det U other than the reference's is a pole crossed before
 /// det U was resolved ([`CompoundEnd::first_sign`]).
@@ -520,13 +528,7 @@ pub fn compound_confirm(
             });
             let (reference, below, above) =
                 ends.ok_or("the compound integrations did not finish (too stiff)")?;
-            let (sign, below_poles) = (reference.value.signum(), poles_against(&below, &reference));
-            if !(below_poles == 0 && below.poles_resolved && below.value * sign > 0.0) {
-                return Err(format!("unstable below the threshold {a}: {below:?}"));
-            }
-            if !(poles_against(&above, &reference) > 0 || above.value * sign < 0.0) {
-                return Err(format!("stable above the threshold {a}: {above:?}"));
-            }
+            check_bracket(a, &reference, &below, &above, true)?;
             Ok(Confirmation::Bracketed)
         }
         None => {
@@ -543,6 +545,57 @@ pub fn compound_confirm(
             Ok(Confirmation::NoneBelowBound { rungs })
         }
     }
+}
+
+/// Whether the ends `below` and `above` of a bracket around the threshold `a` are stable (no
+/// pole counted against the integration `reference` at alpha -> 0, end value on its side; its
+/// pole count certain if `resolved`) and unstable (a pole, or the end value past zero).
+fn check_bracket(
+    a: f64,
+    reference: &CompoundEnd,
+    below: &CompoundEnd,
+    above: &CompoundEnd,
+    resolved: bool,
+) -> Result<(), String> {
+    let sign = reference.value.signum();
+    let below_poles = poles_against(below, reference);
+    if !(below_poles == 0 && (below.poles_resolved || !resolved) && below.value * sign > 0.0) {
+        return Err(format!("unstable below the threshold {a}: {below:?}"));
+    }
+    if !above.unstable_against(reference) {
+        return Err(format!("stable above the threshold {a}: {above:?}"));
+    }
+    Ok(())
+}
+
+/// The compound method's bracket of a threshold |alpha| = `a` in the plain shifted variables,
+/// at every tolerance of `rtols`: stable at a (1 - `bracket`), unstable at a (1 + `bracket`),
+/// poles counted against |alpha| = 1e-9 at the same tolerance. For walls where the balanced
+/// variables do not finish (their step budget) and the plain ones do not resolve det U all
+/// through the wall, so that no single integration's pole count is certain
+/// ([`CompoundEnd::poles_resolved`]; exponential tensile clamped Ro/Ri = 20, m = 9, 10): the
+/// same verdicts at every tolerance are asked for instead. Err says which end failed, and where.
+pub fn compound_bracket(
+    problem: &StabilityProblem,
+    a: f64,
+    bracket: f64,
+    rtols: &[f64],
+) -> Result<(), String> {
+    let sign = problem.sign.factor();
+    for &rtol in rtols {
+        let c = |x: f64| {
+            compound_integrate_in(problem, sign * x, rtol, false, false).ok_or_else(|| {
+                format!(
+                    "the plain compound integration did not finish at |alpha| = {x}, rtol {rtol:e}"
+                )
+            })
+        };
+        let (reference, below, above) =
+            (c(1e-9)?, c(a * (1.0 - bracket))?, c(a * (1.0 + bracket))?);
+        check_bracket(a, &reference, &below, &above, false)
+            .map_err(|e| format!("rtol {rtol:e}: {e}"))?;
+    }
+    Ok(())
 }
 
 /// The sign changes of det U = phi_0 along the wall (the poles of the impedance Z), counted

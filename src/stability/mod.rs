@@ -27,9 +27,9 @@ mod threshold;
 
 pub use collocation::collocation_integrate;
 pub use compound::{
-    certify, compound_confirm, compound_end, compound_integrate, compound_integrate_in,
-    compound_verdict, CompoundEnd, Confirmation, Verdict, CONFIRM_BRACKET, CONFIRM_RTOL,
-    VERDICT_RTOL, VERDICT_SPREAD,
+    certify, compound_bracket, compound_confirm, compound_end, compound_integrate,
+    compound_integrate_in, compound_verdict, CompoundEnd, Confirmation, Verdict, CONFIRM_BRACKET,
+    CONFIRM_RTOL, VERDICT_RTOL, VERDICT_SPREAD,
 };
 pub use envelope::{critical_mode, Bracket, M_LIMIT};
 pub use problem::{Face, Faces, Sign, StabilityProblem};
