@@ -1,7 +1,7 @@
 //! A pole-set threshold against the integration tolerance (issue 10; exponential tensile):
-//! the Riccati verdict (margin, poles, first pole's position s = ln R) and the compound (plain
-//! `p`, balanced `b` variables) and collocation (`l`) ends at alpha_c (1 + d), chosen by `WHICH`
-//! (default `r`), at each tolerance:
+//! the Riccati verdict (margin, poles, first pole's position s = ln R; `r`, or `v` from the
+//! wrinkling face) and the compound (plain `p`, balanced `b` variables) and collocation (`l`)
+//! ends at alpha_c (1 + d), chosen by `WHICH` (default `r`), at each tolerance:
 //!
 //! ```text
 //! cargo run --release --example pole_convergence -- RATIO M free|clamped ALPHA_C D,D,.. RTOL,RTOL,..
@@ -9,7 +9,9 @@
 //! ```
 //!
 //! `BISECT=W`: instead, the threshold at each tolerance by bisection on the verdict from
-//! alpha_c (1 -+ W) to 1e-12 relative: the Riccati one, or with `METHOD=p|b` the compound one.
+//! alpha_c (1 -+ W) to 1e-12 relative: the Riccati one, with `METHOD=p|b` the compound one,
+//! with `METHOD=reverse` that of the Riccati integration from the wrinkling face to the clamped
+//! one (`RiccatiSettings::reverse`; unstable: a pole in the wall).
 //! `RI=r` scales the wall to the inner radius r: the model depends on R/Ri only, so the exact
 //! thresholds are the same and only the rounding differs.
 #[path = "common/stiff_wall.rs"]
@@ -47,18 +49,22 @@ fn main() {
             let alpha = ac * (1.0 + d);
             let t = std::time::Instant::now();
             let mut line = format!("rtol {rtol:.0e} d {d:+.1e}:");
-            if which.contains('r') {
-                let st = RiccatiSettings {
-                    rtol,
-                    stop_at_pole: std::env::var_os("THROUGH").is_none(),
-                    max_steps: 5_000_000,
-                    ..RiccatiSettings::default()
-                };
-                let e = integrate_impedance(&p, alpha, &st, None);
-                line += &format!(
-                    " riccati margin {:+.9e} poles {} at s {:.8} steps {}",
-                    e.margin, e.poles, e.pole_at, e.steps
-                );
+            // r: the Riccati integration, v: the same from the wrinkling face.
+            for (c, reverse) in [('r', false), ('v', true)] {
+                if which.contains(c) {
+                    let st = RiccatiSettings {
+                        rtol,
+                        stop_at_pole: std::env::var_os("THROUGH").is_none(),
+                        max_steps: 5_000_000,
+                        reverse,
+                        ..RiccatiSettings::default()
+                    };
+                    let e = integrate_impedance(&p, alpha, &st, None);
+                    line += &format!(
+                        " | {c} margin {:+.9e} poles {} at s {:.8} steps {} stiffness {:?}",
+                        e.margin, e.poles, e.pole_at, e.steps, e.stiffness
+                    );
+                }
             }
             for (c, balanced) in [('p', false), ('b', true)] {
                 if which.contains(c) {
@@ -92,8 +98,14 @@ fn bisect(p: &StabilityProblem, ac: f64, w: f64, rtols: &[f64]) {
                 .unwrap_or_else(|| panic!("the compound integration did not finish at {a}"))
         };
         let reference = compound.then(|| c(1e-9));
+        // METHOD=reverse: the Riccati integration from the wrinkling face (unstable: a pole).
+        let reverse = RiccatiSettings {
+            reverse: true,
+            ..st
+        };
         let unstable = |a: f64| match &reference {
             Some(r) => c(a).unstable_against(r),
+            None if method == "reverse" => integrate_impedance(p, a, &reverse, None).poles > 0,
             None => integrate_impedance(p, a, &st, None).is_unstable(),
         };
         let (mut lo, mut hi) = (ac * (1.0 - w), ac * (1.0 + w));

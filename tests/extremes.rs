@@ -516,14 +516,18 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   and 1e-13 and with the wall scaled to Ri = 1, 1.3, 2.3 (the same exact thresholds, other
     //   rounding): m = 10 6.11963258657e-3..6.11963258679e-3, m = 9 6.2073553621e-2..
     //   6.2073553626e-2 by both methods; the default answers lie 6e-11 and 3.0e-9 from them.
-    // - m = 8: only within 1e-6. Both methods' thresholds move by ~1e-7 with the tolerance,
-    //   Riccati 1.4045137165 / 1.4045135823 / 1.404513548..567 / 1.404513426..474 at 1e-10..1e-13
-    //   (the ranges over Ri), plain compound 1.4045144178 / 1.4045134054 / 1.4045135679 at
-    //   1e-9..1e-11: the pole that sets the threshold is made by a component of the solution
-    //   ~e^{-16 t} of the dominant one (t the pole's distance from the start face), 1e-11..1e-13
-    //   just above the threshold, and each is seen only where it resolves that component.
-    //   (m = 7, alpha_c = 116.3478, is worse: Riccati 116.34782 / 116.34764 at 1e-10 / 1e-11,
-    //   plain compound 116.34847 / 116.34878 at 1e-9 / 1e-10; not asserted.)
+    // - m = 8: only within 1e-6. From the clamped face both methods' roots move by ~1e-7 with
+    //   the tolerance (Riccati 1.4045137165 / 1.4045135823 / 1.404513548..567 at 1e-10..1e-12,
+    //   the range over Ri; plain compound 1.4045144178 / 1.4045134054 / 1.4045135679 at
+    //   1e-9..1e-11): the pole is made by a part of the solution that decays along the
+    //   integration (threshold.rs, `pole_threshold_from_wrinkling_face`). The Riccati
+    //   integration from the wrinkling face converges like the tolerance (1.4045145719 /
+    //   1.4045136847 / 1.4045135806 / 1.4045135694 / 1.4045135700 at 1e-9..1e-13; at Ri = 2.3,
+    //   1e-12: 1.4045135692): the reference 1.4045135697 (+-4e-10) is that integration's, at 100
+    //   and 1000 times the default tolerance; the default search takes its answer from the same
+    //   integration at 10 times it, so this is a check of its tolerance, not of the method.
+    //   (m = 7, 116.3478, is not covered: from the wrinkling face 116.35139 / 116.34813 /
+    //   116.34762 at 1e-9..1e-11, and its evaluations at 1e-11 exceed the search's step budget.)
     let s = auto();
     for (m, bracket, rtols) in [
         (10, 1e-8, [1e-11, 1e-12]),
@@ -540,5 +544,8 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
         restube::stability::compound_bracket(&p, a, bracket, &rtols)
             .unwrap_or_else(|e| panic!("m = {m}, Riccati {a}: {e}"));
+        if m == 8 {
+            assert!(rel(a, 1.4045135697) < 1e-8, "m = 8: {a}");
+        }
     }
 }

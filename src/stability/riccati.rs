@@ -102,6 +102,12 @@ pub struct RiccatiSettings {
     /// Allow the offset compliance charts `(Z~ ± mu (1 + m) I)^{-1}` where both plain charts
     /// are large (see `switch_chart`).
     pub offset_charts: bool,
+    /// Integrate from the wrinkling face to the other one, against the search's direction (a
+    /// check of clamped walls whose threshold is the entry of a pole of Z, `examples/
+    /// pole_convergence.rs`: from the free face that pole enters at the clamped end face, and
+    /// the wall is unstable once it has). The margin is then that of the wall with both faces
+    /// free, not a criterion of its stability.
+    pub reverse: bool,
 }
 
 impl Default for RiccatiSettings {
@@ -113,6 +119,7 @@ impl Default for RiccatiSettings {
             integrator: Integrator::Auto,
             stop_at_pole: false,
             offset_charts: true,
+            reverse: false,
         }
     }
 }
@@ -462,7 +469,10 @@ pub fn integrate_impedance(
     settings: &RiccatiSettings,
     mut trajectory: Option<&mut Vec<Node>>,
 ) -> ImpedanceEnd {
-    let (s0, s1, clamped_start) = problem.integration_span();
+    let (s0, s1, clamped_start) = match problem.integration_span() {
+        (s0, s1, _) if settings.reverse => (s1, s0, false),
+        span => span,
+    };
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();

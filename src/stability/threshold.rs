@@ -319,6 +319,14 @@ pub fn critical_amplitude_from(
                         );
                     }
                 }
+                if let Ok(Some(f)) = fine {
+                    if coarse_pole && pole_decided {
+                        if let Some(g) = pole_threshold_from_wrinkling_face(problem, settings, r, f)
+                        {
+                            return Ok(Some(g));
+                        }
+                    }
+                }
                 return fine;
             }
             Ok(None) => {
@@ -341,6 +349,66 @@ pub fn critical_amplitude_from(
         }
     }
     search(problem, settings, guess, factor, Stage::Whole, &mut false)
+}
+
+/// The relative change of a pole-decided threshold between the two stages of a search beyond
+/// which [`pole_threshold_from_wrinkling_face`] finds it again (exponential tensile clamped
+/// Ro/Ri = 20: 0.37 at m = 7, 9.5e-3 at m = 8, 2.3e-5 at m = 9; at most 2.4e-7 in the Ro/Ri = 10
+/// scan, m = 2..40).
+const POLE_SENSITIVE: f64 = 1e-4;
+
+/// The relative half-width of [`pole_threshold_from_wrinkling_face`]'s bracket around the
+/// search's root (10 times the largest error seen there, 1.1e-7 at m = 8).
+const WRINKLING_FACE_BRACKET: f64 = 1e-6;
+
+/// A pole-decided threshold of a clamped wall found again by integrating from the wrinkling
+/// face (`RiccatiSettings::reverse`), at a tenth of the tolerance, by bisection on the pole
+/// count from `fine` (1 -+ [`WRINKLING_FACE_BRACKET`]) to the alpha tolerance; only where the
+/// coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. From the clamped
+/// face the pole that sets such a threshold is made by a part of the solution that decays
+/// along the integration (~e^{-16 t} at the pole, 1e-11..1e-13 near the threshold), so it is
+/// seen only as far as the integration resolves that part, and the root moves with the
+/// tolerance (exponential tensile clamped Ro/Ri = 20, m = 8: 1.4045137165, 1.4045135823,
+/// 1.40451355 at 1e-10, 1e-11, 1e-12); from the free face it enters at the clamped end face
+/// and the root converges like the tolerance (1.4045136847, 1.4045135806, 1.4045135694,
+/// 1.4045135700 at 1e-10..1e-13; examples/pole_convergence.rs). None (the search's root
+/// stands) where the bracket does not hold or an integration exceeds its step budget (m = 7,
+/// whose evaluations at 1e-11 take ~1.4e6 steps).
+fn pole_threshold_from_wrinkling_face(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+    coarse: f64,
+    fine: f64,
+) -> Option<f64> {
+    if problem.faces != super::Faces::Clamped || (fine - coarse).abs() <= POLE_SENSITIVE * fine {
+        return None;
+    }
+    let riccati = RiccatiSettings {
+        rtol: 0.1 * settings.riccati.rtol,
+        stop_at_pole: true,
+        reverse: true,
+        ..settings.riccati
+    };
+    let unstable = |a: f64| {
+        let end = integrate_impedance(problem, problem.sign.factor() * a, &riccati, None);
+        (!end.margin.is_nan()).then_some(end.poles > 0)
+    };
+    let (mut lo, mut hi) = (
+        fine * (1.0 - WRINKLING_FACE_BRACKET),
+        fine * (1.0 + WRINKLING_FACE_BRACKET),
+    );
+    if unstable(lo)? || !unstable(hi)? {
+        return None;
+    }
+    while hi - lo > settings.alpha_rtol * hi {
+        let mid = 0.5 * (lo + hi);
+        if unstable(mid)? {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
 }
 
 /// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]).
