@@ -5,10 +5,10 @@
 //! ```text
 //! cargo run --release --example search_grid > after.txt
 //! cargo run --release --example search_grid -- compare before.txt after.txt
-//! cargo run --release --example search_grid -- scan [REPEATS] > scan.txt
+//! cargo run --release --example search_grid -- scan [REPEATS [RATIO]] > scan.txt
 //! ```
 //!
-//! `scan`: the thick_walls bench's scan instead (exponential tensile clamped Ro/Ri = 10,
+//! `scan`: the thick_walls bench's scan instead (exponential tensile clamped Ro/Ri = 10, or RATIO,
 //! m = 2..40 by `scan_modes`, fixed range), one line per m (`m=.. alpha_c cpu_seconds`, the
 //! scan's time per mode being its total over the modes), the CPU time of each repeat on stderr.
 //!
@@ -105,9 +105,10 @@ fn main() {
     let s = ThresholdSettings::for_scene_bound(None, restube::stability::DEFAULT_ACCURACY);
     if args.get(1).map(String::as_str) == Some("scan") {
         let repeats: usize = args.get(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+        let ratio: f64 = args.get(3).and_then(|r| r.parse().ok()).unwrap_or(10.0);
         let p = StabilityProblem::new(
             Potential::Exponential,
-            Tube::with_ratio(10.0).unwrap(),
+            Tube::with_ratio(ratio).unwrap(),
             Sign::Tensile,
             Faces::Clamped,
             2,

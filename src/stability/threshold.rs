@@ -361,6 +361,10 @@ const POLE_SENSITIVE: f64 = 1e-4;
 /// search's root (10 times the largest error seen there, 1.1e-7 at m = 8).
 const WRINKLING_FACE_BRACKET: f64 = 1e-6;
 
+/// The step budget of one of [`pole_threshold_from_wrinkling_face`]'s integrations (m = 8
+/// takes 2.5e4 at 1e-11; m = 7, 1.4e6, gives up after this many).
+const WRINKLING_FACE_STEPS: u32 = 50_000;
+
 /// A pole-decided threshold of a clamped wall found again by integrating from the wrinkling
 /// face (`RiccatiSettings::reverse`), at a tenth of the tolerance, by bisection on the pole
 /// count from `fine` (1 -+ [`WRINKLING_FACE_BRACKET`]) to the alpha tolerance; only where the
@@ -372,8 +376,7 @@ const WRINKLING_FACE_BRACKET: f64 = 1e-6;
 /// 1.40451355 at 1e-10, 1e-11, 1e-12); from the free face it enters at the clamped end face
 /// and the root converges like the tolerance (1.4045136847, 1.4045135806, 1.4045135694,
 /// 1.4045135700 at 1e-10..1e-13; examples/pole_convergence.rs). None (the search's root
-/// stands) where the bracket does not hold or an integration exceeds its step budget (m = 7,
-/// whose evaluations at 1e-11 take ~1.4e6 steps).
+/// stands) where the bracket does not hold or an integration exceeds [`WRINKLING_FACE_STEPS`].
 fn pole_threshold_from_wrinkling_face(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
@@ -387,6 +390,7 @@ fn pole_threshold_from_wrinkling_face(
         rtol: 0.1 * settings.riccati.rtol,
         stop_at_pole: true,
         reverse: true,
+        max_steps: WRINKLING_FACE_STEPS,
         ..settings.riccati
     };
     let unstable = |a: f64| {
