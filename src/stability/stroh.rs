@@ -219,7 +219,9 @@ mod tests {
     /// The underflow shortcut gives exp's own values on both sides of its cut.
     #[test]
     fn exp_of_negative_is_exp() {
-        for x in [0.0, -1.0, -700.0, -745.0, -745.13, -745.14, -745.9, -746.0, -746.1, -1e4] {
+        for x in [
+            0.0, -1.0, -700.0, -745.0, -745.13, -745.14, -745.9, -746.0, -746.1, -1e4,
+        ] {
             assert_eq!(exp_of_negative(x).to_bits(), x.exp().to_bits(), "{x}");
         }
     }
