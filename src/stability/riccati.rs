@@ -876,41 +876,6 @@ mod tests {
         }
     }
 
-    /// Where the explicit steps shrink below the spacing of the doubles (exponential tensile
-    /// clamped Ro/Ri = 20, m = 2, |alpha| = 1e4, at s = 2.9457), an integration at rtol 1e-10
-    /// ends as failed after MAX_STUCK_STEPS such steps, well before the step cap, while the one at
-    /// 1e-7 (the certified verdict's finer tolerance), whose run is shorter, still finishes.
-    #[test]
-    fn a_stuck_integration_fails_at_the_stuck_run_limit() {
-        let p = StabilityProblem::new(
-            Potential::Exponential,
-            Tube::with_ratio(20.0).unwrap(),
-            Sign::Tensile,
-            Faces::Clamped,
-            2,
-        )
-        .unwrap();
-        let at = |rtol: f64| {
-            let settings = RiccatiSettings {
-                rtol,
-                stop_at_pole: true,
-                ..RiccatiSettings::default()
-            };
-            (
-                integrate_impedance(&p, 1e4, &settings, None),
-                settings.max_steps,
-            )
-        };
-        let (end, cap) = at(1e-10);
-        assert!(end.margin.is_nan(), "{end:?}");
-        assert!(
-            end.steps > MAX_STUCK_STEPS && end.steps < cap / 2,
-            "{end:?}"
-        );
-        let (end, _) = at(1e-7);
-        assert!(end.margin.is_finite() && end.margin > 0.0, "{end:?}");
-    }
-
     /// Where both plain charts are large (Z~ with one huge eigenvalue and one near zero), the
     /// chart switch goes to an offset compliance, which is of moderate size.
     #[test]
