@@ -513,21 +513,6 @@ fn switch_chart(
     }
 }
 
-/// Whether a step of `h` from `s` is too short to advance s by more than a few units in the last
-/// place (Hairer's criterion in DOP853 and RADAU5: 0.1 |h| <= |s| * unit roundoff).
-fn step_too_small(h: f64, s: f64) -> bool {
-    0.1 * h.abs() <= s.abs() * 0.5 * f64::EPSILON
-}
-
-/// More consecutive steps than this that are too short (`step_too_small`) end an integration as
-/// failed, as the step cap does. Measured (exponential tensile clamped Ro/Ri = 20, m = 2, 3, 5,
-/// |alpha| near 1e4, the only integrations of the search grid with runs above 300): the explicit
-/// steps shrink to ~1e-16 at s = 2.9457 for runs of at most 1 173 steps at rtol 1e-6 and 5 151 at
-/// 1e-7 before the integration goes on and finishes, while at 1e-10 the run lasts until the step
-/// cap (177 000 of the 200 000 steps; at 1e-9 none of 2e6 steps left it, at 1e-8 one run of
-/// 165 000 did). Failing is what a run that long ends in anyway, 8 times sooner.
-const MAX_STUCK_STEPS: u32 = 20_000;
-
 /// Integrates the impedance from the start face to the (free) end face at amplitude `alpha`
 /// (signed). When `trajectory` is given, every accepted point is stored in it.
 pub fn integrate_impedance(
@@ -597,8 +582,6 @@ pub fn integrate_impedance(
     }
     // det Y at the previous accepted point (Y chart only); starts positive at a clamped face.
     let mut prev_det: Option<f64> = None;
-    // Consecutive steps too short to advance s (`step_too_small`).
-    let mut stuck_run = 0u32;
     while (s1 - s) * dir > 1e-14 * span.abs() && steps < settings.max_steps {
         let rho = if settings.integrator == Integrator::Auto || shifted {
             sys.stiffness(s, &x)
@@ -614,14 +597,6 @@ pub fn integrate_impedance(
             hmax_explicit
         };
         h = clamp_step(h, hmax, s, s1, dir);
-        if step_too_small(h, s) {
-            stuck_run += 1;
-            if stuck_run > MAX_STUCK_STEPS {
-                break;
-            }
-        } else {
-            stuck_run = 0;
-        }
         let st = if implicit {
             rodas_step(&sys, s, &x, &dx, h, implicit_tol(tol_of(chart, &x)))
         } else {
@@ -690,7 +665,7 @@ pub fn integrate_impedance(
             next_step(h, st.err)
         };
     }
-    if stuck_run > MAX_STUCK_STEPS || steps >= settings.max_steps {
+    if steps >= settings.max_steps {
         return ImpedanceEnd {
             margin: f64::NAN,
             poles,
