@@ -548,4 +548,17 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
             assert!(rel(a, 1.4045135697) < 1e-8, "m = 8: {a}");
         }
     }
+    // m = 7 is answered: its integrations near alpha = 130..170 take up to 77 602 steps too
+    // short to advance s at s = 2.9457 and then finish (a limit on such runs made it "too
+    // stiff"). Within 1e-5 of the wrinkling-face integration's limit (above, Aitken's
+    // extrapolation of 1e-9..1e-12: 116.34752 +- 1e-5).
+    let p = problem(
+        Potential::Exponential,
+        20.0,
+        Sign::Tensile,
+        Faces::Clamped,
+        7,
+    );
+    let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+    assert!(rel(a, 116.34752) < 1e-5, "m = 7: {a}");
 }
