@@ -529,18 +529,21 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   (m = 7, 116.3478, is not covered: from the wrinkling face 116.35139 / 116.34813 /
     //   116.34762 at 1e-9..1e-11, and its evaluations at 1e-11 exceed the search's step budget.)
     let s = auto();
-    for (m, bracket, rtols) in [
-        (10, 1e-8, [1e-11, 1e-12]),
-        (9, 1e-8, [1e-11, 1e-12]),
-        (8, 1e-6, [1e-10, 1e-11]),
-    ] {
-        let p = problem(
+    let wall = |m| {
+        problem(
             Potential::Exponential,
             20.0,
             Sign::Tensile,
             Faces::Clamped,
             m,
-        );
+        )
+    };
+    for (m, bracket, rtols) in [
+        (10, 1e-8, [1e-11, 1e-12]),
+        (9, 1e-8, [1e-11, 1e-12]),
+        (8, 1e-6, [1e-10, 1e-11]),
+    ] {
+        let p = wall(m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
         restube::stability::compound_bracket(&p, a, bracket, &rtols)
             .unwrap_or_else(|e| panic!("m = {m}, Riccati {a}: {e}"));
@@ -552,13 +555,8 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     // short to advance s at s = 2.9457 and then finish (a limit on such runs made it "too
     // stiff"). Within 1e-5 of the wrinkling-face integration's limit (above, Aitken's
     // extrapolation of 1e-9..1e-12: 116.34752 +- 1e-5).
-    let p = problem(
-        Potential::Exponential,
-        20.0,
-        Sign::Tensile,
-        Faces::Clamped,
-        7,
-    );
-    let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
+    let a = critical_amplitude(&wall(7), &s)
+        .unwrap()
+        .expect("a threshold");
     assert!(rel(a, 116.34752) < 1e-5, "m = 7: {a}");
 }

@@ -54,16 +54,23 @@ pub fn run(
         } else {
             format!("  ({} m failed)", r.errors.len())
         };
+        // One row: potential, sign, face, m_c, alpha_c, then the notes.
+        let row = |m: &str, alpha: &str, notes: &str| {
+            format!(
+                "{:<w$} {:<12} {:<7} {:>4} {:>16}{notes}\n",
+                r.potential,
+                r.sign.name(),
+                r.wrinkling_face,
+                m,
+                alpha
+            )
+        };
         match (r.critical, &r.bracket) {
             (_, Some(Bracket::Infinite { alpha, .. })) => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}  (m -> infinity: Biot's surface instability){}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
+                text += &row(
                     "inf",
-                    fmt_alpha(*alpha),
-                    failed
+                    &fmt_alpha(*alpha),
+                    &format!("  (m -> infinity: Biot's surface instability){failed}"),
                 );
             }
             (Some(c), bracket) => {
@@ -75,39 +82,15 @@ pub fn run(
                     Some(Bracket::Open { .. }) => "  (not bracketed: see thresholds.json)",
                     _ => "",
                 };
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}{}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    c.m,
-                    fmt_alpha(alpha),
-                    edge,
-                    failed
+                text += &row(
+                    &c.m.to_string(),
+                    &fmt_alpha(alpha),
+                    &format!("{edge}{failed}"),
                 );
                 files.extend(write_mode(&p.with_m(c.m), alpha, dir)?);
             }
-            (None, _) if !r.errors.is_empty() => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}{}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    "-",
-                    "failed",
-                    failed
-                )
-            }
-            (None, _) => {
-                text += &format!(
-                    "{:<w$} {:<12} {:<7} {:>4} {:>16}\n",
-                    r.potential,
-                    r.sign.name(),
-                    r.wrinkling_face,
-                    "-",
-                    "none"
-                )
-            }
+            (None, _) if !r.errors.is_empty() => text += &row("-", "failed", &failed),
+            (None, _) => text += &row("-", "none", ""),
         }
         for line in r.failure_lines() {
             notes += &format!("{} {}: {line}\n", r.potential, r.sign.name());
