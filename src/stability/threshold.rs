@@ -283,13 +283,16 @@ pub fn critical_amplitude_from(
             ..*settings
         };
         let mut pole_decided = false;
-        match search(
+        // The coarse stage's stable evaluation at alpha_max, when it made one (its margin).
+        let mut coarse_at_bound = None;
+        match search_noting(
             problem,
             &coarse,
             guess,
             factor,
             Stage::Coarse,
             &mut pole_decided,
+            &mut coarse_at_bound,
         ) {
             Ok(Some(r)) => {
                 // A threshold decided by the pole count alone (the unstable side is past a pole
@@ -329,7 +332,8 @@ pub fn critical_amplitude_from(
                     // Too stiff for this tolerance at the bound (exponential tensile clamped
                     // Ro/Ri = 20): a verdict certified at two coarser ones (compound.rs).
                     Err(ThresholdError::Integration { .. })
-                        if riccati_verdict(problem, a_max, settings).is_some_and(|v| v.stable) =>
+                        if riccati_verdict(problem, a_max, settings, coarse_at_bound)
+                            .is_some_and(|v| v.stable) =>
                     {
                         return Ok(None)
                     }
@@ -343,9 +347,20 @@ pub fn critical_amplitude_from(
     search(problem, settings, guess, factor, Stage::Whole, &mut false)
 }
 
-/// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]).
-fn riccati_verdict(p: &StabilityProblem, a: f64, settings: &ThresholdSettings) -> Option<Verdict> {
+/// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]). `coarse_margin`: the
+/// margin of a stable evaluation at `a` already made at [`COARSE_RTOL`] (the coarse stage's at
+/// alpha_max, with the same settings), used for the verdict's integration at that tolerance
+/// instead of integrating again (the same value).
+fn riccati_verdict(
+    p: &StabilityProblem,
+    a: f64,
+    settings: &ThresholdSettings,
+    coarse_margin: Option<f64>,
+) -> Option<Verdict> {
     certify(|rtol| {
+        if let Some(margin) = coarse_margin.filter(|_| rtol == COARSE_RTOL) {
+            return Some((margin, 0));
+        }
         let riccati = RiccatiSettings {
             rtol,
             stop_at_pole: true,
@@ -389,7 +404,33 @@ fn search(
     stage: Stage,
     pole_decided: &mut bool,
 ) -> Result<Option<f64>, ThresholdError> {
+    search_noting(
+        problem,
+        settings,
+        guess,
+        factor,
+        stage,
+        pole_decided,
+        &mut None,
+    )
+}
+
+/// [`search`], noting in `at_bound` the margin of the stable evaluation at alpha_max that
+/// answered "none below alpha_max", if one did. (Trying alpha_max early, to save the
+/// geometric steps up to it, is wrong: at exponential tensile free Ro/Ri = 20, m = 2 and 3, the
+/// Riccati margin at alpha_max = 1e4 is positive at the coarse tolerance, as with clamped faces, but
+/// there is a threshold at 1e-2 and 2e-3.)
+fn search_noting(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+    guess: f64,
+    factor: f64,
+    stage: Stage,
+    pole_decided: &mut bool,
+    at_bound: &mut Option<f64>,
+) -> Result<Option<f64>, ThresholdError> {
     *pole_decided = false;
+    *at_bound = None;
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
@@ -429,6 +470,7 @@ fn search(
         let mut before: Option<(f64, f64)> = None;
         loop {
             if a >= a_max {
+                *at_bound = Some(e_lo.margin);
                 return Ok(None);
             }
             // Where the margin falls toward zero, its secant through the last two stable ends
