@@ -5,10 +5,7 @@ mod stiff_wall;
 use restube::stability::*;
 
 fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let ratio: f64 = a[1].parse().unwrap();
-    let m: u32 = a[2].parse().unwrap();
-    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Free);
+    let (a, ratio, m, faces) = stiff_wall::wall_args((10.0, 2, Faces::Free));
     let rtol: f64 = a[4].parse().unwrap();
     let p = stiff_wall::exponential(ratio, m, faces, Sign::Tensile);
     let reference = compound_integrate(&p, 1e-9, rtol, false).map(|e| e.value.signum());

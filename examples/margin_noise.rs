@@ -8,10 +8,7 @@ use restube::stability::riccati::Node;
 use restube::stability::*;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let ratio: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let m: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2);
-    let faces = stiff_wall::faces(args.get(3).map(String::as_str), Faces::Free);
+    let (args, ratio, m, faces) = stiff_wall::wall_args((10.0, 2, Faces::Free));
     let ac: f64 = args
         .get(4)
         .and_then(|s| s.parse().ok())

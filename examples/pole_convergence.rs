@@ -24,10 +24,7 @@ fn list(s: Option<&String>) -> Vec<f64> {
 }
 
 fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let ratio: f64 = a[1].parse().unwrap();
-    let m: u32 = a[2].parse().unwrap();
-    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Clamped);
+    let (a, ratio, m, faces) = stiff_wall::wall_args((10.0, 2, Faces::Clamped));
     let ac: f64 = a[4].parse().unwrap();
     let (ds, rtols) = (list(a.get(5)), list(a.get(6)));
     let which = std::env::var("WHICH").unwrap_or("r".into());

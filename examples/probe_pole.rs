@@ -15,10 +15,7 @@ mod stiff_wall;
 use restube::stability::*;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let ratio: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let m: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
-    let faces = stiff_wall::faces(args.get(3).map(String::as_str), Faces::Clamped);
+    let (args, ratio, m, faces) = stiff_wall::wall_args((10.0, 20, Faces::Clamped));
     let ac: f64 = args
         .get(4)
         .and_then(|s| s.parse().ok())

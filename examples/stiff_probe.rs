@@ -5,10 +5,7 @@ mod stiff_wall;
 use restube::stability::*;
 use std::time::Instant;
 fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let ratio: f64 = a[1].parse().unwrap();
-    let m: u32 = a[2].parse().unwrap();
-    let faces = stiff_wall::faces(Some(a[3].as_str()), Faces::Clamped);
+    let (a, ratio, m, faces) = stiff_wall::wall_args((10.0, 2, Faces::Clamped));
     let sign = if a[4] == "tensile" {
         Sign::Tensile
     } else {

@@ -24,3 +24,19 @@ pub fn exponential(ratio: f64, m: u32, faces: Faces, sign: Sign) -> StabilityPro
     )
     .expect("a valid problem")
 }
+
+/// The command line, and the wall its first three words name: `RATIO M free|clamped`, each
+/// taken from `default` where missing or unreadable.
+pub fn wall_args(default: (f64, u32, Faces)) -> (Vec<String>, f64, u32, Faces) {
+    let args: Vec<String> = std::env::args().collect();
+    let ratio = args
+        .get(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default.0);
+    let m = args
+        .get(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default.1);
+    let faces = faces(args.get(3).map(String::as_str), default.2);
+    (args, ratio, m, faces)
+}

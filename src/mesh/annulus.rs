@@ -321,8 +321,7 @@ impl AnnulusMesh {
             parts,
             g.nr * g.nt * g.per_quad(),
             owned,
-            |v| g.point(v),
-            |v| g.node_vertex(v),
+            |v| (g.point(v), g.node_vertex(v)),
             facets.into_iter(),
             self.sector,
         )

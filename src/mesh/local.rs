@@ -63,13 +63,19 @@ impl LocalMesh {
     /// Part `part`'s piece of `mesh` partitioned by `partition`.
     pub fn extract(mesh: &Mesh, partition: &Partition, part: usize) -> Result<Self, MeshError> {
         check_part(partition, mesh.num_cells(), part)?;
-        let node = NodeFrames::new(mesh)?.node_vertices();
         // Nodes (not vertices): across a periodic sector's cuts, the ghost layer is the cells
-        // on the other cut.
+        // on the other cut. Elsewhere every vertex is its own node.
+        let identified = match mesh.sector {
+            Some(s) if s.cut == CutCondition::Periodic => {
+                Some(NodeFrames::new(mesh)?.node_vertices())
+            }
+            _ => None,
+        };
+        let node = |v: usize| identified.as_ref().map_or(v, |n| n[v]);
         let mut owned_node = vec![false; mesh.num_vertices()];
         for (c, t) in mesh.cells.iter().enumerate() {
             if partition.part_of_cell[c] == part {
-                t.iter().for_each(|&v| owned_node[node[v]] = true);
+                t.iter().for_each(|&v| owned_node[node(v)] = true);
             }
         }
         let cells = mesh
@@ -77,7 +83,7 @@ impl LocalMesh {
             .iter()
             .enumerate()
             .filter(|(c, t)| {
-                partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_node[node[v]])
+                partition.part_of_cell[*c] == part || t.iter().any(|&v| owned_node[node(v)])
             })
             .map(|(c, &t)| GlobalCell {
                 id: c,
@@ -90,23 +96,22 @@ impl LocalMesh {
             partition.parts,
             mesh.num_cells(),
             cells,
-            |v| mesh.points[v],
-            |v| node[v],
+            |v| (mesh.points[v], node(v)),
             mesh.facets.iter().copied(),
             mesh.sector,
         )
     }
 
-    /// The piece made of `cells` (global ids and vertices, any order, each once), the points
-    /// `point(global vertex)`, the vertices standing for the nodes `node(global vertex)`
-    /// ([`GlobalIds::node`]), and those of `facets` (global vertices) that are edges of `cells`.
+    /// The piece made of `cells` (global ids and vertices, any order, each once), each global
+    /// vertex's point and the vertex standing for its node ([`GlobalIds::node`]) from
+    /// `vertex_of(global vertex)`, and those of `facets` (global vertices) that are edges of
+    /// `cells`.
     pub(crate) fn from_cells(
         part: usize,
         parts: usize,
         num_cells: usize,
         mut cells: Vec<GlobalCell>,
-        point: impl Fn(usize) -> [f64; 2],
-        node: impl Fn(usize) -> usize,
+        vertex_of: impl Fn(usize) -> ([f64; 2], usize),
         facets: impl Iterator<Item = Facet>,
         sector: Option<Sector>,
     ) -> Result<Self, MeshError> {
@@ -149,7 +154,7 @@ impl LocalMesh {
             })
             .collect();
         let mesh = Mesh {
-            points: vertex.iter().map(|&v| point(v)).collect(),
+            points: vertex.iter().map(|&v| vertex_of(v).0).collect(),
             cells: cells
                 .iter()
                 .map(|c| c.vertices.map(|v| local_of[&v]))
@@ -165,7 +170,7 @@ impl LocalMesh {
             },
             ids: GlobalIds {
                 part,
-                node: vertex.iter().map(|&v| node(v)).collect(),
+                node: vertex.iter().map(|&v| vertex_of(v).1).collect(),
                 vertex,
                 cell: cells.iter().map(|c| c.id).collect(),
                 num_cells,

@@ -232,7 +232,8 @@ impl<'a> RiccatiRhs<'a> {
     /// (its last two stages, the derivative at the new point, the chart switch) and at s twice
     /// (the stiffness, the Jacobian), out of 11 calls; a step retried after a rejection asks
     /// again for those at s and s ± e (the Jacobian's d/ds); an explicit step whose length is
-    /// below the spacing of the doubles at s (stuck, see `integrate_impedance`) asks at one s.
+    /// below the spacing of the doubles at s (runs of them at s = 2.9457 in exponential tensile
+    /// Ro/Ri = 20 walls) asks at one s.
     #[inline]
     fn shifted_at(&self, s: f64) -> (StrohBlocks, [f64; 3]) {
         let bits = s.to_bits();

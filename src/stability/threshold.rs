@@ -322,15 +322,15 @@ pub fn critical_amplitude_from(
                         );
                     }
                 }
-                if let Ok(Some(f)) = fine {
-                    if coarse_pole && pole_decided {
-                        if let Some(g) = pole_threshold_from_wrinkling_face(problem, settings, r, f)
-                        {
-                            return Ok(Some(g));
-                        }
+                // Both stages ended on a pole: placed again from the wrinkling face if the
+                // stages disagree.
+                let again = match fine {
+                    Ok(Some(f)) if coarse_pole && pole_decided => {
+                        pole_threshold_from_wrinkling_face(problem, settings, r, f)
                     }
-                }
-                return fine;
+                    _ => None,
+                };
+                return again.map_or(fine, |g| Ok(Some(g)));
             }
             Ok(None) => {
                 let a_max = settings.bound(problem);
