@@ -9,6 +9,8 @@
 //! cargo run --release --example search_grid -- only exponential tensile free Ro/Ri=10 m=2
 //! ```
 //!
+//! `GRID_ACCURACY=1e-12`: the grid at another accuracy (a reference for `compare`).
+//!
 //! `only TEXT`: the cases whose name contains TEXT (followed by a space or the end) (with `RESTUBE_SEARCH_STATS` or
 //! `RESTUBE_SEARCH_TRACE` set, the search's evaluations on stderr).
 //!
@@ -106,7 +108,12 @@ fn main() {
         compare(&args[2], &args[3]);
         return;
     }
-    let s = ThresholdSettings::for_scene_bound(None, restube::stability::DEFAULT_ACCURACY);
+    // GRID_ACCURACY: another accuracy than the default (references: 1e-12, 1e-13).
+    let accuracy = std::env::var("GRID_ACCURACY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(restube::stability::DEFAULT_ACCURACY);
+    let s = ThresholdSettings::for_scene_bound(None, accuracy);
     if args.get(1).map(String::as_str) == Some("scan") {
         let repeats: usize = args.get(2).and_then(|r| r.parse().ok()).unwrap_or(1);
         let ratio: f64 = args.get(3).and_then(|r| r.parse().ok()).unwrap_or(10.0);

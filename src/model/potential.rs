@@ -104,8 +104,8 @@ impl Potential {
             }
             Potential::Exponential => {
                 // g = R E1 E2, E1 = e^{R/Ri-1} - 1, E2 = e^{R/Ro-1} - 1 (expm1: exact near the faces).
-                let e1 = ((r - ri) / ri).exp_m1();
-                let e2 = ((r - ro) / ro).exp_m1();
+                let e1 = exp_minus_one((r - ri) / ri);
+                let e2 = exp_minus_one((r - ro) / ro);
                 let (d1, d2) = ((e1 + 1.0) / ri, (e2 + 1.0) / ro);
                 let (dd1, dd2) = (d1 / ri, d2 / ro);
                 PotentialValues {
@@ -117,6 +117,18 @@ impl Potential {
             }
             Potential::User(u) => u.eval(tube, alpha, r),
         }
+    }
+}
+
+/// e^x - 1 to within an ulp or two: `exp_m1` where it matters (|x| <= 1/2, where e^x - 1 would
+/// cancel), the cheaper `exp` beyond (measured: `exp_m1` was 16 % of a thick-wall threshold
+/// search's time).
+#[inline]
+fn exp_minus_one(x: f64) -> f64 {
+    if x.abs() > 0.5 {
+        x.exp() - 1.0
+    } else {
+        x.exp_m1()
     }
 }
 

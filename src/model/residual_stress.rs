@@ -11,6 +11,11 @@ use super::PotentialValues;
 pub struct LocalStress {
     pub tau_rr: f64,
     pub tau_tt: f64,
+    /// x = tau_RR - tau_TT, which the sharp parts of the incremental moduli depend on. It is
+    /// `tau_rr - tau_tt` rounded, except where it is given finer than the stresses' own
+    /// rounding ([`LocalStress::from_sum_difference`]: the thin layer where the principal
+    /// stresses cross, `stability::crossing`).
+    pub x: f64,
     pub psi1: f64,
     pub d_rr: f64,
     pub d_tt: f64,
@@ -48,9 +53,27 @@ impl LocalStress {
     /// `det(tau + 2 Psi1 I) = mu^2`; the paper's printed form is a misprint, physics.md §1).
     #[inline]
     pub fn from_stress(tau_rr: f64, tau_tt: f64, mu: f64) -> Self {
+        Self::with_difference(tau_rr, tau_tt, tau_rr - tau_tt, mu)
+    }
+
+    /// From the sum `tau_RR + tau_TT` and the difference `x = tau_RR - tau_TT`, the difference
+    /// kept as given: where the stresses are huge and nearly equal, x known to a precision finer
+    /// than the rounding of either stress.
+    #[inline]
+    pub fn from_sum_difference(sum: f64, x: f64, mu: f64) -> Self {
+        Self::with_difference(0.5 * (sum + x), 0.5 * (sum - x), x, mu)
+    }
+
+    #[inline]
+    fn with_difference(tau_rr: f64, tau_tt: f64, x: f64, mu: f64) -> Self {
         let (a, b) = (tau_rr, tau_tt);
-        let x = a - b;
-        let root = x.hypot(2.0 * mu);
+        // sqrt(x^2 + 4 mu^2); `hypot` (11 % of a thick-wall search's time) only where x^2 could
+        // overflow.
+        let root = if x.abs() < 1e150 {
+            (x * x + 4.0 * mu * mu).sqrt()
+        } else {
+            x.hypot(2.0 * mu)
+        };
         let sum = a + b;
         let psi1 = if sum > 0.0 {
             (mu * mu - a * b) / (root + sum)
@@ -68,6 +91,7 @@ impl LocalStress {
         LocalStress {
             tau_rr,
             tau_tt,
+            x,
             psi1,
             d_rr,
             d_tt,

@@ -20,6 +20,7 @@
 //! integrated relative to its dominant local exponent (`phi = e^{int c} psi`, c the sum of the
 //! two growing Stroh exponents), which makes every other mode decay, with the L-stable RODAS.
 
+use super::crossing::StressCrossing;
 use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
 use super::rosenbrock::{clamp_step, next_step as rodas_next, rodas_step, use_implicit, Jacobian};
 use super::StabilityProblem;
@@ -91,6 +92,9 @@ struct CompoundRhs<'a> {
     dir: f64,
     /// The variables are balanced (see [`balance`]); else plain shifted (U, R S + S U).
     balanced: bool,
+    /// The thin crossing of the principal stresses, if any: the independent variable is then
+    /// u = s - crossing.s (`crossing.rs`); without one, u = s.
+    crossing: Option<StressCrossing>,
 }
 
 impl CompoundRhs<'_> {
@@ -144,7 +148,14 @@ impl CompoundRhs<'_> {
     /// where the stress is large, and the minors that carry det U and det(R S) would sit at the
     /// noise level of the large ones.
     fn stroh(&self, s: f64) -> [[f64; 4]; 4] {
-        balanced_stroh(self.problem, self.alpha, s, self.shifted, self.balanced)
+        balanced_stroh_near(
+            self.problem,
+            self.alpha,
+            self.crossing.as_ref(),
+            s,
+            self.shifted,
+            self.balanced,
+        )
     }
 }
 
@@ -157,8 +168,21 @@ pub(super) fn balanced_stroh(
     shifted: bool,
     balanced: bool,
 ) -> [[f64; 4]; 4] {
-    let (g, shift) = problem.stroh_shifted(alpha, s, shifted);
-    let (_, rate) = problem.shift_and_rate(alpha, s, shifted);
+    balanced_stroh_near(problem, alpha, None, s, shifted, balanced)
+}
+
+/// [`balanced_stroh`] at s = crossing.s + u, resolving a thin crossing of the principal stresses
+/// (`crossing.rs`); at s = u without one.
+fn balanced_stroh_near(
+    problem: &StabilityProblem,
+    alpha: f64,
+    crossing: Option<&StressCrossing>,
+    u: f64,
+    shifted: bool,
+    balanced: bool,
+) -> [[f64; 4]; 4] {
+    let (g, shift) = problem.stroh_shifted_near(alpha, crossing, u, shifted);
+    let (_, rate) = problem.shift_and_rate_near(alpha, crossing, u, shifted);
     let (sigma, k) = balance(problem, &shift, &rate, balanced);
     let mut n = g.full();
     for i in 0..2 {
@@ -325,12 +349,17 @@ pub fn compound_integrate_in(
         clamped_start,
         balanced,
     ));
+    // A thin crossing of the principal stresses is integrated in u = s - s_c (`crossing.rs`).
+    let crossing = shifted.then(|| problem.stress_crossing(alpha)).flatten();
+    let origin = crossing.map_or(0.0, |c| c.s);
+    let (s0, s1) = (s0 - origin, s1 - origin);
     let sys = CompoundRhs {
         problem,
         alpha,
         shifted,
         dir,
         balanced,
+        crossing,
     };
     let tol = Tolerance { atol: rtol, rtol };
     let mut s = s0;
@@ -394,7 +423,7 @@ pub fn compound_integrate_in(
         };
     }
     Some(CompoundEnd {
-        value: end_value(problem, alpha, s1, shifted, &phi, balanced),
+        value: end_value(problem, alpha, s1 + origin, shifted, &phi, balanced),
         poles: poles.count,
         steps,
         poles_resolved: poles.resolved,

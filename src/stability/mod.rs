@@ -4,6 +4,7 @@
 //! - `riccati`: the surface-impedance Riccati equation integrated through the wall;
 //! - `compound`: the compound-matrix form of the same Stroh system (an independent check);
 //! - `collocation`: multidomain Chebyshev collocation of the Stroh system (a third method);
+//! - `crossing`: the thin layer where the principal stresses cross, resolved below the doubles' spacing;
 //! - `rosenbrock`: the L-stable RODAS steps that take over from DOP853 in stiff walls;
 //! - `threshold`: critical alpha for each m, critical (alpha, m) over a range;
 //! - `envelope`: the critical m, bracketed beyond the range scanned (Biot's large-m limit);
@@ -15,6 +16,7 @@
 mod brent;
 mod collocation;
 mod compound;
+pub mod crossing;
 mod envelope;
 pub mod mode;
 pub mod ode;

@@ -172,7 +172,7 @@ impl StabilityProblem {
 
     /// The local stress at s = ln R and its rates (d tau_RR/ds, d tau_TT/ds).
     #[inline]
-    fn local(&self, alpha: f64, s: f64) -> (LocalStress, f64, f64) {
+    pub(super) fn local(&self, alpha: f64, s: f64) -> (LocalStress, f64, f64) {
         let r = s.exp();
         let pv = self.potential.eval(&self.tube, alpha, r);
         let st = LocalStress::from_potential(pv, r, self.tube.mu);
@@ -199,7 +199,16 @@ impl StabilityProblem {
     /// shift unless `shifted`) at s = ln R, and S.
     #[inline]
     pub fn stroh_shifted(&self, alpha: f64, s: f64, shifted: bool) -> (StrohBlocks, [f64; 3]) {
-        let (st, da, db) = self.local(alpha, s);
+        self.shifted_blocks_of(self.local(alpha, s), shifted)
+    }
+
+    /// [`StabilityProblem::stroh_shifted`] from the local stress and its rates.
+    #[inline]
+    pub(super) fn shifted_blocks_of(
+        &self,
+        (st, da, db): (LocalStress, f64, f64),
+        shifted: bool,
+    ) -> (StrohBlocks, [f64; 3]) {
         let m = self.m as f64;
         let shift = if shifted {
             Shift::new(&st, da, db, self.tube.mu)
@@ -211,10 +220,18 @@ impl StabilityProblem {
 
     /// The shift S and its rate dS/ds at s = ln R (zero unless `shifted`).
     pub fn shift_and_rate(&self, alpha: f64, s: f64, shifted: bool) -> ([f64; 3], [f64; 3]) {
+        self.shift_and_rate_of(self.local(alpha, s), shifted)
+    }
+
+    /// [`StabilityProblem::shift_and_rate`] from the local stress and its rates.
+    pub(super) fn shift_and_rate_of(
+        &self,
+        (st, da, db): (LocalStress, f64, f64),
+        shifted: bool,
+    ) -> ([f64; 3], [f64; 3]) {
         if !shifted {
             return ([0.0; 3], [0.0; 3]);
         }
-        let (st, da, db) = self.local(alpha, s);
         let m = self.m as f64;
         let shift = Shift::new(&st, da, db, self.tube.mu);
         (shift.matrix(m), shift.matrix_rate(m))

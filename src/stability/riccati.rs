@@ -23,9 +23,10 @@
 //! zero (the paper's det Z(end) = 0, taken on the eigenvalue so that two negative eigenvalues
 //! are not mistaken for stability).
 
+use super::crossing::StressCrossing;
 use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
 use super::rosenbrock::{
-    clamp_step, implicit_tol, next_step as rodas_next, rodas_step, use_implicit, Jacobian,
+    clamp_step, implicit_tol, next_step as rodas_next, rodas_step, Handover, Jacobian,
 };
 use super::{StabilityProblem, StrohBlocks};
 use std::cell::RefCell;
@@ -135,6 +136,9 @@ struct RiccatiRhs<'a> {
     offset: f64,
     /// The last shifted blocks and shifts computed ([`RiccatiRhs::shifted_at`]).
     memo: RefCell<BlocksMemo>,
+    /// The thin crossing of the principal stresses, if any: the independent variable is then
+    /// u = s - crossing.s ([`StressCrossing`]); without one, u = s.
+    crossing: Option<StressCrossing>,
 }
 
 /// How many points' blocks [`RiccatiRhs::shifted_at`] remembers: more than the 7 distinct points
@@ -224,7 +228,14 @@ impl<'a> RiccatiRhs<'a> {
                 values: [(StrohBlocks::default(), [0.0; 3]); MEMO_POINTS],
                 next: 0,
             }),
+            crossing: None,
         }
+    }
+
+    /// s at the independent variable u.
+    #[inline]
+    fn s_of(&self, u: f64) -> f64 {
+        self.crossing.map_or(u, |c| c.s + u)
     }
 
     /// [`StabilityProblem::stroh_shifted`] at s, remembered for later calls at the same s (the
@@ -241,7 +252,9 @@ impl<'a> RiccatiRhs<'a> {
         if let Some(k) = memo.s.iter().position(|&b| b == bits) {
             return memo.values[k];
         }
-        let value = self.problem.stroh_shifted(self.alpha, s, self.shifted);
+        let value =
+            self.problem
+                .stroh_shifted_near(self.alpha, self.crossing.as_ref(), s, self.shifted);
         let k = memo.next;
         memo.s[k] = bits;
         memo.values[k] = value;
@@ -526,6 +539,19 @@ pub fn integrate_impedance(
         (s0, s1, _) if settings.reverse => (s1, s0, false),
         span => span,
     };
+    let shifted = problem.needs_shift(alpha);
+    // Where the principal stresses cross in a layer too thin for the doubles near it, the
+    // integration runs in u = s - s_c (`crossing.rs`; not for stored trajectories, which the
+    // mode shapes read in s). Below, `s`, `s0`, `s1` are that variable.
+    let crossing = (shifted && trajectory.is_none())
+        .then(|| problem.stress_crossing(alpha))
+        .flatten();
+    let origin = crossing.map_or(0.0, |c| c.s);
+    let (s0, s1) = if crossing.is_some() {
+        (s0 - origin, s1 - origin)
+    } else {
+        (s0, s1)
+    };
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();
@@ -534,12 +560,13 @@ pub fn integrate_impedance(
     } else {
         Chart::Impedance
     };
-    let shifted = problem.needs_shift(alpha);
     // Free start: Z = 0, so Z~ = S; clamped start: Y = 0, so Y~ = 0.
     let mut x = if clamped_start {
         [0.0; 3]
     } else {
-        problem.stroh_shifted(alpha, s0, shifted).1
+        problem
+            .stroh_shifted_near(alpha, crossing.as_ref(), s0, shifted)
+            .1
     };
     let mut s = s0;
     // The compliance chart's absolute tolerance is relative to its own size (its largest
@@ -559,6 +586,7 @@ pub fn integrate_impedance(
         },
     };
     let mut sys = RiccatiRhs::new(problem, alpha, chart, shifted, 0.0);
+    sys.crossing = crossing;
     // Offset compliance charts (Z~ - c I)^{-1}, c = ±zs, are used where neither Z~ nor Y~ is
     // of moderate size (see `switch_chart`); not when a trajectory is stored (the mode shapes
     // read the two plain charts).
@@ -570,6 +598,7 @@ pub fn integrate_impedance(
     let hmax_explicit = 0.5 / (1.0 + problem.m as f64).sqrt().max(1.0);
     let hmax_implicit = 0.05 * span.abs();
     let mut implicit = settings.integrator == Integrator::Implicit;
+    let mut handover = Handover::new(implicit);
     let mut poles = 0u32;
     let mut steps = 0u32;
     if let Some(t) = trajectory.as_deref_mut() {
@@ -590,7 +619,7 @@ pub fn integrate_impedance(
             0.0
         };
         if settings.integrator == Integrator::Auto {
-            implicit = use_implicit(implicit, rho, h);
+            (implicit, h) = handover.choose(rho, h);
         }
         let hmax = if implicit {
             hmax_implicit
@@ -604,6 +633,7 @@ pub fn integrate_impedance(
             dop853_step(&sys, s, &x, &dx, h, tol_of(chart, &x))
         };
         steps += 1;
+        handover.taken(st.err);
         if st.err <= 1.0 {
             s += h;
             x = st.y;
@@ -619,7 +649,7 @@ pub fn integrate_impedance(
                                 poles,
                                 stiffness: [f64::NAN; 3],
                                 steps,
-                                pole_at: s - h * det / (det - p),
+                                pole_at: sys.s_of(s - h * det / (det - p)),
                             };
                         }
                     }

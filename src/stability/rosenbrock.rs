@@ -218,6 +218,74 @@ pub fn use_implicit(implicit: bool, rho: f64, h: f64) -> bool {
     }
 }
 
+/// The choice between explicit and implicit steps ([`use_implicit`]), with a memory of failed
+/// handovers. Where the explicit steps are held at their stability limit and RODAS, at its
+/// tolerance, needs steps no longer than those, each handover's first RODAS step is rejected and
+/// the next explicit one succeeds: half the steps are wasted (measured: exponential tensile free
+/// Ro/Ri = 20, m = 5, 1 055 of 2 825 steps rejected at rtol 1e-10). After such a failure the
+/// explicit steps are held below the stability limit for a while instead (8 steps, doubled
+/// after each failure in a row, at most 256) before RODAS is tried again.
+#[derive(Debug, Clone, Copy)]
+pub struct Handover {
+    implicit: bool,
+    /// The current step is the first implicit one after explicit steps.
+    fresh: bool,
+    /// Explicit steps left before RODAS may be tried again.
+    wait: u32,
+    backoff: u32,
+}
+
+/// rho |h| of an explicit step held below the stability limit (see [`use_implicit`]).
+const HELD_STABILITY: f64 = 3.5;
+
+impl Handover {
+    pub fn new(implicit: bool) -> Self {
+        Handover {
+            implicit,
+            fresh: false,
+            wait: 0,
+            backoff: 8,
+        }
+    }
+
+    /// Whether the next step is implicit, and its length (`h` shortened to the stability limit
+    /// while an explicit stretch is held).
+    pub fn choose(&mut self, rho: f64, h: f64) -> (bool, f64) {
+        let want = use_implicit(self.implicit, rho, h);
+        if !self.implicit && want && self.wait > 0 {
+            self.wait -= 1;
+            return (false, h.signum() * (HELD_STABILITY / rho).min(h.abs()));
+        }
+        self.fresh = want && !self.implicit;
+        self.implicit = want;
+        if !want {
+            self.wait = self.wait.saturating_sub(1);
+        }
+        // A handover's first RODAS step is at most twice the held explicit one: longer, it is
+        // asked to be accurate over a stretch no step has tried yet.
+        let h = if self.fresh {
+            h.signum() * (2.0 * HELD_STABILITY / rho).min(h.abs())
+        } else {
+            h
+        };
+        (want, h)
+    }
+
+    /// The outcome of the step just taken (its error estimate).
+    pub fn taken(&mut self, err: f64) {
+        if self.implicit && self.fresh {
+            if err > 1.0 {
+                self.wait = self.backoff;
+                self.backoff = (2 * self.backoff).min(256);
+                self.implicit = false;
+            } else {
+                self.backoff = 8;
+            }
+        }
+        self.fresh = false;
+    }
+}
+
 /// The step `h` (direction `dir`) at most `hmax` long and not past the end `s1`.
 pub fn clamp_step(h: f64, hmax: f64, s: f64, s1: f64, dir: f64) -> f64 {
     let h = if h.abs() > hmax { dir * hmax } else { h };

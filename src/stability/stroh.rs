@@ -180,7 +180,7 @@ impl Shift {
     pub fn new(st: &LocalStress, da: f64, db: f64, mu: f64) -> Self {
         let (a, b, drr, dtt) = (st.tau_rr, st.tau_tt, st.d_rr, st.d_tt);
         let root = drr + dtt;
-        let (x, dx) = (a - b, da - db);
+        let (x, dx) = (st.x, da - db);
         let droot = x * dx / root;
         let t = 2.0 * (root - 6.0 * mu) / mu;
         let (w, v) = if t >= 0.0 {

@@ -363,11 +363,13 @@ const POLE_SENSITIVE: f64 = 1e-4;
 
 /// The relative half-width of [`pole_threshold_from_wrinkling_face`]'s bracket around the
 /// search's root (10 times the largest error seen there, 1.1e-7 at m = 8).
-const WRINKLING_FACE_BRACKET: f64 = 1e-6;
+const WRINKLING_FACE_BRACKET: f64 = 1e-5;
 
 /// The step budget of one of [`pole_threshold_from_wrinkling_face`]'s integrations (m = 8
 /// takes 2.5e4 at 1e-11; m = 7, 1.4e6, gives up after this many).
-const WRINKLING_FACE_STEPS: u32 = 50_000;
+const WRINKLING_FACE_STEPS: u32 = 150_000;
+
+const WRINKLING_FACE_RTOL: f64 = 1e-3;
 
 /// A pole-decided threshold of a clamped wall found again by integrating from the wrinkling
 /// face (`RiccatiSettings::reverse`), at a tenth of the tolerance, by bisection on the pole
@@ -391,7 +393,7 @@ fn pole_threshold_from_wrinkling_face(
         return None;
     }
     let riccati = RiccatiSettings {
-        rtol: 0.1 * settings.riccati.rtol,
+        rtol: WRINKLING_FACE_RTOL * settings.riccati.rtol,
         stop_at_pole: true,
         reverse: true,
         max_steps: WRINKLING_FACE_STEPS,
