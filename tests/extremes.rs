@@ -5,8 +5,8 @@
 
 use restube::model::{Potential, Tube};
 use restube::stability::{
-    critical_amplitude, critical_mode, scan_modes, Bracket, Confirmation, Faces, Method, Sign,
-    StabilityProblem, ThresholdSettings,
+    critical_amplitude, critical_mode, integrate_impedance, scan_modes, Bracket, Confirmation,
+    Faces, Method, RiccatiSettings, Sign, StabilityProblem, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -516,18 +516,11 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   and 1e-13 and with the wall scaled to Ri = 1, 1.3, 2.3 (the same exact thresholds, other
     //   rounding): m = 10 6.11963258657e-3..6.11963258679e-3, m = 9 6.2073553621e-2..
     //   6.2073553626e-2 by both methods; the default answers lie 6e-11 and 3.0e-9 from them.
-    // - m = 8: only within 1e-6. From the clamped face both methods' roots move by ~1e-7 with
-    //   the tolerance (Riccati 1.4045137165 / 1.4045135823 / 1.404513548..567 at 1e-10..1e-12,
-    //   the range over Ri; plain compound 1.4045144178 / 1.4045134054 / 1.4045135679 at
-    //   1e-9..1e-11): the pole is made by a part of the solution that decays along the
-    //   integration (threshold.rs, `pole_threshold_from_wrinkling_face`). The Riccati
-    //   integration from the wrinkling face converges like the tolerance (1.4045145719 /
-    //   1.4045136847 / 1.4045135806 / 1.4045135694 / 1.4045135700 at 1e-9..1e-13; at Ri = 2.3,
-    //   1e-12: 1.4045135692): the reference 1.4045135697 (+-4e-10) is that integration's, at 100
-    //   and 1000 times the default tolerance; the default search takes its answer from the same
-    //   integration at 10 times it, so this is a check of its tolerance, not of the method.
-    //   (m = 7, 116.3478, is not covered: from the wrinkling face 116.35139 / 116.34813 /
-    //   116.34762 at 1e-9..1e-11, and its evaluations at 1e-11 exceed the search's step budget.)
+    // - m = 8: within 1e-8 by the plain compound functional at 1e-10 and 1e-12 (its roots
+    //   1.4045135714 / 1.4045135937 / 1.4045135669 at 1e-10..1e-12; before the crossing of the
+    //   principal stresses at R = 19.02 was resolved, `crossing.rs`, 1.4045139429 at 1e-10),
+    //   and within 1e-8 of the Riccati references 1.4045135684..1.4045135700 (forward at 1e-13,
+    //   from the wrinkling face at 1e-13; examples/pole_convergence.rs).
     let s = auto();
     let wall = |m| {
         problem(
@@ -541,7 +534,7 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     for (m, bracket, rtols) in [
         (10, 1e-8, [1e-11, 1e-12]),
         (9, 1e-8, [1e-11, 1e-12]),
-        (8, 1e-6, [1e-10, 1e-11]),
+        (8, 1e-8, [1e-10, 1e-12]),
     ] {
         let p = wall(m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
@@ -551,12 +544,56 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
             assert!(rel(a, 1.4045135697) < 1e-8, "m = 8: {a}");
         }
     }
-    // m = 7 is answered: its integrations near alpha = 130..170 take up to 77 602 steps too
-    // short to advance s at s = 2.9457 and then finish (a limit on such runs made it "too
-    // stiff"). Within 1e-5 of the wrinkling-face integration's limit (above, Aitken's
-    // extrapolation of 1e-9..1e-12: 116.34752 +- 1e-5).
+    // m = 7 is answered to 1e-8: the Riccati integrations from both faces at 1e-14 give
+    //   116.3475369478 and 116.3475369371 (1e-10 apart; at 1e-10..1e-13 the forward roots are
+    //   116.34781931 / 116.34763615 / 116.34754593 / 116.34753742, so the search places such a
+    //   threshold again at 1e-3 of its tolerance, threshold.rs `pole_threshold_refined`). A
+    //   second integration, not a second method: the compound one does not finish below 1e-10
+    //   here (116.34776429 at 1e-10).
     let a = critical_amplitude(&wall(7), &s)
         .unwrap()
         .expect("a threshold");
-    assert!(rel(a, 116.34752) < 1e-5, "m = 7: {a}");
+    assert!(rel(a, 116.3475369) < 1e-8, "m = 7: {a}");
+}
+
+#[test]
+fn a_thin_crossing_of_the_principal_stresses_is_integrated_in_few_steps() {
+    // Exponential tensile clamped Ro/Ri = 20: tau_RR = tau_TT at R = 19.02 (s = 2.9457), where
+    // they are ~3e6 alpha mu, so the layer in which the incremental moduli turn (|x| ~ mu) is
+    // ~1e-10 thin in s at alpha ~ 100 and ~1e-12 at 1e4. Integrated in s, the steps fell below
+    // the spacing of the doubles there and stalled: 116 396 steps at m = 7, alpha = 116.3478,
+    // rtol 1e-10 (115 690 of them at that s), and more than 200 000 at m = 2, alpha = 1e4 (the
+    // "none below 1e4" confirmations then fell back to certified verdicts).
+    let wall = |m| {
+        problem(
+            Potential::Exponential,
+            20.0,
+            Sign::Tensile,
+            Faces::Clamped,
+            m,
+        )
+    };
+    let at = |p: &StabilityProblem, alpha: f64, rtol: f64| {
+        let settings = RiccatiSettings {
+            rtol,
+            ..RiccatiSettings::default()
+        };
+        integrate_impedance(p, alpha, &settings, None)
+    };
+    let p7 = wall(7);
+    let c = p7.stress_crossing(116.347).expect("a thin crossing");
+    assert!((c.s.exp() - 19.02).abs() < 0.01, "R = {}", c.s.exp());
+    // Just below the threshold (116.3475369): 1 121 steps at 1e-10, and the margin converges
+    // with the tolerance (50.1034396 / 50.1034368 / 50.1034367 at 1e-10, 1e-12, 1e-13).
+    let (e10, e13) = (at(&p7, 116.347, 1e-10), at(&p7, 116.347, 1e-13));
+    assert!(e10.steps < 5_000, "{} steps", e10.steps);
+    assert!(e10.poles == 0 && e13.poles == 0);
+    assert!(
+        rel(e10.margin, e13.margin) < 1e-6,
+        "{} {}",
+        e10.margin,
+        e13.margin
+    );
+    let e = at(&wall(2), 1e4, 1e-10);
+    assert!(e.steps < 20_000 && e.margin > 1e4, "{e:?}");
 }

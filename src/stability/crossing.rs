@@ -98,7 +98,7 @@ impl StabilityProblem {
                     }
                 }
                 let (_, rate) = self.difference_and_rate(alpha, lo);
-                if best.map_or(true, |(_, r)| rate.abs() > r.abs()) {
+                if best.is_none_or(|(_, r)| rate.abs() > r.abs()) {
                     best = Some((lo, rate));
                 }
             }

@@ -242,9 +242,8 @@ impl<'a> RiccatiRhs<'a> {
     /// same values, not recomputed): a Rosenbrock step asks for the blocks at s + h four times
     /// (its last two stages, the derivative at the new point, the chart switch) and at s twice
     /// (the stiffness, the Jacobian), out of 11 calls; a step retried after a rejection asks
-    /// again for those at s and s ± e (the Jacobian's d/ds); an explicit step whose length is
-    /// below the spacing of the doubles at s (runs of them at s = 2.9457 in exponential tensile
-    /// Ro/Ri = 20 walls) asks at one s.
+    /// again for those at s and s ± e (the Jacobian's d/ds). (Here s is the integration's
+    /// variable: u = s - s_c where a thin stress crossing is resolved, `crossing.rs`.)
     #[inline]
     fn shifted_at(&self, s: f64) -> (StrohBlocks, [f64; 3]) {
         let bits = s.to_bits();

@@ -349,6 +349,50 @@ mod tests {
         ((y[0] - 10f64.sin()).abs(), steps)
     }
 
+    /// A handover whose first RODAS step fails holds the explicit steps at the stability limit
+    /// for 8 steps, then tries again; failures in a row double the wait, a success resets it.
+    #[test]
+    fn failed_handovers_hold_explicit_steps_with_a_growing_wait() {
+        let rho = 1e4;
+        let mut k = Handover::new(false);
+        // Explicit while rho |h| <= 4.
+        assert_eq!(k.choose(rho, 3e-4), (false, 3e-4));
+        k.taken(0.1);
+        // Handover at rho h = 60: the first RODAS step is at most twice the held explicit one.
+        let (implicit, h) = k.choose(rho, 6e-3);
+        assert!(implicit && (h - 7e-4).abs() < 1e-15, "{h}");
+        let mut wait = 8;
+        for _ in 0..3 {
+            k.taken(5.0); // rejected: back to explicit, held
+            for _ in 0..wait {
+                let (implicit, h) = k.choose(rho, 6e-3);
+                assert!(!implicit && (h - 3.5e-4).abs() < 1e-15, "{h}");
+                k.taken(0.01);
+            }
+            assert!(
+                k.choose(rho, 6e-3).0,
+                "RODAS tried again after {wait} steps"
+            );
+            wait *= 2;
+        }
+        // A successful handover resets the wait: the next failure waits 8 steps again.
+        k.taken(0.5);
+        assert!(k.choose(rho, 6e-3).0);
+        k.taken(0.5);
+        assert!(!k.choose(rho, 1e-4).0); // rho h = 1 < 2: back to explicit
+        k.taken(0.1);
+        assert!(k.choose(rho, 6e-3).0);
+        k.taken(5.0);
+        for _ in 0..8 {
+            assert!(!k.choose(rho, 6e-3).0);
+            k.taken(0.01);
+        }
+        assert!(k.choose(rho, 6e-3).0);
+        // Negative steps keep their sign.
+        let mut k = Handover::new(false);
+        assert!(k.choose(rho, -6e-3).1 < 0.0);
+    }
+
     #[test]
     fn stiff_prothero_robinson_at_any_stiffness_with_the_same_steps() {
         let (e1, n1) = integrate(-1.0, 1e-8);

@@ -322,11 +322,11 @@ pub fn critical_amplitude_from(
                         );
                     }
                 }
-                // Both stages ended on a pole: placed again from the wrinkling face if the
-                // stages disagree.
+                // Both stages ended on a pole: placed again at a finer tolerance if the stages
+                // disagree.
                 let again = match fine {
                     Ok(Some(f)) if coarse_pole && pole_decided => {
-                        pole_threshold_from_wrinkling_face(problem, settings, r, f)
+                        pole_threshold_refined(problem, settings, r, f)
                     }
                     _ => None,
                 };
@@ -356,34 +356,34 @@ pub fn critical_amplitude_from(
 }
 
 /// The relative change of a pole-decided threshold between the two stages of a search beyond
-/// which [`pole_threshold_from_wrinkling_face`] finds it again (exponential tensile clamped
-/// Ro/Ri = 20: 0.37 at m = 7, 9.5e-3 at m = 8, 2.3e-5 at m = 9; at most 2.4e-7 in the Ro/Ri = 10
-/// scan, m = 2..40).
+/// which [`pole_threshold_refined`] places it again (exponential tensile clamped Ro/Ri = 20:
+/// 0.37 at m = 7, 9.5e-3 at m = 8, 2.3e-5 at m = 9; at most 2.4e-7 in the Ro/Ri = 10 scan,
+/// m = 2..40).
 const POLE_SENSITIVE: f64 = 1e-4;
 
-/// The relative half-width of [`pole_threshold_from_wrinkling_face`]'s bracket around the
-/// search's root (10 times the largest error seen there, 1.1e-7 at m = 8).
-const WRINKLING_FACE_BRACKET: f64 = 1e-5;
+/// The relative half-width of [`pole_threshold_refined`]'s bracket around the search's root
+/// (4 times the largest error seen there, 2.4e-6 at m = 7).
+const REFINED_BRACKET: f64 = 1e-5;
 
-/// The step budget of one of [`pole_threshold_from_wrinkling_face`]'s integrations (m = 8
-/// takes 2.5e4 at 1e-11; m = 7, 1.4e6, gives up after this many).
-const WRINKLING_FACE_STEPS: u32 = 150_000;
+/// [`pole_threshold_refined`]'s integrator tolerance, relative to the search's.
+const REFINED_RTOL: f64 = 1e-3;
 
-const WRINKLING_FACE_RTOL: f64 = 1e-3;
+/// The step budget of one of [`pole_threshold_refined`]'s integrations (m = 7 takes up to
+/// 3.1e4 at 1e-13).
+const REFINED_STEPS: u32 = 100_000;
 
-/// A pole-decided threshold of a clamped wall found again by integrating from the wrinkling
-/// face (`RiccatiSettings::reverse`), at a tenth of the tolerance, by bisection on the pole
-/// count from `fine` (1 -+ [`WRINKLING_FACE_BRACKET`]) to the alpha tolerance; only where the
-/// coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. From the clamped
-/// face the pole that sets such a threshold is made by a part of the solution that decays
-/// along the integration (~e^{-16 t} at the pole, 1e-11..1e-13 near the threshold), so it is
-/// seen only as far as the integration resolves that part, and the root moves with the
-/// tolerance (exponential tensile clamped Ro/Ri = 20, m = 8: 1.4045137165, 1.4045135823,
-/// 1.40451355 at 1e-10, 1e-11, 1e-12); from the free face it enters at the clamped end face
-/// and the root converges like the tolerance (1.4045136847, 1.4045135806, 1.4045135694,
-/// 1.4045135700 at 1e-10..1e-13; examples/pole_convergence.rs). None (the search's root
-/// stands) where the bracket does not hold or an integration exceeds [`WRINKLING_FACE_STEPS`].
-fn pole_threshold_from_wrinkling_face(
+/// A pole-decided threshold of a clamped wall placed again by bisection on the pole count at a
+/// thousandth of the tolerance, from `fine` (1 -+ [`REFINED_BRACKET`]) to the alpha tolerance;
+/// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
+/// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
+/// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
+/// threshold, so the root converges slowly with the tolerance: m = 7 116.34781931 /
+/// 116.34763615 / 116.34754593 / 116.34753742 / 116.34753695 at 1e-10..1e-14 (from the
+/// wrinkling face, `RiccatiSettings::reverse`, the same limit: 116.3475369371 at 1e-14), m = 8
+/// 1.4045135823 / 1.4045135695 / 1.4045135684 at 1e-11..1e-13 (examples/pole_convergence.rs).
+/// None (the search's root stands) where the bracket does not hold or an integration exceeds
+/// [`REFINED_STEPS`].
+fn pole_threshold_refined(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
     coarse: f64,
@@ -393,19 +393,18 @@ fn pole_threshold_from_wrinkling_face(
         return None;
     }
     let riccati = RiccatiSettings {
-        rtol: WRINKLING_FACE_RTOL * settings.riccati.rtol,
+        rtol: (REFINED_RTOL * settings.riccati.rtol).max(1e-14),
         stop_at_pole: true,
-        reverse: true,
-        max_steps: WRINKLING_FACE_STEPS,
+        max_steps: REFINED_STEPS,
         ..settings.riccati
     };
     let unstable = |a: f64| {
         let end = integrate_impedance(problem, problem.sign.factor() * a, &riccati, None);
-        (!end.margin.is_nan()).then_some(end.poles > 0)
+        (!(end.margin.is_nan() && end.poles == 0)).then_some(end.is_unstable())
     };
     let (mut lo, mut hi) = (
-        fine * (1.0 - WRINKLING_FACE_BRACKET),
-        fine * (1.0 + WRINKLING_FACE_BRACKET),
+        fine * (1.0 - REFINED_BRACKET),
+        fine * (1.0 + REFINED_BRACKET),
     );
     if unstable(lo)? || !unstable(hi)? {
         return None;
@@ -447,7 +446,7 @@ fn riccati_verdict(
 
 /// The integrator tolerance of the first stage of a two-stage Riccati search (see
 /// [`critical_amplitude_from`]).
-pub const COARSE_RTOL: f64 = 1e-6;
+pub const COARSE_RTOL: f64 = 1e-7;
 
 /// The half-width of the second stage's first bracket around the coarse root, in units of
 /// max(alpha tolerance, [`CLEAN_SCALE`]): 3e-6 relative at the default accuracy, 100 times the
