@@ -705,7 +705,7 @@ fn search_noting(
         weighted(lo, e_lo.margin),
         weighted(hi, e_hi.margin),
         xtol,
-        CLEAN_SCALE * hi,
+        NOISE_WINDOW * hi,
         200,
     );
     if let Some(err) = failure {
@@ -815,6 +815,15 @@ const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
 /// the compound method's roots spread by 2.5e-8 there. What the check must catch is margin
 /// that is noise (O(1) over 1e-4 in alpha, as before the charts were chosen by stiffness).
 const CLEAN_SCALE: f64 = 1e-8;
+
+/// Brent's noise window (relative; `brent.rs`): a margin that is not monotone on a bracket this
+/// narrow is noise there. The free thick-wall margins are noise at 1e-9..1e-8 in alpha at the
+/// default tolerance (exponential tensile free Ro/Ri = 20, m = 3: 1e-4 in margin against a slope
+/// of 8e4 per relative unit), and with a window of 1e-8 Brent spent 6 of its 10 evaluations
+/// among the noise's sign changes; at 3e-7 it stops after 4, 3.1e-10 from the 1e-13 reference
+/// instead of 1.4e-9. A smooth margin with a simple root is monotone far wider than that (a
+/// pole next to the root is taken out first, `weighted`).
+const NOISE_WINDOW: f64 = 3e-7;
 
 /// Whether the Riccati margin changes sign cleanly at `root`: stable at root (1 - eps) and
 /// unstable at root (1 + eps) for eps = 3, 30, 300 times the alpha tolerance (at least
