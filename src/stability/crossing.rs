@@ -66,6 +66,40 @@ impl StabilityProblem {
         (x, -x - r * pv.ddf)
     }
 
+    /// The zero of x in [lo, hi] (x(lo) = `x_lo`, of the other sign at hi) to the spacing of the
+    /// doubles, and dx/ds there: Newton's steps (dx/ds is at hand), bisection where a step
+    /// would leave the bracket.
+    fn root_of_difference(
+        &self,
+        alpha: f64,
+        (mut lo, x_lo): (f64, f64),
+        mut hi: f64,
+    ) -> (f64, f64) {
+        let mut s = 0.5 * (lo + hi);
+        for _ in 0..100 {
+            let (x, rate) = self.difference_and_rate(alpha, s);
+            if x == 0.0 {
+                return (s, rate);
+            }
+            if (x > 0.0) == (x_lo > 0.0) {
+                lo = s;
+            } else {
+                hi = s;
+            }
+            let newton = s - x / rate;
+            let next = if newton.is_finite() && newton > lo.min(hi) && newton < lo.max(hi) {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if (next - s).abs() <= 2.0 * f64::EPSILON * s.abs().max(1.0) {
+                return (next, self.difference_and_rate(alpha, next).1);
+            }
+            s = next;
+        }
+        (s, self.difference_and_rate(alpha, s).1)
+    }
+
     /// The steepest crossing of the principal stresses inside the wall at amplitude `alpha`, if
     /// it is thin enough to need [`StressCrossing`] (its Taylor window reaches
     /// `THIN_LAYER_REACH` mu in x); None otherwise (then u = s and nothing changes).
@@ -84,27 +118,15 @@ impl StabilityProblem {
             let s = at(k);
             let x = x_at(s);
             if prev.1 * x < 0.0 && prev.1.is_finite() && x.is_finite() {
-                // Bisection to the spacing of the doubles.
-                let (mut lo, mut hi, x_lo) = (prev.0, s, prev.1);
-                loop {
-                    let mid = 0.5 * (lo + hi);
-                    if mid <= lo.min(hi) || mid >= lo.max(hi) {
-                        break;
-                    }
-                    if x_at(mid) * x_lo > 0.0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                let (_, rate) = self.difference_and_rate(alpha, lo);
+                let (s_c, rate) = self.root_of_difference(alpha, (prev.0, prev.1), s);
                 if best.is_none_or(|(_, r)| rate.abs() > r.abs()) {
-                    best = Some((lo, rate));
+                    best = Some((s_c, rate));
                 }
             }
             prev = (s, x);
         }
         let (s_c, _) = best?;
+        // s_c is the crossing to within a spacing or two of the doubles; x there is noise.
         let (x0, x1) = self.difference_and_rate(alpha, s_c);
         let e = 1e-4 * s_c.abs().max(1.0);
         let (_, xp) = self.difference_and_rate(alpha, s_c + e);
