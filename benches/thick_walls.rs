@@ -2,9 +2,12 @@
 //!
 //! - the exponential tensile clamped scan at Ro/Ri = 10, m = 2..40 (the 44 s case), the
 //!   range fixed (no bracketing past it), at the default accuracy and automatic alpha_max;
-//! - the slowest single thick-wall solve of the Ro/Ri <= 10 grid: exponential tensile, free
-//!   faces, Ro/Ri = 10, m = 2 (the Riccati margin is cancellation noise there and the search
-//!   finishes with the compound method).
+//! - the slowest single thick-wall solve of the Ro/Ri <= 10 grid when the bench was written:
+//!   exponential tensile, free faces, Ro/Ri = 10, m = 2;
+//! - at Ro/Ri = 20 (`examples/search_grid.rs`): the slowest solve of the grid (free, m = 5),
+//!   a "none below alpha_max" (clamped, m = 2: its confirming evaluation at alpha_max crosses
+//!   the thin layer where the principal stresses cross, `stability/crossing.rs`), and the
+//!   pole-set threshold of clamped m = 7 (off the grid).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use restube::model::{Potential, Tube};
@@ -15,9 +18,13 @@ use restube::stability::{
 use std::time::Duration;
 
 fn exponential(faces: Faces, m: u32) -> StabilityProblem {
+    exponential_at(10.0, faces, m)
+}
+
+fn exponential_at(ratio: f64, faces: Faces, m: u32) -> StabilityProblem {
     StabilityProblem::new(
         Potential::Exponential,
-        Tube::with_ratio(10.0).unwrap(),
+        Tube::with_ratio(ratio).unwrap(),
         Sign::Tensile,
         faces,
         m,
@@ -37,6 +44,16 @@ fn thick_walls(c: &mut Criterion) {
     g.bench_function("worst_solve_exponential_tensile_free_10_m2", |b| {
         b.iter(|| critical_amplitude(black_box(&p), &s).unwrap())
     });
+    for (name, faces, m) in [
+        ("worst_solve_exponential_tensile_free_20_m5", Faces::Free, 5),
+        ("none_exponential_tensile_clamped_20_m2", Faces::Clamped, 2),
+        ("pole_set_exponential_tensile_clamped_20_m7", Faces::Clamped, 7),
+    ] {
+        let p = exponential_at(20.0, faces, m);
+        g.bench_function(name, |b| {
+            b.iter(|| critical_amplitude(black_box(&p), &s).unwrap())
+        });
+    }
     g.finish();
 }
 
