@@ -47,7 +47,11 @@ fn thick_walls(c: &mut Criterion) {
     for (name, faces, m) in [
         ("worst_solve_exponential_tensile_free_20_m5", Faces::Free, 5),
         ("none_exponential_tensile_clamped_20_m2", Faces::Clamped, 2),
-        ("pole_set_exponential_tensile_clamped_20_m7", Faces::Clamped, 7),
+        (
+            "pole_set_exponential_tensile_clamped_20_m7",
+            Faces::Clamped,
+            7,
+        ),
     ] {
         let p = exponential_at(20.0, faces, m);
         g.bench_function(name, |b| {

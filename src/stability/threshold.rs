@@ -673,6 +673,12 @@ fn search_noting(
         return Ok(Some(hi));
     }
     let xtol = settings.alpha_rtol * hi;
+    // The wider noise window only for the Riccati margin, where it was measured; the compound
+    // and collocation functionals keep the narrow one.
+    let noise_window = match settings.method {
+        Method::Riccati => NOISE_WINDOW,
+        _ => CLEAN_SCALE,
+    } * hi;
     let mut failure = None;
     ev.phase = Phase::Brent;
     // Where a pole entered just above the bracket (at |alpha| = a_p, below the nearest unstable
@@ -705,7 +711,7 @@ fn search_noting(
         weighted(lo, e_lo.margin),
         weighted(hi, e_hi.margin),
         xtol,
-        NOISE_WINDOW * hi,
+        noise_window,
         200,
     );
     if let Some(err) = failure {
