@@ -30,6 +30,17 @@ fn compound(p: &StabilityProblem, s: &ThresholdSettings) -> Option<f64> {
     .unwrap()
 }
 
+/// Exponential tensile, clamped, Ro/Ri = 20: the stiffest wall of the thick-wall grid.
+fn wall_20(m: u32) -> StabilityProblem {
+    problem(
+        Potential::Exponential,
+        20.0,
+        Sign::Tensile,
+        Faces::Clamped,
+        m,
+    )
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
 }
@@ -522,21 +533,12 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   and within 1e-8 of the Riccati references 1.4045135684..1.4045135700 (forward at 1e-13,
     //   from the wrinkling face at 1e-13; examples/pole_convergence.rs).
     let s = auto();
-    let wall = |m| {
-        problem(
-            Potential::Exponential,
-            20.0,
-            Sign::Tensile,
-            Faces::Clamped,
-            m,
-        )
-    };
     for (m, bracket, rtols) in [
         (10, 1e-8, [1e-11, 1e-12]),
         (9, 1e-8, [1e-11, 1e-12]),
         (8, 1e-8, [1e-10, 1e-12]),
     ] {
-        let p = wall(m);
+        let p = wall_20(m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
         restube::stability::compound_bracket(&p, a, bracket, &rtols)
             .unwrap_or_else(|e| panic!("m = {m}, Riccati {a}: {e}"));
@@ -550,7 +552,7 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   threshold again at 1e-3 of its tolerance, threshold.rs `pole_threshold_refined`). A
     //   second integration, not a second method: the compound one does not finish below 1e-10
     //   here (116.34776429 at 1e-10).
-    let a = critical_amplitude(&wall(7), &s)
+    let a = critical_amplitude(&wall_20(7), &s)
         .unwrap()
         .expect("a threshold");
     assert!(rel(a, 116.3475369) < 1e-8, "m = 7: {a}");
@@ -564,15 +566,6 @@ fn a_thin_crossing_of_the_principal_stresses_is_integrated_in_few_steps() {
     // the spacing of the doubles there and stalled: 116 396 steps at m = 7, alpha = 116.3478,
     // rtol 1e-10 (115 690 of them at that s), and more than 200 000 at m = 2, alpha = 1e4 (the
     // "none below 1e4" confirmations then fell back to certified verdicts).
-    let wall = |m| {
-        problem(
-            Potential::Exponential,
-            20.0,
-            Sign::Tensile,
-            Faces::Clamped,
-            m,
-        )
-    };
     let at = |p: &StabilityProblem, alpha: f64, rtol: f64| {
         let settings = RiccatiSettings {
             rtol,
@@ -580,7 +573,7 @@ fn a_thin_crossing_of_the_principal_stresses_is_integrated_in_few_steps() {
         };
         integrate_impedance(p, alpha, &settings, None)
     };
-    let p7 = wall(7);
+    let p7 = wall_20(7);
     let c = p7.stress_crossing(116.347).expect("a thin crossing");
     assert!((c.s.exp() - 19.02).abs() < 0.01, "R = {}", c.s.exp());
     // Just below the threshold (116.3475369): 1 121 steps at 1e-10, and the margin converges
@@ -594,6 +587,6 @@ fn a_thin_crossing_of_the_principal_stresses_is_integrated_in_few_steps() {
         e10.margin,
         e13.margin
     );
-    let e = at(&wall(2), 1e4, 1e-10);
+    let e = at(&wall_20(2), 1e4, 1e-10);
     assert!(e.steps < 20_000 && e.margin > 1e4, "{e:?}");
 }
