@@ -527,20 +527,21 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     //   and 1e-13 and with the wall scaled to Ri = 1, 1.3, 2.3 (the same exact thresholds, other
     //   rounding): m = 10 6.11963258657e-3..6.11963258679e-3, m = 9 6.2073553621e-2..
     //   6.2073553626e-2 by both methods; the default answers lie 6e-11 and 3.0e-9 from them.
-    // - m = 8: within 1e-8 by the plain compound functional at 1e-10 and 1e-12 (its roots
-    //   1.4045135714 / 1.4045135937 / 1.4045135669 at 1e-10..1e-12; before the crossing of the
-    //   principal stresses at R = 19.02 was resolved, `crossing.rs`, 1.4045139429 at 1e-10),
+    // - m = 8: within 1e-8 by the plain compound functional at 1e-12 (its roots 1.4045135714 /
+    //   1.4045135937 / 1.4045135669 at 1e-10..1e-12, but at 1e-10 its pole count is not resolved
+    //   at 1e-8 below the root; before the crossing of the principal stresses at R = 19.02 was
+    //   resolved, `crossing.rs`, 1.4045139429 at 1e-10),
     //   and within 1e-8 of the Riccati references 1.4045135684..1.4045135700 (forward at 1e-13,
     //   from the wrinkling face at 1e-13; examples/pole_convergence.rs).
     let s = auto();
     for (m, bracket, rtols) in [
-        (10, 1e-8, [1e-11, 1e-12]),
-        (9, 1e-8, [1e-11, 1e-12]),
-        (8, 1e-8, [1e-10, 1e-12]),
+        (10, 1e-8, &[1e-11, 1e-12][..]),
+        (9, 1e-8, &[1e-11, 1e-12]),
+        (8, 1e-8, &[1e-12]),
     ] {
         let p = wall_20(m);
         let a = critical_amplitude(&p, &s).unwrap().expect("a threshold");
-        restube::stability::compound_bracket(&p, a, bracket, &rtols)
+        restube::stability::compound_bracket(&p, a, bracket, rtols)
             .unwrap_or_else(|e| panic!("m = {m}, Riccati {a}: {e}"));
         if m == 8 {
             assert!(rel(a, 1.4045135697) < 1e-8, "m = 8: {a}");

@@ -372,9 +372,9 @@ const REFINED_RTOL: f64 = 1e-3;
 /// 3.1e4 at 1e-13).
 const REFINED_STEPS: u32 = 100_000;
 
-/// A pole-decided threshold of a clamped wall placed again by bisection on the pole count at a
-/// thousandth of the tolerance, from `fine` (1 -+ [`REFINED_BRACKET`]) to the alpha tolerance;
-/// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
+/// A pole-decided threshold of a clamped wall placed again by the search (its first stage: no
+/// clean check, no fallback) at a thousandth of the tolerance, from the bracket `fine` (1 -+
+/// [`REFINED_BRACKET`]) to the alpha tolerance; only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
 /// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
 /// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
 /// threshold, so the root converges slowly with the tolerance: m = 7 116.34781931 /
@@ -392,32 +392,31 @@ fn pole_threshold_refined(
     if problem.faces != super::Faces::Clamped || (fine - coarse).abs() <= POLE_SENSITIVE * fine {
         return None;
     }
-    let riccati = RiccatiSettings {
-        rtol: (REFINED_RTOL * settings.riccati.rtol).max(1e-14),
-        stop_at_pole: true,
-        max_steps: REFINED_STEPS,
-        ..settings.riccati
+    // The pole-decided search itself (its pole phase follows the pole's entry law), at the finer
+    // tolerance, from the bracket around `fine`; a margin-decided answer is not this one.
+    let refined = ThresholdSettings {
+        riccati: RiccatiSettings {
+            rtol: (REFINED_RTOL * settings.riccati.rtol).max(1e-14),
+            max_steps: REFINED_STEPS,
+            ..settings.riccati
+        },
+        ..*settings
     };
-    let unstable = |a: f64| {
-        let end = integrate_impedance(problem, problem.sign.factor() * a, &riccati, None);
-        (!(end.margin.is_nan() && end.poles == 0)).then_some(end.is_unstable())
-    };
-    let (mut lo, mut hi) = (
+    let (lo, hi) = (
         fine * (1.0 - REFINED_BRACKET),
         fine * (1.0 + REFINED_BRACKET),
     );
-    if unstable(lo)? || !unstable(hi)? {
-        return None;
-    }
-    while hi - lo > settings.alpha_rtol * hi {
-        let mid = 0.5 * (lo + hi);
-        if unstable(mid)? {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    Some(hi)
+    let mut pole_decided = false;
+    let root = search(
+        problem,
+        &refined,
+        lo,
+        hi / lo,
+        Stage::Coarse,
+        &mut pole_decided,
+    )
+    .ok()??;
+    (pole_decided && root > lo && root < hi).then_some(root)
 }
 
 /// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]). `coarse_margin`: the
