@@ -34,6 +34,11 @@ pub struct StressCrossing {
 /// the turns of d_rr (|x| ~ mu) and of the shift's weight (|x| ~ 6 mu) then lie inside it.
 const THIN_LAYER_REACH: f64 = 100.0;
 
+/// RESTUBE_NO_CROSSING (diagnostic): integrate in s throughout, as before the layer was
+/// resolved (read once).
+static NO_CROSSING: std::sync::LazyLock<bool> =
+    std::sync::LazyLock::new(|| std::env::var_os("RESTUBE_NO_CROSSING").is_some());
+
 /// Radii sampled for sign changes of x.
 const SAMPLES: usize = 256;
 
@@ -104,9 +109,7 @@ impl StabilityProblem {
     /// it is thin enough to need [`StressCrossing`] (its Taylor window reaches
     /// `THIN_LAYER_REACH` mu in x); None otherwise (then u = s and nothing changes).
     pub fn stress_crossing(&self, alpha: f64) -> Option<StressCrossing> {
-        // RESTUBE_NO_CROSSING (diagnostic): integrate in s throughout, as before the layer was
-        // resolved.
-        if std::env::var_os("RESTUBE_NO_CROSSING").is_some() {
+        if *NO_CROSSING {
             return None;
         }
         let (s_in, s_out) = (self.tube.r_inner.ln(), self.tube.r_outer.ln());

@@ -546,11 +546,7 @@ pub fn integrate_impedance(
         .then(|| problem.stress_crossing(alpha))
         .flatten();
     let origin = crossing.map_or(0.0, |c| c.s);
-    let (s0, s1) = if crossing.is_some() {
-        (s0 - origin, s1 - origin)
-    } else {
-        (s0, s1)
-    };
+    let (s0, s1) = (s0 - origin, s1 - origin);
     let zs = problem.impedance_scale();
     let span = s1 - s0;
     let dir = span.signum();
