@@ -2,7 +2,10 @@
 //! secant steps, falling back to bisection, so it never leaves the bracket.
 
 /// A root of `f` in [a, b] where f(a) and f(b) have opposite signs (fa, fb given), to an
-/// absolute tolerance `xtol` in x. Returns the end of the final bracket nearest the root.
+/// absolute tolerance `xtol(x)` in x, x the current best estimate (a constant for the classic
+/// method; a tolerance that grows with the distance from a known point when the accuracy of f
+/// itself is known to be that: `threshold.rs`). Returns the end of the final bracket nearest the
+/// root.
 ///
 /// `noise_window` (0 to disable): once the bracket is narrower than this (absolute, in x), a new
 /// value outside the range of the values at the bracket's ends ends the search: f is then not
@@ -11,13 +14,13 @@
 /// would only wander among the sign changes of the noise. The end of the bracket then held with
 /// the smaller |f| is returned.
 #[allow(clippy::too_many_arguments)] // the bracket, its values and three tolerances, all f64
-pub fn brent<F: FnMut(f64) -> f64>(
+pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     mut f: F,
     mut a: f64,
     mut b: f64,
     mut fa: f64,
     mut fb: f64,
-    xtol: f64,
+    xtol: T,
     noise_window: f64,
     max_iter: u32,
 ) -> f64 {
@@ -45,7 +48,7 @@ pub fn brent<F: FnMut(f64) -> f64>(
             fb = fc;
             fc = fa;
         }
-        let tol = 2.0 * f64::EPSILON * b.abs() + 0.5 * xtol;
+        let tol = 2.0 * f64::EPSILON * b.abs() + 0.5 * xtol(b);
         let xm = 0.5 * (c - b);
         if xm.abs() <= tol || fb == 0.0 {
             return b;
@@ -104,7 +107,7 @@ mod tests {
 
     #[test]
     fn finds_roots_of_smooth_and_kinked_functions() {
-        let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, 1e-14, 0.0, 100);
+        let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, |_| 1e-14, 0.0, 100);
         assert!((r - 2f64.sqrt()).abs() < 1e-13);
         let r = brent(
             |x| (x - 0.3).abs().sqrt().copysign(x - 0.3),
@@ -112,7 +115,7 @@ mod tests {
             1.0,
             -(0.3f64.sqrt()),
             0.7f64.sqrt(),
-            1e-12,
+            |_| 1e-12,
             0.0,
             200,
         );
@@ -135,7 +138,7 @@ mod tests {
             1.0,
             -0.3,
             1.4,
-            1e-13,
+            |_| 1e-13,
             1e-3,
             200,
         );
@@ -147,7 +150,7 @@ mod tests {
             0.3 + 1.5e-9,
             1.0 - 1e-9 / (0.3 + 2e-9),
             -1.0,
-            1e-16,
+            |_| 1e-16,
             1e-3,
             200,
         );
@@ -165,7 +168,7 @@ mod tests {
                 1.0,
                 noisy(0.0),
                 noisy(1.0),
-                1e-13,
+                |_| 1e-13,
                 window,
                 200,
             );
@@ -178,5 +181,36 @@ mod tests {
             "{r0} {r1}"
         );
         assert!(n1 < n0, "{n1} evaluations with the window, {n0} without");
+    }
+
+    /// A tolerance that grows with the distance from a point p (f known only to that accuracy)
+    /// stops earlier than the fixed one and still within it of the root.
+    #[test]
+    fn a_tolerance_growing_away_from_a_point_stops_within_it() {
+        let (p, root) = (0.0, 0.3);
+        let f = |x: f64| (x - root) * (1.0 + x * x);
+        let run = |xtol: &dyn Fn(f64) -> f64| {
+            let mut n = 0u32;
+            let r = brent(
+                |x| {
+                    n += 1;
+                    f(x)
+                },
+                0.0,
+                1.0,
+                f(0.0),
+                f(1.0),
+                xtol,
+                0.0,
+                200,
+            );
+            (r, n)
+        };
+        let (r0, n0) = run(&|_| 1e-15);
+        let share = 1e-6;
+        let (r1, n1) = run(&|x: f64| (1e-15f64).max(share * (x - p).abs()));
+        assert!((r0 - root).abs() < 1e-14, "{r0}");
+        assert!((r1 - root).abs() < share * root, "{r1}");
+        assert!(n1 < n0, "{n1} evaluations with the growing tolerance, {n0} without");
     }
 }

@@ -310,7 +310,7 @@ pub fn critical_amplitude_from(
                     settings,
                     r * (1.0 - d),
                     (1.0 + d) / (1.0 - d),
-                    Stage::Polish,
+                    Stage::Polish { coarse: r },
                     &mut pole_decided,
                 );
                 if std::env::var_os("RESTUBE_SEARCH_STATS").is_some() {
@@ -458,15 +458,25 @@ const POLISH_BRACKET: f64 = 300.0;
 const POLE_POLISH_BRACKET: f64 = 3e-7;
 
 /// Which stage of a search [`search`] runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Stage {
     /// The one-stage search: every check and fallback.
     Whole,
     /// The first stage of two: no clean-margin check, no fallback.
     Coarse,
-    /// The second stage: the search from the bracket around the coarse root.
-    Polish,
+    /// The second stage: the search from the bracket around the coarse root `coarse`.
+    Polish { coarse: f64 },
 }
+
+/// The error of a two-stage search's root, measured against roots at accuracy 1e-13 over the
+/// 88 exponential cases of `examples/search_grid.rs` (those with an error above 1e-10, up to
+/// 3.3e-8 in the free Ro/Ri = 20 wall, m = 2): at most 1.1 times
+/// `(rtol / COARSE_RTOL) |fine root - coarse root|`, the global error of the integrations
+/// being nearly proportional to their tolerance. The second stage's Brent search stops within
+/// this share of that estimate (and within the alpha tolerance), instead of wandering among
+/// the margin's noise below the root's own error: the returned root moves by at most a tenth
+/// of its error.
+const POLISH_ERROR_SHARE: f64 = 0.1;
 
 fn search(
     problem: &StabilityProblem,
@@ -579,7 +589,7 @@ fn search_noting(
     // The second stage's first two evaluations, at root (1 ∓ d) of the coarse root, held the
     // bracket: they are the outer pair of the clean-margin check (their places were fixed before
     // they were evaluated at this tolerance).
-    let outer_pair_held = stage == Stage::Polish && ev.evaluations == 2;
+    let outer_pair_held = matches!(stage, Stage::Polish { .. }) && ev.evaluations == 2;
     // Narrow the bracket until the unstable end is on the smooth branch of the margin, or, where
     // the threshold is the entry of a pole of Z (the margin stays positive and smooth below it),
     // to the tolerance: bisection, or a step toward the pole's entry estimated from where the
@@ -672,6 +682,14 @@ fn search_noting(
         return Ok(Some(hi));
     }
     let xtol = settings.alpha_rtol * hi;
+    // In the second stage, the root's own error is estimated from the coarse root (see
+    // [`POLISH_ERROR_SHARE`]).
+    let estimated_error = |b: f64| match stage {
+        Stage::Polish { coarse } => {
+            POLISH_ERROR_SHARE * settings.riccati.rtol / COARSE_RTOL * (b - coarse).abs()
+        }
+        _ => 0.0,
+    };
     // The wider noise window only for the Riccati margin, where it was measured; the compound
     // and collocation functionals keep the narrow one.
     let noise_window = match settings.method {
@@ -709,7 +727,7 @@ fn search_noting(
         hi,
         weighted(lo, e_lo.margin),
         weighted(hi, e_hi.margin),
-        xtol,
+        |b| xtol.max(estimated_error(b)),
         noise_window,
         200,
     );
