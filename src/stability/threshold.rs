@@ -131,6 +131,9 @@ struct Evaluator<'a> {
     phase: Phase,
     /// `RESTUBE_SEARCH_TRACE` is set: every Riccati evaluation is printed on stderr.
     trace: bool,
+    /// The Riccati integrations run from the wrinkling face ([`RiccatiSettings::reverse`]; see
+    /// the search's direction switch).
+    reverse: bool,
 }
 
 /// The phases of one search, for the evaluation counts of `RESTUBE_SEARCH_STATS`.
@@ -171,6 +174,7 @@ impl<'a> Evaluator<'a> {
             counts: [(0, 0); 4],
             phase: Phase::Bracket,
             trace: std::env::var_os("RESTUBE_SEARCH_TRACE").is_some(),
+            reverse: settings.riccati.reverse,
         };
         if settings.method != Method::Riccati {
             let tiny = problem.sign.factor() * 1e-9;
@@ -203,14 +207,16 @@ impl<'a> Evaluator<'a> {
             Method::Riccati => {
                 let riccati = RiccatiSettings {
                     stop_at_pole: true,
+                    reverse: self.reverse,
                     ..self.settings.riccati
                 };
                 let end = integrate_impedance(self.problem, alpha, &riccati, None);
                 self.counts[self.phase as usize].1 += end.steps as u64;
                 if self.trace {
                     eprintln!(
-                        "  eval m = {} rtol {:.0e} {:?} |alpha| = {a:.15e}: margin {:+.6e}, poles {}, pole at s = {:.6}, {} steps",
-                        self.problem.m, riccati.rtol, self.phase, end.margin, end.poles, end.pole_at, end.steps
+                        "  eval m = {} rtol {:.0e} {:?}{} |alpha| = {a:.15e}: margin {:+.6e}, poles {}, pole at s = {:.6}, {} steps",
+                        self.problem.m, riccati.rtol, self.phase, if self.reverse { " (reversed)" } else { "" },
+                        end.margin, end.poles, end.pole_at, end.steps
                     );
                 }
                 if end.margin.is_nan() || !end.margin.is_finite() && end.poles == 0 {
@@ -285,6 +291,8 @@ pub fn critical_amplitude_from(
         let mut pole_decided = false;
         // The coarse stage's stable evaluation at alpha_max, when it made one (its margin).
         let mut coarse_at_bound = None;
+        // The coarse stage switched to integrations from the wrinkling face.
+        let mut reversed = false;
         match search_noting(
             problem,
             &coarse,
@@ -293,6 +301,7 @@ pub fn critical_amplitude_from(
             Stage::Coarse,
             &mut pole_decided,
             &mut coarse_at_bound,
+            &mut reversed,
         ) {
             Ok(Some(r)) => {
                 // A threshold decided by the pole count alone (the unstable side is past a pole
@@ -300,14 +309,24 @@ pub fn critical_amplitude_from(
                 // a bracket that holds the fine root: the coarse and fine pole counts change
                 // within ~1e-7 of each other.
                 let coarse_pole = pole_decided;
-                let d = if pole_decided {
+                let d = if reversed {
+                    // The coarse bracket, narrowed to REVERSE_WIDTH only.
+                    REVERSE_WIDTH.max(settings.alpha_rtol)
+                } else if pole_decided {
                     POLE_POLISH_BRACKET.max(settings.alpha_rtol)
                 } else {
                     POLISH_BRACKET * settings.alpha_rtol.max(CLEAN_SCALE)
                 };
+                let fine_settings = ThresholdSettings {
+                    riccati: RiccatiSettings {
+                        reverse: settings.riccati.reverse || reversed,
+                        ..settings.riccati
+                    },
+                    ..*settings
+                };
                 let fine = search(
                     problem,
-                    settings,
+                    &fine_settings,
                     r * (1.0 - d),
                     (1.0 + d) / (1.0 - d),
                     Stage::Polish { coarse: r },
@@ -316,7 +335,7 @@ pub fn critical_amplitude_from(
                 if std::env::var_os("RESTUBE_SEARCH_STATS").is_some() {
                     if let Ok(Some(f)) = fine {
                         eprintln!(
-                            "two-stage m = {}: coarse {r:.12e} (pole-decided {coarse_pole}), fine {f:.12e} (pole-decided {pole_decided}): {:.2e} relative",
+                            "two-stage m = {}: coarse {r:.12e} (pole-decided {coarse_pole}, reversed {reversed}), fine {f:.12e} (pole-decided {pole_decided}): {:.2e} relative",
                             problem.m,
                             (f - r) / r
                         );
@@ -494,12 +513,14 @@ fn search(
         stage,
         pole_decided,
         &mut None,
+        &mut false,
     )
 }
 
 /// [`search`], noting in `at_bound` the margin of the stable evaluation at alpha_max that
-/// answered "none below alpha_max", if one did. (Trying alpha_max early, to save the
-/// geometric steps up to it, is wrong: at exponential tensile free Ro/Ri = 20, m = 2 and 3, the
+/// answered "none below alpha_max", if one did, and in `reversed` whether the search switched
+/// to integrations from the wrinkling face (see [`REVERSIBLE_FLAG`]), which a second stage
+/// continues. (Trying alpha_max early, to save the geometric steps up to it, is wrong: at exponential tensile free Ro/Ri = 20, m = 2 and 3, the
 /// Riccati margin at alpha_max = 1e4 is positive at the coarse tolerance, as with clamped faces, but
 /// there is a threshold at 1e-2 and 2e-3.)
 fn search_noting(
@@ -510,9 +531,11 @@ fn search_noting(
     stage: Stage,
     pole_decided: &mut bool,
     at_bound: &mut Option<f64>,
+    reversed: &mut bool,
 ) -> Result<Option<f64>, ThresholdError> {
     *pole_decided = false;
     *at_bound = None;
+    *reversed = false;
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
@@ -595,7 +618,10 @@ fn search_noting(
     // to the tolerance: bisection, or a step toward the pole's entry estimated from where the
     // unstable evaluations met their first pole (see [`pole_entry_estimate`]).
     ev.phase = Phase::Pole;
-    let (s0, s1, _) = problem.integration_span();
+    let (s0, s1) = match problem.integration_span() {
+        (s0, s1, _) if ev.reverse => (s1, s0),
+        (s0, s1, _) => (s0, s1),
+    };
     let dir = (s1 - s0).signum();
     // (|alpha|, distance of the first pole from the start face in s) of the unstable ends.
     let mut entries: Vec<(f64, f64)> = Vec::new();
@@ -617,7 +643,46 @@ fn search_noting(
     // bisection finishes.
     let mut surprises = 0;
     let mut expect_unstable = false;
+    // Whether the direction switch below may still be tried.
+    let mut reversible = *REVERSIBLE_FLAG
+        && settings.method == Method::Riccati
+        && problem.faces == super::Faces::Free
+        && !ev.reverse;
     while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
+        // A wall free on both faces reads the same criterion from either face: its unstable
+        // modes are the poles of Z inside the wall plus the negative eigenvalues of the end
+        // stiffness, whichever face the integration starts from (an unstable sub-annulus clamped
+        // at the pole makes the wall unstable: its mode extended by zero is admissible). Where
+        // the bracket has narrowed to REVERSE_WIDTH with its unstable end still past a pole, the
+        // integrations from the wrinkling face are tried at both ends, and kept if their
+        // margin is smooth there (see [`REVERSIBLE_FLAG`]).
+        if reversible && hi - lo < REVERSE_WIDTH * hi {
+            reversible = false;
+            if stage == Stage::Coarse {
+                // From the wrinkling face the margin is smooth but its root less accurate at the
+                // coarse tolerance (2e-5 off at m = 5, against 3e-7 for the pole-decided root
+                // from the usual face): the second stage, from that face, starts from this bracket.
+                *reversed = true;
+                *pole_decided = true;
+                return Ok(Some(hi));
+            }
+            ev.reverse = true;
+            let r_hi = ev.eval(hi)?;
+            let r_lo = if r_hi.smooth && r_hi.unstable {
+                Some(ev.eval(lo)?)
+            } else {
+                None
+            };
+            match r_lo {
+                Some(r_lo) if !r_lo.unstable => {
+                    (e_lo, e_hi) = (r_lo, r_hi);
+                    *reversed = true;
+                    entries.clear();
+                    break;
+                }
+                _ => ev.reverse = false,
+            }
+        }
         let tol = settings.alpha_rtol * hi;
         let mid = 0.5 * (lo + hi);
         let estimate = if model_steps < MAX_POLE_MODEL_STEPS && surprises < MAX_POLE_SURPRISES {
@@ -830,6 +895,25 @@ fn pole_entry_estimate(entries: &[(f64, f64)], lo: f64) -> Option<f64> {
 /// The first bracket factor of the compound search that finishes a Riccati search whose margin
 /// is noise (see [`critical_amplitude_from`]).
 const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
+
+/// Whether a search in a wall free on both faces may switch to integrations from the wrinkling
+/// face (`RiccatiSettings::reverse`) where the usual direction meets a pole at the bracket's
+/// unstable end. Measured at exponential tensile free Ro/Ri = 20, m = 5: from the outer face the
+/// margin's root lies 2e-8 below the alpha at which a pole leaves through the inner face (a
+/// smooth unstable branch that narrow: 27 + 7 evaluations of bisection toward it, 5 of Brent),
+/// while from the inner face the margin changes sign smoothly (9 + 2 of Brent); the thresholds
+/// agree within 3e-10 of the 1e-13 reference. Where both directions meet poles the search keeps
+/// its direction. `RESTUBE_NO_REVERSE` (diagnostic) turns the switch off.
+/// The relative width of the bracket below which a search whose unstable end is still past a pole
+/// tries the other direction (see [`REVERSIBLE_FLAG`]). The smooth unstable branch of the margin
+/// from the usual face is found at widths of 4e-5 (exponential tensile free Ro/Ri = 20, m = 3)
+/// to 6e-2 (Ro/Ri = 10, m = 2), where the usual direction is kept (from the other face the
+/// margin is noisier there: the coarse roots 2.6e-4 off instead of 4.5e-5); at m = 5 it is
+/// 2e-8 wide.
+const REVERSE_WIDTH: f64 = 1e-6;
+
+static REVERSIBLE_FLAG: std::sync::LazyLock<bool> =
+    std::sync::LazyLock::new(|| std::env::var_os("RESTUBE_NO_REVERSE").is_none());
 
 /// The smallest relative offset from the root at which the margin's sign is tested (times 3,
 /// 30, 300). Where the blocks cancel the Riccati margin carries a little noise even when its
