@@ -181,10 +181,15 @@ impl StabilityProblem {
 
     /// Whether the wall at amplitude `alpha` needs the shifted blocks: the plain ones would lose
     /// digits to cancellation somewhere (see [`super::stroh::cancellation_ratio`]; sampled at
-    /// 257 radii).
+    /// 257 radii, the faces first and then in bit-reversed order, coarse to fine, so that a
+    /// region of large stress anywhere in the wall is met after a few samples: the answer is
+    /// that of any order, and walls that need the shift, the stiff ones, spend little on it).
     pub fn needs_shift(&self, alpha: f64) -> bool {
         let (ri, ro) = (self.tube.r_inner, self.tube.r_outer);
-        (0..=256).any(|k| {
+        let coarse_to_fine = [0, 256]
+            .into_iter()
+            .chain((1..256u32).map(|k| (k as u8).reverse_bits() as u32));
+        coarse_to_fine.into_iter().any(|k| {
             let r = ri * (ro / ri).powf(k as f64 / 256.0);
             let st = LocalStress::from_potential(
                 self.potential.eval(&self.tube, alpha, r),
