@@ -200,12 +200,19 @@ impl<'a> Evaluator<'a> {
 
     /// Evaluates at |alpha| = a.
     fn eval(&mut self, a: f64) -> Result<Evaluation, ThresholdError> {
+        self.eval_at(a, self.settings.riccati.rtol)
+    }
+
+    /// Evaluates at |alpha| = a, the Riccati integration at tolerance `rtol` (the other
+    /// methods at the settings' own).
+    fn eval_at(&mut self, a: f64, rtol: f64) -> Result<Evaluation, ThresholdError> {
         self.evaluations += 1;
         self.counts[self.phase as usize].0 += 1;
         let alpha = self.problem.sign.factor() * a;
         match self.settings.method {
             Method::Riccati => {
                 let riccati = RiccatiSettings {
+                    rtol,
                     stop_at_pole: true,
                     reverse: self.reverse,
                     ..self.settings.riccati
@@ -329,7 +336,9 @@ pub fn critical_amplitude_from(
                     &fine_settings,
                     r * (1.0 - d),
                     (1.0 + d) / (1.0 - d),
-                    Stage::Polish { coarse: r },
+                    Stage::Polish {
+                        coarse: (!reversed).then_some(r),
+                    },
                     &mut pole_decided,
                 );
                 if std::env::var_os("RESTUBE_SEARCH_STATS").is_some() {
@@ -483,8 +492,11 @@ enum Stage {
     Whole,
     /// The first stage of two: no clean-margin check, no fallback.
     Coarse,
-    /// The second stage: the search from the bracket around the coarse root `coarse`.
-    Polish { coarse: f64 },
+    /// The second stage: the search from the bracket around the coarse root, `coarse` when it
+    /// is a root of the same margin at the coarse tolerance (not where the first stage switched
+    /// direction, see [`REVERSIBLE_FLAG`]: its root, from the other face, tells nothing of this
+    /// margin's error).
+    Polish { coarse: Option<f64> },
 }
 
 /// The error of a two-stage search's root, measured against roots at accuracy 1e-13 over the
@@ -613,6 +625,12 @@ fn search_noting(
     // bracket: they are the outer pair of the clean-margin check (their places were fixed before
     // they were evaluated at this tolerance).
     let outer_pair_held = matches!(stage, Stage::Polish { .. }) && ev.evaluations == 2;
+    // The coarse root of the same margin, for the error estimates of the second stage (none
+    // once the search switches direction).
+    let mut coarse_root = match stage {
+        Stage::Polish { coarse } => coarse,
+        _ => None,
+    };
     // Narrow the bracket until the unstable end is on the smooth branch of the margin, or, where
     // the threshold is the entry of a pole of Z (the margin stays positive and smooth below it),
     // to the tolerance: bisection, or a step toward the pole's entry estimated from where the
@@ -677,6 +695,7 @@ fn search_noting(
                 Some(r_lo) if !r_lo.unstable => {
                     (e_lo, e_hi) = (r_lo, r_hi);
                     *reversed = true;
+                    coarse_root = None;
                     entries.clear();
                     break;
                 }
@@ -749,11 +768,11 @@ fn search_noting(
     let xtol = settings.alpha_rtol * hi;
     // In the second stage, the root's own error is estimated from the coarse root (see
     // [`POLISH_ERROR_SHARE`]).
-    let estimated_error = |b: f64| match stage {
-        Stage::Polish { coarse } => {
+    let estimated_error = |b: f64| match coarse_root {
+        Some(coarse) => {
             POLISH_ERROR_SHARE * settings.riccati.rtol / COARSE_RTOL * (b - coarse).abs()
         }
-        _ => 0.0,
+        None => 0.0,
     };
     // The wider noise window only for the Riccati margin, where it was measured; the compound
     // and collocation functionals keep the narrow one.
@@ -803,7 +822,12 @@ fn search_noting(
         return Ok(Some(root));
     }
     if settings.method == Method::Riccati
-        && !riccati_margin_is_clean(&mut ev, root, outer_pair_held)?
+        && !riccati_margin_is_clean(
+            &mut ev,
+            root,
+            outer_pair_held,
+            coarse_root,
+        )?
     {
         // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
         // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
@@ -938,26 +962,48 @@ const NOISE_WINDOW: f64 = 3e-7;
 /// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
 /// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
 /// `outer_held`: the 300x pair was evaluated already (the second stage's first bracket).
+///
+/// `coarse`: the coarse root of a two-stage search. A pair is then evaluated at the coarsest
+/// tolerance whose margin's root lies within a tenth ([`CLEAN_ROOT_SHARE`]) of the pair's offset
+/// from `root`, by the error estimate of [`POLISH_ERROR_SHARE`] (the root at tolerance t lies
+/// about `(t / COARSE_RTOL) |root - coarse|` from the exact one), at most [`COARSE_RTOL`]: the
+/// cancellation noise the check looks for is no smaller at a coarser tolerance, and the wider
+/// pairs cost a half to a third of an evaluation at the tolerance asked for (exponential tensile
+/// free Ro/Ri = 10, m = 3).
 fn riccati_margin_is_clean(
     ev: &mut Evaluator,
     root: f64,
     outer_held: bool,
+    coarse: Option<f64>,
 ) -> Result<bool, ThresholdError> {
     if !ev.problem.needs_shift(ev.problem.sign.factor() * root) {
         return Ok(true);
     }
     ev.phase = Phase::Clean;
+    let rtol = ev.settings.riccati.rtol;
+    // |root - coarse| / root, relative to the coarse tolerance.
+    let drift = coarse.map(|c| (root - c).abs() / root / COARSE_RTOL);
     for k in [3.0, 30.0, 300.0] {
         if outer_held && k == POLISH_BRACKET {
             continue;
         }
         let eps = k * ev.settings.alpha_rtol.max(CLEAN_SCALE);
-        if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
+        let t = match drift {
+            Some(d) if d > 0.0 => (CLEAN_ROOT_SHARE * eps / d).clamp(rtol, COARSE_RTOL.max(rtol)),
+            _ => rtol,
+        };
+        if ev.eval_at(root * (1.0 - eps), t)?.unstable
+            || !ev.eval_at(root * (1.0 + eps), t)?.unstable
+        {
             return Ok(false);
         }
     }
     Ok(true)
 }
+
+/// The largest share of a clean-check pair's offset by which the root of the margin at the
+/// pair's tolerance may lie from the search's root (see [`riccati_margin_is_clean`]).
+const CLEAN_ROOT_SHARE: f64 = 0.1;
 
 /// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
 pub fn critical_amplitude(
