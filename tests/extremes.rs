@@ -591,3 +591,29 @@ fn a_thin_crossing_of_the_principal_stresses_is_integrated_in_few_steps() {
     let e = at(&wall_20(2), 1e4, 1e-10);
     assert!(e.steps < 20_000 && e.margin > 1e4, "{e:?}");
 }
+
+#[test]
+fn a_free_wall_whose_root_sits_at_a_poles_exit_is_searched_from_the_wrinkling_face() {
+    // Exponential tensile free Ro/Ri = 20, m = 5: integrated from the outer face, the margin's
+    // root lies 2e-8 below the alpha at which a pole of Z leaves through the inner face, and the
+    // search bisected toward that narrow smooth branch (59 evaluations); from the inner face the
+    // margin changes sign smoothly and the search switches there (`threshold.rs`,
+    // REVERSE_WIDTH). The answer must be the usual direction's threshold: that integration, at
+    // a hundredth of the tolerance, is stable at alpha_c (1 - 1e-8) and unstable at
+    // alpha_c (1 + 1e-8).
+    let p = problem(Potential::Exponential, 20.0, Sign::Tensile, Faces::Free, 5);
+    let a = critical_amplitude(&p, &auto())
+        .unwrap()
+        .expect("a threshold");
+    let forward = |alpha: f64| {
+        let settings = RiccatiSettings {
+            rtol: 1e-12,
+            stop_at_pole: true,
+            ..RiccatiSettings::default()
+        };
+        integrate_impedance(&p, alpha, &settings, None)
+    };
+    let (below, above) = (forward(a * (1.0 - 1e-8)), forward(a * (1.0 + 1e-8)));
+    assert!(!below.is_unstable(), "{a}: {below:?}");
+    assert!(above.is_unstable(), "{a}: {above:?}");
+}

@@ -104,10 +104,12 @@ impl Potential {
             }
             Potential::Exponential => {
                 // g = R E1 E2, E1 = e^{R/Ri-1} - 1, E2 = e^{R/Ro-1} - 1 (expm1: exact near the faces).
-                let e1 = exp_minus_one((r - ri) / ri);
-                let e2 = exp_minus_one((r - ro) / ro);
-                let (d1, d2) = ((e1 + 1.0) / ri, (e2 + 1.0) / ro);
-                let (dd1, dd2) = (d1 / ri, d2 / ro);
+                // Two divisions, not six (this runs at every stage of every integration step).
+                let (ki, ko) = (1.0 / ri, 1.0 / ro);
+                let e1 = exp_minus_one((r - ri) * ki);
+                let e2 = exp_minus_one((r - ro) * ko);
+                let (d1, d2) = ((e1 + 1.0) * ki, (e2 + 1.0) * ko);
+                let (dd1, dd2) = (d1 * ki, d2 * ko);
                 PotentialValues {
                     f: s * r * e1 * e2,
                     df: s * (e1 * e2 + r * (d1 * e2 + e1 * d2)),

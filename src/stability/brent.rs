@@ -211,6 +211,9 @@ mod tests {
         let (r1, n1) = run(&|x: f64| (1e-15f64).max(share * (x - p).abs()));
         assert!((r0 - root).abs() < 1e-14, "{r0}");
         assert!((r1 - root).abs() < share * root, "{r1}");
-        assert!(n1 < n0, "{n1} evaluations with the growing tolerance, {n0} without");
+        assert!(
+            n1 < n0,
+            "{n1} evaluations with the growing tolerance, {n0} without"
+        );
     }
 }

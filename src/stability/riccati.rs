@@ -371,6 +371,53 @@ pub fn riccati_rhs(
     RiccatiRhs::new(problem, alpha, chart, problem.needs_shift(alpha), 0.0).rhs(s, x)
 }
 
+/// One accepted step of a compliance chart: its start `s`, length `h`, and the chart's
+/// (x11, x12, x22) and their rates at both ends.
+struct StepEnds {
+    s: f64,
+    h: f64,
+    x: [[f64; 3]; 2],
+    dx: [[f64; 3]; 2],
+}
+
+impl StepEnds {
+    /// Where det x vanishes inside the step (its ends have opposite signs): the root in the
+    /// step of det of the cubic Hermite interpolant of x (error O(h^4), against O(h^2) for the
+    /// linear interpolation of det, which put the pole 1e-3 off in s at exponential tensile
+    /// clamped Ro/Ri = 20, m = 10, 3-5 % of the gap to the threshold in the pole-entry law of
+    /// `threshold.rs`), by bisection in the step's fraction.
+    fn zero_of_det(&self) -> f64 {
+        let det_at = |t: f64| {
+            let (t2, t3) = (t * t, t * t * t);
+            let (h00, h10, h01, h11) = (
+                2.0 * t3 - 3.0 * t2 + 1.0,
+                t3 - 2.0 * t2 + t,
+                -2.0 * t3 + 3.0 * t2,
+                t3 - t2,
+            );
+            let v = |k: usize| {
+                h00 * self.x[0][k]
+                    + h10 * self.h * self.dx[0][k]
+                    + h01 * self.x[1][k]
+                    + h11 * self.h * self.dx[1][k]
+            };
+            let (a, b, c) = (v(0), v(1), v(2));
+            a * c - b * b
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let start_sign = det_at(0.0) > 0.0;
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if (det_at(mid) > 0.0) == start_sign {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        self.s + 0.5 * (lo + hi) * self.h
+    }
+}
+
 /// Y = Y~ (I - S Y~)^{-1} (symmetric), the compliance from the shifted one; None if singular.
 fn unshift_compliance(y: &[f64; 3], shift: &[f64; 3]) -> Option<[f64; 3]> {
     // M = I - S Y~ (not symmetric); Y = Y~ M^{-1}.
@@ -630,6 +677,7 @@ pub fn integrate_impedance(
         steps += 1;
         handover.taken(st.err);
         if st.err <= 1.0 {
+            let (x_old, dx_old) = (x, dx);
             s += h;
             x = st.y;
             dx = st.dy;
@@ -639,12 +687,18 @@ pub fn integrate_impedance(
                     if p * det < 0.0 {
                         poles += 1;
                         if settings.stop_at_pole {
+                            let crossing = StepEnds {
+                                s: s - h,
+                                h,
+                                x: [x_old, x],
+                                dx: [dx_old, dx],
+                            };
                             return ImpedanceEnd {
                                 margin: f64::NEG_INFINITY,
                                 poles,
                                 stiffness: [f64::NAN; 3],
                                 steps,
-                                pole_at: sys.s_of(s - h * det / (det - p)),
+                                pole_at: sys.s_of(crossing.zero_of_det()),
                             };
                         }
                     }
@@ -754,6 +808,7 @@ pub fn integrate_impedance(
 mod tests {
     use super::*;
     use crate::model::{Potential, Tube};
+    use crate::stability::brent::brent;
     use crate::stability::{Faces, Sign};
 
     #[test]
@@ -898,5 +953,64 @@ mod tests {
         assert!(max_abs(&w) * zs < 2.0, "{w:?}");
         // Without offsets it stays (the other plain chart is larger still).
         assert!(switch_chart(Chart::Compliance, 0.0, &y, zs, 1e2, false).is_none());
+    }
+
+    /// The pole inside a step is the zero of det of the cubic Hermite interpolant: exact for a
+    /// chart that is cubic in s, and a step of 0.2 through a smooth chart puts it within 1e-5,
+    /// where the linear interpolation of det is 2e-3 off.
+    #[test]
+    fn the_pole_in_a_step_is_placed_to_fourth_order() {
+        // x(s) = (1 - s, 0.1 s^3, 1 + s): det = (1 - s)(1 + s) - 0.01 s^6, zero near s = 0.99504.
+        let cubic = |s: f64| [1.0 - s, 0.1 * s * s * s, 1.0 + s];
+        let rate = |s: f64| [-1.0, 0.3 * s * s, 1.0];
+        let det = |x: [f64; 3]| x[0] * x[2] - x[1] * x[1];
+        let (a, b) = (0.9, 1.1);
+        let step = StepEnds {
+            s: a,
+            h: b - a,
+            x: [cubic(a), cubic(b)],
+            dx: [rate(a), rate(b)],
+        };
+        let root = brent(
+            |s| det(cubic(s)),
+            a,
+            b,
+            det(cubic(a)),
+            det(cubic(b)),
+            |_| 1e-15,
+            0.0,
+            200,
+        );
+        assert!(
+            (step.zero_of_det() - root).abs() < 1e-12,
+            "{} vs {root}",
+            step.zero_of_det()
+        );
+        // A smooth chart: x = (cos 3s, sin 3s / 2, cos s), det = cos 3s cos s - sin^2 3s / 4,
+        // through steps of 0.2, 0.1, 0.05 around its zero: the error falls 16-fold per halving
+        // (linear interpolation of det: about 4-fold, and 1e2 times larger at h = 0.2).
+        let smooth = |s: f64| [(3.0 * s).cos(), 0.5 * (3.0 * s).sin(), s.cos()];
+        let smooth_rate = |s: f64| [-3.0 * (3.0 * s).sin(), 1.5 * (3.0 * s).cos(), -s.sin()];
+        let errors = |h: f64| {
+            let (a, b) = (0.45 - 0.5 * h, 0.45 + 0.5 * h);
+            let (da, db) = (det(smooth(a)), det(smooth(b)));
+            assert!(da * db < 0.0);
+            let root = brent(|s| det(smooth(s)), a, b, da, db, |_| 1e-15, 0.0, 200);
+            let step = StepEnds {
+                s: a,
+                h,
+                x: [smooth(a), smooth(b)],
+                dx: [smooth_rate(a), smooth_rate(b)],
+            };
+            let linear = a - h * da / (db - da);
+            ((step.zero_of_det() - root).abs(), (linear - root).abs())
+        };
+        let [e1, e2, e3] = [errors(0.2), errors(0.1), errors(0.05)];
+        assert!(e1.0 < 1e-2 * e1.1, "{e1:?}");
+        for (coarse, fine) in [(e1, e2), (e2, e3)] {
+            let (hermite_rate, linear_rate) = (coarse.0 / fine.0, coarse.1 / fine.1);
+            assert!(hermite_rate > 12.0, "{hermite_rate}");
+            assert!(linear_rate < 8.0, "{linear_rate}");
+        }
     }
 }

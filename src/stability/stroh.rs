@@ -97,7 +97,8 @@ impl StrohBlocks {
     pub fn shifted(st: &LocalStress, shift: &Shift, m: f64) -> Self {
         let (psi, drr, dtt) = (st.psi1, st.d_rr, st.d_tt);
         let delta = shift.delta;
-        let dq = delta / drr;
+        let inv_drr = 1.0 / drr;
+        let dq = delta * inv_drr;
         let m2 = m * m;
         let g1 = [[-1.0, -m], [2.0 * m * dq, 2.0 * dq]];
         let g3 = [
@@ -108,7 +109,7 @@ impl StrohBlocks {
         ];
         StrohBlocks {
             g1,
-            g2: 1.0 / drr,
+            g2: inv_drr,
             g3,
         }
     }
@@ -185,10 +186,12 @@ impl Shift {
         let t = 2.0 * (root - 6.0 * mu) / mu;
         let (w, v) = if t >= 0.0 {
             let e = exp_of_negative(-t);
-            (1.0 / (1.0 + e), e / (1.0 + e))
+            let k = 1.0 / (1.0 + e);
+            (k, e * k)
         } else {
             let e = exp_of_negative(t);
-            (e / (1.0 + e), 1.0 / (1.0 + e))
+            let k = 1.0 / (1.0 + e);
+            (e * k, k)
         };
         let dw = 2.0 * w * v * droot / mu;
         let sigma = -(a + b) / 4.0 + w * root / 4.0;

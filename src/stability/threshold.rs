@@ -200,19 +200,12 @@ impl<'a> Evaluator<'a> {
 
     /// Evaluates at |alpha| = a.
     fn eval(&mut self, a: f64) -> Result<Evaluation, ThresholdError> {
-        self.eval_at(a, self.settings.riccati.rtol)
-    }
-
-    /// Evaluates at |alpha| = a, the Riccati integration at tolerance `rtol` (the other
-    /// methods at the settings' own).
-    fn eval_at(&mut self, a: f64, rtol: f64) -> Result<Evaluation, ThresholdError> {
         self.evaluations += 1;
         self.counts[self.phase as usize].0 += 1;
         let alpha = self.problem.sign.factor() * a;
         match self.settings.method {
             Method::Riccati => {
                 let riccati = RiccatiSettings {
-                    rtol,
                     stop_at_pole: true,
                     reverse: self.reverse,
                     ..self.settings.riccati
@@ -295,22 +288,14 @@ pub fn critical_amplitude_from(
             },
             ..*settings
         };
-        let mut pole_decided = false;
-        // The coarse stage's stable evaluation at alpha_max, when it made one (its margin).
-        let mut coarse_at_bound = None;
-        // The coarse stage switched to integrations from the wrinkling face.
-        let mut reversed = false;
-        match search_noting(
-            problem,
-            &coarse,
-            guess,
-            factor,
-            Stage::Coarse,
-            &mut pole_decided,
-            &mut coarse_at_bound,
-            &mut reversed,
-        ) {
+        let mut notes = SearchNotes::default();
+        match search_noting(problem, &coarse, guess, factor, Stage::Coarse, &mut notes) {
             Ok(Some(r)) => {
+                let SearchNotes {
+                    mut pole_decided,
+                    reversed,
+                    ..
+                } = notes;
                 // A threshold decided by the pole count alone (the unstable side is past a pole
                 // up to the root: bisection, no margin to check) needs no clean-check pair, only
                 // a bracket that holds the fine root: the coarse and fine pole counts change
@@ -368,7 +353,7 @@ pub fn critical_amplitude_from(
                     // Too stiff for this tolerance at the bound (exponential tensile clamped
                     // Ro/Ri = 20): a verdict certified at two coarser ones (compound.rs).
                     Err(ThresholdError::Integration { .. })
-                        if riccati_verdict(problem, a_max, settings, coarse_at_bound)
+                        if riccati_verdict(problem, a_max, settings, notes.at_bound)
                             .is_some_and(|v| v.stable) =>
                     {
                         return Ok(None)
@@ -517,37 +502,39 @@ fn search(
     stage: Stage,
     pole_decided: &mut bool,
 ) -> Result<Option<f64>, ThresholdError> {
-    search_noting(
-        problem,
-        settings,
-        guess,
-        factor,
-        stage,
-        pole_decided,
-        &mut None,
-        &mut false,
-    )
+    let mut notes = SearchNotes::default();
+    let root = search_noting(problem, settings, guess, factor, stage, &mut notes);
+    *pole_decided = notes.pole_decided;
+    root
 }
 
-/// [`search`], noting in `at_bound` the margin of the stable evaluation at alpha_max that
-/// answered "none below alpha_max", if one did, and in `reversed` whether the search switched
-/// to integrations from the wrinkling face (see [`REVERSIBLE_FLAG`]), which a second stage
-/// continues. (Trying alpha_max early, to save the geometric steps up to it, is wrong: at exponential tensile free Ro/Ri = 20, m = 2 and 3, the
-/// Riccati margin at alpha_max = 1e4 is positive at the coarse tolerance, as with clamped faces, but
-/// there is a threshold at 1e-2 and 2e-3.)
+/// What a search learnt besides its root.
+#[derive(Debug, Clone, Copy, Default)]
+struct SearchNotes {
+    /// The root is the end of a bisection on the pole count alone (the unstable side is past a
+    /// pole up to it).
+    pole_decided: bool,
+    /// The margin of the stable evaluation at alpha_max that answered "none below alpha_max",
+    /// if one did. (Trying alpha_max early, to save the geometric steps up to it, is wrong: at
+    /// exponential tensile free Ro/Ri = 20, m = 2 and 3, the Riccati margin at alpha_max = 1e4
+    /// is positive at the coarse tolerance, as with clamped faces, but there is a threshold at
+    /// 1e-2 and 2e-3.)
+    at_bound: Option<f64>,
+    /// The search switched to integrations from the wrinkling face (see [`REVERSIBLE_FLAG`]),
+    /// which a second stage continues.
+    reversed: bool,
+}
+
+/// [`search`], with its [`SearchNotes`].
 fn search_noting(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
     guess: f64,
     factor: f64,
     stage: Stage,
-    pole_decided: &mut bool,
-    at_bound: &mut Option<f64>,
-    reversed: &mut bool,
+    notes: &mut SearchNotes,
 ) -> Result<Option<f64>, ThresholdError> {
-    *pole_decided = false;
-    *at_bound = None;
-    *reversed = false;
+    *notes = SearchNotes::default();
     let mut factor = factor;
     let widen = |f: f64| (f * f).min(2.0_f64.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
@@ -587,7 +574,7 @@ fn search_noting(
         let mut before: Option<(f64, f64)> = None;
         loop {
             if a >= a_max {
-                *at_bound = Some(e_lo.margin);
+                notes.at_bound = Some(e_lo.margin);
                 return Ok(None);
             }
             // Where the margin falls toward zero, its secant through the last two stable ends
@@ -680,8 +667,8 @@ fn search_noting(
                 // From the wrinkling face the margin is smooth but its root less accurate at the
                 // coarse tolerance (2e-5 off at m = 5, against 3e-7 for the pole-decided root
                 // from the usual face): the second stage, from that face, starts from this bracket.
-                *reversed = true;
-                *pole_decided = true;
+                notes.reversed = true;
+                notes.pole_decided = true;
                 return Ok(Some(hi));
             }
             ev.reverse = true;
@@ -694,7 +681,7 @@ fn search_noting(
             match r_lo {
                 Some(r_lo) if !r_lo.unstable => {
                     (e_lo, e_hi) = (r_lo, r_hi);
-                    *reversed = true;
+                    notes.reversed = true;
                     coarse_root = None;
                     entries.clear();
                     break;
@@ -762,7 +749,7 @@ fn search_noting(
         }
     }
     if !e_hi.smooth {
-        *pole_decided = true;
+        notes.pole_decided = true;
         return Ok(Some(hi));
     }
     let xtol = settings.alpha_rtol * hi;
@@ -822,12 +809,7 @@ fn search_noting(
         return Ok(Some(root));
     }
     if settings.method == Method::Riccati
-        && !riccati_margin_is_clean(
-            &mut ev,
-            root,
-            outer_pair_held,
-            coarse_root,
-        )?
+        && !riccati_margin_is_clean(&mut ev, root, outer_pair_held)?
     {
         // The Riccati margin is cancellation noise near the root (thick, highly stressed walls,
         // e.g. exponential tensile Ro/Ri = 10, m = 2, whose margin is O(1) noise over 1e-4 in
@@ -962,48 +944,26 @@ const NOISE_WINDOW: f64 = 3e-7;
 /// noise there passes all three pairs with probability 1/64. Checked only where the plain Stroh
 /// blocks cancel (`needs_shift`), the one regime in which the noise was seen.
 /// `outer_held`: the 300x pair was evaluated already (the second stage's first bracket).
-///
-/// `coarse`: the coarse root of a two-stage search. A pair is then evaluated at the coarsest
-/// tolerance whose margin's root lies within a tenth ([`CLEAN_ROOT_SHARE`]) of the pair's offset
-/// from `root`, by the error estimate of [`POLISH_ERROR_SHARE`] (the root at tolerance t lies
-/// about `(t / COARSE_RTOL) |root - coarse|` from the exact one), at most [`COARSE_RTOL`]: the
-/// cancellation noise the check looks for is no smaller at a coarser tolerance, and the wider
-/// pairs cost a half to a third of an evaluation at the tolerance asked for (exponential tensile
-/// free Ro/Ri = 10, m = 3).
 fn riccati_margin_is_clean(
     ev: &mut Evaluator,
     root: f64,
     outer_held: bool,
-    coarse: Option<f64>,
 ) -> Result<bool, ThresholdError> {
     if !ev.problem.needs_shift(ev.problem.sign.factor() * root) {
         return Ok(true);
     }
     ev.phase = Phase::Clean;
-    let rtol = ev.settings.riccati.rtol;
-    // |root - coarse| / root, relative to the coarse tolerance.
-    let drift = coarse.map(|c| (root - c).abs() / root / COARSE_RTOL);
     for k in [3.0, 30.0, 300.0] {
         if outer_held && k == POLISH_BRACKET {
             continue;
         }
         let eps = k * ev.settings.alpha_rtol.max(CLEAN_SCALE);
-        let t = match drift {
-            Some(d) if d > 0.0 => (CLEAN_ROOT_SHARE * eps / d).clamp(rtol, COARSE_RTOL.max(rtol)),
-            _ => rtol,
-        };
-        if ev.eval_at(root * (1.0 - eps), t)?.unstable
-            || !ev.eval_at(root * (1.0 + eps), t)?.unstable
-        {
+        if ev.eval(root * (1.0 - eps))?.unstable || !ev.eval(root * (1.0 + eps))?.unstable {
             return Ok(false);
         }
     }
     Ok(true)
 }
-
-/// The largest share of a clean-check pair's offset by which the root of the margin at the
-/// pair's tolerance may lie from the search's root (see [`riccati_margin_is_clean`]).
-const CLEAN_ROOT_SHARE: f64 = 0.1;
 
 /// The critical |alpha| for `problem`, starting from Biot's estimate at the most compressed radius.
 pub fn critical_amplitude(
@@ -1132,6 +1092,61 @@ mod tests {
     use super::*;
     use crate::model::{Potential, Tube};
     use crate::stability::{Faces, Sign};
+
+    /// The direction switch: exponential tensile free Ro/Ri = 20, m = 5 (its root 2e-8 below a
+    /// pole's exit from the outer face) is searched from the inner face, at the default
+    /// tolerance (the switch made in the search) and in two stages (made by the first, continued
+    /// by the second); m = 2 of the same wall (its smooth branch 2e-4 wide), a clamped wall and
+    /// a search told to integrate from the wrinkling face already are not switched.
+    #[test]
+    fn free_walls_switch_direction_only_at_a_narrow_pole_exit() {
+        let p = |faces, m| {
+            StabilityProblem::new(
+                Potential::Exponential,
+                Tube::with_ratio(20.0).unwrap(),
+                Sign::Tensile,
+                faces,
+                m,
+            )
+            .unwrap()
+        };
+        let settings = ThresholdSettings::for_accuracy(DEFAULT_ACCURACY);
+        let switched = |problem: &StabilityProblem, settings: &ThresholdSettings, stage| {
+            let guess = problem.initial_guess().unwrap();
+            let mut notes = SearchNotes::default();
+            let root = search_noting(problem, settings, guess, 1.6, stage, &mut notes)
+                .unwrap()
+                .unwrap();
+            (root, notes.reversed)
+        };
+        let coarse = ThresholdSettings {
+            alpha_rtol: 0.1 * COARSE_RTOL,
+            riccati: RiccatiSettings {
+                rtol: COARSE_RTOL,
+                ..settings.riccati
+            },
+            ..settings
+        };
+        let m5 = p(Faces::Free, 5);
+        let (whole, reversed) = switched(&m5, &settings, Stage::Whole);
+        assert!(reversed);
+        assert!(switched(&m5, &coarse, Stage::Coarse).1);
+        let two_stage = critical_amplitude(&m5, &settings).unwrap().unwrap();
+        assert!(
+            (two_stage - whole).abs() < 1e-8 * whole,
+            "{two_stage} {whole}"
+        );
+        assert!(!switched(&p(Faces::Free, 2), &settings, Stage::Whole).1);
+        assert!(!switched(&p(Faces::Clamped, 10), &settings, Stage::Whole).1);
+        let told = ThresholdSettings {
+            riccati: RiccatiSettings {
+                reverse: true,
+                ..settings.riccati
+            },
+            ..settings
+        };
+        assert!(!switched(&m5, &told, Stage::Whole).1);
+    }
 
     /// The two-stage Riccati search (coarse search, then the search at the tolerance asked
     /// for from a bracket around the coarse root) gives the one-stage search's thresholds to
