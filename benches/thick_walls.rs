@@ -4,10 +4,12 @@
 //!   range fixed (no bracketing past it), at the default accuracy and automatic alpha_max;
 //! - the slowest single thick-wall solve of the Ro/Ri <= 10 grid when the bench was written:
 //!   exponential tensile, free faces, Ro/Ri = 10, m = 2;
-//! - at Ro/Ri = 20 (`examples/search_grid.rs`): the slowest solve of the grid (free, m = 5),
-//!   a "none below alpha_max" (clamped, m = 2: its confirming evaluation at alpha_max crosses
-//!   the thin layer where the principal stresses cross, `stability/crossing.rs`), and the
-//!   pole-set threshold of clamped m = 7 (off the grid).
+//! - at Ro/Ri = 20 (`examples/search_grid.rs`): the slowest solve of the grid before the
+//!   direction switch (free, m = 5; `stability/threshold.rs`, REVERSE_WIDTH), two of the
+//!   slowest after it (free m = 3, clamped m = 10), a "none below alpha_max" (clamped, m = 2: its
+//!   confirming evaluation at alpha_max crosses the thin layer where the principal stresses
+//!   cross, `stability/crossing.rs`), and the pole-set threshold of clamped m = 7 (off the
+//!   grid).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use restube::model::{Potential, Tube};
@@ -46,6 +48,8 @@ fn thick_walls(c: &mut Criterion) {
     });
     for (name, faces, m) in [
         ("worst_solve_exponential_tensile_free_20_m5", Faces::Free, 5),
+        ("exponential_tensile_free_20_m3", Faces::Free, 3),
+        ("exponential_tensile_clamped_20_m10", Faces::Clamped, 10),
         ("none_exponential_tensile_clamped_20_m2", Faces::Clamped, 2),
         (
             "pole_set_exponential_tensile_clamped_20_m7",

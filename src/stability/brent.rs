@@ -11,8 +11,17 @@
 /// value outside the range of the values at the bracket's ends ends the search: f is then not
 /// monotone on a bracket that narrow, i.e. noise at this scale (a smooth f with a simple root
 /// is monotone on any bracket much narrower than its scale of variation), and further steps
-/// would only wander among the sign changes of the noise. The end of the bracket then held with
-/// the smaller |f| is returned.
+/// would only wander among the sign changes of the noise. So does a step to the interpolated
+/// root that leaves more than [`STALLED`] of |f|: on a bracket that narrow a smooth f is
+/// nearly linear, and the interpolation removes nearly all of it (measured: the Riccati margin
+/// at exponential tensile free Ro/Ri = 20, m = 3, whose noise of ~1e-4 is smooth enough to stay
+/// monotone, kept 72 % of |f| after such a step, and Brent then spent four more evaluations
+/// among its sign changes). The end of the bracket then held with the smaller |f| is
+/// returned.
+/// The share of |f| a step to the interpolated root may leave inside the noise window (see
+/// [`brent`]).
+pub const STALLED: f64 = 0.5;
+
 #[allow(clippy::too_many_arguments)] // the bracket, its values and three tolerances, all f64
 pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     mut f: F,
@@ -33,6 +42,7 @@ pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     let (mut c, mut fc) = (a, fa);
     let mut d = b - a;
     let mut e = d;
+    let mut interpolated;
     for _ in 0..max_iter {
         if (fb > 0.0) == (fc > 0.0) {
             c = a;
@@ -73,21 +83,28 @@ pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
             if 2.0 * p < (3.0 * xm * q - (tol * q).abs()).min((e * q).abs()) {
                 e = d;
                 d = p / q;
+                interpolated = true;
             } else {
                 d = xm;
                 e = d;
+                interpolated = false;
             }
         } else {
             d = xm;
             e = d;
+            interpolated = false;
         }
         let (b_old, fb_old, c_old, fc_old) = (b, fb, c, fc);
         a = b;
         fa = fb;
+        // A step to the interpolated root, not a bisection nor a step of the tolerance.
+        let to_root = interpolated && d.abs() > tol;
         b += if d.abs() > tol { d } else { tol.copysign(xm) };
         fb = f(b);
         if (c_old - b_old).abs() <= noise_window
-            && (fb > fb_old.max(fc_old) || fb < fb_old.min(fc_old))
+            && (fb > fb_old.max(fc_old)
+                || fb < fb_old.min(fc_old)
+                || to_root && fb.abs() > STALLED * fb_old.abs())
         {
             // The bracket is now b and whichever old end has the other sign.
             let (p, fp) = if (fb > 0.0) == (fb_old > 0.0) {
@@ -215,5 +232,25 @@ mod tests {
             n1 < n0,
             "{n1} evaluations with the growing tolerance, {n0} without"
         );
+    }
+
+    /// A smooth f that wiggles but stays monotone (slope 1 +- 0.1) is solved to the tolerance
+    /// with a wide noise window: its interpolation steps never stall.
+    #[test]
+    fn a_smooth_monotone_wiggle_is_not_taken_for_noise() {
+        let f = |x: f64| (x - 0.3) + 1e-6 * (1e5 * x).sin();
+        // The root by bisection.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let root = 0.5 * (lo + hi);
+        let r = brent(f, 0.0, 1.0, f(0.0), f(1.0), |_| 1e-14, 1e-3, 200);
+        assert!((r - root).abs() < 1e-13, "{r} vs {root}");
     }
 }
