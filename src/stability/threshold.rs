@@ -653,7 +653,12 @@ fn search_noting(
         && settings.method == Method::Riccati
         && problem.faces == super::Faces::Free
         && !ev.reverse;
-    while !e_hi.smooth && hi - lo > settings.alpha_rtol * hi {
+    // The bisection toward a pole's entry stops at the alpha tolerance, or in a second stage at
+    // the share of the root's estimated error (as Brent does below).
+    while !e_hi.smooth
+        && hi - lo
+            > (settings.alpha_rtol * hi).max(share_of_estimated_error(settings, coarse_root, hi))
+    {
         // A wall free on both faces reads the same criterion from either face: its unstable
         // modes are the poles of Z inside the wall plus the negative eigenvalues of the end
         // stiffness, whichever face the integration starts from (an unstable sub-annulus clamped
@@ -755,12 +760,7 @@ fn search_noting(
     let xtol = settings.alpha_rtol * hi;
     // In the second stage, the root's own error is estimated from the coarse root (see
     // [`POLISH_ERROR_SHARE`]).
-    let estimated_error = |b: f64| match coarse_root {
-        Some(coarse) => {
-            POLISH_ERROR_SHARE * settings.riccati.rtol / COARSE_RTOL * (b - coarse).abs()
-        }
-        None => 0.0,
-    };
+    let estimated_error = |b: f64| share_of_estimated_error(settings, coarse_root, b);
     // The wider noise window only for the Riccati margin, where it was measured; the compound
     // and collocation functionals keep the narrow one.
     let noise_window = match settings.method {
@@ -901,6 +901,14 @@ fn pole_entry_estimate(entries: &[(f64, f64)], lo: f64) -> Option<f64> {
 /// The first bracket factor of the compound search that finishes a Riccati search whose margin
 /// is noise (see [`critical_amplitude_from`]).
 const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
+
+/// [`POLISH_ERROR_SHARE`] of the estimated error of a second stage's root near `b`, from the
+/// coarse root of the same margin (0 without one).
+fn share_of_estimated_error(settings: &ThresholdSettings, coarse: Option<f64>, b: f64) -> f64 {
+    coarse.map_or(0.0, |c| {
+        POLISH_ERROR_SHARE * settings.riccati.rtol / COARSE_RTOL * (b - c).abs()
+    })
+}
 
 /// Whether a search in a wall free on both faces may switch to integrations from the wrinkling
 /// face (`RiccatiSettings::reverse`) where the usual direction meets a pole at the bracket's
