@@ -122,6 +122,25 @@ pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
 mod tests {
     use super::brent;
 
+    /// Brent on [0, 1] (at most 200 evaluations): the root and the number of evaluations.
+    fn counted(f: impl Fn(f64) -> f64, xtol: &dyn Fn(f64) -> f64, window: f64) -> (f64, u32) {
+        let mut n = 0u32;
+        let r = brent(
+            |x| {
+                n += 1;
+                f(x)
+            },
+            0.0,
+            1.0,
+            f(0.0),
+            f(1.0),
+            xtol,
+            window,
+            200,
+        );
+        (r, n)
+    }
+
     #[test]
     fn finds_roots_of_smooth_and_kinked_functions() {
         let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, |_| 1e-14, 0.0, 100);
@@ -174,25 +193,8 @@ mod tests {
         assert!((r - (0.3 + 1e-9)).abs() < 1e-15, "{r}");
         // A linear function plus deterministic noise of amplitude 1e-6 (a band of +-1e-6 in x).
         let noisy = |x: f64| (x - 0.3) + 1e-6 * (1e7 * x).sin();
-        let count = |window: f64| {
-            let mut n = 0u32;
-            let r = brent(
-                |x| {
-                    n += 1;
-                    noisy(x)
-                },
-                0.0,
-                1.0,
-                noisy(0.0),
-                noisy(1.0),
-                |_| 1e-13,
-                window,
-                200,
-            );
-            (r, n)
-        };
-        let (r0, n0) = count(0.0);
-        let (r1, n1) = count(1e-4);
+        let (r0, n0) = counted(noisy, &|_| 1e-13, 0.0);
+        let (r1, n1) = counted(noisy, &|_| 1e-13, 1e-4);
         assert!(
             (r0 - 0.3).abs() < 3e-6 && (r1 - 0.3).abs() < 3e-6,
             "{r0} {r1}"
@@ -206,26 +208,9 @@ mod tests {
     fn a_tolerance_growing_away_from_a_point_stops_within_it() {
         let (p, root) = (0.0, 0.3);
         let f = |x: f64| (x - root) * (1.0 + x * x);
-        let run = |xtol: &dyn Fn(f64) -> f64| {
-            let mut n = 0u32;
-            let r = brent(
-                |x| {
-                    n += 1;
-                    f(x)
-                },
-                0.0,
-                1.0,
-                f(0.0),
-                f(1.0),
-                xtol,
-                0.0,
-                200,
-            );
-            (r, n)
-        };
-        let (r0, n0) = run(&|_| 1e-15);
+        let (r0, n0) = counted(f, &|_| 1e-15, 0.0);
         let share = 1e-6;
-        let (r1, n1) = run(&|x: f64| (1e-15f64).max(share * (x - p).abs()));
+        let (r1, n1) = counted(f, &|x: f64| (1e-15f64).max(share * (x - p).abs()), 0.0);
         assert!((r0 - root).abs() < 1e-14, "{r0}");
         assert!((r1 - root).abs() < share * root, "{r1}");
         assert!(

@@ -9,6 +9,7 @@
 //! RK4 sub-steps). Backwards, the mode grows towards the wrinkling face, so the projection through
 //! Z keeps it free of the spurious exponentially growing solutions of the 4x4 Stroh system.
 
+use super::ode::hermite;
 use super::riccati::{
     integrate_impedance, riccati_rhs, sym_eigenvalues, sym_inverse, Chart, Node, RiccatiSettings,
 };
@@ -129,21 +130,7 @@ pub fn mode_shape(
         let fa = riccati_rhs(problem, alpha, c, a.s, &xa);
         let fb = riccati_rhs(problem, alpha, c, b.s, &xb);
         let hs = b.s - a.s;
-        let interp = |s: f64| -> [f64; 3] {
-            let t = (s - a.s) / hs;
-            let (t2, t3) = (t * t, t * t * t);
-            let (h00, h10, h01, h11) = (
-                2.0 * t3 - 3.0 * t2 + 1.0,
-                t3 - 2.0 * t2 + t,
-                -2.0 * t3 + 3.0 * t2,
-                t3 - t2,
-            );
-            let mut x = [0.0; 3];
-            for i in 0..3 {
-                x[i] = h00 * xa[i] + h10 * hs * fa[i] + h01 * xb[i] + h11 * hs * fb[i];
-            }
-            x
-        };
+        let interp = |s: f64| -> [f64; 3] { hermite((s - a.s) / hs, hs, (&xa, &fa), (&xb, &fb)) };
         let f = |s: f64, w: [f64; 2]| -> [f64; 2] {
             let x = interp(s);
             apply(&problem.stroh_shifted(alpha, s, shifted).0, c, &x, w)

@@ -24,7 +24,7 @@
 //! are not mistaken for stability).
 
 use super::crossing::StressCrossing;
-use super::ode::{dop853_step, initial_step, next_step, System, Tolerance};
+use super::ode::{dop853_step, hermite, initial_step, next_step, System, Tolerance};
 use super::rosenbrock::{
     clamp_step, implicit_tol, next_step as rodas_next, rodas_step, Handover, Jacobian,
 };
@@ -388,21 +388,13 @@ impl StepEnds {
     /// `threshold.rs`), by bisection in the step's fraction.
     fn zero_of_det(&self) -> f64 {
         let det_at = |t: f64| {
-            let (t2, t3) = (t * t, t * t * t);
-            let (h00, h10, h01, h11) = (
-                2.0 * t3 - 3.0 * t2 + 1.0,
-                t3 - 2.0 * t2 + t,
-                -2.0 * t3 + 3.0 * t2,
-                t3 - t2,
+            let x = hermite(
+                t,
+                self.h,
+                (&self.x[0], &self.dx[0]),
+                (&self.x[1], &self.dx[1]),
             );
-            let v = |k: usize| {
-                h00 * self.x[0][k]
-                    + h10 * self.h * self.dx[0][k]
-                    + h01 * self.x[1][k]
-                    + h11 * self.h * self.dx[1][k]
-            };
-            let (a, b, c) = (v(0), v(1), v(2));
-            a * c - b * b
+            x[0] * x[2] - x[1] * x[1]
         };
         let (mut lo, mut hi) = (0.0, 1.0);
         let start_sign = det_at(0.0) > 0.0;
