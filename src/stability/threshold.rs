@@ -289,7 +289,8 @@ pub fn critical_amplitude_from(
             ..*settings
         };
         let mut notes = SearchNotes::default();
-        match search_noting(problem, &coarse, guess, factor, Stage::Coarse, &mut notes) {
+        let first = Stage::Coarse { earlier: None };
+        match search_noting(problem, &coarse, guess, factor, first, &mut notes) {
             Ok(Some(r)) => {
                 let SearchNotes {
                     mut pole_decided,
@@ -322,7 +323,10 @@ pub fn critical_amplitude_from(
                     r * (1.0 - d),
                     (1.0 + d) / (1.0 - d),
                     Stage::Polish {
-                        coarse: (!reversed).then_some(r),
+                        earlier: (!reversed).then_some(Earlier {
+                            root: r,
+                            rtol: COARSE_RTOL,
+                        }),
                     },
                     &mut pole_decided,
                 );
@@ -420,12 +424,19 @@ fn pole_threshold_refined(
         fine * (1.0 + REFINED_BRACKET),
     );
     let mut pole_decided = false;
+    // Its bisection stops at a tenth of the refined root's estimated error, from `fine`.
+    let earlier = Earlier {
+        root: fine,
+        rtol: settings.riccati.rtol,
+    };
     let root = search(
         problem,
         &refined,
         lo,
         hi / lo,
-        Stage::Coarse,
+        Stage::Coarse {
+            earlier: Some(earlier),
+        },
         &mut pole_decided,
     )
     .ok()??;
@@ -475,13 +486,23 @@ const POLE_POLISH_BRACKET: f64 = 3e-7;
 enum Stage {
     /// The one-stage search: every check and fallback.
     Whole,
-    /// The first stage of two: no clean-margin check, no fallback.
-    Coarse,
-    /// The second stage: the search from the bracket around the coarse root, `coarse` when it
+    /// The first stage of two, or a pole-set threshold placed again at a finer tolerance
+    /// ([`pole_threshold_refined`], `earlier` the search's root): no clean-margin check, no
+    /// fallback.
+    Coarse { earlier: Option<Earlier> },
+    /// The second stage: the search from the bracket around the coarse root, `earlier` when it
     /// is a root of the same margin at the coarse tolerance (not where the first stage switched
     /// direction, see [`REVERSIBLE_FLAG`]: its root, from the other face, tells nothing of this
     /// margin's error).
-    Polish { coarse: Option<f64> },
+    Polish { earlier: Option<Earlier> },
+}
+
+/// A root of the same margin found at an earlier, coarser tolerance `rtol`: with the root at
+/// the current tolerance it estimates the latter's error (see [`POLISH_ERROR_SHARE`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Earlier {
+    root: f64,
+    rtol: f64,
 }
 
 /// The error of a two-stage search's root, measured against roots at accuracy 1e-13 over the
@@ -614,9 +635,9 @@ fn search_noting(
     let outer_pair_held = matches!(stage, Stage::Polish { .. }) && ev.evaluations == 2;
     // The coarse root of the same margin, for the error estimates of the second stage (none
     // once the search switches direction).
-    let mut coarse_root = match stage {
-        Stage::Polish { coarse } => coarse,
-        _ => None,
+    let mut earlier = match stage {
+        Stage::Polish { earlier } | Stage::Coarse { earlier } => earlier,
+        Stage::Whole => None,
     };
     // Narrow the bracket until the unstable end is on the smooth branch of the margin, or, where
     // the threshold is the entry of a pole of Z (the margin stays positive and smooth below it),
@@ -656,8 +677,7 @@ fn search_noting(
     // The bisection toward a pole's entry stops at the alpha tolerance, or in a second stage at
     // the share of the root's estimated error (as Brent does below).
     while !e_hi.smooth
-        && hi - lo
-            > (settings.alpha_rtol * hi).max(share_of_estimated_error(settings, coarse_root, hi))
+        && hi - lo > (settings.alpha_rtol * hi).max(share_of_estimated_error(settings, earlier, hi))
     {
         // A wall free on both faces reads the same criterion from either face: its unstable
         // modes are the poles of Z inside the wall plus the negative eigenvalues of the end
@@ -668,7 +688,7 @@ fn search_noting(
         // margin is smooth there (see [`REVERSIBLE_FLAG`]).
         if reversible && hi - lo < REVERSE_WIDTH * hi {
             reversible = false;
-            if stage == Stage::Coarse {
+            if matches!(stage, Stage::Coarse { .. }) {
                 // From the wrinkling face the margin is smooth but its root less accurate at the
                 // coarse tolerance (2e-5 off at m = 5, against 3e-7 for the pole-decided root
                 // from the usual face): the second stage, from that face, starts from this bracket.
@@ -687,7 +707,7 @@ fn search_noting(
                 Some(r_lo) if !r_lo.unstable => {
                     (e_lo, e_hi) = (r_lo, r_hi);
                     notes.reversed = true;
-                    coarse_root = None;
+                    earlier = None;
                     entries.clear();
                     break;
                 }
@@ -760,7 +780,7 @@ fn search_noting(
     let xtol = settings.alpha_rtol * hi;
     // In the second stage, the root's own error is estimated from the coarse root (see
     // [`POLISH_ERROR_SHARE`]).
-    let estimated_error = |b: f64| share_of_estimated_error(settings, coarse_root, b);
+    let estimated_error = |b: f64| share_of_estimated_error(settings, earlier, b);
     // The wider noise window only for the Riccati margin, where it was measured; the compound
     // and collocation functionals keep the narrow one.
     let noise_window = match settings.method {
@@ -805,7 +825,7 @@ fn search_noting(
     if let Some(err) = failure {
         return Err(err);
     }
-    if stage == Stage::Coarse {
+    if matches!(stage, Stage::Coarse { .. }) {
         return Ok(Some(root));
     }
     if settings.method == Method::Riccati
@@ -902,11 +922,12 @@ fn pole_entry_estimate(entries: &[(f64, f64)], lo: f64) -> Option<f64> {
 /// is noise (see [`critical_amplitude_from`]).
 const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
 
-/// [`POLISH_ERROR_SHARE`] of the estimated error of a second stage's root near `b`, from the
-/// coarse root of the same margin (0 without one).
-fn share_of_estimated_error(settings: &ThresholdSettings, coarse: Option<f64>, b: f64) -> f64 {
-    coarse.map_or(0.0, |c| {
-        POLISH_ERROR_SHARE * settings.riccati.rtol / COARSE_RTOL * (b - c).abs()
+/// [`POLISH_ERROR_SHARE`] of the estimated error of a root near `b` at the settings' tolerance,
+/// from the root of the same margin at an earlier, coarser tolerance (0 without one): the error
+/// is about `(rtol / earlier rtol) |b - earlier root|`.
+fn share_of_estimated_error(settings: &ThresholdSettings, earlier: Option<Earlier>, b: f64) -> f64 {
+    earlier.map_or(0.0, |e| {
+        POLISH_ERROR_SHARE * settings.riccati.rtol / e.rtol * (b - e.root).abs()
     })
 }
 
@@ -1138,7 +1159,7 @@ mod tests {
         let m5 = p(Faces::Free, 5);
         let (whole, reversed) = switched(&m5, &settings, Stage::Whole);
         assert!(reversed);
-        assert!(switched(&m5, &coarse, Stage::Coarse).1);
+        assert!(switched(&m5, &coarse, Stage::Coarse { earlier: None }).1);
         let two_stage = critical_amplitude(&m5, &settings).unwrap().unwrap();
         assert!(
             (two_stage - whole).abs() < 1e-8 * whole,
