@@ -1,6 +1,10 @@
 //! Brent's bracketing root finder (Brent 1973, "zeroin"): inverse quadratic interpolation and
 //! secant steps, falling back to bisection, so it never leaves the bracket.
 
+/// The share of |f| a step to the interpolated root may leave inside the noise window (see
+/// [`brent`]).
+pub const STALLED: f64 = 0.5;
+
 /// A root of `f` in [a, b] where f(a) and f(b) have opposite signs (fa, fb given), to an
 /// absolute tolerance `xtol(x)` in x, x the current best estimate (a constant for the classic
 /// method; a tolerance that grows with the distance from a known point when the accuracy of f
@@ -18,10 +22,6 @@
 /// monotone, kept 72 % of |f| after such a step, and Brent then spent four more evaluations
 /// among its sign changes). The end of the bracket then held with the smaller |f| is
 /// returned.
-/// The share of |f| a step to the interpolated root may leave inside the noise window (see
-/// [`brent`]).
-pub const STALLED: f64 = 0.5;
-
 #[allow(clippy::too_many_arguments)] // the bracket, its values and three tolerances, all f64
 pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     mut f: F,

@@ -181,8 +181,7 @@ fn balanced_stroh_near(
     shifted: bool,
     balanced: bool,
 ) -> [[f64; 4]; 4] {
-    let (g, shift) = problem.stroh_shifted_near(alpha, crossing, u, shifted);
-    let (_, rate) = problem.shift_and_rate_near(alpha, crossing, u, shifted);
+    let (g, shift, rate) = problem.stroh_shifted_and_rate_near(alpha, crossing, u, shifted);
     let (sigma, k) = balance(problem, &shift, &rate, balanced);
     let mut n = g.full();
     for i in 0..2 {

@@ -179,18 +179,21 @@ impl StabilityProblem {
         u: f64,
         shifted: bool,
     ) -> (StrohBlocks, [f64; 3]) {
-        self.shifted_blocks_of(self.local_near(alpha, crossing, u), shifted)
+        let (g, shift, _) = self.stroh_shifted_and_rate_near(alpha, crossing, u, shifted);
+        (g, shift)
     }
 
-    /// [`StabilityProblem::shift_and_rate`] at s = `origin + u` (see [`Self::local_near`]).
-    pub fn shift_and_rate_near(
+    /// The shifted blocks, S and dS/ds at s = `origin + u` from one evaluation of the stress
+    /// (see [`Self::local_near`]).
+    #[inline]
+    pub fn stroh_shifted_and_rate_near(
         &self,
         alpha: f64,
         crossing: Option<&StressCrossing>,
         u: f64,
         shifted: bool,
-    ) -> ([f64; 3], [f64; 3]) {
-        self.shift_and_rate_of(self.local_near(alpha, crossing, u), shifted)
+    ) -> (StrohBlocks, [f64; 3], [f64; 3]) {
+        self.shifted_blocks_of(self.local_near(alpha, crossing, u), shifted)
     }
 }
 

@@ -29,7 +29,6 @@ pub struct Step<const N: usize> {
     pub err: f64,
 }
 
-// The Butcher tableau of DOP853 (Hairer's published coefficients).
 /// The cubic Hermite interpolant at fraction `t` of a step of length `h` from (y0, dy0) to
 /// (y1, dy1), dy the rates d/ds: fourth-order accurate, the dense output of any one-step method.
 #[inline]
@@ -49,6 +48,7 @@ pub fn hermite<const N: usize>(
     std::array::from_fn(|i| h00 * y0[i] + h10 * h * dy0[i] + h01 * y1[i] + h11 * h * dy1[i])
 }
 
+// The Butcher tableau of DOP853 (Hairer's published coefficients).
 const C2: f64 = 0.526001519587677318785587544488e-01;
 const C3: f64 = 0.789002279381515978178381316732e-01;
 const C4: f64 = 0.118350341907227396726757197510e+00;

@@ -204,42 +204,35 @@ impl StabilityProblem {
     /// shift unless `shifted`) at s = ln R, and S.
     #[inline]
     pub fn stroh_shifted(&self, alpha: f64, s: f64, shifted: bool) -> (StrohBlocks, [f64; 3]) {
-        self.shifted_blocks_of(self.local(alpha, s), shifted)
+        let (g, shift, _) = self.shifted_blocks_of(self.local(alpha, s), shifted);
+        (g, shift)
     }
 
-    /// [`StabilityProblem::stroh_shifted`] from the local stress and its rates.
+    /// The shifted blocks, S and dS/ds from the local stress and its rates (S and dS/ds zero
+    /// unless `shifted`): one [`Shift`] for all three.
     #[inline]
     pub(super) fn shifted_blocks_of(
         &self,
         (st, da, db): (LocalStress, f64, f64),
         shifted: bool,
-    ) -> (StrohBlocks, [f64; 3]) {
+    ) -> (StrohBlocks, [f64; 3], [f64; 3]) {
         let m = self.m as f64;
         let shift = if shifted {
             Shift::new(&st, da, db, self.tube.mu)
         } else {
             Shift::none(&st)
         };
-        (StrohBlocks::shifted(&st, &shift, m), shift.matrix(m))
+        (
+            StrohBlocks::shifted(&st, &shift, m),
+            shift.matrix(m),
+            shift.matrix_rate(m),
+        )
     }
 
     /// The shift S and its rate dS/ds at s = ln R (zero unless `shifted`).
     pub fn shift_and_rate(&self, alpha: f64, s: f64, shifted: bool) -> ([f64; 3], [f64; 3]) {
-        self.shift_and_rate_of(self.local(alpha, s), shifted)
-    }
-
-    /// [`StabilityProblem::shift_and_rate`] from the local stress and its rates.
-    pub(super) fn shift_and_rate_of(
-        &self,
-        (st, da, db): (LocalStress, f64, f64),
-        shifted: bool,
-    ) -> ([f64; 3], [f64; 3]) {
-        if !shifted {
-            return ([0.0; 3], [0.0; 3]);
-        }
-        let m = self.m as f64;
-        let shift = Shift::new(&st, da, db, self.tube.mu);
-        (shift.matrix(m), shift.matrix_rate(m))
+        let (_, shift, rate) = self.shifted_blocks_of(self.local(alpha, s), shifted);
+        (shift, rate)
     }
 
     /// The natural size of the impedance, mu (1 + m), used to scale tolerances and margins.

@@ -679,7 +679,7 @@ pub fn integrate_impedance(
                     if p * det < 0.0 {
                         poles += 1;
                         if settings.stop_at_pole {
-                            let crossing = StepEnds {
+                            let step = StepEnds {
                                 s: s - h,
                                 h,
                                 x: [x_old, x],
@@ -690,7 +690,7 @@ pub fn integrate_impedance(
                                 poles,
                                 stiffness: [f64::NAN; 3],
                                 steps,
-                                pole_at: sys.s_of(crossing.zero_of_det()),
+                                pole_at: sys.s_of(step.zero_of_det()),
                             };
                         }
                     }
@@ -948,8 +948,8 @@ mod tests {
     }
 
     /// The pole inside a step is the zero of det of the cubic Hermite interpolant: exact for a
-    /// chart that is cubic in s, and a step of 0.2 through a smooth chart puts it within 1e-5,
-    /// where the linear interpolation of det is 2e-3 off.
+    /// chart that is cubic in s, and through a smooth chart fourth-order in the step (2.7e-5 off
+    /// at h = 0.2, where the linear interpolation of det is 7e-3 off).
     #[test]
     fn the_pole_in_a_step_is_placed_to_fourth_order() {
         // x(s) = (1 - s, 0.1 s^3, 1 + s): det = (1 - s)(1 + s) - 0.01 s^6, zero near s = 0.99504.

@@ -389,9 +389,10 @@ const REFINED_RTOL: f64 = 1e-3;
 /// 3.1e4 at 1e-13).
 const REFINED_STEPS: u32 = 100_000;
 
-/// A pole-decided threshold of a clamped wall placed again by the search (its first stage: no
-/// clean check, no fallback) at a thousandth of the tolerance, from the bracket `fine` (1 -+
-/// [`REFINED_BRACKET`]) to the alpha tolerance; only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
+/// A pole-decided threshold of a clamped wall placed again by the search (as its first stage:
+/// no clean check, no fallback) at a thousandth of the tolerance, from the bracket `fine` (1 -+
+/// [`REFINED_BRACKET`]) to the alpha tolerance or a tenth of its estimated error from `fine`;
+/// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
 /// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
 /// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
 /// threshold, so the root converges slowly with the tolerance: m = 7 116.34781931 /
@@ -633,8 +634,8 @@ fn search_noting(
     // bracket: they are the outer pair of the clean-margin check (their places were fixed before
     // they were evaluated at this tolerance).
     let outer_pair_held = matches!(stage, Stage::Polish { .. }) && ev.evaluations == 2;
-    // The coarse root of the same margin, for the error estimates of the second stage (none
-    // once the search switches direction).
+    // The root of the same margin at a coarser tolerance, for the error estimates (none once
+    // the search switches direction).
     let mut earlier = match stage {
         Stage::Polish { earlier } | Stage::Coarse { earlier } => earlier,
         Stage::Whole => None,
@@ -778,8 +779,7 @@ fn search_noting(
         return Ok(Some(hi));
     }
     let xtol = settings.alpha_rtol * hi;
-    // In the second stage, the root's own error is estimated from the coarse root (see
-    // [`POLISH_ERROR_SHARE`]).
+    // The root's own error, estimated from the earlier root (see [`POLISH_ERROR_SHARE`]).
     let estimated_error = |b: f64| share_of_estimated_error(settings, earlier, b);
     // The wider noise window only for the Riccati margin, where it was measured; the compound
     // and collocation functionals keep the narrow one.
@@ -931,14 +931,6 @@ fn share_of_estimated_error(settings: &ThresholdSettings, earlier: Option<Earlie
     })
 }
 
-/// Whether a search in a wall free on both faces may switch to integrations from the wrinkling
-/// face (`RiccatiSettings::reverse`) where the usual direction meets a pole at the bracket's
-/// unstable end. Measured at exponential tensile free Ro/Ri = 20, m = 5: from the outer face the
-/// margin's root lies 2e-8 below the alpha at which a pole leaves through the inner face (a
-/// smooth unstable branch that narrow: 27 + 7 evaluations of bisection toward it, 5 of Brent),
-/// while from the inner face the margin changes sign smoothly (9 + 2 of Brent); the thresholds
-/// agree within 3e-10 of the 1e-13 reference. Where both directions meet poles the search keeps
-/// its direction. `RESTUBE_NO_REVERSE` (diagnostic) turns the switch off.
 /// The relative width of the bracket below which a search whose unstable end is still past a pole
 /// tries the other direction (see [`REVERSIBLE_FLAG`]). The smooth unstable branch of the margin
 /// from the usual face is found at widths of 4e-5 (exponential tensile free Ro/Ri = 20, m = 3)
@@ -947,6 +939,14 @@ fn share_of_estimated_error(settings: &ThresholdSettings, earlier: Option<Earlie
 /// 2e-8 wide.
 const REVERSE_WIDTH: f64 = 1e-6;
 
+/// Whether a search in a wall free on both faces may switch to integrations from the wrinkling
+/// face (`RiccatiSettings::reverse`) where the usual direction meets a pole at the bracket's
+/// unstable end. Measured at exponential tensile free Ro/Ri = 20, m = 5: from the outer face the
+/// margin's root lies 2e-8 below the alpha at which a pole leaves through the inner face (a
+/// smooth unstable branch that narrow: 27 + 7 evaluations of bisection toward it, 5 of Brent),
+/// while from the inner face the margin changes sign smoothly (59 -> 40 evaluations in all);
+/// the threshold is 2.5e-10 from the 1e-13 reference. Where both directions meet poles the
+/// search keeps its direction. `RESTUBE_NO_REVERSE` (diagnostic) turns the switch off.
 static REVERSIBLE_FLAG: std::sync::LazyLock<bool> =
     std::sync::LazyLock::new(|| std::env::var_os("RESTUBE_NO_REVERSE").is_none());
 
