@@ -549,10 +549,10 @@ fn stiff_clamped_ratio_20_pole_set_thresholds_are_bracketed_by_the_plain_compoun
     }
     // m = 7 is answered to 1e-8: the Riccati integrations from both faces at 1e-14 give
     //   116.3475369478 and 116.3475369371 (1e-10 apart; at 1e-10..1e-13 the forward roots are
-    //   116.34781931 / 116.34763615 / 116.34754593 / 116.34753742, so the search places such a
-    //   threshold again at 1e-3 of its tolerance, threshold.rs `pole_threshold_refined`). A
-    //   second integration, not a second method: the compound one does not finish below 1e-10
-    //   here (116.34776429 at 1e-10).
+    //   116.34781931 / 116.34763615 / 116.34754593 / 116.34753742 with the plain tolerance, so
+    //   the search places such a threshold again at 1e-2 of its tolerance with the diagonal one,
+    //   threshold.rs `pole_threshold_refined`). A second integration, not a second method: the
+    //   compound one does not finish below 1e-10 here (116.34776429 at 1e-10).
     let a = critical_amplitude(&wall_20(7), &s)
         .unwrap()
         .expect("a threshold");
@@ -616,4 +616,31 @@ fn a_free_wall_whose_root_sits_at_a_poles_exit_is_searched_from_the_wrinkling_fa
     let (below, above) = (forward(a * (1.0 - 1e-8)), forward(a * (1.0 + 1e-8)));
     assert!(!below.is_unstable(), "{a}: {below:?}");
     assert!(above.is_unstable(), "{a}: {above:?}");
+}
+
+#[test]
+fn the_diagonal_tolerance_resolves_a_pole_set_threshold_at_a_moderate_tolerance() {
+    // Exponential tensile clamped Ro/Ri = 20, m = 7 (threshold 116.3475369, the limit of both
+    // faces' integrations at 1e-14): the error of the plain tolerance's root (8.3e-7 at 1e-11)
+    // is made in the stiff outer layer, where the compliance's entry along the stiff direction
+    // is ~1e-11 of the others and the plain absolute tolerance leaves it no digit. Controlled
+    // relative to itself (`RiccatiSettings::diagonal_tolerance`), the integration at 1e-11 is
+    // stable at alpha_c (1 - 1e-7) and meets a pole at alpha_c (1 + 1e-7), in a few thousand
+    // steps (the plain tolerance needs 1e-13 for that, ~2e4 steps).
+    let p = wall_20(7);
+    let settings = RiccatiSettings {
+        rtol: 1e-11,
+        stop_at_pole: true,
+        diagonal_tolerance: true,
+        ..RiccatiSettings::default()
+    };
+    let alpha_c = 116.3475369;
+    let below = integrate_impedance(&p, alpha_c * (1.0 - 1e-7), &settings, None);
+    let above = integrate_impedance(&p, alpha_c * (1.0 + 1e-7), &settings, None);
+    assert!(!below.is_unstable(), "{below:?}");
+    assert!(above.is_unstable(), "{above:?}");
+    assert!(
+        below.steps < 10_000 && above.steps < 10_000,
+        "{below:?} {above:?}"
+    );
 }

@@ -360,7 +360,7 @@ pub fn compound_integrate_in(
         balanced,
         crossing,
     };
-    let tol = Tolerance { atol: rtol, rtol };
+    let tol = Tolerance::uniform(rtol, rtol);
     let mut s = s0;
     let mut dphi = sys.rhs(s, &phi);
     let mut h = dir * initial_step(&phi, &dphi, tol, span).min(0.05 * span.abs());

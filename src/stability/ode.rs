@@ -13,11 +13,21 @@ pub trait System<const N: usize> {
     fn rhs(&self, s: f64, y: &[f64; N]) -> [f64; N];
 }
 
-/// Absolute and relative tolerances of one step (scaled error ≤ 1 is accepted).
+/// Absolute (per component) and relative tolerances of one step (scaled error ≤ 1 is accepted).
 #[derive(Debug, Clone, Copy)]
-pub struct Tolerance {
-    pub atol: f64,
+pub struct Tolerance<const N: usize> {
+    pub atol: [f64; N],
     pub rtol: f64,
+}
+
+impl<const N: usize> Tolerance<N> {
+    /// The same absolute tolerance for every component.
+    pub fn uniform(atol: f64, rtol: f64) -> Self {
+        Tolerance {
+            atol: [atol; N],
+            rtol,
+        }
+    }
 }
 
 /// The outcome of an attempted step of size h.
@@ -153,7 +163,7 @@ pub fn dop853_step<const N: usize, F: System<N>>(
     y: &[f64; N],
     dy: &[f64; N],
     h: f64,
-    tol: Tolerance,
+    tol: Tolerance<N>,
 ) -> Step<N> {
     let k1 = dy;
     let k2 = f.rhs(s + C2 * h, &comb(y, h, &[(A21, k1)]));
@@ -266,7 +276,7 @@ pub fn dop853_step<const N: usize, F: System<N>>(
             + ER10 * k10[i]
             + ER11 * k11[i]
             + ER12 * k12[i];
-        let sk = tol.atol + tol.rtol * y[i].abs().max(ynew[i].abs());
+        let sk = tol.atol[i] + tol.rtol * y[i].abs().max(ynew[i].abs());
         err3 += (e3 / sk).powi(2);
         err5 += (e5 / sk).powi(2);
     }
@@ -296,10 +306,15 @@ pub fn next_step(h: f64, err: f64) -> f64 {
 }
 
 /// A first step size from the derivative at the start (Hairer's heuristic, simplified).
-pub fn initial_step<const N: usize>(y: &[f64; N], dy: &[f64; N], tol: Tolerance, span: f64) -> f64 {
+pub fn initial_step<const N: usize>(
+    y: &[f64; N],
+    dy: &[f64; N],
+    tol: Tolerance<N>,
+    span: f64,
+) -> f64 {
     let (mut d0, mut d1) = (0.0, 0.0);
     for i in 0..N {
-        let sk = tol.atol + tol.rtol * y[i].abs();
+        let sk = tol.atol[i] + tol.rtol * y[i].abs();
         d0 += (y[i] / sk).powi(2);
         d1 += (dy[i] / sk).powi(2);
     }
@@ -323,10 +338,7 @@ mod tests {
     }
 
     fn integrate(tol: f64) -> ([f64; 2], usize) {
-        let tol = Tolerance {
-            atol: tol,
-            rtol: tol,
-        };
+        let tol = Tolerance::uniform(tol, tol);
         let (mut s, mut y) = (0.0, [1.0, 0.0]);
         let mut dy = Oscillator.rhs(s, &y);
         let end = 10.0;

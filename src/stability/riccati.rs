@@ -110,6 +110,9 @@ pub struct RiccatiSettings {
     /// the wall is unstable once it has). The margin is then that of the wall with both faces
     /// free, not a criterion of its stability.
     pub reverse: bool,
+    /// Control each diagonal entry of a compliance chart relative to its own size
+    /// ([`DIAGONAL_FLOOR`]), not only to the chart's largest entry (see `compliance_tolerance`).
+    pub diagonal_tolerance: bool,
 }
 
 impl Default for RiccatiSettings {
@@ -122,6 +125,7 @@ impl Default for RiccatiSettings {
             stop_at_pole: false,
             offset_charts: true,
             reverse: false,
+            diagonal_tolerance: false,
         }
     }
 }
@@ -565,6 +569,37 @@ fn switch_chart(
     }
 }
 
+/// The least size, relative to the chart's largest entry, at which a diagonal entry of a
+/// compliance chart is controlled relative to itself ([`RiccatiSettings::diagonal_tolerance`]).
+pub const DIAGONAL_FLOOR: f64 = 1e-4;
+
+/// The step tolerance of a compliance chart `x`: absolute `rtol max|x| / zs` (its largest entry,
+/// clamped to [floor, 1], over the impedance scale), and with `diagonal_tolerance` each diagonal
+/// entry's `rtol max(|x_ii|, DIAGONAL_FLOOR max|x|) / zs` where that is smaller. In the stiff
+/// layer at a highly stressed face the compliance's entry along the stiff direction is about
+/// the inverse of its huge impedance (1e-11 of the other entries in exponential tensile clamped
+/// Ro/Ri = 20 walls, m = 7): the plain absolute tolerance leaves it no digit, and the error so
+/// made there is what the threshold's error is (m = 7: tightening the tolerance in the outer
+/// layer alone, R > 19.03 Ri, takes the root at tolerance 1e-10 from 2.5e-6 to 4e-10 off).
+fn compliance_tolerance(
+    x: &[f64; 3],
+    settings: &RiccatiSettings,
+    floor: f64,
+    zs: f64,
+) -> Tolerance<3> {
+    let rtol = settings.rtol;
+    let largest = max_abs(x);
+    let plain = rtol * largest.clamp(floor, 1.0) / zs;
+    let mut tol = Tolerance::uniform(plain, rtol);
+    if settings.diagonal_tolerance {
+        for k in [0, 2] {
+            let own = rtol * x[k].abs().max(DIAGONAL_FLOOR * largest) / zs;
+            tol.atol[k] = own.min(plain);
+        }
+    }
+    tol
+}
+
 /// Integrates the impedance from the start face to the (free) end face at amplitude `alpha`
 /// (signed). When `trajectory` is given, every accepted point is stored in it.
 pub fn integrate_impedance(
@@ -610,14 +645,8 @@ pub fn integrate_impedance(
     // digits (exponential tensile Ro/Ri = 10: margin noise ~1e-2 at rtol 1e-10).
     let compliance_floor = if settings.offset_charts { 1e-8 } else { 1.0 };
     let tol_of = |c: Chart, x: &[f64; 3]| match c {
-        Chart::Impedance => Tolerance {
-            atol: settings.rtol * zs,
-            rtol: settings.rtol,
-        },
-        Chart::Compliance => Tolerance {
-            atol: settings.rtol * max_abs(x).clamp(compliance_floor, 1.0) / zs,
-            rtol: settings.rtol,
-        },
+        Chart::Impedance => Tolerance::uniform(settings.rtol * zs, settings.rtol),
+        Chart::Compliance => compliance_tolerance(x, settings, compliance_floor, zs),
     };
     let mut sys = RiccatiRhs::new(problem, alpha, chart, shifted, 0.0);
     sys.crossing = crossing;
@@ -945,6 +974,46 @@ mod tests {
         assert!(max_abs(&w) * zs < 2.0, "{w:?}");
         // Without offsets it stays (the other plain chart is larger still).
         assert!(switch_chart(Chart::Compliance, 0.0, &y, zs, 1e2, false).is_none());
+    }
+
+    /// With `diagonal_tolerance`, a diagonal entry of a compliance chart far below its largest
+    /// entry is controlled relative to itself, down to DIAGONAL_FLOOR of the largest; never more
+    /// loosely than the plain tolerance, and the off-diagonal entry as before.
+    #[test]
+    fn the_diagonal_tolerance_follows_each_diagonal_entry() {
+        let (rtol, zs) = (1e-10, 8.0);
+        let plain_settings = RiccatiSettings {
+            rtol,
+            ..RiccatiSettings::default()
+        };
+        let diagonal = RiccatiSettings {
+            diagonal_tolerance: true,
+            ..plain_settings
+        };
+        let x = [-3e-11, 5e-9, -0.142857];
+        let plain = compliance_tolerance(&x, &plain_settings, 1e-8, zs);
+        let own = compliance_tolerance(&x, &diagonal, 1e-8, zs);
+        let want_plain = rtol * 0.142857 / zs;
+        for k in 0..3 {
+            assert!((plain.atol[k] - want_plain).abs() < 1e-12 * want_plain);
+        }
+        // x11 is below the floor: controlled at DIAGONAL_FLOOR of the largest entry.
+        assert!((own.atol[0] - DIAGONAL_FLOOR * want_plain).abs() < 1e-12 * want_plain);
+        assert_eq!(own.atol[1], plain.atol[1]);
+        assert_eq!(own.atol[2], plain.atol[2]);
+        // Above the floor, its own size.
+        let y = [2e-3, 0.0, 0.5];
+        let own = compliance_tolerance(&y, &diagonal, 1e-8, zs);
+        assert!((own.atol[0] - rtol * 2e-3 / zs).abs() < 1e-12 * rtol);
+        // A chart below the plain floor keeps the plain tolerance (never looser).
+        let tiny = [1e-12, 0.0, 1e-11];
+        let (p, o) = (
+            compliance_tolerance(&tiny, &plain_settings, 1e-8, zs),
+            compliance_tolerance(&tiny, &diagonal, 1e-8, zs),
+        );
+        for k in 0..3 {
+            assert!(o.atol[k] <= p.atol[k]);
+        }
     }
 
     /// The pole inside a step is the zero of det of the cubic Hermite interpolant: exact for a

@@ -120,7 +120,7 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(
     y: &[f64; N],
     dy: &[f64; N],
     h: f64,
-    tol: Tolerance,
+    tol: Tolerance<N>,
 ) -> Step<N> {
     let fail = Step {
         y: *y,
@@ -183,7 +183,7 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(
     let ynew = lin(&y6, &[(1.0, &k6)]);
     let mut err = 0.0;
     for i in 0..N {
-        let sk = tol.atol + tol.rtol * y[i].abs().max(ynew[i].abs());
+        let sk = tol.atol[i] + tol.rtol * y[i].abs().max(ynew[i].abs());
         err += (k6[i] / sk).powi(2);
     }
     let err = (err / N as f64).sqrt();
@@ -200,9 +200,9 @@ pub fn rodas_step<const N: usize, F: Jacobian<N>>(
 /// error of stiff stretches, so it is asked for a hundredth of it. Measured on the exponential
 /// potential at Ro/Ri = 20, tensile, m = 5, accuracy 1e-10, against a 1e-12 reference: a tenth
 /// left alpha_c 3.6e-7 off, a hundredth 2.5e-9 (at about 6x the time).
-pub fn implicit_tol(t: Tolerance) -> Tolerance {
+pub fn implicit_tol<const N: usize>(t: Tolerance<N>) -> Tolerance<N> {
     Tolerance {
-        atol: 0.01 * t.atol,
+        atol: t.atol.map(|a| 0.01 * a),
         rtol: 0.01 * t.rtol,
     }
 }
@@ -327,10 +327,7 @@ mod tests {
 
     fn integrate(lambda: f64, tol: f64) -> (f64, u32) {
         let f = Prothero(lambda);
-        let tol = Tolerance {
-            atol: tol,
-            rtol: tol,
-        };
+        let tol = Tolerance::uniform(tol, tol);
         let (mut s, mut y) = (0.0, [0.0]);
         let mut dy = f.rhs(s, &y);
         let mut h: f64 = 1e-3;

@@ -382,15 +382,16 @@ const POLE_SENSITIVE: f64 = 1e-4;
 /// (4 times the largest error seen there, 2.4e-6 at m = 7).
 const REFINED_BRACKET: f64 = 1e-5;
 
-/// [`pole_threshold_refined`]'s integrator tolerance, relative to the search's.
-const REFINED_RTOL: f64 = 1e-3;
+/// [`pole_threshold_refined`]'s integrator tolerance, relative to the search's (its integrations
+/// control the compliance's diagonal entries each to its own size: see there).
+const REFINED_RTOL: f64 = 1e-2;
 
 /// The step budget of one of [`pole_threshold_refined`]'s integrations (m = 7 takes up to
-/// 3.1e4 at 1e-13).
+/// 3.1e4 at 1e-13 with the plain tolerance, ~4e3 at 1e-12 with the diagonal one).
 const REFINED_STEPS: u32 = 100_000;
 
 /// A pole-decided threshold of a clamped wall placed again by the search (as its first stage:
-/// no clean check, no fallback) at a thousandth of the tolerance, from the bracket `fine` (1 -+
+/// no clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine` (1 -+
 /// [`REFINED_BRACKET`]) to the alpha tolerance or a tenth of its estimated error from `fine`;
 /// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
 /// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
@@ -399,6 +400,11 @@ const REFINED_STEPS: u32 = 100_000;
 /// 116.34763615 / 116.34754593 / 116.34753742 / 116.34753695 at 1e-10..1e-14 (from the
 /// wrinkling face, `RiccatiSettings::reverse`, the same limit: 116.3475369371 at 1e-14), m = 8
 /// 1.4045135823 / 1.4045135695 / 1.4045135684 at 1e-11..1e-13 (examples/pole_convergence.rs).
+/// That error is made in the stiff outer layer (R > 19.03 Ri), by the plain tolerance of the
+/// compliance chart, whose entry along the stiff direction is ~1e-11 of the others there: the
+/// re-location's integrations control each diagonal entry relative to itself
+/// ([`RiccatiSettings::diagonal_tolerance`]), which at 1e-12 places m = 7 at 116.34753736 (plain:
+/// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135682.
 /// None (the search's root stands) where the bracket does not hold or an integration exceeds
 /// [`REFINED_STEPS`].
 fn pole_threshold_refined(
@@ -416,6 +422,7 @@ fn pole_threshold_refined(
         riccati: RiccatiSettings {
             rtol: (REFINED_RTOL * settings.riccati.rtol).max(1e-14),
             max_steps: REFINED_STEPS,
+            diagonal_tolerance: true,
             ..settings.riccati
         },
         ..*settings
