@@ -12,6 +12,8 @@
 //! alpha_c (1 -+ W) to 1e-12 relative: the Riccati one, with `METHOD=p|b` the compound one,
 //! with `METHOD=reverse` that of the Riccati integration from the wrinkling face to the clamped
 //! one (`RiccatiSettings::reverse`; unstable: a pole in the wall).
+//! `DIAGONAL=1`: the Riccati integrations control each diagonal entry of a compliance chart
+//! relative to itself (`RiccatiSettings::diagonal_tolerance`).
 //! `RI=r` scales the wall to the inner radius r: the model depends on R/Ri only, so the exact
 //! thresholds are the same and only the rounding differs.
 #[path = "common/stiff_wall.rs"]
@@ -54,6 +56,7 @@ fn main() {
                         stop_at_pole: std::env::var_os("THROUGH").is_none(),
                         max_steps: 5_000_000,
                         reverse,
+                        diagonal_tolerance: std::env::var_os("DIAGONAL").is_some(),
                         ..RiccatiSettings::default()
                     };
                     let e = integrate_impedance(&p, alpha, &st, None);
@@ -86,6 +89,7 @@ fn bisect(p: &StabilityProblem, ac: f64, w: f64, rtols: &[f64]) {
             rtol,
             stop_at_pole: true,
             max_steps: 20_000_000,
+            diagonal_tolerance: std::env::var_os("DIAGONAL").is_some(),
             ..RiccatiSettings::default()
         };
         let method = std::env::var("METHOD").unwrap_or_default();
