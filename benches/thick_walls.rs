@@ -56,6 +56,11 @@ fn thick_walls(c: &mut Criterion) {
             Faces::Clamped,
             7,
         ),
+        (
+            "pole_set_exponential_tensile_clamped_20_m8",
+            Faces::Clamped,
+            8,
+        ),
     ] {
         let p = exponential_at(20.0, faces, m);
         g.bench_function(name, |b| {
