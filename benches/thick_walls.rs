@@ -8,8 +8,8 @@
 //!   direction switch (free, m = 5; `stability/threshold.rs`, REVERSE_WIDTH), two of the
 //!   slowest after it (free m = 3, clamped m = 10), a "none below alpha_max" (clamped, m = 2: its
 //!   confirming evaluation at alpha_max crosses the thin layer where the principal stresses
-//!   cross, `stability/crossing.rs`), and the pole-set threshold of clamped m = 7 (off the
-//!   grid).
+//!   cross, `stability/crossing.rs`), and the pole-set thresholds of clamped m = 7 and 8 (off
+//!   the grid; placed again with the diagonal tolerance, `threshold.rs` pole_threshold_refined).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use restube::model::{Potential, Tube};
