@@ -326,6 +326,7 @@ pub fn critical_amplitude_from(
                         earlier: (!reversed).then_some(Earlier {
                             root: r,
                             rtol: COARSE_RTOL,
+                            widest: f64::INFINITY,
                         }),
                     },
                     &mut pole_decided,
@@ -382,6 +383,17 @@ const POLE_SENSITIVE: f64 = 1e-4;
 /// (4 times the largest error seen there, 2.4e-6 at m = 7).
 const REFINED_BRACKET: f64 = 1e-5;
 
+/// How far from the search's root [`pole_threshold_refined`]'s root is accepted (relative): its
+/// search widens the bracket where it does not hold, and its root, at the finer tolerance, is the
+/// better one also outside it. Where the plain fine root is farther off than the bracket (its
+/// verdict is not monotone at that tolerance: m = 7 came out 1.0e-5 off on another bisection
+/// path) it would otherwise stand.
+const REFINED_REACH: f64 = 1e-3;
+
+/// The widest stop of [`pole_threshold_refined`]'s bisection (relative): the diagonal
+/// tolerance's own error at 1e-12 is ~2e-9 at m = 7 (bisection, `pole_convergence`).
+const REFINED_WIDEST: f64 = 1e-9;
+
 /// [`pole_threshold_refined`]'s integrator tolerance, relative to the search's (its integrations
 /// control the compliance's diagonal entries each to its own size: see there).
 const REFINED_RTOL: f64 = 1e-2;
@@ -405,8 +417,8 @@ const REFINED_STEPS: u32 = 100_000;
 /// re-location's integrations control each diagonal entry relative to itself
 /// ([`RiccatiSettings::diagonal_tolerance`]), which at 1e-12 places m = 7 at 116.34753736 (plain:
 /// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135682.
-/// None (the search's root stands) where the bracket does not hold or an integration exceeds
-/// [`REFINED_STEPS`].
+/// None (the search's root stands) where its root is not pole-decided or lies farther than
+/// [`REFINED_REACH`] from `fine`, or an integration exceeds [`REFINED_STEPS`].
 fn pole_threshold_refined(
     problem: &StabilityProblem,
     settings: &ThresholdSettings,
@@ -432,10 +444,13 @@ fn pole_threshold_refined(
         fine * (1.0 + REFINED_BRACKET),
     );
     let mut pole_decided = false;
-    // Its bisection stops at a tenth of the refined root's estimated error, from `fine`.
+    // Its bisection stops at a tenth of the refined root's estimated error, from `fine`, but
+    // within REFINED_WIDEST: `fine` comes from the plain tolerance, whose error does not scale
+    // as the diagonal one's, so the estimate is loose where `fine` is far off.
     let earlier = Earlier {
         root: fine,
         rtol: settings.riccati.rtol,
+        widest: REFINED_WIDEST,
     };
     let root = search(
         problem,
@@ -448,7 +463,7 @@ fn pole_threshold_refined(
         &mut pole_decided,
     )
     .ok()??;
-    (pole_decided && root > lo && root < hi).then_some(root)
+    (pole_decided && (root / fine - 1.0).abs() <= REFINED_REACH).then_some(root)
 }
 
 /// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]). `coarse_margin`: the
@@ -511,6 +526,9 @@ enum Stage {
 struct Earlier {
     root: f64,
     rtol: f64,
+    /// The largest share of the estimated error used as a stop, relative to the root
+    /// (`f64::INFINITY`: none).
+    widest: f64,
 }
 
 /// The error of a two-stage search's root, measured against roots at accuracy 1e-13 over the
@@ -934,7 +952,8 @@ const FALLBACK_BRACKET: f64 = 1.0 + 1e-6;
 /// is about `(rtol / earlier rtol) |b - earlier root|`.
 fn share_of_estimated_error(settings: &ThresholdSettings, earlier: Option<Earlier>, b: f64) -> f64 {
     earlier.map_or(0.0, |e| {
-        POLISH_ERROR_SHARE * settings.riccati.rtol / e.rtol * (b - e.root).abs()
+        (POLISH_ERROR_SHARE * settings.riccati.rtol / e.rtol * (b - e.root).abs())
+            .min(e.widest * b.abs())
     })
 }
 
@@ -1128,6 +1147,29 @@ mod tests {
     use super::*;
     use crate::model::{Potential, Tube};
     use crate::stability::{Faces, Sign};
+
+    /// The re-location of a pole-set threshold finds the root also outside its first bracket:
+    /// exponential tensile clamped Ro/Ri = 20, m = 7 (limit 116.3475369), from a search root
+    /// 3e-5 too high (the bracket fine (1 -+ 1e-5) then lies wholly above the threshold), comes
+    /// within 1e-8 of the limit; from one 2e-3 too high (beyond REFINED_REACH), None.
+    #[test]
+    fn the_pole_re_location_widens_past_its_bracket() {
+        let p = StabilityProblem::new(
+            Potential::Exponential,
+            Tube::with_ratio(20.0).unwrap(),
+            Sign::Tensile,
+            Faces::Clamped,
+            7,
+        )
+        .unwrap();
+        let settings = ThresholdSettings::for_accuracy(DEFAULT_ACCURACY);
+        let limit = 116.3475369;
+        let coarse = 140.79;
+        let fine = limit * (1.0 + 3e-5);
+        let again = pole_threshold_refined(&p, &settings, coarse, fine).expect("placed again");
+        assert!(((again - limit) / limit).abs() < 1e-8, "{again}");
+        assert!(pole_threshold_refined(&p, &settings, coarse, limit * (1.0 + 2e-3)).is_none());
+    }
 
     /// The direction switch: exponential tensile free Ro/Ri = 20, m = 5 (its root 2e-8 below a
     /// pole's exit from the outer face) is searched from the inner face, at the default
