@@ -415,7 +415,7 @@ const REFINED_STEPS: u32 = 100_000;
 /// That error is made in the stiff outer layer (R > 19.03 Ri), by the plain tolerance of the
 /// compliance chart, whose entry along the stiff direction is ~1e-11 of the others there: the
 /// re-location's integrations control each diagonal entry relative to itself
-/// ([`RiccatiSettings::diagonal_tolerance`]), which at 1e-12 places m = 7 at 116.34753736 (plain:
+/// ([`RiccatiSettings::diagonal_tolerance`]), which at 1e-12 places m = 7 at 116.34753720 (plain:
 /// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135682.
 /// None (the search's root stands) where its root is not pole-decided or lies farther than
 /// [`REFINED_REACH`] from `fine`, or an integration exceeds [`REFINED_STEPS`].
