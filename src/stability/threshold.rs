@@ -1148,20 +1148,25 @@ mod tests {
     use crate::model::{Potential, Tube};
     use crate::stability::{Faces, Sign};
 
+    /// The exponential potential's tensile problem of mode `m` at Ro/Ri = `ratio`.
+    fn exponential_tensile(ratio: f64, faces: Faces, m: u32) -> StabilityProblem {
+        StabilityProblem::new(
+            Potential::Exponential,
+            Tube::with_ratio(ratio).unwrap(),
+            Sign::Tensile,
+            faces,
+            m,
+        )
+        .unwrap()
+    }
+
     /// The re-location of a pole-set threshold finds the root also outside its first bracket:
     /// exponential tensile clamped Ro/Ri = 20, m = 7 (limit 116.3475369), from a search root
     /// 3e-5 too high (the bracket fine (1 -+ 1e-5) then lies wholly above the threshold), comes
     /// within 1e-8 of the limit; from one 2e-3 too high (beyond REFINED_REACH), None.
     #[test]
     fn the_pole_re_location_widens_past_its_bracket() {
-        let p = StabilityProblem::new(
-            Potential::Exponential,
-            Tube::with_ratio(20.0).unwrap(),
-            Sign::Tensile,
-            Faces::Clamped,
-            7,
-        )
-        .unwrap();
+        let p = exponential_tensile(20.0, Faces::Clamped, 7);
         let settings = ThresholdSettings::for_accuracy(DEFAULT_ACCURACY);
         let limit = 116.3475369;
         let coarse = 140.79;
@@ -1178,16 +1183,7 @@ mod tests {
     /// a search told to integrate from the wrinkling face already are not switched.
     #[test]
     fn free_walls_switch_direction_only_at_a_narrow_pole_exit() {
-        let p = |faces, m| {
-            StabilityProblem::new(
-                Potential::Exponential,
-                Tube::with_ratio(20.0).unwrap(),
-                Sign::Tensile,
-                faces,
-                m,
-            )
-            .unwrap()
-        };
+        let p = |faces, m| exponential_tensile(20.0, faces, m);
         let settings = ThresholdSettings::for_accuracy(DEFAULT_ACCURACY);
         let switched = |problem: &StabilityProblem, settings: &ThresholdSettings, stage| {
             let guess = problem.initial_guess().unwrap();
@@ -1263,14 +1259,7 @@ mod tests {
         }
         assert!(compared >= 20, "{compared} thresholds compared");
         // "None below alpha_max" is confirmed at the tolerance asked for.
-        let p = StabilityProblem::new(
-            Potential::Exponential,
-            Tube::with_ratio(10.0).unwrap(),
-            Sign::Tensile,
-            Faces::Clamped,
-            3,
-        )
-        .unwrap();
+        let p = exponential_tensile(10.0, Faces::Clamped, 3);
         let guess = p.initial_guess().unwrap_or(1.0);
         assert_eq!(critical_amplitude_from(&p, &settings, guess, 1.6), Ok(None));
         assert_eq!(
