@@ -13,12 +13,22 @@
 //! with `METHOD=reverse` that of the Riccati integration from the wrinkling face to the clamped
 //! one (`RiccatiSettings::reverse`; unstable: a pole in the wall).
 //! `DIAGONAL=1`: the Riccati integrations control each diagonal entry of a compliance chart
-//! relative to itself (`RiccatiSettings::diagonal_tolerance`).
+//! relative to itself (`DiagonalControl::Own`); `DIAGONAL=floor`: only those below its floor
+//! (`DiagonalControl::Floor`).
 //! `RI=r` scales the wall to the inner radius r: the model depends on R/Ri only, so the exact
 //! thresholds are the same and only the rounding differs.
 #[path = "common/stiff_wall.rs"]
 mod stiff_wall;
 use restube::stability::*;
+
+/// `DIAGONAL`: unset, `floor`, or anything else (own).
+fn diagonal_control() -> DiagonalControl {
+    match std::env::var("DIAGONAL").as_deref() {
+        Err(_) => DiagonalControl::Plain,
+        Ok("floor") => DiagonalControl::Floor,
+        Ok(_) => DiagonalControl::Own,
+    }
+}
 
 fn list(s: Option<&String>) -> Vec<f64> {
     s.map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
@@ -56,7 +66,7 @@ fn main() {
                         stop_at_pole: std::env::var_os("THROUGH").is_none(),
                         max_steps: 5_000_000,
                         reverse,
-                        diagonal_tolerance: std::env::var_os("DIAGONAL").is_some(),
+                        diagonal: diagonal_control(),
                         ..RiccatiSettings::default()
                     };
                     let e = integrate_impedance(&p, alpha, &st, None);
@@ -89,7 +99,7 @@ fn bisect(p: &StabilityProblem, ac: f64, w: f64, rtols: &[f64]) {
             rtol,
             stop_at_pole: true,
             max_steps: 20_000_000,
-            diagonal_tolerance: std::env::var_os("DIAGONAL").is_some(),
+            diagonal: diagonal_control(),
             ..RiccatiSettings::default()
         };
         let method = std::env::var("METHOD").unwrap_or_default();

@@ -6,7 +6,7 @@
 use restube::model::{Potential, Tube};
 use restube::stability::{
     critical_amplitude, critical_mode, integrate_impedance, scan_modes, Bracket, Confirmation,
-    Faces, Method, RiccatiSettings, Sign, StabilityProblem, ThresholdSettings,
+    DiagonalControl, Faces, Method, RiccatiSettings, Sign, StabilityProblem, ThresholdSettings,
 };
 
 fn problem(p: Potential, ratio: f64, sign: Sign, faces: Faces, m: u32) -> StabilityProblem {
@@ -288,15 +288,15 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
     // Except the stiff-layer walls: exponential tensile at Ro/Ri = 20, m = 2 and 5. Their outer
     // face carries a hoop tension ~ 1.8e8 alpha mu (Stroh exponents ~ m tau_TT/mu, 1e9..1e13 at
     // the bound 1e4), too stiff for the compound *search* at the default tolerance (its step
-    // budget runs out). There the Riccati search, at accuracy 1e-12, gives
+    // budget runs out). There the Riccati search, at the default accuracy, gives
     // - a threshold (free m = 2: 0.00997306027): the compound end functional at tolerance 1e-12
-    //   changes sign within alpha_c (1 -+ 1e-8) (at the default accuracy the Riccati root sits in
-    //   its noise band, 4.8e-8 off; README, "Extremes");
+    //   changes sign within alpha_c (1 -+ 1e-8) (before the second stage controlled the small
+    //   diagonal entries of its compliance charts, `DiagonalControl::Floor`, the Riccati root
+    //   was 3.9e-8 off there, and this needed accuracy 1e-12; README, "Extremes");
     // - or none below the bound (clamped m = 2, 5; the bound 1e4 is confirmed by a verdict at two
     //   coarse tolerances where the fine one runs out of steps): the compound method's certified
     //   verdicts, in its plain variables, say stable from the bound down to the natural scale.
     let s = auto();
-    let fine = ThresholdSettings::for_scene_bound(None, 1e-12);
     let (mut stiff_thresholds, mut stiff_none) = (0, 0);
     for pot in Potential::builtins() {
         let ratios: &[f64] = match pot {
@@ -315,8 +315,7 @@ fn thick_walls_every_potential_answered_and_methods_agree() {
                             agree(&p, &s, 1e-8);
                             continue;
                         }
-                        match critical_amplitude(&p, &fine).unwrap_or_else(|e| panic!("{p:?}: {e}"))
-                        {
+                        match critical_amplitude(&p, &s).unwrap_or_else(|e| panic!("{p:?}: {e}")) {
                             Some(a) => {
                                 compound_confirms(&p, Some(a), &s);
                                 stiff_thresholds += 1;
@@ -624,14 +623,14 @@ fn the_diagonal_tolerance_resolves_a_pole_set_threshold_at_a_moderate_tolerance(
     // faces' integrations at 1e-14): the error of the plain tolerance's root (8.3e-7 at 1e-11)
     // is made in the stiff outer layer, where the compliance's entry along the stiff direction
     // is ~1e-11 of the others and the plain absolute tolerance leaves it no digit. Controlled
-    // relative to itself (`RiccatiSettings::diagonal_tolerance`), the integration at 1e-11 is
+    // relative to itself (`DiagonalControl::Own`), the integration at 1e-11 is
     // stable at alpha_c (1 - 1e-7) and meets a pole at alpha_c (1 + 1e-7), in a few thousand
     // steps (the plain tolerance needs 1e-13 for that, ~2e4 steps).
     let p = wall_20(7);
     let settings = RiccatiSettings {
         rtol: 1e-11,
         stop_at_pole: true,
-        diagonal_tolerance: true,
+        diagonal: DiagonalControl::Own,
         ..RiccatiSettings::default()
     };
     let alpha_c = 116.3475369;

@@ -35,7 +35,9 @@ pub use compound::{
 };
 pub use envelope::{critical_mode, Bracket, M_LIMIT};
 pub use problem::{Face, Faces, Sign, StabilityProblem};
-pub use riccati::{integrate_impedance, ImpedanceEnd, Integrator, RiccatiSettings};
+pub use riccati::{
+    integrate_impedance, DiagonalControl, ImpedanceEnd, Integrator, RiccatiSettings,
+};
 pub use stroh::StrohBlocks;
 pub use threshold::{
     critical_amplitude, critical_amplitude_from, scan_modes, Method, ModeFailure, ModeThreshold,

@@ -110,9 +110,23 @@ pub struct RiccatiSettings {
     /// the wall is unstable once it has). The margin is then that of the wall with both faces
     /// free, not a criterion of its stability.
     pub reverse: bool,
-    /// Control each diagonal entry of a compliance chart relative to its own size
-    /// ([`DIAGONAL_FLOOR`]), not only to the chart's largest entry (see `compliance_tolerance`).
-    pub diagonal_tolerance: bool,
+    /// How the diagonal entries of a compliance chart are controlled (see `compliance_tolerance`).
+    pub diagonal: DiagonalControl,
+}
+
+/// The step control of a compliance chart's diagonal entries, which near a highly stressed face
+/// can be many orders of magnitude below its largest entry (see `compliance_tolerance`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DiagonalControl {
+    /// Every entry to the absolute tolerance set by the largest.
+    #[default]
+    Plain,
+    /// An entry below [`DIAGONAL_FLOOR`] of the largest to that fraction of it (4 more digits
+    /// than `Plain` there; the rest as `Plain`): the second stage of the threshold search.
+    Floor,
+    /// Each entry relative to its own size, down to [`DIAGONAL_FLOOR`] of the largest: the
+    /// re-location of pole-set thresholds.
+    Own,
 }
 
 impl Default for RiccatiSettings {
@@ -125,7 +139,7 @@ impl Default for RiccatiSettings {
             stop_at_pole: false,
             offset_charts: true,
             reverse: false,
-            diagonal_tolerance: false,
+            diagonal: DiagonalControl::Plain,
         }
     }
 }
@@ -570,12 +584,14 @@ fn switch_chart(
 }
 
 /// The least size, relative to the chart's largest entry, at which a diagonal entry of a
-/// compliance chart is controlled relative to itself ([`RiccatiSettings::diagonal_tolerance`]).
+/// compliance chart is controlled relative to itself ([`DiagonalControl`]).
 pub const DIAGONAL_FLOOR: f64 = 1e-4;
 
 /// The step tolerance of a compliance chart `x`: absolute `rtol max|x| / zs` (its largest entry,
-/// clamped to [floor, 1], over the impedance scale), and with `diagonal_tolerance` each diagonal
-/// entry's `rtol max(|x_ii|, DIAGONAL_FLOOR max|x|) / zs` where that is smaller. In the stiff
+/// clamped to [floor, 1], over the impedance scale). With [`DiagonalControl::Own`] each diagonal
+/// entry's is `rtol max(|x_ii|, DIAGONAL_FLOOR max|x|) / zs` where that is smaller; with
+/// [`DiagonalControl::Floor`] only an entry below `DIAGONAL_FLOOR max|x|` is so controlled (at
+/// `rtol DIAGONAL_FLOOR max|x| / zs`). In the stiff
 /// layer at a highly stressed face the compliance's entry along the stiff direction is about
 /// the inverse of its huge impedance (1e-11 of the other entries in exponential tensile clamped
 /// Ro/Ri = 20 walls, m = 7): the plain absolute tolerance leaves it no digit, and the error so
@@ -591,10 +607,15 @@ fn compliance_tolerance(
     let largest = max_abs(x);
     let plain = rtol * largest.clamp(floor, 1.0) / zs;
     let mut tol = Tolerance::uniform(plain, rtol);
-    if settings.diagonal_tolerance {
-        for k in [0, 2] {
-            let own = rtol * x[k].abs().max(DIAGONAL_FLOOR * largest) / zs;
-            tol.atol[k] = own.min(plain);
+    let floor_of_largest = DIAGONAL_FLOOR * largest;
+    for k in [0, 2] {
+        let controlled = match settings.diagonal {
+            DiagonalControl::Plain => false,
+            DiagonalControl::Floor => x[k].abs() < floor_of_largest,
+            DiagonalControl::Own => true,
+        };
+        if controlled {
+            tol.atol[k] = (rtol * x[k].abs().max(floor_of_largest) / zs).min(plain);
         }
     }
     tol
@@ -976,9 +997,10 @@ mod tests {
         assert!(switch_chart(Chart::Compliance, 0.0, &y, zs, 1e2, false).is_none());
     }
 
-    /// With `diagonal_tolerance`, a diagonal entry of a compliance chart far below its largest
-    /// entry is controlled relative to itself, down to DIAGONAL_FLOOR of the largest; never more
-    /// loosely than the plain tolerance, and the off-diagonal entry as before.
+    /// With `DiagonalControl::Own`, a diagonal entry of a compliance chart far below its largest
+    /// entry is controlled relative to itself, down to DIAGONAL_FLOOR of the largest; with
+    /// `Floor`, only an entry below that floor, at the floor; never more loosely than the plain
+    /// tolerance, and the off-diagonal entry as before.
     #[test]
     fn the_diagonal_tolerance_follows_each_diagonal_entry() {
         let (rtol, zs) = (1e-10, 8.0);
@@ -986,33 +1008,42 @@ mod tests {
             rtol,
             ..RiccatiSettings::default()
         };
-        let diagonal = RiccatiSettings {
-            diagonal_tolerance: true,
+        let with = |diagonal| RiccatiSettings {
+            diagonal,
             ..plain_settings
         };
+        let (own_settings, floor_settings) =
+            (with(DiagonalControl::Own), with(DiagonalControl::Floor));
         let x = [-3e-11, 5e-9, -0.142857];
         let plain = compliance_tolerance(&x, &plain_settings, 1e-8, zs);
-        let own = compliance_tolerance(&x, &diagonal, 1e-8, zs);
         let want_plain = rtol * 0.142857 / zs;
         for k in 0..3 {
             assert!((plain.atol[k] - want_plain).abs() < 1e-12 * want_plain);
         }
-        // x11 is below the floor: controlled at DIAGONAL_FLOOR of the largest entry.
-        assert!((own.atol[0] - DIAGONAL_FLOOR * want_plain).abs() < 1e-12 * want_plain);
-        assert_eq!(own.atol[1], plain.atol[1]);
-        assert_eq!(own.atol[2], plain.atol[2]);
-        // Above the floor, its own size.
+        // x11 is below the floor: controlled at DIAGONAL_FLOOR of the largest entry, by both.
+        for settings in [&own_settings, &floor_settings] {
+            let t = compliance_tolerance(&x, settings, 1e-8, zs);
+            assert!((t.atol[0] - DIAGONAL_FLOOR * want_plain).abs() < 1e-12 * want_plain);
+            assert_eq!(t.atol[1], plain.atol[1]);
+            assert_eq!(t.atol[2], plain.atol[2]);
+        }
+        // Above the floor, its own size with `Own`; the plain tolerance with `Floor`.
         let y = [2e-3, 0.0, 0.5];
-        let own = compliance_tolerance(&y, &diagonal, 1e-8, zs);
+        let own = compliance_tolerance(&y, &own_settings, 1e-8, zs);
         assert!((own.atol[0] - rtol * 2e-3 / zs).abs() < 1e-12 * rtol);
+        let floor = compliance_tolerance(&y, &floor_settings, 1e-8, zs);
+        assert_eq!(
+            floor.atol,
+            compliance_tolerance(&y, &plain_settings, 1e-8, zs).atol
+        );
         // A chart below the plain floor keeps the plain tolerance (never looser).
         let tiny = [1e-12, 0.0, 1e-11];
-        let (p, o) = (
-            compliance_tolerance(&tiny, &plain_settings, 1e-8, zs),
-            compliance_tolerance(&tiny, &diagonal, 1e-8, zs),
-        );
-        for k in 0..3 {
-            assert!(o.atol[k] <= p.atol[k]);
+        let p = compliance_tolerance(&tiny, &plain_settings, 1e-8, zs);
+        for settings in [&own_settings, &floor_settings] {
+            let o = compliance_tolerance(&tiny, settings, 1e-8, zs);
+            for k in 0..3 {
+                assert!(o.atol[k] <= p.atol[k]);
+            }
         }
     }
 

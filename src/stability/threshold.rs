@@ -10,7 +10,7 @@
 use super::brent::brent;
 use super::collocation::collocation_integrate;
 use super::compound::{certify, compound_integrate, CompoundEnd, Verdict};
-use super::riccati::{integrate_impedance, RiccatiSettings};
+use super::riccati::{integrate_impedance, DiagonalControl, RiccatiSettings};
 use super::StabilityProblem;
 use serde::{Deserialize, Serialize};
 
@@ -313,6 +313,10 @@ pub fn critical_amplitude_from(
                 let fine_settings = ThresholdSettings {
                     riccati: RiccatiSettings {
                         reverse: settings.riccati.reverse || reversed,
+                        diagonal: match settings.riccati.diagonal {
+                            DiagonalControl::Plain => FINE_DIAGONAL,
+                            asked => asked,
+                        },
                         ..settings.riccati
                     },
                     ..*settings
@@ -415,7 +419,7 @@ const REFINED_STEPS: u32 = 100_000;
 /// That error is made in the stiff outer layer (R > 19.03 Ri), by the plain tolerance of the
 /// compliance chart, whose entry along the stiff direction is ~1e-11 of the others there: the
 /// re-location's integrations control each diagonal entry relative to itself
-/// ([`RiccatiSettings::diagonal_tolerance`]), which at 1e-12 places m = 7 at 116.34753720 (plain:
+/// ([`DiagonalControl::Own`]), which at 1e-12 places m = 7 at 116.34753720 (plain:
 /// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135682.
 /// None (the search's root stands) where its root is not pole-decided or lies farther than
 /// [`REFINED_REACH`] from `fine`, or an integration exceeds [`REFINED_STEPS`].
@@ -434,7 +438,7 @@ fn pole_threshold_refined(
         riccati: RiccatiSettings {
             rtol: (REFINED_RTOL * settings.riccati.rtol).max(1e-14),
             max_steps: REFINED_STEPS,
-            diagonal_tolerance: true,
+            diagonal: DiagonalControl::Own,
             ..settings.riccati
         },
         ..*settings
@@ -499,6 +503,18 @@ pub const COARSE_RTOL: f64 = 1e-7;
 /// coarse root's error at `COARSE_RTOL` (1e-2..3e-2 times the tolerance, as measured for the
 /// default one), and the outer pair of the clean-margin check.
 const POLISH_BRACKET: f64 = 300.0;
+
+/// The control of the compliance charts' small diagonal entries in the second stage of a
+/// two-stage search (unless the settings ask for more). Near a highly stressed face the chart's
+/// entry along the stiff direction is ~ 1/Z there, far below the others, and the plain tolerance
+/// leaves it no digit; the root's error is made there (exponential tensile free Ro/Ri = 20,
+/// m = 2: 3.9e-8 off the 1e-13 reference at the default accuracy). Controlling the entries below
+/// [`DIAGONAL_FLOOR`](super::riccati::DIAGONAL_FLOOR) of the largest at that floor, over the
+/// 288 solves of `examples/search_grid.rs`: worst error 3.9e-8 -> 1.8e-9, integration steps
+/// +5.5 % in all (that case's +42 %). Controlling every diagonal entry relative to itself
+/// (`Own`) gave 3.1e-9 at +32 % of the time; floors of 3e-4, 5e-5, 3e-5, 1e-5: 2.5e-9, 8.6e-9,
+/// 1.6e-8, 3.9e-8 (README, "The small diagonal entries in the second stage").
+const FINE_DIAGONAL: DiagonalControl = DiagonalControl::Floor;
 
 /// The relative half-width of the second stage's first bracket where the coarse threshold was
 /// decided by the pole count alone (see [`critical_amplitude_from`]).
@@ -583,7 +599,11 @@ fn search_noting(
 ) -> Result<Option<f64>, ThresholdError> {
     *notes = SearchNotes::default();
     let mut factor = factor;
-    let widen = |f: f64| (f * f).min(2.0_f64.max(f));
+    let cap: f64 = std::env::var("RESTUBE_BRACKET_CAP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2.0);
+    let widen = |f: f64| (f * f).min(cap.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
     let a_max = settings.bound(problem);
     // Far below any threshold: Biot's amplitude at the most compressed radius sets the scale.
