@@ -5,6 +5,12 @@
 /// [`brent`]).
 pub const STALLED: f64 = 0.5;
 
+/// A stalled step (see [`STALLED`]) is taken for noise only where |f| there is below this share
+/// of the smaller |f| at the first bracket's ends: noise lives near the root, where f is small.
+/// Where f has kept its size up to a steep drop (a pole entering just past the root) the stall
+/// is curvature, and the search goes on.
+pub const NOISE_SCALE: f64 = 1e-2;
+
 /// A root of `f` in [a, b] where f(a) and f(b) have opposite signs (fa, fb given), to an
 /// absolute tolerance `xtol(x)` in x, x the current best estimate (a constant for the classic
 /// method; a tolerance that grows with the distance from a known point when the accuracy of f
@@ -20,8 +26,11 @@ pub const STALLED: f64 = 0.5;
 /// nearly linear, and the interpolation removes nearly all of it (measured: the Riccati margin
 /// at exponential tensile free Ro/Ri = 20, m = 3, whose noise of ~1e-4 is smooth enough to stay
 /// monotone, kept 72 % of |f| after such a step, and Brent then spent four more evaluations
-/// among its sign changes). The end of the bracket then held with the smaller |f| is
-/// returned.
+/// among its sign changes), unless |f| there is still above [`NOISE_SCALE`] of its size at the
+/// first bracket's ends (the margin of exponential tensile free Ro/Ri = 5, m = 40, from the
+/// wrinkling face, stays at +0.975 up to 1e-8 below its root and then falls to -17: taking that
+/// for noise left the root 1.05e-8 off at accuracy 1e-12). The end of the bracket then held
+/// with the smaller |f| is returned.
 #[allow(clippy::too_many_arguments)] // the bracket, its values and three tolerances, all f64
 pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     mut f: F,
@@ -39,6 +48,7 @@ pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
     if fb == 0.0 {
         return b;
     }
+    let noise_scale = NOISE_SCALE * fa.abs().min(fb.abs());
     let (mut c, mut fc) = (a, fa);
     let mut d = b - a;
     let mut e = d;
@@ -104,7 +114,7 @@ pub fn brent<F: FnMut(f64) -> f64, T: Fn(f64) -> f64>(
         if (c_old - b_old).abs() <= noise_window
             && (fb > fb_old.max(fc_old)
                 || fb < fb_old.min(fc_old)
-                || to_root && fb.abs() > STALLED * fb_old.abs())
+                || to_root && fb.abs() > STALLED * fb_old.abs() && fb.abs() < noise_scale)
         {
             // The bracket is now b and whichever old end has the other sign.
             let (p, fp) = if (fb > 0.0) == (fb_old > 0.0) {
@@ -191,6 +201,14 @@ mod tests {
             200,
         );
         assert!((r - (0.3 + 1e-9)).abs() < 1e-15, "{r}");
+        // Flat, then a steep drop: f ~ 1 up to 1e-12 below the root, -19 at the bracket's end.
+        // Its interpolation steps stall (they keep |f| ~ 1) but f is not small there: solved to
+        // the tolerance, not stopped 1e-8 off at the flat end.
+        let pole = 0.3 + 1e-11;
+        let steep = |x: f64| 1.0 - 1e-12 / (pole - x);
+        let (lo, hi) = (0.3 - 1e-8, pole - 5e-14);
+        let r = brent(steep, lo, hi, steep(lo), steep(hi), |_| 1e-17, 1e-3, 200);
+        assert!((r - (pole - 1e-12)).abs() < 1e-15, "{r}");
         // A linear function plus deterministic noise of amplitude 1e-6 (a band of +-1e-6 in x).
         let noisy = |x: f64| (x - 0.3) + 1e-6 * (1e7 * x).sin();
         let (r0, n0) = counted(noisy, &|_| 1e-13, 0.0);

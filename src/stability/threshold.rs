@@ -258,7 +258,7 @@ impl<'a> Evaluator<'a> {
 
 /// The critical |alpha| for `problem` (its sign is `problem.sign`), or None when the tube is stable
 /// up to `alpha_max`. The bracket is searched from `guess` (|alpha|) in geometric steps that
-/// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at a factor 2) while no
+/// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at [`BRACKET_WIDEST`]) while no
 /// sign change is found, so a good guess costs few evaluations and a poor one few more.
 ///
 /// A Riccati search at a tolerance finer than [`COARSE_RTOL`] runs in two stages: the whole
@@ -313,10 +313,6 @@ pub fn critical_amplitude_from(
                 let fine_settings = ThresholdSettings {
                     riccati: RiccatiSettings {
                         reverse: settings.riccati.reverse || reversed,
-                        diagonal: match settings.riccati.diagonal {
-                            DiagonalControl::Plain => FINE_DIAGONAL,
-                            asked => asked,
-                        },
                         ..settings.riccati
                     },
                     ..*settings
@@ -345,10 +341,14 @@ pub fn critical_amplitude_from(
                     }
                 }
                 // Both stages ended on a pole: placed again at a finer tolerance if the stages
-                // disagree.
+                // disagree. Both ended on a root of the margin: placed again with the small
+                // diagonal entries controlled if the stages disagree by much.
                 let again = match fine {
                     Ok(Some(f)) if coarse_pole && pole_decided => {
                         pole_threshold_refined(problem, settings, r, f)
+                    }
+                    Ok(Some(f)) if !coarse_pole && !pole_decided && !reversed => {
+                        margin_threshold_refined(problem, &fine_settings, r, f)
                     }
                     _ => None,
                 };
@@ -470,6 +470,72 @@ fn pole_threshold_refined(
     (pole_decided && (root / fine - 1.0).abs() <= REFINED_REACH).then_some(root)
 }
 
+/// The relative change of a margin-decided threshold between the two stages of a search beyond
+/// which [`margin_threshold_refined`] places it again: the second stage's root then has an
+/// estimated error `(rtol / COARSE_RTOL) |fine - coarse|` above 100 times its tolerance (the
+/// estimate bounds the error over the 288 solves of `examples/search_grid.rs`; see
+/// [`POLISH_ERROR_SHARE`]).
+const MARGIN_SENSITIVE: f64 = 1e-5;
+
+/// How far from the second stage's root the root of [`margin_threshold_refined`] is accepted,
+/// in units of the former's estimated error.
+const MARGIN_REACH: f64 = 10.0;
+
+/// A margin-decided threshold placed again (as a first stage: no clean check, no fallback) at the
+/// same tolerance with the compliance charts' small diagonal entries controlled
+/// ([`DiagonalControl::Floor`]), from the bracket `fine` (1 -+ 3 e), e the estimated error of
+/// `fine`; only where the coarse root `coarse` and `fine` differ by more than
+/// [`MARGIN_SENSITIVE`]. Near a highly stressed face the chart's entry along the stiff direction
+/// is ~ 1/Z, far below the others, and the plain tolerance leaves it no digit: the root's error is
+/// made there (exponential tensile free Ro/Ri = 20, m = 2: 3.9e-8 off the 1e-13 reference at the
+/// default accuracy, an estimated 4.5e-8; the coarse root 4.5e-5 off). Controlled there, 1.1e-9
+/// off (README, "The small diagonal entries"). The control costs ~1.6 times the steps per
+/// evaluation in such walls, hence only where the estimate asks for it.
+/// None (the second stage's root stands) where the settings already control the diagonal, where
+/// its root is pole-decided or lies farther than [`MARGIN_REACH`] estimated errors from `fine`.
+fn margin_threshold_refined(
+    problem: &StabilityProblem,
+    settings: &ThresholdSettings,
+    coarse: f64,
+    fine: f64,
+) -> Option<f64> {
+    if settings.method != Method::Riccati
+        || settings.riccati.diagonal != DiagonalControl::Plain
+        || (fine - coarse).abs() <= MARGIN_SENSITIVE * fine
+    {
+        return None;
+    }
+    let refined = ThresholdSettings {
+        riccati: RiccatiSettings {
+            diagonal: DiagonalControl::Floor,
+            ..settings.riccati
+        },
+        ..*settings
+    };
+    let estimate = settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs();
+    let (lo, hi) = (fine - 3.0 * estimate, fine + 3.0 * estimate);
+    // Its Brent search stops at a tenth of its change from `fine` (the same tolerance: the
+    // change is the estimate of the plain root's error, not of this one's).
+    let earlier = Earlier {
+        root: fine,
+        rtol: settings.riccati.rtol,
+        widest: f64::INFINITY,
+    };
+    let mut pole_decided = false;
+    let root = search(
+        problem,
+        &refined,
+        lo,
+        hi / lo,
+        Stage::Coarse {
+            earlier: Some(earlier),
+        },
+        &mut pole_decided,
+    )
+    .ok()??;
+    (!pole_decided && (root - fine).abs() <= MARGIN_REACH * estimate).then_some(root)
+}
+
 /// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]). `coarse_margin`: the
 /// margin of a stable evaluation at `a` already made at [`COARSE_RTOL`] (the coarse stage's at
 /// alpha_max, with the same settings), used for the verdict's integration at that tolerance
@@ -503,18 +569,6 @@ pub const COARSE_RTOL: f64 = 1e-7;
 /// coarse root's error at `COARSE_RTOL` (1e-2..3e-2 times the tolerance, as measured for the
 /// default one), and the outer pair of the clean-margin check.
 const POLISH_BRACKET: f64 = 300.0;
-
-/// The control of the compliance charts' small diagonal entries in the second stage of a
-/// two-stage search (unless the settings ask for more). Near a highly stressed face the chart's
-/// entry along the stiff direction is ~ 1/Z there, far below the others, and the plain tolerance
-/// leaves it no digit; the root's error is made there (exponential tensile free Ro/Ri = 20,
-/// m = 2: 3.9e-8 off the 1e-13 reference at the default accuracy). Controlling the entries below
-/// [`DIAGONAL_FLOOR`](super::riccati::DIAGONAL_FLOOR) of the largest at that floor, over the
-/// 288 solves of `examples/search_grid.rs`: worst error 3.9e-8 -> 1.8e-9, integration steps
-/// +5.5 % in all (that case's +42 %). Controlling every diagonal entry relative to itself
-/// (`Own`) gave 3.1e-9 at +32 % of the time; floors of 3e-4, 5e-5, 3e-5, 1e-5: 2.5e-9, 8.6e-9,
-/// 1.6e-8, 3.9e-8 (README, "The small diagonal entries in the second stage").
-const FINE_DIAGONAL: DiagonalControl = DiagonalControl::Floor;
 
 /// The relative half-width of the second stage's first bracket where the coarse threshold was
 /// decided by the pole count alone (see [`critical_amplitude_from`]).
@@ -599,11 +653,7 @@ fn search_noting(
 ) -> Result<Option<f64>, ThresholdError> {
     *notes = SearchNotes::default();
     let mut factor = factor;
-    let cap: f64 = std::env::var("RESTUBE_BRACKET_CAP")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2.0);
-    let widen = |f: f64| (f * f).min(cap.max(f));
+    let widen = |f: f64| (f * f).min(BRACKET_WIDEST.max(f));
     let mut ev = Evaluator::new(problem, settings)?;
     let a_max = settings.bound(problem);
     // Far below any threshold: Biot's amplitude at the most compressed radius sets the scale.
@@ -902,6 +952,15 @@ fn search_noting(
     Ok(Some(root))
 }
 
+/// The widest geometric step of the bracketing (the step's logarithm doubles up to it): Biot's
+/// guess can lie decades below the threshold (exponential tensile Ro/Ri = 20: 1.3e-7 against
+/// 116 at clamped m = 7), and every step costs an integration. Over the 288 solves of
+/// `examples/search_grid.rs`, against a factor 2: 6.2 % fewer integration steps in all, and
+/// 5-17 % fewer in five of its six slowest solves (the sixth the same); the bisection and Brent
+/// that follow a wider bracket cost less than the steps saved. The answers moved by at most
+/// 4e-10 (factor 4: 4.4 % fewer steps; 16: 7.1 %, with the slowest solves 2-14 % fewer).
+const BRACKET_WIDEST: f64 = 8.0;
+
 /// The secant step of the bracketing goes this factor past the margin's predicted root, so
 /// that a margin a little concave (falling faster than its secant) is still bracketed in one step.
 const SECANT_OVERSHOOT: f64 = 1.1;
@@ -1194,6 +1253,37 @@ mod tests {
         let again = pole_threshold_refined(&p, &settings, coarse, fine).expect("placed again");
         assert!(((again - limit) / limit).abs() < 1e-8, "{again}");
         assert!(pole_threshold_refined(&p, &settings, coarse, limit * (1.0 + 2e-3)).is_none());
+    }
+
+    /// The re-location of a margin-set threshold: exponential tensile free Ro/Ri = 20, m = 2, whose
+    /// root by the plain second stage (from a bracket around the reference, at the default
+    /// tolerance) is more than 1e-8 off the root at accuracy 1e-12 (the error made in the stiff
+    /// outer layer). With the coarse root 4.5e-5 off, as the coarse stage's is, it is placed again
+    /// within 1e-8; with stages that agree to 1e-6, it is not placed again.
+    #[test]
+    fn the_margin_re_location_recovers_the_stiff_layers_digits_where_the_stages_disagree() {
+        let p = exponential_tensile(20.0, Faces::Free, 2);
+        let settings = ThresholdSettings::for_accuracy(DEFAULT_ACCURACY);
+        let reference = critical_amplitude(&p, &ThresholdSettings::for_accuracy(1e-12))
+            .unwrap()
+            .unwrap();
+        let rel = |a: f64| ((a - reference) / reference).abs();
+        let d = 3e-6;
+        let plain = search(
+            &p,
+            &settings,
+            reference * (1.0 - d),
+            (1.0 + d) / (1.0 - d),
+            Stage::Polish { earlier: None },
+            &mut false,
+        )
+        .unwrap()
+        .unwrap();
+        assert!(rel(plain) > 1e-8, "plain {plain} vs {reference}");
+        let again = margin_threshold_refined(&p, &settings, plain * (1.0 - 4.5e-5), plain)
+            .expect("placed again");
+        assert!(rel(again) < 1e-8, "{again} vs {reference}");
+        assert!(margin_threshold_refined(&p, &settings, plain * (1.0 - 1e-6), plain).is_none());
     }
 
     /// The direction switch: exponential tensile free Ro/Ri = 20, m = 5 (its root 2e-8 below a
