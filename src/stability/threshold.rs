@@ -383,9 +383,17 @@ pub fn critical_amplitude_from(
 /// m = 2..40).
 const POLE_SENSITIVE: f64 = 1e-4;
 
-/// The relative half-width of [`pole_threshold_refined`]'s bracket around the search's root
-/// (4 times the largest error seen there, 2.4e-6 at m = 7).
+/// The widest relative half-width of [`pole_threshold_refined`]'s bracket around the search's
+/// root (4 times the largest error seen there, 2.4e-6 at m = 7).
 const REFINED_BRACKET: f64 = 1e-5;
+
+/// The half-width of a re-location's bracket around the second stage's root (both
+/// [`pole_threshold_refined`], within [`REFINED_BRACKET`], and [`margin_threshold_refined`]), in
+/// units of that root's estimated error `(rtol / COARSE_RTOL) |fine - coarse|` (which bounds it:
+/// see [`POLISH_ERROR_SHARE`]). At clamped Ro/Ri = 20, m = 8 (estimate 1.3e-7 relative, error
+/// 1.1e-7) the pole re-location's bisection starts 3.9e-7 wide instead of 1e-5: 85 000 instead
+/// of 121 000 integration steps, the same root.
+const RELOCATION_BRACKET: f64 = 3.0;
 
 /// How far from the search's root [`pole_threshold_refined`]'s root is accepted (relative): its
 /// search widens the bracket where it does not hold, and its root, at the finer tolerance, is the
@@ -408,7 +416,7 @@ const REFINED_STEPS: u32 = 100_000;
 
 /// A pole-decided threshold of a clamped wall placed again by the search (as its first stage:
 /// no clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine` (1 -+
-/// [`REFINED_BRACKET`]) to the alpha tolerance or a tenth of its estimated error from `fine`;
+/// d), d [`RELOCATION_BRACKET`] estimated errors of `fine` but at most [`REFINED_BRACKET`], to the alpha tolerance or a tenth of its estimated error from `fine`;
 /// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
 /// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
 /// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
@@ -443,10 +451,9 @@ fn pole_threshold_refined(
         },
         ..*settings
     };
-    let (lo, hi) = (
-        fine * (1.0 - REFINED_BRACKET),
-        fine * (1.0 + REFINED_BRACKET),
-    );
+    let estimate = settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs();
+    let d = (RELOCATION_BRACKET * estimate / fine).min(REFINED_BRACKET);
+    let (lo, hi) = (fine * (1.0 - d), fine * (1.0 + d));
     let mut pole_decided = false;
     // Its bisection stops at a tenth of the refined root's estimated error, from `fine`, but
     // within REFINED_WIDEST: `fine` comes from the plain tolerance, whose error does not scale
@@ -483,8 +490,8 @@ const MARGIN_REACH: f64 = 10.0;
 
 /// A margin-decided threshold placed again (as a first stage: no clean check, no fallback) at the
 /// same tolerance with the compliance charts' small diagonal entries controlled
-/// ([`DiagonalControl::Floor`]), from the bracket `fine` (1 -+ 3 e), e the estimated error of
-/// `fine`; only where the coarse root `coarse` and `fine` differ by more than
+/// ([`DiagonalControl::Floor`]), from the bracket `fine -+` [`RELOCATION_BRACKET`] estimated
+/// errors of `fine`; only where the coarse root `coarse` and `fine` differ by more than
 /// [`MARGIN_SENSITIVE`]. Near a highly stressed face the chart's entry along the stiff direction
 /// is ~ 1/Z, far below the others, and the plain tolerance leaves it no digit: the root's error is
 /// made there (exponential tensile free Ro/Ri = 20, m = 2: 3.9e-8 off the 1e-13 reference at the
@@ -513,7 +520,10 @@ fn margin_threshold_refined(
         ..*settings
     };
     let estimate = settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs();
-    let (lo, hi) = (fine - 3.0 * estimate, fine + 3.0 * estimate);
+    let (lo, hi) = (
+        fine - RELOCATION_BRACKET * estimate,
+        fine + RELOCATION_BRACKET * estimate,
+    );
     // Its Brent search stops at a tenth of its change from `fine` (the same tolerance: the
     // change is the estimate of the plain root's error, not of this one's).
     let earlier = Earlier {
