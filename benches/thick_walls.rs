@@ -8,8 +8,10 @@
 //!   direction switch (free, m = 5; `stability/threshold.rs`, REVERSE_WIDTH), two of the
 //!   slowest after it (free m = 3, clamped m = 10), a "none below alpha_max" (clamped, m = 2: its
 //!   confirming evaluation at alpha_max crosses the thin layer where the principal stresses
-//!   cross, `stability/crossing.rs`), and the pole-set thresholds of clamped m = 7 and 8 (off
-//!   the grid; placed again with the diagonal tolerance, `threshold.rs` pole_threshold_refined).
+//!   cross, `stability/crossing.rs`), the pole-set thresholds of clamped m = 7 and 8 (off
+//!   the grid; placed again with the diagonal tolerance, `threshold.rs` pole_threshold_refined),
+//!   and free m = 2, the grid's slowest since its root is placed again with the small diagonal
+//!   entries controlled (`margin_threshold_refined`).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use restube::model::{Potential, Tube};
@@ -48,6 +50,9 @@ fn thick_walls(c: &mut Criterion) {
     });
     for (name, faces, m) in [
         ("worst_solve_exponential_tensile_free_20_m5", Faces::Free, 5),
+        // The grid's slowest solve since session 12 (its root placed again with the small
+        // diagonal entries controlled: 3.9e-8 -> 3.7e-10 off the 1e-13 reference).
+        ("exponential_tensile_free_20_m2", Faces::Free, 2),
         ("exponential_tensile_free_20_m3", Faces::Free, 3),
         ("exponential_tensile_clamped_20_m10", Faces::Clamped, 10),
         ("none_exponential_tensile_clamped_20_m2", Faces::Clamped, 2),
