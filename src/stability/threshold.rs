@@ -415,9 +415,9 @@ const REFINED_RTOL: f64 = 1e-2;
 const REFINED_STEPS: u32 = 100_000;
 
 /// A pole-decided threshold of a clamped wall placed again by the search (as its first stage:
-/// no clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine` (1 -+
-/// d), d [`RELOCATION_BRACKET`] estimated errors of `fine` but at most [`REFINED_BRACKET`], to the alpha tolerance or a tenth of its estimated error from `fine`;
-/// only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
+/// no clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine -+ d`
+/// (d [`RELOCATION_BRACKET`] estimated errors of `fine`, at most [`REFINED_BRACKET`] of it), to
+/// the alpha tolerance or a tenth of its estimated error from `fine`; only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
 /// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
 /// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
 /// threshold, so the root converges slowly with the tolerance: m = 7 116.34781931 /
@@ -427,8 +427,8 @@ const REFINED_STEPS: u32 = 100_000;
 /// That error is made in the stiff outer layer (R > 19.03 Ri), by the plain tolerance of the
 /// compliance chart, whose entry along the stiff direction is ~1e-11 of the others there: the
 /// re-location's integrations control each diagonal entry relative to itself
-/// ([`DiagonalControl::Own`]), which at 1e-12 places m = 7 at 116.34753720 (plain:
-/// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135682.
+/// ([`DiagonalControl::Own`]), which at 1e-12 places m = 7 at 116.34753724 (plain:
+/// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135683.
 /// None (the search's root stands) where its root is not pole-decided or lies farther than
 /// [`REFINED_REACH`] from `fine`, or an integration exceeds [`REFINED_STEPS`].
 fn pole_threshold_refined(
@@ -451,29 +451,19 @@ fn pole_threshold_refined(
         },
         ..*settings
     };
-    let estimate = settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs();
-    let d = (RELOCATION_BRACKET * estimate / fine).min(REFINED_BRACKET);
-    let (lo, hi) = (fine * (1.0 - d), fine * (1.0 + d));
-    let mut pole_decided = false;
+    let d =
+        (RELOCATION_BRACKET * estimated_error(settings, coarse, fine)).min(REFINED_BRACKET * fine);
     // Its bisection stops at a tenth of the refined root's estimated error, from `fine`, but
     // within REFINED_WIDEST: `fine` comes from the plain tolerance, whose error does not scale
     // as the diagonal one's, so the estimate is loose where `fine` is far off.
-    let earlier = Earlier {
-        root: fine,
-        rtol: settings.riccati.rtol,
-        widest: REFINED_WIDEST,
-    };
-    let root = search(
+    let (root, pole_decided) = relocate(
         problem,
         &refined,
-        lo,
-        hi / lo,
-        Stage::Coarse {
-            earlier: Some(earlier),
-        },
-        &mut pole_decided,
-    )
-    .ok()??;
+        fine,
+        d,
+        settings.riccati.rtol,
+        REFINED_WIDEST,
+    )?;
     (pole_decided && (root / fine - 1.0).abs() <= REFINED_REACH).then_some(root)
 }
 
@@ -495,9 +485,9 @@ const MARGIN_REACH: f64 = 10.0;
 /// [`MARGIN_SENSITIVE`]. Near a highly stressed face the chart's entry along the stiff direction
 /// is ~ 1/Z, far below the others, and the plain tolerance leaves it no digit: the root's error is
 /// made there (exponential tensile free Ro/Ri = 20, m = 2: 3.9e-8 off the 1e-13 reference at the
-/// default accuracy, an estimated 4.5e-8; the coarse root 4.5e-5 off). Controlled there, 1.1e-9
-/// off (README, "The small diagonal entries"). The control costs ~1.6 times the steps per
-/// evaluation in such walls, hence only where the estimate asks for it.
+/// default accuracy, an estimated 4.5e-8; the coarse root 4.5e-5 off). Controlled there, 2.0e-10
+/// off (README, "The last digits where the stages disagree"). The control costs ~1.6 times the
+/// steps per evaluation in such walls, hence only where the estimate asks for it.
 /// None (the second stage's root stands) where the settings already control the diagonal, where
 /// its root is pole-decided or lies farther than [`MARGIN_REACH`] estimated errors from `fine`.
 fn margin_threshold_refined(
@@ -519,22 +509,48 @@ fn margin_threshold_refined(
         },
         ..*settings
     };
-    let estimate = settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs();
-    let (lo, hi) = (
-        fine - RELOCATION_BRACKET * estimate,
-        fine + RELOCATION_BRACKET * estimate,
-    );
+    let estimate = estimated_error(settings, coarse, fine);
     // Its Brent search stops at a tenth of its change from `fine` (the same tolerance: the
     // change is the estimate of the plain root's error, not of this one's).
+    let (root, pole_decided) = relocate(
+        problem,
+        &refined,
+        fine,
+        RELOCATION_BRACKET * estimate,
+        settings.riccati.rtol,
+        f64::INFINITY,
+    )?;
+    (!pole_decided && (root - fine).abs() <= MARGIN_REACH * estimate).then_some(root)
+}
+
+/// The estimated error of a second stage's root `fine` (absolute), from the first stage's root
+/// `coarse`: `(rtol / COARSE_RTOL) |fine - coarse|` (see [`POLISH_ERROR_SHARE`]).
+fn estimated_error(settings: &ThresholdSettings, coarse: f64, fine: f64) -> f64 {
+    settings.riccati.rtol / COARSE_RTOL * (fine - coarse).abs()
+}
+
+/// The search of a re-location (as a first stage: no clean check, no fallback) with the
+/// `refined` settings, from the bracket `fine -+ half_width`; its Brent search or bisection
+/// stops at a tenth of its change from `fine` (a root at tolerance `fine_rtol`), within `widest`
+/// (relative). Its root, and whether the pole count alone decided it; None where it fails.
+fn relocate(
+    problem: &StabilityProblem,
+    refined: &ThresholdSettings,
+    fine: f64,
+    half_width: f64,
+    fine_rtol: f64,
+    widest: f64,
+) -> Option<(f64, bool)> {
+    let (lo, hi) = (fine - half_width, fine + half_width);
     let earlier = Earlier {
         root: fine,
-        rtol: settings.riccati.rtol,
-        widest: f64::INFINITY,
+        rtol: fine_rtol,
+        widest,
     };
     let mut pole_decided = false;
     let root = search(
         problem,
-        &refined,
+        refined,
         lo,
         hi / lo,
         Stage::Coarse {
@@ -543,7 +559,7 @@ fn margin_threshold_refined(
         &mut pole_decided,
     )
     .ok()??;
-    (!pole_decided && (root - fine).abs() <= MARGIN_REACH * estimate).then_some(root)
+    Some((root, pole_decided))
 }
 
 /// The Riccati method's certified verdict at |alpha| = `a` ([`certify`]). `coarse_margin`: the
