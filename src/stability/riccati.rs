@@ -122,7 +122,8 @@ pub enum DiagonalControl {
     #[default]
     Plain,
     /// An entry below [`DIAGONAL_FLOOR`] of the largest to that fraction of it (4 more digits
-    /// than `Plain` there; the rest as `Plain`): the second stage of the threshold search.
+    /// than `Plain` there; the rest as `Plain`): the re-location of margin-set thresholds whose
+    /// two search stages disagree (`threshold.rs`).
     Floor,
     /// Each entry relative to its own size, down to [`DIAGONAL_FLOOR`] of the largest: the
     /// re-location of pole-set thresholds.

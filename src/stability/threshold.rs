@@ -258,8 +258,9 @@ impl<'a> Evaluator<'a> {
 
 /// The critical |alpha| for `problem` (its sign is `problem.sign`), or None when the tube is stable
 /// up to `alpha_max`. The bracket is searched from `guess` (|alpha|) in geometric steps that
-/// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at [`BRACKET_WIDEST`]) while no
-/// sign change is found, so a good guess costs few evaluations and a poor one few more.
+/// start at `factor` (> 1) and widen (the step's logarithm doubles, capped at
+/// [`BRACKET_WIDEST`]) while no sign change is found, so a good guess costs few evaluations and a
+/// poor one few more.
 ///
 /// A Riccati search at a tolerance finer than [`COARSE_RTOL`] runs in two stages: the whole
 /// search (bracketing, pole bisection, Brent) at `COARSE_RTOL`, whose evaluations cost a few
@@ -414,21 +415,21 @@ const REFINED_RTOL: f64 = 1e-2;
 /// 3.1e4 at 1e-13 with the plain tolerance, ~4e3 at 1e-12 with the diagonal one).
 const REFINED_STEPS: u32 = 100_000;
 
-/// A pole-decided threshold of a clamped wall placed again by the search (as its first stage:
-/// no clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine -+ d`
-/// (d [`RELOCATION_BRACKET`] estimated errors of `fine`, at most [`REFINED_BRACKET`] of it), to
-/// the alpha tolerance or a tenth of its estimated error from `fine`; only where the coarse root `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The
-/// pole that sets such a threshold (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters
-/// mid-wall, made by a part of the solution that is 1e-11..1e-13 of the dominant one near the
-/// threshold, so the root converges slowly with the tolerance: m = 7 116.34781931 /
-/// 116.34763615 / 116.34754593 / 116.34753742 / 116.34753695 at 1e-10..1e-14 (from the
-/// wrinkling face, `RiccatiSettings::reverse`, the same limit: 116.3475369371 at 1e-14), m = 8
-/// 1.4045135823 / 1.4045135695 / 1.4045135684 at 1e-11..1e-13 (examples/pole_convergence.rs).
-/// That error is made in the stiff outer layer (R > 19.03 Ri), by the plain tolerance of the
-/// compliance chart, whose entry along the stiff direction is ~1e-11 of the others there: the
-/// re-location's integrations control each diagonal entry relative to itself
-/// ([`DiagonalControl::Own`]), which at 1e-12 places m = 7 at 116.34753724 (plain:
-/// 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135683.
+/// A pole-decided threshold of a clamped wall placed again by the search (as its first stage: no
+/// clean check, no fallback) at a hundredth of the tolerance, from the bracket `fine -+ d` (d
+/// [`RELOCATION_BRACKET`] estimated errors of `fine`, at most [`REFINED_BRACKET`] of it), to the
+/// alpha tolerance or a tenth of its estimated error from `fine`; only where the coarse root
+/// `coarse` and `fine` differ by more than [`POLE_SENSITIVE`]. The pole that sets such a threshold
+/// (exponential tensile clamped Ro/Ri = 20, m = 7, 8) enters mid-wall, made by a part of the
+/// solution that is 1e-11..1e-13 of the dominant one near the threshold, so the root converges
+/// slowly with the tolerance: m = 7 116.34781931 / 116.34763615 / 116.34754593 / 116.34753742 /
+/// 116.34753695 at 1e-10..1e-14 (from the wrinkling face, `RiccatiSettings::reverse`, the same
+/// limit: 116.3475369371 at 1e-14), m = 8 1.4045135823 / 1.4045135695 / 1.4045135684 at
+/// 1e-11..1e-13 (examples/pole_convergence.rs). That error is made in the stiff outer layer (R >
+/// 19.03 Ri), by the plain tolerance of the compliance chart, whose entry along the stiff direction
+/// is ~1e-11 of the others there: the re-location's integrations control each diagonal entry
+/// relative to itself ([`DiagonalControl::Own`]), which at 1e-12 places m = 7 at 116.34753724
+/// (plain: 1e-13 for 116.34753745, at 3x the steps) and m = 8 at 1.4045135683.
 /// None (the search's root stands) where its root is not pole-decided or lies farther than
 /// [`REFINED_REACH`] from `fine`, or an integration exceeds [`REFINED_STEPS`].
 fn pole_threshold_refined(
@@ -530,9 +531,10 @@ fn estimated_error(settings: &ThresholdSettings, coarse: f64, fine: f64) -> f64 
 }
 
 /// The search of a re-location (as a first stage: no clean check, no fallback) with the
-/// `refined` settings, from the bracket `fine -+ half_width`; its Brent search or bisection
-/// stops at a tenth of its change from `fine` (a root at tolerance `fine_rtol`), within `widest`
-/// (relative). Its root, and whether the pole count alone decided it; None where it fails.
+/// `refined` settings, from the bracket `fine -+ half_width` (at most half of `fine`); its Brent
+/// search or bisection stops at a tenth of its change from `fine` (a root at tolerance
+/// `fine_rtol`), within `widest` (relative). Its root, and whether the pole count alone decided
+/// it; None where it fails.
 fn relocate(
     problem: &StabilityProblem,
     refined: &ThresholdSettings,
@@ -541,6 +543,7 @@ fn relocate(
     fine_rtol: f64,
     widest: f64,
 ) -> Option<(f64, bool)> {
+    let half_width = half_width.min(0.5 * fine);
     let (lo, hi) = (fine - half_width, fine + half_width);
     let earlier = Earlier {
         root: fine,
