@@ -608,6 +608,9 @@ fn compliance_tolerance(
     let largest = max_abs(x);
     let plain = rtol * largest.clamp(floor, 1.0) / zs;
     let mut tol = Tolerance::uniform(plain, rtol);
+    if settings.diagonal == DiagonalControl::Plain {
+        return tol;
+    }
     let floor_of_largest = DIAGONAL_FLOOR * largest;
     for k in [0, 2] {
         let controlled = match settings.diagonal {

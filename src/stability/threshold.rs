@@ -497,8 +497,7 @@ fn margin_threshold_refined(
     coarse: f64,
     fine: f64,
 ) -> Option<f64> {
-    if settings.method != Method::Riccati
-        || settings.riccati.diagonal != DiagonalControl::Plain
+    if settings.riccati.diagonal != DiagonalControl::Plain
         || (fine - coarse).abs() <= MARGIN_SENSITIVE * fine
     {
         return None;
